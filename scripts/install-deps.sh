@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages hcm needs, and only those that are missing. Idempotent.
+#
+# The whole list lives here, one package a line: "<group> <package>  # why". A group is a module folder
+# (or "core"/"test"/"fuzz"); packages of a module are installed only once that module's folder exists, so
+# CI never pays for libraries no code uses yet.
+#
+# PCL note: libpcl-dev hard-depends on VTK, whose CMake config on Debian 12 fails with "The link interface
+# of target VTK::mpi contains MPI::MPI_C" unless C is enabled and MPI is found first; our CMake asks PCL for
+# components only (and enables C), and we install libopenmpi-dev's C headers explicitly so that lookup works.
+#
+# Usage: scripts/install-deps.sh [--all] [--print]
+#   --all    install every group regardless of which module folders exist
+#   --print  print the packages that would be installed and exit
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=$(cat <<'LIST'
+core  cmake                 # build system (>= 3.25)
+core  ninja-build           # fast parallel builds
+core  ccache                # rebuilds in seconds
+core  g++                   # C++20 compiler
+core  pkg-config            # locating Ipopt and others without CMake configs
+core  libeigen3-dev         # linear algebra, poses (Eigen::Isometry3d)
+core  nlohmann-json3-dev    # the interface's JSON codec
+core  libyaml-cpp-dev       # configuration and FrameId registry files
+core  libcli11-dev          # the hcm command line
+core  libspdlog-dev         # logging in apps
+test  libgtest-dev          # unit tests
+test  libgmock-dev          # mocks of ports in tests
+bench libbenchmark-dev      # micro-benchmarks
+fuzz  clang                 # libFuzzer targets (make fuzz only)
+fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
+robot liburdfdom-dev        # URDF parsing
+robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the dynamics benchmark
+LIST
+)
+
+want_all=0; print_only=0
+for a in "$@"; do
+  case "$a" in
+    --all) want_all=1 ;;
+    --print) print_only=1 ;;
+    *) echo "install-deps.sh: unknown option '$a' (use --all or --print)" >&2; exit 2 ;;
+  esac
+done
+
+wanted=()
+while read -r group pkg _; do
+  [ -z "$group" ] && continue
+  case "$group" in
+    core|test|bench) ;;
+    fuzz) [ "$want_all" = 1 ] || [ "${HCM_FUZZ:-0}" = 1 ] || continue ;;
+    *) [ "$want_all" = 1 ] || [ -d "$group" ] || continue ;;
+  esac
+  wanted+=("$pkg")
+done <<< "$PACKAGES"
+
+missing=()
+for pkg in "${wanted[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$pkg")
+  fi
+done
+
+if [ "$print_only" = 1 ]; then
+  printf '%s\n' "${missing[@]:-}"
+  exit 0
+fi
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install-deps: all ${#wanted[@]} packages present"
+  exit 0
+fi
+
+echo "install-deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
