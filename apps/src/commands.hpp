@@ -1,0 +1,15 @@
+// Subcommands of the `hcm` executable. Each Add*Command registers its CLI11 subcommand; when that subcommand
+// is parsed it stores into `run` the function that executes it, whose return value is the exit code.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace hcm::apps {
+
+using CommandRunner = std::function<int()>;
+
+void AddValidateCommand(CLI::App& app, CommandRunner& run);
+void AddDemoCommand(CLI::App& app, CommandRunner& run);
+
+}  // namespace hcm::apps

@@ -1,0 +1,669 @@
+#include "hcm/interface/json.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace hcm::interface {
+namespace {
+
+using nlohmann::json;
+
+// ---------------------------------------------------------------------------------------------------------
+// Encoding
+
+template <FrameKind K>
+json Encode(const BasicPosition<K>& p) {
+  json j = json::object();
+  if (p.frame_id) j["frameId"] = *p.frame_id;
+  j["position"] = p.position;
+  return j;
+}
+
+template <FrameKind K>
+json Encode(const BasicPose<K>& p) {
+  json j = json::object();
+  if (p.frame_id) j["frameId"] = *p.frame_id;
+  j["position"] = p.position;
+  j["orientation"] = p.orientation;
+  return j;
+}
+
+json Encode(const Area3D& a) { return {{"start", Encode(a.start)}, {"end", Encode(a.end)}}; }
+json Encode(const Property& p) { return {{"name", p.name}, {"value", p.value}}; }
+json Encode(const ErrorInfo& e) { return {{"subsystemId", e.subsystem_id}, {"message", e.message}}; }
+json Encode(AreaCategory c) { return std::string(ToString(c)); }
+json Encode(WorkCommandResponse r) { return std::string(ToString(r)); }
+json Encode(SetResult r) { return std::string(ToString(r)); }
+
+json Encode(const WorkCommand& c) {
+  json j = {{"commandId", c.command_id}, {"workpieceTypeId", c.workpiece_type_id}, {"workArea", Encode(c.work_area)}};
+  if (c.discharge_candidate_area) j["dischargeCandidateArea"] = Encode(*c.discharge_candidate_area);
+  if (c.discharge_pose) j["dischargePose"] = Encode(*c.discharge_pose);
+  if (!c.properties.empty()) {
+    j["properties"] = json::array();
+    for (const auto& p : c.properties) j["properties"].push_back(Encode(p));
+  }
+  return j;
+}
+
+json Encode(const WorkResult& r) {
+  json j = {{"commandId", r.command_id}, {"success", r.success}, {"cycleTime", r.cycle_time}};
+  if (!r.errors.empty()) {
+    j["errors"] = json::array();
+    for (const auto& e : r.errors) j["errors"].push_back(Encode(e));
+  }
+  return j;
+}
+
+json Encode(const WorkpieceRecognitionResult& r) {
+  json j = {{"workpieceTypeId", r.workpiece_type_id}, {"pose", Encode(r.pose)}};
+  if (r.grasp_pose) j["graspPose"] = Encode(*r.grasp_pose);
+  if (r.graspability) j["graspability"] = *r.graspability;
+  return j;
+}
+
+json Encode(const WorkpieceRecognitionResultList& l) {
+  json items = json::array();
+  for (const auto& w : l.workpieces) items.push_back(Encode(w));
+  return {{"workpieces", items}};
+}
+
+json Encode(const DischargePositionResult& r) {
+  json j = {{"dischargePose", Encode(r.discharge_pose)}};
+  if (r.confidence) j["confidence"] = *r.confidence;
+  return j;
+}
+
+json Encode(const AreaSetting& s) { return {{"area", Encode(s.area)}, {"category", Encode(s.category)}}; }
+
+json Encode(const AreaSettingList& l) {
+  json items = json::array();
+  for (const auto& s : l.settings) items.push_back(Encode(s));
+  return {{"settings", items}};
+}
+
+json Encode(const HumanObstacleInfo& item) {
+  if (const auto* p = std::get_if<PointInfo>(&item)) return {{"type", "point"}, {"position", Encode(p->position)}};
+  const auto& presence = std::get<PresenceInfo>(item);
+  return {{"type", "presence"}, {"area", Encode(presence.area)}, {"present", presence.present}};
+}
+
+json Encode(const PointInfo& p) { return Encode(HumanObstacleInfo(p)); }
+json Encode(const PresenceInfo& p) { return Encode(HumanObstacleInfo(p)); }
+
+json Encode(const WsRecognitionResult& r) {
+  json items = json::array();
+  for (const auto& i : r.items) items.push_back(Encode(i));
+  return {{"items", items}};
+}
+
+json Encode(const IntrusionInfo& i) { return {{"category", Encode(i.category)}, {"intruded", i.intruded}}; }
+
+json Encode(const SurroundingRecognitionResult& r) {
+  json items = json::array();
+  for (const auto& i : r.intrusions) items.push_back(Encode(i));
+  return {{"intrusions", items}};
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Decoding: every reader reports into `out` with the JSON pointer of the field and returns false on failure,
+// but goes on with the siblings so that one run lists every problem.
+
+std::string Join(const std::string& path, std::string_view field) { return path + "/" + std::string(field); }
+
+std::string TypeName(const json& j) {
+  switch (j.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::string: return "a string";
+    case json::value_t::array: return "an array";
+    case json::value_t::object: return "an object";
+    case json::value_t::number_float: return "a number with a fraction";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned: return "an integer";
+    default: return "an unsupported value";
+  }
+}
+
+class Reader {
+ public:
+  explicit Reader(ValidationReport& out) : out_(out) {}
+
+  void Fail(const std::string& path, std::string reason) { out_.Add(path, std::move(reason)); }
+
+  // Checks that j is an object with only `allowed` fields and every `required` one.
+  bool Object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
+              std::initializer_list<std::string_view> required) {
+    if (!j.is_object()) {
+      Fail(path, "expected an object, got " + TypeName(j));
+      return false;
+    }
+    bool ok = true;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string key = it.key();
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+        std::string names;
+        for (auto a : allowed) names += (names.empty() ? "" : ", ") + std::string(a);
+        Fail(Join(path, key), "unknown field '" + key + "' (allowed: " + names + ")");
+        ok = false;
+      }
+    }
+    for (auto key : required) {
+      if (!j.contains(key)) {
+        Fail(Join(path, key), "missing mandatory field '" + std::string(key) + "'");
+        ok = false;
+      }
+    }
+    return ok;
+  }
+
+  bool Natural(const json& j, const std::string& path, interface::Natural& value) {
+    if (j.is_number_unsigned()) {
+      value = j.get<interface::Natural>();
+      return true;
+    }
+    if (j.is_number_integer()) {
+      Fail(path, "must be a non-negative integer, got " + j.dump());
+      return false;
+    }
+    if (j.is_number_float()) {
+      const double d = j.get<double>();
+      if (d >= 18446744073709551616.0) {
+        Fail(path, "out of range: " + j.dump() + " exceeds the largest ID 18446744073709551615");
+      } else if (d < 0) {
+        Fail(path, "must be a non-negative integer, got " + j.dump());
+      } else {
+        Fail(path, "must be an integer, got " + j.dump());
+      }
+      return false;
+    }
+    Fail(path, "expected a non-negative integer, got " + TypeName(j));
+    return false;
+  }
+
+  bool Number(const json& j, const std::string& path, double& value) {
+    if (!j.is_number()) {
+      Fail(path, "expected a number, got " + TypeName(j));
+      return false;
+    }
+    value = j.get<double>();
+    return true;
+  }
+
+  bool Bool(const json& j, const std::string& path, bool& value) {
+    if (!j.is_boolean()) {
+      Fail(path, "expected true or false, got " + TypeName(j));
+      return false;
+    }
+    value = j.get<bool>();
+    return true;
+  }
+
+  bool String(const json& j, const std::string& path, std::string& value) {
+    if (!j.is_string()) {
+      Fail(path, "expected a string, got " + TypeName(j));
+      return false;
+    }
+    value = j.get<std::string>();
+    return true;
+  }
+
+  bool Numbers(const json& j, const std::string& path, std::vector<double>& values) {
+    if (!j.is_array()) {
+      Fail(path, "expected an array of numbers, got " + TypeName(j));
+      return false;
+    }
+    bool ok = true;
+    values.assign(j.size(), 0.0);
+    for (size_t i = 0; i < j.size(); ++i) ok &= Number(j[i], Join(path, std::to_string(i)), values[i]);
+    return ok;
+  }
+
+  template <class Fn>
+  bool Array(const json& j, const std::string& path, Fn&& each) {
+    if (!j.is_array()) {
+      Fail(path, "expected an array, got " + TypeName(j));
+      return false;
+    }
+    bool ok = true;
+    for (size_t i = 0; i < j.size(); ++i) ok &= each(j[i], Join(path, std::to_string(i)));
+    return ok;
+  }
+
+  template <class Enum, class Parse>
+  bool EnumString(const json& j, const std::string& path, Enum& value, Parse parse, const char* names) {
+    std::string text;
+    if (!String(j, path, text)) return false;
+    auto parsed = parse(text);
+    if (!parsed) {
+      Fail(path, "unknown value '" + text + "' (expected one of " + names + ")");
+      return false;
+    }
+    value = *parsed;
+    return true;
+  }
+
+ private:
+  ValidationReport& out_;
+};
+
+template <FrameKind K>
+bool Decode(const json& j, const std::string& path, BasicPosition<K>& p, Reader& r) {
+  bool ok = r.Object(j, path, {"frameId", "position"}, {"position"});
+  if (!j.is_object()) return false;
+  if (j.contains("frameId")) {
+    FrameId id = 0;
+    ok &= r.Natural(j["frameId"], Join(path, "frameId"), id);
+    p.frame_id = id;
+  }
+  if (j.contains("position")) ok &= r.Numbers(j["position"], Join(path, "position"), p.position);
+  return ok;
+}
+
+template <FrameKind K>
+bool Decode(const json& j, const std::string& path, BasicPose<K>& p, Reader& r) {
+  bool ok = r.Object(j, path, {"frameId", "position", "orientation"}, {"position", "orientation"});
+  if (!j.is_object()) return false;
+  if (j.contains("frameId")) {
+    FrameId id = 0;
+    ok &= r.Natural(j["frameId"], Join(path, "frameId"), id);
+    p.frame_id = id;
+  }
+  if (j.contains("position")) ok &= r.Numbers(j["position"], Join(path, "position"), p.position);
+  if (j.contains("orientation")) ok &= r.Numbers(j["orientation"], Join(path, "orientation"), p.orientation);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, Area3D& a, Reader& r) {
+  bool ok = r.Object(j, path, {"start", "end"}, {"start", "end"});
+  if (!j.is_object()) return false;
+  if (j.contains("start")) ok &= Decode(j["start"], Join(path, "start"), a.start, r);
+  if (j.contains("end")) ok &= Decode(j["end"], Join(path, "end"), a.end, r);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, Property& p, Reader& r) {
+  bool ok = r.Object(j, path, {"name", "value"}, {"name", "value"});
+  if (!j.is_object()) return false;
+  if (j.contains("name")) ok &= r.String(j["name"], Join(path, "name"), p.name);
+  if (j.contains("value")) ok &= r.String(j["value"], Join(path, "value"), p.value);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, ErrorInfo& e, Reader& r) {
+  bool ok = r.Object(j, path, {"subsystemId", "message"}, {"subsystemId", "message"});
+  if (!j.is_object()) return false;
+  if (j.contains("subsystemId")) ok &= r.Natural(j["subsystemId"], Join(path, "subsystemId"), e.subsystem_id);
+  if (j.contains("message")) ok &= r.String(j["message"], Join(path, "message"), e.message);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, WorkCommand& c, Reader& r) {
+  bool ok = r.Object(j, path,
+                     {"commandId", "workpieceTypeId", "workArea", "dischargeCandidateArea", "dischargePose",
+                      "properties"},
+                     {"commandId", "workpieceTypeId", "workArea"});
+  if (!j.is_object()) return false;
+  if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), c.command_id);
+  if (j.contains("workpieceTypeId")) {
+    ok &= r.Natural(j["workpieceTypeId"], Join(path, "workpieceTypeId"), c.workpiece_type_id);
+  }
+  if (j.contains("workArea")) ok &= Decode(j["workArea"], Join(path, "workArea"), c.work_area, r);
+  if (j.contains("dischargeCandidateArea")) {
+    c.discharge_candidate_area.emplace();
+    ok &= Decode(j["dischargeCandidateArea"], Join(path, "dischargeCandidateArea"), *c.discharge_candidate_area, r);
+  }
+  if (j.contains("dischargePose")) {
+    c.discharge_pose.emplace();
+    ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), *c.discharge_pose, r);
+  }
+  if (j.contains("properties")) {
+    ok &= r.Array(j["properties"], Join(path, "properties"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, c.properties.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, WorkResult& w, Reader& r) {
+  bool ok = r.Object(j, path, {"commandId", "success", "cycleTime", "errors"}, {"commandId", "success", "cycleTime"});
+  if (!j.is_object()) return false;
+  if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), w.command_id);
+  if (j.contains("success")) ok &= r.Bool(j["success"], Join(path, "success"), w.success);
+  if (j.contains("cycleTime")) ok &= r.Number(j["cycleTime"], Join(path, "cycleTime"), w.cycle_time);
+  if (j.contains("errors")) {
+    ok &= r.Array(j["errors"], Join(path, "errors"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, w.errors.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResult& w, Reader& r) {
+  bool ok = r.Object(j, path, {"workpieceTypeId", "pose", "graspPose", "graspability"}, {"workpieceTypeId", "pose"});
+  if (!j.is_object()) return false;
+  if (j.contains("workpieceTypeId")) {
+    ok &= r.Natural(j["workpieceTypeId"], Join(path, "workpieceTypeId"), w.workpiece_type_id);
+  }
+  if (j.contains("pose")) ok &= Decode(j["pose"], Join(path, "pose"), w.pose, r);
+  if (j.contains("graspPose")) ok &= Decode(j["graspPose"], Join(path, "graspPose"), w.grasp_pose.emplace(), r);
+  if (j.contains("graspability")) {
+    ok &= r.Number(j["graspability"], Join(path, "graspability"), w.graspability.emplace());
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResultList& l, Reader& r) {
+  bool ok = r.Object(j, path, {"workpieces"}, {"workpieces"});
+  if (!j.is_object()) return false;
+  if (j.contains("workpieces")) {
+    ok &= r.Array(j["workpieces"], Join(path, "workpieces"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, l.workpieces.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, DischargePositionResult& d, Reader& r) {
+  bool ok = r.Object(j, path, {"dischargePose", "confidence"}, {"dischargePose"});
+  if (!j.is_object()) return false;
+  if (j.contains("dischargePose")) ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), d.discharge_pose, r);
+  if (j.contains("confidence")) ok &= r.Number(j["confidence"], Join(path, "confidence"), d.confidence.emplace());
+  return ok;
+}
+
+constexpr const char* kCategoryNames = "safe, caution, warning, danger";
+
+bool Decode(const json& j, const std::string& path, AreaCategory& c, Reader& r) {
+  return r.EnumString(j, path, c, AreaCategoryFromString, kCategoryNames);
+}
+
+bool Decode(const json& j, const std::string& path, WorkCommandResponse& c, Reader& r) {
+  return r.EnumString(j, path, c, WorkCommandResponseFromString, "received, busy, fatalError");
+}
+
+bool Decode(const json& j, const std::string& path, SetResult& c, Reader& r) {
+  return r.EnumString(j, path, c, SetResultFromString, "succeeded, failed");
+}
+
+bool Decode(const json& j, const std::string& path, AreaSetting& s, Reader& r) {
+  bool ok = r.Object(j, path, {"area", "category"}, {"area", "category"});
+  if (!j.is_object()) return false;
+  if (j.contains("area")) ok &= Decode(j["area"], Join(path, "area"), s.area, r);
+  if (j.contains("category")) ok &= Decode(j["category"], Join(path, "category"), s.category, r);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, AreaSettingList& l, Reader& r) {
+  bool ok = r.Object(j, path, {"settings"}, {"settings"});
+  if (!j.is_object()) return false;
+  if (j.contains("settings")) {
+    ok &= r.Array(j["settings"], Join(path, "settings"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, l.settings.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, HumanObstacleInfo& item, Reader& r) {
+  if (!j.is_object()) {
+    r.Fail(path, "expected an object, got " + TypeName(j));
+    return false;
+  }
+  if (!j.contains("type")) {
+    r.Fail(Join(path, "type"), "missing mandatory field 'type' (\"point\" or \"presence\")");
+    return false;
+  }
+  std::string type;
+  if (!r.String(j["type"], Join(path, "type"), type)) return false;
+  if (type == "point") {
+    PointInfo point;
+    bool ok = r.Object(j, path, {"type", "position"}, {"position"});
+    if (j.contains("position")) ok &= Decode(j["position"], Join(path, "position"), point.position, r);
+    item = point;
+    return ok;
+  }
+  if (type == "presence") {
+    PresenceInfo presence;
+    bool ok = r.Object(j, path, {"type", "area", "present"}, {"area", "present"});
+    if (j.contains("area")) ok &= Decode(j["area"], Join(path, "area"), presence.area, r);
+    if (j.contains("present")) ok &= r.Bool(j["present"], Join(path, "present"), presence.present);
+    item = presence;
+    return ok;
+  }
+  r.Fail(Join(path, "type"), "unknown value '" + type + "' (expected \"point\" or \"presence\")");
+  return false;
+}
+
+bool Decode(const json& j, const std::string& path, PointInfo& p, Reader& r) {
+  HumanObstacleInfo item;
+  if (!Decode(j, path, item, r)) return false;
+  if (!std::holds_alternative<PointInfo>(item)) {
+    r.Fail(Join(path, "type"), "expected \"point\"");
+    return false;
+  }
+  p = std::get<PointInfo>(item);
+  return true;
+}
+
+bool Decode(const json& j, const std::string& path, PresenceInfo& p, Reader& r) {
+  HumanObstacleInfo item;
+  if (!Decode(j, path, item, r)) return false;
+  if (!std::holds_alternative<PresenceInfo>(item)) {
+    r.Fail(Join(path, "type"), "expected \"presence\"");
+    return false;
+  }
+  p = std::get<PresenceInfo>(item);
+  return true;
+}
+
+bool Decode(const json& j, const std::string& path, WsRecognitionResult& w, Reader& r) {
+  bool ok = r.Object(j, path, {"items"}, {"items"});
+  if (!j.is_object()) return false;
+  if (j.contains("items")) {
+    ok &= r.Array(j["items"], Join(path, "items"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, w.items.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, IntrusionInfo& i, Reader& r) {
+  bool ok = r.Object(j, path, {"category", "intruded"}, {"category", "intruded"});
+  if (!j.is_object()) return false;
+  if (j.contains("category")) ok &= Decode(j["category"], Join(path, "category"), i.category, r);
+  if (j.contains("intruded")) ok &= r.Bool(j["intruded"], Join(path, "intruded"), i.intruded);
+  return ok;
+}
+
+bool Decode(const json& j, const std::string& path, SurroundingRecognitionResult& s, Reader& r) {
+  bool ok = r.Object(j, path, {"intrusions"}, {"intrusions"});
+  if (!j.is_object()) return false;
+  if (j.contains("intrusions")) {
+    ok &= r.Array(j["intrusions"], Join(path, "intrusions"), [&](const json& item, const std::string& p) {
+      return Decode(item, p, s.intrusions.emplace_back(), r);
+    });
+  }
+  return ok;
+}
+
+// Parses JSON text, reporting a syntax error with its byte offset and a hint for the usual culprits.
+std::optional<json> Parse(std::string_view text, ValidationReport& out) {
+  try {
+    return json::parse(text.begin(), text.end());
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for numbers beyond a double
+    std::string reason = "not valid JSON: " + std::string(e.what());
+    for (const char* token : {"NaN", "Infinity"}) {
+      if (text.find(token) != std::string_view::npos) {
+        reason += " (JSON has no " + std::string(token) + "; a non-finite number cannot be sent)";
+        break;
+      }
+    }
+    out.Add("", reason);
+    return std::nullopt;
+  }
+}
+
+struct TypeName_ {
+  MessageType type;
+  std::string_view name;
+};
+
+constexpr TypeName_ kTypeNames[] = {
+    {MessageType::kWorkCommand, "work-command"},
+    {MessageType::kWorkCommandResponse, "work-command-response"},
+    {MessageType::kWorkResult, "work-result"},
+    {MessageType::kErrorInfo, "error-info"},
+    {MessageType::kWorkpieceRecognitionResult, "workpiece-recognition-result"},
+    {MessageType::kWorkpieceRecognitionResultList, "workpiece-recognition-result-list"},
+    {MessageType::kDischargePositionResult, "discharge-position-result"},
+    {MessageType::kAreaSetting, "area-setting"},
+    {MessageType::kAreaSettingList, "area-setting-list"},
+    {MessageType::kSetResult, "set-result"},
+    {MessageType::kWsRecognitionResult, "ws-recognition-result"},
+    {MessageType::kSurroundingRecognitionResult, "surrounding-recognition-result"},
+    {MessageType::kArea3D, "area3d"},
+};
+
+}  // namespace
+
+std::string_view ToString(MessageType type) {
+  for (const auto& t : kTypeNames) {
+    if (t.type == type) return t.name;
+  }
+  return "?";
+}
+
+std::optional<MessageType> MessageTypeFromString(std::string_view text) {
+  for (const auto& t : kTypeNames) {
+    if (t.name == text) return t.type;
+  }
+  return std::nullopt;
+}
+
+std::string MessageTypeNames() {
+  std::string names;
+  for (const auto& t : kTypeNames) names += (names.empty() ? "" : ", ") + std::string(t.name);
+  return names;
+}
+
+template <class T>
+std::string ToJson(const T& value, int indent) {
+  return Encode(value).dump(indent);
+}
+
+template <class T>
+Decoded<T> FromJson(std::string_view text) {
+  Decoded<T> result;
+  auto j = Parse(text, result.report);
+  if (!j) return result;
+  T value{};
+  Reader reader(result.report);
+  if (Decode(*j, "", value, reader) && result.report.ok()) result.value = std::move(value);
+  return result;
+}
+
+template <class T>
+Decoded<T> DecodeAndValidate(std::string_view text, const ValidationContext& context) {
+  Decoded<T> result = FromJson<T>(text);
+  if (result.value) {
+    result.report.Append(Validate(*result.value, context));
+    if (!result.report.ok()) result.value.reset();
+  }
+  return result;
+}
+
+std::optional<MessageType> InferMessageType(std::string_view text, std::string* why) {
+  ValidationReport ignored;
+  auto j = Parse(text, ignored);
+  auto fail = [&](std::string reason) -> std::optional<MessageType> {
+    if (why) *why = std::move(reason);
+    return std::nullopt;
+  };
+  if (!j) return fail(ignored.problems.front().reason);
+  if (j->is_string()) {
+    const std::string s = j->get<std::string>();
+    if (WorkCommandResponseFromString(s)) return MessageType::kWorkCommandResponse;
+    if (SetResultFromString(s)) return MessageType::kSetResult;
+    return fail("a bare string '" + s + "' is neither a WorkCommandResponse nor a SetResult");
+  }
+  if (!j->is_object()) return fail("expected a JSON object at the top level, got " + TypeName(*j));
+  auto has = [&](const char* key) { return j->contains(key); };
+  if (has("workpieceTypeId") && (has("workArea") || has("commandId"))) return MessageType::kWorkCommand;
+  if (has("commandId") && (has("success") || has("cycleTime"))) return MessageType::kWorkResult;
+  if (has("commandId")) return MessageType::kWorkCommand;
+  if (has("workpieces")) return MessageType::kWorkpieceRecognitionResultList;
+  if (has("workpieceTypeId") && has("pose")) return MessageType::kWorkpieceRecognitionResult;
+  if (has("dischargePose")) return MessageType::kDischargePositionResult;
+  if (has("settings")) return MessageType::kAreaSettingList;
+  if (has("area") && has("category")) return MessageType::kAreaSetting;
+  if (has("items")) return MessageType::kWsRecognitionResult;
+  if (has("intrusions")) return MessageType::kSurroundingRecognitionResult;
+  if (has("subsystemId")) return MessageType::kErrorInfo;
+  if (has("start") && has("end")) return MessageType::kArea3D;
+  return fail("cannot tell the message type from its fields; give --type (one of " + MessageTypeNames() + ")");
+}
+
+namespace {
+template <class T>
+ValidationReport ValidateAs(std::string_view text, const ValidationContext& context) {
+  return DecodeAndValidate<T>(text, context).report;
+}
+}  // namespace
+
+ValidationReport ValidateJson(std::string_view text, MessageType type, const ValidationContext& context) {
+  switch (type) {
+    case MessageType::kWorkCommand: return ValidateAs<WorkCommand>(text, context);
+    case MessageType::kWorkCommandResponse: return FromJson<WorkCommandResponse>(text).report;
+    case MessageType::kWorkResult: return ValidateAs<WorkResult>(text, context);
+    case MessageType::kErrorInfo: return ValidateAs<ErrorInfo>(text, context);
+    case MessageType::kWorkpieceRecognitionResult: return ValidateAs<WorkpieceRecognitionResult>(text, context);
+    case MessageType::kWorkpieceRecognitionResultList:
+      return ValidateAs<WorkpieceRecognitionResultList>(text, context);
+    case MessageType::kDischargePositionResult: return ValidateAs<DischargePositionResult>(text, context);
+    case MessageType::kAreaSetting: return ValidateAs<AreaSetting>(text, context);
+    case MessageType::kAreaSettingList: return ValidateAs<AreaSettingList>(text, context);
+    case MessageType::kSetResult: return FromJson<SetResult>(text).report;
+    case MessageType::kWsRecognitionResult: return ValidateAs<WsRecognitionResult>(text, context);
+    case MessageType::kSurroundingRecognitionResult: return ValidateAs<SurroundingRecognitionResult>(text, context);
+    case MessageType::kArea3D: return ValidateAs<Area3D>(text, context);
+  }
+  return {};
+}
+
+// Every type the codec handles.
+#define HCM_JSON_INSTANTIATE(T)                                \
+  template std::string ToJson<T>(const T&, int);               \
+  template Decoded<T> FromJson<T>(std::string_view);
+#define HCM_JSON_INSTANTIATE_VALIDATED(T) \
+  HCM_JSON_INSTANTIATE(T)                 \
+  template Decoded<T> DecodeAndValidate<T>(std::string_view, const ValidationContext&);
+
+HCM_JSON_INSTANTIATE_VALIDATED(WorldPosition)
+HCM_JSON_INSTANTIATE_VALIDATED(SensorPosition)
+HCM_JSON_INSTANTIATE_VALIDATED(WorldPose)
+HCM_JSON_INSTANTIATE_VALIDATED(SensorPose)
+HCM_JSON_INSTANTIATE_VALIDATED(WorkpiecePose)
+HCM_JSON_INSTANTIATE_VALIDATED(Area3D)
+HCM_JSON_INSTANTIATE_VALIDATED(Property)
+HCM_JSON_INSTANTIATE_VALIDATED(WorkCommand)
+HCM_JSON_INSTANTIATE_VALIDATED(ErrorInfo)
+HCM_JSON_INSTANTIATE_VALIDATED(WorkResult)
+HCM_JSON_INSTANTIATE_VALIDATED(WorkpieceRecognitionResult)
+HCM_JSON_INSTANTIATE_VALIDATED(WorkpieceRecognitionResultList)
+HCM_JSON_INSTANTIATE_VALIDATED(DischargePositionResult)
+HCM_JSON_INSTANTIATE_VALIDATED(AreaSetting)
+HCM_JSON_INSTANTIATE_VALIDATED(AreaSettingList)
+HCM_JSON_INSTANTIATE_VALIDATED(PointInfo)
+HCM_JSON_INSTANTIATE_VALIDATED(PresenceInfo)
+HCM_JSON_INSTANTIATE_VALIDATED(WsRecognitionResult)
+HCM_JSON_INSTANTIATE_VALIDATED(IntrusionInfo)
+HCM_JSON_INSTANTIATE_VALIDATED(SurroundingRecognitionResult)
+HCM_JSON_INSTANTIATE(AreaCategory)
+HCM_JSON_INSTANTIATE(WorkCommandResponse)
+HCM_JSON_INSTANTIATE(SetResult)
+#undef HCM_JSON_INSTANTIATE_VALIDATED
+#undef HCM_JSON_INSTANTIATE
+
+}  // namespace hcm::interface

@@ -1,0 +1,5 @@
+hcm_add_test(types_test.cpp DEPS hcm::interface)
+hcm_add_test(frames_test.cpp DEPS hcm::interface)
+hcm_add_test(validation_test.cpp DEPS hcm::interface)
+hcm_add_test(json_test.cpp DEPS hcm::interface)
+hcm_add_test(ports_test.cpp DEPS hcm::interface)
