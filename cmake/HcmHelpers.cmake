@@ -2,7 +2,8 @@
 
 # Compile options for hcm's own code (never pushed onto third-party code).
 add_library(hcm_warnings INTERFACE)
-target_compile_options(hcm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor)
+target_compile_options(hcm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wnon-virtual-dtor
+  $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local> $<$<CXX_COMPILER_ID:Clang>:-Wshadow-uncaptured-local>)
 if(HCM_WERROR)
   target_compile_options(hcm_warnings INTERFACE -Werror)
 endif()
@@ -18,6 +19,15 @@ elseif(HCM_SANITIZE STREQUAL "thread")
   add_link_options(-fsanitize=thread)
 elseif(NOT HCM_SANITIZE STREQUAL "")
   message(FATAL_ERROR "HCM_SANITIZE must be empty, address, undefined or thread (got '${HCM_SANITIZE}')")
+endif()
+
+# Fuzz builds instrument every hcm library for coverage so libFuzzer sees inside the decoders.
+if(HCM_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HCM_BUILD_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 # hcm_add_module(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])

@@ -10,7 +10,6 @@ hcm_add_module(interface
 
 if(HCM_BUILD_FUZZ)
   add_executable(hcm-fuzz-json fuzz/json_fuzz.cpp)
-  target_compile_options(hcm-fuzz-json PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(hcm-fuzz-json PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(hcm-fuzz-json PRIVATE -fsanitize=fuzzer)
   target_link_libraries(hcm-fuzz-json PRIVATE hcm::interface hcm_warnings)
 endif()

@@ -1,0 +1,57 @@
+# The `hcm` command, run as a user would: exit codes and the lines it prints.
+set(HCM $<TARGET_FILE:hcm>)
+set(DATA ${CMAKE_SOURCE_DIR}/tests/data/interface)
+
+add_test(NAME apps_hcm_version COMMAND ${HCM} --version)
+set_tests_properties(apps_hcm_version PROPERTIES PASS_REGULAR_EXPRESSION "^hcm ${PROJECT_VERSION}")
+
+add_test(NAME apps_hcm_validate_accepts_the_spec_example COMMAND ${HCM} validate ${DATA}/good/work_command.json)
+set_tests_properties(apps_hcm_validate_accepts_the_spec_example PROPERTIES
+  PASS_REGULAR_EXPRESSION "work_command.json: valid work-command")
+
+set(CELL_FRAMES ${CMAKE_SOURCE_DIR}/datasets/interface/frames.yaml)
+add_test(NAME apps_hcm_validate_with_cell_frames COMMAND ${HCM} validate --frames ${CELL_FRAMES}
+  ${DATA}/cell/workpiece_recognition_result_list.json)
+# With the cell's registry, a detection in FrameId 0 (the world) is not in a sensor frame.
+add_test(NAME apps_hcm_validate_with_cell_frames_rejects_world_detection
+  COMMAND ${CMAKE_COMMAND} -DHCM=${HCM}
+          "-DARGS=validate;--frames;${CELL_FRAMES};${DATA}/good/workpiece_recognition_result_list.json"
+          -DEXPECT_EXIT=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(apps_hcm_validate_with_cell_frames_rejects_world_detection PROPERTIES
+  PASS_REGULAR_EXPRESSION "/workpieces/0/pose/frameId: FrameId 0 \\('world'\\) is a world frame, but a sensor frame is required here")
+
+# Each malformed sample: exit 1 and its specific line on stderr (from bad/expected.tsv).
+file(STRINGS ${DATA}/bad/expected.tsv lines)
+foreach(line IN LISTS lines)
+  if(line MATCHES "^#")
+    continue()
+  endif()
+  string(REPLACE "\t" ";" fields "${line}")
+  list(GET fields 0 file)
+  list(GET fields 1 type)
+  list(GET fields 2 message)
+  string(REGEX REPLACE "([][()+*.?^$|\\\\])" "\\\\\\1" pattern "${message}")
+  set(args validate ${DATA}/bad/${file})
+  if(NOT type STREQUAL "infer")
+    list(APPEND args --type ${type})
+  endif()
+  get_filename_component(name ${file} NAME_WE)
+  # cmake -E env runs the command; the wrapper turns "exit 1" into success and prints stderr for matching.
+  add_test(NAME apps_hcm_validate_rejects_${name}
+    COMMAND ${CMAKE_COMMAND} -DHCM=${HCM} "-DARGS=${args}" -DEXPECT_EXIT=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+  set_tests_properties(apps_hcm_validate_rejects_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${pattern}")
+endforeach()
+
+add_test(NAME apps_hcm_validate_unreadable_file_exits_2
+  COMMAND ${CMAKE_COMMAND} -DHCM=${HCM} "-DARGS=validate;/nonexistent/command.json" -DEXPECT_EXIT=2
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(apps_hcm_validate_unreadable_file_exits_2 PROPERTIES
+  PASS_REGULAR_EXPRESSION "cannot read '/nonexistent/command.json'")
+
+add_test(NAME apps_hcm_validate_unknown_type_exits_2
+  COMMAND ${CMAKE_COMMAND} -DHCM=${HCM} "-DARGS=validate;--type;telegram;${DATA}/good/work_command.json"
+          -DEXPECT_EXIT=2 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(apps_hcm_validate_unknown_type_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "telegram")
+
+add_test(NAME apps_hcm_demo COMMAND ${HCM} demo)
+set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "hcm demo: done")
