@@ -1,0 +1,1 @@
+hcm_add_test(command_intake_test.cpp DEPS hcm::manipulation)
