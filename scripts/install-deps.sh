@@ -33,6 +33,15 @@ fuzz  clang                 # libFuzzer targets (make fuzz only)
 fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
 robot liburdfdom-dev        # URDF parsing
 robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the dynamics benchmark
+robot libtinyxml2-dev       # collision elements (capsules) and SRDF disabled pairs, read beside urdfdom
+planning coinor-libipopt-dev  # Ipopt NLP solver (MUMPS) for the trajectory optimiser
+planning libompl-dev          # OMPL RRTConnect: seeds and the benchmark baseline
+perception libpcl-dev          # PCL: k-d trees, RANSAC planes, Euclidean clustering, ICP/GICP baselines in the bench
+perception libopenmpi-dev      # MPI C headers so PCL's VTK CMake config resolves MPI::MPI_C on Debian 12
+perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose refiner
+perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
+perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
+perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
 LIST
 )
 

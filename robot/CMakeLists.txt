@@ -1,0 +1,10 @@
+# hcm::robot — robot model from URDF, kinematics, dynamics, IK, collision geometry.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(urdfdom REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+hcm_add_module(robot
+  SOURCES src/model.cpp src/data.cpp src/kinematics.cpp src/dynamics.cpp src/collision.cpp
+  PUBLIC_DEPS Eigen3::Eigen
+  PRIVATE_DEPS urdfdom::urdfdom_model tinyxml2::tinyxml2 yaml-cpp)

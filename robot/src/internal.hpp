@@ -1,0 +1,42 @@
+// Small helpers shared by the kinematics and dynamics recursions (not part of the public API).
+#pragma once
+
+#include <cmath>
+
+#include "hcm/robot/data.hpp"
+#include "hcm/robot/model.hpp"
+
+namespace hcm::robot::internal {
+
+// z × v for the unit z axis.
+inline Eigen::Vector3d CrossZ(const Eigen::Vector3d& v) { return Eigen::Vector3d(-v.y(), v.x(), 0.0); }
+
+inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d S;
+  S << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return S;
+}
+
+// Pose of body i in its parent at joint position q: X_parent_body0 · (rotation about / translation along z).
+inline void UpdateJointTransform(const Body& body, bool rotational, double q, RobotData::BodyState& state) {
+  const auto C = body.X_parent_body0.linear();
+  if (rotational) {
+    const double c = std::cos(q);
+    const double s = std::sin(q);
+    state.R_parent.col(0) = c * C.col(0) + s * C.col(1);
+    state.R_parent.col(1) = c * C.col(1) - s * C.col(0);
+    state.R_parent.col(2) = C.col(2);
+    state.p_parent = body.X_parent_body0.translation();
+  } else {
+    state.R_parent = C;
+    state.p_parent = body.X_parent_body0.translation() + q * C.col(2);
+  }
+}
+
+// The rigid inertia the dynamics use for body i (the payload-augmented one for the last body).
+inline const SpatialInertia& BodyInertia(const RobotModel& model, const RobotData& data, int i) {
+  if (i == model.dof() - 1 && data.has_payload()) return data.last_body_with_payload;
+  return model.bodies()[i].spatial;
+}
+
+}  // namespace hcm::robot::internal

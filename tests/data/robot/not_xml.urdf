@@ -1,0 +1,2 @@
+<robot name='x'><link name='a'>
+ this is not closed

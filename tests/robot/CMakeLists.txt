@@ -1,0 +1,1 @@
+hcm_add_test(model_test.cpp DEPS hcm::robot)
