@@ -1,1 +1,2 @@
 hcm_add_test(command_intake_test.cpp DEPS hcm::manipulation)
+hcm_add_test(monitoring_areas_test.cpp DEPS hcm::manipulation)
