@@ -201,10 +201,19 @@ struct JointState {
   Eigen::VectorXd effort;    // N·m or N: the torque actually applied during the last period
 };
 
+// The control loop is cycle-synchronous, as real arm interfaces are (Franka FCI at 1 kHz, UR RTDE at 500 Hz):
+//   loop { AwaitNextCycle(); Read(state); τ = controller(state); CommandTorque(τ); }
+// On real hardware AwaitNextCycle() blocks until the next period starts; in the simulator it advances the
+// simulated world (arm, people, sensors) by one period, so the function's loop drives simulated time
+// deterministically and as fast as the CPU allows.
 class ArmHardware {
  public:
   virtual ~ArmHardware() = default;
   virtual int dof() const = 0;
+  // The control period, s (0.001 for a 1 kHz interface).
+  virtual double period_s() const = 0;
+  // Blocks until the next control period begins (simulator: steps the world one period). Returns the status.
+  virtual HardwareStatus AwaitNextCycle() = 0;
   // Reads the latest joint state into `state`, whose vectors must already have size dof() (no allocation).
   virtual HardwareStatus Read(JointState& state) = 0;
   // Commands joint torques (N·m / N, size dof()) for the next control period. Torques beyond the drive's
