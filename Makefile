@@ -5,6 +5,9 @@ JOBS      ?= $(shell nproc)
 # Warnings are errors in CI (CI=true is set by the CI runner); locally they are warnings.
 WERROR    ?= $(if $(filter true 1,$(CI)),ON,OFF)
 CMAKE_ARGS ?=
+# ccache hits across clones in different folders (CI builds a fresh clone on the same machine).
+export CCACHE_BASEDIR := $(CURDIR)
+export CCACHE_NOHASHDIR := true
 
 .PHONY: all deps configure build demo test bench fuzz format clean
 
