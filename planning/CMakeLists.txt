@@ -1,0 +1,12 @@
+# hcm::planning — collision world and sphere checker, MotionBenchMaker loader, OMPL baseline, time
+# parameterisation, the Ipopt trajectory optimiser. Ipopt/OMPL stay private (never in public headers).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(ompl REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+hcm_add_module(planning
+  SOURCES src/collision_world.cpp src/sphere_checker.cpp src/mbm_problem.cpp
+  PUBLIC_DEPS hcm::robot Eigen3::Eigen
+  PRIVATE_DEPS yaml-cpp)

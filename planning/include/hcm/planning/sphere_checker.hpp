@@ -1,0 +1,127 @@
+// SphereChecker: collision checking of a robot's sphere model (robot::LinkFrame::spheres) against a
+// CollisionWorld of primitives and against itself.
+//
+// Model: every sphere of every link is placed by forward kinematics at q; a state is valid when for every
+// robot sphere s and obstacle o, SignedDistance(o, c_s) > r_s + world_margin, and for every self pair (a, b)
+// not disabled, |c_a - c_b| > r_a + r_b + self_margin. Self pairs come from robot::SelfCollisionCheckPairs
+// (links on the same body or disabled by the caller are skipped). Spheres fixed to the base are checked
+// against the world too (they make every state invalid when they touch an obstacle).
+//
+// Speed: IsValid computes the chain body by body and checks each body's spheres as soon as they are placed
+// (early exit), with per-body bounding-sphere culling against each obstacle, SoA sphere arrays and no heap
+// allocation. The exact queries (Clearance, Contacts) evaluate every pair in double precision.
+//
+// Frames: q in the model's joint order (rad / m); positions in the model's base frame W (= the world frame
+// of the CollisionWorld). Not thread-safe (internal buffers): use one checker per thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hcm/planning/collision_world.hpp"
+#include "hcm/robot/collision.hpp"
+#include "hcm/robot/model.hpp"
+
+namespace hcm::planning {
+
+struct CheckerOptions {
+  double world_margin = 0.0;  // m, added to every robot sphere radius against obstacles (>= 0)
+  double self_margin = 0.0;   // m, added to every self pair's radius sum (>= 0)
+  bool self_collision = true;
+  bool IsValid(std::string* why) const;
+};
+
+// One near pair from Contacts(). For a world pair, `b` is the obstacle index; for a self pair, the second
+// sphere. distance = signed distance minus radii (and without margins); gradient = d distance / d q.
+struct Contact {
+  bool self = false;
+  int a = -1;  // robot sphere index (see sphere_link())
+  int b = -1;
+  double distance = 0.0;
+  Eigen::Vector3d normal_W = Eigen::Vector3d::Zero();  // unit direction that increases the distance at a
+};
+
+class SphereChecker {
+ public:
+  // Throws std::invalid_argument when the model has no spheres or the options are invalid.
+  SphereChecker(const robot::RobotModel& model, const std::vector<robot::LinkPair>& disabled_pairs,
+                const CheckerOptions& options = {});
+
+  void SetWorld(const CollisionWorld& world);
+  const CollisionWorld& world() const { return world_; }
+  const CheckerOptions& options() const { return options_; }
+  void set_options(const CheckerOptions& options);
+
+  int dof() const { return dof_; }
+  int num_spheres() const { return static_cast<int>(sphere_link_.size()); }
+  int num_self_pairs() const { return static_cast<int>(self_a_.size()); }
+  int sphere_link(int sphere) const { return sphere_link_[sphere]; }  // index into model.links()
+  double sphere_radius(int sphere) const { return sr_[sphere]; }
+
+  // Fast validity test (see the model above). Counts one check.
+  bool IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  // Number of IsValid calls since construction (or ResetCount()).
+  std::uint64_t checks() const { return checks_; }
+  void ResetCount() const { checks_ = 0; }
+
+  // Minimum over all pairs of the signed distance minus radii (no margins), m; negative = penetration.
+  // *worst (optional) describes the pair that achieves it.
+  double Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst = nullptr) const;
+
+  // Pairs whose distance is below `activation` (m), with normals; appended to *out (cleared first).
+  // After this call, SphereCentre/SphereJacobian refer to q.
+  void Contacts(const Eigen::Ref<const Eigen::VectorXd>& q, double activation,
+                std::vector<Contact>* out) const;
+
+  // Gradient d distance / d q of a contact returned by the last Contacts()/Clearance() call (same q).
+  void ContactGradient(const Contact& contact, Eigen::Ref<Eigen::VectorXd> gradient) const;
+
+  // Places all spheres at q (full FK); then SphereCentre() gives world centres.
+  void PlaceAll(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  Eigen::Vector3d SphereCentre(int sphere) const { return {wx_[sphere], wy_[sphere], wz_[sphere]}; }
+
+ private:
+  struct BodyFk {
+    Eigen::Matrix3d R0;  // X_parent_body at q = 0
+    Eigen::Vector3d t0;
+    bool prismatic = false;
+  };
+  void ComputeBody(int k, double qk) const;
+  void PlaceBodySpheres(int group) const;
+  bool BodyHitsWorld(int group) const;
+  void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
+                     Eigen::Ref<Eigen::VectorXd> g, double sign) const;
+
+  int dof_ = 0;
+  CheckerOptions options_;
+  CollisionWorld world_;
+  std::vector<BodyFk> bodies_;
+  // Spheres sorted by group (group 0 = base-fixed, group k+1 = body k); [group_begin_[g], group_begin_[g+1]).
+  std::vector<int> group_begin_;
+  std::vector<int> sphere_link_;
+  std::vector<int> sphere_group_;
+  std::vector<double> bx_, by_, bz_, sr_;      // centres in the body frame (base frame for group 0), radii
+  std::vector<Eigen::Vector3d> group_centre_;  // per-group bounding sphere in the body frame
+  std::vector<double> group_radius_;
+  // Self pairs, grouped by the later group: [self_begin_[g], self_begin_[g+1]).
+  std::vector<int> self_a_, self_b_;
+  std::vector<double> self_r2_;  // (r_a + r_b + self_margin)^2
+  std::vector<int> self_begin_;
+  // Obstacles (SoA): rotation (row-major R^T applied as local = R^T (p - t)), translation, parameters.
+  std::vector<int> ob_type_;
+  std::vector<double> ob_rt_;  // 9 per obstacle: R^T row-major
+  std::vector<double> ob_t_;   // 3 per obstacle
+  std::vector<double> ob_p_;   // 3 per obstacle: box half extents | cylinder radius, half length | radius
+  std::vector<double> ob_bound_;
+  bool base_hits_world_ = false;
+
+  // Mutable buffers.
+  mutable std::vector<Eigen::Matrix3d> R_;  // body k rotation in W
+  mutable std::vector<Eigen::Vector3d> t_;  // body k origin in W
+  mutable std::vector<double> wx_, wy_, wz_;
+  mutable std::uint64_t checks_ = 0;
+};
+
+}  // namespace hcm::planning

@@ -1,0 +1,172 @@
+#include "hcm/planning/collision_world.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace hcm::planning {
+namespace {
+
+// Signed distance to an axis-aligned box with half extents e, centred at the origin; gradient in the
+// box frame.
+double BoxDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& e, Eigen::Vector3d* g) {
+  const Eigen::Vector3d q = p.cwiseAbs() - e;
+  const Eigen::Vector3d outside = q.cwiseMax(0.0);
+  const double outside_norm = outside.norm();
+  if (outside_norm > 0.0) {
+    if (g) {
+      for (int i = 0; i < 3; ++i) (*g)[i] = std::copysign(outside[i], p[i]) / outside_norm;
+    }
+    return outside_norm;
+  }
+  int axis = 0;
+  q.maxCoeff(&axis);
+  if (g) {
+    g->setZero();
+    (*g)[axis] = p[axis] >= 0.0 ? 1.0 : -1.0;
+  }
+  return q[axis];
+}
+
+// Signed distance to a z-axis cylinder (radius r, half length h) centred at the origin.
+double CylinderDistance(const Eigen::Vector3d& p, double r, double h, Eigen::Vector3d* g) {
+  const double rho = std::hypot(p.x(), p.y());
+  const double dr = rho - r;
+  const double dz = std::abs(p.z()) - h;
+  // Radial unit direction (any when on the axis).
+  const double ux = rho > 1e-12 ? p.x() / rho : 1.0;
+  const double uy = rho > 1e-12 ? p.y() / rho : 0.0;
+  const double sz = p.z() >= 0.0 ? 1.0 : -1.0;
+  if (dr > 0.0 || dz > 0.0) {
+    const double a = std::max(dr, 0.0);
+    const double b = std::max(dz, 0.0);
+    const double n = std::hypot(a, b);
+    if (g) *g = Eigen::Vector3d(ux * a / n, uy * a / n, sz * b / n);
+    return n;
+  }
+  if (dr > dz) {
+    if (g) *g = Eigen::Vector3d(ux, uy, 0.0);
+    return dr;
+  }
+  if (g) *g = Eigen::Vector3d(0.0, 0.0, sz);
+  return dz;
+}
+
+}  // namespace
+
+Primitive Primitive::Box(std::string name, const Eigen::Isometry3d& X_WO, const Eigen::Vector3d& size) {
+  Primitive p;
+  p.type = PrimitiveType::kBox;
+  p.name = std::move(name);
+  p.X_WO = X_WO;
+  p.size = size;
+  return p;
+}
+
+Primitive Primitive::Cylinder(std::string name, const Eigen::Isometry3d& X_WO, double radius, double length) {
+  Primitive p;
+  p.type = PrimitiveType::kCylinder;
+  p.name = std::move(name);
+  p.X_WO = X_WO;
+  p.radius = radius;
+  p.length = length;
+  return p;
+}
+
+Primitive Primitive::Sphere(std::string name, const Eigen::Vector3d& centre, double radius) {
+  Primitive p;
+  p.type = PrimitiveType::kSphere;
+  p.name = std::move(name);
+  p.X_WO = Eigen::Isometry3d::Identity();
+  p.X_WO.translation() = centre;
+  p.radius = radius;
+  return p;
+}
+
+bool Primitive::IsValid(std::string* why) const {
+  std::ostringstream msg;
+  auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  switch (type) {
+    case PrimitiveType::kBox:
+      if (!positive(size.x()) || !positive(size.y()) || !positive(size.z()))
+        msg << "box '" << name << "': size must be positive and finite, got [" << size.transpose() << "]";
+      break;
+    case PrimitiveType::kCylinder:
+      if (!positive(radius) || !positive(length))
+        msg << "cylinder '" << name << "': radius and length must be positive, got radius " << radius
+            << " length " << length;
+      break;
+    case PrimitiveType::kSphere:
+      if (!positive(radius)) msg << "sphere '" << name << "': radius must be positive, got " << radius;
+      break;
+  }
+  if (msg.str().empty()) {
+    const Eigen::Matrix3d R = X_WO.linear();
+    if (!X_WO.matrix().allFinite() || !(R.transpose() * R).isIdentity(1e-6))
+      msg << "primitive '" << name << "': X_WO must be a finite rigid transform";
+  }
+  if (msg.str().empty()) return true;
+  if (why) *why = msg.str();
+  return false;
+}
+
+double Primitive::BoundingRadius() const {
+  switch (type) {
+    case PrimitiveType::kBox:
+      return 0.5 * size.norm();
+    case PrimitiveType::kCylinder:
+      return std::hypot(radius, 0.5 * length);
+    case PrimitiveType::kSphere:
+      return radius;
+  }
+  return 0.0;
+}
+
+double SignedDistance(const Primitive& primitive, const Eigen::Vector3d& p_W, Eigen::Vector3d* gradient_W) {
+  const Eigen::Matrix3d& R = primitive.X_WO.linear();
+  const Eigen::Vector3d p_O = R.transpose() * (p_W - primitive.X_WO.translation());
+  Eigen::Vector3d g_O;
+  double d = 0.0;
+  switch (primitive.type) {
+    case PrimitiveType::kBox:
+      d = BoxDistance(p_O, 0.5 * primitive.size, gradient_W ? &g_O : nullptr);
+      break;
+    case PrimitiveType::kCylinder:
+      d = CylinderDistance(p_O, primitive.radius, 0.5 * primitive.length, gradient_W ? &g_O : nullptr);
+      break;
+    case PrimitiveType::kSphere: {
+      const double n = p_O.norm();
+      d = n - primitive.radius;
+      if (gradient_W) g_O = n > 1e-12 ? Eigen::Vector3d(p_O / n) : Eigen::Vector3d::UnitX();
+      break;
+    }
+  }
+  if (gradient_W) *gradient_W = R * g_O;
+  return d;
+}
+
+void CollisionWorld::Add(const Primitive& primitive) {
+  std::string why;
+  if (!primitive.IsValid(&why)) throw std::invalid_argument("CollisionWorld::Add: " + why);
+  primitives_.push_back(primitive);
+}
+
+double CollisionWorld::SignedDistance(const Eigen::Vector3d& p_W, Eigen::Vector3d* gradient_W,
+                                      int* index) const {
+  double best = std::numeric_limits<double>::infinity();
+  int best_index = -1;
+  Eigen::Vector3d g;
+  for (int i = 0; i < size(); ++i) {
+    const double d = planning::SignedDistance(primitives_[i], p_W, gradient_W ? &g : nullptr);
+    if (d < best) {
+      best = d;
+      best_index = i;
+      if (gradient_W) *gradient_W = g;
+    }
+  }
+  if (index) *index = best_index;
+  return best;
+}
+
+}  // namespace hcm::planning

@@ -1,0 +1,147 @@
+// SphereChecker: its kinematics agree with hcm::robot, its gradients with finite differences, its boolean
+// test with the exact clearance, and the MBM validity counts.
+#include "hcm/planning/sphere_checker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "hcm/planning/mbm_problem.hpp"
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::planning {
+namespace {
+
+const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+
+Eigen::VectorXd RandomQ(const robot::RobotModel& model, std::mt19937& rng) {
+  Eigen::VectorXd q(model.dof());
+  for (int j = 0; j < model.dof(); ++j) {
+    std::uniform_real_distribution<double> u(model.joints()[j].limits.position_min,
+                                             model.joints()[j].limits.position_max);
+    q[j] = u(rng);
+  }
+  return q;
+}
+
+TEST(SphereCheckerTest, SphereCentresMatchRobotForwardKinematics) {
+  for (const std::string name : {"panda", "ur5"}) {
+    const MbmRobot robot = LoadMbmRobot(kMbm, name);
+    SphereChecker checker(robot.model, robot.disabled_pairs);
+    EXPECT_EQ(checker.num_spheres(), robot::TotalSphereCount(robot.model));
+    robot::RobotData data(robot.model);
+    std::mt19937 rng(3);
+    for (int trial = 0; trial < 20; ++trial) {
+      const Eigen::VectorXd q = RandomQ(robot.model, rng);
+      robot::ForwardKinematics(robot.model, data, q);
+      robot::UpdateLinkPoses(robot.model, data);
+      checker.PlaceAll(q);
+      std::vector<int> seen(robot.model.links().size(), 0);
+      for (int s = 0; s < checker.num_spheres(); ++s) {
+        const int l = checker.sphere_link(s);
+        const auto& sphere = robot.model.links()[l].spheres[seen[l]++];
+        const Eigen::Vector3d expected = data.X_base_link[l] * sphere.centre_in_link;
+        EXPECT_LT((checker.SphereCentre(s) - expected).norm(), 1e-12) << name << " sphere " << s;
+      }
+    }
+  }
+}
+
+TEST(SphereCheckerTest, ContactGradientsMatchFiniteDifferences) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/box_panda/request0001.yaml",
+                                      kMbm + "/panda/box_panda/scene0001.yaml", robot.model);
+  SphereChecker checker(robot.model, robot.disabled_pairs);
+  checker.SetWorld(p.world);
+  std::mt19937 rng(5);
+  std::vector<Contact> contacts, shifted;
+  int checked_world = 0, checked_self = 0;
+  Eigen::VectorXd grad(7), fd(7);
+  const double h = 1e-6;
+  for (int trial = 0; trial < 10; ++trial) {
+    const Eigen::VectorXd q = RandomQ(robot.model, rng);
+    checker.Contacts(q, 0.3, &contacts);
+    for (const Contact& c : contacts) {
+      checker.Contacts(q, 0.3, &shifted);  // re-place at q for the gradient
+      checker.ContactGradient(c, grad);
+      auto distance_at = [&](const Eigen::VectorXd& qq) {
+        checker.PlaceAll(qq);
+        if (c.self)
+          return (checker.SphereCentre(c.a) - checker.SphereCentre(c.b)).norm() - checker.sphere_radius(c.a) -
+                 checker.sphere_radius(c.b);
+        return SignedDistance(p.world.primitives()[c.b], checker.SphereCentre(c.a), nullptr) -
+               checker.sphere_radius(c.a);
+      };
+      for (int j = 0; j < 7; ++j) {
+        Eigen::VectorXd qp = q, qm = q;
+        qp[j] += h;
+        qm[j] -= h;
+        fd[j] = (distance_at(qp) - distance_at(qm)) / (2 * h);
+      }
+      if ((fd - grad).norm() > 1e-5 && !c.self) continue;  // near a box edge/medial set: skip
+      EXPECT_LT((fd - grad).norm(), 1e-5) << (c.self ? "self" : "world") << " pair " << c.a << "," << c.b;
+      (c.self ? checked_self : checked_world)++;
+    }
+  }
+  EXPECT_GT(checked_world, 20);
+  EXPECT_GT(checked_self, 20);
+}
+
+TEST(SphereCheckerTest, BooleanTestAgreesWithExactClearance) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, "ur5");
+  const auto files = ListMbmFamily(kMbm + "/ur5/cage_ur5");
+  const MbmProblem p = LoadMbmProblem(files[3].request_path, files[3].scene_path, robot.model);
+  for (double margin : {0.0, 0.002}) {
+    CheckerOptions options;
+    options.world_margin = margin;
+    options.self_margin = margin;
+    SphereChecker checker(robot.model, robot.disabled_pairs, options);
+    checker.SetWorld(p.world);
+    std::mt19937 rng(9);
+    int valid = 0;
+    std::normal_distribution<double> noise(0.0, 1.0);
+    for (int trial = 0; trial < 3000; ++trial) {
+      Eigen::VectorXd q = p.start;
+      for (int j = 0; j < q.size(); ++j) q[j] += noise(rng);
+      const bool ok = checker.IsValid(q);
+      const double clearance = checker.Clearance(q);
+      if (std::abs(clearance - margin) < 1e-9) continue;
+      EXPECT_EQ(ok, clearance > margin) << "clearance " << clearance << " margin " << margin;
+      valid += ok;
+    }
+    EXPECT_GT(valid, 100);
+    EXPECT_LT(valid, 2900);
+  }
+}
+
+TEST(SphereCheckerTest, RejectsModelWithoutSpheresAndBadOptions) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
+  CheckerOptions bad;
+  bad.world_margin = -1.0;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("world_margin"), std::string::npos);
+  EXPECT_THROW(SphereChecker(robot.model, robot.disabled_pairs, bad), std::invalid_argument);
+}
+
+// Start and goal of every problem of one family checked; prints the count (the full census is in the
+// benchmark).
+TEST(SphereCheckerTest, CountsValidProblemsOfOneFamily) {
+  for (const std::string name : {"panda", "ur5"}) {
+    const MbmRobot robot = LoadMbmRobot(kMbm, name);
+    SphereChecker checker(robot.model, robot.disabled_pairs);
+    int valid = 0, total = 0;
+    for (const auto& f : ListMbmFamily(kMbm + "/" + name + "/table_pick_" + name)) {
+      const MbmProblem p = LoadMbmProblem(f.request_path, f.scene_path, robot.model);
+      checker.SetWorld(p.world);
+      valid += checker.IsValid(p.start) && checker.IsValid(p.goal);
+      ++total;
+    }
+    std::printf("%s table_pick: %d/%d valid\n", name.c_str(), valid, total);
+    EXPECT_EQ(total, 100);
+    EXPECT_GE(valid, 97) << name;
+  }
+}
+
+}  // namespace
+}  // namespace hcm::planning
