@@ -31,6 +31,7 @@ test  libgmock-dev          # mocks of ports in tests
 bench libbenchmark-dev      # micro-benchmarks
 fuzz  clang                 # libFuzzer targets (make fuzz only)
 fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
+report libpng-dev           # PNG pictures in reports (demo timeline, eval)
 robot liburdfdom-dev        # URDF parsing
 robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the dynamics benchmark
 robot libtinyxml2-dev       # collision elements (capsules) and SRDF disabled pairs, read beside urdfdom
@@ -42,6 +43,13 @@ perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose ref
 perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
 perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
 perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
+transport protobuf-compiler       # protoc: C++ and Python code from transport/proto at build time
+transport protobuf-compiler-grpc  # grpc_cpp_plugin and grpc_python_plugin (service stubs; no grpcio-tools in Debian)
+transport libgrpc++-dev           # gRPC C++ runtime and its CMake config (find_package(gRPC CONFIG))
+transport libprotobuf-dev         # protobuf headers and library; libgrpc++-dev does not pull it in
+transport python3-grpcio          # the Python upper-application example and its test
+transport python3-protobuf        # protobuf runtime for the generated Python messages
+transport openssl                 # self-signed certificates in the TLS tests
 LIST
 )
 
