@@ -1,0 +1,79 @@
+# hcm workpiece registry: the procedural parts of the simulated cell plus two mechanical meshes from Debian's
+# libcgal-demo data (copied here; CC0 per that package's copyright file). See docs/perception.md.
+# Lengths in mm; TCP z points into the part (vacuum cup axis / jaw approach).
+units: mm
+end_effector: {cup_radius: 8, cup_length: 20, body_radius: 25, body_length: 100,
+               finger_width: 8, finger_depth: 12, finger_length: 40}
+workpieces:
+  - id: 1
+    name: box
+    shape: {type: box, size: [60, 40, 25]}
+    symmetries:
+      discrete: [{axis: [1, 0, 0], order: 2}, {axis: [0, 1, 0], order: 2}, {axis: [0, 0, 1], order: 2}]
+    grasps:
+      vacuum:
+        - {point: [0, 0, 12.5], normal: [0, 0, 1]}
+        - {point: [0, 0, -12.5], normal: [0, 0, -1]}
+        - {point: [30, 0, 0], normal: [1, 0, 0]}
+        - {point: [-30, 0, 0], normal: [-1, 0, 0]}
+        - {point: [0, 20, 0], normal: [0, 1, 0]}
+        - {point: [0, -20, 0], normal: [0, -1, 0]}
+  - id: 2
+    name: pin
+    shape: {type: pin, radius: 8, length: 70, chamfer: 1}
+    symmetries:
+      discrete: [{axis: [1, 0, 0], order: 2}]
+      continuous: [{axis: [0, 0, 1], offset: [0, 0, 0]}]
+    grasps:
+      vacuum:
+        - {point: [8, 0, 0], normal: [1, 0, 0]}
+        - {point: [8, 0, 20], normal: [1, 0, 0]}
+        - {point: [8, 0, -20], normal: [1, 0, 0]}
+      parallel_jaw:
+        - {center: [0, 0, 0], closing_axis: [0, 1, 0], approach: [-1, 0, 0], width: 16}
+    end_effector: {cup_radius: 4, cup_length: 15, body_radius: 20}
+  - id: 3
+    name: washer
+    shape: {type: washer, outer_radius: 30, inner_radius: 12, thickness: 5}
+    symmetries:
+      discrete: [{axis: [1, 0, 0], order: 2}]
+      continuous: [{axis: [0, 0, 1]}]
+    grasps:
+      vacuum:
+        - {point: [21, 0, 2.5], normal: [0, 0, 1]}
+        - {point: [21, 0, -2.5], normal: [0, 0, -1]}
+    end_effector: {cup_radius: 6}
+  - id: 4
+    name: hex_nut
+    shape: {type: hex_nut, across_flats: 40, thickness: 18, hole_radius: 10}
+    symmetries:
+      discrete: [{axis: [0, 0, 1], order: 6}, {axis: [1, 0, 0], order: 2}]  # generators of D6
+    grasps:
+      vacuum:
+        - {point: [0, 15, 9], normal: [0, 0, 1]}
+        - {point: [0, -15, 9], normal: [0, 0, 1]}
+        - {point: [0, 15, -9], normal: [0, 0, -1]}
+        - {point: [0, 20, 0], normal: [0, 1, 0]}
+    end_effector: {cup_radius: 4}
+  - id: 5
+    name: l_bracket
+    shape: {type: l_bracket, leg_x: 70, leg_z: 50, width: 40, thickness: 6}
+    grasps:
+      vacuum:
+        - {point: [38, 0, 6], normal: [0, 0, 1]}
+        - {point: [38, 0, 0], normal: [0, 0, -1]}
+        - {point: [6, 0, 28], normal: [1, 0, 0]}
+        - {point: [0, 0, 25], normal: [-1, 0, 0]}
+  - id: 6
+    name: t_pipe
+    shape: {type: t_pipe, outer_radius: 14, inner_radius: 10, run_length: 100, branch_length: 50}
+    symmetries:
+      discrete: [{axis: [0, 0, 1], order: 2}]
+    grasps:
+      vacuum:
+        - {point: [32, 0, 14], normal: [0, 0, 1]}
+        - {point: [-32, 0, 14], normal: [0, 0, 1]}
+        - {point: [32, 0, -14], normal: [0, 0, -1]}
+      parallel_jaw:
+        - {center: [32, 0, 0], closing_axis: [0, 1, 0], approach: [0, 0, -1], width: 28}
+    end_effector: {cup_radius: 5}

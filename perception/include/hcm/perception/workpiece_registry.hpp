@@ -1,0 +1,125 @@
+// Workpiece registry: workpiece type ID → model (mesh in metres), symmetries, grasp set and the end-effector
+// geometry used for interference checks. Loaded from YAML (datasets/workpieces/*.yaml).
+//
+// Frames: everything per workpiece is in its model frame M (the mesh's own frame). Grasp poses are TCP poses
+// X_MG with the TCP z axis pointing *into* the part along the approach (a vacuum cup's axis; a jaw's approach
+// direction) — the convention of interface::WorkpieceRecognitionResult::grasp_pose.
+//
+// YAML (lengths in `units`, "m" or "mm", default "m"; angles in degrees):
+//   units: mm
+//   end_effector: {cup_radius: 8, cup_length: 20, body_radius: 30, body_length: 100,
+//                  finger_width: 10, finger_depth: 10, finger_length: 40}       # defaults for every part
+//   workpieces:
+//     - id: 1
+//       name: box
+//       shape: {type: box, size: [60, 40, 20]}           # or cylinder/pin/washer/hex_nut/l_bracket/t_pipe
+//       # mesh: {file: pinion.off, unit_scale: 0.001, scale_to_diameter: 80, center: true}  (path relative
+//       #        to the YAML file; scale_to_diameter rescales the mesh so its diameter is that length)
+//       symmetries:
+//         discrete: [{axis: [0, 0, 1], order: 2}, [16 numbers: row-major 4×4, translation in units]]
+//         continuous: [{axis: [0, 0, 1], offset: [0, 0, 0]}]            # BOP models_info.json style
+//       grasps:
+//         vacuum: [{point: [0, 0, 10], normal: [0, 0, 1]}]   # outward surface normal at the contact
+//         parallel_jaw: [{center: [0, 0, 0], closing_axis: [1, 0, 0], approach: [0, 0, -1], width: 40}]
+//       end_effector: {...}                                  # optional per-part override
+// Shape parameters (units as above): box size[3]; cylinder/pin radius, length, chamfer (pin, optional);
+// washer outer_radius, inner_radius, thickness; hex_nut across_flats, thickness, hole_radius; l_bracket
+// leg_x, leg_z, width, thickness; t_pipe outer_radius, inner_radius, run_length, branch_length.
+//
+// Errors: LoadWorkpieceRegistry* throw RegistryError whose message names the file and the YAML key path
+// (e.g. "parts.yaml: workpieces[2].grasps.vacuum[0].normal: expected 3 numbers").
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hcm/geometry/triangle_mesh.hpp"
+
+namespace hcm::perception {
+
+class RegistryError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ContinuousSymmetry {
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();   // unit
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // a point on the axis, m
+};
+
+struct VacuumGrasp {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();    // contact point on the surface, m
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // outward surface normal there (unit)
+};
+
+struct ParallelJawGrasp {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();         // between the jaw tips, m
+  Eigen::Vector3d closing_axis = Eigen::Vector3d::UnitX();  // jaws close along ±this (unit)
+  Eigen::Vector3d approach = -Eigen::Vector3d::UnitZ();     // the gripper moves along this to reach (unit)
+  double width = 0.0;                                       // jaw opening needed at the part, m
+};
+
+// End-effector geometry for interference checks, all in metres. A vacuum tool is a cup (cylinder of
+// cup_radius, cup_length from the contact outward) below a body cylinder (body_radius, body_length). A
+// parallel-jaw tool is two fingers (finger_width along the closing axis × finger_depth × finger_length along
+// the approach) below the same body.
+struct EndEffectorGeometry {
+  double cup_radius = 0.008;
+  double cup_length = 0.020;
+  double body_radius = 0.030;
+  double body_length = 0.100;
+  double finger_width = 0.010;
+  double finger_depth = 0.012;
+  double finger_length = 0.040;
+  bool IsValid(std::string* why = nullptr) const;
+};
+
+struct WorkpieceModel {
+  std::uint64_t id = 0;
+  std::string name;
+  std::string source;                                  // "box(...)" or the mesh file, for messages
+  geometry::TriangleMesh mesh;                         // metres, frame M
+  double diameter = 0.0;                               // largest distance between two vertices, m
+  std::vector<Eigen::Isometry3d> symmetries_discrete;  // each maps the model onto itself (identity excluded)
+  std::vector<ContinuousSymmetry> symmetries_continuous;
+  std::vector<VacuumGrasp> vacuum_grasps;
+  std::vector<ParallelJawGrasp> jaw_grasps;
+  EndEffectorGeometry end_effector;
+
+  // Every symmetry transform, identity first, with continuous symmetries discretised into `steps` rotations
+  // (combined with the discrete ones). The set used for symmetry-aware errors and grasp selection.
+  std::vector<Eigen::Isometry3d> SymmetryTransforms(int continuous_steps = 12) const;
+};
+
+class WorkpieceRegistry {
+ public:
+  void Add(WorkpieceModel model);  // throws RegistryError on a duplicate id
+  const WorkpieceModel* Find(std::uint64_t id) const;
+  std::vector<std::uint64_t> Ids() const;
+  std::size_t size() const { return models_.size(); }
+  // "1 (box), 2 (pin), ..." for messages.
+  std::string Describe() const;
+
+ private:
+  std::map<std::uint64_t, WorkpieceModel> models_;
+};
+
+WorkpieceRegistry LoadWorkpieceRegistryFile(const std::filesystem::path& path);
+// `base_dir` resolves relative mesh paths; `name` prefixes messages.
+WorkpieceRegistry LoadWorkpieceRegistryString(const std::string& yaml,
+                                              const std::filesystem::path& base_dir = ".",
+                                              const std::string& name = "<string>");
+
+// Symmetry-aware errors between two poses of one model (m): MSSD = min over symmetries S of the max over
+// the model's vertices of |X_est S v − X_gt v|; ADD = mean over vertices of |X_est v − X_gt v| (no
+// symmetries).
+double Mssd(const WorkpieceModel& model, const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt);
+double Add(const std::vector<Eigen::Vector3d>& points, const Eigen::Isometry3d& X_est,
+           const Eigen::Isometry3d& X_gt);
+
+}  // namespace hcm::perception

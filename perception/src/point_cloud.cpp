@@ -1,0 +1,183 @@
+#include "hcm/perception/point_cloud.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <unordered_map>
+
+#include "kd_tree.hpp"
+
+namespace hcm::perception {
+
+bool Intrinsics::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!std::isfinite(fx) || !std::isfinite(fy) || fx <= 0 || fy <= 0)
+    return fail("intrinsics: fx, fy must be finite and > 0");
+  if (!std::isfinite(cx) || !std::isfinite(cy)) return fail("intrinsics: cx, cy must be finite");
+  if (width < 1 || height < 1 || width > 16384 || height > 16384)
+    return fail("intrinsics: width and height must be in [1, 16384]");
+  return true;
+}
+
+bool DepthCapture::IsValid(std::string* why, bool nan_is_no_return) const {
+  if (!intrinsics.IsValid(why)) return false;
+  const std::size_t expected =
+      static_cast<std::size_t>(intrinsics.width) * static_cast<std::size_t>(intrinsics.height);
+  if (depth.size() != expected) {
+    if (why)
+      *why = "depth image has " + std::to_string(depth.size()) + " pixels but the intrinsics say " +
+             std::to_string(intrinsics.width) + "x" + std::to_string(intrinsics.height) + " = " +
+             std::to_string(expected);
+    return false;
+  }
+  std::size_t bad = 0, first = 0;
+  for (std::size_t i = 0; i < depth.size(); ++i) {
+    const float d = depth[i];
+    const bool ok = (std::isfinite(d) && d >= 0) || (nan_is_no_return && std::isnan(d));
+    if (!ok && bad++ == 0) first = i;
+  }
+  if (bad > 0) {
+    if (why)
+      *why = "depth image has " + std::to_string(bad) +
+             " invalid (non-finite or negative) pixels, first at (u=" +
+             std::to_string(first % intrinsics.width) + ", v=" + std::to_string(first / intrinsics.width) +
+             ")";
+    return false;
+  }
+  if (!X_WS.matrix().allFinite()) {
+    if (why) *why = "sensor pose X_WS is not finite";
+    return false;
+  }
+  return true;
+}
+
+PointCloud BackProject(const DepthCapture& capture, int stride, bool with_normals, double max_depth) {
+  PointCloud out;
+  const Intrinsics& k = capture.intrinsics;
+  const int w = k.width, h = k.height;
+  stride = std::max(1, stride);
+  auto depth_at = [&](int u, int v) -> double {
+    if (u < 0 || v < 0 || u >= w || v >= h) return 0.0;
+    const float d = capture.depth[static_cast<std::size_t>(v) * w + u];
+    return (std::isfinite(d) && d > 0 && d <= max_depth) ? d : 0.0;
+  };
+  auto point = [&](int u, int v, double z) {
+    return Eigen::Vector3d((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z);
+  };
+  out.points.reserve(static_cast<std::size_t>(w / stride + 1) * (h / stride + 1));
+  for (int v = 0; v < h; v += stride) {
+    for (int u = 0; u < w; u += stride) {
+      const double z = depth_at(u, v);
+      if (z <= 0) continue;
+      const Eigen::Vector3d p = point(u, v, z);
+      if (!with_normals) {
+        out.points.push_back(p);
+        continue;
+      }
+      // Central differences (fall back to one-sided) with a depth-jump guard.
+      const double jump = 0.01 + 0.02 * z;
+      Eigen::Vector3d du = Eigen::Vector3d::Zero(), dv = Eigen::Vector3d::Zero();
+      const int r = std::max(1, stride / 2 + 1);
+      bool ok_u = false, ok_v = false;
+      const double zl = depth_at(u - r, v), zr = depth_at(u + r, v), zu = depth_at(u, v - r),
+                   zd = depth_at(u, v + r);
+      if (zl > 0 && zr > 0 && std::abs(zl - z) < jump && std::abs(zr - z) < jump)
+        du = point(u + r, v, zr) - point(u - r, v, zl), ok_u = true;
+      else if (zr > 0 && std::abs(zr - z) < jump)
+        du = point(u + r, v, zr) - p, ok_u = true;
+      else if (zl > 0 && std::abs(zl - z) < jump)
+        du = p - point(u - r, v, zl), ok_u = true;
+      if (zu > 0 && zd > 0 && std::abs(zu - z) < jump && std::abs(zd - z) < jump)
+        dv = point(u, v + r, zd) - point(u, v - r, zu), ok_v = true;
+      else if (zd > 0 && std::abs(zd - z) < jump)
+        dv = point(u, v + r, zd) - p, ok_v = true;
+      else if (zu > 0 && std::abs(zu - z) < jump)
+        dv = p - point(u, v - r, zu), ok_v = true;
+      if (!ok_u || !ok_v) continue;
+      Eigen::Vector3d n = du.cross(dv);
+      const double nn = n.norm();
+      if (nn <= 0) continue;
+      n /= nn;
+      if (n.dot(p) > 0) n = -n;  // toward the sensor at the origin
+      out.points.push_back(p);
+      out.normals.push_back(n);
+    }
+  }
+  return out;
+}
+
+PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
+  struct Acc {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+    int count = 0;
+    int order = 0;
+  };
+  const bool normals = cloud.has_normals();
+  std::unordered_map<std::uint64_t, Acc> cells;
+  cells.reserve(cloud.size());
+  const double inv = 1.0 / voxel;
+  int next = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d& p = cloud.points[i];
+    const auto ix = static_cast<std::int64_t>(std::floor(p.x() * inv)) & 0x1FFFFF;
+    const auto iy = static_cast<std::int64_t>(std::floor(p.y() * inv)) & 0x1FFFFF;
+    const auto iz = static_cast<std::int64_t>(std::floor(p.z() * inv)) & 0x1FFFFF;
+    const std::uint64_t key = (static_cast<std::uint64_t>(ix) << 42) |
+                              (static_cast<std::uint64_t>(iy) << 21) | static_cast<std::uint64_t>(iz);
+    Acc& a = cells[key];
+    if (a.count == 0) a.order = next++;
+    a.p += p;
+    if (normals) a.n += cloud.normals[i];
+    ++a.count;
+  }
+  // Deterministic output order: first-seen order of the voxels.
+  std::vector<const Acc*> ordered(cells.size());
+  for (const auto& [key, a] : cells) ordered[a.order] = &a;
+  PointCloud out;
+  out.points.reserve(ordered.size());
+  for (const Acc* a : ordered) {
+    if (normals) {
+      const double nn = a->n.norm();
+      if (nn < 1e-9) continue;
+      out.normals.push_back(a->n / nn);
+    }
+    out.points.push_back(a->p / a->count);
+  }
+  return out;
+}
+
+void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint) {
+  internal::KdTree tree(&cloud->points);
+  cloud->normals.assign(cloud->size(), Eigen::Vector3d::UnitZ());
+  std::vector<int> nn;
+  for (std::size_t i = 0; i < cloud->size(); ++i) {
+    tree.KNearest(cloud->points[i], k, &nn);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j : nn) mean += cloud->points[j];
+    mean /= static_cast<double>(nn.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (int j : nn) {
+      const Eigen::Vector3d d = cloud->points[j] - mean;
+      C += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    Eigen::Vector3d n = es.eigenvectors().col(0);
+    if (n.dot(viewpoint - cloud->points[i]) < 0) n = -n;
+    cloud->normals[i] = n;
+  }
+}
+
+PointCloud Transformed(const PointCloud& cloud, const Eigen::Isometry3d& X_BA) {
+  PointCloud out;
+  out.points.reserve(cloud.size());
+  for (const auto& p : cloud.points) out.points.push_back(X_BA * p);
+  if (cloud.has_normals()) {
+    out.normals.reserve(cloud.size());
+    for (const auto& n : cloud.normals) out.normals.push_back(X_BA.linear() * n);
+  }
+  return out;
+}
+
+}  // namespace hcm::perception
