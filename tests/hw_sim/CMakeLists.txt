@@ -1,0 +1,5 @@
+hcm_add_test(camera_model_test.cpp DEPS hcm::hw_sim)
+hcm_add_test(depth_renderer_test.cpp DEPS hcm::hw_sim)
+hcm_add_test(depth_noise_test.cpp DEPS hcm::hw_sim)
+hcm_add_test(depth_camera_test.cpp DEPS hcm::hw_sim)
+hcm_add_test(arm_plant_test.cpp DEPS hcm::hw_sim)
