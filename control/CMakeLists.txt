@@ -7,11 +7,17 @@ set(HCM_CONTROL_SOURCES
   src/speed_override.cpp
   src/trajectory_follower.cpp
   src/supervision.cpp
+  src/config.cpp
 )
 set(HCM_CONTROL_PUBLIC_DEPS Eigen3::Eigen)
 
 if(TARGET hcm::interface)
   list(APPEND HCM_CONTROL_PUBLIC_DEPS hcm::interface)
+endif()
+# The computed-torque controller and the arm controller need the robot model (robot/).
+if(TARGET hcm::robot)
+  list(APPEND HCM_CONTROL_SOURCES src/computed_torque.cpp src/arm_controller.cpp)
+  list(APPEND HCM_CONTROL_PUBLIC_DEPS hcm::robot)
 endif()
 
 hcm_add_module(control SOURCES ${HCM_CONTROL_SOURCES} PUBLIC_DEPS ${HCM_CONTROL_PUBLIC_DEPS} PRIVATE_DEPS yaml-cpp)

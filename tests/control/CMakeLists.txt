@@ -1,3 +1,5 @@
 hcm_add_test(speed_override_test.cpp DEPS hcm::control)
 hcm_add_test(joint_trajectory_test.cpp DEPS hcm::control)
 hcm_add_test(trajectory_follower_test.cpp DEPS hcm::control)
+hcm_add_test(computed_torque_test.cpp DEPS hcm::control)
+hcm_add_test(arm_controller_test.cpp DEPS hcm::control)

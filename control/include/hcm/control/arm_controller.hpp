@@ -1,0 +1,87 @@
+// ArmController: one control tick = area arbitration + trajectory follower (speed override along the path)
+// + tracking supervision + computed torque. This is what the function runs at 1 kHz.
+//
+// Per Tick(q, q̇, now):
+//   1. the arbiter turns the surrounding reports into an effective category (silence > timeout = danger);
+//   2. the follower advances τ by the shaped override and produces q_d, q̇_d, q̈_d on the planned path;
+//   3. the supervisor checks |q_d − q|, |q̇_d − q̇|; a violation latches a Fault and commands a controlled
+//      stop on the path (k -> 0 at the stop limits);
+//   4. the computed-torque law gives the joint torques.
+// Before the first Tick the reference is undefined; the first Tick holds the measured position. No heap
+// allocation inside Tick() (everything is preallocated in the constructor; SetTrajectory allocates).
+//
+// Not a safety function (see speed_override.hpp): this is the productivity/comfort layer above a rated
+// safety system.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "hcm/control/computed_torque.hpp"
+#include "hcm/control/config.hpp"
+#include "hcm/control/speed_override.hpp"
+#include "hcm/control/supervision.hpp"
+#include "hcm/control/trajectory_follower.hpp"
+#include "hcm/robot/model.hpp"
+
+namespace hcm::control {
+
+struct TickOutput {
+  Eigen::VectorXd tau;  // joint torque command (N·m), size dof, within the effort limits
+  AreaCategory category = AreaCategory::kDanger;  // effective category this tick
+  bool surrounding_silent = true;  // the surrounding subsystem counts as silent (treated as danger)
+  bool saturated = false;  // the computed torque exceeded an effort limit and was limited to it (should not
+                           // happen with a feasible reference; counts in saturation_ticks)
+  long saturation_ticks = 0;  // ticks with saturation since construction
+};
+
+class ArmController {
+ public:
+  // `nominal` is the controller's model (it must outlive the controller). Throws std::invalid_argument if the
+  // config is invalid (message from IsValid).
+  ArmController(const robot::RobotModel& nominal, const ControllerConfig& config);
+
+  // A surrounding-subsystem report (the riskiest category it currently sees) received at `now` (s).
+  void OnSurroundingReport(AreaCategory category, double now) { arbiter_.OnReport(category, now); }
+
+  // Follows `trajectory` from its start (which must continue the current reference; see
+  // TrajectoryFollower::SetTrajectory). Computes the feasibility/TCP profile on the nominal model (including
+  // the attached payload). Throws std::invalid_argument with the reason, also if the trajectory needs more
+  // torque than the budget even at standstill somewhere. Allocates: not for the loop.
+  void SetTrajectory(JointTrajectory trajectory);
+
+  // One control period. q, qd: measured joint state (size dof). now: the caller's clock (s), monotone.
+  const TickOutput& Tick(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, double now);
+
+  // Clears a latched fault and the controlled-stop latch; allowed only at standstill of the reference
+  // (returns false and changes nothing otherwise). Motion resumes under the category override.
+  bool ClearFault();
+
+  // Payload at the TCP for the nominal model (affects the torque computation and the next SetTrajectory).
+  void AttachPayload(const robot::Payload& payload) { ct_.data().AttachPayload(model_, payload); }
+  void DetachPayload() { ct_.data().DetachPayload(model_); }
+
+  StopPrediction PredictStop() const { return follower_.PredictStop(); }
+  const Fault& fault() const { return supervisor_.fault(); }
+  const JointReference& reference() const { return follower_.reference(); }
+  const TickOutput& output() const { return out_; }
+  const TrajectoryFollower& follower() const { return follower_; }
+  const AreaArbiter& arbiter() const { return arbiter_; }
+  const ComputedTorqueController& computed_torque() const { return ct_; }
+  const ControllerConfig& config() const { return config_; }
+  const robot::RobotModel& model() const { return model_; }
+
+ private:
+  static const ControllerConfig& Validated(const ControllerConfig& config);
+
+  const robot::RobotModel& model_;
+  ControllerConfig config_;
+  AreaArbiter arbiter_;
+  TrajectoryFollower follower_;
+  TrackingSupervisor supervisor_;
+  ComputedTorqueController ct_;
+  Eigen::VectorXd effort_;
+  TickOutput out_;
+  bool started_ = false;
+};
+
+}  // namespace hcm::control

@@ -1,0 +1,94 @@
+#include "hcm/control/arm_controller.hpp"
+
+#include <cassert>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace hcm::control {
+
+const ControllerConfig& ArmController::Validated(const ControllerConfig& config) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("ArmController: invalid config: " + why);
+  return config;
+}
+
+ArmController::ArmController(const robot::RobotModel& nominal, const ControllerConfig& config)
+    : model_(nominal),
+      config_(Validated(config)),
+      arbiter_(config.arbiter),
+      follower_(config.follower, nominal.dof()),
+      supervisor_(config.supervision),
+      ct_(nominal, config.torque, config.dt),
+      effort_(nominal.EffortLimits()) {
+  out_.tau = Eigen::VectorXd::Zero(nominal.dof());
+}
+
+void ArmController::SetTrajectory(JointTrajectory trajectory) {
+  std::string why;
+  if (!trajectory.IsValid(&why, model_.dof()))
+    throw std::invalid_argument("ArmController::SetTrajectory: " + why);
+  PathSpeedAnalysis analysis =
+      AnalyzePathSpeed(model_, ct_.data(), trajectory, config_.torque, config_.follower.shaper.kdot_max);
+  if (analysis.infeasible_sample >= 0) {
+    std::ostringstream os;
+    os << "ArmController::SetTrajectory: at s = " << analysis.infeasible_sample * trajectory.dt
+       << " s (sample " << analysis.infeasible_sample << ") joint " << analysis.infeasible_joint << " ('"
+       << model_.joints()[analysis.infeasible_joint].name << "') needs " << analysis.infeasible_torque
+       << " N*m even when slowed to standstill, more than its budget " << analysis.usable_torque
+       << " N*m (torque_margin * effort - friction); the trajectory cannot be followed on this robot/payload";
+    throw std::invalid_argument(os.str());
+  }
+  follower_.SetTrajectory(std::move(trajectory), std::move(analysis.profile));
+}
+
+const TickOutput& ArmController::Tick(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, double now) {
+  assert(q.size() == model_.dof() && qd.size() == model_.dof());
+  const bool finite = q.allFinite() && qd.allFinite();
+  if (!started_) {
+    if (!follower_.has_trajectory() && finite) follower_.Hold(q);
+    started_ = true;
+  }
+  out_.category = arbiter_.Update(now);
+  out_.surrounding_silent = arbiter_.silent();
+  const JointReference& ref = follower_.Step(out_.category, config_.dt);
+  if (!finite) {
+    int joint = 0;
+    double value = 0.0;
+    for (int j = 0; j < model_.dof(); ++j) {
+      if (!std::isfinite(q[j]) || !std::isfinite(qd[j])) {
+        joint = j;
+        value = std::isfinite(q[j]) ? qd[j] : q[j];
+        break;
+      }
+    }
+    supervisor_.Raise(FaultCode::kBadMeasurement, joint, value, 0.0, now);
+    follower_.CommandStop();
+    // No usable measurement: command the reference's own torque (feed-forward only).
+    out_.tau = ct_.ReferenceTorque(ref);
+  } else {
+    if (supervisor_.Check(ref.q, ref.qd, q, qd, now).active()) follower_.CommandStop();
+    out_.tau = ct_.Compute(ref, q, qd);
+  }
+  // Last resort only: the reference is kept feasible by the follower; a command beyond the effort limit
+  // means model error or a disturbance. The drive cannot deliver more, so say so and limit it.
+  out_.saturated = false;
+  for (int j = 0; j < model_.dof(); ++j) {
+    if (std::abs(out_.tau[j]) > effort_[j]) {
+      out_.tau[j] = std::copysign(effort_[j], out_.tau[j]);
+      out_.saturated = true;
+    }
+  }
+  if (out_.saturated) ++out_.saturation_ticks;
+  return out_;
+}
+
+bool ArmController::ClearFault() {
+  const JointReference& r = follower_.reference();
+  if (r.k != 0.0 || r.kdot != 0.0) return false;
+  supervisor_.Clear();
+  follower_.ClearStop();
+  return true;
+}
+
+}  // namespace hcm::control
