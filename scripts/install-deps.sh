@@ -56,6 +56,8 @@ perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose ref
 perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
 perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
 perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
+planning coinor-libipopt-dev  # Ipopt NLP solver (MUMPS) for the trajectory optimiser
+planning libompl-dev          # OMPL RRTConnect: seeds and the benchmark baseline
 LIST
 )
 

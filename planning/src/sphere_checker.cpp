@@ -70,28 +70,55 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   if (sphere_link_.empty())
     throw std::invalid_argument("SphereChecker: the robot model '" + model.name() +
                                 "' has no collision spheres (use a spherized URDF)");
-  // Self pairs: every sphere pair of every checked link pair, grouped by the later group.
-  const auto link_pairs = robot::SelfCollisionCheckPairs(model, disabled_pairs);
-  std::vector<std::vector<std::pair<int, int>>> pairs_by_group(groups);
-  for (const auto& [la, lb] : link_pairs) {
+  // Bounding sphere of every link's spheres, in its body frame.
+  link_centre_.assign(links.size(), Eigen::Vector3d::Zero());
+  link_radius_.assign(links.size(), 0.0);
+  link_group_.assign(links.size(), 0);
+  for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+    link_group_[l] = links[l].body + 1;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    int count = 0;
     for (int i = 0; i < num_spheres(); ++i) {
-      if (sphere_link_[i] != la) continue;
-      for (int j = 0; j < num_spheres(); ++j) {
-        if (sphere_link_[j] != lb) continue;
-        const int g = std::max(sphere_group_[i], sphere_group_[j]);
-        pairs_by_group[g].push_back({i, j});
-      }
+      if (sphere_link_[i] != l) continue;
+      const Eigen::Vector3d c(bx_[i], by_[i], bz_[i]);
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+      ++count;
     }
+    if (count == 0) continue;
+    link_centre_[l] = 0.5 * (lo + hi);
+    for (int i = 0; i < num_spheres(); ++i)
+      if (sphere_link_[i] == l)
+        link_radius_[l] = std::max(
+            link_radius_[l], (Eigen::Vector3d(bx_[i], by_[i], bz_[i]) - link_centre_[l]).norm() + sr_[i]);
   }
-  self_begin_.push_back(0);
+  // Self pairs: every sphere pair of every checked link pair, in blocks per link pair, blocks grouped by the
+  // later group.
+  const auto link_pairs = robot::SelfCollisionCheckPairs(model, disabled_pairs);
+  std::vector<std::vector<std::pair<int, int>>> link_pairs_by_group(groups);
+  for (const auto& [la, lb] : link_pairs)
+    link_pairs_by_group[std::max(link_group_[la], link_group_[lb])].push_back({la, lb});
+  block_begin_.push_back(0);
   for (int g = 0; g < groups; ++g) {
-    for (const auto& [i, j] : pairs_by_group[g]) {
-      self_a_.push_back(i);
-      self_b_.push_back(j);
-      const double r = sr_[i] + sr_[j] + options_.self_margin;
-      self_r2_.push_back(r * r);
+    for (const auto& [la, lb] : link_pairs_by_group[g]) {
+      SelfBlock block;
+      block.la = la;
+      block.lb = lb;
+      block.begin = static_cast<int>(self_a_.size());
+      for (int i = 0; i < num_spheres(); ++i) {
+        if (sphere_link_[i] != la) continue;
+        for (int j = 0; j < num_spheres(); ++j) {
+          if (sphere_link_[j] != lb) continue;
+          self_a_.push_back(i);
+          self_b_.push_back(j);
+          const double r = sr_[i] + sr_[j] + options_.self_margin;
+          self_r2_.push_back(r * r);
+        }
+      }
+      block.end = static_cast<int>(self_a_.size());
+      blocks_.push_back(block);
     }
-    self_begin_.push_back(static_cast<int>(self_a_.size()));
+    block_begin_.push_back(static_cast<int>(blocks_.size()));
   }
   R_.assign(dof_, Eigen::Matrix3d::Identity());
   t_.assign(dof_, Eigen::Vector3d::Zero());
@@ -269,16 +296,28 @@ bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
       const double* wx = wx_.data();
       const double* wy = wy_.data();
       const double* wz = wz_.data();
-      bool hit = false;
-      for (int p = self_begin_[g]; p < self_begin_[g + 1]; ++p) {
-        const int a = self_a_[p], b = self_b_[p];
-        const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
-        hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
+      for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
+        const SelfBlock& block = blocks_[bi];
+        const Eigen::Vector3d ca = LinkCentre(block.la), cb = LinkCentre(block.lb);
+        const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
+        if ((ca - cb).squaredNorm() >= reach * reach) continue;
+        bool hit = false;
+        for (int p = block.begin; p < block.end; ++p) {
+          const int a = self_a_[p], b = self_b_[p];
+          const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
+          hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
+        }
+        if (hit) return false;
       }
-      if (hit) return false;
     }
   }
   return true;
+}
+
+Eigen::Vector3d SphereChecker::LinkCentre(int link) const {
+  const int g = link_group_[link];
+  if (g == 0) return link_centre_[link];
+  return R_[g - 1] * link_centre_[link] + t_[g - 1];
 }
 
 void SphereChecker::PlaceAll(const Eigen::Ref<const Eigen::VectorXd>& q) const {

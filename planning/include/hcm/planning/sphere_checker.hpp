@@ -89,6 +89,7 @@ class SphereChecker {
     bool prismatic = false;
   };
   void ComputeBody(int k, double qk) const;
+  Eigen::Vector3d LinkCentre(int link) const;  // after the link's body is computed
   void PlaceBodySpheres(int group) const;
   bool BodyHitsWorld(int group) const;
   void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
@@ -105,10 +106,19 @@ class SphereChecker {
   std::vector<double> bx_, by_, bz_, sr_;      // centres in the body frame (base frame for group 0), radii
   std::vector<Eigen::Vector3d> group_centre_;  // per-group bounding sphere in the body frame
   std::vector<double> group_radius_;
-  // Self pairs, grouped by the later group: [self_begin_[g], self_begin_[g+1]).
+  // Self pairs in blocks, one block per checked link pair; blocks grouped by the later group:
+  // [block_begin_[g], block_begin_[g+1]).
+  struct SelfBlock {
+    int la = -1, lb = -1;    // links
+    int begin = 0, end = 0;  // sphere pairs in self_a_/self_b_
+  };
   std::vector<int> self_a_, self_b_;
   std::vector<double> self_r2_;  // (r_a + r_b + self_margin)^2
-  std::vector<int> self_begin_;
+  std::vector<SelfBlock> blocks_;
+  std::vector<int> block_begin_;
+  std::vector<Eigen::Vector3d> link_centre_;  // per link: bounding sphere centre in its body frame
+  std::vector<double> link_radius_;
+  std::vector<int> link_group_;
   // Obstacles (SoA): rotation (row-major R^T applied as local = R^T (p - t)), translation, parameters.
   std::vector<int> ob_type_;
   std::vector<double> ob_rt_;  // 9 per obstacle: R^T row-major

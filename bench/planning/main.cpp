@@ -1,0 +1,314 @@
+// hcm-bench-planning: the planning benchmark on MotionBenchMaker problems (issue 5).
+//
+//   hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S]
+//                      [--json PATH]
+//
+// DIR is the MBM root (default: <repo>/../shared/benchmarks/mbm) or one family directory. --limit N takes the
+// first N problems of every family. For every problem: validity of start and goal under our sphere model,
+// then the "hcm" planner and the OMPL baseline (RRTConnect + PathSimplifier + the same jerk-limited
+// parameterisation) on the same checker, each timed as the whole call on one thread; every returned
+// trajectory was densely validated (1 kHz) inside the call. Prints a Markdown table and writes JSON.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "hcm/planning/mbm_problem.hpp"
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/validation.hpp"
+
+namespace {
+
+using hcm::planning::PlanMethod;
+using hcm::planning::PlanOutcome;
+using Clock = std::chrono::steady_clock;
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double idx = p / 100.0 * (v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = static_cast<size_t>(std::ceil(idx));
+  return v[lo] + (v[hi] - v[lo]) * (idx - lo);
+}
+
+// Joint acceleration and jerk limits the URDFs lack. Panda: the Franka datasheet. UR5: our assumption
+// (UR publishes none): 15 rad/s², 5000 rad/s³. Velocities come from the URDF.
+hcm::planning::KinematicLimits RobotLimits(const hcm::robot::RobotModel& model, const std::string& robot) {
+  Eigen::VectorXd acc(model.dof()), jerk(model.dof());
+  if (robot == "panda") {
+    acc << 15, 7.5, 10, 12.5, 15, 20, 20;
+    jerk << 7500, 3750, 5000, 6250, 7500, 10000, 10000;
+  } else {
+    acc.setConstant(15.0);
+    jerk.setConstant(5000.0);
+  }
+  return hcm::planning::LimitsFromModel(model, acc, jerk);
+}
+
+struct Row {
+  bool attempted = false;
+  bool success = false;
+  std::string status, method, message;
+  bool fallback = false;
+  double time_ms = 0, duration_s = 0, ratio = 0, path_length = 0, min_clearance_mm = 0, max_jerk = 0;
+  int iterations = 0;
+  std::vector<std::pair<std::string, double>> stages;  // stage, ms
+};
+
+Row Run(hcm::planning::MotionPlanner& planner, const hcm::planning::MbmProblem& p, PlanMethod method,
+        double time_limit, double lower_bound) {
+  Row r;
+  r.attempted = true;
+  const auto t0 = Clock::now();
+  const PlanOutcome out = planner.Plan(p.start, p.goal, method, time_limit);
+  r.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  r.success = out.ok();
+  r.status = hcm::planning::ToString(out.status);
+  r.method = out.method;
+  r.fallback = out.fallback;
+  r.message = out.message;
+  r.iterations = out.iterations;
+  for (const auto& st : out.timings) r.stages.push_back({st.stage, st.seconds * 1e3});
+  if (r.success) {
+    r.duration_s = out.trajectory->duration();
+    r.ratio = lower_bound > 0 ? r.duration_s / lower_bound : 1.0;
+    r.path_length = hcm::planning::PathLength(out.path);
+    // Exact minimum clearance over the 1 kHz samples (outside the timed call).
+    hcm::planning::ValidationOptions vopt;
+    vopt.compute_min_clearance = true;
+    const Eigen::VectorXd wide = Eigen::VectorXd::Constant(p.start.size(), 1e9);
+    const auto report = hcm::planning::ValidateTrajectory(*out.trajectory, planner.validation_checker(),
+                                                          planner.limits(), -wide, wide, vopt);
+    r.min_clearance_mm = report.min_clearance * 1000.0;
+    r.max_jerk = out.max_jerk;
+  }
+  return r;
+}
+
+nlohmann::json RowJson(const Row& r) {
+  nlohmann::json j = {
+      {"success", r.success}, {"status", r.status}, {"time_ms", r.time_ms}, {"method", r.method}};
+  if (!r.message.empty()) j["message"] = r.message;
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& [name, ms] : r.stages) stages[name] = ms;
+  j["stage_ms"] = stages;
+  if (r.success) {
+    j["duration_s"] = r.duration_s;
+    j["duration_ratio"] = r.ratio;
+    j["path_length_rad"] = r.path_length;
+    j["min_clearance_mm"] = r.min_clearance_mm;
+    j["max_jerk"] = r.max_jerk;
+    j["fallback"] = r.fallback;
+    j["iterations"] = r.iterations;
+  }
+  return j;
+}
+
+struct Stats {
+  double success_rate, p50, p95, p98, dur_p50, ratio_p50, jerk_p98, min_clear;
+  int successes, fallbacks;
+};
+
+Stats Summarise(const std::vector<Row>& rows) {
+  std::vector<double> times, durs, ratios, jerks;
+  double min_clear = std::numeric_limits<double>::infinity();
+  int ok = 0, n = 0, fb = 0;
+  for (const Row& r : rows) {
+    if (!r.attempted) continue;
+    ++n;
+    times.push_back(r.time_ms);
+    if (!r.success) continue;
+    ++ok;
+    fb += r.fallback;
+    durs.push_back(r.duration_s);
+    ratios.push_back(r.ratio);
+    jerks.push_back(r.max_jerk);
+    min_clear = std::min(min_clear, r.min_clearance_mm);
+  }
+  return {n ? static_cast<double>(ok) / n : 0.0,
+          Percentile(times, 50),
+          Percentile(times, 95),
+          Percentile(times, 98),
+          Percentile(durs, 50),
+          Percentile(ratios, 50),
+          Percentile(jerks, 98),
+          min_clear,
+          ok,
+          fb};
+}
+
+int Usage(const std::string& error) {
+  std::cerr << "hcm-bench-planning: " << error
+            << "\nusage: hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] "
+               "[--time-limit S] [--json PATH]\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string suite = "mbm", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR, json_path;
+  int limit = 0;
+  double time_limit = 2.0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
+      return argv[++i];
+    };
+    try {
+      if (a == "--suite")
+        suite = value();
+      else if (a == "--robot")
+        robot_name = value();
+      else if (a == "--problems")
+        problems_dir = value();
+      else if (a == "--limit")
+        limit = std::stoi(value());
+      else if (a == "--time-limit")
+        time_limit = std::stod(value());
+      else if (a == "--json")
+        json_path = value();
+      else
+        return Usage("unknown option '" + a + "'");
+    } catch (const std::exception& e) {
+      return Usage(e.what());
+    }
+  }
+  if (suite != "mbm") return Usage("suite '" + suite + "' is not implemented yet (only 'mbm' is)");
+  if (robot_name != "panda" && robot_name != "ur5")
+    return Usage("robot must be panda or ur5 for the mbm suite");
+
+  namespace fs = std::filesystem;
+  std::string mbm_root = problems_dir;
+  std::vector<std::string> families;
+  try {
+    bool single_family = false;
+    for (const auto& e : fs::directory_iterator(problems_dir))
+      if (e.path().filename().string().rfind("request", 0) == 0) single_family = true;
+    if (single_family) {
+      families = {problems_dir};
+      mbm_root = fs::path(problems_dir).parent_path().parent_path().string();
+    } else {
+      families = hcm::planning::ListMbmFamilies(mbm_root, robot_name);
+    }
+  } catch (const std::exception& e) {
+    return Usage(std::string("cannot read problems: ") + e.what());
+  }
+
+  const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
+  const auto limits = RobotLimits(robot.model, robot_name);
+  hcm::planning::PlannerConfig config;
+  hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
+
+  nlohmann::json problems = nlohmann::json::array();
+  std::vector<Row> hcm_rows, base_rows;
+  int total = 0, valid = 0;
+  double check_seconds = 0.0;
+  std::uint64_t check_count = 0;
+  std::mt19937 rng(42);
+  const Eigen::VectorXd qmin = robot.model.PositionMin(), qmax = robot.model.PositionMax();
+  for (const std::string& family_dir : families) {
+    auto files = hcm::planning::ListMbmFamily(family_dir);
+    if (limit > 0 && static_cast<int>(files.size()) > limit) files.resize(limit);
+    for (const auto& f : files) {
+      const auto p = hcm::planning::LoadMbmProblem(f.request_path, f.scene_path, robot.model);
+      ++total;
+      planner.SetWorld(p.world);
+      const auto& checker = planner.checker();
+      const bool start_ok = checker.IsValid(p.start), goal_ok = checker.IsValid(p.goal);
+      nlohmann::json pj = {{"id", p.id}, {"valid", start_ok && goal_ok}};
+      if (!start_ok)
+        pj["invalid_reason"] = "start in collision";
+      else if (!goal_ok)
+        pj["invalid_reason"] = "goal in collision";
+      // Checker throughput: uniformly random states in the joint limits against this scene.
+      {
+        const int samples = 2000;
+        std::vector<Eigen::VectorXd> qs(samples, Eigen::VectorXd(robot.model.dof()));
+        for (auto& q : qs)
+          for (int j = 0; j < q.size(); ++j)
+            q[j] = std::uniform_real_distribution<double>(qmin[j], qmax[j])(rng);
+        int sink = 0;
+        const auto t0 = Clock::now();
+        for (const auto& q : qs) sink += checker.IsValid(q);
+        check_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+        check_count += samples;
+        pj["random_states_valid"] = sink;
+      }
+      Row h, b;
+      if (start_ok && goal_ok) {
+        ++valid;
+        const double lb = hcm::planning::JerkLimitedLowerBound(p.start, p.goal, limits);
+        pj["lower_bound_s"] = lb;
+        h = Run(planner, p, PlanMethod::kHcm, time_limit, lb);
+        b = Run(planner, p, PlanMethod::kOmplRrtConnect, time_limit, lb);
+        pj["hcm"] = RowJson(h);
+        pj["baseline"] = RowJson(b);
+      }
+      hcm_rows.push_back(h);
+      base_rows.push_back(b);
+      problems.push_back(pj);
+    }
+    std::fprintf(stderr, "%s done (%d problems so far)\n", family_dir.c_str(), total);
+  }
+  const Stats hs = Summarise(hcm_rows), bs = Summarise(base_rows);
+  const double checks_per_s = check_count / std::max(check_seconds, 1e-12);
+  nlohmann::json summary = {
+      {"suite", suite},
+      {"robot", robot_name},
+      {"problems", total},
+      {"valid", valid},
+      {"planner",
+       "hcm: straight line if free, else RRTConnect+PathSimplifier seed; B-spline optimiser (Ipopt); "
+       "polyline fallback; dense 1 kHz validation"},
+      {"success_rate", hs.success_rate},
+      {"fallbacks", hs.fallbacks},
+      {"p50_ms", hs.p50},
+      {"p95_ms", hs.p95},
+      {"p98_ms", hs.p98},
+      {"duration_s_p50", hs.dur_p50},
+      {"duration_ratio_p50", hs.ratio_p50},
+      {"max_jerk_p98", hs.jerk_p98},
+      {"min_clearance_mm", hs.min_clear},
+      {"checks_per_s", checks_per_s},
+      {"checks_note", "IsValid on uniformly random states in the joint limits against each problem's scene"},
+      {"time_limit_s", time_limit},
+      {"baseline",
+       {{"name", "ompl-rrtconnect"},
+        {"success_rate", bs.success_rate},
+        {"p50_ms", bs.p50},
+        {"p95_ms", bs.p95},
+        {"p98_ms", bs.p98},
+        {"duration_s_p50", bs.dur_p50},
+        {"duration_ratio_p50", bs.ratio_p50},
+        {"max_jerk_p98", bs.jerk_p98},
+        {"min_clearance_mm", bs.min_clear}}}};
+  std::printf(
+      "| planner | problems | valid | success | p50 ms | p95 ms | p98 ms | duration p50 s | ÷ bound p50 | "
+      "max jerk p98 | min clearance mm |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+  auto line = [&](const char* name, const Stats& s) {
+    std::printf("| %s | %d | %d | %.2f %% | %.2f | %.2f | %.2f | %.3f | %.3f | %.0f | %.2f |\n", name, total,
+                valid, 100.0 * s.success_rate, s.p50, s.p95, s.p98, s.dur_p50, s.ratio_p50, s.jerk_p98,
+                s.min_clear);
+  };
+  line("hcm", hs);
+  line("ompl-rrtconnect", bs);
+  std::printf("\nchecker: %.2f M states/s (random states); hcm fallbacks to polyline: %d of %d successes\n",
+              checks_per_s / 1e6, hs.fallbacks, hs.successes);
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << nlohmann::json{{"summary", summary}, {"problems", problems}}.dump(1) << "\n";
+    if (!out) {
+      std::cerr << "hcm-bench-planning: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}

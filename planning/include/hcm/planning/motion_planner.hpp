@@ -1,0 +1,108 @@
+// MotionPlanner: joint-space motion planning from a start configuration at rest to a goal configuration at
+// rest, in a CollisionWorld, on the sphere model of a robot.
+//
+// Methods:
+//  * kOmplRrtConnect (the baseline): OMPL RRTConnect on the SphereChecker, OMPL's PathSimplifier, then the
+//    PolylineTrajectory parameterisation (jerk-limited, rest at every waypoint).
+//  * kHcm: a straight-line seed when it is collision-free, otherwise RRTConnect + PathSimplifier; then the
+//    trajectory optimiser (optimiser.hpp) turns the seed into a smooth C² cubic B-spline within the
+//    velocity/acceleration/jerk limits with clearance constraints; if the optimiser fails, the seed's
+//    PolylineTrajectory is returned and PlanOutcome::fallback says so.
+// Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
+// PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
+//
+// Time limits are wall-clock seconds for the whole call (one thread); OMPL is given a termination condition
+// that reads the clock (no watcher thread). Not thread-safe: one planner per thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/trajectory.hpp"
+#include "hcm/robot/collision.hpp"
+#include "hcm/robot/model.hpp"
+
+namespace hcm::planning {
+
+enum class PlanStatus {
+  kSuccess,
+  kInvalidRequest,        // wrong sizes, non-finite values
+  kStartOutOfLimits,      // start outside the joint position limits
+  kGoalOutOfLimits,       // goal outside the joint position limits (unreachable for this robot)
+  kStartInCollision,      // start state collides (world or self)
+  kGoalInCollision,       // goal state collides (world or self)
+  kNoSolutionWithinTime,  // no collision-free path found before the time limit
+  kValidationFailed,      // a trajectory was found but failed dense validation
+};
+const char* ToString(PlanStatus status);
+
+enum class PlanMethod { kOmplRrtConnect, kHcm };
+const char* ToString(PlanMethod method);
+
+struct StageTiming {
+  std::string stage;  // "check", "seed", "simplify", "optimise", "parameterise", "validate"
+  double seconds = 0.0;
+};
+
+struct PlanOutcome {
+  PlanStatus status = PlanStatus::kInvalidRequest;
+  std::string message;
+  std::string method;     // what actually produced the trajectory, e.g. "straight-line+optimiser"
+  bool fallback = false;  // kHcm only: the optimiser failed and the polyline seed was returned
+  std::vector<StageTiming> timings;
+  double total_seconds = 0.0;
+  int iterations = 0;                            // optimiser iterations (kHcm), 0 otherwise
+  double min_clearance = 0.0;                    // m, over the validation samples (when computed), else NaN
+  double max_jerk = 0.0;                         // rad/s³, over the validation samples
+  std::vector<Eigen::VectorXd> path;             // the geometric seed/path (waypoints)
+  std::shared_ptr<const Trajectory> trajectory;  // set on success
+  bool ok() const { return status == PlanStatus::kSuccess; }
+};
+
+struct PlannerConfig {
+  double planning_margin = 0.003;   // m, sphere inflation while searching (>= 0); a query whose start or goal
+                                    // is nearer than this uses validation_margin
+  double validation_margin = 0.0;   // m, inflation in the dense validation (>= 0, <= planning_margin)
+  double edge_resolution = 0.03;    // rad, max joint step between checked states on an edge (> 0)
+  double rrt_range = 0.0;           // RRTConnect's range (rad); 0 = OMPL's default
+  double simplify_fraction = 0.25;  // share of the remaining time the simplifier may use (0, 1]
+  unsigned int seed = 1;            // OMPL's RNG seed (set once per process, at the first planner)
+  bool compute_min_clearance = false;  // exact clearance over the validation samples (slow; reported)
+  // Trajectory optimiser (kHcm).
+  int optimiser_segments = 0;          // B-spline segments; 0 = chosen from the seed's length
+  double optimiser_margin = 0.01;      // m, clearance the optimiser enforces (>= planning_margin)
+  double optimiser_activation = 0.05;  // m, pairs nearer than margin + this enter the active set
+  int optimiser_max_iterations = 60;
+  int optimiser_samples_per_segment = 6;  // collision samples per B-spline segment
+  bool IsValid(std::string* why) const;
+};
+
+class MotionPlanner {
+ public:
+  // Throws std::invalid_argument for invalid config/limits or a model without spheres.
+  MotionPlanner(const robot::RobotModel& model, const std::vector<robot::LinkPair>& disabled_pairs,
+                const KinematicLimits& limits, const PlannerConfig& config = {});
+  ~MotionPlanner();
+  MotionPlanner(const MotionPlanner&) = delete;
+  MotionPlanner& operator=(const MotionPlanner&) = delete;
+
+  void SetWorld(const CollisionWorld& world);
+  const SphereChecker& checker() const;  // the planning checker (planning_margin)
+  const SphereChecker& validation_checker() const;
+  const KinematicLimits& limits() const;
+  const PlannerConfig& config() const;
+
+  PlanOutcome Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
+                   double time_limit_s);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hcm::planning

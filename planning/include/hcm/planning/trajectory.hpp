@@ -1,0 +1,92 @@
+// Joint trajectories and jerk-limited time parameterisation.
+//
+// Units: rad (m for prismatic joints), s. A trajectory q(t) is defined on [0, duration()]; Evaluate outside
+// that range clamps t. Limits are per joint and symmetric (|qd| <= velocity, |qdd| <= acceleration,
+// |qddd| <= jerk), all > 0 and finite.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "hcm/robot/model.hpp"
+
+namespace hcm::planning {
+
+struct KinematicLimits {
+  Eigen::VectorXd velocity;      // rad/s
+  Eigen::VectorXd acceleration;  // rad/s²
+  Eigen::VectorXd jerk;          // rad/s³
+  // All three have `dof` entries, each > 0 and finite; *why names the joint and the limit otherwise.
+  bool IsValid(int dof, std::string* why) const;
+};
+
+// The model's limits where finite; `fallback_*` (one value per joint) where the model has none (URDFs carry
+// no acceleration or jerk limits). Throws std::invalid_argument when a needed fallback is missing.
+KinematicLimits LimitsFromModel(const robot::RobotModel& model, const Eigen::VectorXd& fallback_acceleration,
+                                const Eigen::VectorXd& fallback_jerk);
+
+class Trajectory {
+ public:
+  virtual ~Trajectory() = default;
+  virtual int dof() const = 0;
+  virtual double duration() const = 0;
+  // Any output pointer may be null. Each non-null output must have dof() entries.
+  virtual void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                        Eigen::VectorXd* qddd) const = 0;
+};
+
+// Scalar rest-to-rest jerk-limited ("double S", 7-phase) minimum-time profile over a distance d >= 0 with
+// peak velocity v, acceleration a and jerk j (> 0). Time-optimal among rest-to-rest profiles with those
+// bounds (zero velocity and acceleration at both ends).
+class RestToRestProfile {
+ public:
+  RestToRestProfile() = default;
+  RestToRestProfile(double distance, double v, double a, double j);
+  double duration() const { return t_end_[6]; }
+  double distance() const { return distance_; }
+  // s(t), s'(t), s''(t), s'''(t) for t clamped to [0, duration()].
+  void Evaluate(double t, double* s, double* sd, double* sdd, double* sddd) const;
+
+ private:
+  double distance_ = 0.0;
+  double jerk_[7] = {0, 0, 0, 0, 0, 0, 0};
+  double t_end_[7] = {0, 0, 0, 0, 0, 0, 0};
+  // State at the start of each phase: s, sd, sdd.
+  double s0_[7] = {0, 0, 0, 0, 0, 0, 0};
+  double v0_[7] = {0, 0, 0, 0, 0, 0, 0};
+  double a0_[7] = {0, 0, 0, 0, 0, 0, 0};
+};
+
+// Minimum time of a rest-to-rest motion of one joint over |d| (the RestToRestProfile duration).
+double MinimumRestToRestTime(double distance, double v, double a, double j);
+
+// Lower bound on the duration of any rest-to-rest motion from `start` to `goal` within the limits: the
+// maximum over joints of MinimumRestToRestTime(|goal_i - start_i|, limits_i).
+double JerkLimitedLowerBound(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                             const KinematicLimits& limits);
+
+// A piecewise-linear joint path executed segment by segment, stopping at every waypoint: each segment is a
+// straight line in joint space timed by a RestToRestProfile whose limits are the tightest joint's (so every
+// joint stays within its limits). This is the baseline parameterisation of a sampling planner's polyline.
+class PolylineTrajectory : public Trajectory {
+ public:
+  // Throws std::invalid_argument for fewer than one waypoint, mismatched sizes or invalid limits.
+  PolylineTrajectory(std::vector<Eigen::VectorXd> waypoints, const KinematicLimits& limits);
+  int dof() const override { return dof_; }
+  double duration() const override { return segment_start_.back(); }
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override;
+  const std::vector<Eigen::VectorXd>& waypoints() const { return waypoints_; }
+
+ private:
+  int dof_ = 0;
+  std::vector<Eigen::VectorXd> waypoints_;
+  std::vector<RestToRestProfile> profiles_;  // profile i on s in [0, 1] from waypoint i to i + 1
+  std::vector<double> segment_start_;        // size = segments + 1
+};
+
+// Path length in joint space (sum of Euclidean segment lengths), rad.
+double PathLength(const std::vector<Eigen::VectorXd>& waypoints);
+
+}  // namespace hcm::planning

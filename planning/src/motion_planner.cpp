@@ -1,0 +1,365 @@
+#include "hcm/planning/motion_planner.hpp"
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "edge_check.hpp"
+#include "hcm/planning/validation.hpp"
+#include "optimiser_internal.hpp"
+
+namespace hcm::planning {
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+using Clock = std::chrono::steady_clock;
+
+const char* ToString(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kSuccess:
+      return "success";
+    case PlanStatus::kInvalidRequest:
+      return "invalid_request";
+    case PlanStatus::kStartOutOfLimits:
+      return "start_out_of_limits";
+    case PlanStatus::kGoalOutOfLimits:
+      return "goal_out_of_limits";
+    case PlanStatus::kStartInCollision:
+      return "start_in_collision";
+    case PlanStatus::kGoalInCollision:
+      return "goal_in_collision";
+    case PlanStatus::kNoSolutionWithinTime:
+      return "no_solution_within_time";
+    case PlanStatus::kValidationFailed:
+      return "validation_failed";
+  }
+  return "unknown";
+}
+
+const char* ToString(PlanMethod method) { return method == PlanMethod::kHcm ? "hcm" : "ompl-rrtconnect"; }
+
+bool PlannerConfig::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = "PlannerConfig." + m;
+    return false;
+  };
+  if (!(planning_margin >= 0.0)) return fail("planning_margin must be >= 0");
+  if (!(validation_margin >= 0.0) || validation_margin > planning_margin)
+    return fail("validation_margin must be in [0, planning_margin]");
+  if (!(edge_resolution > 0.0)) return fail("edge_resolution must be > 0");
+  if (!(rrt_range >= 0.0)) return fail("rrt_range must be >= 0");
+  if (!(simplify_fraction > 0.0 && simplify_fraction <= 1.0))
+    return fail("simplify_fraction must be in (0, 1]");
+  if (optimiser_segments < 0) return fail("optimiser_segments must be >= 0");
+  if (!(optimiser_margin >= planning_margin)) return fail("optimiser_margin must be >= planning_margin");
+  if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
+  if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
+  if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
+  return true;
+}
+
+namespace {
+
+// OMPL motion validator on our checker: the end state, then interior states in bisection order.
+class SphereMotionValidator : public ob::MotionValidator {
+ public:
+  SphereMotionValidator(const ob::SpaceInformationPtr& si, const SphereChecker* checker, double resolution)
+      : ob::MotionValidator(si), checker_(checker), resolution_(resolution) {}
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const int n = checker_->dof();
+    Eigen::Map<const Eigen::VectorXd> a(s1->as<ob::RealVectorStateSpace::StateType>()->values, n);
+    Eigen::Map<const Eigen::VectorXd> b(s2->as<ob::RealVectorStateSpace::StateType>()->values, n);
+    const bool ok = SegmentValid(*checker_, a, b, resolution_, /*check_end=*/true);
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    const int n = checker_->dof();
+    Eigen::Map<const Eigen::VectorXd> a(s1->as<ob::RealVectorStateSpace::StateType>()->values, n);
+    Eigen::Map<const Eigen::VectorXd> b(s2->as<ob::RealVectorStateSpace::StateType>()->values, n);
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).cwiseAbs().maxCoeff() / resolution_)));
+    Eigen::VectorXd q(n);
+    for (int k = 1; k <= steps; ++k) {
+      q = a + (b - a) * (static_cast<double>(k) / steps);
+      if (!checker_->IsValid(q)) {
+        last_valid.second = static_cast<double>(k - 1) / steps;
+        if (last_valid.first) si_->getStateSpace()->interpolate(s1, s2, last_valid.second, last_valid.first);
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+
+ private:
+  const SphereChecker* checker_;
+  double resolution_;
+};
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+struct MotionPlanner::Impl {
+  const robot::RobotModel& model;
+  KinematicLimits limits;
+  PlannerConfig config;
+  SphereChecker checker;
+  SphereChecker validation_checker;
+  Eigen::VectorXd qmin, qmax;
+  std::shared_ptr<ob::RealVectorStateSpace> space;
+  ob::SpaceInformationPtr si;
+
+  Impl(const robot::RobotModel& m, const std::vector<robot::LinkPair>& disabled, const KinematicLimits& l,
+       const PlannerConfig& c)
+      : model(m),
+        limits(l),
+        config(c),
+        checker(m, disabled, CheckerOptions{c.planning_margin, c.planning_margin, true}),
+        validation_checker(m, disabled, CheckerOptions{c.validation_margin, c.validation_margin, true}),
+        qmin(m.PositionMin()),
+        qmax(m.PositionMax()) {
+    const int n = m.dof();
+    static bool seeded = false;
+    if (!seeded) {
+      ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+      ompl::RNG::setSeed(c.seed);
+      seeded = true;
+    }
+    space = std::make_shared<ob::RealVectorStateSpace>(n);
+    ob::RealVectorBounds bounds(n);
+    for (int i = 0; i < n; ++i) {
+      // Continuous joints get one turn either way (MBM robots have none).
+      bounds.setLow(i, std::isfinite(qmin[i]) ? qmin[i] : -2.0 * M_PI);
+      bounds.setHigh(i, std::isfinite(qmax[i]) ? qmax[i] : 2.0 * M_PI);
+    }
+    space->setBounds(bounds);
+    si = std::make_shared<ob::SpaceInformation>(space);
+    const SphereChecker* chk = &checker;
+    si->setStateValidityChecker([chk, n](const ob::State* s) {
+      return chk->IsValid(
+          Eigen::Map<const Eigen::VectorXd>(s->as<ob::RealVectorStateSpace::StateType>()->values, n));
+    });
+    si->setMotionValidator(std::make_shared<SphereMotionValidator>(si, &checker, c.edge_resolution));
+    si->setup();
+  }
+
+  // RRTConnect + PathSimplifier. Returns false on timeout.
+  bool RrtConnect(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, Clock::time_point deadline,
+                  std::vector<Eigen::VectorXd>* path, PlanOutcome* out) {
+    const int n = model.dof();
+    const auto t0 = Clock::now();
+    ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
+    for (int i = 0; i < n; ++i) {
+      s[i] = start[i];
+      g[i] = goal[i];
+    }
+    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+    pdef->setStartAndGoalStates(s, g);
+    auto planner = std::make_shared<og::RRTConnect>(si);
+    if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
+    planner->setProblemDefinition(pdef);
+    planner->setup();
+    const ob::PlannerTerminationCondition ptc([deadline] { return Clock::now() > deadline; });
+    const ob::PlannerStatus status = planner->solve(ptc);
+    const auto t1 = Clock::now();
+    out->timings.push_back({"seed", Seconds(t0, t1)});
+    if (status != ob::PlannerStatus::EXACT_SOLUTION) return false;
+    auto* geometric = pdef->getSolutionPath()->as<og::PathGeometric>();
+    og::PathGeometric solution(*geometric);
+    // The simplifier may use a share of the remaining time.
+    const double remaining = std::max(0.0, Seconds(t1, deadline));
+    const auto simplify_deadline =
+        t1 + std::chrono::duration_cast<Clock::duration>(
+                 std::chrono::duration<double>(config.simplify_fraction * remaining));
+    og::PathSimplifier simplifier(si);
+    const ob::PlannerTerminationCondition sptc(
+        [simplify_deadline] { return Clock::now() > simplify_deadline; });
+    simplifier.simplify(solution, sptc);
+    out->timings.push_back({"simplify", Seconds(t1, Clock::now())});
+    path->clear();
+    for (size_t k = 0; k < solution.getStateCount(); ++k) {
+      const double* v = solution.getState(k)->as<ob::RealVectorStateSpace::StateType>()->values;
+      path->push_back(Eigen::Map<const Eigen::VectorXd>(v, n));
+    }
+    // OMPL's B-spline smoothing step can leave a path whose vertices are not all re-checked at our
+    // resolution; keep it only when every edge passes.
+    for (size_t k = 0; k + 1 < path->size(); ++k)
+      if (!SegmentValid(checker, (*path)[k], (*path)[k + 1], config.edge_resolution, true)) {
+        path->clear();
+        for (size_t m = 0; m < geometric->getStateCount(); ++m) {
+          const double* v = geometric->getState(m)->as<ob::RealVectorStateSpace::StateType>()->values;
+          path->push_back(Eigen::Map<const Eigen::VectorXd>(v, n));
+        }
+        break;
+      }
+    return true;
+  }
+};
+
+MotionPlanner::MotionPlanner(const robot::RobotModel& model,
+                             const std::vector<robot::LinkPair>& disabled_pairs,
+                             const KinematicLimits& limits, const PlannerConfig& config) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("MotionPlanner: " + why);
+  if (!limits.IsValid(model.dof(), &why)) throw std::invalid_argument("MotionPlanner: " + why);
+  impl_ = std::make_unique<Impl>(model, disabled_pairs, limits, config);
+}
+
+MotionPlanner::~MotionPlanner() = default;
+
+void MotionPlanner::SetWorld(const CollisionWorld& world) {
+  impl_->checker.SetWorld(world);
+  impl_->validation_checker.SetWorld(world);
+}
+const SphereChecker& MotionPlanner::checker() const { return impl_->checker; }
+const SphereChecker& MotionPlanner::validation_checker() const { return impl_->validation_checker; }
+const KinematicLimits& MotionPlanner::limits() const { return impl_->limits; }
+const PlannerConfig& MotionPlanner::config() const { return impl_->config; }
+
+PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
+                                double time_limit_s) {
+  Impl& im = *impl_;
+  const auto t_begin = Clock::now();
+  const auto deadline =
+      t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
+  PlanOutcome out;
+  out.min_clearance = std::numeric_limits<double>::quiet_NaN();
+  auto finish = [&](PlanStatus status, const std::string& message) {
+    out.status = status;
+    out.message = message;
+    out.total_seconds = Seconds(t_begin, Clock::now());
+    return out;
+  };
+  const int n = im.model.dof();
+  if (start.size() != n || goal.size() != n || !start.allFinite() || !goal.allFinite())
+    return finish(PlanStatus::kInvalidRequest,
+                  "start and goal need " + std::to_string(n) + " finite joint values");
+  if (!(time_limit_s > 0.0)) return finish(PlanStatus::kInvalidRequest, "time_limit_s must be > 0");
+  for (int i = 0; i < n; ++i) {
+    if (start[i] < im.qmin[i] || start[i] > im.qmax[i]) {
+      std::ostringstream m;
+      m << "start joint '" << im.model.joints()[i].name << "' = " << start[i] << " is outside [" << im.qmin[i]
+        << ", " << im.qmax[i] << "]";
+      return finish(PlanStatus::kStartOutOfLimits, m.str());
+    }
+    if (goal[i] < im.qmin[i] || goal[i] > im.qmax[i]) {
+      std::ostringstream m;
+      m << "goal joint '" << im.model.joints()[i].name << "' = " << goal[i] << " is outside [" << im.qmin[i]
+        << ", " << im.qmax[i] << "]";
+      return finish(PlanStatus::kGoalOutOfLimits, m.str());
+    }
+  }
+  const auto t_check = Clock::now();
+  auto describe = [&](const Eigen::VectorXd& q) {
+    Contact worst;
+    const double d = im.checker.Clearance(q, &worst);
+    std::ostringstream m;
+    const auto& links = im.model.links();
+    m << "penetration " << -d * 1000.0 << " mm between link '" << links[im.checker.sphere_link(worst.a)].name
+      << "'";
+    if (worst.self) {
+      m << " and link '" << links[im.checker.sphere_link(worst.b)].name << "'";
+    } else {
+      m << " and obstacle '" << im.checker.world().primitives()[worst.b].name << "'";
+    }
+    return m.str();
+  };
+  if (!im.validation_checker.IsValid(start))
+    return finish(PlanStatus::kStartInCollision, "start state in collision: " + describe(start));
+  if (!im.validation_checker.IsValid(goal))
+    return finish(PlanStatus::kGoalInCollision, "goal state in collision: " + describe(goal));
+  // Start or goal closer to an obstacle than the planning margin: plan this query with the validation
+  // margin instead (restored on return).
+  struct MarginGuard {
+    SphereChecker* checker = nullptr;
+    CheckerOptions saved;
+    ~MarginGuard() {
+      if (checker) checker->set_options(saved);
+    }
+  } guard;
+  if (!im.checker.IsValid(start) || !im.checker.IsValid(goal)) {
+    guard.checker = &im.checker;
+    guard.saved = im.checker.options();
+    im.checker.set_options(im.validation_checker.options());
+    out.message = "start or goal within the planning margin: planned with the validation margin; ";
+  }
+  out.timings.push_back({"check", Seconds(t_check, Clock::now())});
+
+  // Seed path.
+  std::vector<Eigen::VectorXd> path;
+  bool straight = false;
+  if (method == PlanMethod::kHcm) {
+    const auto t0 = Clock::now();
+    straight = SegmentValid(im.checker, start, goal, im.config.edge_resolution, true);
+    out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
+    if (straight) path = {start, goal};
+  }
+  if (!straight && !im.RrtConnect(start, goal, deadline, &path, &out))
+    return finish(PlanStatus::kNoSolutionWithinTime,
+                  "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
+  out.path = path;
+  std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";
+
+  std::shared_ptr<const Trajectory> trajectory;
+  ValidationOptions vopt;
+  vopt.compute_min_clearance = im.config.compute_min_clearance;
+  ValidationReport report;
+  if (method == PlanMethod::kHcm) {
+    const auto t0 = Clock::now();
+    OptimiserResult opt =
+        OptimiseSeed(im.model, im.checker, im.limits, im.qmin, im.qmax, path, im.config, deadline);
+    out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
+    out.iterations = opt.iterations;
+    if (opt.trajectory) {
+      const auto t1 = Clock::now();
+      report = ValidateTrajectory(*opt.trajectory, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+      out.timings.push_back({"validate", Seconds(t1, Clock::now())});
+      if (report.valid) {
+        trajectory = opt.trajectory;
+        out.method = seed_name + "+bspline-optimiser";
+      } else {
+        out.message = "optimised trajectory rejected by validation (" + report.message + "); ";
+      }
+    } else {
+      out.message = "optimiser: " + opt.message + "; ";
+    }
+    if (!trajectory) out.fallback = true;
+  }
+  if (!trajectory) {
+    const auto t0 = Clock::now();
+    auto poly = std::make_shared<PolylineTrajectory>(path, im.limits);
+    out.timings.push_back({"parameterise", Seconds(t0, Clock::now())});
+    const auto t1 = Clock::now();
+    report = ValidateTrajectory(*poly, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+    out.timings.push_back({"validate", Seconds(t1, Clock::now())});
+    out.method = seed_name + "+polyline";
+    if (!report.valid)
+      return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
+    trajectory = poly;
+  }
+  out.trajectory = trajectory;
+  out.min_clearance = report.min_clearance;
+  out.max_jerk = report.max_jerk;
+  return finish(PlanStatus::kSuccess, out.message);
+}
+
+}  // namespace hcm::planning

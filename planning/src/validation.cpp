@@ -1,0 +1,55 @@
+#include "hcm/planning/validation.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace hcm::planning {
+
+ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereChecker& checker,
+                                    const KinematicLimits& limits, const Eigen::VectorXd& position_min,
+                                    const Eigen::VectorXd& position_max, const ValidationOptions& options) {
+  ValidationReport r;
+  r.min_clearance = options.compute_min_clearance ? std::numeric_limits<double>::infinity()
+                                                  : std::numeric_limits<double>::quiet_NaN();
+  const int n = trajectory.dof();
+  Eigen::VectorXd q(n), qd(n), qdd(n), qddd(n);
+  const double T = trajectory.duration();
+  const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
+  std::ostringstream msg;
+  const double slack = 1.0 + options.limit_tolerance;
+  for (int k = 0; k <= steps; ++k) {
+    const double t = std::min(T, k / options.rate_hz);
+    trajectory.Evaluate(t, &q, &qd, &qdd, &qddd);
+    ++r.samples;
+    for (int i = 0; i < n; ++i) {
+      r.max_jerk = std::max(r.max_jerk, std::abs(qddd[i]));
+      r.max_velocity_ratio = std::max(r.max_velocity_ratio, std::abs(qd[i]) / limits.velocity[i]);
+      r.max_acceleration_ratio =
+          std::max(r.max_acceleration_ratio, std::abs(qdd[i]) / limits.acceleration[i]);
+      r.max_jerk_ratio = std::max(r.max_jerk_ratio, std::abs(qddd[i]) / limits.jerk[i]);
+      if (msg.str().empty() && (q[i] < position_min[i] - options.position_tolerance ||
+                                q[i] > position_max[i] + options.position_tolerance))
+        msg << "joint " << i << " leaves its position limits at t = " << t << " s (q = " << q[i] << ")";
+    }
+    if (options.compute_min_clearance) r.min_clearance = std::min(r.min_clearance, checker.Clearance(q));
+    if (r.first_collision_s < 0.0 && !checker.IsValid(q)) {
+      r.first_collision_s = t;
+      if (msg.str().empty()) msg << "collision at t = " << t << " s of " << T << " s";
+      if (!options.compute_min_clearance) break;
+    }
+  }
+  if (msg.str().empty()) {
+    if (r.max_velocity_ratio > slack)
+      msg << "velocity limit exceeded (x" << r.max_velocity_ratio << ")";
+    else if (r.max_acceleration_ratio > slack)
+      msg << "acceleration limit exceeded (x" << r.max_acceleration_ratio << ")";
+    else if (r.max_jerk_ratio > slack)
+      msg << "jerk limit exceeded (x" << r.max_jerk_ratio << ")";
+  }
+  r.message = msg.str();
+  r.valid = r.message.empty();
+  return r;
+}
+
+}  // namespace hcm::planning
