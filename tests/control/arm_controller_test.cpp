@@ -128,6 +128,37 @@ TEST(ArmController, WarningTcpSpeedCapHoldsInClosedLoop) {
   EXPECT_GT(max_tcp, 0.2);
 }
 
+TEST(ArmController, TooFastTrajectoryIsTimeScaledToStayTorqueFeasible) {
+  const robot::RobotModel model = robot::RobotModel::FromUrdfFile(RobotPath("panda"));
+  const auto fast = TestPath("panda", 0.75);  // 4x the test speed: beyond the torque and velocity limits
+  const ControllerConfig config;
+  ArmController controller(model, config);
+  Plant plant(model, fast.q0);
+  controller.Tick(plant.q, plant.qd, 0.0);
+  controller.SetTrajectory(fast.Sampled());
+  const auto safe = [](double) -> std::optional<AreaCategory> { return AreaCategory::kSafe; };
+  const auto log = RunClosedLoop(controller, plant, 4.0, safe, 0.01, 0.001);
+  EXPECT_TRUE(controller.reference().finished);
+  EXPECT_FALSE(controller.fault().active()) << controller.fault().message;
+  EXPECT_EQ(controller.output().saturation_ticks, 0);
+  double min_k_moving = 1.0, max_err = 0.0;
+  Eigen::VectorXd max_tau = Eigen::VectorXd::Zero(7), max_qd = Eigen::VectorXd::Zero(7);
+  for (const TickRecord& r : log) {
+    if (r.ref.tau > 0.1 && r.ref.tau < 0.65) min_k_moving = std::min(min_k_moving, r.ref.k);
+    max_err = std::max(max_err, (r.q - r.ref.q).cwiseAbs().maxCoeff());
+    max_tau = max_tau.cwiseMax(r.tau.cwiseAbs());
+    max_qd = max_qd.cwiseMax(r.qd.cwiseAbs());
+  }
+  EXPECT_LT(min_k_moving, 0.9);  // the follower slowed down along the path
+  EXPECT_LE(max_err, 1e-3);      // and the arm stayed on it
+  for (int j = 0; j < 7; ++j) {
+    EXPECT_LE(max_tau[j], model.joints()[j].limits.effort) << j;
+    EXPECT_LE(max_qd[j], model.joints()[j].limits.velocity) << j;
+  }
+  const Eigen::VectorXd torque_rate = MaxTorqueRate(log, config.dt);
+  for (int j = 0; j < 7; ++j) EXPECT_LE(torque_rate[j], model.joints()[j].limits.effort_rate) << j;
+}
+
 TEST(ArmController, SilentSurroundingSubsystemStopsTheArm) {
   const robot::RobotModel model = robot::RobotModel::FromUrdfFile(RobotPath("panda"));
   const auto path = TestPath("panda", 6.0);
