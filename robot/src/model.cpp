@@ -302,6 +302,7 @@ bool Payload::IsValid(std::string* why) const {
     return false;
   }
   if (mass == 0.0) return true;
+  if (inertia_about_com.isZero(0.0) && com_in_tcp.allFinite()) return true;  // a point mass
   Inertia inertia{mass, com_in_tcp, inertia_about_com};
   std::string reason;
   if (!inertia.IsPhysical(&reason)) {
@@ -387,12 +388,17 @@ class ModelBuilder {
       }
       link_index[link->name] = static_cast<int>(model.links_.size());
       model.links_.push_back(frame);
-      if (link->inertial) {
+      if (link->inertial && link->inertial->mass == 0.0 && options.allow_zero_mass_links) {
+        // A massless frame: nothing to add.
+      } else if (link->inertial) {
         Inertia inertia = FromUrdfInertial(*link->inertial);
         std::string why;
         if (!inertia.IsPhysical(&why)) {
+          const std::string hint = link->inertial->mass == 0.0
+                                       ? " (set LoadOptions::allow_zero_mass_links to treat it as a massless frame)"
+                                       : "";
           Fail(ModelErrorCode::kNonPhysicalInertial, source,
-               "link '" + link->name + "': non-physical inertial: " + why);
+               "link '" + link->name + "': non-physical inertial: " + why + hint);
         }
         link_inertia[link->name] = inertia;
       }

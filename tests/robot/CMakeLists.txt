@@ -1,1 +1,6 @@
 hcm_add_test(model_test.cpp DEPS hcm::robot)
+hcm_add_test(kinematics_test.cpp DEPS hcm::robot)
+find_package(orocos_kdl REQUIRED)
+find_package(urdfdom REQUIRED)
+hcm_add_test(dynamics_test.cpp DEPS hcm::robot ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
+target_include_directories(robot_dynamics_test SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})

@@ -115,7 +115,8 @@ struct Payload {
   double mass = 0.0;
   Eigen::Vector3d com_in_tcp = Eigen::Vector3d::Zero();
   Eigen::Matrix3d inertia_about_com = Eigen::Matrix3d::Zero();
-  bool IsValid(std::string* why) const;  // mass >= 0 and a physical inertia when mass > 0
+  // mass >= 0; when mass > 0 a physical inertia or exactly zero (a point mass).
+  bool IsValid(std::string* why) const;
 };
 
 // Every URDF link becomes a frame rigidly attached to one moving body (or to the fixed base: body == -1).
@@ -152,6 +153,9 @@ struct LoadOptions {
   bool has_tool_offset = false;  // true: X_tip_tcp below overrides the YAML's tool section
   Eigen::Isometry3d X_tip_tcp = Eigen::Isometry3d::Identity();
   Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);  // in the base frame, m/s²
+  // false (default): an <inertial> with mass 0 is an error. true: such a link is a massless frame and its
+  // (meaningless) inertia tensor is ignored; needed for e.g. the MotionBenchMaker URDFs.
+  bool allow_zero_mass_links = false;
 };
 
 // Parameters for the closed-form solvers (ik.hpp), from the limits YAML's "analytic_ik" section.
