@@ -1,0 +1,126 @@
+// Simulated end-effectors implementing hcm::interface::Gripper: a vacuum cup and a parallel jaw.
+//
+// Both act at the arm's TCP (the TCP z axis is the cup axis / approach direction, pointing into the part;
+// the jaw closes along the TCP y axis). Grip() and Release() only post a request (safe from any thread);
+// the world carries it out in its next step (Update), so state() shows the outcome one period later.
+//
+// Attach: the held part is fixed to the TCP at its relative pose when gripped (no re-centring), follows the
+// TCP every step, and its mass and inertia become the arm plant's held payload (ArmPlant::SetHeldPayload).
+// Release: the payload is removed and the part drops straight down onto the support below it
+// (Scene::DropPart).
+//
+// Vacuum cup: seals when a ray along the cup axis, starting seal_distance behind the TCP, meets a part's
+// surface within 2·seal_distance (the lip within ±seal_distance of the surface) and the surface's outward
+// normal is within max_normal_angle of facing the cup. Loses the part (counted) when the force needed to
+// carry it, m·|a_tcp − g|, exceeds max_force, or when the cup axis tilts more than max_tilt from pointing
+// straight down. The TCP acceleration is the finite difference of the TCP velocity over one period.
+//
+// Parallel jaw: Grip() closes the jaws. A part is captured when its centre of mass lies within
+// capture_range of the TCP in the jaw's x–z plane and between the fingers, and its extent along the closing
+// axis is between min_width and the current opening; the jaws then stop at that extent (state().width).
+// With nothing captured they close to min_width. Release() opens them to max_width. The jaw does not drop
+// parts on its own (friction grip assumed sufficient) unless m·|a_tcp − g| exceeds max_force.
+//
+// Thread safety: Grip/Release/state lock a mutex; Update runs in the world's thread.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+
+#include "hcm/hw_sim/arm_plant.hpp"
+#include "hcm/hw_sim/scene.hpp"
+#include "hcm/interface/ports.hpp"
+
+namespace hcm::hw_sim {
+
+struct VacuumGripperConfig {
+  double seal_distance = 0.004;    // m (> 0)
+  double max_normal_angle = 0.35;  // rad (> 0)
+  double max_force = 40.0;         // N (> 0)
+  double max_tilt = 1.75;          // rad (> 0)
+  bool IsValid(std::string* why) const;
+};
+
+struct ParallelJawConfig {
+  double max_width = 0.085;     // m (> min_width)
+  double min_width = 0.0;       // m (≥ 0)
+  double capture_range = 0.01;  // m (> 0)
+  double max_force = 200.0;     // N (> 0)
+  bool IsValid(std::string* why) const;
+};
+
+class SimGripper : public interface::Gripper {
+ public:
+  // scene and arm must outlive the gripper. X_W_base: the robot base in the world.
+  SimGripper(Scene* scene, ArmPlant* arm, const Eigen::Isometry3d& X_W_base);
+
+  interface::HardwareStatus Grip() override;
+  interface::HardwareStatus Release() override;
+  interface::GripperState state() const override;
+
+  // World side, once per period dt: carries out a pending request, moves the held part, checks the limits.
+  void Update(double dt);
+  std::optional<int> held_part() const;
+  std::uint64_t lost_count() const;
+  Eigen::Isometry3d X_W_tcp() const;
+
+ protected:
+  // The part to attach for a grip at this TCP pose, if any (derived classes set width_ as needed).
+  virtual std::optional<int> FindGraspable(const Eigen::Isometry3d& X_W_tcp) = 0;
+  // Whether the held part is lost given the required force (N) and the cup tilt (rad).
+  virtual bool Loses(double force, double tilt) const = 0;
+  virtual void OnRelease() {}
+
+  Scene* scene_;
+  ArmPlant* arm_;
+  Eigen::Isometry3d X_W_base_;
+  mutable std::mutex mutex_;
+  double width_ = 0.0;
+
+ private:
+  void Attach(int part_id, const Eigen::Isometry3d& X_W_tcp);
+  void Detach(bool lost);
+
+  enum class Request { kNone, kGrip, kRelease };
+  Request request_ = Request::kNone;
+  std::optional<int> held_;
+  Eigen::Isometry3d X_tcp_part_ = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d previous_velocity_ = Eigen::Vector3d::Zero();
+  bool has_previous_velocity_ = false;
+  std::uint64_t lost_ = 0;
+};
+
+class VacuumGripper final : public SimGripper {
+ public:
+  // Throws std::invalid_argument for an invalid config.
+  VacuumGripper(Scene* scene, ArmPlant* arm, const Eigen::Isometry3d& X_W_base,
+                VacuumGripperConfig config = {});
+  interface::GripperKind kind() const override {
+    return interface::GripperKind::kVacuum;
+  }
+
+ private:
+  std::optional<int> FindGraspable(const Eigen::Isometry3d& X_W_tcp) override;
+  bool Loses(double force, double tilt) const override;
+  VacuumGripperConfig config_;
+};
+
+class ParallelJawGripper final : public SimGripper {
+ public:
+  ParallelJawGripper(Scene* scene, ArmPlant* arm, const Eigen::Isometry3d& X_W_base,
+                     ParallelJawConfig config = {});
+  interface::GripperKind kind() const override {
+    return interface::GripperKind::kParallelJaw;
+  }
+
+ private:
+  std::optional<int> FindGraspable(const Eigen::Isometry3d& X_W_tcp) override;
+  bool Loses(double force, double tilt) const override;
+  void OnRelease() override { width_ = config_.max_width; }
+  ParallelJawConfig config_;
+};
+
+}  // namespace hcm::hw_sim
