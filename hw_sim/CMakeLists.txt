@@ -11,7 +11,12 @@ set(HW_SIM_CAMERA_SOURCES
 
 # The cell world: clock, arm plant, grippers, scene, people, safety sensors, cell YAML, recorder.
 set(HW_SIM_CELL_SOURCES
-  src/arm_plant.cpp)
+  src/arm_plant.cpp
+  src/scene.cpp
+  src/people.cpp
+  src/grippers.cpp
+  src/surrounding_sensor.cpp
+  src/ws_sensor.cpp)
 
 set(HW_SIM_SOURCES ${HW_SIM_CAMERA_SOURCES} ${HW_SIM_CELL_SOURCES})
 set(HW_SIM_PUBLIC_DEPS hcm::geometry Eigen3::Eigen hcm::robot hcm::interface)
