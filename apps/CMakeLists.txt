@@ -10,7 +10,8 @@ file(READ ${HCM_DATA}/interface/frames.yaml HCM_DEFAULT_FRAMES)
 configure_file(src/embedded_data.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_data.hpp @ONLY)
 
 # The `hcm` command. Subcommands live in one file each and register themselves in main.cpp.
-add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp)
+add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp src/serve_command.cpp
+  src/client_command.cpp)
 target_include_directories(hcm PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(hcm PRIVATE hcm::interface CLI11::CLI11 hcm_warnings)
+target_link_libraries(hcm PRIVATE hcm::interface hcm::transport CLI11::CLI11 hcm_warnings)
 target_compile_definitions(hcm PRIVATE HCM_VERSION="${PROJECT_VERSION}")

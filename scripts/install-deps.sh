@@ -50,14 +50,6 @@ transport libprotobuf-dev         # protobuf headers and library; libgrpc++-dev 
 transport python3-grpcio          # the Python upper-application example and its test
 transport python3-protobuf        # protobuf runtime for the generated Python messages
 transport openssl                 # self-signed certificates in the TLS tests
-perception libpcl-dev          # PCL: k-d trees, RANSAC planes, Euclidean clustering, ICP/GICP baselines in the bench
-perception libopenmpi-dev      # MPI C headers so PCL's VTK CMake config resolves MPI::MPI_C on Debian 12
-perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose refiner
-perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
-perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
-perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
-planning coinor-libipopt-dev  # Ipopt NLP solver (MUMPS) for the trajectory optimiser
-planning libompl-dev          # OMPL RRTConnect: seeds and the benchmark baseline
 LIST
 )
 

@@ -11,5 +11,7 @@ using CommandRunner = std::function<int()>;
 
 void AddValidateCommand(CLI::App& app, CommandRunner& run);
 void AddDemoCommand(CLI::App& app, CommandRunner& run);
+void AddServeCommand(CLI::App& app, CommandRunner& run);
+void AddClientCommand(CLI::App& app, CommandRunner& run);
 
 }  // namespace hcm::apps

@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   hcm::apps::CommandRunner run;
   hcm::apps::AddValidateCommand(app, run);
   hcm::apps::AddDemoCommand(app, run);
+  hcm::apps::AddServeCommand(app, run);
+  hcm::apps::AddClientCommand(app, run);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,34 @@
+# transport/: gRPC servers and clients over real loopback sockets. The tests that look at the wire messages
+# also see the private conversion header (transport/src) and the generated code.
+set(TRANSPORT_PRIVATE hcm::transport hcm_transport_proto)
+hcm_add_test(convert_test.cpp DEPS ${TRANSPORT_PRIVATE})
+target_include_directories(transport_convert_test PRIVATE ${CMAKE_SOURCE_DIR}/transport/src)
+hcm_add_test(endpoint_test.cpp DEPS hcm::transport)
+hcm_add_test(result_journal_test.cpp DEPS hcm::transport)
+hcm_add_test(function_server_test.cpp DEPS ${TRANSPORT_PRIVATE} hcm::manipulation)
+hcm_add_test(subsystem_server_test.cpp DEPS hcm::transport)
+hcm_add_test(tls_test.cpp DEPS hcm::transport)
+
+# `hcm serve --role function` (RunServe from apps/src/serve_command.cpp) with a test double behind the intake,
+# for the Python example and the `hcm client` test.
+find_package(CLI11 REQUIRED)
+add_executable(transport_test_server test_server_main.cpp ${CMAKE_SOURCE_DIR}/apps/src/serve_command.cpp)
+target_include_directories(transport_test_server PRIVATE ${CMAKE_SOURCE_DIR}/apps/src)
+target_link_libraries(transport_test_server PRIVATE hcm::transport hcm::manipulation CLI11::CLI11 hcm_warnings)
+set_target_properties(transport_test_server PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin/tests)
+
+# Debian's interpreter: python3-grpcio and python3-protobuf are installed for it (not for pyenv shims).
+find_program(HCM_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(HCM_SYSTEM_PYTHON)
+  add_test(NAME transport_python_upper_app
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:transport_test_server> python-upper-app ${HCM_TRANSPORT_PYTHON_DIR}
+            ${CMAKE_SOURCE_DIR}/transport/examples/upper_app.py ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
+  set_tests_properties(transport_python_upper_app PROPERTIES LABELS transport TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "PASSED")
+  add_test(NAME transport_hcm_client
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:transport_test_server> hcm-client $<TARGET_FILE:hcm>
+            ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
+  set_tests_properties(transport_hcm_client PROPERTIES LABELS transport TIMEOUT 60 PASS_REGULAR_EXPRESSION "PASSED")
+endif()

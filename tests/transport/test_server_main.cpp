@@ -1,0 +1,62 @@
+// transport_test_server: `hcm serve --role function` (apps/src/serve_command.cpp's RunServe) with a test
+// double behind it — the real CommandIntake in front of a WorkRunner that succeeds every command at once —
+// for the Python example and the `hcm client` tests. Options: --listen ADDR --journal FILE --run-for S.
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "hcm/interface/clock.hpp"
+#include "hcm/interface/frames.hpp"
+#include "hcm/manipulation/command_intake.hpp"
+#include "serve_command.hpp"
+
+namespace {
+
+namespace hi = hcm::interface;
+namespace hm = hcm::manipulation;
+
+class InstantRunner final : public hm::WorkRunner {
+ public:
+  hm::WorkOutcome Run(const hm::AcceptedCommand&, const hi::CancellationToken&) override {
+    return {true, {}, false};
+  }
+};
+
+// The intake and everything it references, as one port.
+class TestFunction final : public hi::ManipulationFunctionPort {
+ public:
+  explicit TestFunction(hi::UpperApplication& upper)
+      : frames_(hi::FrameRegistry::Default()), intake_(hm::IntakeConfig{}, frames_, runner_, upper, clock_) {}
+  hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override {
+    return intake_.SendWorkCommand(command);
+  }
+
+ private:
+  hi::FrameRegistry frames_;
+  hi::SteadyClock clock_;
+  InstantRunner runner_;
+  hm::CommandIntake intake_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  hcm::apps::ServeOptions options;
+  options.role = "function";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--listen"))
+      options.listen = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--journal"))
+      options.journal = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--run-for"))
+      options.run_for_s = std::stod(argv[i + 1]);
+    else {
+      std::cerr << "transport_test_server: unknown option " << argv[i] << "\n";
+      return 2;
+    }
+  }
+  hcm::apps::ServeBackends backends;
+  backends.function = [](hi::UpperApplication& upper) { return std::make_unique<TestFunction>(upper); };
+  return hcm::apps::RunServe(options, backends, std::cout, std::cerr);
+}

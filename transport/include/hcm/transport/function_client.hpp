@@ -1,0 +1,57 @@
+// FunctionClient: the upper application's side of hcm.v1.ManipulationFunction (function.proto).
+//
+// - Send(): "send work command" with a deadline; transport failures are a CallStatus (kUnavailable,
+//   kTimeout, kInvalidArgument naming the field, ...). As a ManipulationFunctionPort, SendWorkCommand() maps
+//   a transport failure to kFatalError with the reason ("unavailable: the function at 127.0.0.1:50051 ..."),
+//   since a function that cannot be reached cannot take work until the link is recovered.
+// - WatchResults(): subscribes to the result stream. Each WorkResult is handed to the callback exactly once
+//   per FunctionClient, then acknowledged by its command ID, so the server does not send it again; on a
+//   broken stream it reconnects with backoff (Endpoint::initial_backoff_s .. max_backoff_s) and the server
+//   resends what is unacknowledged. A result resent because its acknowledgement was lost is recognised by its
+//   journal sequence and dropped (and acknowledged again). The callback runs on the subscription's own
+//   thread, one result at a time. Limitation: a process that crashes after the callback and before the
+//   acknowledgement sees that result again after restarting (the acknowledgement is the commit point).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "hcm/interface/ports.hpp"
+#include "hcm/transport/endpoint.hpp"
+
+namespace hcm::transport {
+
+namespace hi = hcm::interface;
+
+// Returns true when the result was taken: it is then acknowledged and never handed over again. False leaves
+// it unacknowledged for a later stream or another client (e.g. a watcher that has printed all it wanted).
+using WorkResultCallback = std::function<bool(const hi::WorkResult& result)>;
+
+class FunctionClient final : public hi::ManipulationFunctionPort {
+ public:
+  // Does not connect yet; throws std::invalid_argument when the endpoint is invalid.
+  explicit FunctionClient(Endpoint endpoint);
+  ~FunctionClient() override;
+  FunctionClient(const FunctionClient&) = delete;
+  FunctionClient& operator=(const FunctionClient&) = delete;
+
+  hi::CallResult<hi::CommandReception> Send(const hi::WorkCommand& command, const hi::CallOptions& options);
+  // Port form with a 5 s deadline (see above).
+  hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override;
+
+  // One subscription at a time per FunctionClient is typical; several are allowed and share the
+  // deduplication. Destroying the Subscription stops the stream and waits for a running callback.
+  hi::Subscription WatchResults(WorkResultCallback callback);
+
+  // Statistics of the result stream(s): how often a stream (re)connected, and results dropped as duplicates.
+  std::uint64_t stream_connects() const;
+  std::uint64_t duplicates_dropped() const;
+
+  struct Impl;
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace hcm::transport

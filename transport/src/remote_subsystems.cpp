@@ -1,0 +1,276 @@
+#include "hcm/transport/remote_subsystems.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "convert.hpp"
+#include "grpc_common.hpp"
+#include "hcm/interface/validation.hpp"
+#include "hcm/v1/subsystems.grpc.pb.h"
+
+namespace hcm::transport {
+
+namespace pb = ::hcm::v1;
+using Code = hi::CallStatus::Code;
+
+class RemoteChannel {
+ public:
+  RemoteChannel(const RemoteConfig& config, const char* subsystem) : endpoint(config.endpoint) {
+    std::string why;
+    if (!config.IsValid(&why)) throw std::invalid_argument(std::string(subsystem) + " client: " + why);
+    channel = detail::MakeChannel(endpoint, &why);
+    if (!channel) throw std::invalid_argument(std::string(subsystem) + " client: " + why);
+    who = std::string(subsystem) + " at " + endpoint.address;
+  }
+  Endpoint endpoint;
+  std::string who;
+  std::shared_ptr<grpc::Channel> channel;
+};
+
+struct RemoteSurroundingMonitor::StreamState {
+  std::atomic<std::uint64_t> connects{0};
+  std::atomic<std::uint64_t> messages{0};
+  std::atomic<std::uint64_t> gaps{0};
+  std::atomic<std::uint64_t> invalid{0};
+  StreamStats Snapshot() const { return {connects.load(), messages.load(), gaps.load(), invalid.load()}; }
+};
+
+namespace {
+
+// The answer of a unary call: the status mapped to the port's, or the decoded (and validated) value.
+template <class Value, class Proto, class ValidateFn>
+hi::CallResult<Value> Finish(const grpc::Status& status, const Proto& response, const RemoteChannel& channel,
+                             const RemoteConfig& config, const hi::CallOptions& options,
+                             ValidateFn&& validate) {
+  if (!status.ok()) {
+    return {detail::FromGrpc(status, channel.who, options.timeout_s, options.cancel.cancelled()),
+            std::nullopt};
+  }
+  Value value;
+  hi::ValidationReport report;
+  convert::FromProto(response, &value, report);
+  if (report.ok() && config.frames != nullptr) report.Append(validate(value));
+  if (!report.ok()) {
+    return hi::CallResult<Value>::Error(Code::kInternal,
+                                        channel.who + " sent an invalid answer: " + report.ToString());
+  }
+  return hi::CallResult<Value>::Ok(std::move(value));
+}
+
+// One stream subscription: a thread that keeps the stream open and reconnects with backoff.
+template <class Service, class Update, class Result>
+class StreamWorker {
+ public:
+  using Callback = std::function<void(const Result&, double)>;
+  StreamWorker(std::shared_ptr<RemoteChannel> channel, const hi::FrameRegistry* frames, Callback callback,
+               std::shared_ptr<RemoteSurroundingMonitor::StreamState> stats)
+      : channel_(std::move(channel)),
+        frames_(frames),
+        callback_(std::move(callback)),
+        stats_(std::move(stats)),
+        stub_(Service::NewStub(channel_->channel)) {}
+
+  void Start() {
+    thread_ = std::thread([this] { Run(); });
+  }
+
+  void Cancel() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+      if (context_) context_->TryCancel();
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  void Run() {
+    double backoff = channel_->endpoint.initial_backoff_s;
+    while (true) {
+      grpc::ClientContext context;
+      if (!channel_->endpoint.bearer_token.empty()) {
+        context.AddMetadata("authorization", "Bearer " + channel_->endpoint.bearer_token);
+      }
+      context.set_wait_for_ready(true);
+      {
+        std::lock_guard lock(mutex_);
+        if (stop_) return;
+        context_ = &context;
+      }
+      auto reader = stub_->Subscribe(&context, pb::SubscribeRequest());
+      Update update;
+      std::uint64_t last_sequence = 0;
+      bool counted = false;
+      while (reader->Read(&update)) {
+        if (!counted) {
+          counted = true;
+          ++stats_->connects;
+        }
+        if (last_sequence != 0 && update.sequence() > last_sequence + 1) {
+          stats_->gaps += update.sequence() - last_sequence - 1;
+        }
+        last_sequence = update.sequence();
+        Result result;
+        hi::ValidationReport report;
+        convert::FromProto(update.result(), &result, report, "/result");
+        if (report.ok() && frames_ != nullptr) {
+          hi::ValidationContext vc;
+          vc.frames = frames_;
+          report.Append(hi::Validate(result, vc));
+        }
+        if (!report.ok()) {
+          ++stats_->invalid;
+          continue;
+        }
+        ++stats_->messages;
+        callback_(result, update.stamp_s());
+        backoff = channel_->endpoint.initial_backoff_s;
+      }
+      (void)reader->Finish();
+      std::unique_lock lock(mutex_);
+      context_ = nullptr;
+      if (stop_) return;
+      cv_.wait_for(lock, std::chrono::duration<double>(backoff), [&] { return stop_; });
+      if (stop_) return;
+      backoff = std::min(backoff * 1.6, channel_->endpoint.max_backoff_s);
+    }
+  }
+
+  std::shared_ptr<RemoteChannel> channel_;
+  const hi::FrameRegistry* frames_;
+  Callback callback_;
+  std::shared_ptr<RemoteSurroundingMonitor::StreamState> stats_;
+  std::unique_ptr<typename Service::Stub> stub_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  grpc::ClientContext* context_ = nullptr;
+  std::thread thread_;
+};
+
+template <class Service, class Update, class Result, class Callback>
+hi::Subscription StartStream(std::shared_ptr<RemoteChannel> channel, const hi::FrameRegistry* frames,
+                             Callback callback,
+                             std::shared_ptr<RemoteSurroundingMonitor::StreamState> stats) {
+  auto worker = std::make_shared<StreamWorker<Service, Update, Result>>(
+      std::move(channel), frames, std::move(callback), std::move(stats));
+  worker->Start();
+  return hi::Subscription([worker] { worker->Cancel(); });
+}
+
+hi::ValidationContext ContextOf(const RemoteConfig& config) {
+  hi::ValidationContext context;
+  context.frames = config.frames;
+  return context;
+}
+
+}  // namespace
+
+// ---- work detection
+
+RemoteWorkDetection::RemoteWorkDetection(RemoteConfig config)
+    : config_(std::move(config)), channel_(std::make_shared<RemoteChannel>(config_, "work-detection")) {}
+RemoteWorkDetection::~RemoteWorkDetection() = default;
+
+hi::CallResult<hi::WorkpieceRecognitionResultList> RemoteWorkDetection::RecognizeWorkpieces(
+    hi::WorkpieceTypeId workpiece_type_id, const hi::Area3D& area, const hi::CallOptions& options) {
+  if (options.cancel.cancelled())
+    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
+  pb::RecognizeWorkpiecesRequest request;
+  request.set_workpiece_type_id(workpiece_type_id);
+  convert::ToProto(area, request.mutable_area());
+  pb::WorkpieceRecognitionResultList response;
+  grpc::ClientContext context;
+  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  auto stub = pb::WorkDetection::NewStub(channel_->channel);
+  const grpc::Status status = stub->RecognizeWorkpieces(&context, request, &response);
+  return Finish<hi::WorkpieceRecognitionResultList>(
+      status, response, *channel_, config_, options,
+      [&](const auto& value) { return hi::Validate(value, ContextOf(config_)); });
+}
+
+// ---- discharge detection
+
+RemoteDischargeDetection::RemoteDischargeDetection(RemoteConfig config)
+    : config_(std::move(config)), channel_(std::make_shared<RemoteChannel>(config_, "discharge-detection")) {}
+RemoteDischargeDetection::~RemoteDischargeDetection() = default;
+
+hi::CallResult<hi::DischargePositionResult> RemoteDischargeDetection::DetectDischargePosition(
+    const hi::Area3D& candidate_area, std::optional<hi::WorkpieceTypeId> workpiece_type_id,
+    const hi::CallOptions& options) {
+  if (options.cancel.cancelled())
+    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
+  pb::DetectDischargePositionRequest request;
+  convert::ToProto(candidate_area, request.mutable_candidate_area());
+  if (workpiece_type_id) request.set_workpiece_type_id(*workpiece_type_id);
+  pb::DischargePositionResult response;
+  grpc::ClientContext context;
+  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  auto stub = pb::DischargeDetection::NewStub(channel_->channel);
+  const grpc::Status status = stub->DetectDischargePosition(&context, request, &response);
+  return Finish<hi::DischargePositionResult>(
+      status, response, *channel_, config_, options,
+      [&](const auto& value) { return hi::Validate(value, ContextOf(config_)); });
+}
+
+// ---- surrounding recognition
+
+RemoteSurroundingMonitor::RemoteSurroundingMonitor(RemoteConfig config)
+    : config_(std::move(config)),
+      channel_(std::make_shared<RemoteChannel>(config_, "surrounding-recognition")),
+      stats_(std::make_shared<StreamState>()) {}
+RemoteSurroundingMonitor::~RemoteSurroundingMonitor() = default;
+
+hi::CallResult<hi::SetResult> RemoteSurroundingMonitor::SetMonitoringAreas(const hi::AreaSettingList& areas,
+                                                                           const hi::CallOptions& options) {
+  if (options.cancel.cancelled())
+    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
+  pb::AreaSettingList request;
+  convert::ToProto(areas, &request);
+  pb::SetMonitoringAreasResponse response;
+  grpc::ClientContext context;
+  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  auto stub = pb::SurroundingRecognition::NewStub(channel_->channel);
+  const grpc::Status status = stub->SetMonitoringAreas(&context, request, &response);
+  if (!status.ok()) {
+    return {detail::FromGrpc(status, channel_->who, options.timeout_s, options.cancel.cancelled()),
+            std::nullopt};
+  }
+  hi::SetResult result = hi::SetResult::kFailed;
+  hi::ValidationReport report;
+  convert::FromProto(response.result(), &result, report, "/result");
+  if (!report.ok()) {
+    return hi::CallResult<hi::SetResult>::Error(
+        Code::kInternal, channel_->who + " sent an invalid answer: " + report.ToString());
+  }
+  return hi::CallResult<hi::SetResult>::Ok(result);
+}
+
+hi::Subscription RemoteSurroundingMonitor::Subscribe(hi::SurroundingCallback callback) {
+  return StartStream<pb::SurroundingRecognition, pb::SurroundingRecognitionUpdate,
+                     hi::SurroundingRecognitionResult>(channel_, config_.frames, std::move(callback), stats_);
+}
+
+StreamStats RemoteSurroundingMonitor::stream_stats() const { return stats_->Snapshot(); }
+
+// ---- WS recognition
+
+RemoteWsRecognition::RemoteWsRecognition(RemoteConfig config)
+    : config_(std::move(config)),
+      channel_(std::make_shared<RemoteChannel>(config_, "ws-recognition")),
+      stats_(std::make_shared<RemoteSurroundingMonitor::StreamState>()) {}
+RemoteWsRecognition::~RemoteWsRecognition() = default;
+
+hi::Subscription RemoteWsRecognition::Subscribe(hi::WsCallback callback) {
+  return StartStream<pb::WsRecognition, pb::WsRecognitionUpdate, hi::WsRecognitionResult>(
+      channel_, config_.frames, std::move(callback), stats_);
+}
+
+StreamStats RemoteWsRecognition::stream_stats() const { return stats_->Snapshot(); }
+
+}  // namespace hcm::transport
