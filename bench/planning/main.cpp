@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -51,12 +52,20 @@ hcm::planning::KinematicLimits RobotLimits(const hcm::robot::RobotModel& model, 
   return hcm::planning::LimitsFromModel(model, acc, jerk);
 }
 
+// CPU time of this thread: the machine is shared, so wall-clock times include time spent waiting for a core.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 struct Row {
   bool attempted = false;
   bool success = false;
   std::string status, method, message;
   bool fallback = false;
-  double time_ms = 0, duration_s = 0, ratio = 0, path_length = 0, min_clearance_mm = 0, max_jerk = 0;
+  double time_ms = 0, cpu_ms = 0, duration_s = 0, ratio = 0, path_length = 0, min_clearance_mm = 0,
+         max_jerk = 0;
   int iterations = 0;
   std::vector<std::pair<std::string, double>> stages;  // stage, ms
 };
@@ -66,7 +75,9 @@ Row Run(hcm::planning::MotionPlanner& planner, const hcm::planning::MbmProblem& 
   Row r;
   r.attempted = true;
   const auto t0 = Clock::now();
+  const double c0 = ThreadCpuSeconds();
   const PlanOutcome out = planner.Plan(p.start, p.goal, method, time_limit);
+  r.cpu_ms = (ThreadCpuSeconds() - c0) * 1e3;
   r.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   r.success = out.ok();
   r.status = hcm::planning::ToString(out.status);
@@ -92,8 +103,11 @@ Row Run(hcm::planning::MotionPlanner& planner, const hcm::planning::MbmProblem& 
 }
 
 nlohmann::json RowJson(const Row& r) {
-  nlohmann::json j = {
-      {"success", r.success}, {"status", r.status}, {"time_ms", r.time_ms}, {"method", r.method}};
+  nlohmann::json j = {{"success", r.success},
+                      {"status", r.status},
+                      {"time_ms", r.time_ms},
+                      {"cpu_ms", r.cpu_ms},
+                      {"method", r.method}};
   if (!r.message.empty()) j["message"] = r.message;
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& [name, ms] : r.stages) stages[name] = ms;
@@ -111,18 +125,19 @@ nlohmann::json RowJson(const Row& r) {
 }
 
 struct Stats {
-  double success_rate, p50, p95, p98, dur_p50, ratio_p50, jerk_p98, min_clear;
+  double success_rate, p50, p95, p98, dur_p50, ratio_p50, jerk_p98, min_clear, cpu_p50, cpu_p95, cpu_p98;
   int successes, fallbacks;
 };
 
 Stats Summarise(const std::vector<Row>& rows) {
-  std::vector<double> times, durs, ratios, jerks;
+  std::vector<double> times, cpus, durs, ratios, jerks;
   double min_clear = std::numeric_limits<double>::infinity();
   int ok = 0, n = 0, fb = 0;
   for (const Row& r : rows) {
     if (!r.attempted) continue;
     ++n;
     times.push_back(r.time_ms);
+    cpus.push_back(r.cpu_ms);
     if (!r.success) continue;
     ++ok;
     fb += r.fallback;
@@ -139,6 +154,9 @@ Stats Summarise(const std::vector<Row>& rows) {
           Percentile(ratios, 50),
           Percentile(jerks, 98),
           min_clear,
+          Percentile(cpus, 50),
+          Percentile(cpus, 95),
+          Percentile(cpus, 98),
           ok,
           fb};
 }
@@ -236,9 +254,9 @@ int main(int argc, char** argv) {
           for (int j = 0; j < q.size(); ++j)
             q[j] = std::uniform_real_distribution<double>(qmin[j], qmax[j])(rng);
         int sink = 0;
-        const auto t0 = Clock::now();
+        const double c0 = ThreadCpuSeconds();
         for (const auto& q : qs) sink += checker.IsValid(q);
-        check_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+        check_seconds += ThreadCpuSeconds() - c0;
         check_count += samples;
         pj["random_states_valid"] = sink;
       }
@@ -273,12 +291,17 @@ int main(int argc, char** argv) {
       {"p50_ms", hs.p50},
       {"p95_ms", hs.p95},
       {"p98_ms", hs.p98},
+      {"cpu_p50_ms", hs.cpu_p50},
+      {"cpu_p95_ms", hs.cpu_p95},
+      {"cpu_p98_ms", hs.cpu_p98},
       {"duration_s_p50", hs.dur_p50},
       {"duration_ratio_p50", hs.ratio_p50},
       {"max_jerk_p98", hs.jerk_p98},
       {"min_clearance_mm", hs.min_clear},
       {"checks_per_s", checks_per_s},
-      {"checks_note", "IsValid on uniformly random states in the joint limits against each problem's scene"},
+      {"checks_note",
+       "IsValid on 2000 uniformly random states in the joint limits per problem scene, per second of thread "
+       "CPU time"},
       {"time_limit_s", time_limit},
       {"baseline",
        {{"name", "ompl-rrtconnect"},
@@ -286,17 +309,21 @@ int main(int argc, char** argv) {
         {"p50_ms", bs.p50},
         {"p95_ms", bs.p95},
         {"p98_ms", bs.p98},
+        {"cpu_p50_ms", bs.cpu_p50},
+        {"cpu_p95_ms", bs.cpu_p95},
+        {"cpu_p98_ms", bs.cpu_p98},
         {"duration_s_p50", bs.dur_p50},
         {"duration_ratio_p50", bs.ratio_p50},
         {"max_jerk_p98", bs.jerk_p98},
         {"min_clearance_mm", bs.min_clear}}}};
   std::printf(
-      "| planner | problems | valid | success | p50 ms | p95 ms | p98 ms | duration p50 s | ÷ bound p50 | "
-      "max jerk p98 | min clearance mm |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "| planner | problems | valid | success | p50 ms | p95 ms | p98 ms | CPU p50 / p95 ms | duration p50 s "
+      "| "
+      "÷ bound p50 | max jerk p98 | min clearance mm |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   auto line = [&](const char* name, const Stats& s) {
-    std::printf("| %s | %d | %d | %.2f %% | %.2f | %.2f | %.2f | %.3f | %.3f | %.0f | %.2f |\n", name, total,
-                valid, 100.0 * s.success_rate, s.p50, s.p95, s.p98, s.dur_p50, s.ratio_p50, s.jerk_p98,
-                s.min_clear);
+    std::printf("| %s | %d | %d | %.2f %% | %.2f | %.2f | %.2f | %.2f / %.2f | %.3f | %.3f | %.0f | %.2f |\n",
+                name, total, valid, 100.0 * s.success_rate, s.p50, s.p95, s.p98, s.cpu_p50, s.cpu_p95,
+                s.dur_p50, s.ratio_p50, s.jerk_p98, s.min_clear);
   };
   line("hcm", hs);
   line("ompl-rrtconnect", bs);

@@ -66,6 +66,7 @@ bool PlannerConfig::IsValid(std::string* why) const {
   if (!(optimiser_margin >= planning_margin)) return fail("optimiser_margin must be >= planning_margin");
   if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
+  if (!(optimiser_time_limit_s > 0.0)) return fail("optimiser_time_limit_s must be > 0");
   if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
   return true;
 }
@@ -323,7 +324,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   ValidationOptions vopt;
   vopt.compute_min_clearance = im.config.compute_min_clearance;
   ValidationReport report;
-  if (method == PlanMethod::kHcm) {
+  if (method == PlanMethod::kHcm && path.size() > 2) {
     const auto t0 = Clock::now();
     OptimiserResult opt =
         OptimiseSeed(im.model, im.checker, im.limits, im.qmin, im.qmax, path, im.config, deadline);
@@ -351,7 +352,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
     const auto t1 = Clock::now();
     report = ValidateTrajectory(*poly, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
     out.timings.push_back({"validate", Seconds(t1, Clock::now())});
-    out.method = seed_name + "+polyline";
+    out.method = seed_name + (path.size() == 2 ? "+double-S" : "+polyline");
     if (!report.valid)
       return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
     trajectory = poly;

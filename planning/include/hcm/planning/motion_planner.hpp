@@ -74,10 +74,11 @@ struct PlannerConfig {
   unsigned int seed = 1;            // OMPL's RNG seed (set once per process, at the first planner)
   bool compute_min_clearance = false;  // exact clearance over the validation samples (slow; reported)
   // Trajectory optimiser (kHcm).
-  int optimiser_segments = 0;          // B-spline segments; 0 = chosen from the seed's length
-  double optimiser_margin = 0.01;      // m, clearance the optimiser enforces (>= planning_margin)
-  double optimiser_activation = 0.05;  // m, pairs nearer than margin + this enter the active set
-  int optimiser_max_iterations = 60;
+  int optimiser_segments = 0;             // B-spline segments; 0 = chosen from the seed's length
+  double optimiser_margin = 0.01;         // m, clearance the optimiser enforces (>= planning_margin)
+  double optimiser_activation = 0.03;     // m, pairs nearer than margin + this enter the active set
+  int optimiser_max_iterations = 40;      // Ipopt iterations per round
+  double optimiser_time_limit_s = 0.3;    // s, wall-clock budget of the optimiser within the call
   int optimiser_samples_per_segment = 6;  // collision samples per B-spline segment
   bool IsValid(std::string* why) const;
 };

@@ -1,0 +1,92 @@
+// MotionPlanner: request errors and collision statuses reported as such, a narrow-passage (cage) problem
+// solved by both methods with densely validated trajectories.
+#include "hcm/planning/motion_planner.hpp"
+
+#include <gtest/gtest.h>
+
+#include "hcm/planning/mbm_problem.hpp"
+#include "hcm/planning/validation.hpp"
+
+namespace hcm::planning {
+namespace {
+
+const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+
+KinematicLimits PandaLimits(const robot::RobotModel& model) {
+  Eigen::VectorXd acc(7), jerk(7);
+  acc << 15, 7.5, 10, 12.5, 15, 20, 20;
+  jerk << 7500, 3750, 5000, 6250, 7500, 10000, 10000;
+  return LimitsFromModel(model, acc, jerk);
+}
+
+class MotionPlannerTest : public testing::Test {
+ protected:
+  MotionPlannerTest()
+      : robot_(LoadMbmRobot(kMbm, "panda")),
+        planner_(robot_.model, robot_.disabled_pairs, PandaLimits(robot_.model)) {}
+  MbmRobot robot_;
+  MotionPlanner planner_;
+};
+
+TEST_F(MotionPlannerTest, GoalInCollisionIsReportedAsSuch) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/box_panda/request0001.yaml",
+                                      kMbm + "/panda/box_panda/scene0001.yaml", robot_.model);
+  CollisionWorld world = p.world;
+  planner_.checker().PlaceAll(p.goal);
+  world.Add(Primitive::Sphere("intruder",
+                              planner_.checker().SphereCentre(planner_.checker().num_spheres() - 1), 0.03));
+  planner_.SetWorld(world);
+  const PlanOutcome out = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 1.0);
+  EXPECT_EQ(out.status, PlanStatus::kGoalInCollision);
+  EXPECT_NE(out.message.find("goal state in collision"), std::string::npos) << out.message;
+  EXPECT_NE(out.message.find("obstacle 'intruder'"), std::string::npos) << out.message;
+  EXPECT_EQ(std::string(ToString(out.status)), "goal_in_collision");
+  const PlanOutcome swapped = planner_.Plan(p.goal, p.start, PlanMethod::kOmplRrtConnect, 1.0);
+  EXPECT_EQ(swapped.status, PlanStatus::kStartInCollision);
+}
+
+TEST_F(MotionPlannerTest, RequestMistakesAreNamed) {
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  EXPECT_EQ(planner_.Plan(Eigen::VectorXd::Zero(6), q, PlanMethod::kHcm, 1.0).status,
+            PlanStatus::kInvalidRequest);
+  Eigen::VectorXd far = q;
+  far[3] = 5.0;
+  const PlanOutcome out = planner_.Plan(q, far, PlanMethod::kHcm, 1.0);
+  EXPECT_EQ(out.status, PlanStatus::kGoalOutOfLimits);
+  EXPECT_NE(out.message.find("goal joint 'panda_joint4' = 5"), std::string::npos) << out.message;
+  PlannerConfig bad;
+  bad.validation_margin = 1.0;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("validation_margin"), std::string::npos);
+}
+
+// The cage family is MotionBenchMaker's narrow-passage one: the arm reaches into a cage through its opening.
+TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  planner_.SetWorld(p.world);
+  bool straight_line_collides = false;
+  for (int k = 0; k <= 200; ++k)
+    straight_line_collides |= !planner_.checker().IsValid(p.start + (p.goal - p.start) * (k / 200.0));
+  ASSERT_TRUE(straight_line_collides);
+  for (PlanMethod method : {PlanMethod::kOmplRrtConnect, PlanMethod::kHcm}) {
+    const PlanOutcome out = planner_.Plan(p.start, p.goal, method, 30.0);
+    ASSERT_TRUE(out.ok()) << ToString(method) << ": " << out.message;
+    ASSERT_TRUE(out.trajectory);
+    ValidationOptions vopt;
+    vopt.compute_min_clearance = true;
+    const ValidationReport r =
+        ValidateTrajectory(*out.trajectory, planner_.validation_checker(), planner_.limits(),
+                           robot_.model.PositionMin(), robot_.model.PositionMax(), vopt);
+    EXPECT_TRUE(r.valid) << r.message;
+    EXPECT_GT(r.min_clearance, 0.0);
+    Eigen::VectorXd q;
+    out.trajectory->Evaluate(out.trajectory->duration(), &q, nullptr, nullptr, nullptr);
+    EXPECT_LT((q - p.goal).norm(), 1e-9);
+    EXPECT_FALSE(out.timings.empty());
+  }
+}
+
+}  // namespace
+}  // namespace hcm::planning

@@ -1,0 +1,118 @@
+// Jerk-limited rest-to-rest profiles, the per-joint lower bound, the polyline parameterisation, and dense
+// validation catching a collision between knots.
+#include "hcm/planning/trajectory.hpp"
+
+#include <gtest/gtest.h>
+
+#include "hcm/planning/mbm_problem.hpp"
+#include "hcm/planning/validation.hpp"
+
+namespace hcm::planning {
+namespace {
+
+const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+
+// Integrates the profile numerically and checks bounds, continuity and the end state.
+void CheckProfile(double d, double v, double a, double j) {
+  const RestToRestProfile p(d, v, a, j);
+  const double T = p.duration();
+  double s_prev = 0, sd_prev = 0;
+  const int n = 20000;
+  for (int k = 0; k <= n; ++k) {
+    const double t = T * k / n;
+    double s, sd, sdd, sddd;
+    p.Evaluate(t, &s, &sd, &sdd, &sddd);
+    EXPECT_LE(std::abs(sd), v * (1 + 1e-9) + 1e-12);
+    EXPECT_LE(std::abs(sdd), a * (1 + 1e-9) + 1e-12);
+    EXPECT_LE(std::abs(sddd), j * (1 + 1e-9));
+    if (k > 0) {
+      EXPECT_NEAR(s - s_prev, 0.5 * (sd + sd_prev) * T / n, 1e-6 * std::max(1.0, d));
+    }
+    s_prev = s;
+    sd_prev = sd;
+  }
+  double s, sd, sdd;
+  p.Evaluate(T, &s, &sd, &sdd, nullptr);
+  EXPECT_NEAR(s, d, 1e-9 * std::max(1.0, d));
+  EXPECT_NEAR(sd, 0.0, 1e-9);
+  EXPECT_NEAR(sdd, 0.0, 1e-9);
+}
+
+TEST(TrajectoryTest, RestToRestProfileRespectsLimitsInEveryCase) {
+  CheckProfile(2.0, 2.0, 10.0, 5000.0);   // cruise phase, acceleration reached
+  CheckProfile(0.05, 2.0, 10.0, 5000.0);  // velocity not reached, acceleration reached
+  CheckProfile(2e-5, 2.0, 10.0, 5000.0);  // neither reached
+  CheckProfile(3.0, 2.0, 10.0, 20.0);     // velocity reached without reaching acceleration
+  EXPECT_DOUBLE_EQ(RestToRestProfile(0.0, 1, 1, 1).duration(), 0.0);
+}
+
+TEST(TrajectoryTest, MinimumTimeMatchesClosedFormCases) {
+  // Long move: T = d/v + v/a + a/j.
+  EXPECT_NEAR(MinimumRestToRestTime(2.0, 2.0, 10.0, 5000.0), 2.0 / 2.0 + 2.0 / 10.0 + 10.0 / 5000.0, 1e-12);
+  // Tiny move (jerk only): T = 4 (d / 2j)^(1/3).
+  EXPECT_NEAR(MinimumRestToRestTime(2e-5, 2.0, 10.0, 5000.0), 4.0 * std::cbrt(2e-5 / 10000.0), 1e-12);
+}
+
+TEST(TrajectoryTest, LowerBoundIsTheSlowestJoint) {
+  KinematicLimits l{Eigen::Vector2d(1.0, 2.0), Eigen::Vector2d(10.0, 10.0), Eigen::Vector2d(1000.0, 1000.0)};
+  const double t = JerkLimitedLowerBound(Eigen::Vector2d(0, 0), Eigen::Vector2d(1.0, -1.0), l);
+  EXPECT_NEAR(t, MinimumRestToRestTime(1.0, 1.0, 10.0, 1000.0), 1e-12);
+}
+
+TEST(TrajectoryTest, PolylineStopsAtWaypointsWithinLimits) {
+  KinematicLimits l{Eigen::Vector2d(1.0, 2.0), Eigen::Vector2d(10.0, 5.0), Eigen::Vector2d(1000.0, 300.0)};
+  PolylineTrajectory traj({Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0.5), Eigen::Vector2d(-0.5, 1)}, l);
+  Eigen::VectorXd q, qd, qdd, qddd;
+  for (double t = 0; t <= traj.duration(); t += 1e-3) {
+    traj.Evaluate(t, &q, &qd, &qdd, &qddd);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_LE(std::abs(qd[i]), l.velocity[i] * (1 + 1e-9));
+      EXPECT_LE(std::abs(qdd[i]), l.acceleration[i] * (1 + 1e-9));
+      EXPECT_LE(std::abs(qddd[i]), l.jerk[i] * (1 + 1e-9));
+    }
+  }
+  traj.Evaluate(traj.duration(), &q, &qd, nullptr, nullptr);
+  EXPECT_TRUE(q.isApprox(Eigen::Vector2d(-0.5, 1)));
+  EXPECT_LT(qd.norm(), 1e-12);
+  try {
+    PolylineTrajectory bad({Eigen::Vector2d(0, 0)},
+                           KinematicLimits{Eigen::Vector2d(1, 0), l.acceleration, l.jerk});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("KinematicLimits.velocity[1] must be > 0"), std::string::npos)
+        << e.what();
+  }
+}
+
+// Both knots are collision-free, the straight motion between them sweeps the arm through a pillar: the dense
+// 1 kHz validation reports the collision and when it happens.
+TEST(TrajectoryTest, ValidationCatchesACollisionBetweenKnots) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
+  SphereChecker checker(robot.model, robot.disabled_pairs);
+  Eigen::VectorXd a(7), b(7);
+  a << -1.2, 0.3, 0, -1.8, 0, 2.0, 0.8;
+  b = a;
+  b[0] = 1.2;
+  // Pillar where the arm passes at joint 1 = 0 (the hand is at about x = 0.5 m there).
+  checker.PlaceAll((a + b) / 2);
+  const Eigen::Vector3d hand = checker.SphereCentre(checker.num_spheres() - 1);
+  CollisionWorld world;
+  world.Add(Primitive::Cylinder(
+      "pillar", Eigen::Isometry3d(Eigen::Translation3d(hand.x(), hand.y(), hand.z())), 0.05, 0.3));
+  checker.SetWorld(world);
+  ASSERT_TRUE(checker.IsValid(a));
+  ASSERT_TRUE(checker.IsValid(b));
+  ASSERT_FALSE(checker.IsValid((a + b) / 2));
+  KinematicLimits l =
+      LimitsFromModel(robot.model, Eigen::VectorXd::Constant(7, 10.0), Eigen::VectorXd::Constant(7, 5000.0));
+  PolylineTrajectory traj({a, b}, l);
+  const ValidationReport r =
+      ValidateTrajectory(traj, checker, l, robot.model.PositionMin(), robot.model.PositionMax());
+  EXPECT_FALSE(r.valid);
+  EXPECT_GT(r.first_collision_s, 0.0);
+  EXPECT_LT(r.first_collision_s, traj.duration() / 2 + 1e-3);
+  EXPECT_NE(r.message.find("collision at t = "), std::string::npos) << r.message;
+}
+
+}  // namespace
+}  // namespace hcm::planning
