@@ -73,13 +73,30 @@ const TickOutput& ArmController::Tick(const Eigen::VectorXd& q, const Eigen::Vec
   // Last resort only: the reference is kept feasible by the follower; a command beyond the effort limit
   // means model error or a disturbance. The drive cannot deliver more, so say so and limit it.
   out_.saturated = false;
+  int worst_joint = -1;
+  double worst_excess = 0.0, worst_value = 0.0;
   for (int j = 0; j < model_.dof(); ++j) {
-    if (std::abs(out_.tau[j]) > effort_[j]) {
+    const double excess = std::abs(out_.tau[j]) - effort_[j];
+    if (excess > 0.0) {
+      if (excess > worst_excess) {
+        worst_excess = excess;
+        worst_joint = j;
+        worst_value = out_.tau[j];
+      }
       out_.tau[j] = std::copysign(effort_[j], out_.tau[j]);
       out_.saturated = true;
     }
   }
-  if (out_.saturated) ++out_.saturation_ticks;
+  if (out_.saturated) {
+    ++out_.saturation_ticks;
+    ++out_.saturation_run;
+    if (out_.saturation_run * config_.dt > config_.supervision.saturation_fault_time + 1e-12) {
+      supervisor_.Raise(FaultCode::kTorqueSaturation, worst_joint, worst_value, effort_[worst_joint], now);
+      follower_.CommandStop();
+    }
+  } else {
+    out_.saturation_run = 0;
+  }
   return out_;
 }
 

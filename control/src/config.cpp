@@ -82,7 +82,8 @@ ControllerConfig FromNode(const YAML::Node& root) {
     Read(n, "liveness_timeout", "arbiter", c.arbiter.liveness_timeout);
   }
   if (const YAML::Node n = root["supervision"]) {
-    CheckKeys(n, "supervision", {"position_error_limit", "velocity_error_limit"});
+    CheckKeys(n, "supervision", {"position_error_limit", "velocity_error_limit", "saturation_fault_time"});
+    Read(n, "saturation_fault_time", "supervision", c.supervision.saturation_fault_time);
     Read(n, "position_error_limit", "supervision", c.supervision.position_error_limit);
     Read(n, "velocity_error_limit", "supervision", c.supervision.velocity_error_limit);
   }

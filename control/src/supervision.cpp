@@ -16,8 +16,8 @@ std::string_view ToString(FaultCode code) {
       return "velocity_tracking";
     case FaultCode::kBadMeasurement:
       return "bad_measurement";
-    case FaultCode::kInfeasibleReference:
-      return "infeasible_reference";
+    case FaultCode::kTorqueSaturation:
+      return "torque_saturation";
   }
   return "unknown";
 }
@@ -33,6 +33,12 @@ bool SupervisionConfig::IsValid(std::string* why) const {
     if (why)
       *why = "supervision.velocity_error_limit must be > 0 rad/s and finite, got " +
              std::to_string(velocity_error_limit);
+    return false;
+  }
+  if (!(saturation_fault_time >= 0.0 && std::isfinite(saturation_fault_time))) {
+    if (why)
+      *why = "supervision.saturation_fault_time must be >= 0 s and finite, got " +
+             std::to_string(saturation_fault_time);
     return false;
   }
   return true;
@@ -76,11 +82,11 @@ const Fault& TrackingSupervisor::Raise(FaultCode code, int joint, double value, 
                     "bad joint measurement (joint %d: value %.6g) at t = %.4f s; controlled stop on the path",
                     joint, value, now);
       break;
-    case FaultCode::kInfeasibleReference:
+    case FaultCode::kTorqueSaturation:
       std::snprintf(
           buf, sizeof buf,
-          "reference torque on joint %d is %.6g N*m, above its usable limit %.6g N*m even at the lowest "
-          "override, at t = %.4f s; controlled stop on the path",
+          "commanded torque on joint %d is %.6g N*m, beyond its effort limit %.6g N*m for longer than "
+          "saturation_fault_time, at t = %.4f s; controlled stop on the path",
           joint, value, limit, now);
       break;
     case FaultCode::kNone:

@@ -96,6 +96,12 @@ TEST_P(OverrideSequence, StaysOnThePathWithinLimitsAndTimes) {
   EXPECT_GE(travelled, 0.9 * stop.joint_distance);
   EXPECT_GT(stop.tcp_distance, 0.0);
   EXPECT_LE(stop.tcp_distance, 0.25 * stop.time);  // at most the warning speed for the stopping time
+  // The arm's own TCP path length from the danger report to standstill matches the predicted TCP distance.
+  double tcp_travel = 0.0;
+  for (size_t i = index_at(3.4); i < i_settled; ++i) tcp_travel += log[i].tcp_speed * config.dt;
+  RecordProperty("tcp_stop_distance_predicted", std::to_string(stop.tcp_distance));
+  RecordProperty("tcp_stop_distance_actual", std::to_string(tcp_travel));
+  EXPECT_NEAR(tcp_travel, stop.tcp_distance, 0.03 * stop.tcp_distance + 2e-4);
   // Resumes after the hold time (last danger report at 3.99 s -> safe from 4.99 s).
   EXPECT_EQ(log[index_at(4.95)].ref.k, 0.0);
   EXPECT_GT(log[index_at(5.2)].ref.k, 0.0);
@@ -232,6 +238,31 @@ TEST(ArmController, TrackingErrorRaisesAFaultAndStopsOnThePath) {
   // ClearFault works at standstill and motion resumes.
   EXPECT_TRUE(controller.ClearFault());
   EXPECT_FALSE(controller.fault().active());
+}
+
+TEST(ArmController, PersistentTorqueSaturationIsAFault) {
+  const robot::RobotModel nominal = robot::RobotModel::FromUrdfFile(RobotPath("ur5e"));
+  robot::Payload heavy;  // 25 kg the controller does not know about: more than the shoulder can hold
+  heavy.mass = 25.0;
+  heavy.inertia_about_com = Eigen::Vector3d(0.05, 0.05, 0.05).asDiagonal();
+  const robot::RobotModel truth = nominal.WithPayload(heavy);
+  ControllerConfig config;
+  config.supervision.position_error_limit = 3.0;  // let saturation, not tracking, trip first
+  config.supervision.velocity_error_limit = 30.0;
+  ArmController controller(nominal, config);
+  auto path = TestPath("ur5e");
+  path.q0 << 0.0, -0.3, 0.3, -1.6, -1.5, 0.0;  // stretched out
+  Plant plant(truth, path.q0);
+  const auto safe = [](double) -> std::optional<AreaCategory> { return AreaCategory::kSafe; };
+  const auto log = RunClosedLoop(controller, plant, 0.5, safe, 0.01, 0.0);
+  const Fault& f = controller.fault();
+  ASSERT_EQ(f.code, FaultCode::kTorqueSaturation) << f.message;
+  EXPECT_EQ(ToString(f.code), "torque_saturation");
+  EXPECT_NE(f.message.find("beyond its effort limit 150 N*m"), std::string::npos) << f.message;
+  EXPECT_GT(controller.output().saturation_ticks, 20);
+  for (const TickRecord& r : log) {
+    for (int j = 0; j < 6; ++j) EXPECT_LE(std::abs(r.tau[j]), nominal.joints()[j].limits.effort);
+  }
 }
 
 TEST(ArmController, NonFiniteMeasurementIsABadMeasurementFault) {

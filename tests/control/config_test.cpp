@@ -48,7 +48,7 @@ shaper: {kdot_max: 3.0, kddot_max: 12.0}
 stop_shaper: {kdot_max: 6.0, kddot_max: 30.0}
 follower: {tcp_cap_margin: 0.9, start_position_tolerance: 0.002, start_velocity_tolerance: 0.05}
 arbiter: {resume_hold_time: 2.0, liveness_timeout: 0.05}
-supervision: {position_error_limit: 0.03, velocity_error_limit: 0.4}
+supervision: {position_error_limit: 0.03, velocity_error_limit: 0.4, saturation_fault_time: 0.05}
 torque: {omega_n: 40, zeta: 0.9, integral_ratio: 0.0, integral_accel_limit: 5, friction_compensation: false, torque_margin: 0.7}
 )");
   EXPECT_EQ(c.dt, 0.002);
@@ -62,6 +62,7 @@ torque: {omega_n: 40, zeta: 0.9, integral_ratio: 0.0, integral_accel_limit: 5, f
   EXPECT_EQ(c.arbiter.resume_hold_time, 2.0);
   EXPECT_EQ(c.arbiter.liveness_timeout, 0.05);
   EXPECT_EQ(c.supervision.position_error_limit, 0.03);
+  EXPECT_EQ(c.supervision.saturation_fault_time, 0.05);
   EXPECT_EQ(c.torque.omega_n, 40.0);
   EXPECT_EQ(c.torque.integral_ratio, 0.0);
   EXPECT_FALSE(c.torque.friction_compensation);

@@ -32,6 +32,7 @@ struct TickOutput {
   bool saturated = false;  // the computed torque exceeded an effort limit and was limited to it (should not
                            // happen with a feasible reference; counts in saturation_ticks)
   long saturation_ticks = 0;  // ticks with saturation since construction
+  long saturation_run = 0;    // consecutive saturated ticks (a fault after saturation_fault_time)
 };
 
 class ArmController {

@@ -12,7 +12,7 @@
 //   stop_shaper: {kdot_max: 8.0, kddot_max: 40.0}   # controlled stop after a fault
 //   follower:    {tcp_cap_margin: 0.95, start_position_tolerance: 1.0e-3, start_velocity_tolerance: 1.0e-2}
 //   arbiter:     {resume_hold_time: 1.0, liveness_timeout: 0.1}            # s
-//   supervision: {position_error_limit: 0.05, velocity_error_limit: 0.5}   # rad, rad/s
+//   supervision: {position_error_limit: 0.05, velocity_error_limit: 0.5, saturation_fault_time: 0.02}
 //   torque:      {omega_n: 30.0, zeta: 1.0, integral_ratio: 0.3, integral_accel_limit: 20.0,
 //                 friction_compensation: true, torque_margin: 0.8}
 #pragma once

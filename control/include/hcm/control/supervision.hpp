@@ -10,10 +10,10 @@ namespace hcm::control {
 // Why the controller stopped on its own. kNone: no fault.
 enum class FaultCode {
   kNone = 0,
-  kPositionTracking,     // |q_d - q| exceeded the position-error limit on some joint
-  kVelocityTracking,     // |q̇_d - q̇| exceeded the velocity-error limit on some joint
-  kBadMeasurement,       // a non-finite (NaN/inf) or wrongly sized joint measurement
-  kInfeasibleReference,  // the reference needs more torque than the limits allow even when slowed down
+  kPositionTracking,  // |q_d - q| exceeded the position-error limit on some joint
+  kVelocityTracking,  // |q̇_d - q̇| exceeded the velocity-error limit on some joint
+  kBadMeasurement,    // a non-finite (NaN/inf) or wrongly sized joint measurement
+  kTorqueSaturation,  // the computed torque stayed beyond a joint's effort limit for saturation_fault_time
 };
 
 std::string_view ToString(FaultCode code);  // "none", "position_tracking", ...
@@ -36,6 +36,9 @@ struct SupervisionConfig {
   // expected error with a 20 % model error (≈ 10 mrad at ωn = 30 rad/s), well below a collision-size error.
   double position_error_limit = 0.05;
   double velocity_error_limit = 0.5;
+  // The command beyond an effort limit (limited to it by the controller) for this long (s) is a fault: the
+  // reference is kept feasible, so persistent saturation means the model or the plant is badly off.
+  double saturation_fault_time = 0.02;
 
   bool IsValid(std::string* why) const;
 };
