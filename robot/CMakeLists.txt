@@ -5,6 +5,6 @@ find_package(tinyxml2 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
 hcm_add_module(robot
-  SOURCES src/model.cpp src/data.cpp src/kinematics.cpp src/dynamics.cpp src/collision.cpp
+  SOURCES src/model.cpp src/data.cpp src/kinematics.cpp src/dynamics.cpp src/collision.cpp src/ik.cpp
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS urdfdom::urdfdom_model tinyxml2::tinyxml2 yaml-cpp)

@@ -394,9 +394,10 @@ class ModelBuilder {
         Inertia inertia = FromUrdfInertial(*link->inertial);
         std::string why;
         if (!inertia.IsPhysical(&why)) {
-          const std::string hint = link->inertial->mass == 0.0
-                                       ? " (set LoadOptions::allow_zero_mass_links to treat it as a massless frame)"
-                                       : "";
+          const std::string hint =
+              link->inertial->mass == 0.0
+                  ? " (set LoadOptions::allow_zero_mass_links to treat it as a massless frame)"
+                  : "";
           Fail(ModelErrorCode::kNonPhysicalInertial, source,
                "link '" + link->name + "': non-physical inertial: " + why + hint);
         }

@@ -84,7 +84,9 @@ TEST_P(DynamicsVsKdl, RneaCrbaAbaGravityCoriolisAgreeTo1e9) {
     KDL::JntArray tau_kdl(n);
     ASSERT_GE(kdl_rne.CartToJnt(ToKdl(q), ToKdl(qd), ToKdl(qdd), no_wrench, tau_kdl), 0);
     const Eigen::VectorXd tau = Rnea(model, data, q, qd, qdd);
-    EXPECT_LT((tau - tau_kdl.data).cwiseAbs().maxCoeff(), 1e-9) << "rnea\n" << tau.transpose() << "\n" << tau_kdl.data.transpose();
+    EXPECT_LT((tau - tau_kdl.data).cwiseAbs().maxCoeff(), 1e-9) << "rnea\n"
+                                                                << tau.transpose() << "\n"
+                                                                << tau_kdl.data.transpose();
 
     KDL::JntSpaceInertiaMatrix M_kdl(n);
     kdl_param.JntToMass(ToKdl(q), M_kdl);
@@ -128,7 +130,8 @@ TEST_P(DynamicsVsKdl, AbaInvertsRneaAndMassMatrixIsSpd) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Robots, DynamicsVsKdl,
-                         ::testing::Values(RobotCase{"ur5e.urdf", "tool0"}, RobotCase{"panda.urdf", "panda_link8"},
+                         ::testing::Values(RobotCase{"ur5e.urdf", "tool0"},
+                                           RobotCase{"panda.urdf", "panda_link8"},
                                            RobotCase{"scara.urdf", "flange"},
                                            RobotCase{"panda_jaw.urdf", "tcp"},
                                            RobotCase{"ur5e_vacuum.urdf", "tcp"}),
@@ -180,14 +183,16 @@ TEST(Dynamics, PayloadAttachDetachAtRunTime) {
     data.AttachPayload(model, Payload{1.0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 1, 3).asDiagonal()});
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("AttachPayload: payload: principal moments"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("AttachPayload: payload: principal moments"), std::string::npos)
+        << e.what();
   }
 }
 
 TEST(Dynamics, NoHeapAllocationAfterConstruction) {
   const RobotModel model = RobotModel::FromUrdfFile(kRobots + "panda_vacuum.urdf");
   RobotData data(model);
-  data.AttachPayload(model, Payload{0.5, Eigen::Vector3d(0, 0, 0.02), Eigen::Vector3d(1e-3, 1e-3, 1e-3).asDiagonal()});
+  data.AttachPayload(
+      model, Payload{0.5, Eigen::Vector3d(0, 0, 0.02), Eigen::Vector3d(1e-3, 1e-3, 1e-3).asDiagonal()});
   const Eigen::VectorXd q = Eigen::VectorXd::Constant(7, 0.1), qd = Eigen::VectorXd::Constant(7, 0.2);
   const Eigen::VectorXd qdd = Eigen::VectorXd::Constant(7, 0.3);
   const long before = g_allocations.load();

@@ -2,6 +2,8 @@
 // kdl_parser does), independently of hcm::robot's own model building. Used as the dynamics oracle.
 #pragma once
 
+#include <urdf_parser/urdf_parser.h>
+
 #include <kdl/chain.hpp>
 #include <kdl/frames.hpp>
 #include <kdl/rigidbodyinertia.hpp>
@@ -9,14 +11,14 @@
 #include <kdl/segment.hpp>
 #include <stdexcept>
 #include <string>
-#include <urdf_parser/urdf_parser.h>
 #include <vector>
 
 namespace hcm::robot::testing {
 
 inline KDL::Frame ToKdl(const urdf::Pose& pose) {
-  return KDL::Frame(KDL::Rotation::Quaternion(pose.rotation.x, pose.rotation.y, pose.rotation.z, pose.rotation.w),
-                    KDL::Vector(pose.position.x, pose.position.y, pose.position.z));
+  return KDL::Frame(
+      KDL::Rotation::Quaternion(pose.rotation.x, pose.rotation.y, pose.rotation.z, pose.rotation.w),
+      KDL::Vector(pose.position.x, pose.position.y, pose.position.z));
 }
 
 inline KDL::RigidBodyInertia ToKdl(const urdf::InertialSharedPtr& inertial) {
@@ -34,7 +36,8 @@ inline KDL::Chain KdlChainFromUrdf(const std::string& urdf_path, const std::stri
   urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(urdf_path);
   if (!model) throw std::runtime_error("KdlChainFromUrdf: cannot parse " + urdf_path);
   std::vector<urdf::LinkConstSharedPtr> path;
-  for (urdf::LinkConstSharedPtr link = model->getLink(tip_link); link && link->getParent(); link = link->getParent()) {
+  for (urdf::LinkConstSharedPtr link = model->getLink(tip_link); link && link->getParent();
+       link = link->getParent()) {
     path.insert(path.begin(), link);
   }
   KDL::Chain chain;

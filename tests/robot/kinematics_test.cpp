@@ -25,9 +25,7 @@ Eigen::VectorXd RandomQ(const RobotModel& model, std::mt19937& rng) {
 
 Eigen::Isometry3d Rx(double a) { return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())); }
 Eigen::Isometry3d Rz(double a) { return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ())); }
-Eigen::Isometry3d T(double x, double y, double z) {
-  return Eigen::Isometry3d(Eigen::Translation3d(x, y, z));
-}
+Eigen::Isometry3d T(double x, double y, double z) { return Eigen::Isometry3d(Eigen::Translation3d(x, y, z)); }
 
 // UR standard DH: A_i = Rz(q) Tz(d) Tx(a) Rx(alpha) (UR's published table, robots.md 2.3).
 Eigen::Isometry3d Ur5eDh(const Eigen::VectorXd& q) {
@@ -91,7 +89,8 @@ TEST(Kinematics, ToolVariantTcpIsOffsetFromFlange) {
 }
 
 // Central differences of FK: [dp; dθ] per joint, world-aligned.
-Matrix6Xd NumericJacobian(const RobotModel& model, const Eigen::VectorXd& q, int link, const Eigen::Isometry3d& X_lf) {
+Matrix6Xd NumericJacobian(const RobotModel& model, const Eigen::VectorXd& q, int link,
+                          const Eigen::Isometry3d& X_lf) {
   RobotData data(model);
   const double eps = 1e-6;
   Matrix6Xd J(6, model.dof());
@@ -134,7 +133,8 @@ TEST(Kinematics, JacobiansMatchFiniteDifferences) {
       const Eigen::Isometry3d X_lf = T(0.05, -0.02, 0.1) * Rx(0.3);
       const Matrix6Xd numeric_mid = NumericJacobian(model, q, mid, X_lf);
       ForwardKinematics(model, data, q);
-      EXPECT_LT((FrameJacobian(model, data, mid, X_lf, JacobianFrame::kWorldAligned) - numeric_mid).norm(), 1e-7);
+      EXPECT_LT((FrameJacobian(model, data, mid, X_lf, JacobianFrame::kWorldAligned) - numeric_mid).norm(),
+                1e-7);
       EXPECT_EQ(data.jacobian.rightCols(model.dof() - 2).norm(), 0.0);
     }
   }

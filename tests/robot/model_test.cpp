@@ -51,7 +51,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"unknown_joint_type.urdf", ModelErrorCode::kUnknownJointType,
                 "joint 'weird' has unknown type 'spherical'"},
         BadCase{"zero_mass.urdf", ModelErrorCode::kNonPhysicalInertial,
-                "link 'a': non-physical inertial: mass must be > 0 kg (got 0) (set LoadOptions::allow_zero_mass_links"},
+                "link 'a': non-physical inertial: mass must be > 0 kg (got 0) (set "
+                "LoadOptions::allow_zero_mass_links"},
         BadCase{"negative_mass.urdf", ModelErrorCode::kNonPhysicalInertial,
                 "link 'a': non-physical inertial: mass must be > 0 kg (got -2)"},
         BadCase{"triangle_violation.urdf", ModelErrorCode::kNonPhysicalInertial,

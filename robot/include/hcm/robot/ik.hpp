@@ -1,5 +1,6 @@
 // Inverse kinematics of the TCP: poses X_base_tcp in the base frame, joint vectors of model.dof().
-//  * NumericIk: damped least squares (Levenberg–Marquardt with damping λ = ½|e|² + λ₀, Sugihara 2011)
+//  * NumericIk: damped least squares (Levenberg–Marquardt with damping λ = error_damping·|e|² + λ₀, after
+//  Sugihara 2011)
 //    with joint limits (clamping), several seeds; for any chain. Residual e = PoseError (kinematics.hpp).
 //  * UrAnalyticIk: closed form for UR-type 6R arms (all 8 branches), from standard DH parameters in the
 //    limits YAML ("analytic_ik: {type: ur6r, d1, a2, a3, d4, d5, d6}"); the model's base link must be DH
@@ -33,23 +34,24 @@ const char* ToString(IkStatus status);
 
 struct IkResult {
   IkStatus status = IkStatus::kNoConvergence;
-  std::string message;                      // why, when not kSuccess
-  std::vector<Eigen::VectorXd> solutions;   // distinct solutions within limits (first = best / first found)
-  int iterations = 0;                       // numeric: total iterations over all seeds
-  double position_error = 0.0;              // of solutions[0], m
-  double orientation_error = 0.0;           // of solutions[0], rad
+  std::string message;                     // why, when not kSuccess
+  std::vector<Eigen::VectorXd> solutions;  // distinct solutions within limits (first = best / first found)
+  int iterations = 0;                      // numeric: total iterations over all seeds
+  double position_error = 0.0;             // of solutions[0], m
+  double orientation_error = 0.0;          // of solutions[0], rad
   bool ok() const { return status == IkStatus::kSuccess; }
 };
 
 struct NumericIkOptions {
-  int max_iterations = 100;         // per seed
-  int max_seeds = 30;               // the given seed first, then uniform random seeds within limits
-  int max_solutions = 1;            // stop after this many distinct solutions
+  int max_iterations = 100;             // per seed (a seed also ends when 10 iterations gain < 10 %)
+  int max_seeds = 100;                  // the given seed first, then uniform random seeds within limits
+  int max_solutions = 1;                // stop after this many distinct solutions
   double position_tolerance = 1e-9;     // m
   double orientation_tolerance = 1e-9;  // rad
-  double damping = 1e-9;            // λ₀
-  double max_step = 0.5;            // largest joint step per iteration (rad or m)
-  double distinct_tolerance = 1e-3; // solutions closer than this (max-abs, rad or m) count as one
+  double damping = 1e-9;                // λ₀
+  double error_damping = 0.1;           // λ = error_damping·|e|² + λ₀
+  double max_step = 0.5;                // largest joint step per iteration (rad or m)
+  double distinct_tolerance = 1e-3;     // solutions closer than this (max-abs, rad or m) count as one
   unsigned random_seed = 1;
   bool IsValid(std::string* why) const;
 };
@@ -94,13 +96,14 @@ class ScaraAnalyticIk {
  private:
   const RobotModel& model_;
   double a1_, a2_;
-  double prismatic_sign_;       // +1 if q3 raises the TCP, −1 if it lowers it
+  double prismatic_sign_;        // +1 if q3 raises the TCP, −1 if it lowers it
   Eigen::Isometry3d K_inverse_;  // inverse of the constant tool part (see ik.cpp)
 };
 
 // The solution within limits closest (Euclidean, joint space) to reference, with each joint shifted by
 // multiples of 2π where its range allows; nullopt if none is within limits.
-std::optional<Eigen::VectorXd> ChooseSolution(const RobotModel& model, const std::vector<Eigen::VectorXd>& solutions,
+std::optional<Eigen::VectorXd> ChooseSolution(const RobotModel& model,
+                                              const std::vector<Eigen::VectorXd>& solutions,
                                               const Eigen::VectorXd& reference);
 
 }  // namespace hcm::robot
