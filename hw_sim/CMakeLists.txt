@@ -16,13 +16,27 @@ set(HW_SIM_CELL_SOURCES
   src/people.cpp
   src/grippers.cpp
   src/surrounding_sensor.cpp
-  src/ws_sensor.cpp)
+  src/ws_sensor.cpp
+  src/cell_config.cpp
+  src/world.cpp
+  src/recorder.cpp)
 
 set(HW_SIM_SOURCES ${HW_SIM_CAMERA_SOURCES} ${HW_SIM_CELL_SOURCES})
 set(HW_SIM_PUBLIC_DEPS hcm::geometry Eigen3::Eigen hcm::robot hcm::interface)
-set(HW_SIM_PRIVATE_DEPS)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+set(HW_SIM_PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
 
 hcm_add_module(hw_sim
   SOURCES ${HW_SIM_SOURCES}
   PUBLIC_DEPS ${HW_SIM_PUBLIC_DEPS}
   PRIVATE_DEPS ${HW_SIM_PRIVATE_DEPS})
+
+# The default cell compiled into the library (LoadDefaultCell), re-generated when the YAML changes; URDFs and
+# meshes are found through HCM_DATASETS_DIR (overridable by the environment variable of that name).
+set(HCM_DEFAULT_CELL_FILE ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${HCM_DEFAULT_CELL_FILE})
+file(READ ${HCM_DEFAULT_CELL_FILE} HCM_DEFAULT_CELL_YAML)
+configure_file(src/default_cell_yaml.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/hcm/hw_sim/default_cell_yaml.hpp @ONLY)
+target_include_directories(hcm_hw_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(hcm_hw_sim PRIVATE HCM_DATASETS_DIR="${CMAKE_SOURCE_DIR}/datasets")

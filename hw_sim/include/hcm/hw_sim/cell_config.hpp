@@ -1,0 +1,126 @@
+// CellConfig: the description of a simulated cell, read from YAML (datasets/cells/default.yaml documents
+// every key). All lengths in metres, angles in radians, times in seconds, masses in kg; poses are
+// {position: [x, y, z], rpy: [roll, pitch, yaw]} (R = Rz(yaw)·Ry(pitch)·Rx(roll)) in the world frame.
+//
+// Loading validates everything and throws CellConfigError whose message starts with the key path, e.g.
+// "cell.bins[0].size: expected 3 positive numbers". Unknown keys are rejected too (typos must not pass
+// silently): "cell.bins[0].sise: unknown key".
+//
+// The cameras are only parsed and stored here (the depth camera classes own their behaviour).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hcm/hw_sim/people.hpp"
+#include "hcm/hw_sim/surrounding_sensor.hpp"
+#include "hcm/hw_sim/ws_sensor.hpp"
+#include "hcm/interface/types.hpp"
+
+namespace hcm::hw_sim {
+
+class CellConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class EndEffectorKind { kVacuum, kParallelJaw };
+
+struct RobotSpec {
+  std::string urdf;  // relative to the datasets directory (or absolute)
+  Eigen::Isometry3d X_world_base = Eigen::Isometry3d::Identity();
+  EndEffectorKind end_effector = EndEffectorKind::kVacuum;
+  std::vector<double> initial_q;      // empty: the plant's default
+  double mass_scale = 1.0;            // the true plant's masses/inertias relative to the URDF (> 0)
+  double unknown_payload_mass = 0.0;  // kg at the TCP, unknown to the controller (≥ 0)
+  double viscous = 0.0;               // N·m·s/rad on every joint (≥ 0)
+  double coulomb = 0.0;               // N·m on every joint (≥ 0)
+  double encoder_resolution = 0.0;
+  double encoder_noise = 0.0;
+  double velocity_noise = 0.0;
+  bool command_delay = false;
+};
+
+struct ContainerSpec {
+  std::string name;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // centre of the outer bottom face
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();          // outer
+  double wall = 0.01;
+  double floor = 0.01;
+};
+
+struct ObstacleSpec {
+  std::string name;
+  SolidShape shape = SolidShape::kBox;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box
+  double radius = 0.0, length = 0.0;               // cylinder
+  double appear_s = -std::numeric_limits<double>::infinity();
+  double vanish_s = std::numeric_limits<double>::infinity();
+  bool known = true;  // known obstacles are part of the static cell; unknown ones are seen by the WS sensor
+};
+
+struct CameraSpec {
+  std::string name;
+  interface::FrameId frame_id = 10;
+  Eigen::Isometry3d X_world_camera = Eigen::Isometry3d::Identity();
+  int width = 640, height = 480;
+  double fx = 600.0, fy = 600.0, cx = 319.5, cy = 239.5;
+  double rate_hz = 0.0;       // 0: capture on trigger
+  std::string noise_profile;  // empty: the cell's
+};
+
+// A part shape: a procedural primitive (box/cylinder/pin/washer/hex_nut) or a mesh file.
+struct WorkpieceTypeSpec {
+  interface::WorkpieceTypeId id = 0;
+  std::string name;
+  std::string shape;               // "box", "cylinder", "pin", "washer", "hex_nut", "mesh"
+  std::vector<double> dimensions;  // box: [x, y, z]; cylinder/pin: [radius, length]; washer: [outer, inner,
+                                   // thickness]; hex_nut: [across_flats, thickness, hole_radius]
+  std::string mesh;                // shape "mesh": PLY/OFF path relative to the datasets directory
+  double mesh_scale = 1.0;         // shape "mesh": multiplies the file's coordinates into metres
+  double mass = 0.1;
+};
+
+struct FillSpec {
+  std::string container;
+  interface::WorkpieceTypeId type = 0;
+  int count = 0;
+};
+
+struct CellConfig {
+  std::string name = "cell";
+  std::uint64_t seed = 1;
+  std::string noise_profile = "N1";
+  double rate_hz = 1000.0;  // world step rate
+  RobotSpec robot;
+  std::optional<ContainerSpec> table;  // a box: pose is its top centre, size its extent
+  std::vector<ContainerSpec> bins;
+  std::vector<ContainerSpec> trays;
+  std::vector<ObstacleSpec> obstacles;
+  std::vector<CameraSpec> cameras;
+  std::vector<WorkpieceTypeSpec> workpiece_types;
+  std::vector<FillSpec> fills;
+  std::vector<HumanConfig> people;
+  SurroundingSensorConfig surrounding;
+  interface::AreaSettingList initial_areas;  // set on the surrounding sensor at start (world frame)
+  WsSensorConfig ws;
+};
+
+// Parse + validate. Throw CellConfigError (message: "<key path>: <what was expected>").
+CellConfig LoadCellYamlString(std::string_view text);
+CellConfig LoadCellYamlFile(const std::string& path);  // "<path>: cannot open" when unreadable
+
+// The embedded default cell (datasets/cells/default.yaml compiled into the library).
+std::string_view DefaultCellYaml();
+CellConfig LoadDefaultCell();
+
+// Where URDFs and meshes are looked up: $HCM_DATASETS_DIR when set, else the source tree's datasets/.
+std::string DefaultDatasetsDir();
+
+}  // namespace hcm::hw_sim

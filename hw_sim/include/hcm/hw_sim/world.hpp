@@ -1,0 +1,112 @@
+// World: the simulated cell built from a CellConfig, stepping at the cell's rate (1 kHz by default).
+//
+// It owns the simulated clock, the arm plant (the ArmHardware port), the gripper (the Gripper port), the
+// scene with its parts, the people and timed obstacles, and the two safety sensors (the SurroundingMonitor
+// and WsRecognition ports). It exposes the true state only for tests, the recorder and pictures; the
+// function under test sees the ports.
+//
+// One Step() advances everything by one period dt, in this order: people and timed obstacles move to
+// t + dt; the arm integrates the period under the last command; the clock advances to t + dt; the gripper
+// carries out requests and moves its part; the sensors measure/deliver (their callbacks run here); step
+// observers (the recorder) run. The arm port's AwaitNextCycle() calls Step(), so the function's control
+// loop drives the world:  loop { arm.AwaitNextCycle(); arm.Read(s); arm.CommandTorque(tau); }.
+//
+// Pacing: with WorldOptions::pace_to_wall_clock, Step() sleeps so that simulated time advances at
+// real_time_factor × wall time (for serving); otherwise it runs as fast as the CPU allows.
+//
+// The true plant: the URDF scaled by cell.robot.plant.mass_scale, with its friction, an unknown payload
+// (a 3 cm-radius sphere of unknown_payload_mass) and the encoder settings; nominal_model() is the URDF as
+// the controller would load it. Construction throws CellConfigError (message naming the key) for cell
+// contents that only make sense against the robot/datasets (initial_q size, missing mesh file), and
+// hcm::robot::RobotModelError for a bad URDF.
+// Thread safety: one thread steps the world; ports follow their own rules (see their headers).
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hcm/hw_sim/arm_plant.hpp"
+#include "hcm/hw_sim/cell_config.hpp"
+#include "hcm/hw_sim/grippers.hpp"
+#include "hcm/hw_sim/people.hpp"
+#include "hcm/hw_sim/scene.hpp"
+#include "hcm/hw_sim/sim_clock.hpp"
+#include "hcm/hw_sim/surrounding_sensor.hpp"
+#include "hcm/hw_sim/ws_sensor.hpp"
+#include "hcm/interface/frames.hpp"
+
+namespace hcm::hw_sim {
+
+struct WorldOptions {
+  bool pace_to_wall_clock = false;
+  double real_time_factor = 1.0;  // simulated s per wall s when paced (> 0)
+  std::string datasets_dir;       // empty: DefaultDatasetsDir()
+};
+
+class World {
+ public:
+  explicit World(const CellConfig& cell, WorldOptions options = {});
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  void Step();
+  // Steps until `seconds` more of simulated time have passed, calling per_cycle (if given) after each step:
+  // the place for a test's controller.
+  void RunFor(double seconds, const std::function<void()>& per_cycle = {});
+
+  double now() const { return clock_.Now(); }
+  double dt() const { return dt_; }
+  SimClock& clock() { return clock_; }
+  ArmPlant& arm() { return *arm_; }
+  const ArmPlant& arm() const { return *arm_; }
+  SimGripper& gripper() { return *gripper_; }
+  const SimGripper& gripper() const { return *gripper_; }
+  Scene& scene() { return scene_; }
+  const Scene& scene() const { return scene_; }
+  SurroundingSensor& surrounding() { return *surrounding_; }
+  WsSensor& ws() { return *ws_; }
+  const std::vector<HumanAgent>& people() const { return people_; }
+  const std::vector<TimedObstacle>& timed_obstacles() const { return timed_; }
+  // What the safety sensors see now (present people's capsules, active unknown obstacles).
+  const Intruders& intruders() const { return intruders_; }
+  const robot::RobotModel& nominal_model() const { return nominal_; }
+  const Eigen::Isometry3d& X_world_base() const { return X_world_base_; }
+  // FrameIds of the cell: 0 world (metres, quaternion), each camera's frame_id, the WS sensor's frame_id.
+  const interface::FrameRegistry& frames() const { return frames_; }
+  const CellConfig& cell() const { return cell_; }
+
+  // Called at the end of every Step (the recorder uses it). Returns an id for RemoveStepObserver.
+  int AddStepObserver(std::function<void(const World&)> observer);
+  void RemoveStepObserver(int id);
+
+ private:
+  void UpdateIntruders(double t_s);
+
+  CellConfig cell_;
+  WorldOptions options_;
+  double dt_;
+  std::int64_t dt_ns_;
+  SimClock clock_;
+  robot::RobotModel nominal_;
+  Eigen::Isometry3d X_world_base_;
+  Scene scene_;
+  std::unique_ptr<ArmPlant> arm_;
+  std::unique_ptr<SimGripper> gripper_;
+  std::vector<HumanAgent> people_;
+  std::vector<TimedObstacle> timed_;
+  std::vector<char> timed_active_;
+  Intruders intruders_;
+  interface::FrameRegistry frames_;
+  std::unique_ptr<SurroundingSensor> surrounding_;
+  std::unique_ptr<WsSensor> ws_;
+  std::map<int, std::function<void(const World&)>> observers_;
+  int next_observer_ = 0;
+  std::chrono::steady_clock::time_point wall_start_;
+  std::int64_t sim_start_ns_ = 0;
+};
+
+}  // namespace hcm::hw_sim

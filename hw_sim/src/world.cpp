@@ -1,0 +1,218 @@
+#include "hcm/hw_sim/world.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <thread>
+
+#include "hcm/geometry/mesh_io.hpp"
+#include "hcm/geometry/primitives.hpp"
+
+namespace hcm::hw_sim {
+
+namespace {
+
+std::string Resolve(const std::string& datasets_dir, const std::string& path) {
+  if (std::filesystem::path(path).is_absolute()) return path;
+  return (std::filesystem::path(datasets_dir) / path).string();
+}
+
+geometry::TriangleMesh MakeMesh(const WorkpieceTypeSpec& t, const std::string& datasets_dir,
+                                const std::string& at) {
+  const std::vector<double>& d = t.dimensions;
+  try {
+    if (t.shape == "box") return geometry::MakeBox({d[0], d[1], d[2]});
+    if (t.shape == "cylinder") return geometry::MakeCylinder(d[0], d[1]);
+    if (t.shape == "pin") return geometry::MakePin(d[0], d[1], std::min(0.001, 0.25 * d[0]));
+    if (t.shape == "washer") return geometry::MakeWasher(d[0], d[1], d[2]);
+    if (t.shape == "hex_nut") return geometry::MakeHexNut(d[0], d[1], d[2]);
+    geometry::TriangleMesh mesh = geometry::ReadMesh(Resolve(datasets_dir, t.mesh));
+    mesh.Scale(t.mesh_scale);
+    return mesh;
+  } catch (const std::exception& e) {
+    throw CellConfigError(at + ": " + e.what());
+  }
+}
+
+ArmPlantConfig PlantConfig(const CellConfig& cell, int dof) {
+  ArmPlantConfig c;
+  c.dt = 1.0 / cell.rate_hz;
+  const RobotSpec& r = cell.robot;
+  if (r.viscous > 0.0) c.viscous = Eigen::VectorXd::Constant(dof, r.viscous);
+  if (r.coulomb > 0.0) c.coulomb = Eigen::VectorXd::Constant(dof, r.coulomb);
+  c.encoder_resolution = r.encoder_resolution;
+  c.encoder_noise = r.encoder_noise;
+  c.velocity_noise = r.velocity_noise;
+  c.command_delay = r.command_delay;
+  if (r.unknown_payload_mass > 0.0) {
+    constexpr double kRadius = 0.03;
+    c.unknown_payload.mass = r.unknown_payload_mass;
+    c.unknown_payload.inertia_about_com =
+        Eigen::Matrix3d::Identity() * (0.4 * r.unknown_payload_mass * kRadius * kRadius);
+  }
+  c.seed = cell.seed + 1;
+  return c;
+}
+
+}  // namespace
+
+World::World(const CellConfig& cell, WorldOptions options)
+    : cell_(cell),
+      options_(std::move(options)),
+      dt_(1.0 / cell.rate_hz),
+      dt_ns_(SimClock::ToNs(1.0 / cell.rate_hz)),
+      nominal_(robot::RobotModel::FromUrdfFile(Resolve(
+          options_.datasets_dir.empty() ? DefaultDatasetsDir() : options_.datasets_dir, cell.robot.urdf))),
+      X_world_base_(cell.robot.X_world_base),
+      frames_(interface::FrameRegistry::Default()) {
+  if (options_.datasets_dir.empty()) options_.datasets_dir = DefaultDatasetsDir();
+  if (!(options_.real_time_factor > 0.0))
+    throw std::invalid_argument("WorldOptions: real_time_factor must be > 0");
+  const int dof = nominal_.dof();
+  // The true arm.
+  robot::RobotModel truth =
+      cell.robot.mass_scale == 1.0 ? nominal_ : nominal_.WithScaledInertials(cell.robot.mass_scale);
+  arm_ = std::make_unique<ArmPlant>(std::move(truth), PlantConfig(cell, dof));
+  if (!cell.robot.initial_q.empty()) {
+    if (static_cast<int>(cell.robot.initial_q.size()) != dof)
+      throw CellConfigError("cell.robot.initial_q: expected " + std::to_string(dof) +
+                            " numbers (the robot has " + std::to_string(dof) + " joints)");
+    arm_->SetState(Eigen::Map<const Eigen::VectorXd>(cell.robot.initial_q.data(), dof),
+                   Eigen::VectorXd::Zero(dof));
+  }
+  arm_->SetCycleDriver([this] { Step(); });
+
+  // Scene.
+  if (cell.table) {
+    const Eigen::Isometry3d X = cell.table->pose * Eigen::Translation3d(0, 0, -0.5 * cell.table->size.z());
+    scene_.AddSolid(Solid::Box("table", X, cell.table->size, "table"));
+  }
+  const auto add_container = [&](const ContainerSpec& spec, const char* role) {
+    Container c;
+    c.name = spec.name;
+    c.role = role;
+    c.X_WC = spec.pose;
+    c.outer_size = spec.size;
+    c.wall = spec.wall;
+    c.floor = spec.floor;
+    scene_.AddContainer(c);
+  };
+  for (const ContainerSpec& b : cell.bins) add_container(b, "bin");
+  for (const ContainerSpec& t : cell.trays) add_container(t, "tray");
+  for (const ObstacleSpec& o : cell.obstacles) {
+    Solid s = o.shape == SolidShape::kBox ? Solid::Box(o.name, o.pose, o.size)
+                                          : Solid::Cylinder(o.name, o.pose, o.radius, o.length);
+    if (o.known) {
+      scene_.AddSolid(std::move(s));
+    } else {
+      timed_.push_back({std::move(s), o.appear_s, o.vanish_s});
+    }
+  }
+  timed_active_.assign(timed_.size(), 0);
+  for (std::size_t i = 0; i < cell.workpiece_types.size(); ++i) {
+    const WorkpieceTypeSpec& t = cell.workpiece_types[i];
+    const std::string at = "cell.workpieces.types[" + std::to_string(i) + "]";
+    scene_.AddPartType(PartType::FromMesh(t.id, t.name, MakeMesh(t, options_.datasets_dir, at), t.mass));
+  }
+  for (std::size_t i = 0; i < cell.fills.size(); ++i) {
+    const FillSpec& f = cell.fills[i];
+    try {
+      scene_.FillContainer(f.container, f.type, f.count, cell.seed * 7919 + i);
+    } catch (const std::invalid_argument& e) {
+      throw CellConfigError("cell.workpieces.fill[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
+  // Gripper.
+  if (cell.robot.end_effector == EndEffectorKind::kVacuum) {
+    gripper_ = std::make_unique<VacuumGripper>(&scene_, arm_.get(), X_world_base_);
+  } else {
+    gripper_ = std::make_unique<ParallelJawGripper>(&scene_, arm_.get(), X_world_base_);
+  }
+  for (const HumanConfig& h : cell.people) people_.emplace_back(h);
+
+  // Frames: cameras and the WS sensor (metres, quaternion).
+  for (const CameraSpec& c : cell.cameras) {
+    interface::FrameDefinition f;
+    f.id = c.frame_id;
+    f.name = c.name;
+    f.kind = interface::FrameKind::kSensor;
+    f.parent = 0;
+    f.X_parent_frame = c.X_world_camera;
+    frames_.Add(f);
+  }
+  {
+    interface::FrameDefinition f;
+    f.id = cell.ws.frame_id;
+    f.name = "ws_sensor";
+    f.kind = interface::FrameKind::kSensor;
+    f.parent = 0;
+    f.X_parent_frame = cell.ws.X_world_sensor;
+    frames_.Add(f);
+  }
+  surrounding_ = std::make_unique<SurroundingSensor>(cell.surrounding, frames_);
+  const auto set = surrounding_->SetMonitoringAreas(cell.initial_areas, {});
+  if (!set.ok() || *set.value != interface::SetResult::kSucceeded)
+    throw CellConfigError("cell.surrounding_sensor.areas: " + surrounding_->last_error());
+  ws_ = std::make_unique<WsSensor>(cell.ws);
+
+  for (HumanAgent& p : people_) p.Update(0.0);
+  UpdateIntruders(0.0);
+  sim_start_ns_ = clock_.NowNs();
+  wall_start_ = std::chrono::steady_clock::now();
+}
+
+void World::UpdateIntruders(double t_s) {
+  intruders_.capsules.clear();
+  for (const HumanAgent& p : people_) {
+    if (!p.present()) continue;
+    for (const Capsule& c : p.capsules()) intruders_.capsules.push_back(c);
+  }
+  bool changed = false;
+  for (std::size_t i = 0; i < timed_.size(); ++i) {
+    const char active = timed_[i].ActiveAt(t_s) ? 1 : 0;
+    changed = changed || active != timed_active_[i];
+    timed_active_[i] = active;
+  }
+  if (changed) {
+    intruders_.obstacles.clear();
+    for (std::size_t i = 0; i < timed_.size(); ++i)
+      if (timed_active_[i]) intruders_.obstacles.push_back(timed_[i].solid);
+  }
+}
+
+void World::Step() {
+  const std::int64_t next_ns = clock_.NowNs() + dt_ns_;
+  const double t_next = static_cast<double>(next_ns) * 1e-9;
+  for (HumanAgent& p : people_) p.Update(t_next);
+  arm_->Step(t_next);
+  clock_.AdvanceNs(dt_ns_);
+  gripper_->Update(dt_);
+  UpdateIntruders(t_next);
+  surrounding_->Tick(t_next, intruders_);
+  ws_->Tick(t_next, intruders_);
+  for (auto& [id, observer] : observers_) observer(*this);
+  if (options_.pace_to_wall_clock) {
+    const double sim_elapsed = static_cast<double>(next_ns - sim_start_ns_) * 1e-9;
+    const auto target =
+        wall_start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                          std::chrono::duration<double>(sim_elapsed / options_.real_time_factor));
+    std::this_thread::sleep_until(target);
+  }
+}
+
+void World::RunFor(double seconds, const std::function<void()>& per_cycle) {
+  const std::int64_t end_ns = clock_.NowNs() + SimClock::ToNs(seconds);
+  while (clock_.NowNs() < end_ns) {
+    Step();
+    if (per_cycle) per_cycle();
+  }
+}
+
+int World::AddStepObserver(std::function<void(const World&)> observer) {
+  const int id = next_observer_++;
+  observers_.emplace(id, std::move(observer));
+  return id;
+}
+
+void World::RemoveStepObserver(int id) { observers_.erase(id); }
+
+}  // namespace hcm::hw_sim

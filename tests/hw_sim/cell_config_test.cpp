@@ -1,0 +1,148 @@
+// Cell YAML: the default cell (file and embedded copy), and each malformed cell rejected with its message.
+#include "hcm/hw_sim/cell_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "hcm/hw_sim/world.hpp"
+
+namespace hcm::hw_sim {
+namespace {
+
+TEST(CellConfig, DefaultCellMatchesTheIssue) {
+  const CellConfig cell = LoadDefaultCell();
+  EXPECT_EQ(cell.name, "default");
+  EXPECT_EQ(cell.robot.urdf, "robots/ur5e_vacuum.urdf");
+  EXPECT_EQ(cell.robot.end_effector, EndEffectorKind::kVacuum);
+  ASSERT_EQ(cell.bins.size(), 1u);
+  ASSERT_EQ(cell.trays.size(), 1u);
+  EXPECT_EQ(cell.workpiece_types.size(), 2u);
+  int parts = 0;
+  for (const FillSpec& f : cell.fills) parts += f.count;
+  EXPECT_EQ(parts, 12);
+  ASSERT_EQ(cell.people.size(), 1u);
+  EXPECT_GT(cell.people[0].waypoints.size(), 2u);
+  ASSERT_EQ(cell.cameras.size(), 2u);
+  EXPECT_EQ(cell.cameras[0].width, 640);
+  EXPECT_EQ(cell.cameras[0].frame_id, 10u);
+  EXPECT_EQ(cell.initial_areas.settings.size(), 3u);
+  EXPECT_EQ(cell.surrounding.rate_hz, 30.0);
+  EXPECT_EQ(cell.ws.rate_hz, 30.0);
+  EXPECT_EQ(cell.noise_profile, "N1");
+  // The embedded copy is the file in datasets/cells.
+  std::ifstream in(HCM_SOURCE_DIR "/datasets/cells/default.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), std::string(DefaultCellYaml()));
+  EXPECT_NO_THROW(LoadCellYamlFile(HCM_SOURCE_DIR "/datasets/cells/default.yaml"));
+}
+
+struct Bad {
+  const char* yaml;
+  const char* message;
+};
+
+class MalformedCell : public ::testing::TestWithParam<Bad> {};
+
+TEST_P(MalformedCell, IsRejectedWithItsMessage) {
+  try {
+    LoadCellYamlString(GetParam().yaml);
+    FAIL() << "accepted: " << GetParam().yaml;
+  } catch (const CellConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), GetParam().message);
+  }
+}
+
+#define ROBOT "cell:\n  robot: {urdf: robots/ur5e_vacuum.urdf}\n"
+
+INSTANTIATE_TEST_SUITE_P(
+    Messages, MalformedCell,
+    ::testing::Values(
+        Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, -0.3, 0.1]}\n",
+            "cell.bins[0].size: expected 3 positive numbers"},
+        Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, 0.3]}\n",
+            "cell.bins[0].size: expected 3 positive numbers"},
+        Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, sise: [0.4, 0.3, 0.1]}\n",
+            "cell.bins[0].sise: unknown key"},
+        Bad{ROBOT
+            "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, 0.3, 0.1], wall: 0.3}\n",
+            "cell.bins[0].wall: expected less than half the outer width and depth"},
+        Bad{ROBOT "  bins:\n    - {name: a, pose: {position: [0, 0, 0]}, size: [1, 1, 1]}\n  trays:\n"
+                  "    - {name: a, pose: {position: [0, 0, 0]}, size: [1, 1, 1]}\n",
+            "cell.trays[0].name: duplicate container name 'a'"},
+        Bad{"cell:\n  name: x\n", "cell.robot: missing"},
+        Bad{"other: 1\n", "cell: missing (the file must have a top-level 'cell' mapping)"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, end_effector: magnet}\n",
+            "cell.robot.end_effector: expected vacuum or parallel_jaw, got 'magnet'"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, plant: {mass_scale: 0}}\n",
+            "cell.robot.plant.mass_scale: expected a number > 0"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, base: {position: [0, 0, zero]}}\n",
+            "cell.robot.base.position: expected 3 numbers"},
+        Bad{ROBOT "  noise_profile: N7\n", "cell.noise_profile: expected N0, N1 or N2, got 'N7'"},
+        Bad{ROBOT "  seed: -3\n", "cell.seed: expected an integer >= 0"},
+        Bad{ROBOT "  people:\n    - name: p\n      waypoints:\n        - {t: 1, position: [0, 0]}\n"
+                  "        - {t: 0.5, position: [1, 0]}\n",
+            "cell.people[0].waypoints[1].t: expected increasing times"},
+        Bad{ROBOT
+            "  people:\n    - name: p\n      waypoints:\n        - {t: 1, position: [0, 0], reach: 2}\n",
+            "cell.people[0].waypoints[0].reach: expected a number in [0, 1]"},
+        Bad{ROBOT "  people:\n    - {name: p}\n", "cell.people[0].waypoints: missing"},
+        Bad{ROBOT
+            "  surrounding_sensor:\n    areas:\n      - {category: red, start: [0, 0, 0], end: [1, 1, 1]}\n",
+            "cell.surrounding_sensor.areas[0].category: expected safe, caution, warning or danger, got "
+            "'red'"},
+        Bad{ROBOT "  surrounding_sensor:\n    areas:\n      - {category: danger, start: [0, 0, 0], end: [1, "
+                  "0, 1]}\n",
+            "cell.surrounding_sensor.areas[0]: degenerate box (start and end share a coordinate)"},
+        Bad{ROBOT "  surrounding_sensor:\n    max_areas: 1\n    areas:\n"
+                  "      - {category: danger, start: [0, 0, 0], end: [1, 1, 1]}\n"
+                  "      - {category: safe, start: [0, 0, 0], end: [2, 2, 2]}\n",
+            "cell.surrounding_sensor.areas: more areas than max_areas (1)"},
+        Bad{ROBOT "  surrounding_sensor:\n    faults: {dropout_probability: 1.5}\n",
+            "cell.surrounding_sensor.faults.dropout_probability: expected a number in [0, 1]"},
+        Bad{ROBOT "  surrounding_sensor:\n    faults: {dropout_windows: [[2, 1]]}\n",
+            "cell.surrounding_sensor.faults.dropout_windows[0]: expected [start, end] with start < end"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: sphere, dimensions: [1]}\n",
+            "cell.workpieces.types[0].shape: expected box, cylinder, pin, washer, hex_nut or mesh, got "
+            "'sphere'"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1]}\n",
+            "cell.workpieces.types[0].dimensions: expected 3 positive numbers"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n"
+                  "      - {id: 1, name: c, shape: box, dimensions: [1, 1, 1]}\n",
+            "cell.workpieces.types[1].id: duplicate workpiece type id"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n"
+                  "    fill:\n      - {container: box9, type: 1, count: 3}\n",
+            "cell.workpieces.fill[0].container: no bin or tray named 'box9'"},
+        Bad{ROBOT "  cameras:\n    - {name: c, frame_id: 10, pose: {position: [0, 0, 1]}, width: 0}\n",
+            "cell.cameras[0].width: expected an integer >= 1"},
+        Bad{ROBOT "  obstacles:\n    - {name: o, shape: box, pose: {position: [0, 0, 0]}, size: [1, 1, 1], "
+                  "appear: 3}\n",
+            "cell.obstacles[0].known: a known obstacle cannot appear or vanish"},
+        Bad{ROBOT "  ws_sensor:\n    presence_areas:\n      - {start: [0, 0, 0]}\n",
+            "cell.ws_sensor.presence_areas[0].end: missing"}));
+
+TEST(CellConfig, SyntaxErrorsNameTheLine) {
+  try {
+    LoadCellYamlString("cell:\n  robot: {urdf: [\n");
+    FAIL();
+  } catch (const CellConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("(yaml): line ", 0), 0u) << e.what();
+  }
+  EXPECT_THROW(LoadCellYamlFile("/nonexistent/cell.yaml"), CellConfigError);
+}
+
+TEST(CellConfig, WorldRejectsAnInitialQOfTheWrongSize) {
+  CellConfig cell = LoadDefaultCell();
+  cell.robot.initial_q = {0.0, 0.0};
+  try {
+    World world(cell);
+    FAIL();
+  } catch (const CellConfigError& e) {
+    EXPECT_STREQ(e.what(), "cell.robot.initial_q: expected 6 numbers (the robot has 6 joints)");
+  }
+}
+
+}  // namespace
+}  // namespace hcm::hw_sim

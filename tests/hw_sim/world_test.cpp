@@ -1,0 +1,147 @@
+// World: the default cell built and stepped through the ports under a PD + gravity controller written here;
+// the walking person trips the area categories at the right times; determinism; timed obstacles.
+#include "hcm/hw_sim/world.hpp"
+
+#include <gtest/gtest.h>
+
+#include "hcm/robot/dynamics.hpp"
+
+namespace hcm::hw_sim {
+namespace {
+
+// Computed-torque PD on the nominal model (what a controller knows), holding q_ref.
+class HoldController {
+ public:
+  HoldController(World& world, Eigen::VectorXd q_ref)
+      : world_(world), model_(world.nominal_model()), data_(model_), q_ref_(std::move(q_ref)) {
+    const int n = model_.dof();
+    state_.position.setZero(n);
+    state_.velocity.setZero(n);
+    state_.effort.setZero(n);
+  }
+  // One control cycle through the port.
+  void Cycle() {
+    interface::ArmHardware& arm = world_.arm();
+    arm.AwaitNextCycle();
+    arm.Read(state_);
+    const double wn = 30.0;
+    const Eigen::VectorXd e = q_ref_ - state_.position;
+    const Eigen::MatrixXd& M = robot::Crba(model_, data_, state_.position);
+    const Eigen::VectorXd v = wn * wn * e - 2.0 * wn * state_.velocity;
+    Eigen::VectorXd tau = M * v;
+    tau += robot::Gravity(model_, data_, state_.position);
+    arm.CommandTorque(tau);
+  }
+  const interface::JointState& state() const { return state_; }
+
+ private:
+  World& world_;
+  const robot::RobotModel& model_;
+  robot::RobotData data_;
+  Eigen::VectorXd q_ref_;
+  interface::JointState state_;
+};
+
+Eigen::VectorXd InitialQ(const CellConfig& c) {
+  return Eigen::Map<const Eigen::VectorXd>(c.robot.initial_q.data(), 6);
+}
+
+TEST(World, DefaultCellBuilds) {
+  World world(LoadDefaultCell());
+  EXPECT_EQ(world.arm().dof(), 6);
+  EXPECT_DOUBLE_EQ(world.arm().period_s(), 1e-3);
+  EXPECT_EQ(world.scene().parts().size(), 12u);
+  const geometry::Aabb in = world.scene().FindContainer("bin")->InteriorInWorld();
+  for (const Part& p : world.scene().parts()) {
+    const geometry::Aabb b = world.scene().PartWorldAabb(p);
+    EXPECT_TRUE((b.min.array() >= in.min.array() - 1e-9).all());
+  }
+  EXPECT_EQ(world.gripper().kind(), interface::GripperKind::kVacuum);
+  EXPECT_EQ(world.people().size(), 1u);
+  EXPECT_TRUE(world.frames().Contains(10));
+  EXPECT_TRUE(world.frames().Contains(20));
+  for (int k = 0; k < 1000; ++k) world.Step();
+  EXPECT_EQ(world.clock().NowNs(), 1000000000LL);
+}
+
+TEST(World, PdGravityControllerHoldsTheTruePlantThroughThePorts) {
+  const CellConfig cell = LoadDefaultCell();  // true plant: masses ×1.05, friction, encoders
+  World world(cell);
+  HoldController controller(world, InitialQ(cell));
+  for (int k = 0; k < 1000; ++k) controller.Cycle();
+  EXPECT_NEAR(controller.state().stamp_s, 1.0, 1e-12);
+  EXPECT_LT((world.arm().q() - InitialQ(cell)).cwiseAbs().maxCoeff(), 5e-3);
+  EXPECT_LT(world.arm().qd().cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_EQ(world.arm().counters().torque_clip_count, 0u);
+}
+
+TEST(World, WalkingPersonTripsTheAreasAtTheScriptedTimes) {
+  const CellConfig cell = LoadDefaultCell();
+  World world(cell);
+  HoldController controller(world, InitialQ(cell));
+  std::vector<std::pair<double, interface::SurroundingRecognitionResult>> messages;
+  auto sub = world.surrounding().Subscribe([&](const interface::SurroundingRecognitionResult& r,
+                                               double stamp) { messages.emplace_back(stamp, r); });
+  while (world.now() < 20.5) controller.Cycle();
+  ASSERT_GE(messages.size(), 600u);  // 30 Hz
+  const auto flag = [&](double t, interface::AreaCategory c) {
+    for (const auto& [stamp, r] : messages) {
+      if (std::abs(stamp - t) < 0.5 / 30.0) {
+        EXPECT_FALSE(r.intrusions.empty());
+        for (const auto& i : r.intrusions)
+          if (i.category == c) return i.intruded;
+      }
+    }
+    ADD_FAILURE() << "no message at " << t;
+    return false;
+  };
+  using C = interface::AreaCategory;
+  EXPECT_FALSE(flag(1.0, C::kCaution));  // not there yet
+  EXPECT_TRUE(flag(5.0, C::kCaution));   // walking in at (1.9, -0.75)
+  EXPECT_FALSE(flag(5.0, C::kDanger));
+  EXPECT_TRUE(flag(8.5, C::kWarning));  // standing at x = 1.3 (torso reaches 1.1)
+  EXPECT_FALSE(flag(8.0, C::kDanger));
+  EXPECT_TRUE(flag(10.0, C::kDanger));    // reaching in with the arm
+  EXPECT_FALSE(flag(19.5, C::kCaution));  // walked away
+  for (const auto& [stamp, r] : messages) EXPECT_FALSE(r.intrusions.empty());
+}
+
+TEST(World, SameCellSameRun) {
+  const CellConfig cell = LoadDefaultCell();
+  auto run = [&] {
+    World world(cell);
+    HoldController controller(world, InitialQ(cell) + Eigen::VectorXd::Constant(6, 0.05));
+    std::vector<interface::WsRecognitionResult> ws;
+    auto sub =
+        world.ws().Subscribe([&](const interface::WsRecognitionResult& r, double) { ws.push_back(r); });
+    while (world.now() < 3.0) controller.Cycle();
+    return std::make_pair(world.arm().q(), ws);
+  };
+  const auto a = run();
+  const auto b = run();
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_EQ(a.second, b.second);
+  EXPECT_FALSE(a.second.empty());
+}
+
+TEST(World, UnknownObstacleAppearsAndVanishes) {
+  CellConfig cell = LoadDefaultCell();
+  cell.people.clear();
+  for (ObstacleSpec& o : cell.obstacles) {
+    if (!o.known) {
+      o.appear_s = 0.1;
+      o.vanish_s = 0.3;
+    }
+  }
+  World world(cell);
+  world.RunFor(0.05);
+  EXPECT_TRUE(world.intruders().obstacles.empty());
+  world.RunFor(0.1);
+  ASSERT_EQ(world.intruders().obstacles.size(), 1u);
+  EXPECT_EQ(world.intruders().obstacles[0].name, "cart");
+  world.RunFor(0.2);
+  EXPECT_TRUE(world.intruders().obstacles.empty());
+}
+
+}  // namespace
+}  // namespace hcm::hw_sim
