@@ -1,0 +1,159 @@
+#include "hcm/manipulation/motion_execution.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::manipulation {
+
+void SurroundingLatch::OnResult(const hi::SurroundingRecognitionResult& result, double stamp_s) {
+  hi::AreaCategory worst = hi::AreaCategory::kSafe;
+  for (const auto& info : result.intrusions) {
+    if (info.intruded && info.category > worst) worst = info.category;
+  }
+  const auto micros = static_cast<std::uint64_t>(std::max(0.0, stamp_s) * 1e6 + 0.5) & ((1ull << 62) - 1);
+  packed_.store((micros << 2) | static_cast<std::uint64_t>(worst), std::memory_order_release);
+  sequence_.fetch_add(1, std::memory_order_acq_rel);
+}
+
+bool SurroundingLatch::Latest(hi::AreaCategory* category, double* stamp_s) const {
+  if (sequence_.load(std::memory_order_acquire) == 0) return false;
+  const std::uint64_t packed = packed_.load(std::memory_order_acquire);
+  *category = static_cast<hi::AreaCategory>(packed & 3u);
+  *stamp_s = static_cast<double>(packed >> 2) * 1e-6;
+  return true;
+}
+
+control::JointTrajectory SampleForControl(const planning::Trajectory& trajectory, double dt) {
+  if (!(dt > 0)) throw std::invalid_argument("SampleForControl: dt must be > 0");
+  const int dof = trajectory.dof();
+  if (dof < 1) throw std::invalid_argument("SampleForControl: empty trajectory");
+  const double duration = trajectory.duration();
+  const int n = std::max(2, static_cast<int>(std::ceil(duration / dt - 1e-9)) + 1);
+  control::JointTrajectory out;
+  out.dt = dt;
+  out.positions.resize(dof, n);
+  out.velocities.resize(dof, n);
+  out.accelerations.resize(dof, n);
+  Eigen::VectorXd q(dof), qd(dof), qdd(dof);
+  for (int i = 0; i < n; ++i) {
+    const double t = std::min(i * dt, duration);
+    trajectory.Evaluate(t, &q, &qd, &qdd, nullptr);
+    out.positions.col(i) = q;
+    out.velocities.col(i) = qd;
+    out.accelerations.col(i) = qdd;
+  }
+  // The trajectory ends at rest; the last sample (duration rounded up to the grid) holds the end state.
+  out.velocities.col(n - 1).setZero();
+  out.accelerations.col(n - 1).setZero();
+  return out;
+}
+
+const char* ToString(ExecutionStatus status) {
+  switch (status) {
+    case ExecutionStatus::kCompleted: return "completed";
+    case ExecutionStatus::kHardwareStop: return "hardware-stop";
+    case ExecutionStatus::kControlFault: return "control-fault";
+    case ExecutionStatus::kCancelled: return "cancelled";
+    case ExecutionStatus::kTimeout: return "timeout";
+    case ExecutionStatus::kInvalidTrajectory: return "invalid-trajectory";
+  }
+  return "?";
+}
+
+ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController& controller,
+                                   const SurroundingLatch* surrounding, const hi::Clock& clock,
+                                   control::JointTrajectory trajectory, hi::JointState& state,
+                                   robot::RobotData& data, const ExecutionOptions& options,
+                                   const TickObserver& observer) {
+  ExecutionOutcome outcome;
+  const double start = clock.Now();
+  const Eigen::VectorXd q_end = trajectory.positions.col(trajectory.size() - 1);
+  try {
+    controller.SetTrajectory(std::move(trajectory));
+  } catch (const std::invalid_argument& e) {
+    outcome.message = std::string("the controller refused the trajectory: ") + e.what();
+    return outcome;
+  }
+  const robot::RobotModel& model = controller.model();
+  const double warning_cap = controller.config().follower.override_map[hi::AreaCategory::kWarning].tcp_speed_cap;
+  std::uint64_t seen = 0;
+  bool stopping = false;  // a cancel or stop request: stop on the path, then report
+  ExecutionStatus stop_status = ExecutionStatus::kCancelled;
+  std::string stop_message;
+  double warning_since = -1.0;
+  while (true) {
+    hi::HardwareStatus status = arm.AwaitNextCycle();
+    if (status == hi::HardwareStatus::kOk) status = arm.Read(state);
+    const double now = clock.Now();
+    if (status != hi::HardwareStatus::kOk) {
+      outcome.status = ExecutionStatus::kHardwareStop;
+      outcome.hardware = status;
+      outcome.message = std::string("the arm reported ") + std::string(hi::ToString(status));
+      break;
+    }
+    if (stopping) {
+      // A stop on the path: the same controlled stop as a person in the danger area.
+      controller.OnSurroundingReport(hi::AreaCategory::kDanger, now);
+    } else if (!surrounding) {
+      controller.OnSurroundingReport(options.category_without_monitor, now);
+    } else if (surrounding->messages() != seen) {
+      hi::AreaCategory category;
+      double stamp;
+      if (surrounding->Latest(&category, &stamp)) controller.OnSurroundingReport(category, stamp);
+      seen = surrounding->messages();
+    }
+    const control::TickOutput& out = controller.Tick(state.position, state.velocity, now);
+    status = arm.CommandTorque(out.tau);
+    ++outcome.ticks;
+    outcome.time_per_category[static_cast<int>(out.category)] += arm.period_s();
+
+    robot::ForwardKinematics(model, data, state.position);
+    const robot::Matrix6Xd& J = robot::TcpJacobian(model, data, robot::JacobianFrame::kWorldAligned);
+    const double tcp_speed = (J.topRows<3>() * state.velocity).norm();
+    outcome.max_tcp_speed = std::max(outcome.max_tcp_speed, tcp_speed);
+    if (out.category == hi::AreaCategory::kWarning) {
+      if (warning_since < 0) warning_since = now;
+      // Overspeed counts only after the override's transition into warning has had time to act.
+      if (now - warning_since > 0.5 && tcp_speed > warning_cap * 1.05) outcome.warning_overspeed_s += arm.period_s();
+    } else {
+      warning_since = -1.0;
+    }
+    if (observer) observer({now, out.category, controller.reference().k, tcp_speed, &state.position});
+
+    if (controller.fault().active()) {
+      outcome.status = ExecutionStatus::kControlFault;
+      outcome.message = "tracking fault: " + controller.fault().message;
+      break;
+    }
+    const bool requested = (options.cancel && options.cancel->cancelled()) ||
+                           (options.stop_request && options.stop_request());
+    if (requested && !stopping) {
+      stopping = true;
+      stop_status = ExecutionStatus::kCancelled;
+      stop_message = options.cancel && options.cancel->cancelled() ? "cancelled by the caller"
+                                                                   : "stopped on the path on request";
+    }
+    const bool at_rest = state.velocity.cwiseAbs().maxCoeff() < options.settle_velocity_tol;
+    if (stopping && at_rest && std::abs(controller.reference().k) < 1e-9) {
+      outcome.status = stop_status;
+      outcome.message = stop_message;
+      break;
+    }
+    if (!stopping && controller.reference().finished && at_rest &&
+        (state.position - q_end).cwiseAbs().maxCoeff() < options.settle_position_tol) {
+      outcome.status = ExecutionStatus::kCompleted;
+      break;
+    }
+    if (now - start > options.timeout_s) {
+      outcome.status = ExecutionStatus::kTimeout;
+      outcome.message = "the motion did not finish within " + std::to_string(options.timeout_s) + " s";
+      break;
+    }
+  }
+  outcome.duration_s = clock.Now() - start;
+  return outcome;
+}
+
+}  // namespace hcm::manipulation

@@ -1,0 +1,161 @@
+#include "hcm/manipulation/motion_execution.hpp"
+
+#include <gtest/gtest.h>
+
+#include "hcm/hw_sim/arm_plant.hpp"
+#include "hcm/hw_sim/sim_clock.hpp"
+
+namespace hcm::manipulation {
+namespace {
+
+const std::string kUr5e = HCM_SOURCE_DIR "/datasets/robots/ur5e_vacuum.urdf";
+
+hi::SurroundingRecognitionResult Report(hi::AreaCategory intruded) {
+  hi::SurroundingRecognitionResult r;
+  for (auto c : {hi::AreaCategory::kCaution, hi::AreaCategory::kWarning, hi::AreaCategory::kDanger}) {
+    r.intrusions.push_back({c, c <= intruded && intruded != hi::AreaCategory::kSafe});
+  }
+  return r;
+}
+
+TEST(SurroundingLatch, KeepsTheRiskiestIntrudedCategoryOfTheLatestMessage) {
+  SurroundingLatch latch;
+  hi::AreaCategory c;
+  double stamp;
+  EXPECT_FALSE(latch.Latest(&c, &stamp));
+  latch.OnResult(Report(hi::AreaCategory::kWarning), 1.25);
+  ASSERT_TRUE(latch.Latest(&c, &stamp));
+  EXPECT_EQ(c, hi::AreaCategory::kWarning);
+  EXPECT_DOUBLE_EQ(stamp, 1.25);
+  latch.OnResult({{{hi::AreaCategory::kSafe, false}}}, 1.5);
+  ASSERT_TRUE(latch.Latest(&c, &stamp));
+  EXPECT_EQ(c, hi::AreaCategory::kSafe);
+  EXPECT_EQ(latch.messages(), 2u);
+}
+
+planning::KinematicLimits Limits(const robot::RobotModel& model) {
+  const int n = model.dof();
+  return planning::LimitsFromModel(model, Eigen::VectorXd::Constant(n, 3.0), Eigen::VectorXd::Constant(n, 30.0));
+}
+
+TEST(SampleForControl, SamplesTheTrajectoryOnTheControlGrid) {
+  const robot::RobotModel model = robot::RobotModel::FromUrdfFile(kUr5e);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(6), b = Eigen::VectorXd::Constant(6, 0.3);
+  const planning::PolylineTrajectory polyline({a, b}, Limits(model));
+  const control::JointTrajectory sampled = SampleForControl(polyline, 1e-3);
+  std::string why;
+  EXPECT_TRUE(sampled.IsValid(&why, 6)) << why;
+  EXPECT_NEAR(sampled.duration(), polyline.duration(), 1e-3);
+  Eigen::VectorXd q(6);
+  polyline.Evaluate(0.2, &q, nullptr, nullptr, nullptr);
+  EXPECT_LT((sampled.positions.col(200) - q).norm(), 1e-12);
+  EXPECT_LT((sampled.positions.col(sampled.size() - 1) - b).norm(), 1e-12);
+  EXPECT_THROW(SampleForControl(polyline, 0.0), std::invalid_argument);
+}
+
+struct Rig {
+  robot::RobotModel model = robot::RobotModel::FromUrdfFile(kUr5e);
+  hw_sim::SimClock clock;
+  hw_sim::ArmPlant plant{model, {}};
+  control::ArmController controller{model, {}};
+  robot::RobotData data{model};
+  hi::JointState state;
+  Eigen::VectorXd home = (Eigen::VectorXd(6) << 0.0, -1.2, 1.4, -1.8, -1.57, 0.0).finished();
+
+  Rig() {
+    plant.SetState(home, Eigen::VectorXd::Zero(6));
+    plant.SetCycleDriver([this] {
+      clock.Advance(plant.period_s());
+      plant.Step(clock.Now());
+    });
+    state.position.resize(6);
+    state.velocity.resize(6);
+    state.effort.resize(6);
+  }
+  control::JointTrajectory Motion() const {
+    Eigen::VectorXd goal = home;
+    goal[0] += 0.8;
+    goal[1] += 0.3;
+    return SampleForControl(planning::PolylineTrajectory({home, goal}, Limits(model)), 1e-3);
+  }
+};
+
+TEST(ExecuteTrajectory, CompletesWithoutASurroundingSubsystem) {
+  Rig rig;
+  ExecutionOptions options;
+  const control::JointTrajectory motion = rig.Motion();
+  const double planned = motion.duration();
+  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, motion, rig.state, rig.data,
+                                         options);
+  ASSERT_TRUE(outcome.ok()) << outcome.message;
+  // Plus the override's start from rest and settling, and, on a fresh controller, the arbiter's resume hold
+  // (its history starts in danger: before any report the surroundings count as dangerous).
+  const double hold = rig.controller.config().arbiter.resume_hold_time;
+  EXPECT_GT(outcome.duration_s, planned);
+  EXPECT_LT(outcome.duration_s, planned + hold + 0.5);
+  EXPECT_NEAR(outcome.time_per_category[0] + outcome.time_per_category[3], outcome.duration_s, 2e-3);
+  EXPECT_LE(outcome.time_per_category[3], hold + 2e-3);
+  EXPECT_LT((rig.plant.q() - motion.positions.col(motion.size() - 1)).cwiseAbs().maxCoeff(), 2e-3);
+}
+
+TEST(ExecuteTrajectory, DangerStopsOnThePathAndSafeResumes) {
+  Rig rig;
+  SurroundingLatch latch;
+  ExecutionOptions options;
+  double max_speed_in_danger_after_stop = 0.0;
+  const auto outcome = ExecuteTrajectory(
+      rig.plant, rig.controller, &latch, rig.clock, rig.Motion(), rig.state, rig.data, options,
+      [&](const TickSample& s) {
+        // The sensor reports every 33 ms: danger between 0.6 s and 1.6 s, safe otherwise.
+        if (static_cast<long>(std::lround(s.t * 1000)) % 33 == 0) {
+          latch.OnResult(Report(s.t > 0.6 && s.t < 1.6 ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe), s.t);
+        }
+        if (s.t > 1.3 && s.t < 1.6) max_speed_in_danger_after_stop = std::max(max_speed_in_danger_after_stop, s.tcp_speed);
+      });
+  ASSERT_TRUE(outcome.ok()) << outcome.message;
+  EXPECT_GT(outcome.time_per_category[3], 0.9);  // ≈ 1 s of danger
+  EXPECT_LT(max_speed_in_danger_after_stop, 1e-3);  // at standstill well within the stop time
+}
+
+TEST(ExecuteTrajectory, StopRequestStopsOnThePath) {
+  Rig rig;
+  ExecutionOptions options;
+  options.stop_request = [&] { return rig.clock.Now() > 0.5; };
+  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state,
+                                         rig.data, options);
+  EXPECT_EQ(outcome.status, ExecutionStatus::kCancelled);
+  EXPECT_EQ(outcome.message, "stopped on the path on request");
+  EXPECT_LT(rig.plant.qd().cwiseAbs().maxCoeff(), options.settle_velocity_tol);
+}
+
+TEST(ExecuteTrajectory, EmergencyStopEndsTheMotion) {
+  Rig rig;
+  ExecutionOptions options;
+  bool triggered = false;
+  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state,
+                                         rig.data, options, [&](const TickSample& s) {
+                                           if (s.t > 0.4 && !triggered) {
+                                             rig.plant.TriggerEStop(hw_sim::StopCategory::kCategory0);
+                                             triggered = true;
+                                           }
+                                         });
+  EXPECT_EQ(outcome.status, ExecutionStatus::kHardwareStop);
+  EXPECT_EQ(outcome.hardware, hi::HardwareStatus::kEmergencyStop);
+  EXPECT_EQ(outcome.message, "the arm reported emergency-stop");
+}
+
+TEST(ExecuteTrajectory, RefusedTrajectoryIsReported) {
+  Rig rig;
+  control::JointTrajectory far = rig.Motion();
+  far.positions.colwise() += Eigen::VectorXd::Constant(6, 0.5);  // does not start where the arm is
+  // The controller holds the measured position only after its first tick; give it one.
+  ExecutionOptions options;
+  ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state, rig.data, options);
+  const auto outcome =
+      ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, far, rig.state, rig.data, options);
+  EXPECT_EQ(outcome.status, ExecutionStatus::kInvalidTrajectory);
+  EXPECT_NE(outcome.message.find("the controller refused the trajectory: "), std::string::npos) << outcome.message;
+}
+
+}  // namespace
+}  // namespace hcm::manipulation
