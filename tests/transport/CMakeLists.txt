@@ -32,3 +32,10 @@ if(HCM_SYSTEM_PYTHON)
             ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
   set_tests_properties(transport_hcm_client PROPERTIES LABELS transport TIMEOUT 60 PASS_REGULAR_EXPRESSION "PASSED")
 endif()
+
+# `hcm serve` refuses a non-loopback listen without TLS and a token (exit 2, the reason on stderr).
+add_test(NAME transport_hcm_serve_refuses_plaintext_beyond_loopback
+  COMMAND ${CMAKE_COMMAND} -DHCM=$<TARGET_FILE:hcm> "-DARGS=serve;--role;function;--listen;0.0.0.0:50051"
+          -DEXPECT_EXIT=2 -P ${CMAKE_SOURCE_DIR}/tests/apps/expect_exit.cmake)
+set_tests_properties(transport_hcm_serve_refuses_plaintext_beyond_loopback PROPERTIES LABELS transport
+  PASS_REGULAR_EXPRESSION "refusing to listen on 0\\.0\\.0\\.0:50051 without TLS and a bearer token")

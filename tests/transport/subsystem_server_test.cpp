@@ -236,3 +236,38 @@ TEST(TransportSubsystemServer, CancelledTokenIsNotSent) {
 
 }  // namespace
 }  // namespace hcm::transport
+
+namespace hcm::transport {
+namespace {
+
+using namespace hcm::transport::testing;
+
+TEST(TransportRemoteSubsystems, ConnectsTheGivenAddressesAndLeavesTheOthersAbsent) {
+  FakeWorkDetection local;
+  SubsystemServerConfig config;
+  config.listen.address = "127.0.0.1:0";
+  SubsystemServer server(config, {.work_detection = &local});
+  std::string why;
+  ASSERT_TRUE(server.Start(&why)) << why;
+  RemoteSubsystemsConfig remote;
+  EXPECT_FALSE(remote.IsValid(&why));
+  EXPECT_EQ(why, "work detection is mandatory: give its address");
+  remote.work_detection = Endpoint{};
+  remote.work_detection->address = server.bound_address();
+  remote.ws = Endpoint{};
+  remote.ws->address = "";
+  EXPECT_FALSE(remote.IsValid(&why));
+  EXPECT_EQ(why, "ws-recognition: the server address is empty (expected host:port, e.g. 127.0.0.1:50051)");
+  remote.ws.reset();
+  RemoteSubsystems subsystems = ConnectRemoteSubsystems(remote);
+  ASSERT_NE(subsystems.work_detection, nullptr);
+  EXPECT_EQ(subsystems.discharge_detection, nullptr);
+  EXPECT_EQ(subsystems.surrounding, nullptr);
+  EXPECT_EQ(subsystems.ws, nullptr);
+  hi::CallOptions options;
+  options.timeout_s = 5;
+  EXPECT_TRUE(subsystems.work_detection->RecognizeWorkpieces(2, Box(), options).ok());
+}
+
+}  // namespace
+}  // namespace hcm::transport

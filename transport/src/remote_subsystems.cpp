@@ -273,4 +273,46 @@ hi::Subscription RemoteWsRecognition::Subscribe(hi::WsCallback callback) {
 
 StreamStats RemoteWsRecognition::stream_stats() const { return stats_->Snapshot(); }
 
+// ---- by address
+
+bool RemoteSubsystemsConfig::IsValid(std::string* why) const {
+  if (!work_detection) {
+    if (why) *why = "work detection is mandatory: give its address";
+    return false;
+  }
+  const std::pair<const char*, const std::optional<Endpoint>*> all[] = {
+      {"work-detection", &work_detection},
+      {"discharge-detection", &discharge_detection},
+      {"surrounding-recognition", &surrounding},
+      {"ws-recognition", &ws}};
+  for (const auto& [name, endpoint] : all) {
+    std::string reason;
+    if (*endpoint && !(*endpoint)->IsValid(&reason)) {
+      if (why) *why = std::string(name) + ": " + reason;
+      return false;
+    }
+  }
+  return true;
+}
+
+RemoteSubsystems ConnectRemoteSubsystems(const RemoteSubsystemsConfig& config) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("remote subsystems: " + why);
+  RemoteSubsystems out;
+  auto remote = [&](const Endpoint& endpoint) {
+    RemoteConfig c;
+    c.endpoint = endpoint;
+    c.frames = config.frames;
+    return c;
+  };
+  out.work_detection = std::make_unique<RemoteWorkDetection>(remote(*config.work_detection));
+  if (config.discharge_detection) {
+    out.discharge_detection = std::make_unique<RemoteDischargeDetection>(remote(*config.discharge_detection));
+  }
+  if (config.surrounding)
+    out.surrounding = std::make_unique<RemoteSurroundingMonitor>(remote(*config.surrounding));
+  if (config.ws) out.ws = std::make_unique<RemoteWsRecognition>(remote(*config.ws));
+  return out;
+}
+
 }  // namespace hcm::transport

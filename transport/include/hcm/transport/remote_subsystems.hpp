@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "hcm/interface/frames.hpp"
 #include "hcm/interface/ports.hpp"
@@ -106,5 +107,28 @@ class RemoteWsRecognition final : public hi::WsRecognition {
   std::shared_ptr<RemoteChannel> channel_;
   std::shared_ptr<RemoteSurroundingMonitor::StreamState> stats_;
 };
+
+// The function's neighbours by address (config): each given endpoint becomes a Remote* client; an absent one
+// stays null, which the function reads as "subsystem absent" (only work detection is mandatory).
+struct RemoteSubsystemsConfig {
+  std::optional<Endpoint> work_detection;
+  std::optional<Endpoint> discharge_detection;
+  std::optional<Endpoint> surrounding;
+  std::optional<Endpoint> ws;
+  const hi::FrameRegistry* frames = nullptr;  // for validating answers; see RemoteConfig
+
+  bool IsValid(std::string* why) const;  // every given endpoint valid; work detection given
+};
+
+struct RemoteSubsystems {
+  std::unique_ptr<RemoteWorkDetection> work_detection;
+  std::unique_ptr<RemoteDischargeDetection> discharge_detection;
+  std::unique_ptr<RemoteSurroundingMonitor> surrounding;
+  std::unique_ptr<RemoteWsRecognition> ws;
+};
+
+// Creates the clients (no connection is made until the first call). Throws std::invalid_argument with the
+// reason when the config is invalid.
+RemoteSubsystems ConnectRemoteSubsystems(const RemoteSubsystemsConfig& config);
 
 }  // namespace hcm::transport
