@@ -107,6 +107,38 @@ TEST_P(OverrideSequence, StaysOnThePathWithinLimitsAndTimes) {
   EXPECT_GT(log[index_at(5.2)].ref.k, 0.0);
 }
 
+TEST_P(OverrideSequence, WithModelErrorAndPayloadStaysWithinTenMilliradians) {
+  const std::string name = GetParam();
+  const robot::RobotModel nominal = robot::RobotModel::FromUrdfFile(RobotPath(name));
+  robot::Payload payload;
+  payload.mass = 1.0;
+  payload.com_in_tcp = Eigen::Vector3d(0.0, 0.0, 0.05);
+  payload.inertia_about_com = Eigen::Vector3d(1e-3, 1e-3, 1e-3).asDiagonal();
+  const robot::RobotModel truth = nominal.WithScaledInertials(1.2).WithPayload(payload);
+  const auto path = TestPath(name, 6.0);
+  const ControllerConfig config;
+  ArmController controller(nominal, config);
+  Plant plant(truth, path.q0);
+  controller.Tick(plant.q, plant.qd, 0.0);
+  controller.SetTrajectory(path.Sampled());
+  const auto schedule = [](double t) -> std::optional<AreaCategory> {
+    if (t < 2.0) return AreaCategory::kSafe;
+    if (t < 2.6) return AreaCategory::kCaution;
+    if (t < 3.4) return AreaCategory::kWarning;
+    if (t < 4.0) return AreaCategory::kDanger;
+    return AreaCategory::kSafe;
+  };
+  const auto log = RunClosedLoop(controller, plant, 11.0, schedule, 0.01, 0.001);
+  EXPECT_TRUE(controller.reference().finished);
+  EXPECT_FALSE(controller.fault().active()) << controller.fault().message;
+  double max_dev = 0.0;
+  for (const TickRecord& r : log) max_dev = std::max(max_dev, (r.q - r.ref.q).cwiseAbs().maxCoeff());
+  RecordProperty("max_path_deviation_rad", std::to_string(max_dev));
+  EXPECT_LE(max_dev, 10e-3);
+  const Eigen::VectorXd rate = MaxTorqueRate(log, config.dt);
+  for (int j = 0; j < nominal.dof(); ++j) EXPECT_LE(rate[j], nominal.joints()[j].limits.effort_rate) << j;
+}
+
 INSTANTIATE_TEST_SUITE_P(Robots, OverrideSequence, ::testing::Values("ur5e", "panda"));
 
 TEST(ArmController, WarningTcpSpeedCapHoldsInClosedLoop) {

@@ -66,6 +66,28 @@ TEST_P(Tracking, MassErrorAndUnmodelledPayloadWithinTenMilliradians) {
 
 INSTANTIATE_TEST_SUITE_P(Robots, Tracking, ::testing::Values("ur5e", "panda"));
 
+TEST(ComputedTorque, FrictionCompensationMatters) {
+  // The Panda plant has the Gaz et al. friction; without compensation (and without the integral) the error
+  // grows by orders of magnitude.
+  const robot::RobotModel model = robot::RobotModel::FromUrdfFile(RobotPath("panda"));
+  const auto path = TestPath("panda");
+  double err[2];
+  for (int with = 0; with < 2; ++with) {
+    ControllerConfig config;
+    config.torque.friction_compensation = with == 1;
+    config.torque.integral_ratio = 0.0;
+    ArmController controller(model, config);
+    Plant plant(model, path.q0);
+    controller.Tick(plant.q, plant.qd, 0.0);
+    controller.SetTrajectory(path.Sampled());
+    err[with] = MaxTrackingError(RunClosedLoop(controller, plant, 5.0, AlwaysSafe(), 0.01, 0.001));
+  }
+  RecordProperty("max_error_without", std::to_string(err[0]));
+  RecordProperty("max_error_with", std::to_string(err[1]));
+  EXPECT_LE(err[1], 0.5e-3);
+  EXPECT_GT(err[0], 10 * err[1]);
+}
+
 TEST(ComputedTorque, GainsFromNaturalFrequencyAndDamping) {
   const robot::RobotModel model = robot::RobotModel::FromUrdfFile(RobotPath("ur5e"));
   ComputedTorqueConfig c;

@@ -8,7 +8,9 @@
 //      stop on the path (k -> 0 at the stop limits);
 //   4. the computed-torque law gives the joint torques.
 // Before the first Tick the reference is undefined; the first Tick holds the measured position. No heap
-// allocation inside Tick() (everything is preallocated in the constructor; SetTrajectory allocates).
+// allocation inside Tick() (everything is preallocated in the constructor; SetTrajectory allocates: three
+// RNEA calls and one Jacobian per trajectory sample, ~5 µs per sample). Not thread-safe: call every method
+// from the control thread (queue surrounding reports into it).
 //
 // Not a safety function (see speed_override.hpp): this is the productivity/comfort layer above a rated
 // safety system.
