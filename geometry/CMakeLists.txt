@@ -8,4 +8,5 @@ hcm_add_module(geometry
     src/mesh_io.cpp
     src/primitives.cpp
     src/ray.cpp
+    src/random.cpp
   PUBLIC_DEPS Eigen3::Eigen)

@@ -48,14 +48,11 @@ void DepthCamera::Reseed(std::uint64_t seed) {
 }
 
 void DepthCamera::Capture(std::span<const SceneObject> scene, DepthFrame* out) {
-  renderer_.Render(config_.intrinsics, config_.X_WC, scene, &ideal_);
+  renderer_.Render(config_.intrinsics, config_.X_WC, scene, &out->truth);
   out->sequence = next_sequence_++;
   out->X_WC = config_.X_WC;
   geometry::Rng rng(Mix(config_.seed, out->sequence));
-  noise_.Apply(config_.intrinsics, ideal_, rng, &out->depth);
-  out->instance_mask = ideal_.instance;
-  out->ideal_depth = ideal_.depth;
-  out->cos_incidence = ideal_.cos_incidence;
+  noise_.Apply(config_.intrinsics, out->truth, rng, &out->depth);
 }
 
 DepthFrame DepthCamera::Capture(std::span<const SceneObject> scene) {

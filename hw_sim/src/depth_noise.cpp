@@ -9,6 +9,27 @@ namespace hcm::hw_sim {
 namespace {
 constexpr double kHalfPi = 0.5 * std::numbers::pi;
 constexpr double kDeg = std::numbers::pi / 180.0;
+
+// σ_L as a function of cos θ, tabulated (1024 intervals, linear interpolation): saves an acos per pixel.
+// Interpolation error < 1e-4 px for θ ≤ 80° (where N2 still returns depth).
+constexpr int kLateralTable = 1024;
+struct LateralTable {
+  float values[kLateralTable + 1];
+  LateralTable() {
+    for (int i = 0; i <= kLateralTable; ++i) {
+      values[i] = static_cast<float>(NguyenLateralSigmaPx(std::acos(static_cast<double>(i) / kLateralTable)));
+    }
+  }
+};
+const double kLateralSigmaFrontal = 0.8;
+
+double LateralSigmaFromCos(float c) {
+  static const LateralTable table;
+  const float x = std::clamp(c, 0.0f, 1.0f) * kLateralTable;
+  const int i = std::min(static_cast<int>(x), kLateralTable - 1);
+  const float t = x - static_cast<float>(i);
+  return table.values[i] + t * (table.values[i + 1] - table.values[i]);
+}
 }  // namespace
 
 const char* ToString(NoiseProfile profile) {
@@ -121,20 +142,21 @@ void DepthNoise::Apply(const CameraIntrinsics& k, const RenderedFrame& ideal, ge
   }
   const double fb = k.fx * config_.n2_baseline_m;
   const double step = config_.n2_disparity_step_px;
+  const double inv_step = 1.0 / step;
   const double p_edge = config_.n2_edge_dropout_probability;
   const double cos_start = std::cos(config_.n2_dropout_start_deg * kDeg);
+  const double max_u = w - 1, max_v = h - 1;
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * w + u;
       std::size_t src = i;
       if (config_.n2_lateral) {
         // Background pixels too: they pick up a neighbour's return when the shift lands on it (θ = 0 there).
-        const double theta_px =
-            z_in[i] > 0.0f ? std::acos(std::clamp(static_cast<double>(cos_in[i]), 0.0, 1.0)) : 0.0;
-        const double sl = NguyenLateralSigmaPx(theta_px);
-        const int su = std::clamp(static_cast<int>(std::lround(u + sl * rng.Gaussian())), 0, w - 1);
-        const int sv = std::clamp(static_cast<int>(std::lround(v + sl * rng.Gaussian())), 0, h - 1);
-        src = static_cast<std::size_t>(sv) * w + su;
+        const double sl = z_in[i] > 0.0f ? LateralSigmaFromCos(cos_in[i]) : kLateralSigmaFrontal;
+        // Round half up after clamping to the image (both ≥ 0, so truncation of x + 0.5 rounds).
+        const double fu = std::clamp(u + sl * rng.Gaussian(), 0.0, max_u);
+        const double fv = std::clamp(v + sl * rng.Gaussian(), 0.0, max_v);
+        src = static_cast<std::size_t>(static_cast<int>(fv + 0.5)) * w + static_cast<std::size_t>(fu + 0.5);
       }
       const double z = z_in[src];
       if (!(z > 0.0)) continue;
@@ -153,9 +175,9 @@ void DepthNoise::Apply(const CameraIntrinsics& k, const RenderedFrame& ideal, ge
       const double sigma_pre = std::sqrt(std::max(sigma * sigma - q * q / 12.0, 0.0));
       const double z_noisy = z + sigma_pre * rng.Gaussian();
       if (!(z_noisy > 0.0)) continue;
-      const double d = std::round(fb / z_noisy / step) * step;
-      if (!(d > 0.0)) continue;
-      const double z_q = fb / d;
+      const double steps = static_cast<double>(static_cast<std::int64_t>(fb / z_noisy * inv_step + 0.5));
+      if (!(steps > 0.0)) continue;
+      const double z_q = fb / (steps * step);
       if (z_q < config_.n2_min_range_m || z_q > config_.n2_max_range_m) continue;
       z_out[i] = static_cast<float>(z_q);
     }

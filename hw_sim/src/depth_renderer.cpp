@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace hcm::hw_sim {
 
@@ -94,16 +95,34 @@ void DepthRenderer::Render(const CameraIntrinsics& intrinsics, const Eigen::Isom
     }
   }
 
-  // Resolve: exact depth from the winning plane along each pixel's ray, incidence, instance.
-  out->depth.Reset(k_.width, k_.height, 0.0f);
-  out->instance.Reset(k_.width, k_.height, 0);
-  out->cos_incidence.Reset(k_.width, k_.height, 0.0f);
+  // Resolve: exact depth from the winning plane along each pixel's ray, incidence, instance. Every pixel is
+  // written below, so the images are only resized here, not cleared.
+  out->depth.width = out->instance.width = out->cos_incidence.width = k_.width;
+  out->depth.height = out->instance.height = out->cos_incidence.height = k_.height;
+  out->depth.data.resize(num_pixels);
+  out->instance.data.resize(num_pixels);
+  out->cos_incidence.data.resize(num_pixels);
   const double inv_fx = 1.0 / k_.fx, inv_fy = 1.0 / k_.fy;
+  if (inv_ray_norm_.size() != num_pixels || table_k_.fx != k_.fx || table_k_.fy != k_.fy ||
+      table_k_.cx != k_.cx || table_k_.cy != k_.cy || table_k_.width != k_.width) {
+    inv_ray_norm_.resize(num_pixels);
+    for (int v = 0; v < k_.height; ++v) {
+      const double ry = (v - k_.cy) * inv_fy;
+      for (int u = 0; u < k_.width; ++u) {
+        const double rx = (u - k_.cx) * inv_fx;
+        inv_ray_norm_[static_cast<std::size_t>(v) * k_.width + u] = 1.0 / std::sqrt(rx * rx + ry * ry + 1.0);
+      }
+    }
+    table_k_ = k_;
+  }
   for (int v = 0; v < k_.height; ++v) {
     const double ry = (v - k_.cy) * inv_fy;
     const std::size_t row = static_cast<std::size_t>(v) * k_.width;
     for (int u = 0; u < k_.width; ++u) {
       const std::uint32_t w = winner_[row + u];
+      out->depth.data[row + u] = 0.0f;
+      out->instance.data[row + u] = 0;
+      out->cos_incidence.data[row + u] = 0.0f;
       if (w == 0) continue;
       const Plane& pl = planes_[w - 1];
       const double rx = (u - k_.cx) * inv_fx;
@@ -113,7 +132,7 @@ void DepthRenderer::Render(const CameraIntrinsics& intrinsics, const Eigen::Isom
       if (!(z >= near && z <= far)) continue;
       out->depth.data[row + u] = static_cast<float>(z);
       out->instance.data[row + u] = pl.instance;
-      out->cos_incidence.data[row + u] = static_cast<float>(-nr / std::sqrt(rx * rx + ry * ry + 1.0));
+      out->cos_incidence.data[row + u] = static_cast<float>(-nr * inv_ray_norm_[row + u]);
     }
   }
 }
@@ -147,13 +166,39 @@ void DepthRenderer::RasterTriangle(const Eigen::Vector3d& a, const Eigen::Vector
       -1e-9;  // accept centres on (or a hair outside) an edge: no cracks between triangles
   float* const zbuf = inv_z_.data();
   std::uint32_t* const win = winner_.data();
+  // Wide triangles: per row, solve λ_k(u) ≥ 0 for the covered span (widened by one pixel each side, so the
+  // exact per-pixel test below still decides); narrow ones just scan their bounding box.
+  const bool spans = u1 - u0 > 8;
   for (int v = v0; v <= v1; ++v) {
-    double l0 = l0u * (u0 - xb) + l0v * (v - yb);
-    double l1 = l1u * (u0 - xc) + l1v * (v - yc);
-    double l2 = l2u * (u0 - xa) + l2v * (v - ya);
+    int ua = u0, ub = u1;
+    if (spans) {
+      const double c0 = l0u * (u0 - xb) + l0v * (v - yb);
+      const double c1 = l1u * (u0 - xc) + l1v * (v - yc);
+      const double c2 = l2u * (u0 - xa) + l2v * (v - ya);
+      double lo = 0.0, hi = u1 - u0;
+      for (const auto& [e, du] : {std::pair{c0, l0u}, std::pair{c1, l1u}, std::pair{c2, l2u}}) {
+        if (du > 0.0) {
+          lo = std::max(lo, -e / du);
+        } else if (du < 0.0) {
+          hi = std::min(hi, -e / du);
+        } else if (e < kEps) {
+          hi = -1e300;  // parallel to this edge and outside it: nothing on this row
+        }
+      }
+      if (!(lo <= hi + 2.0)) continue;
+      const double width = u1 - u0;
+      lo = std::clamp(lo, 0.0, width);  // also keeps the int conversions below in range
+      hi = std::clamp(hi, 0.0, width);
+      ua = std::max(u0, u0 + static_cast<int>(std::floor(lo)) - 1);
+      ub = std::min(u1, u0 + static_cast<int>(std::ceil(hi)) + 1);
+      if (ua > ub) continue;
+    }
+    double l0 = l0u * (ua - xb) + l0v * (v - yb);
+    double l1 = l1u * (ua - xc) + l1v * (v - yc);
+    double l2 = l2u * (ua - xa) + l2v * (v - ya);
     double iz = l0 * iza + l1 * izb + l2 * izc;
     const std::size_t row = static_cast<std::size_t>(v) * k_.width;
-    for (int u = u0; u <= u1; ++u) {
+    for (int u = ua; u <= ub; ++u) {
       if (l0 >= kEps && l1 >= kEps && l2 >= kEps) {
         const float izf = static_cast<float>(iz);
         if (izf > zbuf[row + u]) {

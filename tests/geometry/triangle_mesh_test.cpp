@@ -104,16 +104,32 @@ TEST(TriangleMeshTest, SurfaceSamplingIsUniformSeededAndOnTheSurface) {
 
 TEST(RngTest, GaussianMomentsAndDeterminism) {
   Rng rng(7), same(7);
-  double s = 0, s2 = 0;
-  const int n = 200000;
+  double s = 0, s2 = 0, s4 = 0;
+  long beyond3 = 0, beyond_r = 0, positive = 0;
+  const int n = 1000000;
   for (int i = 0; i < n; ++i) {
     const double g = rng.Gaussian();
-    EXPECT_EQ(g, same.Gaussian());
+    ASSERT_EQ(g, same.Gaussian());
     s += g;
     s2 += g * g;
+    s4 += g * g * g * g;
+    beyond3 += std::abs(g) > 3.0;
+    beyond_r += std::abs(g) > 3.5;  // the ziggurat's tail layer starts at 3.44
+    positive += g > 0;
   }
-  EXPECT_NEAR(s / n, 0.0, 0.01);
-  EXPECT_NEAR(s2 / n, 1.0, 0.01);
+  EXPECT_NEAR(s / n, 0.0, 0.005);
+  EXPECT_NEAR(s2 / n, 1.0, 0.005);
+  EXPECT_NEAR(s4 / n, 3.0, 0.05);
+  auto tail = [](double x) { return std::erfc(x / std::sqrt(2.0)); };  // P(|g| > x)
+  EXPECT_NEAR(double(beyond3) / n, tail(3.0), 4 * std::sqrt(tail(3.0) / n));
+  EXPECT_NEAR(double(beyond_r) / n, tail(3.5), 4 * std::sqrt(tail(3.5) / n));
+  EXPECT_NEAR(double(positive) / n, 0.5, 0.002);
+  // Uniform draws stay in range.
+  for (int i = 0; i < 1000; ++i) {
+    const double u = rng.Uniform(), o = rng.UniformOpen();
+    ASSERT_TRUE(u >= 0.0 && u < 1.0);
+    ASSERT_TRUE(o > 0.0 && o < 1.0);
+  }
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ TEST(DepthCameraTest, SameSeedSameImagesDifferentSeedDifferent) {
     const DepthFrame fa = a.Capture(scene), fb = b.Capture(scene), fc = c.Capture(scene);
     EXPECT_EQ(fa.depth.data, fb.depth.data) << ToString(p);
     EXPECT_NE(fa.depth.data, fc.depth.data) << ToString(p);
-    EXPECT_EQ(fa.instance_mask.data, fc.instance_mask.data);  // ground truth, noise-free
+    EXPECT_EQ(fa.truth.instance.data, fc.truth.instance.data);  // ground truth, noise-free
     // Successive captures differ; capture k is reproducible after Reseed.
     const DepthFrame fa1 = a.Capture(scene);
     EXPECT_EQ(fa1.sequence, 1u);
@@ -56,9 +56,9 @@ TEST(DepthCameraTest, N0CaptureIsTheIdealRenderAndLabelsParts) {
   DepthCamera cam(Overhead(NoiseProfile::kN0Ideal, 1));
   DepthFrame frame;
   cam.Capture(scene, &frame);
-  EXPECT_EQ(frame.depth.data, frame.ideal_depth.data);
+  EXPECT_EQ(frame.depth.data, frame.truth.depth.data);
   int counts[4] = {0, 0, 0, 0};
-  for (auto id : frame.instance_mask.data) {
+  for (auto id : frame.truth.instance.data) {
     ASSERT_LE(id, 3);
     ++counts[id];
   }
@@ -67,7 +67,7 @@ TEST(DepthCameraTest, N0CaptureIsTheIdealRenderAndLabelsParts) {
   EXPECT_NEAR(frame.depth.at(5, 5), 0.9, 1e-6);
   bool found_top = false;
   for (std::size_t i = 0; i < frame.depth.size(); ++i) {
-    if (frame.instance_mask.data[i] != 0 && std::abs(frame.depth.data[i] - 0.88) < 1e-6) found_top = true;
+    if (frame.truth.instance.data[i] != 0 && std::abs(frame.depth.data[i] - 0.88) < 1e-6) found_top = true;
   }
   EXPECT_TRUE(found_top);
   // Back-projected points of part 2 lie within its bounding sphere.

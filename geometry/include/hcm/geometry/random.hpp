@@ -1,6 +1,7 @@
 // A small, fast, portable pseudo-random generator (xoshiro256++ seeded through splitmix64) with uniform and
 // Gaussian draws. Unlike std::normal_distribution its output is identical on every standard library, so
-// seeded simulations and samplings reproduce bit-for-bit across platforms (up to libm's log/sqrt).
+// seeded simulations and samplings reproduce bit-for-bit across platforms (up to libm's log/exp in the
+// Gaussian's rare slow path).
 #pragma once
 
 #include <cmath>
@@ -20,7 +21,6 @@ class Rng {
       z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
       word = z ^ (z >> 31);
     }
-    has_spare_ = false;
   }
 
   /// 64 uniformly random bits.
@@ -39,29 +39,34 @@ class Rng {
   /// Uniform in [0, 1) with 53 random bits.
   double Uniform() { return static_cast<double>(NextU64() >> 11) * 0x1.0p-53; }
 
-  /// Standard normal N(0, 1) (Marsaglia's polar method; draws come in pairs, the spare is cached).
+  /// Uniform in (0, 1): never 0, safe for log().
+  double UniformOpen() { return (static_cast<double>(NextU64() >> 11) + 0.5) * 0x1.0p-53; }
+
+  /// Standard normal N(0, 1) by the ziggurat method (Marsaglia & Tsang 2000, 128 layers; the layer index
+  /// and the 32-bit abscissa come from disjoint bits of one 64-bit draw). About 99 % of draws cost one
+  /// generator step, a multiply and a compare.
   double Gaussian() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    double x, y, r2;
-    do {
-      x = 2.0 * Uniform() - 1.0;
-      y = 2.0 * Uniform() - 1.0;
-      r2 = x * x + y * y;
-    } while (r2 >= 1.0 || r2 == 0.0);
-    const double f = std::sqrt(-2.0 * std::log(r2) / r2);
-    spare_ = y * f;
-    has_spare_ = true;
-    return x * f;
+    const std::uint64_t bits = NextU64();
+    const int layer = static_cast<int>(bits & 127u);
+    const auto hz = static_cast<std::int32_t>(static_cast<std::uint32_t>(bits >> 32));
+    const std::int64_t mag = hz < 0 ? -static_cast<std::int64_t>(hz) : hz;
+    if (mag < kZiggurat.k[layer]) return hz * kZiggurat.w[layer];
+    return GaussianSlow(hz, layer);
   }
 
  private:
+  struct ZigguratTables {
+    std::int64_t k[128];
+    double w[128];
+    double f[128];
+  };
+  // Built during static initialisation of libhcm_geometry: do not draw Gaussians from other static
+  // initialisers.
+  static const ZigguratTables kZiggurat;
+  double GaussianSlow(std::int32_t hz, int layer);
+
   static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   std::uint64_t s_[4] = {};
-  double spare_ = 0.0;
-  bool has_spare_ = false;
 };
 
 }  // namespace hcm::geometry

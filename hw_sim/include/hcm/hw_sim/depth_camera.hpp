@@ -28,14 +28,14 @@ struct DepthCameraConfig {
   bool IsValid(std::string* why = nullptr) const;
 };
 
-/// One capture. The images are ground truth except `depth`, which carries the noise.
+/// One capture: the sensor's output (`depth`, with noise) and the ground truth it came from.
 struct DepthFrame {
   std::uint64_t sequence = 0;  // capture index k
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
-  DepthImage depth;            // noisy depth, metres along z, 0 = no return
-  InstanceMask instance_mask;  // ground-truth visible instance per pixel (not affected by dropouts)
-  DepthImage ideal_depth;      // the N0 render
-  Image<float> cos_incidence;  // ground-truth cos θ per pixel (0 = no return)
+  DepthImage depth;  // noisy depth, metres along z, 0 = no return
+  /// Ground truth: the ideal (N0) depth, the visible instance per pixel (not affected by dropouts) and the
+  /// incidence cos θ per pixel.
+  RenderedFrame truth;
 };
 
 class DepthCamera {
@@ -60,7 +60,6 @@ class DepthCamera {
   DepthCameraConfig config_;
   DepthRenderer renderer_;
   DepthNoise noise_;
-  RenderedFrame ideal_;
   std::uint64_t next_sequence_ = 0;
 };
 

@@ -81,6 +81,8 @@ class DepthRenderer {
   std::vector<Plane> planes_;                // per visible triangle of this frame
   std::vector<float> inv_z_;                 // z-buffer of 1/z (0 = empty)
   std::vector<std::uint32_t> winner_;        // planes_ index + 1 per pixel (0 = empty)
+  std::vector<double> inv_ray_norm_;         // 1/|r(u, v)| for table_k_
+  CameraIntrinsics table_k_;
 };
 
 }  // namespace hcm::hw_sim
