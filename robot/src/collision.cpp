@@ -20,13 +20,16 @@ std::vector<Sphere> SpheresCovering(const CollisionShape& shape) {
       break;
     case ShapeType::kCylinder:
     case ShapeType::kCapsule: {
-      // Spheres of the shape's radius along z. A capsule is exactly their union when they overlap; for a
-      // cylinder the spheres reach past the flat ends by up to one radius (conservative).
+      // Spheres along z, spaced s <= radius apart, of radius sqrt(r² + (s/2)²): every point of the cylinder
+      // (radial <= r, within s/2 of a centre along z) is inside one; the end spheres also contain a capsule's
+      // caps. Conservative by at most ~12 % of the radius (and past a cylinder's flat ends).
       const double half = 0.5 * shape.length;
       const int count = std::max(1, static_cast<int>(std::ceil(shape.length / shape.radius)) + 1);
+      const double spacing = count == 1 ? 0.0 : shape.length / (count - 1);
+      const double radius = std::hypot(shape.radius, 0.5 * spacing);
       for (int k = 0; k < count; ++k) {
-        const double z = count == 1 ? 0.0 : -half + shape.length * k / (count - 1);
-        out.push_back({X * Eigen::Vector3d(0.0, 0.0, z), shape.radius});
+        const double z = count == 1 ? 0.0 : -half + spacing * k;
+        out.push_back({X * Eigen::Vector3d(0.0, 0.0, z), radius});
       }
       break;
     }

@@ -16,12 +16,17 @@ double WrapToPi(double angle) {
   return angle - M_PI;
 }
 
-// Standard DH A_i = Rz(θ) Tz(d) Tx(a) Rx(α).
-Eigen::Isometry3d Dh(double theta, double d, double a, double alpha) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  const double ct = std::cos(theta), st = std::sin(theta), ca = std::cos(alpha), sa = std::sin(alpha);
+// Standard DH A_i = Rz(θ) Tz(d) Tx(a) Rx(α), with cos/sin of α given (the UR α are 0 and ±π/2).
+Eigen::Isometry3d DhCs(double theta, double d, double a, double ca, double sa) {
+  Eigen::Isometry3d X;
+  double st, ct;
+  ::sincos(theta, &st, &ct);
   X.matrix() << ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st, 0, sa, ca, d, 0, 0, 0, 1;
   return X;
+}
+
+Eigen::Isometry3d Dh(double theta, double d, double a, double alpha) {
+  return DhCs(theta, d, a, std::cos(alpha), std::sin(alpha));
 }
 
 double Param(const RobotModel& model, const char* key) {
@@ -237,19 +242,21 @@ int UrAnalyticIk::SolveAllBranches(const Eigen::Isometry3d& X_base_tcp_target,
   const double psi = std::asin(std::clamp(d4_ / r, -1.0, 1.0));
   for (int b1 = 0; b1 < 2; ++b1) {
     const double q1 = b1 == 0 ? phi + psi : phi + M_PI - psi;
-    const double s1 = std::sin(q1), c1 = std::cos(q1);
+    double s1, c1;
+    ::sincos(q1, &s1, &c1);
+    const Eigen::Isometry3d A1_inverse_T = DhCs(q1, d1_, 0, 0.0, 1.0).inverse(Eigen::Isometry) * T;
     // z1 = axis of joints 2–4 in base = [s1, −c1, 0]; z1·z6 = cos q5.
     const double c5 = std::clamp(s1 * z6.x() - c1 * z6.y(), -1.0, 1.0);
     for (int b5 = 0; b5 < 2; ++b5) {
       const double q5 = b5 == 0 ? std::acos(c5) : -std::acos(c5);
-      const double s5 = std::sin(q5);
+      const double s5 = (b5 == 0 ? 1.0 : -1.0) * std::sqrt(std::max(0.0, 1.0 - c5 * c5));
       double q6 = 0.0;  // wrist singular (s5 ≈ 0): q6 is free; 0 chosen
       if (std::abs(s5) > 1e-12) {
         q6 = std::atan2(-(s1 * y6.x() - c1 * y6.y()) / s5, (s1 * x6.x() - c1 * x6.y()) / s5);
       }
       // Frame 4 in frame 1: T14 = A1⁻¹ T A6⁻¹ A5⁻¹ = A2 A3 A4 (planar 3R in frame 1).
-      const Eigen::Isometry3d T14 = Dh(q1, d1_, 0, M_PI / 2).inverse() * T * Dh(q6, d6_, 0, 0).inverse() *
-                                    Dh(q5, d5_, 0, -M_PI / 2).inverse();
+      const Eigen::Isometry3d T14 =
+          A1_inverse_T * (DhCs(q5, d5_, 0, 0.0, -1.0) * DhCs(q6, d6_, 0, 1.0, 0.0)).inverse(Eigen::Isometry);
       const double px = T14(0, 3), py = T14(1, 3);
       const double q234 = std::atan2(T14(1, 0), T14(0, 0));
       const double c3 = (px * px + py * py - a2_ * a2_ - a3_ * a3_) / (2.0 * a2_ * a3_);

@@ -21,8 +21,8 @@ inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
 inline void UpdateJointTransform(const Body& body, bool rotational, double q, RobotData::BodyState& state) {
   const auto C = body.X_parent_body0.linear();
   if (rotational) {
-    const double c = std::cos(q);
-    const double s = std::sin(q);
+    double s, c;
+    ::sincos(q, &s, &c);  // glibc: one call for both
     state.R_parent.col(0) = c * C.col(0) + s * C.col(1);
     state.R_parent.col(1) = c * C.col(1) - s * C.col(0);
     state.R_parent.col(2) = C.col(2);

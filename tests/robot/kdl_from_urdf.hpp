@@ -2,6 +2,7 @@
 // kdl_parser does), independently of hcm::robot's own model building. Used as the dynamics oracle.
 #pragma once
 
+#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <kdl/chain.hpp>
@@ -33,6 +34,8 @@ inline KDL::RigidBodyInertia ToKdl(const urdf::InertialSharedPtr& inertial) {
 // KDL::Joint's inertia. Throws std::runtime_error if the file cannot be parsed.
 inline KDL::Chain KdlChainFromUrdf(const std::string& urdf_path, const std::string& tip_link,
                                    const std::vector<double>& armature = {}) {
+  // urdfdom knows no <capsule> and logs each one; the collision elements do not matter here.
+  console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
   urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(urdf_path);
   if (!model) throw std::runtime_error("KdlChainFromUrdf: cannot parse " + urdf_path);
   std::vector<urdf::LinkConstSharedPtr> path;

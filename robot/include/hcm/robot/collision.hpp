@@ -44,9 +44,9 @@ std::vector<Sphere> SpheresCovering(const CollisionShape& shape);
 using LinkPair = std::pair<std::string, std::string>;
 
 struct SelfCollisionOptions {
-  bool skip_same_body = true;         // links welded to the same body (or both to the base) never collide
-  bool skip_adjacent = true;          // bodies one joint apart
-  bool skip_two_joints_apart = true;  // bodies two joints apart (e.g. a UR wrist_2 vs the wrist_3 tool)
+  bool skip_same_body = true;          // links welded to the same body (or both to the base) never collide
+  bool skip_adjacent = true;           // bodies one joint apart
+  bool skip_two_joints_apart = false;  // bodies two joints apart (off by default: they can collide)
 };
 
 // Reads the <disable_collisions link1=".." link2=".."/> entries of an SRDF file. Throws std::runtime_error

@@ -1,0 +1,6 @@
+find_package(orocos_kdl REQUIRED)
+find_package(urdfdom REQUIRED)
+hcm_add_bench(dynamics SOURCES main.cpp DEPS hcm::robot ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
+target_include_directories(hcm-bench-dynamics SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_include_directories(hcm-bench-dynamics PRIVATE ${CMAKE_SOURCE_DIR}/tests/robot)
+target_compile_definitions(hcm-bench-dynamics PRIVATE HCM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
