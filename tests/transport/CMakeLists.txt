@@ -1,11 +1,16 @@
 # transport/: gRPC servers and clients over real loopback sockets. The tests that look at the wire messages
 # also see the private conversion header (transport/src) and the generated code.
 set(TRANSPORT_PRIVATE hcm::transport hcm_transport_proto)
+# The real CommandIntake, compiled on its own: hcm::manipulation as a whole pulls in the robot, planning and
+# control stack, which these tests do not use.
+add_library(transport_test_intake STATIC ${CMAKE_SOURCE_DIR}/manipulation/src/command_intake.cpp)
+target_include_directories(transport_test_intake PUBLIC ${CMAKE_SOURCE_DIR}/manipulation/include)
+target_link_libraries(transport_test_intake PUBLIC hcm::interface Threads::Threads)
 hcm_add_test(convert_test.cpp DEPS ${TRANSPORT_PRIVATE})
 target_include_directories(transport_convert_test PRIVATE ${CMAKE_SOURCE_DIR}/transport/src)
 hcm_add_test(endpoint_test.cpp DEPS hcm::transport)
 hcm_add_test(result_journal_test.cpp DEPS hcm::transport)
-hcm_add_test(function_server_test.cpp DEPS ${TRANSPORT_PRIVATE} hcm::manipulation)
+hcm_add_test(function_server_test.cpp DEPS ${TRANSPORT_PRIVATE} transport_test_intake)
 hcm_add_test(subsystem_server_test.cpp DEPS hcm::transport)
 hcm_add_test(tls_test.cpp DEPS hcm::transport)
 
@@ -14,7 +19,7 @@ hcm_add_test(tls_test.cpp DEPS hcm::transport)
 find_package(CLI11 REQUIRED)
 add_executable(transport_test_server test_server_main.cpp ${CMAKE_SOURCE_DIR}/apps/src/serve_command.cpp)
 target_include_directories(transport_test_server PRIVATE ${CMAKE_SOURCE_DIR}/apps/src)
-target_link_libraries(transport_test_server PRIVATE hcm::transport hcm::manipulation CLI11::CLI11 hcm_warnings)
+target_link_libraries(transport_test_server PRIVATE hcm::transport transport_test_intake CLI11::CLI11 hcm_warnings)
 set_target_properties(transport_test_server PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin/tests)
 
 # Debian's interpreter: python3-grpcio and python3-protobuf are installed for it (not for pyenv shims).

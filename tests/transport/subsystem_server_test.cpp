@@ -222,6 +222,23 @@ TEST(TransportSubsystemServer, WsStreamReconnectsAfterTheServerRestarts) {
   EXPECT_EQ(remote.stream_stats().connects, 2u);
 }
 
+TEST(TransportSubsystemServer, CancellingTheTokenEndsARunningCall) {
+  FakeWorkDetection held;
+  held.hold = true;
+  SubsystemServer server(Loopback(), {.work_detection = &held});
+  std::string why;
+  ASSERT_TRUE(server.Start(&why)) << why;
+  RemoteWorkDetection remote(Remote(server.bound_address()));
+  hi::CallOptions options = Timeout(30);
+  auto call = std::async(std::launch::async, [&] { return remote.RecognizeWorkpieces(2, Box(), options); });
+  ASSERT_TRUE(held.WaitEntered());
+  options.cancel.Cancel();
+  const auto result = call.get();
+  held.Release();
+  EXPECT_EQ(result.status.code, Code::kCancelled) << result.status.message;
+  EXPECT_EQ(result.status.message, "cancelled by the caller");
+}
+
 TEST(TransportSubsystemServer, CancelledTokenIsNotSent) {
   FakeWorkDetection local;
   SubsystemServer server(Loopback(), {.work_detection = &local});

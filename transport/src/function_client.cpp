@@ -137,6 +137,7 @@ hi::CallResult<hi::CommandReception> FunctionClient::Send(const hi::WorkCommand&
   pb::WorkCommandReception response;
   grpc::ClientContext context;
   detail::PrepareContext(context, impl_->endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
   const grpc::Status status = impl_->stub->SendWorkCommand(&context, request, &response);
   if (!status.ok()) {
     hi::CallStatus s = detail::FromGrpc(status, impl_->who, options.timeout_s, options.cancel.cancelled());

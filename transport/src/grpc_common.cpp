@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 namespace hcm::transport::detail {
 namespace {
@@ -105,6 +109,56 @@ void PrepareContext(grpc::ClientContext& context, const Endpoint& endpoint, doub
   context.set_deadline(std::chrono::system_clock::now() +
                        std::chrono::microseconds(static_cast<long long>(std::min(t, 3.0e6) * 1e6)));
 }
+
+namespace {
+
+// The watcher of CancelWatch: never destroyed (its thread may outlive static destruction otherwise).
+class Canceller {
+ public:
+  static Canceller& Get() {
+    static Canceller* instance = new Canceller();
+    return *instance;
+  }
+  std::uint64_t Add(grpc::ClientContext* context, const hi::CancellationToken& token) {
+    std::lock_guard lock(mutex_);
+    const std::uint64_t id = ++next_;
+    watched_.emplace(id, Watched{context, token});
+    if (!thread_.joinable()) thread_ = std::thread([this] { Loop(); });
+    cv_.notify_all();
+    return id;
+  }
+  void Remove(std::uint64_t id) {
+    std::lock_guard lock(mutex_);
+    watched_.erase(id);
+  }
+
+ private:
+  struct Watched {
+    grpc::ClientContext* context;
+    hi::CancellationToken token;
+  };
+  void Loop() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      cv_.wait(lock, [&] { return !watched_.empty(); });
+      for (auto& [id, w] : watched_) {
+        if (w.token.cancelled()) w.context->TryCancel();  // under the lock: the context is still alive
+      }
+      cv_.wait_for(lock, std::chrono::milliseconds(2));
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<std::uint64_t, Watched> watched_;
+  std::uint64_t next_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace
+
+CancelWatch::CancelWatch(grpc::ClientContext& context, const hi::CancellationToken& token)
+    : id_(Canceller::Get().Add(&context, token)) {}
+CancelWatch::~CancelWatch() { Canceller::Get().Remove(id_); }
 
 double RemainingSeconds(const grpc::ServerContext& context) {
   const auto deadline = context.deadline();

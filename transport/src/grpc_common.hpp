@@ -4,6 +4,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -30,6 +31,19 @@ grpc::Status CheckAuth(const grpc::ServerContext& context, const std::string& to
 
 // Client side: the bearer token and the deadline (timeout_s from now).
 void PrepareContext(grpc::ClientContext& context, const Endpoint& endpoint, double timeout_s);
+
+// While alive, cancels `context` once `token` is cancelled (one shared thread checks every 2 ms while any
+// call is watched), so that a caller's cancellation ends a remote call before its deadline.
+class CancelWatch {
+ public:
+  CancelWatch(grpc::ClientContext& context, const hi::CancellationToken& token);
+  ~CancelWatch();
+  CancelWatch(const CancelWatch&) = delete;
+  CancelWatch& operator=(const CancelWatch&) = delete;
+
+ private:
+  std::uint64_t id_;
+};
 
 // Seconds left until the call's deadline (a large number when the caller set none).
 double RemainingSeconds(const grpc::ServerContext& context);

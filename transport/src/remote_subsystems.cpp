@@ -187,6 +187,7 @@ hi::CallResult<hi::WorkpieceRecognitionResultList> RemoteWorkDetection::Recogniz
   pb::WorkpieceRecognitionResultList response;
   grpc::ClientContext context;
   detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
   auto stub = pb::WorkDetection::NewStub(channel_->channel);
   const grpc::Status status = stub->RecognizeWorkpieces(&context, request, &response);
   return Finish<hi::WorkpieceRecognitionResultList>(
@@ -211,6 +212,7 @@ hi::CallResult<hi::DischargePositionResult> RemoteDischargeDetection::DetectDisc
   pb::DischargePositionResult response;
   grpc::ClientContext context;
   detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
   auto stub = pb::DischargeDetection::NewStub(channel_->channel);
   const grpc::Status status = stub->DetectDischargePosition(&context, request, &response);
   return Finish<hi::DischargePositionResult>(
@@ -235,6 +237,7 @@ hi::CallResult<hi::SetResult> RemoteSurroundingMonitor::SetMonitoringAreas(const
   pb::SetMonitoringAreasResponse response;
   grpc::ClientContext context;
   detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
   auto stub = pb::SurroundingRecognition::NewStub(channel_->channel);
   const grpc::Status status = stub->SetMonitoringAreas(&context, request, &response);
   if (!status.ok()) {

@@ -2,7 +2,8 @@
 // The function uses them exactly like local implementations.
 //
 // Every call carries a deadline of CallOptions::timeout_s; a call whose token is already cancelled returns
-// kCancelled without sending. Failures are CallStatus codes whose message names the subsystem and address:
+// kCancelled without sending, and cancelling the token during a call ends it with kCancelled
+// (within a few ms). Failures are CallStatus codes whose message names the subsystem and address:
 //   the server does not answer in time              → kTimeout     ("work-detection at 127.0.0.1:5 timed out
 //   after 0.5 s") the server is down / unreachable / shut down     → kUnavailable ("work-detection at
 //   127.0.0.1:5 is unavailable: ...") the bearer token was refused                     → kUnavailable ("...

@@ -1,0 +1,1 @@
+hcm_add_bench(transport SOURCES transport_bench.cpp DEPS hcm::transport)
