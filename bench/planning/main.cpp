@@ -239,7 +239,7 @@ int main(int argc, char** argv) {
       const auto p = hcm::planning::LoadMbmProblem(f.request_path, f.scene_path, robot.model);
       ++total;
       planner.SetWorld(p.world);
-      const auto& checker = planner.checker();
+      const auto& checker = planner.validation_checker();  // margin 0: the validity census
       const bool start_ok = checker.IsValid(p.start), goal_ok = checker.IsValid(p.goal);
       nlohmann::json pj = {{"id", p.id}, {"valid", start_ok && goal_ok}};
       if (!start_ok)

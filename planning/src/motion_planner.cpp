@@ -66,7 +66,7 @@ bool PlannerConfig::IsValid(std::string* why) const {
   if (!(optimiser_margin >= planning_margin)) return fail("optimiser_margin must be >= planning_margin");
   if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
-  if (!(optimiser_time_limit_s > 0.0)) return fail("optimiser_time_limit_s must be > 0");
+  if (!(optimiser_cpu_time_limit_s > 0.0)) return fail("optimiser_cpu_time_limit_s must be > 0");
   if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
   return true;
 }
@@ -134,8 +134,8 @@ struct MotionPlanner::Impl {
       : model(m),
         limits(l),
         config(c),
-        checker(m, disabled, CheckerOptions{c.planning_margin, c.planning_margin, true}),
-        validation_checker(m, disabled, CheckerOptions{c.validation_margin, c.validation_margin, true}),
+        checker(m, disabled, CheckerOptions{c.planning_margin, 0.0, true}),
+        validation_checker(m, disabled, CheckerOptions{c.validation_margin, 0.0, true}),
         qmin(m.PositionMin()),
         qmax(m.PositionMax()) {
     const int n = m.dof();

@@ -2,6 +2,7 @@
 #include <IpTNLP.hpp>
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <stdexcept>
@@ -90,7 +91,7 @@ double BSplineTrajectory::FitTimeScale(const KinematicLimits& limits) const {
 
 TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const Eigen::VectorXd& start,
                              const Eigen::VectorXd& goal, int segments, const KinematicLimits& limits,
-                             double acceleration_weight)
+                             const SmoothnessWeights& weights, double nominal_segment_duration)
     : checker_(checker), dof_(checker.dof()), segments_(segments), start_(start), goal_(goal) {
   if (segments < 4) throw std::invalid_argument("TrajectoryNlp: needs at least 4 segments");
   const int m = segments + 3;
@@ -116,11 +117,14 @@ TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const Eigen::VectorXd
     e.push_back(constant);
   };
   // The jerk scale is relative to the acceleration one for a typical segment duration of 0.1 s.
-  const double h = 0.1;
+  const double h = nominal_segment_duration;
   for (int j = 0; j < dof_; ++j) {
-    for (int i = 0; i + 3 < m; ++i) add_row(j, i, {-1.0, 3.0, -3.0, 1.0}, 1.0 / (limits.jerk[j] * h * h * h));
+    for (int i = 0; i + 3 < m; ++i)
+      add_row(j, i, {-1.0, 3.0, -3.0, 1.0}, std::sqrt(weights.jerk) / (limits.jerk[j] * h * h * h));
     for (int i = 0; i + 2 < m; ++i)
-      add_row(j, i, {1.0, -2.0, 1.0}, std::sqrt(acceleration_weight) / (limits.acceleration[j] * h * h));
+      add_row(j, i, {1.0, -2.0, 1.0}, std::sqrt(weights.acceleration) / (limits.acceleration[j] * h * h));
+    for (int i = 0; i + 1 < m; ++i)
+      add_row(j, i, {-1.0, 1.0}, std::sqrt(weights.velocity) / (limits.velocity[j] * h));
   }
   e_ = Eigen::Map<Eigen::VectorXd>(e.data(), static_cast<Eigen::Index>(e.size()));
   // Hessian 2 D^T D (constant), lower triangle.
@@ -294,6 +298,12 @@ void TrajectoryNlp::JacobianValues(const double* x, double* values) const {
 
 namespace {
 
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 class IpoptProblem : public Ipopt::TNLP {
  public:
   IpoptProblem(const TrajectoryNlp& nlp, std::vector<double> x0, const Eigen::VectorXd& qmin,
@@ -365,12 +375,13 @@ class IpoptProblem : public Ipopt::TNLP {
     status_ = status;
     x_.assign(x, x + n);
   }
+  void set_cpu_deadline(double cpu_deadline) { cpu_deadline_ = cpu_deadline; }
   bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
-    return Clock::now() < deadline_;
+    return Clock::now() < deadline_ && ThreadCpuSeconds() < cpu_deadline_;
   }
 
   const std::vector<double>& x() const { return x_; }
@@ -382,6 +393,7 @@ class IpoptProblem : public Ipopt::TNLP {
   std::vector<double> x_;
   Eigen::VectorXd qmin_, qmax_;
   Clock::time_point deadline_;
+  double cpu_deadline_ = std::numeric_limits<double>::infinity();
   Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
   int iterations_ = 0;
 };
@@ -410,7 +422,9 @@ bool OptimiserOptions::IsValid(std::string* why) const {
   if (samples_per_segment < 1) return fail("samples_per_segment must be >= 1");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (max_rounds < 1) return fail("max_rounds must be >= 1");
-  if (!(acceleration_weight >= 0.0)) return fail("acceleration_weight must be >= 0");
+  if (!(cpu_time_limit_s > 0.0)) return fail("cpu_time_limit_s must be > 0");
+  if (!(weights.velocity >= 0.0 && weights.acceleration >= 0.0 && weights.jerk > 0.0))
+    return fail("weights must be >= 0 (jerk > 0)");
   return true;
 }
 
@@ -419,12 +433,17 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
                                     Clock::time_point deadline) {
   OptimiserOutcome out;
+  const double cpu_deadline = ThreadCpuSeconds() + options.cpu_time_limit_s;
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
   if (seed.size() < 2) throw std::invalid_argument("OptimiseTrajectory: the seed needs at least 2 waypoints");
   const int dof = checker.dof();
   const int S = options.segments, M = S + 3;
-  TrajectoryNlp nlp(checker, seed.front(), seed.back(), S, limits, options.acceleration_weight);
+  // Nominal segment duration: the seed's stop-at-every-waypoint duration spread over the segments, so that
+  // the normalised velocity/acceleration/jerk terms are fractions of the limits at about the final timing.
+  const double nominal_h = 0.8 * PolylineTrajectory(seed, limits).duration() / S;
+  TrajectoryNlp nlp(checker, seed.front(), seed.back(), S, limits, options.weights,
+                    std::max(nominal_h, 1e-3));
   // Initial control points uniform in arc length along the seed.
   std::vector<double> cumulative = {0.0};
   for (size_t i = 0; i + 1 < seed.size(); ++i)
@@ -443,11 +462,14 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   app->Options()->SetStringValue("hessian_approximation", "exact");
   app->Options()->SetStringValue("linear_solver", "mumps");
   app->Options()->SetStringValue("mu_strategy", "adaptive");
-  app->Options()->SetNumericValue("tol", 1e-4);
-  app->Options()->SetNumericValue("acceptable_tol", 1e-2);
-  app->Options()->SetIntegerValue("acceptable_iter", 3);
+  // A feasible, nearly optimal curve is enough (it is validated densely afterwards): loose tolerances.
+  app->Options()->SetNumericValue("tol", 1e-2);
+  app->Options()->SetNumericValue("acceptable_tol", 1e-1);
+  app->Options()->SetIntegerValue("acceptable_iter", 2);
   app->Options()->SetNumericValue("constr_viol_tol", 1e-4);
   app->Options()->SetIntegerValue("max_iter", options.max_iterations);
+  // The KKT systems are small; MUMPS's default 1000 % workspace over-allocation costs more than the solve.
+  app->Options()->SetIntegerValue("mumps_mem_percent", 20);
   if (app->Initialize() != Ipopt::Solve_Succeeded) {
     out.message = "Ipopt failed to initialise";
     return out;
@@ -465,7 +487,7 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   std::map<std::tuple<int, int, int, long>, ActivePair> active;  // keyed by (segment, a, b|self, u)
   std::vector<Contact> contacts;
   for (int round = 0; round < options.max_rounds; ++round) {
-    if (Clock::now() > deadline) {
+    if (Clock::now() > deadline || ThreadCpuSeconds() > cpu_deadline) {
       out.message = "deadline reached after " + std::to_string(round) + " rounds";
       return out;
     }
@@ -503,6 +525,7 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     nlp.set_active_pairs(pairs);
     out.constraints = static_cast<int>(pairs.size());
     Ipopt::SmartPtr<IpoptProblem> problem = new IpoptProblem(nlp, x, qmin, qmax, deadline);
+    problem->set_cpu_deadline(cpu_deadline);
     app->OptimizeTNLP(problem);
     out.iterations += problem->iterations();
     out.rounds = round + 1;
@@ -542,10 +565,8 @@ OptimiserResult OptimiseSeed(const robot::RobotModel&, const SphereChecker& chec
   options.activation = config.optimiser_activation;
   options.samples_per_segment = config.optimiser_samples_per_segment;
   options.max_iterations = config.optimiser_max_iterations;
-  const auto budget = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                         std::chrono::duration<double>(config.optimiser_time_limit_s));
-  const OptimiserOutcome o =
-      OptimiseTrajectory(checker, limits, qmin, qmax, seed, options, std::min(deadline, budget));
+  options.cpu_time_limit_s = config.optimiser_cpu_time_limit_s;
+  const OptimiserOutcome o = OptimiseTrajectory(checker, limits, qmin, qmax, seed, options, deadline);
   OptimiserResult r;
   r.trajectory = o.trajectory;
   r.iterations = o.iterations;

@@ -64,7 +64,7 @@ TEST(BSplineOptimiserTest, DerivativesMatchFiniteDifferences) {
   SphereChecker checker(robot.model, robot.disabled_pairs);
   checker.SetWorld(p.world);
   const int S = 7;
-  TrajectoryNlp nlp(checker, p.start, p.goal, S, PandaLimits(robot.model), 0.1);
+  TrajectoryNlp nlp(checker, p.start, p.goal, S, PandaLimits(robot.model), SmoothnessWeights{}, 0.1);
   const int n = nlp.num_variables();
   ASSERT_EQ(n, (S - 3) * 7);
   // A point on the straight line with noise.

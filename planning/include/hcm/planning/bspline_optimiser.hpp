@@ -10,8 +10,9 @@
 //
 // NLP (TrajectoryNlp):
 //  * variables x: P_3..P_{M-4} stacked (dof each);
-//  * objective: sum over segments of |W_j Δ³P|² (jerk) + w_acc |W_a Δ²P|² (acceleration), with per-joint
-//    weights 1/limit — a quadratic with a constant, exact, sparse (banded) Hessian;
+//  * objective: sum over the control polygon of the squared velocity, acceleration and jerk differences
+//    (ΔP/h, Δ²P/h², Δ³P/h³ at a nominal h), each divided by its joint limit and weighted — a quadratic with a
+//    constant, exact, sparse (banded) Hessian;
 //  * constraints: for every active pair (a robot sphere and an obstacle, or two robot spheres) at a sample
 //    time inside a segment (so between knots too), distance(q(t)) >= lower bound. Exact first derivatives
 //    (sphere Jacobians). Their second derivatives are left out of the Lagrangian Hessian (Gauss–Newton-like);
@@ -64,11 +65,20 @@ struct ActivePair {
   double lower = 0.0;  // m, the constraint is distance >= lower
 };
 
+// Weights of the squared velocity, acceleration and jerk differences, each normalised by its joint limit at
+// the nominal segment duration (so each term is a squared fraction of the limit).
+struct SmoothnessWeights {
+  double velocity = 1.0;
+  double acceleration = 1.0;
+  double jerk = 1.0;  // > 0
+};
+
 // The NLP in plain C++ (what the Ipopt adapter evaluates; also used by the derivative tests).
 class TrajectoryNlp {
  public:
   TrajectoryNlp(const SphereChecker& checker, const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                int segments, const KinematicLimits& limits, double acceleration_weight);
+                int segments, const KinematicLimits& limits, const SmoothnessWeights& weights,
+                double nominal_segment_duration);
   int num_variables() const { return nvar_; }
   int num_constraints() const { return static_cast<int>(pairs_.size()); }
   int segments() const { return segments_; }
@@ -116,7 +126,8 @@ struct OptimiserOptions {
   int samples_per_segment = 6;  // collision samples per segment (between knots)
   int max_iterations = 60;      // Ipopt iterations per solve
   int max_rounds = 3;           // active-set rebuilds
-  double acceleration_weight = 0.1;
+  SmoothnessWeights weights;
+  double cpu_time_limit_s = 1e9;  // s of this thread's CPU time (the wall-clock deadline is an argument)
   bool IsValid(std::string* why) const;
 };
 
@@ -132,7 +143,8 @@ struct OptimiserOutcome {
 // Fits the initial control points to a seed polyline (uniform in arc length), solves, rebuilds the active set
 // from the solution's samples and re-solves up to max_rounds times until every sample of the curve is
 // collision-free (distance > 0 for every pair, checked at 4x the constraint sampling). Returns the
-// time-scaled trajectory; deadline bounds the wall-clock time.
+// time-scaled trajectory; deadline bounds the wall-clock time, options.cpu_time_limit_s the thread's CPU
+// time.
 OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
                                     const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,

@@ -74,11 +74,13 @@ struct PlannerConfig {
   unsigned int seed = 1;            // OMPL's RNG seed (set once per process, at the first planner)
   bool compute_min_clearance = false;  // exact clearance over the validation samples (slow; reported)
   // Trajectory optimiser (kHcm).
-  int optimiser_segments = 0;             // B-spline segments; 0 = chosen from the seed's length
-  double optimiser_margin = 0.01;         // m, clearance the optimiser enforces (>= planning_margin)
-  double optimiser_activation = 0.03;     // m, pairs nearer than margin + this enter the active set
-  int optimiser_max_iterations = 40;      // Ipopt iterations per round
-  double optimiser_time_limit_s = 0.3;    // s, wall-clock budget of the optimiser within the call
+  int optimiser_segments = 0;          // B-spline segments; 0 = chosen from the seed's length
+  double optimiser_margin = 0.01;      // m, clearance the optimiser enforces (>= planning_margin)
+  double optimiser_activation = 0.03;  // m, pairs nearer than margin + this enter the active set
+  int optimiser_max_iterations = 40;   // Ipopt iterations per round
+  // s of thread CPU time the optimiser may use within the call (CPU rather than wall-clock, so that a loaded
+  // machine does not change which method wins; the call's wall-clock limit still applies).
+  double optimiser_cpu_time_limit_s = 0.1;
   int optimiser_samples_per_segment = 6;  // collision samples per B-spline segment
   bool IsValid(std::string* why) const;
 };
