@@ -13,6 +13,7 @@ hcm_add_test(result_journal_test.cpp DEPS hcm::transport)
 hcm_add_test(function_server_test.cpp DEPS ${TRANSPORT_PRIVATE} transport_test_intake)
 hcm_add_test(subsystem_server_test.cpp DEPS hcm::transport)
 hcm_add_test(tls_test.cpp DEPS hcm::transport)
+hcm_add_test(end_to_end_test.cpp DEPS hcm::transport transport_test_intake)
 
 # `hcm serve --role function` (RunServe from apps/src/serve_command.cpp) with a test double behind the intake,
 # for the Python example and the `hcm client` test.

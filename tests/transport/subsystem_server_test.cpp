@@ -46,9 +46,10 @@ TEST(TransportSubsystemServer, RemoteWorkDetectionAnswersLikeTheLocalOneWithinTh
   ASSERT_TRUE(result.ok()) << result.status.message;
   EXPECT_EQ(*result.value, Detections());
   EXPECT_EQ(local.last_area, Box());
-  // The caller's deadline reaches the local port as its timeout (what is left of 5 s).
+  // The caller's deadline reaches the local port as its timeout (what is left of 5 s; gRPC rounds the
+  // timeout it sends up to its unit, hence the small allowance).
   EXPECT_GT(local.last_timeout_s, 0.0);
-  EXPECT_LE(local.last_timeout_s, 5.0);
+  EXPECT_LE(local.last_timeout_s, 5.01);
 
   auto unknown = remote.RecognizeWorkpieces(99, Box(), Timeout(5));
   EXPECT_EQ(unknown.status.code, Code::kNotFound);
