@@ -142,9 +142,34 @@ void DepthNoise::Apply(const CameraIntrinsics& k, const RenderedFrame& ideal, ge
   }
   const double fb = k.fx * config_.n2_baseline_m;
   const double step = config_.n2_disparity_step_px;
-  const double inv_step = 1.0 / step;
   const double p_edge = config_.n2_edge_dropout_probability;
   const double cos_start = std::cos(config_.n2_dropout_start_deg * kDeg);
+  const double q_per_z2 = step / fb;  // depth quantum q = z² · step / (f·b)
+  auto sigma_pre_exact = [&](double z, double theta) {
+    const double sigma = NguyenAxialSigma(z, theta);
+    const double q = z * z * q_per_z2;
+    return std::sqrt(std::max(sigma * sigma - q * q / 12.0, 0.0));
+  };
+  // Tables for this f·b (rebuilt when the focal length changes): σ_pre(z) at θ ≤ 60° on a 0.5 mm grid
+  // (linear interpolation; relative error < 1e-5 away from the zero of σ_pre), and the depth of each integer
+  // disparity count with the range limits applied (0 = outside the range).
+  constexpr double kBin = 0.0005;
+  if (table_fb_ != fb) {
+    const int bins = static_cast<int>(std::ceil(config_.n2_max_range_m / kBin)) + 2;
+    sigma_pre_table_.resize(bins + 1);
+    for (int b = 0; b <= bins; ++b) sigma_pre_table_[b] = static_cast<float>(sigma_pre_exact(b * kBin, 0.0));
+    const double max_steps = config_.n2_min_range_m > 0.0 ? fb / (step * config_.n2_min_range_m) + 2.0 : 1e6;
+    depth_of_steps_.resize(static_cast<std::size_t>(std::min(max_steps, 1e6)) + 1);
+    for (std::size_t d = 0; d < depth_of_steps_.size(); ++d) {
+      const double z_q = d == 0 ? 0.0 : fb / (static_cast<double>(d) * step);
+      depth_of_steps_[d] =
+          (z_q >= config_.n2_min_range_m && z_q <= config_.n2_max_range_m) ? static_cast<float>(z_q) : 0.0f;
+    }
+    table_fb_ = fb;
+  }
+  const double inv_bin = 1.0 / kBin;
+  const double table_z_max = (static_cast<double>(sigma_pre_table_.size()) - 2.0) * kBin;
+  const float steps_per_inv_z = static_cast<float>(fb / step);
   const double max_u = w - 1, max_v = h - 1;
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
@@ -170,16 +195,23 @@ void DepthNoise::Apply(const CameraIntrinsics& k, const RenderedFrame& ideal, ge
         theta = std::acos(c);  // between 60° and the dropout ramp: the axial model's angular term
       }
       if (edge_[src] && rng.Uniform() < p_edge) continue;
-      const double sigma = NguyenAxialSigma(z, theta);
-      const double q = z * z * step / fb;
-      const double sigma_pre = std::sqrt(std::max(sigma * sigma - q * q / 12.0, 0.0));
+      double sigma_pre;
+      if (theta <= 60.0 * kDeg && z < table_z_max) {
+        const double x = z * inv_bin;
+        const auto b = static_cast<std::size_t>(x);
+        const double t = x - static_cast<double>(b);
+        sigma_pre = sigma_pre_table_[b] + t * (sigma_pre_table_[b + 1] - sigma_pre_table_[b]);
+      } else {
+        sigma_pre = sigma_pre_exact(z, theta);
+      }
       const double z_noisy = z + sigma_pre * rng.Gaussian();
       if (!(z_noisy > 0.0)) continue;
-      const double steps = static_cast<double>(static_cast<std::int64_t>(fb / z_noisy * inv_step + 0.5));
-      if (!(steps > 0.0)) continue;
-      const double z_q = fb / (steps * step);
-      if (z_q < config_.n2_min_range_m || z_q > config_.n2_max_range_m) continue;
-      z_out[i] = static_cast<float>(z_q);
+      // Disparity rounded to whole steps (round half up; the count is ≥ 0).
+      const float steps_f = steps_per_inv_z / static_cast<float>(z_noisy) + 0.5f;
+      if (!(steps_f < static_cast<float>(depth_of_steps_.size()))) continue;  // nearer than the minimum range
+      const float z_q = depth_of_steps_[static_cast<std::size_t>(steps_f)];
+      if (z_q == 0.0f) continue;  // zero disparity or outside the range
+      z_out[i] = z_q;
     }
   }
 }

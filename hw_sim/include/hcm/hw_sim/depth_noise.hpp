@@ -85,6 +85,9 @@ class DepthNoise {
  private:
   DepthNoiseConfig config_;
   std::vector<std::uint8_t> edge_;  // N2: 1 where the ideal depth has a discontinuity
+  double table_fb_ = 0.0;           // f·b the tables below were built for
+  std::vector<float> sigma_pre_table_;
+  std::vector<float> depth_of_steps_;
 };
 
 }  // namespace hcm::hw_sim
