@@ -19,7 +19,8 @@ set(HW_SIM_CELL_SOURCES
   src/ws_sensor.cpp
   src/cell_config.cpp
   src/world.cpp
-  src/recorder.cpp)
+  src/recorder.cpp
+  src/settle.cpp)
 
 set(HW_SIM_SOURCES ${HW_SIM_CAMERA_SOURCES} ${HW_SIM_CELL_SOURCES})
 set(HW_SIM_PUBLIC_DEPS hcm::geometry Eigen3::Eigen hcm::robot hcm::interface)
@@ -40,3 +41,14 @@ file(READ ${HCM_DEFAULT_CELL_FILE} HCM_DEFAULT_CELL_YAML)
 configure_file(src/default_cell_yaml.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/hcm/hw_sim/default_cell_yaml.hpp @ONLY)
 target_include_directories(hcm_hw_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(hcm_hw_sim PRIVATE HCM_DATASETS_DIR="${CMAKE_SOURCE_DIR}/datasets")
+
+# Physics settling of part piles (src/settle.cpp) when Bullet is installed; without it
+# PhysicsSettlingAvailable() is false and a cell asking for `placement: physics` is rejected when built.
+find_package(Bullet QUIET)
+if(BULLET_FOUND)
+  target_include_directories(hcm_hw_sim SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
+  target_link_libraries(hcm_hw_sim PRIVATE ${BULLET_LIBRARIES})
+  target_compile_definitions(hcm_hw_sim PRIVATE HCM_HW_SIM_HAS_BULLET=1)
+else()
+  message(STATUS "hw_sim: Bullet not found, physics settling of part piles is off (scripts/install-deps.sh installs libbullet-dev)")
+endif()

@@ -36,6 +36,7 @@ cell:
     - {name: tray_camera, frame_id: 11, pose: {position: [0.0, 0.5, 1.0], rpy: [3.141592653589793, 0.0, 0.0]},
        width: 640, height: 480, fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, rate_hz: 0}
   workpieces:
+    placement: physics       # physics: Bullet settling (a plausible pile); drop: flat, non-overlapping drops
     types:                   # shape: box [x,y,z] | cylinder, pin [radius, length] | washer [outer, inner, t]
                              # | hex_nut [across_flats, t, hole_radius] | mesh (mesh: path, mesh_scale)
       - {id: 1, name: box, shape: box, dimensions: [0.06, 0.04, 0.025], mass: 0.10}

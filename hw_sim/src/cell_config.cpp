@@ -405,7 +405,11 @@ CellConfig Parse(const YAML::Node& root) {
           [&](const YAML::Node& n, const std::string& p) { cell.cameras.push_back(Camera(n, p)); });
   if (const YAML::Node w = node["workpieces"]) {
     const std::string wp = path + ".workpieces";
-    CheckMap(w, wp, {"types", "fill"});
+    CheckMap(w, wp, {"types", "fill", "placement"});
+    const std::string placement = String(w, "placement", wp, false, "drop");
+    if (placement != "drop" && placement != "physics")
+      Fail(wp + ".placement", "expected drop or physics, got '" + placement + "'");
+    cell.settle_with_physics = placement == "physics";
     std::set<interface::WorkpieceTypeId> ids;
     ForEach(w, "types", wp, [&](const YAML::Node& n, const std::string& p) {
       cell.workpiece_types.push_back(WorkpieceType(n, p));

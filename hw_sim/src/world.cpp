@@ -6,6 +6,7 @@
 
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/primitives.hpp"
+#include "hcm/hw_sim/settle.hpp"
 
 namespace hcm::hw_sim {
 
@@ -116,7 +117,13 @@ World::World(const CellConfig& cell, WorldOptions options)
   for (std::size_t i = 0; i < cell.fills.size(); ++i) {
     const FillSpec& f = cell.fills[i];
     try {
-      scene_.FillContainer(f.container, f.type, f.count, cell.seed * 7919 + i);
+      if (cell.settle_with_physics) {
+        if (!PhysicsSettlingAvailable())
+          throw CellConfigError("cell.workpieces.placement: physics settling needs hw_sim built with Bullet");
+        FillContainerSettled(scene_, f.container, f.type, f.count, cell.seed * 7919 + i);
+      } else {
+        scene_.FillContainer(f.container, f.type, f.count, cell.seed * 7919 + i);
+      }
     } catch (const std::invalid_argument& e) {
       throw CellConfigError("cell.workpieces.fill[" + std::to_string(i) + "]: " + e.what());
     }

@@ -31,6 +31,7 @@ TEST(CellConfig, DefaultCellMatchesTheIssue) {
   EXPECT_EQ(cell.surrounding.rate_hz, 30.0);
   EXPECT_EQ(cell.ws.rate_hz, 30.0);
   EXPECT_EQ(cell.noise_profile, "N1");
+  EXPECT_TRUE(cell.settle_with_physics);
   // The embedded copy is the file in datasets/cells.
   std::ifstream in(HCM_SOURCE_DIR "/datasets/cells/default.yaml");
   std::stringstream text;
@@ -115,6 +116,8 @@ INSTANTIATE_TEST_SUITE_P(
         Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n"
                   "    fill:\n      - {container: box9, type: 1, count: 3}\n",
             "cell.workpieces.fill[0].container: no bin or tray named 'box9'"},
+        Bad{ROBOT "  workpieces:\n    placement: magic\n",
+            "cell.workpieces.placement: expected drop or physics, got 'magic'"},
         Bad{ROBOT "  cameras:\n    - {name: c, frame_id: 10, pose: {position: [0, 0, 1]}, width: 0}\n",
             "cell.cameras[0].width: expected an integer >= 1"},
         Bad{ROBOT "  obstacles:\n    - {name: o, shape: box, pose: {position: [0, 0, 0]}, size: [1, 1, 1], "

@@ -14,6 +14,7 @@ std::string TempPath(const char* name) { return (std::filesystem::temp_directory
 TEST(Recorder, WritesAndReadsBackTheWorld) {
   const std::string path = TempPath("hcm_hw_sim_recorder_test.jsonl");
   CellConfig cell = LoadDefaultCell();
+  cell.settle_with_physics = false;  // faster; the pile does not matter here
   Eigen::VectorXd q_end;
   {
     World world(cell);

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include "hcm/robot/dynamics.hpp"
 
 namespace hcm::hw_sim {
@@ -42,6 +44,14 @@ class HoldController {
   interface::JointState state_;
 };
 
+// The default cell with the flat drop placement instead of physics settling (faster to build; the tests
+// below are not about the pile).
+CellConfig FastCell() {
+  CellConfig cell = LoadDefaultCell();
+  cell.settle_with_physics = false;
+  return cell;
+}
+
 Eigen::VectorXd InitialQ(const CellConfig& c) {
   return Eigen::Map<const Eigen::VectorXd>(c.robot.initial_q.data(), 6);
 }
@@ -54,7 +64,7 @@ TEST(World, DefaultCellBuilds) {
   const geometry::Aabb in = world.scene().FindContainer("bin")->InteriorInWorld();
   for (const Part& p : world.scene().parts()) {
     const geometry::Aabb b = world.scene().PartWorldAabb(p);
-    EXPECT_TRUE((b.min.array() >= in.min.array() - 1e-9).all());
+    EXPECT_TRUE((b.min.array() >= in.min.array() - 1e-3).all());  // settled: within the 1 mm tolerance
   }
   EXPECT_EQ(world.gripper().kind(), interface::GripperKind::kVacuum);
   EXPECT_EQ(world.people().size(), 1u);
@@ -65,7 +75,7 @@ TEST(World, DefaultCellBuilds) {
 }
 
 TEST(World, PdGravityControllerHoldsTheTruePlantThroughThePorts) {
-  const CellConfig cell = LoadDefaultCell();  // true plant: masses ×1.05, friction, encoders
+  const CellConfig cell = FastCell();  // true plant: masses ×1.05, friction, encoders
   World world(cell);
   HoldController controller(world, InitialQ(cell));
   for (int k = 0; k < 1000; ++k) controller.Cycle();
@@ -76,7 +86,7 @@ TEST(World, PdGravityControllerHoldsTheTruePlantThroughThePorts) {
 }
 
 TEST(World, WalkingPersonTripsTheAreasAtTheScriptedTimes) {
-  const CellConfig cell = LoadDefaultCell();
+  const CellConfig cell = FastCell();
   World world(cell);
   HoldController controller(world, InitialQ(cell));
   std::vector<std::pair<double, interface::SurroundingRecognitionResult>> messages;
@@ -107,7 +117,7 @@ TEST(World, WalkingPersonTripsTheAreasAtTheScriptedTimes) {
 }
 
 TEST(World, SameCellSameRun) {
-  const CellConfig cell = LoadDefaultCell();
+  const CellConfig cell = LoadDefaultCell();  // with the settled pile: settling is deterministic too
   auto run = [&] {
     World world(cell);
     HoldController controller(world, InitialQ(cell) + Eigen::VectorXd::Constant(6, 0.05));
@@ -115,17 +125,21 @@ TEST(World, SameCellSameRun) {
     auto sub =
         world.ws().Subscribe([&](const interface::WsRecognitionResult& r, double) { ws.push_back(r); });
     while (world.now() < 3.0) controller.Cycle();
-    return std::make_pair(world.arm().q(), ws);
+    std::vector<Eigen::Isometry3d> parts;
+    for (const Part& p : world.scene().parts()) parts.push_back(p.X_WP);
+    return std::make_tuple(world.arm().q(), ws, parts);
   };
   const auto a = run();
   const auto b = run();
-  EXPECT_EQ(a.first, b.first);
-  EXPECT_EQ(a.second, b.second);
-  EXPECT_FALSE(a.second.empty());
+  EXPECT_EQ(std::get<0>(a), std::get<0>(b));
+  EXPECT_EQ(std::get<1>(a), std::get<1>(b));
+  EXPECT_FALSE(std::get<1>(a).empty());
+  ASSERT_EQ(std::get<2>(a).size(), 12u);
+  for (std::size_t i = 0; i < 12; ++i) EXPECT_TRUE(std::get<2>(a)[i].isApprox(std::get<2>(b)[i], 0.0));
 }
 
 TEST(World, UnknownObstacleAppearsAndVanishes) {
-  CellConfig cell = LoadDefaultCell();
+  CellConfig cell = FastCell();
   cell.people.clear();
   for (ObstacleSpec& o : cell.obstacles) {
     if (!o.known) {

@@ -106,6 +106,8 @@ struct CellConfig {
   std::vector<CameraSpec> cameras;
   std::vector<WorkpieceTypeSpec> workpiece_types;
   std::vector<FillSpec> fills;
+  bool settle_with_physics =
+      false;  // workpieces.placement: "physics" (Bullet, settle.hpp) or "drop" (default)
   std::vector<HumanConfig> people;
   SurroundingSensorConfig surrounding;
   interface::AreaSettingList initial_areas;  // set on the surrounding sensor at start (world frame)
