@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
     std::size_t rasterised;
   };
   std::vector<Row> rows;
-  std::vector<double> all_render;
+  std::vector<double> all_render, all_render_cpu;
   for (auto profile : {hcm::hw_sim::NoiseProfile::kN0Ideal, hcm::hw_sim::NoiseProfile::kN1Industrial,
                        hcm::hw_sim::NoiseProfile::kN2KinectLike}) {
     hcm::hw_sim::DepthCameraConfig config;
@@ -178,12 +178,14 @@ int main(int argc, char** argv) {
     std::size_t valid = 0;
     for (float z : frame.depth.data) valid += z > 0.0f;
     all_render.insert(all_render.end(), render_ms.begin(), render_ms.end());
+    all_render_cpu.insert(all_render_cpu.end(), render_cpu_ms.begin(), render_cpu_ms.end());
     rows.push_back({hcm::hw_sim::ToString(profile), Percentile(render_ms, 0.5), Percentile(render_ms, 0.95),
                     Percentile(capture_ms, 0.5), Percentile(capture_ms, 0.95), Percentile(render_cpu_ms, 0.5),
                     Percentile(capture_cpu_ms, 0.5), static_cast<double>(valid) / frame.depth.size(),
                     renderer.last_triangle_count()});
   }
   const double p50 = Percentile(all_render, 0.5), p95 = Percentile(all_render, 0.95);
+  const double cpu50 = Percentile(all_render_cpu, 0.5), cpu95 = Percentile(all_render_cpu, 0.95);
   double load = -1.0;
   if (FILE* f = std::fopen("/proc/loadavg", "r")) {
     if (std::fscanf(f, "%lf", &load) != 1) load = -1.0;
@@ -202,7 +204,10 @@ int main(int argc, char** argv) {
                 r.profile.c_str(), r.render_p50, r.render_p95, r.render_cpu_p50, r.capture_p50, r.capture_p95,
                 r.capture_cpu_p50, 100.0 * r.valid_fraction, r.rasterised);
   }
-  std::printf("render_ms p50 %.3f, p95 %.3f (target <= 10 ms); 1-min load average %.2f\n", p50, p95, load);
+  std::printf(
+      "render_ms p50 %.3f, p95 %.3f wall; %.3f / %.3f thread CPU (target <= 10 ms); 1-min load average "
+      "%.2f\n",
+      p50, p95, cpu50, cpu95, load);
   std::printf(
       "real_time_factor and step_us_p50: null (the arm stepping loop is not in this benchmark yet)\n");
 
@@ -214,7 +219,9 @@ int main(int argc, char** argv) {
     }
     out << "{\n  \"real_time_factor\": null,\n  \"step_us_p50\": null,\n"
         << "  \"render_ms_p50\": " << p50 << ",\n  \"render_ms_p95\": " << p95 << ",\n"
-        << "  \"note\": \"render only (30-part bin, 640x480, one core); real_time_factor and step_us_p50 are "
+        << "  \"render_cpu_ms_p50\": " << cpu50 << ",\n  \"render_cpu_ms_p95\": " << cpu95 << ",\n"
+        << "  \"note\": \"render_ms_* are wall clock, render_cpu_ms_* this thread's CPU time (30-part bin, "
+           "640x480, one core); real_time_factor and step_us_p50 are "
            "null "
            "until the simulator stepping loop is benchmarked\",\n"
         << "  \"scene\": {\"objects\": " << bench.scene.size() << ", \"triangles\": " << total_triangles
