@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "test_util.hpp"
 
@@ -85,6 +88,47 @@ TEST(TransportResultJournal, UnwritablePathIsReported) {
   EXPECT_EQ(journal.Append({1, true, 1.0, {}}), std::nullopt);
   EXPECT_EQ(journal.AppendInMemory({1, true, 1.0, {}}), 1u);
   EXPECT_EQ(journal.Unacknowledged().size(), 1u);
+}
+
+}  // namespace
+}  // namespace hcm::transport
+
+namespace hcm::transport {
+namespace {
+
+TEST(TransportResultJournal, CompactionKeepsTheIdThePendingResultsAndTheSequenceCounter) {
+  testing::TempDir dir;
+  const std::string path = dir.file("journal");
+  std::string id;
+  {
+    ResultJournal journal;
+    ASSERT_TRUE(journal.Open(path, nullptr, 0));
+    id = journal.id();
+    for (hi::CommandId c = 1; c <= 20; ++c) ASSERT_TRUE(journal.Append({c, true, 1.0, {}}));
+    for (hi::CommandId c = 1; c <= 20; ++c) {
+      if (c != 7) {
+        ASSERT_TRUE(journal.Acknowledge(c));
+      }
+    }
+  }
+  {
+    ResultJournal journal;
+    std::string why;
+    ASSERT_TRUE(journal.Open(path, &why, 10)) << why;  // 19 acknowledgements ≥ 10: compacts
+    EXPECT_EQ(journal.id(), id);
+    ASSERT_EQ(journal.Unacknowledged().size(), 1u);
+    EXPECT_EQ(journal.Unacknowledged()[0].sequence, 7u);
+    EXPECT_EQ(journal.Append({21, true, 1.0, {}}), 21u) << "sequences are never reused";
+  }
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 4) << text;  // H, R 7, N 20, R 21
+  ResultJournal reopened;
+  std::string why;
+  ASSERT_TRUE(reopened.Open(path, &why)) << why;
+  EXPECT_EQ(reopened.Unacknowledged().size(), 2u);
+  EXPECT_EQ(reopened.last_sequence(), 21u);
+  EXPECT_FALSE(std::filesystem::exists(path + ".compact"));
 }
 
 }  // namespace

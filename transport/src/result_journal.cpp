@@ -36,12 +36,13 @@ ResultJournal::~ResultJournal() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-bool ResultJournal::Open(const std::string& path, std::string* why) {
+bool ResultJournal::Open(const std::string& path, std::string* why, std::size_t compact_after) {
   std::lock_guard lock(mutex_);
   if (fd_ >= 0) return Fail(why, "the journal is already open on '" + path_ + "'");
   pending_.clear();
   last_sequence_ = 0;
   bool have_header = false;
+  std::size_t acknowledged = 0;
   off_t complete_bytes = 0;  // length of the file up to the end of its last complete line
   {
     std::ifstream in(path);
@@ -76,6 +77,9 @@ bool ResultJournal::Open(const std::string& path, std::string* why) {
         last_sequence_ = sequence;
       } else if (kind == 'A') {
         std::erase_if(pending_, [&](const JournalEntry& e) { return e.sequence == sequence; });
+        ++acknowledged;
+      } else if (kind == 'N') {
+        last_sequence_ = std::max(last_sequence_, sequence);
       } else {
         return Fail(why, where + "unknown record kind '" + std::string(1, kind) + "'");
       }
@@ -92,6 +96,45 @@ bool ResultJournal::Open(const std::string& path, std::string* why) {
     id_ = RandomId();
     if (::ftruncate(fd_, 0) != 0 || !WriteLine("H " + id_, why)) return false;
   }
+  if (compact_after > 0 && acknowledged >= compact_after) return Compact(why);
+  return true;
+}
+
+bool ResultJournal::Compact(std::string* why) {
+  // Write the live state to a new file, sync it, and atomically put it in place of the old one.
+  const std::string tmp = path_ + ".compact";
+  std::string text = "H " + id_ + "\n";
+  for (const JournalEntry& e : pending_) {
+    text += "R " + std::to_string(e.sequence) + " " + hi::ToJson(e.result) + "\n";
+  }
+  // After the results, so that replay sees them in increasing order and then the counter's floor.
+  if (last_sequence_ > 0) text += "N " + std::to_string(last_sequence_) + "\n";
+  const int out = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (out < 0) return Fail(why, "cannot compact journal '" + path_ + "': " + std::strerror(errno));
+  size_t done = 0;
+  bool ok = true;
+  while (ok && done < text.size()) {
+    const ssize_t n = ::write(out, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    ok = n > 0;
+    if (ok) done += static_cast<size_t>(n);
+  }
+  ok = ok && ::fdatasync(out) == 0;
+  ::close(out);
+  if (!ok || ::rename(tmp.c_str(), path_.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    return Fail(why, "cannot compact journal '" + path_ + "': " + std::strerror(errno));
+  }
+  // Make the rename itself durable.
+  const size_t slash = path_.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path_.substr(0, slash));
+  if (const int d = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); d >= 0) {
+    (void)::fsync(d);
+    ::close(d);
+  }
+  ::close(fd_);
+  fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) return Fail(why, "cannot reopen journal '" + path_ + "': " + std::strerror(errno));
   return true;
 }
 

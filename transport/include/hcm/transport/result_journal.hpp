@@ -5,10 +5,15 @@
 //   H <journal id>                                                 first line: a random 16-hex-digit id
 //   R <sequence> <WorkResult as one-line JSON (interface codec)>   a result to deliver
 //   A <sequence>                                                   that result was acknowledged
-// Opening an existing journal replays it; a torn last line (a crash in the middle of a write) is ignored, any
-// other malformed line makes Open() fail naming the line. Thread-safe.
+//   N <sequence>                                                   (after compaction) sequences continue
+//   above
+// Opening a journal with at least `compact_after` acknowledgements compacts it: the unacknowledged results
+// are written to "<path>.compact", synced and renamed over the journal (atomic), keeping the id and
+// sequences. Opening an existing journal replays it; a torn last line (a crash in the middle of a write) is
+// ignored, any other malformed line makes Open() fail naming the line. Thread-safe.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <mutex>
 #include <optional>
@@ -33,8 +38,9 @@ class ResultJournal {
   ResultJournal(const ResultJournal&) = delete;
   ResultJournal& operator=(const ResultJournal&) = delete;
 
-  // Opens (creating if needed) and replays the journal at `path`. False with the reason on failure.
-  bool Open(const std::string& path, std::string* why);
+  // Opens (creating if needed) and replays the journal at `path`, compacting it when it holds at least
+  // `compact_after` acknowledgements (0 = never). False with the reason on failure.
+  bool Open(const std::string& path, std::string* why, std::size_t compact_after = 1024);
   bool is_open() const;
   const std::string& path() const { return path_; }
 
@@ -55,6 +61,7 @@ class ResultJournal {
 
  private:
   bool WriteLine(const std::string& line, std::string* why);
+  bool Compact(std::string* why);
 
   mutable std::mutex mutex_;
   std::string path_;
