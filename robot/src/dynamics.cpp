@@ -202,27 +202,30 @@ const Eigen::VectorXd& Aba(const RobotModel& model, RobotData& data,
     s.u = tau(i) - s.pA(k);
     if (i == 0) break;
     const double inv_D = 1.0 / s.D;
-    Eigen::Matrix<double, 6, 6> Ia = s.IA;
-    Ia.noalias() -= (inv_D * s.U) * s.U.transpose();
-    Eigen::Matrix<double, 6, 1> c;
-    c << s.c_w, s.c_v;
-    Eigen::Matrix<double, 6, 1> pa = s.pA;
-    pa.noalias() += Ia * c;
-    pa += (s.u * inv_D) * s.U;
+    // Ia = IA − U Uᵀ / D, block by block (only the three independent 3×3 blocks are needed).
+    const Eigen::Vector3d U_w = s.U.head<3>(), U_v = s.U.tail<3>();
+    const Eigen::Vector3d U_w_scaled = inv_D * U_w;
+    const Eigen::Matrix3d Ia_A = s.IA.topLeftCorner<3, 3>() - U_w_scaled * U_w.transpose();
+    const Eigen::Matrix3d Ia_B = s.IA.topRightCorner<3, 3>() - U_w_scaled * U_v.transpose();
+    const Eigen::Matrix3d Ia_C = s.IA.bottomRightCorner<3, 3>() - (inv_D * U_v) * U_v.transpose();
+    // pa = pA + Ia c + U u / D.
+    const double u_scaled = s.u * inv_D;
+    const Eigen::Vector3d pa_n = s.pA.head<3>() + Ia_A * s.c_w + Ia_B * s.c_v + u_scaled * U_w;
+    const Eigen::Vector3d pa_f = s.pA.tail<3>() + Ia_B.transpose() * s.c_w + Ia_C * s.c_v + u_scaled * U_v;
     // Transform to the parent frame: I_p = Xᵀ Ia X (blocks), p_p = Xᵀ pa.
     const Eigen::Matrix3d& R = s.R_parent;
     const Eigen::Matrix3d P = Skew(s.p_parent);
-    const Eigen::Matrix3d A = R * Ia.topLeftCorner<3, 3>() * R.transpose();
-    const Eigen::Matrix3d B = R * Ia.topRightCorner<3, 3>() * R.transpose();
-    const Eigen::Matrix3d C = R * Ia.bottomRightCorner<3, 3>() * R.transpose();
+    const Eigen::Matrix3d A = R * Ia_A * R.transpose();
+    const Eigen::Matrix3d B = R * Ia_B * R.transpose();
+    const Eigen::Matrix3d C = R * Ia_C * R.transpose();
     const Eigen::Matrix3d BPC = B + P * C;
     RobotData::BodyState& parent = data.body[i - 1];
     parent.IA.topLeftCorner<3, 3>() += A + P * B.transpose() - BPC * P;
     parent.IA.topRightCorner<3, 3>() += BPC;
     parent.IA.bottomLeftCorner<3, 3>() += BPC.transpose();
     parent.IA.bottomRightCorner<3, 3>() += C;
-    const Eigen::Vector3d f = R * pa.tail<3>();
-    parent.pA.head<3>() += R * pa.head<3>() + s.p_parent.cross(f);
+    const Eigen::Vector3d f = R * pa_f;
+    parent.pA.head<3>() += R * pa_n + s.p_parent.cross(f);
     parent.pA.tail<3>() += f;
   }
   // Pass 3: accelerations, root to leaf. Base acceleration = −gravity (spatial).
