@@ -196,6 +196,52 @@ TEST(TransportSubsystemServer, SurroundingAreasAndStreamReachTheRemoteSide) {
   EXPECT_TRUE(Eventually([&] { return local.stream.subscribers() == 0; }));
 }
 
+TEST(TransportSubsystemServer, SurroundingBurstArrivesCompleteAndInOrder) {
+  FakeSurrounding local;
+  SubsystemServer server(Loopback(), {.surrounding = &local});
+  std::string why;
+  ASSERT_TRUE(server.Start(&why)) << why;
+  RemoteSurroundingMonitor remote(Remote(server.bound_address()));
+  std::mutex mutex;
+  std::vector<double> stamps;
+  hi::Subscription subscription =
+      remote.Subscribe([&](const hi::SurroundingRecognitionResult&, double stamp) {
+        std::lock_guard lock(mutex);
+        stamps.push_back(stamp);
+      });
+  ASSERT_TRUE(Eventually([&] { return local.stream.subscribers() == 1; }));
+  constexpr int kMessages = 3000;  // as fast as the publisher can: no pacing at all
+  const hi::SurroundingRecognitionResult clear{{{hi::AreaCategory::kDanger, false}}};
+  for (int i = 0; i < kMessages; ++i) local.stream.Publish(clear, i);
+  ASSERT_TRUE(Eventually([&] {
+    std::lock_guard lock(mutex);
+    return stamps.size() == kMessages;
+  }));
+  for (int i = 0; i < kMessages; ++i) ASSERT_EQ(stamps[i], i);
+  EXPECT_EQ(remote.stream_stats().gaps, 0u);
+  EXPECT_EQ(server.stream_drops(), 0u);
+}
+
+TEST(TransportSubsystemServer, InvalidStreamMessagesAreDroppedAndCounted) {
+  FakeSurrounding local;
+  SubsystemServer server(Loopback(), {.surrounding = &local});
+  std::string why;
+  ASSERT_TRUE(server.Start(&why)) << why;
+  const hi::FrameRegistry frames = hi::FrameRegistry::Default();
+  RemoteConfig config = Remote(server.bound_address());
+  config.frames = &frames;  // full validation of what arrives
+  RemoteSurroundingMonitor remote(config);
+  std::atomic<int> received{0};
+  hi::Subscription subscription =
+      remote.Subscribe([&](const hi::SurroundingRecognitionResult&, double) { ++received; });
+  ASSERT_TRUE(Eventually([&] { return local.stream.subscribers() == 1; }));
+  local.stream.Publish(hi::SurroundingRecognitionResult{}, 1.0);  // 0 intrusions: no liveness, invalid
+  local.stream.Publish(hi::SurroundingRecognitionResult{{{hi::AreaCategory::kSafe, false}}}, 2.0);
+  ASSERT_TRUE(Eventually([&] { return received == 1; }));
+  EXPECT_EQ(remote.stream_stats().invalid, 1u);
+  EXPECT_EQ(remote.stream_stats().messages, 1u);
+}
+
 TEST(TransportSubsystemServer, WsStreamReconnectsAfterTheServerRestarts) {
   FakeWs first;
   auto server = std::make_unique<SubsystemServer>(Loopback(), SubsystemPorts{.ws = &first});
