@@ -32,6 +32,12 @@ if(HCM_SYSTEM_PYTHON)
             ${CMAKE_SOURCE_DIR}/transport/examples/upper_app.py ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
   set_tests_properties(transport_python_upper_app PROPERTIES LABELS transport TIMEOUT 60
                        PASS_REGULAR_EXPRESSION "PASSED")
+  add_test(NAME transport_python_upper_app_tls
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:transport_test_server> python-upper-app-tls ${HCM_TRANSPORT_PYTHON_DIR}
+            ${CMAKE_SOURCE_DIR}/transport/examples/upper_app.py ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
+  set_tests_properties(transport_python_upper_app_tls PROPERTIES LABELS transport TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "PASSED")
   add_test(NAME transport_hcm_client
     COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
             $<TARGET_FILE:transport_test_server> hcm-client $<TARGET_FILE:hcm>

@@ -5,6 +5,7 @@ client scenario against it and checks its output. Bounded: every wait has a time
 
   run_against_server.py SERVER_BINARY SCENARIO [ARGS...]
   scenarios: python-upper-app PYTHONPATH EXAMPLE COMMAND_JSON
+             python-upper-app-tls PYTHONPATH EXAMPLE COMMAND_JSON   (self-signed cert + token, via openssl)
              hcm-client HCM_BINARY COMMAND_JSON
 """
 import json
@@ -14,8 +15,8 @@ import sys
 import tempfile
 
 
-def start_server(binary, journal):
-    server = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--journal", journal, "--run-for", "60"],
+def start_server(binary, journal, extra=()):
+    server = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--journal", journal, "--run-for", "60", *extra],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     line = server.stdout.readline()  # "hcm serve: function listening on 127.0.0.1:NNNN"
     if "listening on " not in line:
@@ -40,12 +41,29 @@ def check(condition, what):
 def main():
     binary, scenario, rest = sys.argv[1], sys.argv[2], sys.argv[3:]
     with tempfile.TemporaryDirectory() as tmp:
-        server, address = start_server(binary, os.path.join(tmp, "journal"))
+        extra, client_args = [], []
+        if scenario == "python-upper-app-tls":
+            cert, key, token = (os.path.join(tmp, n) for n in ("cert.pem", "key.pem", "token"))
+            subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                            "-subj", "/CN=localhost", "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1",
+                            "-keyout", key, "-out", cert], check=True, capture_output=True, timeout=30)
+            with open(token, "w", encoding="utf-8") as f:
+                f.write("py-token-42\n")
+            extra = ["--tls-cert", cert, "--tls-key", key, "--token-file", token]
+            client_args = ["--tls-ca", cert, "--tls-server-name", "localhost", "--token-file", token]
+        server, address = start_server(binary, os.path.join(tmp, "journal"), extra)
         try:
-            if scenario == "python-upper-app":
+            if scenario in ("python-upper-app", "python-upper-app-tls"):
                 pythonpath, example, command = rest
                 env = dict(os.environ, PYTHONPATH=pythonpath)
-                done = run([sys.executable, example, "--server", address, "--timeout", "20", command], env)
+                if client_args:
+                    # Without the token the server refuses the call.
+                    refused = run([sys.executable, example, "--server", address, "--timeout", "10",
+                                   *client_args[:4], command], env)
+                    check(refused.returncode == 2 and "UNAUTHENTICATED" in refused.stderr,
+                          "a call without the token is refused")
+                done = run([sys.executable, example, "--server", address, "--timeout", "20", *client_args,
+                            command], env)
                 check(done.returncode == 0, "upper_app.py exit 0")
                 lines = done.stdout.splitlines()
                 check(lines[0] == '"received"', "first line is the response")

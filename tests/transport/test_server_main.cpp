@@ -1,7 +1,7 @@
 // transport_test_server: `hcm serve --role function` (apps/src/serve_command.cpp's RunServe) with a test
 // double behind it — the real CommandIntake in front of a WorkRunner that succeeds every command at once —
-// for the Python example and the `hcm client` tests. Options: --listen ADDR --journal FILE --run-for S.
-#include <cstring>
+// for the Python example and the `hcm client` tests. Options: --listen ADDR --journal FILE --run-for S
+// [--tls-cert FILE --tls-key FILE --token-file FILE].
 #include <iostream>
 #include <memory>
 #include <string>
@@ -45,14 +45,22 @@ int main(int argc, char** argv) {
   hcm::apps::ServeOptions options;
   options.role = "function";
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--listen"))
-      options.listen = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--journal"))
-      options.journal = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--run-for"))
-      options.run_for_s = std::stod(argv[i + 1]);
-    else {
-      std::cerr << "transport_test_server: unknown option " << argv[i] << "\n";
+    const std::string flag = argv[i];
+    const std::string value = argv[i + 1];
+    if (flag == "--listen") {
+      options.listen = value;
+    } else if (flag == "--journal") {
+      options.journal = value;
+    } else if (flag == "--run-for") {
+      options.run_for_s = std::stod(value);
+    } else if (flag == "--tls-cert") {
+      options.tls_cert = value;
+    } else if (flag == "--tls-key") {
+      options.tls_key = value;
+    } else if (flag == "--token-file") {
+      options.token_file = value;
+    } else {
+      std::cerr << "transport_test_server: unknown option " << flag << "\n";
       return 2;
     }
   }

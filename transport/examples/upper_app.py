@@ -12,6 +12,7 @@ build time into <build>/transport/python, which must be on PYTHONPATH.
 
   PYTHONPATH=build/transport/python python3 transport/examples/upper_app.py \
       --server 127.0.0.1:50051 datasets/interface/work_command.json
+  (beyond loopback add --tls-ca CERT.pem [--tls-server-name NAME] --token-file TOKEN)
 
 Exit status: 0 when the command was received and its result arrived (whatever the result says), 1 when the
 command was refused (busy / fatalError) or no result came within --timeout seconds, 2 on a transport error.
@@ -45,18 +46,34 @@ def main():
     parser.add_argument("command", help="work command JSON file")
     parser.add_argument("--server", default="127.0.0.1:50051")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the result")
+    parser.add_argument("--tls-ca", help="PEM root certificate of the server: use TLS")
+    parser.add_argument("--tls-server-name", help="name in the server certificate, if not the host")
+    parser.add_argument("--token-file", help="file whose first line is the bearer token")
     args = parser.parse_args()
 
     with open(args.command, encoding="utf-8") as f:
         command = json_format.Parse(f.read(), types_pb2.WorkCommand())
 
-    with grpc.insecure_channel(args.server) as channel:
+    metadata = []
+    if args.token_file:
+        with open(args.token_file, encoding="utf-8") as f:
+            metadata.append(("authorization", "Bearer " + f.readline().strip()))
+    if args.tls_ca:
+        with open(args.tls_ca, "rb") as f:
+            credentials = grpc.ssl_channel_credentials(root_certificates=f.read())
+        options = [("grpc.ssl_target_name_override", args.tls_server_name)] if args.tls_server_name else []
+        channel = grpc.secure_channel(args.server, credentials, options=options)
+    else:
+        channel = grpc.insecure_channel(args.server)
+
+    with channel:
         stub = function_pb2_grpc.ManipulationFunctionStub(channel)
         # Open the result stream first, so that the result cannot slip by between send and watch (it would
         # not be lost anyway: the server journals it until acknowledged).
-        stream = stub.WatchWorkResults(function_pb2.WatchWorkResultsRequest(), timeout=args.timeout)
+        stream = stub.WatchWorkResults(function_pb2.WatchWorkResultsRequest(), timeout=args.timeout,
+                                       metadata=metadata)
         try:
-            reception = stub.SendWorkCommand(command, timeout=5.0)
+            reception = stub.SendWorkCommand(command, timeout=5.0, metadata=metadata)
         except grpc.RpcError as error:
             print(f"upper_app: {error.code().name}: {error.details()}", file=sys.stderr)
             return 2
@@ -71,7 +88,8 @@ def main():
                 if result.command_id != command.command_id:
                     continue  # another command's result: left for whoever waits for it
                 stub.AcknowledgeWorkResult(
-                    function_pb2.AcknowledgeWorkResultRequest(command_id=result.command_id), timeout=5.0)
+                    function_pb2.AcknowledgeWorkResultRequest(command_id=result.command_id), timeout=5.0,
+                    metadata=metadata)
                 print(result_as_json(result))
                 return 0
         except grpc.RpcError as error:
