@@ -217,3 +217,19 @@ TEST(Dynamics, NoHeapAllocationAfterConstruction) {
 
 }  // namespace
 }  // namespace hcm::robot
+
+namespace hcm::robot {
+namespace {
+
+TEST(Dynamics, ScaledInertialsScaleTheRigidBodyPart) {
+  const RobotModel model =
+      RobotModel::FromUrdfFile(kRobots + "scara.urdf").WithArmature(Eigen::VectorXd::Zero(4));
+  const RobotModel heavier = model.WithScaledInertials(1.3);
+  RobotData data(model), heavier_data(heavier);
+  const Eigen::Vector4d q(0.2, -0.4, 0.05, 1.0), qd(0.3, -0.2, 0.1, 0.5), qdd(1.0, 2.0, -1.0, 0.5);
+  EXPECT_LT((Crba(heavier, heavier_data, q) - 1.3 * Crba(model, data, q)).norm(), 1e-12);
+  EXPECT_LT((Rnea(heavier, heavier_data, q, qd, qdd) - 1.3 * Rnea(model, data, q, qd, qdd)).norm(), 1e-10);
+}
+
+}  // namespace
+}  // namespace hcm::robot

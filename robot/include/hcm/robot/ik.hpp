@@ -9,6 +9,8 @@
 //    a1, a2}"); the pose's tool axis must match the arm's (a vertical tool), else kUnreachable.
 //  * ChooseSolution: the solution within limits closest to a reference (using 2π-shifted copies of joints
 //    whose range allows it).
+// The solvers keep a reference to the model: it must outlive them. NumericIk is not thread-safe (it owns a
+// RobotData and a random generator); the analytic solvers are const and may be shared.
 #pragma once
 
 #include <Eigen/Core>
