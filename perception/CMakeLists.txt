@@ -10,5 +10,8 @@ hcm_add_module(perception
     src/point_cloud.cpp
     src/workpiece_registry.cpp
     src/pose_refiner.cpp
+    src/ppf.cpp
+    src/segmentation.cpp
+    src/work_detector.cpp
   PUBLIC_DEPS hcm::interface hcm::geometry Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp Ceres::ceres)

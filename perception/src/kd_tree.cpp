@@ -1,7 +1,6 @@
 #include "kd_tree.hpp"
 
 #include <algorithm>
-#include <queue>
 #include <utility>
 
 namespace hcm::perception::internal {
@@ -92,36 +91,38 @@ void KdTree::Radius(const Eigen::Vector3d& q, double radius, std::vector<int>* o
   if (!nodes_.empty()) RadiusRec(0, q, radius * radius, radius, out);
 }
 
+void KdTree::KNearestRec(int node, const Eigen::Vector3d& q, int k, int* idx, double* d2, int* count) const {
+  const Node& n = nodes_[node];
+  if (n.axis < 0) {
+    for (int i = n.begin; i < n.end; ++i) {
+      const double dd = ((*points_)[index_[i]] - q).squaredNorm();
+      if (*count == k && dd >= d2[k - 1]) continue;
+      int pos = (*count < k) ? (*count)++ : k - 1;
+      while (pos > 0 && d2[pos - 1] > dd) {
+        d2[pos] = d2[pos - 1];
+        idx[pos] = idx[pos - 1];
+        --pos;
+      }
+      d2[pos] = dd;
+      idx[pos] = index_[i];
+    }
+    return;
+  }
+  const double diff = q[n.axis] - n.split;
+  KNearestRec(diff < 0 ? n.left : n.right, q, k, idx, d2, count);
+  if (*count < k || diff * diff < d2[k - 1]) KNearestRec(diff < 0 ? n.right : n.left, q, k, idx, d2, count);
+}
+
 void KdTree::KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out) const {
   out->clear();
   if (nodes_.empty() || k <= 0) return;
-  // Max-heap of (d2, index) holding the k best; simple recursive descent with pruning.
-  std::priority_queue<std::pair<double, int>> heap;
-  auto rec = [&](auto&& self, int node) -> void {
-    const Node& n = nodes_[node];
-    if (n.axis < 0) {
-      for (int i = n.begin; i < n.end; ++i) {
-        const double d2 = ((*points_)[index_[i]] - q).squaredNorm();
-        if (static_cast<int>(heap.size()) < k) {
-          heap.emplace(d2, index_[i]);
-        } else if (d2 < heap.top().first) {
-          heap.pop();
-          heap.emplace(d2, index_[i]);
-        }
-      }
-      return;
-    }
-    const double diff = q[n.axis] - n.split;
-    self(self, diff < 0 ? n.left : n.right);
-    if (static_cast<int>(heap.size()) < k || diff * diff < heap.top().first)
-      self(self, diff < 0 ? n.right : n.left);
-  };
-  rec(rec, 0);
-  out->resize(heap.size());
-  for (int i = static_cast<int>(heap.size()) - 1; i >= 0; --i) {
-    (*out)[i] = heap.top().second;
-    heap.pop();
-  }
+  constexpr int kMax = 64;
+  k = std::min(k, kMax);
+  int idx[kMax];
+  double d2[kMax];
+  int count = 0;
+  KNearestRec(0, q, k, idx, d2, &count);
+  out->assign(idx, idx + count);
 }
 
 }  // namespace hcm::perception::internal

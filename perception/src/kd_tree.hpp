@@ -24,7 +24,7 @@ class KdTree {
               double* dist2 = nullptr) const;
   // Appends the indices of every point within `radius` of q (unordered) to *out (cleared first).
   void Radius(const Eigen::Vector3d& q, double radius, std::vector<int>* out) const;
-  // The k nearest points (k ≥ 1), nearest first; fewer if the tree is smaller.
+  // The k nearest points (1 ≤ k ≤ 64), nearest first; fewer if the tree is smaller.
   void KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out) const;
 
  private:
@@ -36,6 +36,7 @@ class KdTree {
   };
   int BuildNode(int begin, int end, int depth);
   void NearestRec(int node, const Eigen::Vector3d& q, int* best, double* best_d2) const;
+  void KNearestRec(int node, const Eigen::Vector3d& q, int k, int* idx, double* d2, int* count) const;
   void RadiusRec(int node, const Eigen::Vector3d& q, double r2, double r, std::vector<int>* out) const;
 
   const std::vector<Eigen::Vector3d>* points_ = nullptr;

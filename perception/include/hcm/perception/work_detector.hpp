@@ -1,0 +1,172 @@
+// Work detection: depth image → every recognised workpiece of one type inside a world-frame box, with its
+// pose in the sensor frame, a grasp and a graspability, sorted by graspability.
+//
+// Pipeline (per call; per-stage times in DetectionReport::stage_ms):
+//   "backproject"  depth → points in the sensor frame S (x right, y down, z forward), invalid input rejected;
+//   "crop"         keep points inside the commanded area (world box, via X_WS), voxel-downsample, normals by
+//                  PCA of neighbours;
+//   "background"   RANSAC planes larger than 1.5 × the part diameter (bin floor, walls) removed, with what is
+//                  behind them;
+//   "segment"      Euclidean clustering;
+//   "pose"         per segment: own point-pair-feature voting (coplanar pairs down-weighted) → the best
+//                  hypotheses refined by PoseRefiner (Ceres, Tukey) → verified; an accepted instance's points
+//                  are removed and the segment is searched again (touching parts);
+//   "verify"       render-and-compare by projection: the model's camera-facing sample points are projected
+//   into
+//                  the depth image; "supported" where the measured depth agrees (±verify_depth_tolerance),
+//                  "violated" where the sensor sees *behind* the model surface; accepted when the support
+//                  ratio, the fit inlier fraction and the supported count pass their thresholds;
+//   "grasp"        grasp set × symmetries: tilt of the approach against world up, end-effector volume free of
+//                  scene points (cup/fingers and tool body as cylinders/boxes), contact visible.
+//
+// Graspability ∈ [0, 1] (0 when no grasp is feasible; then grasp is absent):
+//   g = 0.30·v + 0.20·c + 0.15·t + 0.15·h + 0.20·f
+//   v = visible fraction (supported / camera-facing model samples, divided by 0.6 and capped at 1),
+//   c = approach clearance (free radius around the tool beyond its own radius, / 20 mm, capped at 1),
+//   t = 1 − tilt / max_tilt,  h = height of the part above the lowest detection / the pile's height span (1
+//   if alone), f = fit quality = support ratio × inlier fraction.
+//
+// Errors (outcome codes are interface::CallStatus codes): unknown type → kNotFound naming the ID and listing
+// the known ones; invalid depth (size mismatch, NaN, negative) or intrinsics → kInvalidArgument; an area
+// that no valid pixel falls in → kFailed "area outside the view or empty"; deadline → kTimeout; cancelled →
+// kCancelled. Never throws for bad input.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hcm/interface/frames.hpp"
+#include "hcm/interface/ports.hpp"
+#include "hcm/perception/point_cloud.hpp"
+#include "hcm/perception/pose_refiner.hpp"
+#include "hcm/perception/workpiece_registry.hpp"
+
+namespace hcm::perception {
+
+struct WorkDetectorConfig {
+  double voxel = 0.002;             // m: scene voxel for segmentation and refinement
+  double ppf_step_fraction = 0.05;  // PPF distance step as a fraction of the part diameter
+  int model_samples = 4000;         // dense model samples for refinement and verification
+  double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
+  int plane_iterations = 300;
+  int max_planes = 3;
+  double cluster_tolerance = 0.005;  // m: Euclidean clustering distance
+  int min_cluster_points = 40;
+  int hypotheses_per_segment = 3;  // PPF hypotheses refined per search (after a quick verification)
+  int max_instances_per_segment = 12;
+  double verify_depth_tolerance = 0.004;  // m
+  double min_support_ratio = 0.85;
+  double min_inlier_fraction = 0.6;
+  int min_supported_points = 40;
+  double max_tilt_deg = 60.0;  // between the grasp approach and world −z
+  Eigen::Vector3d world_up = Eigen::Vector3d::UnitZ();
+  double tool_margin = 0.002;     // m added to tool radii in the interference check
+  double contact_gap = 0.003;     // m above the contact plane where the interference check starts
+  bool nan_is_no_return = false;  // accept NaN depth pixels as "no return"
+  PoseRefinerConfig refiner = DefaultRefiner();  // 400 scene points, 25 iterations, point-to-point 0.3
+  static PoseRefinerConfig DefaultRefiner() {
+    PoseRefinerConfig c;
+    c.max_scene_points = 400;
+    c.max_iterations = 25;
+    c.point_to_point_weight = 0.3;
+    return c;
+  }
+  bool IsValid(std::string* why = nullptr) const;
+};
+
+struct GraspChoice {
+  enum class Kind { kVacuum, kParallelJaw };
+  Kind kind = Kind::kVacuum;
+  int index = 0;                                           // into the model's vacuum_grasps / jaw_grasps
+  Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();  // TCP in the workpiece frame (z into the part)
+  double tilt_rad = 0.0;
+  double clearance = 0.0;  // m
+};
+
+struct Detection {
+  std::uint64_t workpiece_type_id = 0;
+  Eigen::Isometry3d X_SM = Eigen::Isometry3d::Identity();
+  std::optional<GraspChoice> grasp;
+  double graspability = 0.0;
+  double visible_fraction = 0.0;  // estimated, see above
+  double support_ratio = 0.0;
+  double inlier_fraction = 0.0;
+  double rmse = 0.0;  // m
+  int segment = -1;   // which cluster it came from
+};
+
+struct DetectionReport {
+  std::vector<Detection> detections;       // sorted by decreasing graspability
+  std::map<std::string, double> stage_ms;  // wall time per stage (see above)
+  int scene_points = 0;                    // after crop and downsampling
+  int segments = 0;
+  int hypotheses_rejected = 0;
+};
+
+struct DetectionOutcome {
+  interface::CallStatus status;
+  DetectionReport report;
+};
+
+class WorkDetector {
+ public:
+  // Throws std::invalid_argument for an invalid config or a null registry (construction-time mistakes).
+  WorkDetector(std::shared_ptr<const WorkpieceRegistry> registry, WorkDetectorConfig config = {});
+  ~WorkDetector();
+  WorkDetector(const WorkDetector&) = delete;
+  WorkDetector& operator=(const WorkDetector&) = delete;
+
+  const WorkDetectorConfig& config() const { return config_; }
+  const WorkpieceRegistry& registry() const { return *registry_; }
+
+  // Trains (and caches) the per-type models now instead of on first use; unknown IDs are ignored.
+  void Prepare(const std::vector<std::uint64_t>& type_ids);
+
+  // `area_W`: axis-aligned box in the world frame. Honours options.timeout_s and options.cancel.
+  DetectionOutcome Detect(const DepthCapture& capture, std::uint64_t workpiece_type_id,
+                          const Eigen::AlignedBox3d& area_W,
+                          const interface::CallOptions& options = interface::CallOptions{});
+
+ private:
+  struct Impl;
+  std::shared_ptr<const WorkpieceRegistry> registry_;
+  WorkDetectorConfig config_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Where the service gets its depth images (a camera driver, the simulator, a file).
+class DepthSource {
+ public:
+  virtual ~DepthSource() = default;
+  virtual interface::CallResult<DepthCapture> Capture(const interface::CallOptions& options) = 0;
+};
+
+// The interface::WorkDetection port over a WorkDetector and a DepthSource. Areas arrive in world positions
+// (any world FrameId of `frames`); results leave in `sensor_frame` (its representation, e.g. mm + Euler).
+class WorkDetectionService : public interface::WorkDetection {
+ public:
+  WorkDetectionService(std::shared_ptr<WorkDetector> detector, std::shared_ptr<DepthSource> source,
+                       interface::FrameRegistry frames, interface::FrameId sensor_frame,
+                       interface::FrameId workpiece_frame);
+  interface::CallResult<interface::WorkpieceRecognitionResultList> RecognizeWorkpieces(
+      interface::WorkpieceTypeId workpiece_type_id, const interface::Area3D& area,
+      const interface::CallOptions& options) override;
+  const DetectionReport& last_report() const { return last_report_; }
+
+ private:
+  std::shared_ptr<WorkDetector> detector_;
+  std::shared_ptr<DepthSource> source_;
+  interface::FrameRegistry frames_;
+  interface::FrameId sensor_frame_, workpiece_frame_;
+  DetectionReport last_report_;
+};
+
+// Converts an Area3D (world positions, any order of corners) into a world box. Throws interface::FrameError
+// for an unknown FrameId or a wrong number of values.
+Eigen::AlignedBox3d AreaToWorldBox(const interface::FrameRegistry& frames, const interface::Area3D& area);
+
+}  // namespace hcm::perception

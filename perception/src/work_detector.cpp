@@ -1,0 +1,542 @@
+#include "hcm/perception/work_detector.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+#include "kd_tree.hpp"
+#include "ppf.hpp"
+#include "segmentation.hpp"
+
+namespace hcm::perception {
+
+using interface::CallStatus;
+using Code = interface::CallStatus::Code;
+
+bool WorkDetectorConfig::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  const std::pair<const char*, double> positive[] = {{"voxel", voxel},
+                                                     {"ppf_step_fraction", ppf_step_fraction},
+                                                     {"plane_threshold", plane_threshold},
+                                                     {"cluster_tolerance", cluster_tolerance},
+                                                     {"verify_depth_tolerance", verify_depth_tolerance},
+                                                     {"max_tilt_deg", max_tilt_deg}};
+  for (const auto& [name, v] : positive)
+    if (!std::isfinite(v) || v <= 0) return fail(std::string(name) + " must be finite and > 0");
+  if (model_samples < 100) return fail("model_samples must be >= 100");
+  if (plane_iterations < 1 || max_planes < 0)
+    return fail("plane_iterations >= 1 and max_planes >= 0 required");
+  if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
+  if (hypotheses_per_segment < 1 || max_instances_per_segment < 1)
+    return fail("hypotheses_per_segment and max_instances_per_segment must be >= 1");
+  if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
+  if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
+    return fail("min_inlier_fraction must be in [0, 1]");
+  if (world_up.norm() < 1e-9 || !world_up.allFinite()) return fail("world_up must be a non-zero vector");
+  if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
+  std::string r;
+  if (!refiner.IsValid(&r)) return fail("refiner: " + r);
+  return true;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct TypeModel {
+  const WorkpieceModel* model = nullptr;
+  std::vector<Eigen::Vector3d> dense_points, dense_normals;
+  internal::KdTree dense_tree;
+  internal::PpfModel ppf;
+  std::unique_ptr<PoseRefiner> refiner;
+  std::vector<Eigen::Isometry3d> symmetries;
+};
+
+struct VerifyResult {
+  int facing = 0, supported = 0, violated = 0;
+  double support_ratio = 0.0;
+  double visible_fraction = 0.0;
+};
+
+}  // namespace
+
+struct WorkDetector::Impl {
+  std::map<std::uint64_t, std::unique_ptr<TypeModel>> models;
+
+  TypeModel& Get(const WorkpieceModel& m, const WorkDetectorConfig& cfg) {
+    auto& slot = models[m.id];
+    if (slot) return *slot;
+    auto t = std::make_unique<TypeModel>();
+    t->model = &m;
+    const auto dense = m.mesh.SampleSurface(static_cast<std::size_t>(cfg.model_samples), 1);
+    t->dense_points = dense.points;
+    t->dense_normals = dense.normals;
+    t->dense_tree.Build(&t->dense_points);
+    // PPF model: samples thinned to the distance step.
+    const double step = cfg.ppf_step_fraction * m.diameter;
+    PointCloud pc{dense.points, dense.normals};
+    const PointCloud thin = VoxelDownsample(pc, step);
+    internal::PpfParams params;
+    params.distance_step = step;
+    t->ppf.Train(thin.points, thin.normals, m.diameter, params);
+    t->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
+    t->refiner->SetModel(t->dense_points, t->dense_normals);
+    t->symmetries = m.SymmetryTransforms(8);
+    slot = std::move(t);
+    return *slot;
+  }
+};
+
+WorkDetector::WorkDetector(std::shared_ptr<const WorkpieceRegistry> registry, WorkDetectorConfig config)
+    : registry_(std::move(registry)), config_(std::move(config)), impl_(std::make_unique<Impl>()) {
+  if (!registry_) throw std::invalid_argument("WorkDetector: null workpiece registry");
+  std::string why;
+  if (!config_.IsValid(&why)) throw std::invalid_argument("WorkDetectorConfig: " + why);
+  config_.world_up.normalize();
+}
+
+WorkDetector::~WorkDetector() = default;
+
+void WorkDetector::Prepare(const std::vector<std::uint64_t>& type_ids) {
+  for (auto id : type_ids)
+    if (const WorkpieceModel* m = registry_->Find(id)) impl_->Get(*m, config_);
+}
+
+namespace {
+
+VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap, double tol,
+                    int stride) {
+  VerifyResult v;
+  const Intrinsics& k = cap.intrinsics;
+  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+    const Eigen::Vector3d p = X_SM * tm.dense_points[i];
+    const Eigen::Vector3d n = X_SM.linear() * tm.dense_normals[i];
+    if (p.z() <= 0 || n.dot(-p) / p.norm() < 0.1) continue;
+    const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+    const int w = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+    if (u < 0 || w < 0 || u >= k.width || w >= k.height) continue;
+    ++v.facing;
+    const float d = cap.depth[static_cast<std::size_t>(w) * k.width + u];
+    if (!(d > 0) || !std::isfinite(d)) continue;
+    const double diff = d - p.z();
+    if (std::abs(diff) < tol)
+      ++v.supported;
+    else if (diff > tol)
+      ++v.violated;
+  }
+  v.support_ratio =
+      (v.supported + v.violated) > 0 ? static_cast<double>(v.supported) / (v.supported + v.violated) : 0;
+  v.visible_fraction = v.facing > 0 ? static_cast<double>(v.supported) / v.facing : 0;
+  return v;
+}
+
+// More than `fraction` of the model's samples lie deeper than `depth` below the plane (sensor side positive).
+bool SinksBelow(const TypeModel& tm, const internal::Plane& plane, const Eigen::Isometry3d& X_SM,
+                double depth, double fraction) {
+  int below = 0, n = 0;
+  for (std::size_t i = 0; i < tm.dense_points.size(); i += 4, ++n)
+    if (plane.Distance(X_SM * tm.dense_points[i]) < -depth) ++below;
+  return below > fraction * n;
+}
+
+bool ContactVisible(const Eigen::Vector3d& p_S, const DepthCapture& cap, double tol) {
+  const Intrinsics& k = cap.intrinsics;
+  if (p_S.z() <= 0) return false;
+  const int u = static_cast<int>(std::lround(k.fx * p_S.x() / p_S.z() + k.cx));
+  const int v = static_cast<int>(std::lround(k.fy * p_S.y() / p_S.z() + k.cy));
+  if (u < 0 || v < 0 || u >= k.width || v >= k.height) return false;
+  const float d = cap.depth[static_cast<std::size_t>(v) * k.width + u];
+  return d > 0 && std::abs(d - p_S.z()) < tol;
+}
+
+Eigen::Isometry3d FrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z,
+                             const Eigen::Vector3d& x_hint) {
+  Eigen::Vector3d x = x_hint - x_hint.dot(z) * z;
+  if (x.norm() < 1e-6) x = z.unitOrthogonal();
+  x.normalize();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = z.cross(x);
+  X.linear().col(2) = z;
+  X.translation() = origin;
+  return X;
+}
+
+}  // namespace
+
+DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t type_id,
+                                      const Eigen::AlignedBox3d& area_W,
+                                      const interface::CallOptions& options) {
+  DetectionOutcome out;
+  DetectionReport& rep = out.report;
+  const auto t_start = Clock::now();
+  auto fail = [&](Code code, std::string msg) {
+    out.status = CallStatus::Error(code, std::move(msg));
+    rep.detections.clear();
+    return out;
+  };
+  const WorkpieceModel* model = registry_->Find(type_id);
+  if (!model)
+    return fail(Code::kNotFound, "unknown workpiece type ID " + std::to_string(type_id) +
+                                     " (known: " + registry_->Describe() + ")");
+  std::string why;
+  if (!capture.IsValid(&why, config_.nan_is_no_return))
+    return fail(Code::kInvalidArgument, "bad depth capture: " + why);
+  if (area_W.isEmpty() || !area_W.min().allFinite() || !area_W.max().allFinite())
+    return fail(Code::kInvalidArgument, "the area is empty or not finite");
+  auto over_time = [&]() -> std::optional<DetectionOutcome> {
+    if (options.cancel.cancelled()) return fail(Code::kCancelled, "work detection cancelled");
+    if (MsSince(t_start) > 1000.0 * options.timeout_s)
+      return fail(Code::kTimeout,
+                  "work detection exceeded its " + std::to_string(options.timeout_s) + " s budget");
+    return std::nullopt;
+  };
+  TypeModel& tm = impl_->Get(*model, config_);
+  const double diameter = model->diameter;
+
+  // Back-project and crop.
+  auto t0 = Clock::now();
+  PointCloud raw = BackProject(capture, 1, false);
+  rep.stage_ms["backproject"] = MsSince(t0);
+  t0 = Clock::now();
+  PointCloud cropped;
+  for (const auto& p : raw.points)
+    if (area_W.contains(capture.X_WS * p)) cropped.points.push_back(p);
+  if (cropped.points.size() < 3)
+    return fail(Code::kFailed,
+                "no depth points inside the commanded area (" + std::to_string(cropped.points.size()) +
+                    " of " + std::to_string(raw.points.size()) +
+                    " valid pixels): the area is outside the sensor's view or the image is empty");
+  PointCloud scene = VoxelDownsample(cropped, config_.voxel);
+  rep.scene_points = static_cast<int>(scene.size());
+  rep.stage_ms["crop"] = MsSince(t0);
+  if (auto o = over_time()) return *o;
+
+  // Background: big planes (floor, walls) and what lies behind them.
+  t0 = Clock::now();
+  std::vector<char> background(scene.size(), 0);
+  std::optional<internal::Plane> floor;  // the background plane most aligned with world up
+  const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
+  std::vector<int> remaining(scene.size());
+  for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
+  for (int k = 0; k < config_.max_planes && remaining.size() >= 100; ++k) {
+    auto plane = internal::FitPlaneRansac(scene.points, remaining, config_.plane_threshold,
+                                          config_.plane_iterations, 1234 + k);
+    if (!plane) break;
+    Eigen::AlignedBox3d box;
+    for (int i : plane->inliers) box.extend(scene.points[i]);
+    if (plane->inliers.size() < 0.1 * remaining.size() || box.diagonal().norm() < 1.5 * diameter) break;
+    if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
+    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) floor = *plane;
+    std::vector<int> keep;
+    for (int i : remaining) {
+      if (plane->Distance(scene.points[i]) < config_.plane_threshold)
+        background[i] = 1;
+      else
+        keep.push_back(i);
+    }
+    remaining.swap(keep);
+  }
+  // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
+  {
+    PointCloud fgc;
+    for (int i : remaining) fgc.points.push_back(scene.points[i]);
+    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero());
+    scene.normals.assign(scene.size(), Eigen::Vector3d::Zero());
+    for (std::size_t j = 0; j < remaining.size(); ++j) scene.normals[remaining[j]] = fgc.normals[j];
+  }
+  rep.stage_ms["background"] = MsSince(t0);
+
+  // Segmentation.
+  t0 = Clock::now();
+  std::vector<Eigen::Vector3d> fg;
+  std::vector<int> fg_index;
+  for (int i : remaining) fg.push_back(scene.points[i]), fg_index.push_back(i);
+  const auto clusters =
+      internal::EuclideanClusters(fg, config_.cluster_tolerance, config_.min_cluster_points);
+  rep.segments = static_cast<int>(clusters.size());
+  rep.stage_ms["segment"] = MsSince(t0);
+  if (auto o = over_time()) return *o;
+
+  // Pose per segment, with verification.
+  double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
+  const double ppf_step = config_.ppf_step_fraction * diameter;
+  for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
+    std::vector<int> seg;
+    for (int j : clusters[ci]) seg.push_back(fg_index[j]);
+    for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
+      if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
+      if (auto o = over_time()) return *o;
+      auto tp = Clock::now();
+      PointCloud segment;
+      for (int i : seg)
+        segment.points.push_back(scene.points[i]), segment.normals.push_back(scene.normals[i]);
+      const PointCloud thin = VoxelDownsample(segment, ppf_step);
+      const int stride = std::max(1, static_cast<int>(thin.size()) / 40);
+      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, 3 * config_.hypotheses_per_segment);
+      ppf_ms += MsSince(tp);
+      // Quick verification ranks the hypotheses; the best few are refined.
+      auto tv = Clock::now();
+      std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
+      // Each hypothesis also in a centroid-corrected variant: shifted so that the centroid of its
+      // camera-facing model samples meets the segment's centroid (fixes sliding along flat faces, which
+      // surface matching cannot observe).
+      Eigen::Vector3d seg_centroid = Eigen::Vector3d::Zero();
+      for (const auto& p : segment.points) seg_centroid += p;
+      seg_centroid /= static_cast<double>(segment.size());
+      const std::size_t n_ppf = hyps.size();
+      for (std::size_t hi = 0; hi < n_ppf; ++hi) {
+        const Eigen::Isometry3d X = hyps[hi].X_SM;
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        int n = 0;
+        for (std::size_t i = 0; i < tm.dense_points.size(); i += 4) {
+          const Eigen::Vector3d p = X * tm.dense_points[i];
+          if ((X.linear() * tm.dense_normals[i]).dot(-p) > 0.1 * p.norm()) c += p, ++n;
+        }
+        if (n == 0) continue;
+        internal::PoseHypothesis h2 = hyps[hi];
+        h2.X_SM.pretranslate(seg_centroid - c / n);
+        hyps.push_back(h2);
+      }
+      for (const auto& h : hyps) {
+        const VerifyResult v = Verify(tm, h.X_SM, capture, 2 * config_.verify_depth_tolerance, 4);
+        // Sunk deeper into the floor than refinement could fix (> 10 mm): drop before refining.
+        if (floor && SinksBelow(tm, *floor, h.X_SM, 0.010, 0.10)) continue;
+        ranked.emplace_back(v.supported - 2.0 * v.violated, h.X_SM);
+      }
+      std::stable_sort(ranked.begin(), ranked.end(),
+                       [](const auto& a, const auto& b) { return a.first > b.first; });
+      verify_ms += MsSince(tv);
+      std::optional<Detection> best;
+      double best_score = -1;
+      const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
+      for (int h = 0; h < n_refine; ++h) {
+        const RefineResult r = tm.refiner->Refine(segment.points, ranked[h].second, segment.normals);
+        auto tv2 = Clock::now();
+        const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
+        verify_ms += MsSince(tv2);
+        bool ok = v.support_ratio >= config_.min_support_ratio &&
+                  r.inlier_fraction >= config_.min_inlier_fraction &&
+                  v.supported >= config_.min_supported_points;
+        if (ok && floor) {
+          // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
+          // otherwise neutral in the projection test.
+          ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
+        }
+        if (std::getenv("HCM_PERCEPTION_DEBUG"))
+          std::fprintf(stderr, "hyp %d: support %.3f (%d/%d) inliers %.3f rmse %.2f mm ok %d\n", h,
+                       v.support_ratio, v.supported, v.violated, r.inlier_fraction, 1e3 * r.rmse, ok);
+        if (!ok) {
+          ++rep.hypotheses_rejected;
+          continue;
+        }
+        const double score = v.supported * v.support_ratio * r.inlier_fraction;
+        if (score > best_score) {
+          best_score = score;
+          Detection d;
+          d.workpiece_type_id = type_id;
+          d.X_SM = r.X_SM;
+          d.visible_fraction = v.visible_fraction;
+          d.support_ratio = v.support_ratio;
+          d.inlier_fraction = r.inlier_fraction;
+          d.rmse = r.rmse;
+          d.segment = static_cast<int>(ci);
+          best = d;
+        }
+      }
+      pose_ms += MsSince(tp);
+      if (!best) break;
+      // Duplicate of an earlier detection (same place)? Then the segment is explained.
+      bool duplicate = false;
+      for (const auto& d : rep.detections)
+        if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (!duplicate) rep.detections.push_back(*best);
+      // Remove the points this instance explains and search the rest of the segment again.
+      const Eigen::Isometry3d X_MS = best->X_SM.inverse();
+      std::vector<int> rest;
+      const double r2 = std::pow(std::max(3 * config_.voxel, 0.003), 2);
+      for (int i : seg)
+        if (tm.dense_tree.Nearest(X_MS * scene.points[i], r2) < 0) rest.push_back(i);
+      if (rest.size() == seg.size() || duplicate) break;
+      seg.swap(rest);
+    }
+  }
+  rep.stage_ms["ppf"] = ppf_ms;
+  rep.stage_ms["refine"] = pose_ms - verify_ms - ppf_ms;
+  rep.stage_ms["verify"] = verify_ms;
+
+  // Grasps and graspability.
+  t0 = Clock::now();
+  const Eigen::Matrix3d R_WS = capture.X_WS.linear();
+  const Eigen::Vector3d up_S = R_WS.transpose() * config_.world_up;
+  const double max_tilt = config_.max_tilt_deg * M_PI / 180.0;
+  const EndEffectorGeometry& ee = model->end_effector;
+  double h_min = std::numeric_limits<double>::infinity(), h_max = -h_min;
+  for (const auto& d : rep.detections) {
+    const double h = up_S.dot(d.X_SM.translation());
+    h_min = std::min(h_min, h), h_max = std::max(h_max, h);
+  }
+  for (auto& det : rep.detections) {
+    std::optional<GraspChoice> best;
+    double best_score = -1;
+    auto consider = [&](GraspChoice g, const Eigen::Isometry3d& X_SG, bool vacuum, double jaw_width) {
+      const Eigen::Vector3d a = X_SG.linear().col(2);  // approach, into the part
+      g.tilt_rad = std::acos(std::clamp(a.dot(-up_S), -1.0, 1.0));
+      if (g.tilt_rad > max_tilt) return;
+      const Eigen::Vector3d o = X_SG.translation();
+      if (vacuum && !ContactVisible(o, capture, config_.verify_depth_tolerance)) return;
+      double clearance = 0.02;
+      const double m = config_.tool_margin;
+      const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
+      const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
+      for (const auto& q : scene.points) {
+        const Eigen::Vector3d e = q - o;
+        const double h = -e.dot(a);  // height above the contact, toward the tool
+        if (h > tool_len || h < -ee.finger_depth) continue;
+        if (vacuum) {
+          if (h < config_.contact_gap) continue;
+          const double r = (e + h * a).norm();
+          const double R = (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + m;
+          if (r < R) return;  // interference
+          clearance = std::min(clearance, r - R);
+        } else {
+          const double x = e.dot(cx), y = e.dot(cy);
+          if (h < ee.finger_length) {
+            if (std::abs(y) > ee.finger_depth / 2 + m) continue;
+            const double inner = jaw_width / 2, outer = jaw_width / 2 + ee.finger_width + m;
+            if (std::abs(x) >= inner && std::abs(x) <= outer) return;
+            if (std::abs(x) > outer) clearance = std::min(clearance, std::abs(x) - outer);
+          } else {
+            const double r = std::hypot(x, y);
+            if (r < ee.body_radius + m) return;
+            clearance = std::min(clearance, r - ee.body_radius - m);
+          }
+        }
+      }
+      g.clearance = std::max(0.0, clearance);
+      const double score = 0.5 * (1 - g.tilt_rad / max_tilt) + 0.5 * g.clearance / 0.02;
+      if (score > best_score) best_score = score, best = g;
+    };
+    for (const auto& S : tm.symmetries) {
+      for (std::size_t gi = 0; gi < model->vacuum_grasps.size(); ++gi) {
+        const VacuumGrasp& vg = model->vacuum_grasps[gi];
+        const Eigen::Isometry3d X_MG = S * FrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
+        GraspChoice g;
+        g.kind = GraspChoice::Kind::kVacuum;
+        g.index = static_cast<int>(gi);
+        g.X_MG = X_MG;
+        consider(g, det.X_SM * X_MG, true, 0);
+      }
+      for (std::size_t gi = 0; gi < model->jaw_grasps.size(); ++gi) {
+        const ParallelJawGrasp& jg = model->jaw_grasps[gi];
+        const Eigen::Isometry3d X_MG = S * FrameWithZ(jg.center, jg.approach, jg.closing_axis);
+        GraspChoice g;
+        g.kind = GraspChoice::Kind::kParallelJaw;
+        g.index = static_cast<int>(gi);
+        g.X_MG = X_MG;
+        consider(g, det.X_SM * X_MG, false, jg.width);
+      }
+    }
+    det.grasp = best;
+    if (!best) {
+      det.graspability = 0.0;
+      continue;
+    }
+    const double v = std::min(1.0, det.visible_fraction / 0.6);
+    const double c = std::min(1.0, best->clearance / 0.02);
+    const double t = 1.0 - best->tilt_rad / max_tilt;
+    const double span = h_max - h_min;
+    const double h = span > 1e-3 ? (up_S.dot(det.X_SM.translation()) - h_min) / span : 1.0;
+    const double f = det.support_ratio * det.inlier_fraction;
+    det.graspability = std::clamp(0.30 * v + 0.20 * c + 0.15 * t + 0.15 * h + 0.20 * f, 0.0, 1.0);
+  }
+  {
+    // Sort through an index permutation (sorting the optionals in place trips a GCC 12 false warning).
+    std::vector<std::size_t> order(rep.detections.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return rep.detections[a].graspability > rep.detections[b].graspability;
+    });
+    std::vector<Detection> sorted;
+    sorted.reserve(order.size());
+    for (std::size_t i : order) sorted.push_back(rep.detections[i]);
+    rep.detections = std::move(sorted);
+  }
+  rep.stage_ms["grasp"] = MsSince(t0);
+  rep.stage_ms["total"] = MsSince(t_start);
+  out.status = CallStatus::Ok();
+  return out;
+}
+
+Eigen::AlignedBox3d AreaToWorldBox(const interface::FrameRegistry& frames, const interface::Area3D& area) {
+  auto world = [&](const interface::WorldPosition& p) {
+    const interface::FrameId id = frames.Resolve(p.frame_id, interface::FrameKind::kWorld);
+    return Eigen::Vector3d(frames.WorldFromFrame(id) * frames.ToVector(id, p.position));
+  };
+  Eigen::AlignedBox3d box;
+  box.extend(world(area.start));
+  box.extend(world(area.end));
+  return box;
+}
+
+WorkDetectionService::WorkDetectionService(std::shared_ptr<WorkDetector> detector,
+                                           std::shared_ptr<DepthSource> source,
+                                           interface::FrameRegistry frames, interface::FrameId sensor_frame,
+                                           interface::FrameId workpiece_frame)
+    : detector_(std::move(detector)),
+      source_(std::move(source)),
+      frames_(std::move(frames)),
+      sensor_frame_(sensor_frame),
+      workpiece_frame_(workpiece_frame) {
+  if (!detector_ || !source_)
+    throw std::invalid_argument("WorkDetectionService: null detector or depth source");
+  frames_.Get(sensor_frame_);  // throws FrameError for an unknown FrameId
+  frames_.Get(workpiece_frame_);
+}
+
+interface::CallResult<interface::WorkpieceRecognitionResultList> WorkDetectionService::RecognizeWorkpieces(
+    interface::WorkpieceTypeId type_id, const interface::Area3D& area,
+    const interface::CallOptions& options) {
+  using Result = interface::CallResult<interface::WorkpieceRecognitionResultList>;
+  try {
+    if (!detector_->registry().Find(type_id))
+      return Result::Error(Code::kNotFound, "unknown workpiece type ID " + std::to_string(type_id) +
+                                                " (known: " + detector_->registry().Describe() + ")");
+    Eigen::AlignedBox3d box;
+    try {
+      box = AreaToWorldBox(frames_, area);
+    } catch (const interface::FrameError& e) {
+      return Result::Error(Code::kInvalidArgument, std::string("area: ") + e.what());
+    }
+    auto cap = source_->Capture(options);
+    if (!cap.ok()) return Result::Error(cap.status.code, "depth capture failed: " + cap.status.message);
+    DetectionOutcome o = detector_->Detect(*cap.value, type_id, box, options);
+    last_report_ = o.report;
+    if (!o.status.ok()) return Result::Error(o.status.code, o.status.message);
+    interface::WorkpieceRecognitionResultList list;
+    for (const Detection& d : o.report.detections) {
+      interface::WorkpieceRecognitionResult r;
+      r.workpiece_type_id = d.workpiece_type_id;
+      r.pose = frames_.FromIsometry<interface::FrameKind::kSensor>(d.X_SM, sensor_frame_);
+      if (d.grasp)
+        r.grasp_pose =
+            frames_.FromIsometry<interface::FrameKind::kWorkpiece>(d.grasp->X_MG, workpiece_frame_);
+      r.graspability = d.graspability;
+      list.workpieces.push_back(std::move(r));
+    }
+    return Result::Ok(std::move(list));
+  } catch (const std::exception& e) {
+    return Result::Error(Code::kInternal, std::string("work detection broke: ") + e.what());
+  }
+}
+
+}  // namespace hcm::perception
