@@ -17,6 +17,7 @@ bool VacuumGripperConfig::IsValid(std::string* why) const {
     return false;
   };
   if (!(seal_distance > 0.0)) return fail("seal_distance: expected > 0");
+  if (!(press_depth >= 0.0)) return fail("press_depth: expected >= 0");
   if (!(max_normal_angle > 0.0)) return fail("max_normal_angle: expected > 0");
   if (!(max_force > 0.0)) return fail("max_force: expected > 0");
   if (!(max_tilt > 0.0)) return fail("max_tilt: expected > 0");
@@ -143,10 +144,10 @@ VacuumGripper::VacuumGripper(Scene* scene, ArmPlant* arm, const Eigen::Isometry3
 std::optional<int> VacuumGripper::FindGraspable(const Eigen::Isometry3d& X_W_tcp) {
   const Eigen::Vector3d axis = X_W_tcp.linear().col(2);
   geometry::Ray ray;
-  ray.origin = X_W_tcp.translation() - config_.seal_distance * axis;
+  ray.origin = X_W_tcp.translation() - config_.press_depth * axis;
   ray.direction = axis;
   std::optional<int> best;
-  double best_t = 2.0 * config_.seal_distance;
+  double best_t = config_.press_depth + config_.seal_distance;
   const double cos_max = std::cos(config_.max_normal_angle);
   for (const Part& part : scene_->parts()) {
     if (part.held) continue;

@@ -65,6 +65,14 @@ TEST(VacuumGripper, SealsWithinToleranceOnly) {
   EXPECT_TRUE(cup.state().holding);
   EXPECT_EQ(cup.held_part(), near);
   EXPECT_EQ(cup.kind(), interface::GripperKind::kVacuum);
+  cup.Release();
+  cup.Update(1e-3);
+  f.scene.RemovePart(near);
+  // Pressed 8 mm into the part (the bellows compress up to 10 mm): seals.
+  const int pressed = f.AddBoxUnderCup(-0.008);
+  cup.Grip();
+  cup.Update(1e-3);
+  EXPECT_EQ(cup.held_part(), pressed);
 }
 
 TEST(VacuumGripper, RejectsASurfaceFacingAway) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <tuple>
 
 #include "hcm/robot/dynamics.hpp"
@@ -155,6 +156,19 @@ TEST(World, UnknownObstacleAppearsAndVanishes) {
   EXPECT_EQ(world.intruders().obstacles[0].name, "cart");
   world.RunFor(0.2);
   EXPECT_TRUE(world.intruders().obstacles.empty());
+}
+
+TEST(World, PacedWorldIsNeverFasterThanItsRealTimeFactor) {
+  // Only a lower bound on wall time is checked (sleep_until guarantees it; a loaded machine only adds).
+  WorldOptions paced;
+  paced.pace_to_wall_clock = true;
+  paced.real_time_factor = 10.0;
+  World world(FastCell(), paced);
+  const auto start = std::chrono::steady_clock::now();
+  world.RunFor(0.2);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(wall, 0.2 / 10.0 - 1e-3);
+  EXPECT_NEAR(world.now(), 0.2, 1e-12);
 }
 
 }  // namespace

@@ -9,8 +9,9 @@
 // Release: the payload is removed and the part drops straight down onto the support below it
 // (Scene::DropPart).
 //
-// Vacuum cup: seals when a ray along the cup axis, starting seal_distance behind the TCP, meets a part's
-// surface within 2·seal_distance (the lip within ±seal_distance of the surface) and the surface's outward
+// Vacuum cup: seals when a ray along the cup axis, starting press_depth behind the TCP, meets a part's
+// surface within press_depth + seal_distance (the lip at most seal_distance short of the surface, or pressed
+// into it by at most press_depth, as a bellows cup compresses) and the surface's outward
 // normal is within max_normal_angle of facing the cup. Loses the part (counted) when the force needed to
 // carry it, m·|a_tcp − g|, exceeds max_force, or when the cup axis tilts more than max_tilt from pointing
 // straight down. The TCP acceleration is the finite difference of the TCP velocity over one period.
@@ -37,7 +38,8 @@
 namespace hcm::hw_sim {
 
 struct VacuumGripperConfig {
-  double seal_distance = 0.004;    // m (> 0)
+  double seal_distance = 0.004;    // m (> 0): largest gap between the cup lip (TCP) and the surface
+  double press_depth = 0.01;       // m (≥ 0): deepest the TCP may be pressed past the surface
   double max_normal_angle = 0.35;  // rad (> 0)
   double max_force = 40.0;         // N (> 0)
   double max_tilt = 1.75;          // rad (> 0)
