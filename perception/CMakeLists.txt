@@ -3,6 +3,7 @@
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 
 hcm_add_module(perception
   SOURCES
@@ -13,5 +14,6 @@ hcm_add_module(perception
     src/ppf.cpp
     src/segmentation.cpp
     src/work_detector.cpp
+    src/discharge_detector.cpp
   PUBLIC_DEPS hcm::interface hcm::geometry Eigen3::Eigen
-  PRIVATE_DEPS yaml-cpp Ceres::ceres)
+  PRIVATE_DEPS yaml-cpp Ceres::ceres opencv_core opencv_imgproc)
