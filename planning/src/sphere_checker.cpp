@@ -92,6 +92,13 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
         link_radius_[l] = std::max(
             link_radius_[l], (Eigen::Vector3d(bx_[i], by_[i], bz_[i]) - link_centre_[l]).norm() + sr_[i]);
   }
+  group_links_.assign(groups, {});
+  link_world_.assign(links.size(), Eigen::Vector3d::Zero());
+  for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+    if (link_radius_[l] <= 0.0) continue;
+    group_links_[link_group_[l]].push_back(l);
+    if (link_group_[l] == 0) link_world_[l] = link_centre_[l];
+  }
   // Self pairs: every sphere pair of every checked link pair, in blocks per link pair, blocks grouped by the
   // later group.
   const auto link_pairs = robot::SelfCollisionCheckPairs(model, disabled_pairs);
@@ -292,13 +299,15 @@ bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
     const int g = k + 1;
     PlaceBodySpheres(g);
     if (BodyHitsWorld(g)) return false;
+    for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];
     if (self) {
       const double* wx = wx_.data();
       const double* wy = wy_.data();
       const double* wz = wz_.data();
       for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
         const SelfBlock& block = blocks_[bi];
-        const Eigen::Vector3d ca = LinkCentre(block.la), cb = LinkCentre(block.lb);
+        const Eigen::Vector3d& ca = link_world_[block.la];
+        const Eigen::Vector3d& cb = link_world_[block.lb];
         const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
         if ((ca - cb).squaredNorm() >= reach * reach) continue;
         bool hit = false;

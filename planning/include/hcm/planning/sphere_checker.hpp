@@ -119,6 +119,8 @@ class SphereChecker {
   std::vector<Eigen::Vector3d> link_centre_;  // per link: bounding sphere centre in its body frame
   std::vector<double> link_radius_;
   std::vector<int> link_group_;
+  std::vector<std::vector<int>> group_links_;        // links with spheres, per group
+  mutable std::vector<Eigen::Vector3d> link_world_;  // bounding centres in W (IsValid, as bodies are placed)
   // Obstacles (SoA): rotation (row-major R^T applied as local = R^T (p - t)), translation, parameters.
   std::vector<int> ob_type_;
   std::vector<double> ob_rt_;  // 9 per obstacle: R^T row-major
