@@ -24,7 +24,7 @@ build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
 demo: build
-	$(BUILD_DIR)/bin/hcm demo
+	$(BUILD_DIR)/bin/hcm demo --report $(BUILD_DIR)/demo-report
 
 test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS) --timeout 600

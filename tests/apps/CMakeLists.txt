@@ -53,5 +53,8 @@ add_test(NAME apps_hcm_validate_unknown_type_exits_2
           -DEXPECT_EXIT=2 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 set_tests_properties(apps_hcm_validate_unknown_type_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "telegram")
 
-add_test(NAME apps_hcm_demo COMMAND ${HCM} demo)
-set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "hcm demo: done")
+# The main job, shortened: two planned moves in the default cell with the report written.
+add_test(NAME apps_hcm_demo COMMAND ${CMAKE_COMMAND} -DHCM=${HCM}
+  "-DARGS=demo;--moves;2;--report;${CMAKE_CURRENT_BINARY_DIR}/demo-report" -DEXPECT_EXIT=0
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "summary: 2/2 moves completed, 0 samples in collision")
