@@ -2,8 +2,9 @@
 //
 // What runs today (the end-to-end pick-and-place of the manipulation issue is not wired yet): the simulated
 // default cell (UR5e on its true, slightly heavier dynamics; a bin, a tray, a post; a worker who walks up,
-// reaches in and leaves), and the function's motion stack on it — IK for the targets, the Ipopt trajectory
-// optimiser planning every move against the static cell, monitoring areas sized from each planned swept
+// reaches in and leaves), and the function's motion stack on it — IK for the targets, the motion planner
+// (a straight line with a jerk-limited profile when it is clear, else an RRTConnect seed refined by the
+// Ipopt B-spline optimiser) against the static cell, monitoring areas sized from each planned swept
 // volume and sent to the simulated surrounding sensor, and the 1 kHz computed-torque loop slowing and
 // stopping on the path by area category. The arm moves between the bin and the tray without grasping;
 // perception and the command intake are not in this loop yet. The demo says so when it starts.
@@ -130,7 +131,8 @@ int RunDemo(const DemoOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   std::cout << "hcm demo: the simulated default cell and the function's motion stack.\n"
                "  runs:    UR5e plant (true dynamics differ from the controller's model), a worker walking in,\n"
-               "           IK, the Ipopt trajectory optimiser, monitoring areas from each planned swept volume,\n"
+               "           IK, the motion planner (straight line when clear, else RRTConnect + Ipopt B-spline),\n"
+               "           monitoring areas from each planned swept volume,\n"
                "           1 kHz computed torque with the speed override per area category (stop on the path).\n"
                "  not yet: grasping, perception and the command intake are not in this loop (the arm moves\n"
                "           between the bin and the tray without picking).\n\n";
@@ -212,7 +214,7 @@ int RunDemo(const DemoOptions& options) {
 
   std::cout << std::left << std::setw(6) << "move" << std::setw(8) << "to" << std::setw(10) << "result"
             << std::setw(10) << "plan ms" << std::setw(12) << "planned s" << std::setw(12) << "executed s"
-            << "safe / caution / warning / danger (s)\n";
+            << "safe / caution / warning / danger (s)   planner\n";
   for (int m = 0; m < options.moves; ++m) {
     const Eigen::VectorXd& goal = targets[m % 2];
     const std::string to = m % 2 == 0 ? "bin" : "tray";
@@ -260,7 +262,8 @@ int RunDemo(const DemoOptions& options) {
               << std::setw(10) << Fixed(plan.total_seconds * 1e3, 1) << std::setw(12) << Fixed(plan.trajectory->duration())
               << std::setw(12) << Fixed(outcome.duration_s) << Fixed(outcome.time_per_category[0]) << " / "
               << Fixed(outcome.time_per_category[1]) << " / " << Fixed(outcome.time_per_category[2]) << " / "
-              << Fixed(outcome.time_per_category[3]) << (outcome.ok() ? "" : "  " + outcome.message) << "\n";
+              << Fixed(outcome.time_per_category[3]) << "   " << plan.method
+              << (outcome.ok() ? "" : "  " + outcome.message) << "\n";
     move["status"] = manipulation::ToString(outcome.status);
     move["planned_duration_s"] = plan.trajectory->duration();
     move["executed_s"] = outcome.duration_s;
