@@ -14,7 +14,7 @@ using Code = interface::CallStatus::Code;
 TEST(DetectorErrorsTest, UnknownTypeIsNotFoundNamingTheId) {
   WorkDetector detector(testing::Parts());
   const auto scene = testing::Render(*testing::Parts(), {});
-  const DetectionOutcome o = detector.Detect(scene.capture, 77, testing::BinArea());
+  const DetectionOutcome o = detector.Detect(scene.capture, 77, testing::BinArea(), testing::Relaxed());
   EXPECT_EQ(o.status.code, Code::kNotFound);
   EXPECT_NE(o.status.message.find("unknown workpiece type ID 77"), std::string::npos) << o.status.message;
   EXPECT_NE(o.status.message.find("1 (box)"), std::string::npos) << o.status.message;
@@ -26,31 +26,32 @@ TEST(DetectorErrorsTest, CorruptDepthIsAnErrorNotACrash) {
   auto scene = testing::Render(*testing::Parts(), {});
   DepthCapture wrong_size = scene.capture;
   wrong_size.depth.resize(100);
-  DetectionOutcome o = detector.Detect(wrong_size, 1, testing::BinArea());
+  DetectionOutcome o = detector.Detect(wrong_size, 1, testing::BinArea(), testing::Relaxed());
   EXPECT_EQ(o.status.code, Code::kInvalidArgument);
   EXPECT_NE(o.status.message.find("depth image has 100 pixels but the intrinsics say 640x480"),
             std::string::npos)
       << o.status.message;
   DepthCapture nan = scene.capture;
   nan.depth[5 * 640 + 7] = std::nanf("");
-  o = detector.Detect(nan, 1, testing::BinArea());
+  o = detector.Detect(nan, 1, testing::BinArea(), testing::Relaxed());
   EXPECT_EQ(o.status.code, Code::kInvalidArgument);
   EXPECT_NE(o.status.message.find("first at (u=7, v=5)"), std::string::npos) << o.status.message;
   DepthCapture bad_k = scene.capture;
   bad_k.intrinsics.fx = -1;
-  EXPECT_EQ(detector.Detect(bad_k, 1, testing::BinArea()).status.code, Code::kInvalidArgument);
+  EXPECT_EQ(detector.Detect(bad_k, 1, testing::BinArea(), testing::Relaxed()).status.code,
+            Code::kInvalidArgument);
 }
 
 TEST(DetectorErrorsTest, AreaOutsideTheViewOrEmptyImage) {
   WorkDetector detector(testing::Parts());
   const auto scene = testing::Render(*testing::Parts(), {});
   const Eigen::AlignedBox3d far(Eigen::Vector3d(5, 5, 0), Eigen::Vector3d(6, 6, 1));
-  DetectionOutcome o = detector.Detect(scene.capture, 1, far);
+  DetectionOutcome o = detector.Detect(scene.capture, 1, far, testing::Relaxed());
   EXPECT_EQ(o.status.code, Code::kFailed);
   EXPECT_NE(o.status.message.find("outside the sensor's view"), std::string::npos) << o.status.message;
   DepthCapture empty = scene.capture;
   std::fill(empty.depth.begin(), empty.depth.end(), 0.0f);
-  o = detector.Detect(empty, 1, testing::BinArea());
+  o = detector.Detect(empty, 1, testing::BinArea(), testing::Relaxed());
   EXPECT_EQ(o.status.code, Code::kFailed);
   EXPECT_NE(o.status.message.find("0 of 0 valid pixels"), std::string::npos) << o.status.message;
 }
@@ -87,7 +88,7 @@ TEST(DetectorErrorsTest, PortConvertsAreasAndPosesThroughTheFrameRegistry) {
   interface::Area3D area;
   area.start.position = {0.2, 0.15, 0.25};  // corners in either order
   area.end.position = {-0.2, -0.15, -0.01};
-  auto r = service.RecognizeWorkpieces(3, area, {});
+  auto r = service.RecognizeWorkpieces(3, area, testing::Relaxed());
   ASSERT_TRUE(r.ok()) << r.status.message;
   ASSERT_EQ(r.value->workpieces.size(), 1u);
   const auto& w = r.value->workpieces[0];
@@ -101,7 +102,7 @@ TEST(DetectorErrorsTest, PortConvertsAreasAndPosesThroughTheFrameRegistry) {
   EXPECT_EQ(missing.status.code, Code::kNotFound);
   EXPECT_NE(missing.status.message.find("42"), std::string::npos);
   area.start.frame_id = 999;
-  auto bad = service.RecognizeWorkpieces(3, area, {});
+  auto bad = service.RecognizeWorkpieces(3, area, testing::Relaxed());
   EXPECT_EQ(bad.status.code, Code::kInvalidArgument);
   EXPECT_NE(bad.status.message.find("999"), std::string::npos) << bad.status.message;
 }

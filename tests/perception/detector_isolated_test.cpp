@@ -25,7 +25,7 @@ void FindIsolated(const std::vector<std::uint64_t>& ids) {
     if (m.name == "pin") R = R * Rx(M_PI / 2);  // lying on its side
     const testing::Placed part{id, testing::Resting(m.mesh, R, 0.03 - 0.01 * k, -0.02 + 0.01 * k)};
     const auto scene = testing::Render(*reg, {part});
-    const DetectionOutcome o = detector.Detect(scene.capture, id, testing::BinArea());
+    const DetectionOutcome o = detector.Detect(scene.capture, id, testing::BinArea(), testing::Relaxed());
     ASSERT_TRUE(o.status.ok()) << m.name << ": " << o.status.message;
     ASSERT_EQ(o.report.detections.size(), 1u) << m.name;
     const Detection& d = o.report.detections[0];
@@ -54,7 +54,7 @@ TEST(DetectorIsolatedTest, EmptyBinGivesEmptyList) {
   WorkDetector detector(reg);
   const auto scene = testing::Render(*reg, {}, hw_sim::NoiseProfile::kN1Industrial, /*walls=*/true);
   for (auto id : reg->Ids()) {
-    const DetectionOutcome o = detector.Detect(scene.capture, id, testing::BinArea());
+    const DetectionOutcome o = detector.Detect(scene.capture, id, testing::BinArea(), testing::Relaxed());
     ASSERT_TRUE(o.status.ok()) << o.status.message;
     EXPECT_TRUE(o.report.detections.empty()) << reg->Find(id)->name;
   }

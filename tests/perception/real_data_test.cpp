@@ -79,7 +79,9 @@ double BestFraction() {
   cfg.max_tilt_deg = 180;
   cfg.min_inlier_fraction = 0.2;  // clutter touches the model: its segment holds other objects too
   WorkDetector detector(registry, cfg);
-  const DetectionOutcome o = detector.Detect(cap, 1, box);
+  interface::CallOptions relaxed;
+  relaxed.timeout_s = 600.0;  // tests judge behaviour, not wall-clock time
+  const DetectionOutcome o = detector.Detect(cap, 1, box, relaxed);
   EXPECT_TRUE(o.status.ok()) << o.status.message;
   std::cout << "scene points " << o.report.scene_points << ", segments " << o.report.segments << ", rejected "
             << o.report.hypotheses_rejected << ", diameter " << model.diameter << "\n";

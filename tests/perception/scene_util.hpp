@@ -8,6 +8,7 @@
 
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/hw_sim/depth_camera.hpp"
+#include "hcm/interface/ports.hpp"
 #include "hcm/perception/point_cloud.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 
@@ -84,6 +85,13 @@ inline RenderedScene Render(const WorkpieceRegistry& reg, const std::vector<Plac
   out.capture.intrinsics = {k.fx, k.fy, k.cx, k.cy, k.width, k.height};
   out.capture.X_WS = cfg.X_WC;
   return out;
+}
+
+// Tests judge behaviour, not wall-clock time: a budget no loaded CI machine exceeds.
+inline interface::CallOptions Relaxed() {
+  interface::CallOptions o;
+  o.timeout_s = 600.0;
+  return o;
 }
 
 inline Eigen::AlignedBox3d BinArea() {
