@@ -39,18 +39,6 @@ struct ClientOptions {
 std::atomic<bool> g_client_stop{false};
 extern "C" void OnClientSignal(int) { g_client_stop = true; }
 
-bool ReadAll(const std::string& file, std::string& text) {
-  if (file == "-") {
-    text.assign(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
-    return true;
-  }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  text = buffer.str();
-  return !in.bad();
-}
 
 // The endpoint with the token read from its file; nullopt (after printing why) on failure.
 std::optional<transport::Endpoint> Resolve(const ClientOptions& options) {

@@ -4,10 +4,14 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace hcm::apps {
 
 using CommandRunner = std::function<int()>;
+
+// Reads a whole file ("-" = standard input) into `text`. False when it cannot be read.
+bool ReadAll(const std::string& file, std::string& text);
 
 void AddValidateCommand(CLI::App& app, CommandRunner& run);
 void AddDemoCommand(CLI::App& app, CommandRunner& run);
