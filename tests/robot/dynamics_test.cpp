@@ -1,3 +1,4 @@
+#include "test_robots.hpp"
 #include "hcm/robot/dynamics.hpp"
 
 #include <gtest/gtest.h>
@@ -36,17 +37,8 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace hcm::robot {
 namespace {
 
-const std::string kRobots = std::string(HCM_SOURCE_DIR) + "/datasets/robots/";
-
-Eigen::VectorXd RandomQ(const RobotModel& model, std::mt19937& rng) {
-  Eigen::VectorXd q(model.dof());
-  for (int i = 0; i < model.dof(); ++i) {
-    const double lo = std::max(model.joints()[i].limits.position_min, -M_PI);
-    const double hi = std::min(model.joints()[i].limits.position_max, M_PI);
-    q(i) = std::uniform_real_distribution<double>(lo, hi)(rng);
-  }
-  return q;
-}
+using testing::kRobots;
+using testing::RandomQ;
 
 KDL::JntArray ToKdl(const Eigen::VectorXd& v) {
   KDL::JntArray out(v.size());

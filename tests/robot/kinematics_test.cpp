@@ -1,3 +1,4 @@
+#include "test_robots.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 #include <gtest/gtest.h>
@@ -11,17 +12,8 @@
 namespace hcm::robot {
 namespace {
 
-const std::string kRobots = std::string(HCM_SOURCE_DIR) + "/datasets/robots/";
-
-Eigen::VectorXd RandomQ(const RobotModel& model, std::mt19937& rng) {
-  Eigen::VectorXd q(model.dof());
-  for (int i = 0; i < model.dof(); ++i) {
-    const double lo = std::max(model.joints()[i].limits.position_min, -M_PI);
-    const double hi = std::min(model.joints()[i].limits.position_max, M_PI);
-    q(i) = std::uniform_real_distribution<double>(lo, hi)(rng);
-  }
-  return q;
-}
+using testing::kRobots;
+using testing::RandomQ;
 
 Eigen::Isometry3d Rx(double a) { return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())); }
 Eigen::Isometry3d Rz(double a) { return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ())); }
