@@ -34,6 +34,17 @@ geometry::TriangleMesh MakeMesh(const WorkpieceTypeSpec& t, const std::string& d
   }
 }
 
+NoiseProfile ParseProfile(const std::string& name) {
+  if (name == "N0") return NoiseProfile::kN0Ideal;
+  if (name == "N2") return NoiseProfile::kN2KinectLike;
+  return NoiseProfile::kN1Industrial;  // "N1" (the cell loader admits only N0/N1/N2)
+}
+
+std::shared_ptr<const geometry::TriangleMesh> SolidMesh(const Solid& s) {
+  return std::make_shared<const geometry::TriangleMesh>(
+      s.shape == SolidShape::kBox ? geometry::MakeBox(s.size) : geometry::MakeCylinder(s.radius, s.length));
+}
+
 ArmPlantConfig PlantConfig(const CellConfig& cell, int dof) {
   ArmPlantConfig c;
   c.dt = 1.0 / cell.rate_hz;
@@ -161,6 +172,28 @@ World::World(const CellConfig& cell, WorldOptions options)
     throw CellConfigError("cell.surrounding_sensor.areas: " + surrounding_->last_error());
   ws_ = std::make_unique<WsSensor>(cell.ws);
 
+  for (std::size_t i = 0; i < cell.cameras.size(); ++i) {
+    const CameraSpec& c = cell.cameras[i];
+    DepthCameraConfig config;
+    config.name = c.name;
+    config.intrinsics.width = c.width;
+    config.intrinsics.height = c.height;
+    config.intrinsics.fx = c.fx;
+    config.intrinsics.fy = c.fy;
+    config.intrinsics.cx = c.cx;
+    config.intrinsics.cy = c.cy;
+    config.X_WC = c.X_world_camera;
+    config.noise.profile = ParseProfile(c.noise_profile.empty() ? cell.noise_profile : c.noise_profile);
+    config.seed = cell.seed + 10 + i;
+    try {
+      cameras_.push_back(std::make_unique<DepthCamera>(config));
+    } catch (const std::invalid_argument& e) {
+      throw CellConfigError("cell.cameras[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
+  for (const Solid& s : scene_.solids()) solid_meshes_.push_back(SolidMesh(s));
+  for (const TimedObstacle& o : timed_) timed_meshes_.push_back(SolidMesh(o.solid));
+
   for (HumanAgent& p : people_) p.Update(0.0);
   UpdateIntruders(0.0);
   sim_start_ns_ = clock_.NowNs();
@@ -212,6 +245,40 @@ void World::RunFor(double seconds, const std::function<void()>& per_cycle) {
     Step();
     if (per_cycle) per_cycle();
   }
+}
+
+int World::CameraIndex(const std::string& name) const {
+  for (std::size_t i = 0; i < cameras_.size(); ++i)
+    if (cameras_[i]->config().name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int World::CameraIndex(interface::FrameId frame_id) const {
+  for (std::size_t i = 0; i < cell_.cameras.size() && i < cameras_.size(); ++i)
+    if (cell_.cameras[i].frame_id == frame_id) return static_cast<int>(i);
+  return -1;
+}
+
+const std::vector<SceneObject>& World::RenderObjects() {
+  render_objects_.clear();
+  const std::vector<Solid>& solids = scene_.solids();
+  for (std::size_t i = 0; i < solids.size(); ++i) {
+    if (i >= solid_meshes_.size()) solid_meshes_.push_back(SolidMesh(solids[i]));  // added after construction
+    render_objects_.push_back({solid_meshes_[i], solids[i].X_WS, 0});
+  }
+  for (std::size_t i = 0; i < timed_.size(); ++i)
+    if (timed_active_[i]) render_objects_.push_back({timed_meshes_[i], timed_[i].solid.X_WS, 0});
+  for (const Part& p : scene_.parts()) {
+    const PartType* type = scene_.FindPartType(p.type);
+    if (type == nullptr || !type->mesh) continue;
+    render_objects_.push_back({type->mesh, p.X_WP, static_cast<std::uint16_t>(p.id + 1)});
+  }
+  return render_objects_;
+}
+
+void World::Capture(std::size_t index, DepthFrame* out) {
+  DepthCamera& camera = *cameras_.at(index);
+  camera.Capture(RenderObjects(), out);
 }
 
 int World::AddStepObserver(std::function<void(const World&)> observer) {

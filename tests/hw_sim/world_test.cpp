@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <set>
 #include <tuple>
 
 #include "hcm/robot/dynamics.hpp"
@@ -169,6 +170,43 @@ TEST(World, PacedWorldIsNeverFasterThanItsRealTimeFactor) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GE(wall, 0.2 / 10.0 - 1e-3);
   EXPECT_NEAR(world.now(), 0.2, 1e-12);
+}
+
+// The bin camera of the default cell looks straight down on the bin: it sees every part in the bin
+// (instance id = part id + 1), the bin floor at its true depth, and nothing of the tray.
+TEST(WorldCameras, BinCameraSeesThePartsAndTheFloor) {
+  World world(LoadDefaultCell());
+  ASSERT_EQ(world.num_cameras(), 2u);
+  const int bin = world.CameraIndex("bin_camera");
+  ASSERT_EQ(bin, 0);
+  EXPECT_EQ(world.CameraIndex(interface::FrameId{11}), 1);
+  EXPECT_EQ(world.CameraIndex("nope"), -1);
+  EXPECT_EQ(world.CameraIndex(interface::FrameId{99}), -1);
+  DepthFrame frame;
+  world.Capture(static_cast<std::size_t>(bin), &frame);
+  std::set<int> seen;
+  for (std::uint16_t id : frame.truth.instance.data)
+    if (id != 0) seen.insert(id - 1);
+  std::set<int> in_bin;
+  const geometry::Aabb interior = world.scene().FindContainer("bin")->InteriorInWorld();
+  for (const Part& p : world.scene().parts())
+    if ((p.X_WP.translation().array() >= interior.min.array()).all() &&
+        (p.X_WP.translation().array() <= interior.max.array()).all())
+      in_bin.insert(p.id);
+  ASSERT_FALSE(in_bin.empty());
+  for (int id : in_bin) EXPECT_TRUE(seen.count(id)) << "part " << id << " not visible";
+  // Centre pixel: the bin floor top (z = 0.01) from 1.2 m, or a part above it.
+  const float centre = frame.truth.depth.at(320, 240);
+  EXPECT_GT(centre, 1.0f);
+  EXPECT_LE(centre, 1.19f + 1e-4f);
+  // The capture is noisy (N1) but close to the truth where both return.
+  double max_diff = 0;
+  for (std::size_t i = 0; i < frame.depth.data.size(); ++i)
+    if (frame.depth.data[i] > 0 && frame.truth.depth.data[i] > 0)
+      max_diff = std::max(max_diff, std::abs(double(frame.depth.data[i]) - frame.truth.depth.data[i]));
+  EXPECT_GT(max_diff, 0.0);
+  EXPECT_LT(max_diff, 0.01);
+  EXPECT_THROW(world.Capture(5, &frame), std::out_of_range);
 }
 
 }  // namespace

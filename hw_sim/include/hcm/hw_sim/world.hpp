@@ -5,6 +5,11 @@
 // and WsRecognition ports). It exposes the true state only for tests, the recorder and pictures; the
 // function under test sees the ports.
 //
+// Depth cameras: one DepthCamera per cell.cameras entry (noise profile: the camera's, else the cell's; seed
+// cell.seed + 10 + index). Capture(i) renders the scene as it is now (static solids, active timed obstacles,
+// every part including a held one; the mask's instance id is part id + 1) and applies the noise. The arm
+// itself is not rendered (documented gap): capture when the arm is out of the camera's view.
+//
 // One Step() advances everything by one period dt, in this order: people and timed obstacles move to
 // t + dt; the arm integrates the period under the last command; the clock advances to t + dt; the gripper
 // carries out requests and moves its part; the sensors measure/deliver (their callbacks run here); step
@@ -31,6 +36,7 @@
 
 #include "hcm/hw_sim/arm_plant.hpp"
 #include "hcm/hw_sim/cell_config.hpp"
+#include "hcm/hw_sim/depth_camera.hpp"
 #include "hcm/hw_sim/grippers.hpp"
 #include "hcm/hw_sim/people.hpp"
 #include "hcm/hw_sim/scene.hpp"
@@ -79,6 +85,16 @@ class World {
   const interface::FrameRegistry& frames() const { return frames_; }
   const CellConfig& cell() const { return cell_; }
 
+  // Depth cameras in cell.cameras order. CameraIndex returns -1 for an unknown name or FrameId.
+  std::size_t num_cameras() const { return cameras_.size(); }
+  const DepthCamera& camera(std::size_t index) const { return *cameras_.at(index); }
+  int CameraIndex(const std::string& name) const;
+  int CameraIndex(interface::FrameId frame_id) const;
+  // Renders camera `index` now (see above). Throws std::out_of_range for a bad index.
+  void Capture(std::size_t index, DepthFrame* out);
+  // The objects the cameras see now (solids, active timed obstacles, parts); meshes are cached.
+  const std::vector<SceneObject>& RenderObjects();
+
   // Called at the end of every Step (the recorder uses it). Returns an id for RemoveStepObserver.
   int AddStepObserver(std::function<void(const World&)> observer);
   void RemoveStepObserver(int id);
@@ -103,6 +119,9 @@ class World {
   interface::FrameRegistry frames_;
   std::unique_ptr<SurroundingSensor> surrounding_;
   std::unique_ptr<WsSensor> ws_;
+  std::vector<std::unique_ptr<DepthCamera>> cameras_;
+  std::vector<std::shared_ptr<const geometry::TriangleMesh>> solid_meshes_, timed_meshes_;
+  std::vector<SceneObject> render_objects_;
   std::map<int, std::function<void(const World&)>> observers_;
   int next_observer_ = 0;
   std::chrono::steady_clock::time_point wall_start_;
