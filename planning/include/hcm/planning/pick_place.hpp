@@ -1,0 +1,125 @@
+// Pick-and-place segment plans: one call that turns a grasp pose and a release pose of the TCP into the six
+// motions of a pick and place, all at rest at their ends, for the robot's own IK branches:
+//
+//   "to_pregrasp"  free space (MotionPlanner) from the start to the pre-grasp pose;
+//   "approach"     straight TCP line from the pre-grasp pose down the grasp's approach axis (TCP +z) by
+//                  approach_distance to the grasp pose;            → the caller grips here
+//   "lift"         straight TCP line up along the base frame's +z by lift_height;
+//   "transfer"     free space from the lifted pose to the pre-place pose (place_distance back along the
+//                  release pose's TCP −z, i.e. above it);
+//   "place"        straight TCP line from the pre-place pose to the release pose;  → the caller releases here
+//   "retreat"      straight TCP line back up by the same distance.
+//
+// Frames: every pose is X_base_tcp (TCP in the robot base frame); joint vectors have model.dof() entries.
+// Straight lines are followed in joint space when the joint-space line keeps the TCP within
+// max_line_deviation of the Cartesian line (checked at 1 mm steps), else through dense IK waypoints (resting
+// at each, slower but exact). Line segments are checked against `line_checker` (the static cell: they go
+// into the bin, where the detector's grasp check has already cleared the tool's volume of scene points);
+// free-space segments against the MotionPlanner's world (the static cell plus everything sensed).
+// IK branches: every branch of the pre-grasp pose, nearest to the start first, and every branch of the
+// pre-place pose, nearest to the lifted configuration first; the first combination whose segments all
+// plan wins.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/trajectory.hpp"
+#include "hcm/robot/ik.hpp"
+
+namespace hcm::planning {
+
+// Every IK solution of a TCP pose within the joint limits, nearest (joint space) to a reference first:
+// closed form when the model has UR or SCARA parameters, else damped least squares from several seeds.
+class TcpIk {
+ public:
+  explicit TcpIk(const robot::RobotModel& model);
+  ~TcpIk();
+  std::vector<Eigen::VectorXd> Solve(const Eigen::Isometry3d& X_base_tcp, const Eigen::VectorXd& q_reference);
+  // The solution nearest to q_near, or nullopt (used to continue a branch along a line).
+  std::optional<Eigen::VectorXd> SolveNear(const Eigen::Isometry3d& X_base_tcp,
+                                           const Eigen::VectorXd& q_near);
+  const char* method() const;  // "ur-analytic", "scara-analytic" or "numeric"
+  const robot::RobotModel& model() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+enum class PickPlaceStatus {
+  kSuccess,           // every segment planned
+  kInvalidRequest,    // sizes, non-finite poses, non-positive distances (message says which)
+  kGraspUnreachable,  // no IK branch reaches the pre-grasp or grasp pose (within limits, collision-free)
+  kApproachBlocked,   // the grasp is reachable but no approach/lift line is collision-free on any branch
+  kPlaceUnreachable,  // no IK branch reaches the pre-place or release pose
+  kTransferFailed,    // the free-space motions failed for every branch combination (last planner message)
+  kTimeLimit,         // the time limit ran out before a combination succeeded
+};
+const char* ToString(PickPlaceStatus status);
+
+struct PickPlaceRequest {
+  Eigen::VectorXd q_start;                                           // at rest
+  Eigen::Isometry3d X_base_grasp = Eigen::Isometry3d::Identity();    // TCP at the grasp
+  Eigen::Isometry3d X_base_release = Eigen::Isometry3d::Identity();  // TCP where the part is let go
+  double approach_distance = 0.08;                                   // m (> 0), along TCP −z from the grasp
+  double lift_height = 0.12;                                         // m (> 0), along base +z from the grasp
+  double place_distance = 0.08;  // m (> 0), along TCP −z from the release (pre-place and retreat)
+  bool IsValid(int dof, std::string* why) const;
+};
+
+struct PickPlaceOptions {
+  double max_line_deviation = 0.002;  // m: joint-space line accepted when the TCP stays this close
+  double line_step = 0.01;            // m between dense IK waypoints (when the joint line deviates)
+  double max_joint_jump = 0.25;       // rad between consecutive line waypoints (a branch switch otherwise)
+  PlanMethod method = PlanMethod::kHcm;
+  bool IsValid(std::string* why) const;
+};
+
+struct SegmentPlan {
+  std::string name;  // see the header comment
+  std::shared_ptr<const Trajectory> trajectory;
+  Eigen::VectorXd q_start, q_end;
+  std::string method;  // "joint-line", "ik-waypoints" or the MotionPlanner's method
+  double planning_seconds = 0.0;
+};
+
+struct PickPlacePlan {
+  PickPlaceStatus status = PickPlaceStatus::kInvalidRequest;
+  std::string message;
+  std::vector<SegmentPlan> segments;  // all six on success, in execution order
+  double total_seconds = 0.0;         // wall time of the call
+  int branch_combinations_tried = 0;
+  bool ok() const { return status == PickPlaceStatus::kSuccess; }
+  const SegmentPlan* Find(const std::string& name) const;
+};
+
+class PickPlacePlanner {
+ public:
+  // References must outlive the planner. Throws std::invalid_argument for invalid options.
+  PickPlacePlanner(MotionPlanner& free_space, const SphereChecker& line_checker, TcpIk& ik,
+                   PickPlaceOptions options = {});
+
+  PickPlacePlan Plan(const PickPlaceRequest& request, double time_limit_s);
+
+  // One straight TCP line from the configuration q_from (at X_from) to X_to, same branch; nullopt with
+  // *why when it leaves the branch, the limits or collides.
+  std::optional<SegmentPlan> PlanLine(const std::string& name, const Eigen::VectorXd& q_from,
+                                      const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to,
+                                      std::string* why);
+  // A free-space motion (MotionPlanner) as a segment; nullopt with *why on failure.
+  std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
+                                      const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
+
+ private:
+  MotionPlanner& free_space_;
+  const SphereChecker& line_checker_;
+  TcpIk& ik_;
+  PickPlaceOptions options_;
+};
+
+}  // namespace hcm::planning

@@ -1,0 +1,332 @@
+#include "hcm/planning/pick_place.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::planning {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+bool FinitePose(const Eigen::Isometry3d& X) { return X.matrix().allFinite(); }
+
+// X shifted by `d` along its own z axis (negative d: back along the approach axis).
+Eigen::Isometry3d AlongZ(const Eigen::Isometry3d& X, double d) {
+  Eigen::Isometry3d out = X;
+  out.translation() += d * X.linear().col(2);
+  return out;
+}
+
+Eigen::Isometry3d Raised(const Eigen::Isometry3d& X, double h) {
+  Eigen::Isometry3d out = X;
+  out.translation().z() += h;
+  return out;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------------
+// TcpIk
+
+struct TcpIk::Impl {
+  explicit Impl(const robot::RobotModel& m) : model(m), data(m) {
+    const std::string& type = m.analytic_ik().type;
+    if (type == "ur6r") {
+      ur.emplace(m);
+      name = "ur-analytic";
+    } else if (type == "scara") {
+      scara.emplace(m);
+      name = "scara-analytic";
+    } else {
+      robot::NumericIkOptions o;
+      o.max_solutions = 8;
+      o.max_seeds = 40;
+      o.position_tolerance = 1e-6;
+      o.orientation_tolerance = 1e-6;
+      numeric.emplace(m, o);
+      name = "numeric";
+    }
+  }
+  const robot::RobotModel& model;
+  robot::RobotData data;
+  std::optional<robot::UrAnalyticIk> ur;
+  std::optional<robot::ScaraAnalyticIk> scara;
+  std::optional<robot::NumericIk> numeric;
+  const char* name = "";
+};
+
+TcpIk::TcpIk(const robot::RobotModel& model) : impl_(std::make_unique<Impl>(model)) {}
+TcpIk::~TcpIk() = default;
+const char* TcpIk::method() const { return impl_->name; }
+const robot::RobotModel& TcpIk::model() const { return impl_->model; }
+
+std::vector<Eigen::VectorXd> TcpIk::Solve(const Eigen::Isometry3d& X_base_tcp,
+                                          const Eigen::VectorXd& q_reference) {
+  robot::IkResult r;
+  if (impl_->ur) {
+    r = impl_->ur->Solve(X_base_tcp);
+  } else if (impl_->scara) {
+    r = impl_->scara->Solve(X_base_tcp);
+  } else {
+    r = impl_->numeric->Solve(X_base_tcp, q_reference);
+  }
+  // Each branch shifted by 2π where the range allows, towards the reference, then sorted by distance.
+  std::vector<std::pair<double, Eigen::VectorXd>> ranked;
+  for (const Eigen::VectorXd& q : r.solutions) {
+    const auto shifted = robot::ChooseSolution(impl_->model, {q}, q_reference);
+    if (shifted) ranked.emplace_back((*shifted - q_reference).norm(), *shifted);
+  }
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Eigen::VectorXd> out;
+  for (auto& [d, q] : ranked) out.push_back(std::move(q));
+  return out;
+}
+
+std::optional<Eigen::VectorXd> TcpIk::SolveNear(const Eigen::Isometry3d& X_base_tcp,
+                                                const Eigen::VectorXd& q_near) {
+  std::vector<Eigen::VectorXd> all = Solve(X_base_tcp, q_near);
+  if (all.empty()) return std::nullopt;
+  return all.front();
+}
+
+// ---------------------------------------------------------------------------------------------------------
+
+const char* ToString(PickPlaceStatus status) {
+  switch (status) {
+    case PickPlaceStatus::kSuccess:
+      return "success";
+    case PickPlaceStatus::kInvalidRequest:
+      return "invalid_request";
+    case PickPlaceStatus::kGraspUnreachable:
+      return "grasp_unreachable";
+    case PickPlaceStatus::kApproachBlocked:
+      return "approach_blocked";
+    case PickPlaceStatus::kPlaceUnreachable:
+      return "place_unreachable";
+    case PickPlaceStatus::kTransferFailed:
+      return "transfer_failed";
+    case PickPlaceStatus::kTimeLimit:
+      return "time_limit";
+  }
+  return "unknown";
+}
+
+bool PickPlaceRequest::IsValid(int dof, std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (q_start.size() != dof)
+    return fail("q_start has " + std::to_string(q_start.size()) + " entries, the robot has " +
+                std::to_string(dof));
+  if (!q_start.allFinite()) return fail("q_start is not finite");
+  if (!FinitePose(X_base_grasp)) return fail("the grasp pose is not finite");
+  if (!FinitePose(X_base_release)) return fail("the release pose is not finite");
+  if (!(approach_distance > 0.0)) return fail("approach_distance must be > 0 m");
+  if (!(lift_height > 0.0)) return fail("lift_height must be > 0 m");
+  if (!(place_distance > 0.0)) return fail("place_distance must be > 0 m");
+  return true;
+}
+
+bool PickPlaceOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(max_line_deviation > 0.0)) return fail("max_line_deviation must be > 0 m");
+  if (!(line_step > 0.0)) return fail("line_step must be > 0 m");
+  if (!(max_joint_jump > 0.0)) return fail("max_joint_jump must be > 0 rad");
+  return true;
+}
+
+const SegmentPlan* PickPlacePlan::Find(const std::string& name) const {
+  for (const SegmentPlan& s : segments)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+PickPlacePlanner::PickPlacePlanner(MotionPlanner& free_space, const SphereChecker& line_checker, TcpIk& ik,
+                                   PickPlaceOptions options)
+    : free_space_(free_space), line_checker_(line_checker), ik_(ik), options_(options) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("PickPlaceOptions: " + why);
+}
+
+std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, const Eigen::VectorXd& q_from,
+                                                      const Eigen::Isometry3d& X_from,
+                                                      const Eigen::Isometry3d& X_to, std::string* why) {
+  const auto t0 = Clock::now();
+  const robot::RobotModel& model = ik_.model();
+  robot::RobotData data(model);
+  const double length = (X_to.translation() - X_from.translation()).norm();
+  const Eigen::Quaterniond r_from(X_from.linear()), r_to(X_to.linear());
+  auto on_line = [&](double s) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = r_from.slerp(s, r_to).toRotationMatrix();
+    X.translation() = (1.0 - s) * X_from.translation() + s * X_to.translation();
+    return X;
+  };
+  // Dense waypoints on the branch of q_from.
+  const int n = std::max(1, static_cast<int>(std::ceil(length / options_.line_step)));
+  std::vector<Eigen::VectorXd> waypoints{q_from};
+  for (int i = 1; i <= n; ++i) {
+    const auto q = ik_.SolveNear(on_line(static_cast<double>(i) / n), waypoints.back());
+    if (!q) {
+      if (why)
+        *why = name + ": no IK solution " +
+               std::to_string(static_cast<int>(std::lround(1e3 * length * i / n))) + " mm along the line";
+      return std::nullopt;
+    }
+    if ((*q - waypoints.back()).cwiseAbs().maxCoeff() > options_.max_joint_jump) {
+      if (why) *why = name + ": the IK branch changes along the line (a singularity or joint limit)";
+      return std::nullopt;
+    }
+    waypoints.push_back(*q);
+  }
+  // Does the plain joint-space line stay on the Cartesian line?
+  const Eigen::VectorXd& q_end = waypoints.back();
+  const int checks = std::max(2, static_cast<int>(std::ceil(length / 0.001)));
+  double deviation = 0.0;
+  for (int i = 0; i <= checks; ++i) {
+    const double s = static_cast<double>(i) / checks;
+    robot::ForwardKinematics(model, data, (1.0 - s) * q_from + s * q_end);
+    const Eigen::Vector3d p = data.X_base_tcp.translation();
+    const Eigen::Vector3d a = X_from.translation(), b = X_to.translation();
+    const Eigen::Vector3d ab = b - a;
+    const double u = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+    deviation = std::max(deviation, (p - (a + u * ab)).norm());
+  }
+  SegmentPlan seg;
+  seg.name = name;
+  seg.q_start = q_from;
+  seg.q_end = q_end;
+  std::vector<Eigen::VectorXd> path;
+  if (deviation <= options_.max_line_deviation) {
+    path = {q_from, q_end};
+    seg.method = "joint-line";
+  } else {
+    path = waypoints;
+    seg.method = "ik-waypoints";
+  }
+  // Collision along the path at the planner's edge resolution.
+  const double resolution = free_space_.config().edge_resolution;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    const int steps =
+        std::max(1, static_cast<int>(std::ceil((path[i + 1] - path[i]).cwiseAbs().maxCoeff() / resolution)));
+    for (int k = 0; k <= steps; ++k) {
+      const double s = static_cast<double>(k) / steps;
+      if (!line_checker_.IsValid((1.0 - s) * path[i] + s * path[i + 1])) {
+        if (why) *why = name + ": the straight line collides with the cell";
+        return std::nullopt;
+      }
+    }
+  }
+  seg.trajectory = std::make_shared<PolylineTrajectory>(path, free_space_.limits());
+  seg.planning_seconds = Seconds(t0);
+  return seg;
+}
+
+std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
+                                                      const Eigen::VectorXd& q_to, double time_limit_s,
+                                                      std::string* why) {
+  const PlanOutcome plan = free_space_.Plan(q_from, q_to, options_.method, time_limit_s);
+  if (!plan.ok()) {
+    if (why)
+      *why = name + ": " + ToString(plan.status) + (plan.message.empty() ? "" : " (" + plan.message + ")");
+    return std::nullopt;
+  }
+  SegmentPlan seg;
+  seg.name = name;
+  seg.trajectory = plan.trajectory;
+  seg.q_start = q_from;
+  seg.q_end = q_to;
+  seg.method = plan.method;
+  seg.planning_seconds = plan.total_seconds;
+  return seg;
+}
+
+PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double time_limit_s) {
+  const auto t0 = Clock::now();
+  PickPlacePlan out;
+  auto finish = [&](PickPlaceStatus status, std::string message) {
+    out.status = status;
+    out.message = std::move(message);
+    out.total_seconds = Seconds(t0);
+    if (status != PickPlaceStatus::kSuccess) out.segments.clear();
+    return out;
+  };
+  std::string why;
+  if (!request.IsValid(ik_.model().dof(), &why)) return finish(PickPlaceStatus::kInvalidRequest, why);
+  if (!(time_limit_s > 0.0)) return finish(PickPlaceStatus::kInvalidRequest, "time_limit_s must be > 0");
+  auto remaining = [&] { return time_limit_s - Seconds(t0); };
+
+  const Eigen::Isometry3d X_pregrasp = AlongZ(request.X_base_grasp, -request.approach_distance);
+  const Eigen::Isometry3d X_lift = Raised(request.X_base_grasp, request.lift_height);
+  const Eigen::Isometry3d X_preplace = AlongZ(request.X_base_release, -request.place_distance);
+
+  // The furthest stage any branch combination reached decides the status, with that stage's last failure.
+  enum Stage { kNoFreePregrasp = 0, kPickLinesFailed, kPlaceFailed, kFreeSpaceFailed };
+  int reached = kNoFreePregrasp;
+  std::string failure[4] = {"the pre-grasp configuration collides on every IK branch", "", "", ""};
+  auto note = [&](int stage, const std::string& why_here) {
+    reached = std::max(reached, stage);
+    failure[stage] = why_here;
+  };
+
+  const std::vector<Eigen::VectorXd> pre = ik_.Solve(X_pregrasp, request.q_start);
+  if (pre.empty()) return finish(PickPlaceStatus::kGraspUnreachable, "no IK solution for the pre-grasp pose");
+  for (const Eigen::VectorXd& q_pre : pre) {
+    if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
+    if (!free_space_.checker().IsValid(q_pre)) continue;
+    auto approach = PlanLine("approach", q_pre, X_pregrasp, request.X_base_grasp, &why);
+    std::optional<SegmentPlan> lift;
+    if (approach) lift = PlanLine("lift", approach->q_end, request.X_base_grasp, X_lift, &why);
+    if (!lift) {
+      note(kPickLinesFailed, why);
+      continue;
+    }
+    const std::vector<Eigen::VectorXd> pre_place = ik_.Solve(X_preplace, lift->q_end);
+    if (pre_place.empty())
+      return finish(PickPlaceStatus::kPlaceUnreachable, "no IK solution for the pre-place pose");
+    note(kPlaceFailed, "the pre-place configuration collides on every IK branch");
+    for (const Eigen::VectorXd& q_pp : pre_place) {
+      if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
+      if (!free_space_.checker().IsValid(q_pp)) continue;
+      auto place = PlanLine("place", q_pp, X_preplace, request.X_base_release, &why);
+      std::optional<SegmentPlan> retreat;
+      if (place) retreat = PlanLine("retreat", place->q_end, request.X_base_release, X_preplace, &why);
+      if (!retreat) {
+        note(kPlaceFailed, why);
+        continue;
+      }
+      ++out.branch_combinations_tried;
+      auto to_pre = PlanFree("to_pregrasp", request.q_start, q_pre, std::max(1e-3, 0.5 * remaining()), &why);
+      if (!to_pre) {  // independent of the place branch: try the next pick branch
+        note(kFreeSpaceFailed, why);
+        break;
+      }
+      auto transfer = PlanFree("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
+      if (!transfer) {
+        note(kFreeSpaceFailed, why);
+        continue;
+      }
+      out.segments = {*to_pre, *approach, *lift, *transfer, *place, *retreat};
+      return finish(PickPlaceStatus::kSuccess, "");
+    }
+  }
+  static constexpr PickPlaceStatus kByStage[4] = {
+      PickPlaceStatus::kGraspUnreachable, PickPlaceStatus::kApproachBlocked,
+      PickPlaceStatus::kPlaceUnreachable, PickPlaceStatus::kTransferFailed};
+  return finish(kByStage[reached], failure[reached]);
+}
+
+}  // namespace hcm::planning
