@@ -1,125 +1,51 @@
-// `hcm demo [--cell FILE] [--report DIR] [--moves N]`: the main job.
+// `hcm demo [--cell FILE] [--report DIR] [--realtime] [--max-commands N]`: the main job.
 //
-// What runs today (the end-to-end pick-and-place of the manipulation issue is not wired yet): the simulated
-// default cell (UR5e on its true, slightly heavier dynamics; a bin, a tray, a post; a worker who walks up,
-// reaches in and leaves), and the function's motion stack on it — IK for the targets, the motion planner
-// (a straight line with a jerk-limited profile when it is clear, else an RRTConnect seed refined by the
-// Ipopt B-spline optimiser) against the static cell, monitoring areas sized from each planned swept
-// volume and sent to the simulated surrounding sensor, and the 1 kHz computed-torque loop slowing and
-// stopping on the path by area category. The arm moves between the bin and the tray without grasping;
-// perception and the command intake are not in this loop yet. The demo says so when it starts.
+// The simulated cell (default: the embedded default cell) with the whole function in the loop, wired as an
+// integrator would (SimCell): an upper application sends work commands through the function's port, one
+// workpiece type after the other, until the work detection finds no more of that type; the function
+// recognises the parts with the bin camera, asks the tray camera for a free place, plans the pick and
+// place, sets the monitoring areas, and moves the arm at 1 kHz with the speed override by area category
+// while a worker walks in and a parcel is put down on a planned path for a while.
+//
+// Printed: one line per work result and a summary. Written (--report DIR): results.json, timeline.png (area
+// category, override, TCP speed), topview_*.png (the cell from above at key moments).
+// Exit code: 0 when every part was placed with no collision and no speed-limit violation, 1 otherwise, 2
+// for a bad cell file.
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "commands.hpp"
-#include "hcm/control/arm_controller.hpp"
-#include "hcm/hw_sim/cell_config.hpp"
-#include "hcm/hw_sim/world.hpp"
-#include "hcm/manipulation/monitoring_areas.hpp"
-#include "hcm/manipulation/motion_execution.hpp"
-#include "hcm/planning/motion_planner.hpp"
+#include "hcm/apps/sim_cell.hpp"
+#include "hcm/control/speed_override.hpp"
+#include "hcm/interface/json.hpp"
+#include "hcm/interface/subsystem_ids.hpp"
 #include "hcm/planning/sphere_checker.hpp"
+#include "hcm/report/canvas.hpp"
 #include "hcm/report/chart.hpp"
 #include "hcm/robot/collision.hpp"
-#include "hcm/robot/ik.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 namespace hcm::apps {
 namespace {
 
-namespace hi = hcm::interface;
 using Json = nlohmann::json;
 
 struct DemoOptions {
   std::string cell_file;
   std::string report_dir;
-  int moves = 8;
+  bool realtime = false;
+  int max_commands = 0;  // 0: 3 × the parts in the cell
 };
-
-// The robot's mounting footprint: the world-frame box of every sphere fixed to the base, grown by 1 cm.
-geometry::Aabb MountFootprint(const hw_sim::World& world) {
-  const robot::RobotModel& model = world.nominal_model();
-  robot::RobotData data(model);
-  robot::ForwardKinematics(model, data, Eigen::VectorXd::Zero(model.dof()));
-  robot::UpdateLinkPoses(model, data);
-  geometry::Aabb box;
-  for (size_t i = 0; i < model.links().size(); ++i) {
-    if (model.links()[i].body != -1) continue;
-    for (const robot::Sphere& s : model.links()[i].spheres) {
-      const Eigen::Vector3d c = world.X_world_base() * (data.X_base_link[i] * s.centre_in_link);
-      box.Extend(c - Eigen::Vector3d::Constant(s.radius + 0.01));
-      box.Extend(c + Eigen::Vector3d::Constant(s.radius + 0.01));
-    }
-  }
-  return box;
-}
-
-// The static cell as the function knows it (known solids and the parts' boxes), in the robot base frame.
-// The table the robot stands on gets a hole the size of the robot's mounting footprint (the base sits in
-// it), so that the base's own spheres do not count as touching the table.
-planning::CollisionWorld StaticWorld(const hw_sim::World& world) {
-  const Eigen::Isometry3d X_base_W = world.X_world_base().inverse();
-  const geometry::Aabb mount = MountFootprint(world);
-  planning::CollisionWorld out;
-  for (const hw_sim::Solid& s : world.scene().solids()) {
-    const geometry::Aabb box = s.WorldAabb();
-    const bool under_base = s.shape == hw_sim::SolidShape::kBox && s.X_WS.linear().isIdentity(1e-9) && !mount.IsEmpty() &&
-                            (box.min.array() < mount.max.array()).all() && (box.max.array() > mount.min.array()).all();
-    if (under_base) {
-      // Up to four boxes around the footprint: -x, +x (full y), then -y, +y between them.
-      const double x0 = std::max(box.min.x(), mount.min.x()), x1 = std::min(box.max.x(), mount.max.x());
-      const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 4> pieces = {{
-          {box.min, {x0, box.max.y(), box.max.z()}},
-          {{x1, box.min.y(), box.min.z()}, box.max},
-          {{x0, box.min.y(), box.min.z()}, {x1, std::max(box.min.y(), mount.min.y()), box.max.z()}},
-          {{x0, std::min(box.max.y(), mount.max.y()), box.min.z()}, {x1, box.max.y(), box.max.z()}},
-      }};
-      int k = 0;
-      for (const auto& [lo, hi] : pieces) {
-        if (((hi - lo).array() > 1e-6).all()) {
-          Eigen::Isometry3d X(Eigen::Translation3d(0.5 * (lo + hi)));
-          out.Add(planning::Primitive::Box(s.name + "/" + std::to_string(k++), X_base_W * X, hi - lo));
-        }
-      }
-    } else if (s.shape == hw_sim::SolidShape::kBox) {
-      out.Add(planning::Primitive::Box(s.name, X_base_W * s.X_WS, s.size));
-    } else {
-      out.Add(planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length));
-    }
-  }
-  for (const hw_sim::Part& p : world.scene().parts()) {
-    const geometry::Aabb box = world.scene().PartWorldAabb(p);
-    Eigen::Isometry3d X(Eigen::Translation3d(0.5 * (box.min + box.max)));
-    out.Add(planning::Primitive::Box("part" + std::to_string(p.id), X_base_W * X, box.max - box.min));
-  }
-  return out;
-}
-
-// The axis-aligned hull, in the world frame, of every robot sphere along a trajectory.
-manipulation::SweptBox Swept(const robot::RobotModel& model, robot::RobotData& data, const planning::Trajectory& traj,
-                             const Eigen::Isometry3d& X_W_base) {
-  manipulation::SweptBox box;
-  Eigen::VectorXd q(model.dof());
-  for (double t = 0.0;; t += 0.02) {
-    traj.Evaluate(std::min(t, traj.duration()), &q, nullptr, nullptr, nullptr);
-    robot::ForwardKinematics(model, data, q);
-    robot::UpdateLinkPoses(model, data);
-    for (size_t i = 0; i < model.links().size(); ++i) {
-      for (const robot::Sphere& s : model.links()[i].spheres) {
-        box.Add(X_W_base * (data.X_base_link[i] * s.centre_in_link), s.radius);
-      }
-    }
-    if (t >= traj.duration()) break;
-  }
-  return box;
-}
 
 std::string Fixed(double v, int digits = 2) {
   std::ostringstream s;
@@ -127,206 +53,272 @@ std::string Fixed(double v, int digits = 2) {
   return s.str();
 }
 
+bool InsideXy(const geometry::Aabb& box, const Eigen::Vector3d& p) {
+  return p.x() > box.min.x() && p.x() < box.max.x() && p.y() > box.min.y() && p.y() < box.max.y();
+}
+
+// The cell from above: table, containers, parts, obstacles, people, the TCP's recent path.
+void DrawTopView(const hw_sim::World& world, const std::vector<Eigen::Vector2d>& trail,
+                 const std::string& title, const std::string& path) {
+  constexpr int kW = 640, kH = 560;
+  const double x0 = -1.0, y0 = -1.0, scale = 280.0;  // px per m; world x → right, y → up
+  report::Canvas c(kW, kH);
+  auto px = [&](double x) { return (x - x0) * scale; };
+  auto py = [&](double y) { return kH - 40 - (y - y0) * scale; };
+  auto box = [&](const geometry::Aabb& b, report::Rgb color, bool filled) {
+    if (filled)
+      c.FillRect(static_cast<int>(px(b.min.x())), static_cast<int>(py(b.min.y())),
+                 static_cast<int>(px(b.max.x())), static_cast<int>(py(b.max.y())), color);
+    else
+      c.Rect(static_cast<int>(px(b.min.x())), static_cast<int>(py(b.min.y())),
+             static_cast<int>(px(b.max.x())), static_cast<int>(py(b.max.y())), color);
+  };
+  for (const hw_sim::Solid& s : world.scene().solids())
+    box(s.WorldAabb(), s.role == "table" ? report::Rgb{225, 225, 225} : report::Rgb{120, 120, 120},
+        s.role == "table");
+  for (const hw_sim::Solid& s : world.scene().solids())
+    if (s.role != "table") box(s.WorldAabb(), {90, 90, 90}, true);
+  for (const hw_sim::Part& p : world.scene().parts())
+    box(world.scene().PartWorldAabb(p), p.held ? report::colors::kGreen : report::colors::kBlue, true);
+  for (const hw_sim::Solid& s : world.intruders().obstacles)
+    box(s.WorldAabb(), report::colors::kOrange, true);
+  for (const hw_sim::Capsule& cap : world.intruders().capsules) {
+    const Eigen::Vector3d m = 0.5 * (cap.a + cap.b);
+    c.Circle(px(m.x()), py(m.y()), cap.radius * scale, report::colors::kRed, true);
+  }
+  for (size_t i = 1; i < trail.size(); ++i)
+    c.Line(px(trail[i - 1].x()), py(trail[i - 1].y()), px(trail[i].x()), py(trail[i].y()),
+           report::colors::kGreen);
+  const Eigen::Vector3d base = world.X_world_base().translation();
+  c.Circle(px(base.x()), py(base.y()), 8, {0, 0, 0}, true);
+  c.Text(10, 10, title, {0, 0, 0}, 2);
+  c.Text(10, kH - 24,
+         "top view, 1 m = " + std::to_string(static_cast<int>(scale)) +
+             " px; blue parts, orange obstacles, red people",
+         {0, 0, 0});
+  c.WritePng(path);
+}
+
 int RunDemo(const DemoOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  std::cout << "hcm demo: the simulated default cell and the function's motion stack.\n"
-               "  runs:    UR5e plant (true dynamics differ from the controller's model), a worker walking in,\n"
-               "           IK, the motion planner (straight line when clear, else RRTConnect + Ipopt B-spline),\n"
-               "           monitoring areas from each planned swept volume,\n"
-               "           1 kHz computed torque with the speed override per area category (stop on the path).\n"
-               "  not yet: grasping, perception and the command intake are not in this loop (the arm moves\n"
-               "           between the bin and the tray without picking).\n\n";
-
-  hw_sim::CellConfig cell;
+  hw_sim::CellConfig cell_config;
   try {
-    cell = options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
+    cell_config =
+        options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
   } catch (const std::exception& e) {
     std::cerr << "hcm demo: " << e.what() << "\n";
     return 2;
   }
-  hw_sim::World world(cell);
-  const robot::RobotModel& model = world.nominal_model();
-  const int dof = model.dof();
-  robot::RobotData data(model);
-  const Eigen::Isometry3d X_W_base = world.X_world_base();
-
-  // Motion planning on the function's model of the cell.
-  const auto disabled = robot::DisabledCollisionPairs(model, {});
-  const planning::KinematicLimits limits =
-      planning::LimitsFromModel(model, Eigen::VectorXd::Constant(dof, 3.0), Eigen::VectorXd::Constant(dof, 30.0));
-  planning::MotionPlanner planner(model, disabled, limits);
-  planner.SetWorld(StaticWorld(world));
-
-  // Targets: above the bin and above the tray, tool pointing as in the initial pose.
-  Eigen::VectorXd q0 = world.arm().q();
-  robot::ForwardKinematics(model, data, q0);
-  const Eigen::Matrix3d R_tool = data.X_base_tcp.linear();
-  auto above = [&](const std::string& container, double height) {
-    const hw_sim::Container* c = world.scene().FindContainer(container);
-    Eigen::Vector3d p = c ? Eigen::Vector3d(c->X_WC.translation()) : Eigen::Vector3d(0.4, 0.0, 0.0);
-    p.z() += (c ? c->outer_size.z() : 0.0) + height;
-    Eigen::Isometry3d X_base_tcp = Eigen::Isometry3d::Identity();
-    X_base_tcp.linear() = R_tool;
-    X_base_tcp.translation() = X_W_base.inverse() * p;
-    return X_base_tcp;
-  };
-  robot::UrAnalyticIk ik(model);
-  std::vector<Eigen::VectorXd> targets;
-  for (const auto& [name, height] : {std::pair<std::string, double>{"bin", 0.20}, {"tray", 0.20}}) {
-    const robot::IkResult r = ik.Solve(above(name, height));
-    std::vector<Eigen::VectorXd> free;  // IK branches clear of the cell
-    for (const Eigen::VectorXd& q : r.solutions) {
-      if (planner.checker().IsValid(q)) free.push_back(q);
-    }
-    const auto q = free.empty() ? std::nullopt : robot::ChooseSolution(model, free, q0);
-    if (!q) {
-      std::cerr << "hcm demo: no collision-free IK solution above the " << name << " ("
-                << r.solutions.size() << " branches within limits)" << (r.ok() ? "" : ": " + r.message) << "\n";
-      return 1;
-    }
-    targets.push_back(*q);
+  SimCellOptions sim_options;
+  sim_options.realtime = options.realtime;
+  std::unique_ptr<SimCell> cell_ptr;
+  try {
+    cell_ptr = std::make_unique<SimCell>(cell_config, sim_options);
+  } catch (const std::exception& e) {
+    std::cerr << "hcm demo: " << e.what() << "\n";
+    return 2;
   }
+  SimCell& cell = *cell_ptr;
+  hw_sim::World& world = cell.world();
+  const int parts_total = static_cast<int>(world.scene().parts().size());
+  std::cout
+      << "hcm demo: cell '" << cell_config.name << "', " << parts_total
+      << " parts in the bin; the function clears it command by command\n"
+      << "  (work detection on the bin camera, discharge detection on the tray camera, pick-and-place "
+         "planning,\n"
+      << "   monitoring areas from the planned swept volume, 1 kHz computed torque with the speed override;\n"
+      << "   a worker walks in, a parcel is put down on a planned path for a while)\n\n";
 
-  control::ControllerConfig controller_config;
-  control::ArmController controller(model, controller_config);
-  manipulation::SurroundingLatch latch;
-  hi::Subscription subscription =
-      world.surrounding().Subscribe([&](const hi::SurroundingRecognitionResult& r, double t) { latch.OnResult(r, t); });
-  const planning::SphereChecker truth_checker = [&] {
-    planning::SphereChecker c(model, disabled);
-    c.SetWorld(StaticWorld(world));
-    return c;
-  }();
-
-  // Timeline, sampled every 10 ms.
+  // Observation on the worker thread, every 10 ticks: timeline, truth check, speed limits, pictures.
+  TruthCollisionCheck truth(world);
   std::vector<double> tl_t, tl_category, tl_k, tl_speed;
-  long collisions = 0;
-  hi::JointState state;
-  state.position.resize(dof);
-  state.velocity.resize(dof);
-  state.effort.resize(dof);
-  Json moves = Json::array();
-  std::array<double, 4> time_per_category{};
-  double overspeed_s = 0.0, planning_s_total = 0.0;
-  int succeeded = 0;
-  Eigen::VectorXd q_start = q0;
-  const manipulation::SeparationParameters separation;
-
-  std::cout << std::left << std::setw(6) << "move" << std::setw(8) << "to" << std::setw(10) << "result"
-            << std::setw(10) << "plan ms" << std::setw(12) << "planned s" << std::setw(12) << "executed s"
-            << "safe / caution / warning / danger (s)   planner\n";
-  for (int m = 0; m < options.moves; ++m) {
-    const Eigen::VectorXd& goal = targets[m % 2];
-    const std::string to = m % 2 == 0 ? "bin" : "tray";
-    const planning::PlanOutcome plan = planner.Plan(q_start, goal, planning::PlanMethod::kHcm, 1.0);
-    planning_s_total += plan.total_seconds;
-    Json move = {{"move", m + 1}, {"to", to}, {"plan_status", planning::ToString(plan.status)},
-                 {"plan_method", plan.method}, {"planning_ms", plan.total_seconds * 1e3}};
-    if (!plan.ok()) {
-      std::cout << std::setw(6) << m + 1 << std::setw(8) << to << "plan failed: " << plan.message << "\n";
-      moves.push_back(move);
-      continue;
+  std::vector<Eigen::Vector2d> trail;
+  long collisions = 0, collision_samples_logged = 0, danger_motion_samples = 0;
+  double danger_since = -1.0;
+  const double stop_time = control::TransitionTime(1.0, 0.0, control::ControllerConfig{}.follower.shaper);
+  std::map<std::string, bool> pictured;
+  const std::string report_dir = options.report_dir;
+  if (!report_dir.empty()) std::filesystem::create_directories(report_dir);
+  auto picture = [&](const std::string& key, const std::string& title) {
+    if (report_dir.empty() || pictured[key]) return;
+    pictured[key] = true;
+    DrawTopView(world, trail, title + " (t = " + Fixed(world.now(), 1) + " s)",
+                report_dir + "/topview_" + key + ".png");
+  };
+  long tick = 0;
+  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
+    if (tick++ % 10 != 0) return;
+    tl_t.push_back(s.t);
+    tl_category.push_back(static_cast<int>(s.category));
+    tl_k.push_back(s.k);
+    tl_speed.push_back(s.tcp_speed);
+    if (truth.Collides(*s.q)) {
+      ++collisions;
+      if (collision_samples_logged++ < 3)
+        std::cout << "  collision with the true cell at t = " << Fixed(s.t, 3)
+                  << " s: " << truth.Describe(*s.q) << "\n";
     }
-    // Areas from the swept volume, with stopping behaviour from the controller's own prediction limits.
-    manipulation::StoppingBehaviour stopping;
-    stopping.stop_time_full = control::TransitionTime(1.0, 0.0, controller_config.follower.shaper);
-    stopping.stop_time_warning = control::TransitionTime(0.25, 0.0, controller_config.follower.shaper);
-    stopping.transition_full_to_caution = control::TransitionTime(1.0, 0.5, controller_config.follower.shaper);
-    stopping.transition_caution_to_warning = control::TransitionTime(0.5, 0.25, controller_config.follower.shaper);
-    const auto areas = manipulation::MonitoringAreas(Swept(model, data, *plan.trajectory, X_W_base), separation,
-                                                     stopping, world.frames(), 0);
-    world.surrounding().SetMonitoringAreas(areas, {});
+    if (s.category == hi::AreaCategory::kDanger) {
+      if (danger_since < 0) danger_since = s.t;
+      // In danger the arm must be at a standstill once the stopping time has passed.
+      if (s.t - danger_since > stop_time + 0.05 && s.tcp_speed > 0.01) ++danger_motion_samples;
+      picture("danger", "a person in the danger area: standstill");
+    } else {
+      danger_since = -1.0;
+    }
+    if (!world.intruders().obstacles.empty()) picture("obstacle", "a parcel on the path: stop, replan");
+    const Eigen::Vector3d tcp = world.gripper().X_W_tcp().translation();
+    trail.emplace_back(tcp.x(), tcp.y());
+    if (trail.size() > 600) trail.erase(trail.begin(), trail.begin() + 100);
+  });
+  picture("start", "start");
 
-    const control::JointTrajectory motion = manipulation::SampleForControl(*plan.trajectory, world.dt());
-    manipulation::ExecutionOptions exec;
-    exec.timeout_s = 60.0;
-    long tick = 0;
-    const auto outcome = manipulation::ExecuteTrajectory(
-        world.arm(), controller, &latch, world.clock(), motion, state, data, exec,
-        [&](const manipulation::TickSample& s) {
-          if (tick++ % 10 == 0) {
-            tl_t.push_back(s.t);
-            tl_category.push_back(static_cast<int>(s.category));
-            tl_k.push_back(s.k);
-            tl_speed.push_back(s.tcp_speed);
-            if (!truth_checker.IsValid(*s.q)) ++collisions;
+  std::vector<hi::WorkpieceTypeId> types;
+  for (const hw_sim::FillSpec& f : cell_config.fills)
+    if (std::find(types.begin(), types.end(), f.type) == types.end()) types.push_back(f.type);
+  const int max_commands = options.max_commands > 0 ? options.max_commands : 3 * std::max(1, parts_total);
+
+  std::cout << std::left << std::setw(6) << "cmd" << std::setw(6) << "type" << std::setw(9) << "result"
+            << std::setw(10) << "cycle s"
+            << "safe/caution/warning/danger s   replans  errors\n";
+  Json results = Json::array();
+  std::vector<double> cycle_times;
+  int commands = 0, succeeded = 0;
+  double overspeed_s = 0.0;
+  hi::CommandId next_id = 1;
+  // Round after round over the types: a type whose detection finds nothing pickable is left for the next
+  // round (taking other parts may uncover it); stop when a whole round places nothing.
+  std::set<hi::WorkpieceTypeId> exhausted;
+  bool progress = true;
+  while (progress && commands < max_commands && !cell.function().fatal()) {
+    progress = false;
+    for (hi::WorkpieceTypeId type : types) {
+      if (exhausted.count(type)) continue;
+      int consecutive_failures = 0;
+      while (commands < max_commands && consecutive_failures < 2 && !cell.function().fatal()) {
+        const hi::WorkCommand cmd = cell.Command(next_id++, type);
+        const hi::CommandReception reception = cell.function().SendWorkCommand(cmd);
+        if (reception.response != hi::WorkCommandResponse::kReceived) {
+          std::cout << "command " << cmd.command_id << ": " << hi::ToString(reception.response) << " "
+                    << reception.message << "\n";
+          break;
+        }
+        ++commands;
+        cell.inbox().WaitFor(static_cast<size_t>(commands), 1e9);
+        cell.function().WaitIdle();
+        const hi::WorkResult r = cell.inbox().results().back();
+        const std::vector<manipulation::CommandRecord> records = cell.runner().records();
+        const manipulation::CommandRecord rec =
+            records.empty() ? manipulation::CommandRecord{} : records.back();
+        std::string errors;
+        for (const hi::ErrorInfo& e : r.errors)
+          errors += "[" + std::to_string(e.subsystem_id) + "] " + e.message + " ";
+        std::cout << std::setw(6) << r.command_id << std::setw(6) << type << std::setw(9)
+                  << (r.success ? "success" : "failed") << std::setw(10) << Fixed(r.cycle_time)
+                  << std::setw(33)
+                  << (Fixed(rec.time_per_category[0]) + "/" + Fixed(rec.time_per_category[1]) + "/" +
+                      Fixed(rec.time_per_category[2]) + "/" + Fixed(rec.time_per_category[3]))
+                  << std::setw(9) << rec.replans << errors << "\n";
+        overspeed_s += rec.warning_overspeed_s;
+        Json jr = Json::parse(hi::ToJson(r));
+        jr["workpiece_type_id"] = type;
+        jr["time_per_category_s"] = rec.time_per_category;
+        jr["replans"] = rec.replans;
+        jr["recognise_wall_s"] = rec.recognise_s;
+        jr["discharge_wall_s"] = rec.discharge_s;
+        jr["planning_wall_s"] = rec.planning_s;
+        jr["motion_s"] = rec.motion_s;
+        jr["destination"] = rec.destination;
+        results.push_back(jr);
+        if (r.success) {
+          ++succeeded;
+          progress = true;
+          cycle_times.push_back(r.cycle_time);
+          consecutive_failures = 0;
+        } else {
+          ++consecutive_failures;
+          if (!r.errors.empty() && r.errors.front().subsystem_id == hi::subsystem::kWorkDetection) {
+            if (r.errors.front().message.find("found no graspable") != std::string::npos &&
+                consecutive_failures == 1 && !progress)
+              exhausted.insert(type);
+            break;  // nothing of this type now: the next type
           }
-        });
-    for (int c = 0; c < 4; ++c) time_per_category[c] += outcome.time_per_category[c];
-    overspeed_s += outcome.warning_overspeed_s;
-    succeeded += outcome.ok();
-    q_start = world.arm().q();
-    // Re-plan from where the arm actually is (within the follower's start tolerance of the reference).
-    q_start = controller.reference().q;
-    std::cout << std::setw(6) << m + 1 << std::setw(8) << to << std::setw(10) << manipulation::ToString(outcome.status)
-              << std::setw(10) << Fixed(plan.total_seconds * 1e3, 1) << std::setw(12) << Fixed(plan.trajectory->duration())
-              << std::setw(12) << Fixed(outcome.duration_s) << Fixed(outcome.time_per_category[0]) << " / "
-              << Fixed(outcome.time_per_category[1]) << " / " << Fixed(outcome.time_per_category[2]) << " / "
-              << Fixed(outcome.time_per_category[3]) << "   " << plan.method
-              << (outcome.ok() ? "" : "  " + outcome.message) << "\n";
-    move["status"] = manipulation::ToString(outcome.status);
-    move["planned_duration_s"] = plan.trajectory->duration();
-    move["executed_s"] = outcome.duration_s;
-    move["max_tcp_speed"] = outcome.max_tcp_speed;
-    move["time_per_category_s"] = outcome.time_per_category;
-    moves.push_back(move);
-    if (outcome.status == manipulation::ExecutionStatus::kHardwareStop) break;
+        }
+      }
+    }
   }
+  if (cell.function().fatal()) std::cout << "the function is in the fatal state; stopped\n";
+  cell.function().WaitIdle();
 
+  const geometry::Aabb tray = cell_config.trays.empty()
+                                  ? geometry::Aabb{}
+                                  : world.scene().FindContainer(cell_config.trays[0].name)->InteriorInWorld();
+  int parts_placed = 0;
+  for (const hw_sim::Part& p : world.scene().parts())
+    parts_placed += !p.held && InsideXy(tray, p.X_WP.translation());
+  std::sort(cycle_times.begin(), cycle_times.end());
+  const double p50 = cycle_times.empty() ? 0.0 : cycle_times[cycle_times.size() / 2];
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double sim_s = world.now();
-  Json results = {
-      {"mode", "motion stack in the simulated cell; no grasping, perception or command intake yet"},
-      {"moves", options.moves},
+  const long speed_violations = danger_motion_samples + static_cast<long>(std::lround(overspeed_s / 0.01));
+  Json summary = {
+      {"cell", cell_config.name},
+      {"commands", commands},
       {"succeeded", succeeded},
+      {"parts_total", parts_total},
+      {"parts_placed", parts_placed},
+      {"cycle_time_s_p50", p50},
+      {"picks_per_hour_p50", p50 > 0 ? 3600.0 / p50 : 0.0},
       {"collisions", collisions},
-      {"speed_limit_violations_s", overspeed_s},
-      {"time_per_category_s",
-       {{"safe", time_per_category[0]}, {"caution", time_per_category[1]}, {"warning", time_per_category[2]},
-        {"danger", time_per_category[3]}}},
-      {"planning_ms_mean", options.moves ? planning_s_total * 1e3 / options.moves : 0.0},
+      {"speed_limit_violations", speed_violations},
+      {"warning_overspeed_s", overspeed_s},
+      {"danger_motion_samples", danger_motion_samples},
       {"sim_time_s", sim_s},
       {"wall_time_s", wall_s},
       {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
-      {"plant_torque_clips", world.arm().counters().torque_clip_count},
-      {"per_move", moves},
+      {"results", results},
   };
-  std::cout << "\nsummary: " << succeeded << "/" << options.moves << " moves completed, " << collisions
-            << " samples in collision, " << Fixed(overspeed_s, 3) << " s above the warning speed cap, "
-            << Fixed(sim_s) << " s simulated in " << Fixed(wall_s) << " s wall (" << Fixed(sim_s / wall_s, 1)
-            << "x real time)\n";
-  std::cout << "time per area category (s): safe " << Fixed(time_per_category[0]) << ", caution "
-            << Fixed(time_per_category[1]) << ", warning " << Fixed(time_per_category[2]) << ", danger "
-            << Fixed(time_per_category[3]) << "\n";
+  picture("end", "end");
+  std::cout << "\nsummary: " << parts_placed << "/" << parts_total << " parts placed, " << succeeded << "/"
+            << commands << " commands succeeded, cycle time p50 " << Fixed(p50) << " s, " << collisions
+            << " collision samples, " << speed_violations << " speed-limit violations, " << Fixed(sim_s, 1)
+            << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
+            << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
 
-  if (!options.report_dir.empty()) {
-    std::filesystem::create_directories(options.report_dir);
-    std::ofstream(options.report_dir + "/results.json") << results.dump(2) << "\n";
-    report::Panel category{"effective area category", 0, 3, {}, {{0, "safe"}, {1, "caution"}, {2, "warning"}, {3, "danger"}}, {}};
+  if (!report_dir.empty()) {
+    std::ofstream(report_dir + "/results.json") << summary.dump(2) << "\n";
+    report::Panel category{"effective area category",
+                           0,
+                           3,
+                           {},
+                           {{0, "safe"}, {1, "caution"}, {2, "warning"}, {3, "danger"}},
+                           {}};
     category.series.push_back({"category", tl_t, tl_category, report::colors::kOrange, true});
     report::Panel k{"speed override k", 0, 1, {}, {}, {}};
     k.series.push_back({"k", tl_t, tl_k, report::colors::kBlue, false});
     report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {{0.25, report::colors::kRed}}};
     speed.series.push_back({"tcp speed", tl_t, tl_speed, report::colors::kGreen, false});
-    if (tl_t.size() > 1) {
+    if (tl_t.size() > 1)
       report::DrawTimeline({category, k, speed}, tl_t.front(), tl_t.back(),
                            {1200, 170, "hcm demo: speed override by area category", "simulated time (s)"})
-          .WritePng(options.report_dir + "/timeline.png");
-    }
-    std::cout << "report: " << options.report_dir << "/results.json, " << options.report_dir << "/timeline.png\n";
+          .WritePng(report_dir + "/timeline.png");
+    std::cout << "report: " << report_dir << "/results.json, timeline.png, topview_*.png\n";
   }
   std::cout << "hcm demo: done\n";
-  return succeeded == options.moves && collisions == 0 ? 0 : 1;
+  return parts_placed == parts_total && collisions == 0 && speed_violations == 0 ? 0 : 1;
 }
 
 }  // namespace
 
 void AddDemoCommand(CLI::App& app, CommandRunner& run) {
   auto options = std::make_shared<DemoOptions>();
-  CLI::App* cmd = app.add_subcommand("demo", "Run the main job on the embedded default cell (or --cell FILE)");
+  CLI::App* cmd = app.add_subcommand("demo", "Run the main job: the simulated cell cleared by the function");
   cmd->add_option("--cell", options->cell_file, "cell description YAML (default: the embedded default cell)");
-  cmd->add_option("--report", options->report_dir, "write results.json and timeline.png into this folder");
-  cmd->add_option("--moves", options->moves, "number of moves between the bin and the tray")->check(CLI::Range(1, 1000));
+  cmd->add_option("--report", options->report_dir, "write results.json, timeline.png and topview_*.png here");
+  cmd->add_flag("--realtime", options->realtime, "pace the simulation to the wall clock");
+  cmd->add_option("--max-commands", options->max_commands,
+                  "stop after this many work commands (default: 3 x parts)")
+      ->check(CLI::Range(1, 100000));
   cmd->callback([options, &run] { run = [options] { return RunDemo(*options); }; });
 }
 

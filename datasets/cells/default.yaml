@@ -25,18 +25,23 @@ cell:
   bins:                      # pose: centre of the outer bottom face; size: outer
     - {name: bin, pose: {position: [0.5, 0.0, 0.0]}, size: [0.4, 0.3, 0.15], wall: 0.01, floor: 0.01}
   trays:
-    - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.3, 0.2, 0.05], wall: 0.005, floor: 0.005}
+    - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.5, 0.36, 0.05], wall: 0.005, floor: 0.005}
   obstacles:                 # known: part of the static cell; unknown: seen by the WS/surrounding sensors
     - {name: post, shape: cylinder, pose: {position: [-0.5, 0.6, 0.5]}, radius: 0.05, length: 1.0, known: true}
     - {name: cart, shape: box, pose: {position: [1.3, -1.0, 0.4]}, size: [0.5, 0.4, 0.8], known: false,
        appear: 22.0, vanish: 30.0}
+    # Someone puts a box down between the bin and the tray for a while: it stands on a planned path.
+    - {name: parcel, shape: box, pose: {position: [0.32, 0.30, 0.30]}, size: [0.14, 0.14, 0.14], known: false,
+       appear: 14.0, vanish: 26.0}
   cameras:                   # parsed and stored; the depth cameras use them
     - {name: bin_camera, frame_id: 10, pose: {position: [0.5, 0.0, 1.2], rpy: [3.141592653589793, 0.0, 0.0]},
        width: 640, height: 480, fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, rate_hz: 0}
     - {name: tray_camera, frame_id: 11, pose: {position: [0.0, 0.5, 1.0], rpy: [3.141592653589793, 0.0, 0.0]},
        width: 640, height: 480, fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, rate_hz: 0}
   workpieces:
-    placement: physics       # physics: Bullet settling (a plausible pile); drop: flat, non-overlapping drops
+    # drop: flat, non-overlapping drops, as a dozen parts lie in a real bin; physics: Bullet settling, whose
+    # leaning piles (earlier parts are kept static) are steeper than that (the dataset generator uses it).
+    placement: drop
     types:                   # shape: box [x,y,z] | cylinder, pin [radius, length] | washer [outer, inner, t]
                              # | hex_nut [across_flats, t, hole_radius] | mesh (mesh: path, mesh_scale)
       - {id: 1, name: box, shape: box, dimensions: [0.06, 0.04, 0.025], mass: 0.10}
@@ -72,7 +77,7 @@ cell:
     rate_hz: 30
     latency: 0.0
     points_per_capsule: 32
-    points_per_obstacle: 32
+    points_per_obstacle: 300
     point_noise: 0.005
     max_range: 6.0
     presence_areas:

@@ -28,18 +28,24 @@ std::optional<FrameKind> FrameKindFromString(std::string_view text) {
 
 std::string_view ToString(PositionRepresentation r) {
   switch (r) {
-    case PositionRepresentation::kCartesianMetres: return "cartesian_m";
-    case PositionRepresentation::kCartesianMillimetres: return "cartesian_mm";
+    case PositionRepresentation::kCartesianMetres:
+      return "cartesian_m";
+    case PositionRepresentation::kCartesianMillimetres:
+      return "cartesian_mm";
   }
   return "?";
 }
 
 std::string_view ToString(OrientationRepresentation r) {
   switch (r) {
-    case OrientationRepresentation::kQuaternionXyzw: return "quaternion_xyzw";
-    case OrientationRepresentation::kEulerZyxRadians: return "euler_zyx_rad";
-    case OrientationRepresentation::kEulerZyxDegrees: return "euler_zyx_deg";
-    case OrientationRepresentation::kRotationVector: return "rotation_vector";
+    case OrientationRepresentation::kQuaternionXyzw:
+      return "quaternion_xyzw";
+    case OrientationRepresentation::kEulerZyxRadians:
+      return "euler_zyx_rad";
+    case OrientationRepresentation::kEulerZyxDegrees:
+      return "euler_zyx_deg";
+    case OrientationRepresentation::kRotationVector:
+      return "rotation_vector";
   }
   return "?";
 }
@@ -75,6 +81,17 @@ Eigen::Vector3d EulerZyxFromRotation(const Eigen::Matrix3d& R) {
   // Gimbal lock: only yaw ∓ roll is defined; put it all in yaw.
   const double pitch = sp > 0 ? M_PI / 2 : -M_PI / 2;
   return {std::atan2(-R(0, 1), R(1, 1)), pitch, 0.0};
+}
+
+Eigen::AlignedBox3d AreaWorldBox(const FrameRegistry& frames, const Area3D& area) {
+  auto world = [&](const WorldPosition& p) {
+    const FrameId id = frames.Resolve(p.frame_id, FrameKind::kWorld);
+    return Eigen::Vector3d(frames.WorldFromFrame(id) * frames.ToVector(id, p.position));
+  };
+  Eigen::AlignedBox3d box;
+  box.extend(world(area.start));
+  box.extend(world(area.end));
+  return box;
 }
 
 Eigen::Matrix3d RotationFromEulerZyx(const Eigen::Vector3d& ypr) {
@@ -187,8 +204,8 @@ Eigen::Quaterniond FrameRegistry::ToRotation(FrameId id, const std::vector<doubl
   const FrameDefinition& def = Get(id);
   if (static_cast<int>(o.size()) != ValueCount(def.orientation)) {
     throw FrameError("FrameId " + std::to_string(id) + " (" + std::string(ToString(def.orientation)) +
-                     ") expects " + std::to_string(ValueCount(def.orientation)) + " orientation values, got " +
-                     std::to_string(o.size()));
+                     ") expects " + std::to_string(ValueCount(def.orientation)) +
+                     " orientation values, got " + std::to_string(o.size()));
   }
   switch (def.orientation) {
     case OrientationRepresentation::kQuaternionXyzw: {
@@ -250,7 +267,8 @@ FrameRegistry FromYamlNode(const YAML::Node& root, const std::string& source) {
   if (!root.IsMap()) throw fail("(top level)", "expected a mapping with 'frames' and 'defaults'");
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
-    if (key != "frames" && key != "defaults") throw fail(key, "unknown key (expected 'frames' or 'defaults')");
+    if (key != "frames" && key != "defaults")
+      throw fail(key, "unknown key (expected 'frames' or 'defaults')");
   }
   const YAML::Node frames = root["frames"];
   if (!frames || !frames.IsSequence() || frames.size() == 0) {
@@ -270,7 +288,8 @@ FrameRegistry FromYamlNode(const YAML::Node& root, const std::string& source) {
       const long long id = f["id"].as<long long>();
       if (id < 0) throw fail(where + ".id", "must be a non-negative integer");
       def.id = static_cast<FrameId>(id);
-      if (!ids.insert(def.id).second) throw fail(where + ".id", "duplicate FrameId " + std::to_string(def.id));
+      if (!ids.insert(def.id).second)
+        throw fail(where + ".id", "duplicate FrameId " + std::to_string(def.id));
       def.name = f["name"] ? f["name"].as<std::string>() : "frame" + std::to_string(def.id);
       const std::string kind = f["kind"] ? f["kind"].as<std::string>() : "world";
       auto k = FrameKindFromString(kind);
@@ -284,8 +303,9 @@ FrameRegistry FromYamlNode(const YAML::Node& root, const std::string& source) {
       if (f["orientation"]) {
         auto r = OrientationRepresentationFromString(f["orientation"].as<std::string>());
         if (!r) {
-          throw fail(where + ".orientation",
-                     "unknown representation (quaternion_xyzw, euler_zyx_rad, euler_zyx_deg or rotation_vector)");
+          throw fail(
+              where + ".orientation",
+              "unknown representation (quaternion_xyzw, euler_zyx_rad, euler_zyx_deg or rotation_vector)");
         }
         def.orientation = *r;
       }

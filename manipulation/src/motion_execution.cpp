@@ -52,12 +52,18 @@ control::JointTrajectory SampleForControl(const planning::Trajectory& trajectory
 
 const char* ToString(ExecutionStatus status) {
   switch (status) {
-    case ExecutionStatus::kCompleted: return "completed";
-    case ExecutionStatus::kHardwareStop: return "hardware-stop";
-    case ExecutionStatus::kControlFault: return "control-fault";
-    case ExecutionStatus::kCancelled: return "cancelled";
-    case ExecutionStatus::kTimeout: return "timeout";
-    case ExecutionStatus::kInvalidTrajectory: return "invalid-trajectory";
+    case ExecutionStatus::kCompleted:
+      return "completed";
+    case ExecutionStatus::kHardwareStop:
+      return "hardware-stop";
+    case ExecutionStatus::kControlFault:
+      return "control-fault";
+    case ExecutionStatus::kCancelled:
+      return "cancelled";
+    case ExecutionStatus::kTimeout:
+      return "timeout";
+    case ExecutionStatus::kInvalidTrajectory:
+      return "invalid-trajectory";
   }
   return "?";
 }
@@ -77,7 +83,8 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
     return outcome;
   }
   const robot::RobotModel& model = controller.model();
-  const double warning_cap = controller.config().follower.override_map[hi::AreaCategory::kWarning].tcp_speed_cap;
+  const double warning_cap =
+      controller.config().follower.override_map[hi::AreaCategory::kWarning].tcp_speed_cap;
   std::uint64_t seen = 0;
   bool stopping = false;  // a cancel or stop request: stop on the path, then report
   ExecutionStatus stop_status = ExecutionStatus::kCancelled;
@@ -116,7 +123,8 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
     if (out.category == hi::AreaCategory::kWarning) {
       if (warning_since < 0) warning_since = now;
       // Overspeed counts only after the override's transition into warning has had time to act.
-      if (now - warning_since > 0.5 && tcp_speed > warning_cap * 1.05) outcome.warning_overspeed_s += arm.period_s();
+      if (now - warning_since > 0.5 && tcp_speed > warning_cap * 1.05)
+        outcome.warning_overspeed_s += arm.period_s();
     } else {
       warning_since = -1.0;
     }
@@ -127,8 +135,8 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
       outcome.message = "tracking fault: " + controller.fault().message;
       break;
     }
-    const bool requested = (options.cancel && options.cancel->cancelled()) ||
-                           (options.stop_request && options.stop_request());
+    const bool requested =
+        (options.cancel && options.cancel->cancelled()) || (options.stop_request && options.stop_request());
     if (requested && !stopping) {
       stopping = true;
       stop_status = ExecutionStatus::kCancelled;
@@ -139,6 +147,10 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
     if (stopping && at_rest && std::abs(controller.reference().k) < 1e-9) {
       outcome.status = stop_status;
       outcome.message = stop_message;
+      break;
+    }
+    if (!stopping && at_rest && options.finish_when && options.finish_when()) {
+      outcome.status = ExecutionStatus::kCompleted;
       break;
     }
     if (!stopping && controller.reference().finished && at_rest &&

@@ -34,6 +34,22 @@ Eigen::Isometry3d Raised(const Eigen::Isometry3d& X, double h) {
 
 }  // namespace
 
+std::string DescribeCollision(const SphereChecker& checker, const robot::RobotModel& model,
+                              const Eigen::VectorXd& q) {
+  Contact worst;
+  const double d = checker.Clearance(q, &worst);
+  if (worst.a < 0) return "";
+  const std::string a = model.links()[checker.sphere_link(worst.a)].name;
+  const std::string depth = std::to_string(static_cast<int>(std::lround(-d * 1e3))) + " mm";
+  if (worst.self)
+    return "link '" + a + "' " + depth + " into link '" + model.links()[checker.sphere_link(worst.b)].name +
+           "'";
+  const auto& obstacles = checker.world().primitives();
+  const std::string b =
+      worst.b >= 0 && worst.b < static_cast<int>(obstacles.size()) ? obstacles[worst.b].name : "?";
+  return "link '" + a + "' " + depth + " into obstacle '" + b + "'";
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // TcpIk
 
@@ -224,8 +240,11 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
         std::max(1, static_cast<int>(std::ceil((path[i + 1] - path[i]).cwiseAbs().maxCoeff() / resolution)));
     for (int k = 0; k <= steps; ++k) {
       const double s = static_cast<double>(k) / steps;
-      if (!line_checker_.IsValid((1.0 - s) * path[i] + s * path[i + 1])) {
-        if (why) *why = name + ": the straight line collides with the cell";
+      const Eigen::VectorXd q = (1.0 - s) * path[i] + s * path[i + 1];
+      if (!line_checker_.IsValid(q)) {
+        if (why)
+          *why = name +
+                 ": the straight line collides with the cell: " + DescribeCollision(line_checker_, model, q);
         return std::nullopt;
       }
     }
@@ -286,7 +305,12 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
   if (pre.empty()) return finish(PickPlaceStatus::kGraspUnreachable, "no IK solution for the pre-grasp pose");
   for (const Eigen::VectorXd& q_pre : pre) {
     if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
-    if (!free_space_.checker().IsValid(q_pre)) continue;
+    if (!free_space_.checker().IsValid(q_pre)) {
+      if (reached == kNoFreePregrasp && failure[0].find('(') == std::string::npos)
+        failure[0] +=
+            " (nearest branch: " + DescribeCollision(free_space_.checker(), ik_.model(), q_pre) + ")";
+      continue;
+    }
     auto approach = PlanLine("approach", q_pre, X_pregrasp, request.X_base_grasp, &why);
     std::optional<SegmentPlan> lift;
     if (approach) lift = PlanLine("lift", approach->q_end, request.X_base_grasp, X_lift, &why);
@@ -300,7 +324,12 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
     note(kPlaceFailed, "the pre-place configuration collides on every IK branch");
     for (const Eigen::VectorXd& q_pp : pre_place) {
       if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
-      if (!free_space_.checker().IsValid(q_pp)) continue;
+      if (!free_space_.checker().IsValid(q_pp)) {
+        if (failure[kPlaceFailed].find('(') == std::string::npos)
+          failure[kPlaceFailed] +=
+              " (nearest branch: " + DescribeCollision(free_space_.checker(), ik_.model(), q_pp) + ")";
+        continue;
+      }
       auto place = PlanLine("place", q_pp, X_preplace, request.X_base_release, &why);
       std::optional<SegmentPlan> retreat;
       if (place) retreat = PlanLine("retreat", place->q_end, request.X_base_release, X_preplace, &why);

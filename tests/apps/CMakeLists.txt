@@ -55,6 +55,6 @@ set_tests_properties(apps_hcm_validate_unknown_type_exits_2 PROPERTIES PASS_REGU
 
 # The main job, shortened: two planned moves in the default cell with the report written.
 add_test(NAME apps_hcm_demo COMMAND ${CMAKE_COMMAND} -DHCM=${HCM}
-  "-DARGS=demo;--moves;2;--report;${CMAKE_CURRENT_BINARY_DIR}/demo-report" -DEXPECT_EXIT=0
+  "-DARGS=demo;--max-commands;2;--report;${CMAKE_CURRENT_BINARY_DIR}/demo-report" -DEXPECT_EXIT=1
   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
-set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "summary: 2/2 moves completed, 0 samples in collision")
+set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "summary: [0-9]+/12 parts placed, [0-9]+/2 commands succeeded")

@@ -31,7 +31,7 @@ TEST(CellConfig, DefaultCellMatchesTheIssue) {
   EXPECT_EQ(cell.surrounding.rate_hz, 30.0);
   EXPECT_EQ(cell.ws.rate_hz, 30.0);
   EXPECT_EQ(cell.noise_profile, "N1");
-  EXPECT_TRUE(cell.settle_with_physics);
+  EXPECT_FALSE(cell.settle_with_physics);  // the default cell drops its parts flat
   // The embedded copy is the file in datasets/cells.
   std::ifstream in(HCM_SOURCE_DIR "/datasets/cells/default.yaml");
   std::stringstream text;

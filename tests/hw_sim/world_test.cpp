@@ -87,8 +87,15 @@ TEST(World, PdGravityControllerHoldsTheTruePlantThroughThePorts) {
   EXPECT_EQ(world.arm().counters().torque_clip_count, 0u);
 }
 
+// Only the person (the cell's unknown obstacles are taken out: they would trip the areas too).
+CellConfig PersonOnly() {
+  CellConfig cell = FastCell();
+  std::erase_if(cell.obstacles, [](const ObstacleSpec& o) { return !o.known; });
+  return cell;
+}
+
 TEST(World, WalkingPersonTripsTheAreasAtTheScriptedTimes) {
-  const CellConfig cell = FastCell();
+  const CellConfig cell = PersonOnly();
   World world(cell);
   HoldController controller(world, InitialQ(cell));
   std::vector<std::pair<double, interface::SurroundingRecognitionResult>> messages;
@@ -143,6 +150,7 @@ TEST(World, SameCellSameRun) {
 TEST(World, UnknownObstacleAppearsAndVanishes) {
   CellConfig cell = FastCell();
   cell.people.clear();
+  std::erase_if(cell.obstacles, [](const ObstacleSpec& o) { return !o.known && o.name != "cart"; });
   for (ObstacleSpec& o : cell.obstacles) {
     if (!o.known) {
       o.appear_s = 0.1;

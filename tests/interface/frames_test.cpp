@@ -9,7 +9,9 @@ namespace {
 
 constexpr double kTol = 1e-12;
 
-FrameRegistry CellFrames() { return FrameRegistry::FromYamlFile(HCM_SOURCE_DIR "/datasets/interface/frames.yaml"); }
+FrameRegistry CellFrames() {
+  return FrameRegistry::FromYamlFile(HCM_SOURCE_DIR "/datasets/interface/frames.yaml");
+}
 
 Eigen::Quaterniond RandomRotation(std::mt19937& rng) {
   std::normal_distribution<double> n;
@@ -55,10 +57,9 @@ TEST(FrameRegistry, MillimetresAndDegreesConvertExactly) {
 TEST(FrameRegistry, EveryOrientationRepresentationRoundTripsRandomRotations) {
   std::mt19937 rng(7);
   FrameRegistry frames = FrameRegistry::Default();
-  const OrientationRepresentation reps[] = {OrientationRepresentation::kQuaternionXyzw,
-                                            OrientationRepresentation::kEulerZyxRadians,
-                                            OrientationRepresentation::kEulerZyxDegrees,
-                                            OrientationRepresentation::kRotationVector};
+  const OrientationRepresentation reps[] = {
+      OrientationRepresentation::kQuaternionXyzw, OrientationRepresentation::kEulerZyxRadians,
+      OrientationRepresentation::kEulerZyxDegrees, OrientationRepresentation::kRotationVector};
   FrameId id = 1;
   for (auto rep : reps) {
     FrameDefinition def;
@@ -169,10 +170,12 @@ TEST(FrameRegistry, MalformedYamlIsRejectedNamingTheKey) {
        "<frames yaml>: frames[0].kind: unknown kind 'camera' (world, sensor or workpiece)"},
       {"frames: [{id: 0, position: inches}]",
        "<frames yaml>: frames[0].position: unknown representation (cartesian_m or cartesian_mm)"},
-      {"frames: [{id: 0}, {id: 1, parent: 5}]", "<frames yaml>: frames (id 1): unknown parent 5 or a parent cycle"},
+      {"frames: [{id: 0}, {id: 1, parent: 5}]",
+       "<frames yaml>: frames (id 1): unknown parent 5 or a parent cycle"},
       {"frames: [{id: 0}, {id: 1, parent: 0, pose: {position: [0, 0], orientation: [0, 0, 0, 1]}}]",
        "<frames yaml>: frames[1].pose.position: expected 3 values [x, y, z] in m"},
-      {"frames: [{id: 0}]\ndefaults: {world: 3}", "<frames yaml>: defaults.world: unknown FrameId 3; registered: 0"},
+      {"frames: [{id: 0}]\ndefaults: {world: 3}",
+       "<frames yaml>: defaults.world: unknown FrameId 3; registered: 0"},
       {"frames: [{id: -1}]", "<frames yaml>: frames[0].id: must be a non-negative integer"},
   };
   for (const auto& c : cases) {
@@ -192,6 +195,36 @@ TEST(FrameRegistry, MissingFileIsReported) {
   } catch (const FrameError& e) {
     EXPECT_STREQ(e.what(), "/nonexistent/frames.yaml: cannot open the frame registry file");
   }
+}
+
+}  // namespace
+}  // namespace hcm::interface
+
+namespace hcm::interface {
+namespace {
+
+// An area given end → start in a millimetre frame is the same world box as start → end in metres.
+TEST(AreaWorldBox, EitherCornerOrderAndAnyWorldFrame) {
+  const FrameRegistry frames = FrameRegistry::FromYamlFile(HCM_SOURCE_DIR "/datasets/interface/frames.yaml");
+  const Eigen::Isometry3d X_W_1 = frames.WorldFromFrame(1);
+  const Eigen::Vector3d a_W(0.3, -0.1, 0.0), b_W(0.7, 0.2, 0.15);
+  auto in_frame_1_mm = [&](const Eigen::Vector3d& p_W) {
+    const Eigen::Vector3d p = X_W_1.inverse() * p_W;
+    return WorldPosition{FrameId{1}, {1e3 * p.x(), 1e3 * p.y(), 1e3 * p.z()}};
+  };
+  const Area3D metres{WorldPosition{std::nullopt, {a_W.x(), a_W.y(), a_W.z()}},
+                      WorldPosition{std::nullopt, {b_W.x(), b_W.y(), b_W.z()}}};
+  const Area3D reversed_mm{in_frame_1_mm(b_W), in_frame_1_mm(a_W)};
+  const Eigen::AlignedBox3d box = AreaWorldBox(frames, metres);
+  EXPECT_TRUE(box.min().isApprox(a_W, 1e-12));
+  EXPECT_TRUE(box.max().isApprox(b_W, 1e-12));
+  if (X_W_1.linear().isIdentity(1e-12)) {
+    const Eigen::AlignedBox3d other = AreaWorldBox(frames, reversed_mm);
+    EXPECT_TRUE(other.min().isApprox(a_W, 1e-9));
+    EXPECT_TRUE(other.max().isApprox(b_W, 1e-9));
+  }
+  const Area3D unknown{WorldPosition{FrameId{77}, {0, 0, 0}}, WorldPosition{std::nullopt, {1, 1, 1}}};
+  EXPECT_THROW(AreaWorldBox(frames, unknown), FrameError);
 }
 
 }  // namespace

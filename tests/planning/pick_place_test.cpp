@@ -123,7 +123,11 @@ TEST_F(PickPlaceTest, UnreachableAndBlockedAreNamed) {
   request.approach_distance = 0.03;  // now the pre-grasp pose itself is in the table
   plan = pp.Plan(request, 2.0);
   EXPECT_EQ(plan.status, PickPlaceStatus::kGraspUnreachable);
-  EXPECT_EQ(plan.message, "the pre-grasp configuration collides on every IK branch");
+  EXPECT_EQ(plan.message.rfind(
+                "the pre-grasp configuration collides on every IK branch (nearest branch: link '", 0),
+            0u)
+      << plan.message;
+  EXPECT_NE(plan.message.find("into obstacle 'table'"), std::string::npos) << plan.message;
 
   request.approach_distance = -1;
   plan = pp.Plan(request, 2.0);

@@ -59,6 +59,10 @@ class ArmController {
   // (returns false and changes nothing otherwise). Motion resumes under the category override.
   bool ClearFault();
 
+  // Resets the reference to hold q at rest (e.g. the measured position after an e-stop brought the arm to a
+  // stop away from its reference). The next trajectory must start at q.
+  void HoldAt(const Eigen::VectorXd& q) { follower_.Hold(q); }
+
   // Payload at the TCP for the nominal model (affects the torque computation and the next SetTrajectory).
   void AttachPayload(const robot::Payload& payload) { ct_.data().AttachPayload(model_, payload); }
   void DetachPayload() { ct_.data().DetachPayload(model_); }

@@ -12,8 +12,8 @@
 
 #include <Eigen/Geometry>
 #include <map>
-#include <stdexcept>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,18 +30,19 @@ enum class PositionRepresentation {
 
 // How the numbers of an orientation are to be read.
 enum class OrientationRepresentation {
-  kQuaternionXyzw,    // [x, y, z, w], unit norm (within kUnitQuaternionTolerance)
-  kEulerZyxRadians,   // [yaw, pitch, roll] in rad, R = Rz · Ry · Rx
-  kEulerZyxDegrees,   // [yaw, pitch, roll] in degrees
-  kRotationVector,    // [rx, ry, rz]: axis × angle, in rad
+  kQuaternionXyzw,   // [x, y, z, w], unit norm (within kUnitQuaternionTolerance)
+  kEulerZyxRadians,  // [yaw, pitch, roll] in rad, R = Rz · Ry · Rx
+  kEulerZyxDegrees,  // [yaw, pitch, roll] in degrees
+  kRotationVector,   // [rx, ry, rz]: axis × angle, in rad
 };
 
 // A quaternion whose norm differs from 1 by more than this is rejected by validation (it is normalised on
 // conversion otherwise): 1e-4 admits values typed with 4–5 significant digits and float32 round-off.
 inline constexpr double kUnitQuaternionTolerance = 1e-4;
 
-std::string_view ToString(PositionRepresentation representation);     // "cartesian_m", "cartesian_mm"
-std::string_view ToString(OrientationRepresentation representation);  // "quaternion_xyzw", "euler_zyx_rad", ...
+std::string_view ToString(PositionRepresentation representation);  // "cartesian_m", "cartesian_mm"
+std::string_view ToString(
+    OrientationRepresentation representation);  // "quaternion_xyzw", "euler_zyx_rad", ...
 std::optional<PositionRepresentation> PositionRepresentationFromString(std::string_view text);
 std::optional<OrientationRepresentation> OrientationRepresentationFromString(std::string_view text);
 
@@ -146,5 +147,9 @@ class FrameRegistry {
 // decomposition is not unique: roll is set to 0 and yaw carries the whole rotation about z.
 Eigen::Vector3d EulerZyxFromRotation(const Eigen::Matrix3d& R);
 Eigen::Matrix3d RotationFromEulerZyx(const Eigen::Vector3d& yaw_pitch_roll);
+
+// The axis-aligned box, in the root world frame (metres), spanned by an Area3D's two corners (either order;
+// each corner in its own world FrameId). Throws FrameError for an unknown FrameId or a wrong value count.
+Eigen::AlignedBox3d AreaWorldBox(const FrameRegistry& frames, const Area3D& area);
 
 }  // namespace hcm::interface

@@ -57,8 +57,8 @@ const char* ToString(ExecutionStatus status);
 struct TickSample {
   double t = 0.0;  // s, on the caller's clock
   hi::AreaCategory category = hi::AreaCategory::kDanger;
-  double k = 0.0;          // override
-  double tcp_speed = 0.0;  // measured TCP linear speed, m/s (nominal model)
+  double k = 0.0;                      // override
+  double tcp_speed = 0.0;              // measured TCP linear speed, m/s (nominal model)
   const Eigen::VectorXd* q = nullptr;  // measured joint positions this tick
 };
 using TickObserver = std::function<void(const TickSample&)>;
@@ -74,12 +74,16 @@ struct ExecutionOptions {
   // Stop on the path and report kCancelled as soon as this returns true (checked every tick; e.g. an
   // obstacle reported on the remaining path). May be empty.
   std::function<bool()> stop_request;
+  // Finish with kCompleted as soon as this returns true while the arm is at rest (checked every tick; no
+  // stop is commanded, so the area arbiter is not tripped). For holding still until an event or a deadline.
+  // May be empty.
+  std::function<bool()> finish_when;
 };
 
 struct ExecutionOutcome {
   ExecutionStatus status = ExecutionStatus::kInvalidTrajectory;
   std::string message;
-  double duration_s = 0.0;                  // caller's clock, from start to return
+  double duration_s = 0.0;                    // caller's clock, from start to return
   std::array<double, 4> time_per_category{};  // s spent with each effective category (safe..danger)
   long ticks = 0;
   double max_tcp_speed = 0.0;  // m/s

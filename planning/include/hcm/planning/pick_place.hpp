@@ -51,6 +51,11 @@ class TcpIk {
   std::unique_ptr<Impl> impl_;
 };
 
+// The worst pair of configuration q in words: "link 'wrist_3_link' 4 mm into obstacle 'bin/wall_x+'" or
+// "link 'a' 1 mm into link 'b'"; empty when the checker has no pair.
+std::string DescribeCollision(const SphereChecker& checker, const robot::RobotModel& model,
+                              const Eigen::VectorXd& q);
+
 enum class PickPlaceStatus {
   kSuccess,           // every segment planned
   kInvalidRequest,    // sizes, non-finite poses, non-positive distances (message says which)

@@ -1,0 +1,278 @@
+#include "hcm/apps/sim_cell.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "hcm/perception/discharge_detector.hpp"
+#include "hcm/perception/work_detector.hpp"
+#include "hcm/perception/workpiece_registry.hpp"
+#include "hcm/planning/pick_place.hpp"
+#include "hcm/robot/collision.hpp"
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::apps {
+
+namespace {
+
+constexpr hi::FrameId kWorkpieceFrame = 100;
+
+// A depth source over one of the world's cameras: each Capture renders the scene as it is now.
+class SimDepthSource final : public perception::DepthSource {
+ public:
+  SimDepthSource(hw_sim::World& world, std::size_t camera) : world_(world), camera_(camera) {}
+  hi::CallResult<perception::DepthCapture> Capture(const hi::CallOptions& options) override {
+    if (options.cancel.cancelled())
+      return hi::CallResult<perception::DepthCapture>::Error(hi::CallStatus::Code::kCancelled, "cancelled");
+    world_.Capture(camera_, &frame_);
+    perception::DepthCapture out;
+    const hw_sim::CameraIntrinsics& k = world_.camera(camera_).intrinsics();
+    out.intrinsics.fx = k.fx;
+    out.intrinsics.fy = k.fy;
+    out.intrinsics.cx = k.cx;
+    out.intrinsics.cy = k.cy;
+    out.intrinsics.width = k.width;
+    out.intrinsics.height = k.height;
+    out.X_WS = frame_.X_WC;
+    out.depth = frame_.depth.data;
+    return hi::CallResult<perception::DepthCapture>::Ok(std::move(out));
+  }
+
+ private:
+  hw_sim::World& world_;
+  std::size_t camera_;
+  hw_sim::DepthFrame frame_;
+};
+
+// The world-frame box of every sphere fixed to the robot's base, grown by 1 cm.
+geometry::Aabb MountFootprint(const hw_sim::World& world) {
+  const robot::RobotModel& model = world.nominal_model();
+  robot::RobotData data(model);
+  robot::ForwardKinematics(model, data, Eigen::VectorXd::Zero(model.dof()));
+  robot::UpdateLinkPoses(model, data);
+  geometry::Aabb box;
+  for (size_t i = 0; i < model.links().size(); ++i) {
+    if (model.links()[i].body != -1) continue;
+    for (const robot::Sphere& s : model.links()[i].spheres) {
+      const Eigen::Vector3d c = world.X_world_base() * (data.X_base_link[i] * s.centre_in_link);
+      box.Extend(c - Eigen::Vector3d::Constant(s.radius + 0.01));
+      box.Extend(c + Eigen::Vector3d::Constant(s.radius + 0.01));
+    }
+  }
+  return box;
+}
+
+hi::Area3D WorldArea(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  hi::Area3D area;
+  area.start = hi::WorldPosition{hi::FrameId{0}, {a.x(), a.y(), a.z()}};
+  area.end = hi::WorldPosition{hi::FrameId{0}, {b.x(), b.y(), b.z()}};
+  return area;
+}
+
+}  // namespace
+
+planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world) {
+  const Eigen::Isometry3d X_base_W = world.X_world_base().inverse();
+  const geometry::Aabb mount = MountFootprint(world);
+  planning::CollisionWorld out;
+  for (const hw_sim::Solid& s : world.scene().solids()) {
+    const geometry::Aabb box = s.WorldAabb();
+    const bool under_base = s.shape == hw_sim::SolidShape::kBox && s.X_WS.linear().isIdentity(1e-9) &&
+                            !mount.IsEmpty() && (box.min.array() < mount.max.array()).all() &&
+                            (box.max.array() > mount.min.array()).all();
+    if (under_base) {
+      // The base stands in a hole of the table: up to four boxes around the footprint.
+      const double x0 = std::max(box.min.x(), mount.min.x()), x1 = std::min(box.max.x(), mount.max.x());
+      const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 4> pieces = {{
+          {box.min, {x0, box.max.y(), box.max.z()}},
+          {{x1, box.min.y(), box.min.z()}, box.max},
+          {{x0, box.min.y(), box.min.z()}, {x1, std::max(box.min.y(), mount.min.y()), box.max.z()}},
+          {{x0, std::min(box.max.y(), mount.max.y()), box.min.z()}, {x1, box.max.y(), box.max.z()}},
+      }};
+      int k = 0;
+      for (const auto& [lo, hi_corner] : pieces) {
+        if (((hi_corner - lo).array() > 1e-6).all()) {
+          Eigen::Isometry3d X(Eigen::Translation3d(0.5 * (lo + hi_corner)));
+          out.Add(planning::Primitive::Box(s.name + "/" + std::to_string(k++), X_base_W * X, hi_corner - lo));
+        }
+      }
+    } else if (s.shape == hw_sim::SolidShape::kBox) {
+      out.Add(planning::Primitive::Box(s.name, X_base_W * s.X_WS, s.size));
+    } else {
+      out.Add(planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length));
+    }
+  }
+  return out;
+}
+
+TruthCollisionCheck::TruthCollisionCheck(hw_sim::World& world)
+    : world_(world),
+      checker_(world.nominal_model(), robot::DisabledCollisionPairs(world.nominal_model(), {})),
+      data_(world.nominal_model()) {}
+
+bool TruthCollisionCheck::Collides(const Eigen::VectorXd& q) {
+  robot::ForwardKinematics(world_.nominal_model(), data_, q);
+  const Eigen::Vector3d tcp_W = world_.X_world_base() * data_.X_base_tcp.translation();
+  std::set<int> excluded;
+  for (const hw_sim::Part& p : world_.scene().parts()) {
+    const geometry::Aabb box = world_.scene().PartWorldAabb(p);
+    const bool touching =
+        ((tcp_W.array() > box.min.array() - 0.01) && (tcp_W.array() < box.max.array() + 0.01)).all();
+    if (p.held || touching) excluded.insert(p.id);
+  }
+  const size_t obstacles = world_.intruders().obstacles.size();
+  if (excluded != excluded_ || obstacles != obstacles_ || parts_ != world_.scene().parts().size() || first_) {
+    Rebuild(excluded);
+    excluded_ = excluded;
+    obstacles_ = obstacles;
+    parts_ = world_.scene().parts().size();
+    first_ = false;
+  }
+  return !checker_.IsValid(q);
+}
+
+std::string TruthCollisionCheck::Describe(const Eigen::VectorXd& q) const {
+  return planning::DescribeCollision(checker_, world_.nominal_model(), q);
+}
+
+void TruthCollisionCheck::Rebuild(const std::set<int>& excluded) {
+  planning::CollisionWorld w = KnownStaticWorld(world_);
+  const Eigen::Isometry3d X_base_W = world_.X_world_base().inverse();
+  for (const hw_sim::Solid& s : world_.intruders().obstacles) {
+    if (s.shape == hw_sim::SolidShape::kBox)
+      w.Add(planning::Primitive::Box(s.name, X_base_W * s.X_WS, s.size));
+    else
+      w.Add(planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length));
+  }
+  for (const hw_sim::Part& p : world_.scene().parts()) {
+    if (excluded.count(p.id)) continue;
+    const hw_sim::PartType* type = world_.scene().FindPartType(p.type);
+    if (!type || !type->mesh) continue;
+    // The part's own oriented bounding box (tight for boxes, pins and nuts), shrunk by 1 mm a side.
+    geometry::Aabb local;
+    for (const Eigen::Vector3d& v : type->mesh->vertices()) local.Extend(v);
+    const Eigen::Vector3d size = (local.max - local.min - Eigen::Vector3d::Constant(0.002)).cwiseMax(0.001);
+    w.Add(planning::Primitive::Box(
+        "part" + std::to_string(p.id),
+        X_base_W * p.X_WP * Eigen::Isometry3d(Eigen::Translation3d(local.Center())), size));
+  }
+  checker_.SetWorld(w);
+}
+
+void ResultInbox::SendWorkResult(const hi::WorkResult& result) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    results_.push_back(result);
+  }
+  cv_.notify_all();
+}
+
+std::vector<hi::WorkResult> ResultInbox::results() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return results_;
+}
+
+bool ResultInbox::WaitFor(size_t n, double timeout_s) const {
+  std::unique_lock<std::mutex> lock(mutex_);
+  return cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return results_.size() >= n; });
+}
+
+struct SimCell::Impl {
+  Impl(const hw_sim::CellConfig& cell, SimCellOptions o) : options(std::move(o)) {
+    options.world.pace_to_wall_clock = options.realtime;
+    world = std::make_unique<hw_sim::World>(cell, options.world);
+    frames = world->frames();
+    if (!frames.Contains(kWorkpieceFrame)) {
+      hi::FrameDefinition wp;
+      wp.id = kWorkpieceFrame;
+      wp.name = "workpiece";
+      wp.kind = hi::FrameKind::kWorkpiece;
+      frames.Add(wp);
+    }
+    const std::string datasets =
+        options.world.datasets_dir.empty() ? hw_sim::DefaultDatasetsDir() : options.world.datasets_dir;
+    registry = std::make_shared<const perception::WorkpieceRegistry>(
+        perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml"));
+    if (cell.cameras.empty())
+      throw std::invalid_argument("SimCell: the cell has no camera for the work detection");
+    // The first camera looks at the work; the second (if any) at the destination.
+    // The arm reaches into this bin comfortably up to ~40° off vertical (steeper grasps put the tool body
+    // into the bin walls, which the detector removes as background before its interference check).
+    perception::WorkDetectorConfig detector_config;
+    detector_config.max_tilt_deg = 40.0;
+    auto detector = std::make_shared<perception::WorkDetector>(registry, detector_config);
+    std::vector<std::uint64_t> types;
+    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) types.push_back(t.id);
+    detector->Prepare(types);
+    work_detection = std::make_unique<perception::WorkDetectionService>(
+        detector, std::make_shared<SimDepthSource>(*world, 0), frames, cell.cameras[0].frame_id,
+        kWorkpieceFrame);
+    if (options.with_discharge_detection && cell.cameras.size() > 1) {
+      discharge_detection = std::make_unique<perception::DischargeDetectionService>(
+          std::make_shared<perception::DischargeDetector>(registry),
+          std::make_shared<SimDepthSource>(*world, 1), frames, cell.cameras[1].frame_id);
+    }
+    manipulation::FunctionCell fc;
+    fc.model = &world->nominal_model();
+    fc.X_W_base = world->X_world_base();
+    fc.static_world_base = KnownStaticWorld(*world);
+    fc.frames = frames;
+    manipulation::PickPlacePorts ports;
+    ports.work_detection = work_detection.get();
+    ports.discharge_detection = discharge_detection.get();
+    ports.surrounding = options.with_surrounding ? &world->surrounding() : nullptr;
+    ports.ws = options.with_ws ? &world->ws() : nullptr;
+    ports.arm = &world->arm();
+    ports.gripper = &world->gripper();
+    ports.clock = &world->clock();
+    runner = std::make_unique<manipulation::PickPlaceRunner>(fc, ports, options.function);
+    manipulation::IntakeConfig intake_config;
+    intake_config.known_workpiece_types = {types.begin(), types.end()};
+    intake =
+        std::make_unique<manipulation::CommandIntake>(intake_config, frames, *runner, inbox, world->clock());
+  }
+  ~Impl() { intake.reset(); }  // stop the worker before what it uses goes
+
+  SimCellOptions options;
+  std::unique_ptr<hw_sim::World> world;
+  hi::FrameRegistry frames;
+  std::shared_ptr<const perception::WorkpieceRegistry> registry;
+  std::unique_ptr<perception::WorkDetectionService> work_detection;
+  std::unique_ptr<perception::DischargeDetectionService> discharge_detection;
+  std::unique_ptr<manipulation::PickPlaceRunner> runner;
+  ResultInbox inbox;
+  std::unique_ptr<manipulation::CommandIntake> intake;
+};
+
+SimCell::SimCell(const hw_sim::CellConfig& cell, SimCellOptions options)
+    : impl_(std::make_unique<Impl>(cell, std::move(options))) {}
+SimCell::~SimCell() = default;
+hw_sim::World& SimCell::world() { return *impl_->world; }
+manipulation::CommandIntake& SimCell::function() { return *impl_->intake; }
+manipulation::PickPlaceRunner& SimCell::runner() { return *impl_->runner; }
+ResultInbox& SimCell::inbox() { return impl_->inbox; }
+const hi::FrameRegistry& SimCell::frames() const { return impl_->frames; }
+
+hi::WorkCommand SimCell::Command(hi::CommandId id, hi::WorkpieceTypeId type, bool with_candidate_area,
+                                 bool with_discharge_pose) const {
+  const hw_sim::CellConfig& cell = impl_->world->cell();
+  hi::WorkCommand cmd;
+  cmd.command_id = id;
+  cmd.workpiece_type_id = type;
+  if (!cell.bins.empty()) {
+    const geometry::Aabb bin = impl_->world->scene().FindContainer(cell.bins[0].name)->InteriorInWorld();
+    cmd.work_area = WorldArea(bin.min, bin.max);
+  }
+  if (!cell.trays.empty()) {
+    const geometry::Aabb tray = impl_->world->scene().FindContainer(cell.trays[0].name)->InteriorInWorld();
+    // Up to 5 cm above the rim, so that parts standing in it are seen.
+    if (with_candidate_area)
+      cmd.discharge_candidate_area = WorldArea(tray.min, tray.max + Eigen::Vector3d(0, 0, 0.05));
+    if (with_discharge_pose) {
+      const Eigen::Vector3d c(tray.Center().x(), tray.Center().y(), tray.min.z());
+      cmd.discharge_pose = hi::WorldPose{hi::FrameId{0}, {c.x(), c.y(), c.z() + 0.015}, {0.0, 0.0, 0.0, 1.0}};
+    }
+  }
+  return cmd;
+}
+
+}  // namespace hcm::apps

@@ -1,0 +1,147 @@
+// PickPlaceRunner: the work of one command, spec §2.3, on the function's worker thread (a WorkRunner for
+// CommandIntake). Every neighbour is a port; the runner never sees the simulator or the detectors.
+//
+//  1. recognise: WorkDetection::RecognizeWorkpieces(type, work area) → candidates in the world frame (via
+//     the FrameId registry), best graspability first; a detection error, or no candidate with a grasp →
+//     failure naming the work-detection subsystem, and no motion;
+//  2. destination: DischargeDetection::DetectDischargePosition(candidate area, type) when that subsystem is
+//     present and the command has a candidate area; else (or when it fails and the command has one) the
+//     command's discharge pose; else a failure saying so (naming the discharge subsystem when it failed);
+//  3. plan: for each candidate (at most max_candidates), PickPlacePlanner over the IK branches, against the
+//     static cell plus what the WS subsystem currently reports; the first that plans is taken; none →
+//     failure naming the function with each candidate's reason, no motion;
+//  4. areas: SurroundingMonitor::SetMonitoringAreas with the layered areas of monitoring_areas.hpp sized
+//     from the swept volume of the whole plan (when that subsystem is present; a refusal fails the command
+//     before any motion, naming it);
+//  5. execute segment by segment through ArmHardware (ExecuteTrajectory, 1 kHz), gripping after the approach
+//     and releasing after the place (Gripper); when new WS data puts an obstacle on the remaining path of a
+//     segment, the arm stops on its path and the rest of that segment is replanned from where it stopped
+//     (at most max_replans times per command, waiting replan_wait_s between attempts);
+//  6. the outcome: success, or ErrorInfos with subsystem IDs (subsystem_ids.hpp). A hardware stop (e-stop,
+//     drive fault) or a latched control fault makes the outcome fatal: the intake then answers fatalError
+//     until Recover() succeeds.
+//
+// Compute time: with charge_compute_time, the wall time spent recognising, detecting the discharge pose and
+// planning is spent holding the arm still (cycles of the hardware), so that in simulation the cycle time
+// includes the function's thinking as it would on a real cell.
+//
+// Frames: X_W_base is the robot base in the world frame (FrameId 0 of `frames`); the static cell is given
+// in the base frame. Thread safety: Run is called on one thread at a time; the WS callback may run on any
+// thread.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hcm/control/arm_controller.hpp"
+#include "hcm/interface/frames.hpp"
+#include "hcm/interface/ports.hpp"
+#include "hcm/manipulation/command_intake.hpp"
+#include "hcm/manipulation/monitoring_areas.hpp"
+#include "hcm/manipulation/motion_execution.hpp"
+#include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/pick_place.hpp"
+#include "hcm/robot/model.hpp"
+
+namespace hcm::manipulation {
+
+// The function's neighbours. work_detection, arm, gripper and clock are required; the rest may be null.
+struct PickPlacePorts {
+  hi::WorkDetection* work_detection = nullptr;
+  hi::DischargeDetection* discharge_detection = nullptr;
+  hi::SurroundingMonitor* surrounding = nullptr;
+  hi::WsRecognition* ws = nullptr;
+  hi::ArmHardware* arm = nullptr;
+  hi::Gripper* gripper = nullptr;
+  const hi::Clock* clock = nullptr;
+  std::string IsValid() const;  // empty when usable, else which one is missing
+};
+
+struct PickPlaceConfig {
+  double approach_distance = 0.08;  // m, pre-grasp offset back along the grasp's approach axis (> 0)
+  double lift_height = 0.10;        // m, straight lift after the grasp (> 0) ...
+  double lift_above_area = 0.06;    // m ... and at least this far above the top of the work area (≥ 0)
+  double place_distance = 0.08;     // m, pre-place offset above the release pose (> 0)
+  double release_height = 0.02;     // m, the part's origin this far above the destination when let go (≥ 0)
+  int max_candidates = 6;           // detections tried per command (≥ 1)
+  double planning_time_s = 2.0;     // per candidate (> 0)
+  double detection_timeout_s = 10.0;
+  double discharge_timeout_s = 10.0;
+  double areas_timeout_s = 2.0;
+  double grip_timeout_s = 0.3;    // s on the arm's clock for the gripper to report the part held / let go
+  int max_replans = 3;            // per command
+  double replan_wait_s = 0.5;     // hold still this long before another replanning attempt
+  double segment_timeout_s = 30;  // per segment (ExecutionOptions::timeout_s)
+  double ws_voxel = 0.05;         // m, WS points are merged into boxes of this edge for planning
+  double ws_memory_s = 0.5;       // WS points older than this (on the clock) no longer count
+  bool charge_compute_time = true;
+  hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
+  SeparationParameters separation;
+  planning::PickPlaceOptions pick_place;
+  planning::PlannerConfig planner;
+  double acceleration_limit = 3.0;  // rad/s², where the model has none
+  double jerk_limit = 30.0;         // rad/s³, where the model has none
+  bool IsValid(std::string* why) const;
+};
+
+// What the function knows of its cell: the robot it drives, where it stands, the static geometry, frames.
+struct FunctionCell {
+  const robot::RobotModel* model = nullptr;  // nominal (the controller's) model; must outlive the runner
+  Eigen::Isometry3d X_W_base = Eigen::Isometry3d::Identity();
+  planning::CollisionWorld static_world_base;  // known solids, in the base frame
+  hi::FrameRegistry frames = hi::FrameRegistry::Default();
+  control::ControllerConfig controller;
+};
+
+// One command's account (for reports): phases, the plan, motion statistics.
+struct CommandRecord {
+  hi::CommandId command_id = 0;
+  bool success = false;
+  std::string failure;                        // first error message, empty on success
+  int candidates = 0;                         // detections returned
+  int candidate_used = -1;                    // index of the candidate that was picked
+  std::string destination;                    // "discharge detection" | "command discharge pose"
+  double recognise_s = 0.0;                   // wall s
+  double discharge_s = 0.0;                   // wall s
+  double planning_s = 0.0;                    // wall s
+  double motion_s = 0.0;                      // s on the clock spent executing
+  std::array<double, 4> time_per_category{};  // s per effective area category (safe..danger)
+  double warning_overspeed_s = 0.0;
+  double max_tcp_speed = 0.0;
+  int replans = 0;
+  bool gripped = false, released = false;
+};
+
+class PickPlaceRunner final : public WorkRunner {
+ public:
+  // Throws std::invalid_argument for missing ports, an invalid config or a model without spheres.
+  PickPlaceRunner(FunctionCell cell, PickPlacePorts ports, PickPlaceConfig config = {});
+  ~PickPlaceRunner() override;
+
+  WorkOutcome Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) override;
+  bool Recover(std::string* why) override;
+
+  // Called every control tick of every motion (on the worker thread): for timelines and truth checks.
+  void SetTickObserver(TickObserver observer);
+  // Records of the commands run so far (copy; safe from any thread).
+  std::vector<CommandRecord> records() const;
+  const PickPlaceConfig& config() const { return config_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  PickPlaceConfig config_;
+};
+
+// The axis-aligned hull, in the world frame, of every collision sphere of `model` along `trajectory`,
+// sampled every `step` s (and at the end).
+SweptBox SweptVolume(const robot::RobotModel& model, const planning::Trajectory& trajectory,
+                     const Eigen::Isometry3d& X_W_base, double step = 0.02, SweptBox box = {});
+
+}  // namespace hcm::manipulation

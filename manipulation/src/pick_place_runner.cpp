@@ -1,0 +1,704 @@
+#include "hcm/manipulation/pick_place_runner.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <tuple>
+
+#include "hcm/interface/subsystem_ids.hpp"
+#include "hcm/robot/collision.hpp"
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::manipulation {
+
+namespace {
+
+using WallClock = std::chrono::steady_clock;
+
+double WallSeconds(WallClock::time_point since) {
+  return std::chrono::duration<double>(WallClock::now() - since).count();
+}
+
+std::string Text(std::string_view v) { return std::string(v); }
+
+hi::ErrorInfo Error(hi::SubsystemId id, std::string message) { return hi::ErrorInfo{id, std::move(message)}; }
+
+WorkOutcome Failure(hi::SubsystemId id, std::string message, bool fatal = false) {
+  WorkOutcome out;
+  out.success = false;
+  out.fatal = fatal;
+  out.errors.push_back(Error(id, std::move(message)));
+  return out;
+}
+
+std::string Mm(double metres) {
+  std::ostringstream s;
+  s.precision(0);
+  s << std::fixed << metres * 1e3 << " mm";
+  return s.str();
+}
+
+// A candidate from the work detection, in the world frame.
+struct Candidate {
+  int index = 0;
+  Eigen::Isometry3d X_W_M = Eigen::Isometry3d::Identity();  // the workpiece
+  Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();  // the TCP at the grasp, in the workpiece frame
+  double graspability = 0.0;
+};
+
+}  // namespace
+
+std::string PickPlacePorts::IsValid() const {
+  if (!work_detection) return "the work detection port is required (it is the one mandatory subsystem)";
+  if (!arm) return "the arm hardware port is required";
+  if (!gripper) return "the gripper port is required";
+  if (!clock) return "a clock is required";
+  return "";
+}
+
+bool PickPlaceConfig::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(approach_distance > 0)) return fail("approach_distance must be > 0 m");
+  if (!(lift_height > 0)) return fail("lift_height must be > 0 m");
+  if (!(lift_above_area >= 0)) return fail("lift_above_area must be >= 0 m");
+  if (!(place_distance > 0)) return fail("place_distance must be > 0 m");
+  if (!(release_height >= 0)) return fail("release_height must be >= 0 m");
+  if (max_candidates < 1) return fail("max_candidates must be >= 1");
+  if (!(planning_time_s > 0)) return fail("planning_time_s must be > 0 s");
+  if (!(detection_timeout_s > 0) || !(discharge_timeout_s > 0) || !(areas_timeout_s > 0))
+    return fail("the subsystem timeouts must be > 0 s");
+  if (!(grip_timeout_s > 0)) return fail("grip_timeout_s must be > 0 s");
+  if (max_replans < 0) return fail("max_replans must be >= 0");
+  if (!(replan_wait_s >= 0)) return fail("replan_wait_s must be >= 0 s");
+  if (!(segment_timeout_s > 0)) return fail("segment_timeout_s must be > 0 s");
+  if (!(ws_voxel > 0)) return fail("ws_voxel must be > 0 m");
+  if (!(ws_memory_s > 0)) return fail("ws_memory_s must be > 0 s");
+  if (!(acceleration_limit > 0) || !(jerk_limit > 0))
+    return fail("acceleration_limit and jerk_limit must be > 0");
+  std::string inner;
+  if (!pick_place.IsValid(&inner)) return fail("pick_place: " + inner);
+  if (!planner.IsValid(&inner)) return fail("planner: " + inner);
+  return true;
+}
+
+SweptBox SweptVolume(const robot::RobotModel& model, const planning::Trajectory& trajectory,
+                     const Eigen::Isometry3d& X_W_base, double step, SweptBox box) {
+  robot::RobotData data(model);
+  Eigen::VectorXd q(model.dof());
+  const double duration = trajectory.duration();
+  for (double t = 0.0;; t += step) {
+    trajectory.Evaluate(std::min(t, duration), &q, nullptr, nullptr, nullptr);
+    robot::ForwardKinematics(model, data, q);
+    robot::UpdateLinkPoses(model, data);
+    for (size_t i = 0; i < model.links().size(); ++i)
+      for (const robot::Sphere& s : model.links()[i].spheres)
+        box.Add(X_W_base * (data.X_base_link[i] * s.centre_in_link), s.radius);
+    if (t >= duration) break;
+  }
+  return box;
+}
+
+struct PickPlaceRunner::Impl {
+  Impl(FunctionCell c, PickPlacePorts p, const PickPlaceConfig& config)
+      : cell(std::move(c)),
+        ports(p),
+        cfg(config),
+        model(*cell.model),
+        data(model),
+        disabled(robot::DisabledCollisionPairs(model, {})),
+        limits(planning::LimitsFromModel(model,
+                                         Eigen::VectorXd::Constant(model.dof(), cfg.acceleration_limit),
+                                         Eigen::VectorXd::Constant(model.dof(), cfg.jerk_limit))),
+        planner(model, disabled, limits, cfg.planner),
+        line_checker(model, disabled),
+        obstacle_checker(model, disabled),
+        ik(model),
+        pick_place(planner, line_checker, ik, cfg.pick_place),
+        controller(model, cell.controller) {
+    line_checker.SetWorld(cell.static_world_base);
+    planner.SetWorld(cell.static_world_base);
+    state.position.setZero(model.dof());
+    state.velocity.setZero(model.dof());
+    state.effort.setZero(model.dof());
+    if (ports.surrounding)
+      surrounding_sub = ports.surrounding->Subscribe(
+          [this](const hi::SurroundingRecognitionResult& r, double t) { latch.OnResult(r, t); });
+    if (ports.ws)
+      ws_sub = ports.ws->Subscribe([this](const hi::WsRecognitionResult& r, double t) { OnWs(r, t); });
+  }
+
+  // WS points → world, kept with their stamp (the newest message replaces the older ones).
+  void OnWs(const hi::WsRecognitionResult& result, double stamp) {
+    std::vector<Eigen::Vector3d> points;
+    for (const hi::HumanObstacleInfo& item : result.items) {
+      const auto* point = std::get_if<hi::PointInfo>(&item);
+      if (!point) continue;
+      try {
+        const hi::FrameId id = cell.frames.Resolve(point->position.frame_id, hi::FrameKind::kSensor);
+        const Eigen::Vector3d p =
+            cell.frames.WorldFromFrame(id) * cell.frames.ToVector(id, point->position.position);
+        if (p.allFinite()) points.push_back(p);
+      } catch (const std::exception&) {
+        ++ws_rejected;  // a point in an unknown frame: ignored, counted
+      }
+    }
+    std::lock_guard<std::mutex> lock(ws_mutex);
+    ws_points = std::move(points);
+    ws_stamp = stamp;
+    ws_sequence.fetch_add(1, std::memory_order_release);
+  }
+
+  // The sensed obstacles now: one box per occupied voxel, in the base frame.
+  planning::CollisionWorld SensedWorld() {
+    std::vector<Eigen::Vector3d> points;
+    {
+      std::lock_guard<std::mutex> lock(ws_mutex);
+      if (ports.clock->Now() - ws_stamp <= cfg.ws_memory_s) points = ws_points;
+    }
+    std::map<std::tuple<long, long, long>, int> voxels;
+    planning::CollisionWorld world;
+    const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
+    for (const Eigen::Vector3d& p_W : points) {
+      const auto key = std::make_tuple(std::lround(std::floor(p_W.x() / cfg.ws_voxel)),
+                                       std::lround(std::floor(p_W.y() / cfg.ws_voxel)),
+                                       std::lround(std::floor(p_W.z() / cfg.ws_voxel)));
+      if (!voxels.emplace(key, 0).second) continue;
+      const Eigen::Vector3d centre((std::get<0>(key) + 0.5) * cfg.ws_voxel,
+                                   (std::get<1>(key) + 0.5) * cfg.ws_voxel,
+                                   (std::get<2>(key) + 0.5) * cfg.ws_voxel);
+      world.Add(planning::Primitive::Box("ws" + std::to_string(voxels.size()),
+                                         X_base_W * Eigen::Isometry3d(Eigen::Translation3d(centre)),
+                                         Eigen::Vector3d::Constant(cfg.ws_voxel)));
+    }
+    return world;
+  }
+
+  planning::CollisionWorld PlanningWorld(const planning::CollisionWorld& sensed) const {
+    planning::CollisionWorld world = cell.static_world_base;
+    for (const planning::Primitive& p : sensed.primitives()) world.Add(p);
+    return world;
+  }
+
+  // The arm's configuration to plan from: the controller's reference once it has one, else the measured.
+  Eigen::VectorXd CurrentQ() {
+    if (has_reference) return controller.reference().q;
+    ports.arm->Read(state);
+    return state.position;
+  }
+
+  // Holds the arm still for `seconds` on the clock (at least one control cycle), or until `until` is true.
+  // The hold is a standing trajectory ended by ExecutionOptions::finish_when, so a person in the danger area
+  // (override 0) does not stretch it.
+  ExecutionOutcome Hold(double seconds, const std::function<bool()>& until = {}) {
+    const Eigen::VectorXd q = CurrentQ();
+    const double dt = ports.arm->period_s();
+    const int n = std::max(2, static_cast<int>(std::ceil(seconds / dt)) + 2);
+    control::JointTrajectory hold;
+    hold.dt = dt;
+    hold.positions = q.replicate(1, n);
+    hold.velocities.setZero(q.size(), n);
+    hold.accelerations.setZero(q.size(), n);
+    ExecutionOptions options = BaseOptions();
+    const double deadline = ports.clock->Now() + std::max(seconds, dt);
+    options.finish_when = [&] { return ports.clock->Now() >= deadline - 1e-9 || (until && until()); };
+    return Run(std::move(hold), options);
+  }
+
+  ExecutionOptions BaseOptions() const {
+    ExecutionOptions o;
+    o.timeout_s = cfg.segment_timeout_s;
+    o.cancel = cancel;
+    o.category_without_monitor = cfg.category_without_monitor;
+    return o;
+  }
+
+  ExecutionOutcome Run(control::JointTrajectory trajectory, const ExecutionOptions& options) {
+    ExecutionOutcome out =
+        ExecuteTrajectory(*ports.arm, controller, ports.surrounding ? &latch : nullptr, *ports.clock,
+                          std::move(trajectory), state, data, options, observer);
+    has_reference = true;
+    record.motion_s += out.duration_s;
+    for (int c = 0; c < 4; ++c) record.time_per_category[c] += out.time_per_category[c];
+    record.warning_overspeed_s += out.warning_overspeed_s;
+    record.max_tcp_speed = std::max(record.max_tcp_speed, out.max_tcp_speed);
+    return out;
+  }
+
+  // Spends the wall time since `since` holding still (see charge_compute_time).
+  std::optional<WorkOutcome> Charge(WallClock::time_point since) {
+    if (!cfg.charge_compute_time) return std::nullopt;
+    return CheckedHold(WallSeconds(since));
+  }
+
+  // Hold + turn a hardware stop / fault into the command's outcome.
+  std::optional<WorkOutcome> CheckedHold(double seconds, const std::function<bool()>& until = {}) {
+    const ExecutionOutcome out = Hold(seconds, until);
+    return MotionFailure(out, "holding still");
+  }
+
+  std::optional<WorkOutcome> MotionFailure(const ExecutionOutcome& out, const std::string& what) {
+    switch (out.status) {
+      case ExecutionStatus::kCompleted:
+        return std::nullopt;
+      case ExecutionStatus::kHardwareStop:
+        return Failure(hi::subsystem::kArm,
+                       what + ": " + out.message + "; the function needs a recovery call", true);
+      case ExecutionStatus::kControlFault:
+        return Failure(
+            hi::subsystem::kManipulationFunction,
+            what + ": " + out.message + "; the arm was stopped; the function needs a recovery call", true);
+      case ExecutionStatus::kCancelled:
+        if (cancel && cancel->cancelled())
+          return Failure(hi::subsystem::kManipulationFunction, what + ": cancelled");
+        return std::nullopt;  // a stop on request: the caller decides
+      case ExecutionStatus::kTimeout:
+        return Failure(hi::subsystem::kManipulationFunction, what + ": " + out.message);
+      case ExecutionStatus::kInvalidTrajectory:
+        return Failure(hi::subsystem::kManipulationFunction, what + ": " + out.message);
+    }
+    return Failure(hi::subsystem::kManipulationFunction, what + ": unknown execution status");
+  }
+
+  // Executes one planned segment; replans its remainder when new WS data blocks it.
+  std::optional<WorkOutcome> ExecuteSegment(planning::SegmentPlan segment, bool line) {
+    const Eigen::Isometry3d X_end = [&] {
+      robot::RobotData d(model);
+      robot::ForwardKinematics(model, d, segment.q_end);
+      return d.X_base_tcp;
+    }();
+    while (true) {
+      // Samples of the segment for the obstacle check, every 20 ms.
+      std::vector<Eigen::VectorXd> samples;
+      {
+        Eigen::VectorXd q(model.dof());
+        const double T = segment.trajectory->duration();
+        for (double t = 0.0;; t += 0.02) {
+          segment.trajectory->Evaluate(std::min(t, T), &q, nullptr, nullptr, nullptr);
+          samples.push_back(q);
+          if (t >= T) break;
+        }
+      }
+      std::uint64_t seen = ws_sequence.load(std::memory_order_acquire);
+      size_t progress = 0;
+      bool blocked = false;
+      ExecutionOptions options = BaseOptions();
+      options.stop_request = [&] {
+        if (blocked) return true;
+        const std::uint64_t now_seq = ws_sequence.load(std::memory_order_acquire);
+        if (now_seq == seen) return false;
+        seen = now_seq;
+        // Where along the segment the reference is (monotonic search forward).
+        const Eigen::VectorXd& q_ref = controller.reference().q;
+        double best = (samples[progress] - q_ref).squaredNorm();
+        for (size_t i = progress + 1; i < samples.size(); ++i) {
+          const double d = (samples[i] - q_ref).squaredNorm();
+          if (d > best) break;
+          best = d;
+          progress = i;
+        }
+        obstacle_checker.SetWorld(SensedWorld());
+        if (obstacle_checker.world().primitives().empty()) return false;
+        for (size_t i = progress; i < samples.size(); ++i) {
+          if (!obstacle_checker.IsValid(samples[i])) {
+            blocked = true;
+            return true;
+          }
+        }
+        return false;
+      };
+      const ExecutionOutcome out = Run(SampleForControl(*segment.trajectory, ports.arm->period_s()), options);
+      if (auto failure = MotionFailure(out, segment.name)) return failure;
+      if (out.status == ExecutionStatus::kCompleted) return std::nullopt;
+      // Stopped on the path because of an obstacle: replan the rest of this segment.
+      while (true) {
+        if (record.replans >= cfg.max_replans)
+          return Failure(hi::subsystem::kWsRecognition, segment.name + ": an obstacle blocks the path and " +
+                                                            std::to_string(cfg.max_replans) +
+                                                            " replanning attempts did not get around it");
+        ++record.replans;
+        const auto t0 = WallClock::now();
+        const planning::CollisionWorld sensed = SensedWorld();
+        planner.SetWorld(PlanningWorld(sensed));
+        std::string why;
+        const Eigen::VectorXd q_now = CurrentQ();
+        std::optional<planning::SegmentPlan> again;
+        if (line) {
+          robot::RobotData d(model);
+          robot::ForwardKinematics(model, d, q_now);
+          again = pick_place.PlanLine(segment.name, q_now, d.X_base_tcp, X_end, &why);
+          // A line is only retried once nothing sensed is on it.
+          if (again) {
+            obstacle_checker.SetWorld(sensed);
+            Eigen::VectorXd q(model.dof());
+            for (double t = 0.0; t <= again->trajectory->duration(); t += 0.02) {
+              again->trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
+              if (!obstacle_checker.IsValid(q)) {
+                again.reset();
+                why = segment.name + ": the obstacle is still on the line";
+                break;
+              }
+            }
+          }
+        } else {
+          again = pick_place.PlanFree(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why);
+        }
+        record.planning_s += WallSeconds(t0);
+        if (auto failure = Charge(t0)) return failure;
+        if (again) {
+          segment = *again;
+          break;
+        }
+        last_replan_failure = why;
+        if (auto failure = CheckedHold(cfg.replan_wait_s)) return failure;
+      }
+    }
+  }
+
+  std::optional<WorkOutcome> WaitGripper(bool want_holding, const char* what) {
+    const auto done = [&] { return ports.gripper->state().holding == want_holding; };
+    if (auto failure = CheckedHold(cfg.grip_timeout_s, done)) return failure;
+    const hi::GripperState s = ports.gripper->state();
+    if (s.status != hi::HardwareStatus::kOk)
+      return Failure(hi::subsystem::kEndEffector,
+                     std::string(what) + ": the end-effector reported " + Text(hi::ToString(s.status)), true);
+    if (s.holding != want_holding)
+      return Failure(hi::subsystem::kEndEffector, want_holding ? "grip: no part held after " +
+                                                                     std::to_string(cfg.grip_timeout_s) +
+                                                                     " s (the vacuum did not seal)"
+                                                               : "release: the part is still held");
+    return std::nullopt;
+  }
+
+  WorkOutcome RunCommand(const AcceptedCommand& accepted);
+
+  FunctionCell cell;
+  PickPlacePorts ports;
+  const PickPlaceConfig& cfg;
+  const robot::RobotModel& model;
+  robot::RobotData data;
+  std::vector<robot::LinkPair> disabled;
+  planning::KinematicLimits limits;
+  planning::MotionPlanner planner;
+  planning::SphereChecker line_checker;
+  planning::SphereChecker obstacle_checker;
+  planning::TcpIk ik;
+  planning::PickPlacePlanner pick_place;
+  control::ArmController controller;
+  bool has_reference = false;
+  hi::JointState state;
+  SurroundingLatch latch;
+  hi::Subscription surrounding_sub, ws_sub;
+  std::mutex ws_mutex;
+  std::vector<Eigen::Vector3d> ws_points;
+  double ws_stamp = -1e300;
+  std::atomic<std::uint64_t> ws_sequence{0};
+  std::atomic<std::uint64_t> ws_rejected{0};
+  TickObserver observer;
+  const hi::CancellationToken* cancel = nullptr;
+  CommandRecord record;
+  std::string last_replan_failure;
+  mutable std::mutex records_mutex;
+  std::vector<CommandRecord> records;
+};
+
+WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
+  const hi::WorkCommand& cmd = accepted.command;
+  const hi::CallOptions detection_options{cfg.detection_timeout_s, *cancel};
+
+  if (ports.arm->status() != hi::HardwareStatus::kOk)
+    return Failure(hi::subsystem::kArm,
+                   std::string("the arm reports ") + Text(hi::ToString(ports.arm->status())) +
+                       "; the function needs a recovery call",
+                   true);
+
+  // 1. Recognise.
+  auto t0 = WallClock::now();
+  hi::CallResult<hi::WorkpieceRecognitionResultList> found =
+      ports.work_detection->RecognizeWorkpieces(cmd.workpiece_type_id, cmd.work_area, detection_options);
+  record.recognise_s = WallSeconds(t0);
+  if (auto failure = Charge(t0)) return *failure;
+  if (!found.ok())
+    return Failure(hi::subsystem::kWorkDetection, std::string("work detection failed (") +
+                                                      Text(hi::ToString(found.status.code)) +
+                                                      "): " + found.status.message);
+  std::vector<Candidate> candidates;
+  std::vector<std::string> rejected;
+  for (size_t i = 0; i < found.value->workpieces.size(); ++i) {
+    const hi::WorkpieceRecognitionResult& r = found.value->workpieces[i];
+    if (r.workpiece_type_id != cmd.workpiece_type_id) {
+      rejected.push_back("result " + std::to_string(i) + " is of type " +
+                         std::to_string(r.workpiece_type_id));
+      continue;
+    }
+    if (!r.grasp_pose) {
+      rejected.push_back("result " + std::to_string(i) + " has no grasp pose");
+      continue;
+    }
+    try {
+      Candidate c;
+      c.index = static_cast<int>(i);
+      const hi::FrameId sensor = cell.frames.Resolve(r.pose.frame_id, hi::FrameKind::kSensor);
+      c.X_W_M = cell.frames.WorldFromFrame(sensor) * cell.frames.ToIsometry(r.pose);
+      c.X_M_G = cell.frames.ToIsometry(*r.grasp_pose);
+      c.graspability = r.graspability.value_or(0.0);
+      if (!c.X_W_M.matrix().allFinite() || !c.X_M_G.matrix().allFinite()) {
+        rejected.push_back("result " + std::to_string(i) + " has a non-finite pose");
+        continue;
+      }
+      candidates.push_back(c);
+    } catch (const std::exception& e) {
+      rejected.push_back("result " + std::to_string(i) + ": " + e.what());
+    }
+  }
+  record.candidates = static_cast<int>(found.value->workpieces.size());
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.graspability > b.graspability; });
+  if (candidates.empty()) {
+    std::string message = "work detection found no graspable workpiece of type " +
+                          std::to_string(cmd.workpiece_type_id) + " in the work area";
+    if (!rejected.empty()) {
+      message += " (";
+      for (size_t i = 0; i < rejected.size(); ++i) message += (i ? "; " : "") + rejected[i];
+      message += ")";
+    }
+    return Failure(hi::subsystem::kWorkDetection, message);
+  }
+
+  // 2. Destination: where the workpiece's origin goes (world frame).
+  std::optional<Eigen::Isometry3d> X_W_place;
+  std::vector<hi::ErrorInfo> notes;
+  if (ports.discharge_detection && cmd.discharge_candidate_area) {
+    t0 = WallClock::now();
+    const auto place = ports.discharge_detection->DetectDischargePosition(
+        *cmd.discharge_candidate_area, cmd.workpiece_type_id,
+        hi::CallOptions{cfg.discharge_timeout_s, *cancel});
+    record.discharge_s = WallSeconds(t0);
+    if (auto failure = Charge(t0)) return *failure;
+    std::string problem;
+    if (place.ok()) {
+      try {
+        const hi::FrameId sensor =
+            cell.frames.Resolve(place.value->discharge_pose.frame_id, hi::FrameKind::kSensor);
+        const Eigen::Isometry3d X =
+            cell.frames.WorldFromFrame(sensor) * cell.frames.ToIsometry(place.value->discharge_pose);
+        if (X.matrix().allFinite()) {
+          X_W_place = X;
+          record.destination = "discharge detection";
+        } else {
+          problem = "discharge detection returned a non-finite pose";
+        }
+      } catch (const std::exception& e) {
+        problem = std::string("discharge detection returned an unusable pose: ") + e.what();
+      }
+    } else {
+      problem = std::string("discharge detection failed (") + Text(hi::ToString(place.status.code)) +
+                "): " + place.status.message;
+    }
+    if (!X_W_place) notes.push_back(Error(hi::subsystem::kDischargeDetection, problem));
+  }
+  if (!X_W_place && cmd.discharge_pose) {
+    try {
+      const hi::FrameId id = cell.frames.Resolve(cmd.discharge_pose->frame_id, hi::FrameKind::kWorld);
+      X_W_place = cell.frames.WorldFromFrame(id) * cell.frames.ToIsometry(*cmd.discharge_pose);
+      record.destination = "command discharge pose";
+    } catch (const std::exception& e) {
+      return Failure(hi::subsystem::kUpperApplication,
+                     std::string("the command's discharge pose: ") + e.what());
+    }
+  }
+  if (!X_W_place) {
+    WorkOutcome out;
+    out.errors = notes;
+    out.errors.push_back(
+        Error(hi::subsystem::kManipulationFunction,
+              notes.empty() ? "no destination: the command has neither a discharge pose nor a discharge "
+                              "candidate area for a discharge detection subsystem"
+                            : "no destination: discharge detection gave none and the command has no "
+                              "discharge pose"));
+    return out;
+  }
+
+  // 3. Plan, candidate by candidate.
+  t0 = WallClock::now();
+  const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
+  const planning::CollisionWorld sensed = SensedWorld();
+  planner.SetWorld(PlanningWorld(sensed));
+  const Eigen::AlignedBox3d area = hi::AreaWorldBox(cell.frames, cmd.work_area);
+  const Eigen::VectorXd q_start = CurrentQ();
+  std::optional<planning::PickPlacePlan> plan;
+  std::vector<std::string> reasons;
+  for (const Candidate& c : candidates) {
+    if (static_cast<int>(reasons.size()) >= cfg.max_candidates) break;
+    planning::PickPlaceRequest request;
+    request.q_start = q_start;
+    const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_M_G;
+    request.X_base_grasp = X_base_W * X_W_grasp;
+    // The part keeps its orientation; its origin goes release_height above the destination.
+    Eigen::Isometry3d X_W_release_part = c.X_W_M;
+    X_W_release_part.translation() = X_W_place->translation() + Eigen::Vector3d(0, 0, cfg.release_height);
+    request.X_base_release = X_base_W * (X_W_release_part * c.X_M_G);
+    request.approach_distance = cfg.approach_distance;
+    request.lift_height =
+        std::max(cfg.lift_height, area.max().z() + cfg.lift_above_area - X_W_grasp.translation().z());
+    request.place_distance = cfg.place_distance;
+    // A steep grasp next to a wall may need a shorter straight approach: 100 %, 60 %, 35 % of the distance.
+    planning::PickPlacePlan attempt;
+    for (const double share : {1.0, 0.6, 0.35}) {
+      request.approach_distance = share * cfg.approach_distance;
+      attempt = pick_place.Plan(request, cfg.planning_time_s);
+      if (attempt.status != planning::PickPlaceStatus::kGraspUnreachable &&
+          attempt.status != planning::PickPlaceStatus::kApproachBlocked)
+        break;
+    }
+    if (attempt.ok()) {
+      plan = std::move(attempt);
+      record.candidate_used = c.index;
+      break;
+    }
+    reasons.push_back("candidate " + std::to_string(c.index) + " at " + Mm(X_W_grasp.translation().x()) +
+                      ", " + Mm(X_W_grasp.translation().y()) + ", " + Mm(X_W_grasp.translation().z()) +
+                      ", tilt " +
+                      std::to_string(static_cast<int>(std::lround(
+                          std::acos(std::clamp(-X_W_grasp.linear().col(2).z(), -1.0, 1.0)) * 180.0 / M_PI))) +
+                      " deg: " + planning::ToString(attempt.status) + " (" + attempt.message + ")");
+    if (cancel && cancel->cancelled())
+      return Failure(hi::subsystem::kManipulationFunction, "cancelled while planning");
+  }
+  record.planning_s += WallSeconds(t0);
+  if (auto failure = Charge(t0)) return *failure;
+  if (!plan) {
+    std::string message =
+        "none of the " + std::to_string(reasons.size()) + " best candidates can be picked and placed: ";
+    for (size_t i = 0; i < reasons.size(); ++i) message += (i ? "; " : "") + reasons[i];
+    WorkOutcome out = Failure(hi::subsystem::kManipulationFunction, message);
+    out.errors.insert(out.errors.begin(), notes.begin(), notes.end());
+    return out;
+  }
+
+  // 4. Monitoring areas from the swept volume of the whole plan.
+  if (ports.surrounding) {
+    SweptBox swept;
+    for (const planning::SegmentPlan& s : plan->segments)
+      swept = SweptVolume(model, *s.trajectory, cell.X_W_base, 0.02, swept);
+    const control::ShaperLimits& shaper = cell.controller.follower.shaper;
+    StoppingBehaviour stopping;
+    stopping.stop_time_full = control::TransitionTime(1.0, 0.0, shaper);
+    stopping.stop_time_warning = control::TransitionTime(0.25, 0.0, shaper);
+    stopping.transition_full_to_caution = control::TransitionTime(1.0, 0.5, shaper);
+    stopping.transition_caution_to_warning = control::TransitionTime(0.5, 0.25, shaper);
+    hi::CallResult<hi::SetResult> set;
+    try {
+      const hi::AreaSettingList areas = MonitoringAreas(swept, cfg.separation, stopping, cell.frames, 0);
+      set = ports.surrounding->SetMonitoringAreas(areas, hi::CallOptions{cfg.areas_timeout_s, *cancel});
+    } catch (const std::exception& e) {
+      return Failure(hi::subsystem::kManipulationFunction, std::string("monitoring areas: ") + e.what());
+    }
+    if (!set.ok() || *set.value != hi::SetResult::kSucceeded)
+      return Failure(hi::subsystem::kSurroundingRecognition,
+                     "the surrounding recognition subsystem did not take the monitoring areas (" +
+                         std::string(set.ok() ? "refused" : Text(hi::ToString(set.status.code))) +
+                         (set.status.message.empty() ? "" : ": " + set.status.message) +
+                         "); the arm did not move");
+  }
+
+  // 5. Execute.
+  for (const planning::SegmentPlan& segment : plan->segments) {
+    const bool line = segment.name != "to_pregrasp" && segment.name != "transfer";
+    if (auto failure = ExecuteSegment(segment, line)) {
+      failure->errors.insert(failure->errors.begin(), notes.begin(), notes.end());
+      return *failure;
+    }
+    if (segment.name == "approach") {
+      const hi::HardwareStatus s = ports.gripper->Grip();
+      if (s != hi::HardwareStatus::kOk)
+        return Failure(hi::subsystem::kEndEffector,
+                       std::string("grip: the end-effector reported ") + Text(hi::ToString(s)), true);
+      if (auto failure = WaitGripper(true, "grip")) {
+        // Leave the bin before reporting (the lift line is free: it was planned).
+        ports.gripper->Release();
+        if (!failure->fatal) ExecuteSegment(*plan->Find("lift"), true);
+        return *failure;
+      }
+      record.gripped = true;
+    } else if (segment.name == "place") {
+      const hi::HardwareStatus s = ports.gripper->Release();
+      if (s != hi::HardwareStatus::kOk)
+        return Failure(hi::subsystem::kEndEffector,
+                       std::string("release: the end-effector reported ") + Text(hi::ToString(s)), true);
+      if (auto failure = WaitGripper(false, "release")) return *failure;
+      record.released = true;
+    } else if (segment.name == "lift" || segment.name == "transfer") {
+      if (!ports.gripper->state().holding)
+        return Failure(hi::subsystem::kEndEffector, "the part was lost during the " + segment.name);
+    }
+  }
+  WorkOutcome out;
+  out.success = true;
+  out.errors = notes;  // e.g. a discharge detection failure that the command's pose made up for
+  return out;
+}
+
+PickPlaceRunner::PickPlaceRunner(FunctionCell cell, PickPlacePorts ports, PickPlaceConfig config)
+    : config_(std::move(config)) {
+  const std::string missing = ports.IsValid();
+  if (!missing.empty()) throw std::invalid_argument("PickPlaceRunner: " + missing);
+  if (!cell.model) throw std::invalid_argument("PickPlaceRunner: FunctionCell::model is required");
+  std::string why;
+  if (!config_.IsValid(&why)) throw std::invalid_argument("PickPlaceConfig: " + why);
+  impl_ = std::make_unique<Impl>(std::move(cell), ports, config_);
+}
+
+PickPlaceRunner::~PickPlaceRunner() = default;
+
+WorkOutcome PickPlaceRunner::Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) {
+  impl_->cancel = &cancel;
+  impl_->record = CommandRecord{};
+  impl_->record.command_id = command.command.command_id;
+  WorkOutcome out;
+  try {
+    out = impl_->RunCommand(command);
+  } catch (const std::exception& e) {
+    out = Failure(hi::subsystem::kManipulationFunction, std::string("internal error: ") + e.what());
+  }
+  impl_->record.success = out.success;
+  if (!out.errors.empty()) impl_->record.failure = out.errors.back().message;
+  std::lock_guard<std::mutex> lock(impl_->records_mutex);
+  impl_->records.push_back(impl_->record);
+  impl_->cancel = nullptr;
+  return out;
+}
+
+bool PickPlaceRunner::Recover(std::string* why) {
+  // The arm may still be braking after the stop: give it up to 2 s of cycles to come to rest.
+  hi::ArmHardware& arm = *impl_->ports.arm;
+  hi::HardwareStatus s = arm.Recover();
+  for (int i = 0; s != hi::HardwareStatus::kOk && i < static_cast<int>(2.0 / arm.period_s()); ++i) {
+    arm.AwaitNextCycle();
+    s = arm.Recover();
+  }
+  if (s != hi::HardwareStatus::kOk) {
+    if (why) *why = std::string("the arm still reports ") + Text(hi::ToString(s));
+    return false;
+  }
+  // The stop left the arm away from the reference: hold where it is now.
+  impl_->ports.arm->Read(impl_->state);
+  impl_->controller.HoldAt(impl_->state.position);
+  impl_->controller.ClearFault();
+  impl_->has_reference = true;
+  return true;
+}
+
+void PickPlaceRunner::SetTickObserver(TickObserver observer) { impl_->observer = std::move(observer); }
+
+std::vector<CommandRecord> PickPlaceRunner::records() const {
+  std::lock_guard<std::mutex> lock(impl_->records_mutex);
+  return impl_->records;
+}
+
+}  // namespace hcm::manipulation
