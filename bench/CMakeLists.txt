@@ -1,6 +1,14 @@
 # Each benchmark lives in bench/<name>/ and defines build/bin/hcm-bench-<name> with hcm_add_bench.
 # Every benchmark takes --json PATH and prints a table; `make bench` writes bench/results/<name>.json.
-foreach(name dynamics sim sim_step planning control perception transport)
+# name:module pairs; with HCM_MODULES set, a benchmark whose module is not built is skipped.
+foreach(pair dynamics:robot sim:hw_sim sim_step:hw_sim planning:planning control:control perception:perception
+             transport:transport)
+  string(REPLACE ":" ";" pair_list ${pair})
+  list(GET pair_list 0 name)
+  list(GET pair_list 1 module)
+  if(HCM_MODULES AND NOT module IN_LIST HCM_MODULES)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/CMakeLists.txt)
     add_subdirectory(${name})
   endif()
