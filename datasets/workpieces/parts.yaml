@@ -76,4 +76,6 @@ workpieces:
         - {point: [32, 0, -14], normal: [0, 0, -1]}
       parallel_jaw:
         - {center: [32, 0, 0], closing_axis: [0, 1, 0], approach: [0, 0, -1], width: 28}
-    end_effector: {cup_radius: 5}
+    # A 40 mm cup: with the standard 20 mm one the tool body (r 25 mm) hits the upright branch (18 mm from
+    # the run's grasp points, 36 mm above them).
+    end_effector: {cup_radius: 5, cup_length: 40}

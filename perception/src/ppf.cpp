@@ -75,22 +75,29 @@ void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vect
 std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& points,
                                             const std::vector<Eigen::Vector3d>& normals, int ref_stride,
                                             int max_hypotheses) const {
+  return Match(points, normals, ref_stride, points, normals, max_hypotheses);
+}
+
+std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& refs,
+                                            const std::vector<Eigen::Vector3d>& ref_normals, int ref_stride,
+                                            const std::vector<Eigen::Vector3d>& points,
+                                            const std::vector<Eigen::Vector3d>& normals,
+                                            int max_hypotheses) const {
   std::vector<PoseHypothesis> raw;
-  if (points.size() < 3 || !trained()) return {};
+  if (refs.empty() || points.size() < 3 || !trained()) return {};
   KdTree tree(&points);
   const int nm = static_cast<int>(points_.size());
   const int nab = params_.alpha_bins;
   std::vector<float> acc(static_cast<std::size_t>(nm) * nab);
   std::vector<int> nbr;
-  for (std::size_t r = 0; r < points.size(); r += std::max(1, ref_stride)) {
+  for (std::size_t r = 0; r < refs.size(); r += std::max(1, ref_stride)) {
     std::fill(acc.begin(), acc.end(), 0.0f);
-    const Eigen::Isometry3d T_s = AlignToX(points[r], normals[r]);
-    tree.Radius(points[r], diameter_, &nbr);
+    const Eigen::Isometry3d T_s = AlignToX(refs[r], ref_normals[r]);
+    tree.Radius(refs[r], diameter_, &nbr);
     for (int j : nbr) {
-      if (j == static_cast<int>(r)) continue;
-      if ((points[j] - points[r]).norm() < 1e-9) continue;
+      if ((points[j] - refs[r]).norm() < 1e-9) continue;
       bool cop = false;
-      const std::uint32_t k = Key(points[r], normals[r], points[j], normals[j], &cop);
+      const std::uint32_t k = Key(refs[r], ref_normals[r], points[j], normals[j], &cop);
       auto it = table_.find(k);
       if (it == table_.end()) continue;
       const double alpha_s = AlphaOf(T_s * points[j]);

@@ -45,6 +45,14 @@ class PpfModel {
   std::vector<PoseHypothesis> Match(const std::vector<Eigen::Vector3d>& points,
                                     const std::vector<Eigen::Vector3d>& normals, int ref_stride,
                                     int max_hypotheses) const;
+  // The same with reference points from one cloud (a segment) paired with the points of another (the
+  // segment's neighbourhood, e.g. the whole foreground near it: parts whose visible faces split into
+  // several segments still vote with all of them).
+  std::vector<PoseHypothesis> Match(const std::vector<Eigen::Vector3d>& ref_points,
+                                    const std::vector<Eigen::Vector3d>& ref_normals, int ref_stride,
+                                    const std::vector<Eigen::Vector3d>& pair_points,
+                                    const std::vector<Eigen::Vector3d>& pair_normals,
+                                    int max_hypotheses) const;
 
  private:
   struct Entry {

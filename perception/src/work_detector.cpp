@@ -59,6 +59,8 @@ struct TypeModel {
   internal::PpfModel ppf;
   std::unique_ptr<PoseRefiner> refiner;
   std::vector<Eigen::Isometry3d> symmetries;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding sphere of the dense samples (model frame)
+  double radius = 0.0;
 };
 
 struct VerifyResult {
@@ -81,6 +83,10 @@ struct WorkDetector::Impl {
     t->dense_points = dense.points;
     t->dense_normals = dense.normals;
     t->dense_tree.Build(&t->dense_points);
+    Eigen::AlignedBox3d box;
+    for (const auto& p : t->dense_points) box.extend(p);
+    t->center = box.center();
+    for (const auto& p : t->dense_points) t->radius = std::max(t->radius, (p - t->center).norm());
     // PPF model: samples thinned to the distance step.
     const double step = cfg.ppf_step_fraction * m.diameter;
     PointCloud pc{dense.points, dense.normals};
@@ -137,6 +143,52 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
       (v.supported + v.violated) > 0 ? static_cast<double>(v.supported) / (v.supported + v.violated) : 0;
   v.visible_fraction = v.facing > 0 ? static_cast<double>(v.supported) / v.facing : 0;
   return v;
+}
+
+// Render-and-compare in the image plane: surface registration cannot see a part's outline, so a pose can
+// slide along a flat face (or a cylinder's axis), or turn about the viewing ray, until the model overhangs
+// the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
+// about the ray through the part's centre (2° steps to ±6°, then 1°), alternated twice, are scored by the
+// projection test (supported − 2 × violated samples); the best pose is kept.
+Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
+                                    const DepthCapture& cap, double tol) {
+  auto score = [&](const Eigen::Isometry3d& X) {
+    const VerifyResult v = Verify(tm, X, cap, tol, 3);
+    return v.supported - 2.0 * v.violated;
+  };
+  Eigen::Isometry3d best = X_SM;
+  double best_score = score(best);
+  for (int round = 0; round < 2; ++round) {
+    const Eigen::Vector3d c = best * tm.center;
+    const Eigen::Vector3d ray = c.normalized();
+    const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
+    for (const double step : {0.002, 0.001}) {
+      const int n = step > 0.0015 ? 3 : 1;
+      const Eigen::Isometry3d centre = best;
+      for (int i = -n; i <= n; ++i)
+        for (int j = -n; j <= n; ++j) {
+          if (i == 0 && j == 0) continue;
+          Eigen::Isometry3d X = centre;
+          X.pretranslate(step * (i * e1 + j * e2));
+          const double sc = score(X);
+          if (sc > best_score) best_score = sc, best = X;
+        }
+    }
+    for (const double step_deg : {2.0, 1.0}) {
+      const int n = step_deg > 1.5 ? 3 : 1;
+      const Eigen::Isometry3d centre = best;
+      const Eigen::Vector3d pivot = centre * tm.center;
+      for (int i = -n; i <= n; ++i) {
+        if (i == 0) continue;
+        const Eigen::AngleAxisd turn(i * step_deg * M_PI / 180.0, ray);
+        const Eigen::Isometry3d X =
+            Eigen::Translation3d(pivot) * turn * Eigen::Translation3d(-pivot) * centre;
+        const double sc = score(X);
+        if (sc > best_score) best_score = sc, best = X;
+      }
+    }
+  }
+  return best;
 }
 
 // More than `fraction` of the model's samples lie deeper than `depth` below the plane (sensor side positive).
@@ -267,22 +319,53 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   rep.stage_ms["segment"] = MsSince(t0);
   if (auto o = over_time()) return *o;
 
-  // Pose per segment, with verification.
-  double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
+  // Pose per segment, with verification. Work on the foreground cloud: a part whose visible faces split
+  // into several segments (an L-bracket's plate and the top of its upright leg, a tee's run and the rim of
+  // its branch) votes and refines with all of its points, because PPF pairs and the refinement set come
+  // from the foreground near the hypothesis, not from the segment alone.
+  std::vector<Eigen::Vector3d> fg_normals;
+  fg_normals.reserve(fg.size());
+  for (int i : fg_index) fg_normals.push_back(scene.normals[i]);
+  internal::KdTree fg_tree(&fg);
+  std::vector<char> consumed(fg.size(), 0);
   const double ppf_step = config_.ppf_step_fraction * diameter;
+  const PointCloud fg_thin = VoxelDownsample(PointCloud{fg, fg_normals}, ppf_step);
+  internal::KdTree thin_tree(&fg_thin.points);
+  const double gate = std::max(0.008, 0.1 * diameter);
+  std::vector<int> nbr;
+  // Foreground points (not yet explained by a detection) within `g` of the model surface at X_SM.
+  auto support_set = [&](const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
+    set->points.clear(), set->normals.clear();
+    fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
+    const Eigen::Isometry3d X_MS = X_SM.inverse();
+    for (int j : nbr)
+      if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
+        set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
+  };
+  double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
+  PointCloud support;
   for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
     std::vector<int> seg;
-    for (int j : clusters[ci]) seg.push_back(fg_index[j]);
+    for (int j : clusters[ci])
+      if (!consumed[j]) seg.push_back(j);
     for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
       if (auto o = over_time()) return *o;
       auto tp = Clock::now();
       PointCloud segment;
-      for (int i : seg)
-        segment.points.push_back(scene.points[i]), segment.normals.push_back(scene.normals[i]);
+      Eigen::AlignedBox3d seg_box;
+      for (int i : seg) {
+        segment.points.push_back(fg[i]), segment.normals.push_back(fg_normals[i]);
+        seg_box.extend(fg[i]);
+      }
       const PointCloud thin = VoxelDownsample(segment, ppf_step);
       const int stride = std::max(1, static_cast<int>(thin.size()) / 40);
-      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, 3 * config_.hypotheses_per_segment);
+      PointCloud pairs;
+      thin_tree.Radius(seg_box.center(), 0.5 * seg_box.diagonal().norm() + diameter, &nbr);
+      for (int j : nbr)
+        pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
+      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
+                               3 * config_.hypotheses_per_segment);
       ppf_ms += MsSince(tp);
       // Quick verification ranks the hypotheses; the best few are refined.
       auto tv = Clock::now();
@@ -320,8 +403,14 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       double best_score = -1;
       const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
       for (int h = 0; h < n_refine; ++h) {
-        const RefineResult r = tm.refiner->Refine(segment.points, ranked[h].second, segment.normals);
+        // Coarse pass on the points near the hypothesis, then a second pass on those near the result
+        // (a tighter gate drops the neighbours' points a coarse pose still picks up).
+        support_set(ranked[h].second, gate, &support);
+        RefineResult r = tm.refiner->Refine(support.points, ranked[h].second, support.normals);
+        support_set(r.X_SM, 0.5 * gate, &support);
+        r = tm.refiner->Refine(support.points, r.X_SM, support.normals);
         auto tv2 = Clock::now();
+        r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
         verify_ms += MsSince(tv2);
         bool ok = v.support_ratio >= config_.min_support_ratio &&
@@ -333,8 +422,9 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
         }
         if (std::getenv("HCM_PERCEPTION_DEBUG"))
-          std::fprintf(stderr, "hyp %d: support %.3f (%d/%d) inliers %.3f rmse %.2f mm ok %d\n", h,
-                       v.support_ratio, v.supported, v.violated, r.inlier_fraction, 1e3 * r.rmse, ok);
+          std::fprintf(
+              stderr, "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm ok %d\n", ci, h,
+              support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction, 1e3 * r.rmse, ok);
         if (!ok) {
           ++rep.hypotheses_rejected;
           continue;
@@ -360,12 +450,15 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       for (const auto& d : rep.detections)
         if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
       if (!duplicate) rep.detections.push_back(*best);
-      // Remove the points this instance explains and search the rest of the segment again.
+      // The points this instance explains (in any segment) are consumed; search the rest of the segment.
       const Eigen::Isometry3d X_MS = best->X_SM.inverse();
+      const double r_explained = std::max(3 * config_.voxel, 0.003);
+      fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
+      for (int j : nbr)
+        if (tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0) consumed[j] = 1;
       std::vector<int> rest;
-      const double r2 = std::pow(std::max(3 * config_.voxel, 0.003), 2);
       for (int i : seg)
-        if (tm.dense_tree.Nearest(X_MS * scene.points[i], r2) < 0) rest.push_back(i);
+        if (!consumed[i]) rest.push_back(i);
       if (rest.size() == seg.size() || duplicate) break;
       seg.swap(rest);
     }

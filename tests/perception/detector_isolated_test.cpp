@@ -15,13 +15,14 @@ using testing::Parts;
 Eigen::Matrix3d Rz(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
 Eigen::Matrix3d Rx(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 
-void FindIsolated(const std::vector<std::uint64_t>& ids) {
+// `variant` changes the yaw and the place in the bin (variant 1: another 1.9 rad and 6 cm away).
+void FindIsolated(const std::vector<std::uint64_t>& ids, int variant = 0) {
   auto reg = Parts();
   WorkDetector detector(reg);
   for (auto id : ids) {
-    const int k = static_cast<int>(id) - 1;
+    const int k = static_cast<int>(id) - 1 + 6 * variant;
     const WorkpieceModel& m = *reg->Find(id);
-    Eigen::Matrix3d R = Rz(0.4 + 0.7 * k);
+    Eigen::Matrix3d R = Rz(0.4 + 0.7 * k + 1.9 * variant);
     if (m.name == "pin") R = R * Rx(M_PI / 2);  // lying on its side
     const testing::Placed part{id, testing::Resting(m.mesh, R, 0.03 - 0.01 * k, -0.02 + 0.01 * k)};
     const auto scene = testing::Render(*reg, {part});
@@ -31,6 +32,9 @@ void FindIsolated(const std::vector<std::uint64_t>& ids) {
     const Detection& d = o.report.detections[0];
     const Eigen::Isometry3d X_SM_true = scene.capture.X_WS.inverse() * part.X_WM;
     const double mssd = Mssd(m, d.X_SM, X_SM_true);
+    const Eigen::Isometry3d E = X_SM_true.inverse() * d.X_SM;
+    std::cout << "  error in M: t " << 1e3 * E.translation().transpose() << " mm, rot "
+              << Eigen::AngleAxisd(E.linear()).angle() * 180 / M_PI << " deg\n";
     std::cout << m.name << ": MSSD " << 1e3 * mssd << " mm, graspability " << d.graspability << ", visible "
               << d.visible_fraction << ", stages:";
     for (const auto& [stage, ms] : o.report.stage_ms) std::cout << " " << stage << " " << ms;
@@ -45,9 +49,12 @@ void FindIsolated(const std::vector<std::uint64_t>& ids) {
 // Box (discrete symmetries), pin and washer (continuous), hex nut (D6).
 TEST(DetectorIsolatedTest, FindsSymmetricClasses) { FindIsolated({1, 2, 3, 4}); }
 
-// KNOWN GAP, disabled so the suite stays green: the L-bracket (no symmetry) converges 4–8 mm off and the
-// T-pipe is not found at all on this top view (see docs/perception.md, "Known gaps").
-TEST(DetectorIsolatedTest, DISABLED_FindsAsymmetricClasses) { FindIsolated({5, 6}); }
+// L-bracket (no symmetry) and T-pipe (C2): their visible faces split into separate segments on a top view
+// (plate and leg top; run and branch rim), which the foreground-wide PPF pairs and refinement set join.
+TEST(DetectorIsolatedTest, FindsAsymmetricClasses) { FindIsolated({5, 6}); }
+
+// Every class again at another yaw and place.
+TEST(DetectorIsolatedTest, FindsEveryClassAtOtherPoses) { FindIsolated({1, 2, 3, 4, 5, 6}, 1); }
 
 TEST(DetectorIsolatedTest, EmptyBinGivesEmptyList) {
   auto reg = Parts();
