@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "kd_tree.hpp"
@@ -39,6 +40,11 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
   if (world_up.norm() < 1e-9 || !world_up.allFinite()) return fail("world_up must be a non-zero vector");
+  if (!(min_rmse_gate > 0) || !(rmse_noise_factor > 0) || !(default_noise > 0))
+    return fail("min_rmse_gate, rmse_noise_factor and default_noise must be > 0");
+  if (outline_ring_px < 1) return fail("outline_ring_px must be >= 1");
+  if (!(max_outline_continuation >= 0 && max_outline_continuation <= 1))
+    return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
   std::string r;
   if (!refiner.IsValid(&r)) return fail("refiner: " + r);
@@ -191,6 +197,60 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
   return best;
 }
 
+// Fraction of the ring of pixels just outside the model's projected silhouette (`ring` px wide) where the
+// sensor sees a surface within `tol` of the nearest model depth, i.e. where the model's surface continues
+// beyond its outline. 0 when the ring has no valid pixels.
+double OutlineContinuation(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap,
+                           double tol, int ring) {
+  const Intrinsics& k = cap.intrinsics;
+  std::vector<Eigen::Vector3d> uvz;
+  uvz.reserve(tm.dense_points.size());
+  int u0 = k.width, v0 = k.height, u1 = -1, v1 = -1;
+  for (const auto& pm : tm.dense_points) {
+    const Eigen::Vector3d p = X_SM * pm;
+    if (p.z() <= 0) continue;
+    const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+    uvz.emplace_back(u, v, p.z());
+    u0 = std::min(u0, static_cast<int>(u)), u1 = std::max(u1, static_cast<int>(u));
+    v0 = std::min(v0, static_cast<int>(v)), v1 = std::max(v1, static_cast<int>(v));
+  }
+  if (uvz.empty()) return 0.0;
+  const int m = ring + 3;
+  u0 -= m, v0 -= m, u1 += m, v1 += m;
+  const int w = u1 - u0 + 1, h = v1 - v0 + 1;
+  if (w <= 0 || h <= 0 || w > 4 * k.width || h > 4 * k.height) return 0.0;
+  constexpr float kFar = 1e6f;
+  cv::Mat mask(h, w, CV_8U, cv::Scalar(0)), depth(h, w, CV_32F, cv::Scalar(kFar));
+  for (const auto& q : uvz) {
+    const int x = static_cast<int>(std::lround(q.x())) - u0, y = static_cast<int>(std::lround(q.y())) - v0;
+    if (x < 0 || y < 0 || x >= w || y >= h) continue;
+    mask.at<std::uint8_t>(y, x) = 255;
+    float& d = depth.at<float>(y, x);
+    d = std::min(d, static_cast<float>(q.z()));
+  }
+  // Close the gaps between samples, then the ring = dilated silhouette minus the silhouette.
+  const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
+  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, k3);
+  cv::Mat grown, near_depth;
+  const cv::Mat kr = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 1, 2 * ring + 1));
+  cv::dilate(mask, grown, kr);
+  cv::erode(depth, near_depth,
+            cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 5, 2 * ring + 5)));
+  int valid = 0, continued = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!grown.at<std::uint8_t>(y, x) || mask.at<std::uint8_t>(y, x)) continue;
+      const int u = x + u0, v = y + v0;
+      if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+      const float d = cap.depth[static_cast<std::size_t>(v) * k.width + u];
+      const float z = near_depth.at<float>(y, x);
+      if (!(d > 0) || !std::isfinite(d) || z >= kFar) continue;
+      ++valid;
+      if (std::abs(d - z) < tol) ++continued;
+    }
+  return valid > 0 ? static_cast<double>(continued) / valid : 0.0;
+}
+
 // More than `fraction` of the model's samples lie deeper than `depth` below the plane (sensor side positive).
 bool SinksBelow(const TypeModel& tm, const internal::Plane& plane, const Eigen::Isometry3d& X_SM,
                 double depth, double fraction) {
@@ -276,7 +336,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   // Background: big planes (floor, walls) and what lies behind them.
   t0 = Clock::now();
   std::vector<char> background(scene.size(), 0);
-  std::optional<internal::Plane> floor;  // the background plane most aligned with world up
+  std::optional<internal::Plane> floor;        // the background plane most aligned with world up
+  double floor_noise = config_.default_noise;  // RMS residual of the floor's plane fit
   const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
   std::vector<int> remaining(scene.size());
   for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
@@ -284,11 +345,23 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     auto plane = internal::FitPlaneRansac(scene.points, remaining, config_.plane_threshold,
                                           config_.plane_iterations, 1234 + k);
     if (!plane) break;
+    if (plane->inliers.size() < 0.1 * remaining.size()) break;
+    // Background only if one connected piece of the plane is large: the coplanar top faces of several
+    // parts lying at one height are as large together, but each piece is only one part's face.
+    std::vector<Eigen::Vector3d> in_pts;
+    for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
+    const auto pieces = internal::EuclideanClusters(in_pts, 3 * config_.voxel, 1);
     Eigen::AlignedBox3d box;
-    for (int i : plane->inliers) box.extend(scene.points[i]);
-    if (plane->inliers.size() < 0.1 * remaining.size() || box.diagonal().norm() < 1.5 * diameter) break;
+    if (!pieces.empty())
+      for (int j : pieces.front()) box.extend(in_pts[j]);
+    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) break;
     if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
-    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) floor = *plane;
+    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) {
+      floor = *plane;
+      double sum2 = 0;
+      for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
+      floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
+    }
     std::vector<int> keep;
     for (int i : remaining) {
       if (plane->Distance(scene.points[i]) < config_.plane_threshold)
@@ -344,6 +417,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   };
   double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
   PointCloud support;
+  const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
   for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
     std::vector<int> seg;
     for (int j : clusters[ci])
@@ -416,15 +490,24 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         bool ok = v.support_ratio >= config_.min_support_ratio &&
                   r.inlier_fraction >= config_.min_inlier_fraction &&
                   v.supported >= config_.min_supported_points;
+        double outline = 0.0;
+        if (ok) {
+          outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
+                                        config_.outline_ring_px);
+          ok = outline <= config_.max_outline_continuation;
+        }
+        ok = ok && r.rmse <= max_rmse;
         if (ok && floor) {
           // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
           // otherwise neutral in the projection test.
           ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
         }
         if (std::getenv("HCM_PERCEPTION_DEBUG"))
-          std::fprintf(
-              stderr, "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm ok %d\n", ci, h,
-              support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction, 1e3 * r.rmse, ok);
+          std::fprintf(stderr,
+                       "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
+                       "ok %d\n",
+                       ci, h, support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
+                       1e3 * r.rmse, outline, ok);
         if (!ok) {
           ++rep.hypotheses_rejected;
           continue;
@@ -440,6 +523,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           d.inlier_fraction = r.inlier_fraction;
           d.rmse = r.rmse;
           d.segment = static_cast<int>(ci);
+          d.outline_continuation = outline;
           best = d;
         }
       }

@@ -78,6 +78,9 @@ double BestFraction() {
   cfg.min_support_ratio = 0.6;  // real data: splatting holes and scanner noise
   cfg.max_tilt_deg = 180;
   cfg.min_inlier_fraction = 0.2;  // clutter touches the model: its segment holds other objects too
+  // An oblique view of a toy standing on a table among others: the ring around its feet and where it touches
+  // its neighbours continues at the model's depth (measured 0.54 at the right pose), so no outline test.
+  cfg.max_outline_continuation = 1.0;
   WorkDetector detector(registry, cfg);
   interface::CallOptions relaxed;
   relaxed.timeout_s = 600.0;  // tests judge behaviour, not wall-clock time

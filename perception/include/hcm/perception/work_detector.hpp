@@ -16,6 +16,8 @@
 //                  the depth image; "supported" where the measured depth agrees (±verify_depth_tolerance),
 //                  "violated" where the sensor sees *behind* the model surface; accepted when the support
 //                  ratio, the fit inlier fraction and the supported count pass their thresholds;
+//                  then the outline test: the ring of pixels just outside the model's projected silhouette
+//                  must mostly not continue the model's surface (rejects poses inside a larger surface);
 //   "grasp"        grasp set × symmetries: tilt of the approach against world up, end-effector volume free of
 //                  scene points (cup/fingers and tool body as cylinders/boxes), contact visible.
 //
@@ -62,7 +64,20 @@ struct WorkDetectorConfig {
   double min_support_ratio = 0.85;
   double min_inlier_fraction = 0.6;
   int min_supported_points = 40;
-  double max_tilt_deg = 60.0;  // between the grasp approach and world −z
+  // Outline test: pixels in a ring `outline_ring_px` wide just outside the model's projected silhouette
+  // must not continue the model's surface (sensor depth within verify_depth_tolerance of the nearest model
+  // depth); a pose whose outline lies inside a larger surface (a nut on a box's top, a pin on a tee's run)
+  // is rejected when more than `max_outline_continuation` of the ring continues it.
+  int outline_ring_px = 4;
+  double max_outline_continuation = 0.15;
+  // Fit test: the refined pose's point-to-plane RMSE must stay below max(min_rmse_gate, rmse_noise_factor ×
+  // σ), σ = the RMS residual of the bin floor's plane fit (the sensor's noise in this image); without a
+  // floor plane, rmse_noise_factor × default_noise. Parts of another shape fitted onto a surface leave a
+  // larger residual than the noise.
+  double min_rmse_gate = 0.0003;  // m
+  double rmse_noise_factor = 2.0;
+  double default_noise = 0.0005;  // m
+  double max_tilt_deg = 60.0;     // between the grasp approach and world −z
   Eigen::Vector3d world_up = Eigen::Vector3d::UnitZ();
   double tool_margin = 0.002;     // m added to tool radii in the interference check
   double contact_gap = 0.003;     // m above the contact plane where the interference check starts
@@ -95,8 +110,9 @@ struct Detection {
   double visible_fraction = 0.0;  // estimated, see above
   double support_ratio = 0.0;
   double inlier_fraction = 0.0;
-  double rmse = 0.0;  // m
-  int segment = -1;   // which cluster it came from
+  double rmse = 0.0;                  // m
+  int segment = -1;                   // which cluster it came from
+  double outline_continuation = 0.0;  // fraction of the silhouette ring that continues the surface
 };
 
 struct DetectionReport {
