@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "detect_bench.hpp"
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/random.hpp"
 #include "hcm/perception/pose_refiner.hpp"
@@ -44,18 +45,36 @@ Eigen::Isometry3d Perturb(hcm::geometry::Rng& rng, double deg, double mm) {
 
 int main(int argc, char** argv) {
   std::string json_path;
-  int trials = 30;
+  int trials = 30, scenes = 12, threads = 2;
+  bool refine = true, detect = true;
+  double ppf_step = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc)
       json_path = argv[++i];
     else if (a == "--trials" && i + 1 < argc)
       trials = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--scenes" && i + 1 < argc)
+      scenes = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--threads" && i + 1 < argc)
+      threads = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--ppf-step" && i + 1 < argc)
+      ppf_step = std::atof(argv[++i]);
+    else if (a == "--only-detection")
+      refine = false;
+    else if (a == "--only-refinement")
+      detect = false;
     else {
-      std::fprintf(stderr, "usage: hcm-bench-perception [--json PATH] [--trials N]\n");
+      std::fprintf(
+          stderr,
+          "usage: hcm-bench-perception [--json PATH] [--trials N (30)] [--scenes N (12)] [--threads N "
+          "(2)] [--ppf-step FRACTION] [--only-detection | --only-refinement]\n");
       return 2;
     }
   }
+  const std::string detection_json =
+      detect ? hcm::perception::bench::RunDetectionBench(scenes, threads, ppf_step) : "null";
+  if (!refine) trials = 0;
   const std::string ply = "/usr/share/doc/opencv-doc/examples/surface_matching/data/parasaurolophus_6700.ply";
   hcm::geometry::TriangleMesh mesh;
   std::string model_name;
@@ -104,6 +123,7 @@ int main(int argc, char** argv) {
     tgt->push_back(pcl::PointXYZ(p.x, p.y, p.z));
   }
   for (const Setting& s : settings) {
+    if (!refine) break;
     std::vector<double> add[4], cpu[4];
     hcm::geometry::Rng rng(42);
     for (int t = 0; t < trials; ++t) {
@@ -189,7 +209,7 @@ int main(int argc, char** argv) {
       out << (i ? ", " : "") << "{\"method\": \"" << rows[i].method << "\", \"setting\": \""
           << rows[i].setting << "\", \"median_add_mm\": " << rows[i].add
           << ", \"cpu_ms_p50\": " << rows[i].cpu << "}";
-    out << "], \"detection\": null}\n";
+    out << "], \"detection\": " << detection_json << "}\n";
   }
   return 0;
 }

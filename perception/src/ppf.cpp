@@ -18,6 +18,8 @@ double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 // Rotation angle about +x of a point already expressed in the aligned frame.
 double AlphaOf(const Eigen::Vector3d& q) { return std::atan2(q.z(), q.y()); }
+// α in [0, 2π).
+float Wrap2Pi(double alpha) { return static_cast<float>(alpha < 0 ? alpha + 2 * M_PI : alpha); }
 }  // namespace
 
 std::uint32_t PpfModel::Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,
@@ -50,8 +52,7 @@ void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vect
       if ((points[j] - points[i]).norm() < 1e-9) continue;
       bool cop = false;
       const std::uint32_t k = Key(points[i], normals[i], points[j], normals[j], &cop);
-      const double alpha = AlphaOf(T_mg_[i] * points[j]);
-      table_[k].push_back({static_cast<int>(i), static_cast<float>(alpha),
+      table_[k].push_back({static_cast<int>(i), Wrap2Pi(AlphaOf(T_mg_[i] * points[j])),
                            static_cast<float>(cop ? params_.coplanar_weight : 1.0)});
     }
   }
@@ -100,12 +101,14 @@ std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& 
       const std::uint32_t k = Key(refs[r], ref_normals[r], points[j], normals[j], &cop);
       auto it = table_.find(k);
       if (it == table_.end()) continue;
-      const double alpha_s = AlphaOf(T_s * points[j]);
+      // α_m − α_s wrapped into [0, 2π) without fmod (both in [0, 2π)), then binned.
+      const float as = Wrap2Pi(AlphaOf(T_s * points[j]));
       const float w_s = cop ? static_cast<float>(params_.coplanar_weight) : 1.0f;
+      const float to_bin = static_cast<float>(nab / (2 * M_PI));
       for (const Entry& e : it->second) {
-        double a = e.alpha - alpha_s;
-        a = std::fmod(a + 4 * M_PI, 2 * M_PI);
-        const int b = std::min(nab - 1, static_cast<int>(a / (2 * M_PI) * nab));
+        float a = e.alpha - as;
+        if (a < 0) a += static_cast<float>(2 * M_PI);
+        const int b = std::min(nab - 1, static_cast<int>(a * to_bin));
         acc[static_cast<std::size_t>(e.i) * nab + b] += w_s * e.weight;
       }
     }

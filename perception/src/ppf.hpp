@@ -24,7 +24,7 @@ struct PpfParams {
   double coplanar_cos = 0.985;
   // Entries kept per feature bucket (weights rescaled); 0 = all. Capping speeds up flat parts but starves
   // the votes of their faces (measured: a box seen face-on was no longer found at 48), so it is off.
-  int max_bucket = 0;  // |n1·n2| above this and both ⟂ d within asin(1 − this) → coplanar
+  int max_bucket = 300;  // |n1·n2| above this and both ⟂ d within asin(1 − this) → coplanar
 };
 
 struct PoseHypothesis {
@@ -57,7 +57,7 @@ class PpfModel {
  private:
   struct Entry {
     int i;        // model reference point
-    float alpha;  // its α for this pair
+    float alpha;  // its α for this pair, in [0, 2π)
     float weight;
   };
   std::uint32_t Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,

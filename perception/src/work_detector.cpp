@@ -1,12 +1,14 @@
 #include "hcm/perception/work_detector.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <thread>
 
 #include "kd_tree.hpp"
 #include "ppf.hpp"
@@ -46,8 +48,10 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(max_outline_continuation >= 0 && max_outline_continuation <= 1))
     return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
+  if (threads < 1) return fail("threads must be >= 1");
   std::string r;
   if (!refiner.IsValid(&r)) return fail("refiner: " + r);
+  if (!polish.IsValid(&r)) return fail("polish: " + r);
   return true;
 }
 
@@ -59,11 +63,23 @@ double MsSince(Clock::time_point t0) {
 }
 
 struct TypeModel {
+  // One refiner pair per worker thread (refiners are not thread-safe).
+  struct Worker {
+    std::unique_ptr<PoseRefiner> refiner, polish;
+  };
   const WorkpieceModel* model = nullptr;
   std::vector<Eigen::Vector3d> dense_points, dense_normals;
   internal::KdTree dense_tree;
   internal::PpfModel ppf;
-  std::unique_ptr<PoseRefiner> refiner;
+  std::vector<std::unique_ptr<Worker>> workers;
+  std::unique_ptr<Worker> MakeWorker(const WorkDetectorConfig& cfg) const {
+    auto w = std::make_unique<Worker>();
+    w->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
+    w->refiner->SetModel(dense_points, dense_normals);
+    w->polish = std::make_unique<PoseRefiner>(cfg.polish);
+    w->polish->SetModel(dense_points, dense_normals);
+    return w;
+  }
   std::vector<Eigen::Isometry3d> symmetries;
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding sphere of the dense samples (model frame)
   double radius = 0.0;
@@ -100,8 +116,7 @@ struct WorkDetector::Impl {
     internal::PpfParams params;
     params.distance_step = step;
     t->ppf.Train(thin.points, thin.normals, m.diameter, params);
-    t->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
-    t->refiner->SetModel(t->dense_points, t->dense_normals);
+    t->workers.push_back(t->MakeWorker(cfg));
     t->symmetries = m.SymmetryTransforms(8);
     slot = std::move(t);
     return *slot;
@@ -154,7 +169,7 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
 // Render-and-compare in the image plane: surface registration cannot see a part's outline, so a pose can
 // slide along a flat face (or a cylinder's axis), or turn about the viewing ray, until the model overhangs
 // the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
-// about the ray through the part's centre (2° steps to ±6°, then 1°), alternated twice, are scored by the
+// about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
 // projection test (supported − 2 × violated samples); the best pose is kept.
 Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
                                     const DepthCapture& cap, double tol) {
@@ -180,8 +195,8 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
           if (sc > best_score) best_score = sc, best = X;
         }
     }
-    for (const double step_deg : {2.0, 1.0}) {
-      const int n = step_deg > 1.5 ? 3 : 1;
+    for (const double step_deg : {3.0, 1.0}) {
+      const int n = step_deg > 1.5 ? 4 : 1;
       const Eigen::Isometry3d centre = best;
       const Eigen::Vector3d pivot = centre * tm.center;
       for (int i = -n; i <= n; ++i) {
@@ -392,39 +407,47 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   rep.stage_ms["segment"] = MsSince(t0);
   if (auto o = over_time()) return *o;
 
+  const auto t_pose = Clock::now();
   // Pose per segment, with verification. Work on the foreground cloud: a part whose visible faces split
   // into several segments (an L-bracket's plate and the top of its upright leg, a tee's run and the rim of
   // its branch) votes and refines with all of its points, because PPF pairs and the refinement set come
-  // from the foreground near the hypothesis, not from the segment alone.
+  // from the foreground near the hypothesis, not from the segment alone. Segments are searched
+  // independently (in parallel with config.threads > 1) and merged in segment order, dropping duplicates.
   std::vector<Eigen::Vector3d> fg_normals;
   fg_normals.reserve(fg.size());
   for (int i : fg_index) fg_normals.push_back(scene.normals[i]);
-  internal::KdTree fg_tree(&fg);
-  std::vector<char> consumed(fg.size(), 0);
+  const internal::KdTree fg_tree(&fg);
   const double ppf_step = config_.ppf_step_fraction * diameter;
   const PointCloud fg_thin = VoxelDownsample(PointCloud{fg, fg_normals}, ppf_step);
-  internal::KdTree thin_tree(&fg_thin.points);
+  const internal::KdTree thin_tree(&fg_thin.points);
   const double gate = std::max(0.008, 0.1 * diameter);
-  std::vector<int> nbr;
-  // Foreground points (not yet explained by a detection) within `g` of the model surface at X_SM.
-  auto support_set = [&](const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
-    set->points.clear(), set->normals.clear();
-    fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
-    const Eigen::Isometry3d X_MS = X_SM.inverse();
-    for (int j : nbr)
-      if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
-        set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
-  };
-  double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
-  PointCloud support;
   const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
-  for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-    std::vector<int> seg;
-    for (int j : clusters[ci])
-      if (!consumed[j]) seg.push_back(j);
+  const bool debug = std::getenv("HCM_PERCEPTION_DEBUG") != nullptr;
+  struct SegmentResult {
+    std::vector<Detection> detections;
+    double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+    int rejected = 0;
+  };
+  std::vector<SegmentResult> results(clusters.size());
+  std::atomic<bool> stop{false};
+  auto search = [&](std::size_t ci, TypeModel::Worker& wk, std::vector<char>& consumed,
+                    std::vector<int>& touched) {
+    SegmentResult& res = results[ci];
+    std::vector<int> nbr;
+    PointCloud support;
+    // Foreground points (not yet explained by this segment's detections) within `g` of the model at X_SM.
+    auto support_set = [&](const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
+      set->points.clear(), set->normals.clear();
+      fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
+      const Eigen::Isometry3d X_MS = X_SM.inverse();
+      for (int j : nbr)
+        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
+          set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
+    };
+    std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
     for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
-      if (auto o = over_time()) return *o;
+      if (stop.load()) return;
       auto tp = Clock::now();
       PointCloud segment;
       Eigen::AlignedBox3d seg_box;
@@ -440,7 +463,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
       auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
                                3 * config_.hypotheses_per_segment);
-      ppf_ms += MsSince(tp);
+      res.ppf_ms += MsSince(tp);
       // Quick verification ranks the hypotheses; the best few are refined.
       auto tv = Clock::now();
       std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
@@ -472,44 +495,45 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       }
       std::stable_sort(ranked.begin(), ranked.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
-      verify_ms += MsSince(tv);
+      res.verify_ms += MsSince(tv);
       std::optional<Detection> best;
       double best_score = -1;
       const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
       for (int h = 0; h < n_refine; ++h) {
-        // Coarse pass on the points near the hypothesis, then a second pass on those near the result
+        // Coarse pass on the points near the hypothesis, then a short polish on those near the result
         // (a tighter gate drops the neighbours' points a coarse pose still picks up).
+        auto tr = Clock::now();
         support_set(ranked[h].second, gate, &support);
-        RefineResult r = tm.refiner->Refine(support.points, ranked[h].second, support.normals);
+        RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
         support_set(r.X_SM, 0.5 * gate, &support);
-        r = tm.refiner->Refine(support.points, r.X_SM, support.normals);
+        r = wk.polish->Refine(support.points, r.X_SM, support.normals);
+        res.refine_ms += MsSince(tr);
         auto tv2 = Clock::now();
         r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
-        verify_ms += MsSince(tv2);
         bool ok = v.support_ratio >= config_.min_support_ratio &&
                   r.inlier_fraction >= config_.min_inlier_fraction &&
-                  v.supported >= config_.min_supported_points;
+                  v.supported >= config_.min_supported_points && r.rmse <= max_rmse;
+        if (ok && floor) {
+          // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
+          // otherwise neutral in the projection test.
+          ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
+        }
         double outline = 0.0;
         if (ok) {
           outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
                                         config_.outline_ring_px);
           ok = outline <= config_.max_outline_continuation;
         }
-        ok = ok && r.rmse <= max_rmse;
-        if (ok && floor) {
-          // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
-          // otherwise neutral in the projection test.
-          ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
-        }
-        if (std::getenv("HCM_PERCEPTION_DEBUG"))
+        res.verify_ms += MsSince(tv2);
+        if (debug)
           std::fprintf(stderr,
                        "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
                        "ok %d\n",
                        ci, h, support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
                        1e3 * r.rmse, outline, ok);
         if (!ok) {
-          ++rep.hypotheses_rejected;
+          ++res.rejected;
           continue;
         }
         const double score = v.supported * v.support_ratio * r.inlier_fraction;
@@ -526,30 +550,70 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           d.outline_continuation = outline;
           best = d;
         }
+        // A clear fit ends the search for this instance (the next hypotheses are rarely better).
+        if (v.support_ratio >= config_.early_accept_support &&
+            r.inlier_fraction >= config_.early_accept_inliers)
+          break;
       }
-      pose_ms += MsSince(tp);
       if (!best) break;
-      // Duplicate of an earlier detection (same place)? Then the segment is explained.
       bool duplicate = false;
-      for (const auto& d : rep.detections)
+      for (const auto& d : res.detections)
         if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
-      if (!duplicate) rep.detections.push_back(*best);
-      // The points this instance explains (in any segment) are consumed; search the rest of the segment.
+      if (!duplicate) res.detections.push_back(*best);
+      // The points this instance explains are consumed; search the rest of the segment.
       const Eigen::Isometry3d X_MS = best->X_SM.inverse();
       const double r_explained = std::max(3 * config_.voxel, 0.003);
       fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
       for (int j : nbr)
-        if (tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0) consumed[j] = 1;
+        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+          consumed[j] = 1, touched.push_back(j);
       std::vector<int> rest;
       for (int i : seg)
         if (!consumed[i]) rest.push_back(i);
       if (rest.size() == seg.size() || duplicate) break;
       seg.swap(rest);
     }
+  };
+  {
+    const int n_threads = std::max(1, std::min<int>(config_.threads, static_cast<int>(clusters.size())));
+    auto& workers = tm.workers;
+    while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(config_));
+    std::atomic<std::size_t> next{0};
+    auto run = [&](int w) {
+      std::vector<char> consumed(fg.size(), 0);
+      std::vector<int> touched;
+      for (std::size_t ci = next++; ci < clusters.size(); ci = next++) {
+        if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
+          stop = true;
+          return;
+        }
+        search(ci, *workers[w], consumed, touched);
+        for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
+        touched.clear();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int w = 1; w < n_threads; ++w) pool.emplace_back(run, w);
+    run(0);
+    for (auto& t : pool) t.join();
   }
+  if (auto o = over_time()) return *o;
+  double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+  for (const SegmentResult& res : results) {
+    ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
+    rep.hypotheses_rejected += res.rejected;
+    for (const Detection& d : res.detections) {
+      bool duplicate = false;
+      for (const auto& e : rep.detections)
+        if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (!duplicate) rep.detections.push_back(d);
+    }
+  }
+  // Stage times of the pose search are summed over the worker threads (CPU-like); "pose" is its wall time.
   rep.stage_ms["ppf"] = ppf_ms;
-  rep.stage_ms["refine"] = pose_ms - verify_ms - ppf_ms;
+  rep.stage_ms["refine"] = refine_ms;
   rep.stage_ms["verify"] = verify_ms;
+  rep.stage_ms["pose"] = MsSince(t_pose);
 
   // Grasps and graspability.
   t0 = Clock::now();

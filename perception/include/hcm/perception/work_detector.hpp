@@ -82,7 +82,18 @@ struct WorkDetectorConfig {
   double tool_margin = 0.002;     // m added to tool radii in the interference check
   double contact_gap = 0.003;     // m above the contact plane where the interference check starts
   bool nan_is_no_return = false;  // accept NaN depth pixels as "no return"
-  PoseRefinerConfig refiner = DefaultRefiner();  // 400 scene points, 25 iterations, point-to-point 0.3
+  // Worker threads for the per-segment pose search (1 = the calling thread only). Results do not depend on
+  // it: segments are searched in parallel, then merged in segment order.
+  int threads = 2;
+  // Refinement of a hypothesis: a first pass on the points near it (gate and loss shrink over the
+  // schedule), then a second pass on the points near that result.
+  PoseRefinerConfig refiner = DefaultRefiner();  // 400 scene points, 25 iterations (4 LM steps each)
+  PoseRefinerConfig polish = DefaultRefiner();
+  // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
+  // current instance (later hypotheses are not tried); values > 1 switch it off (the default: measured
+  // at 0.97 / 0.95 it cost the hex nut and L-bracket 1–4 mm on the isolated-part test).
+  double early_accept_support = 2.0;
+  double early_accept_inliers = 2.0;
   static PoseRefinerConfig DefaultRefiner() {
     PoseRefinerConfig c;
     c.max_scene_points = 400;
