@@ -43,6 +43,7 @@ perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose ref
 perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
 perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
 perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
+perception libopen3d-dev       # Open3D 0.16: point-to-plane + Tukey and GICP refiner baselines in hcm-bench-perception
 hw_sim libbullet-dev  # settling part piles
 transport protobuf-compiler       # protoc: C++ and Python code from transport/proto at build time
 transport protobuf-compiler-grpc  # grpc_cpp_plugin and grpc_python_plugin (service stubs; no grpcio-tools in Debian)

@@ -3,6 +3,12 @@
 // or the registry's L-bracket when opencv-doc is absent. Scene: other samples of the whole surface, Gaussian
 // noise, optional uniform outliers; start 5–10° / 5–10 mm off. Metric: ADD (mm) over the model vertices;
 // CPU time of the refinement call (thread CPU clock).
+#include <omp.h>
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/pipelines/registration/GeneralizedICP.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/RobustKernel.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
@@ -72,6 +78,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // Refiners are compared by the CPU time of the calling thread: Open3D's OpenMP loops run on that thread
+  // only (measured: with its default threads, Open3D point-to-plane + Tukey took 219 ms of this thread's
+  // CPU vs 43 ms single-threaded).
+  omp_set_num_threads(1);
   const std::string detection_json =
       detect ? hcm::perception::bench::RunDetectionBench(scenes, threads, ppf_step) : "null";
   if (!refine) trials = 0;
@@ -107,6 +117,7 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   hcm::perception::PoseRefinerConfig cfg;
   cfg.cull_back_faces = false;  // the scene is the whole surface, not one view
+  cfg.max_scene_points = 1600;  // of the 3,000–3,600 scene points (PCL and Open3D use all)
   hcm::perception::PoseRefiner refiner(cfg);
   refiner.SetModel(model.points, model.normals);
   cfg.point_to_point_weight = 0.0;  // variant: pure point-to-plane
@@ -124,7 +135,7 @@ int main(int argc, char** argv) {
   }
   for (const Setting& s : settings) {
     if (!refine) break;
-    std::vector<double> add[4], cpu[4];
+    std::vector<double> add[6], cpu[6];
     hcm::geometry::Rng rng(42);
     for (int t = 0; t < trials; ++t) {
       Eigen::Isometry3d X_true = Perturb(rng, 360 * rng.Uniform(), 0);
@@ -180,6 +191,30 @@ int main(int argc, char** argv) {
             icp.getFinalTransformation().cast<double>());  // X_M_initModel... maps src to model
         add[1].push_back(1e3 * Add(verts, init * T.inverse(), X_true));
       }
+      // Open3D (0.16, legacy pipelines): point-to-plane with a Tukey kernel, and generalized ICP (covariances
+      // estimated by Open3D from 20 neighbours), same source/target, correspondence distance and budget.
+      {
+        namespace o3r = open3d::pipelines::registration;
+        open3d::geometry::PointCloud o_src, o_tgt;
+        for (const auto& q : *src) o_src.points_.emplace_back(q.x, q.y, q.z);
+        o_tgt.points_ = model.points;
+        o_tgt.normals_ = model.normals;
+        const o3r::ICPConvergenceCriteria crit(1e-10, 1e-10, 50);
+        c0 = CpuMs();
+        const auto r1 = o3r::RegistrationICP(
+            o_src, o_tgt, 0.02, Eigen::Matrix4d::Identity(),
+            o3r::TransformationEstimationPointToPlane(std::make_shared<o3r::TukeyLoss>(0.0025)), crit);
+        cpu[4].push_back(CpuMs() - c0);
+        add[4].push_back(1e3 * Add(verts, init * Eigen::Isometry3d(r1.transformation_).inverse(), X_true));
+        open3d::geometry::PointCloud g_src = o_src, g_tgt;
+        g_tgt.points_ = model.points;
+        c0 = CpuMs();
+        const auto r2 =
+            o3r::RegistrationGeneralizedICP(g_src, g_tgt, 0.02, Eigen::Matrix4d::Identity(),
+                                            o3r::TransformationEstimationForGeneralizedICP(), crit);
+        cpu[5].push_back(CpuMs() - c0);
+        add[5].push_back(1e3 * Add(verts, init * Eigen::Isometry3d(r2.transformation_).inverse(), X_true));
+      }
       // PCL GICP (clouds are centred: the model frame is the bounding-box centre)
       {
         c0 = CpuMs();
@@ -195,8 +230,9 @@ int main(int argc, char** argv) {
         add[2].push_back(1e3 * Add(verts, init * T.inverse(), X_true));
       }
     }
-    const char* names[4] = {"hcm", "pcl-p2plane", "pcl-gicp", "hcm-no-point-term"};
-    for (int m = 0; m < 4; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
+    const char* names[6] = {
+        "hcm", "pcl-p2plane", "pcl-gicp", "hcm-no-point-term", "open3d-p2plane-tukey", "open3d-gicp"};
+    for (int m = 0; m < 6; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
   }
   std::printf("model %s, %d trials per setting\n%-12s %-26s %14s %12s\n", model_name.c_str(), trials,
               "method", "setting", "median ADD mm", "CPU ms p50");
