@@ -24,7 +24,7 @@ struct PpfParams {
   double coplanar_cos = 0.985;
   // Entries kept per feature bucket (weights rescaled); 0 = all. Capping speeds up flat parts but starves
   // the votes of their faces (measured: a box seen face-on was no longer found at 48), so it is off.
-  int max_bucket = 0;  // |n1·n2| above this and both ⟂ d within asin(1 − this) → coplanar
+  int max_bucket = 300;  // |n1·n2| above this and both ⟂ d within asin(1 − this) → coplanar
 };
 
 struct PoseHypothesis {
@@ -45,11 +45,19 @@ class PpfModel {
   std::vector<PoseHypothesis> Match(const std::vector<Eigen::Vector3d>& points,
                                     const std::vector<Eigen::Vector3d>& normals, int ref_stride,
                                     int max_hypotheses) const;
+  // The same with reference points from one cloud (a segment) paired with the points of another (the
+  // segment's neighbourhood, e.g. the whole foreground near it: parts whose visible faces split into
+  // several segments still vote with all of them).
+  std::vector<PoseHypothesis> Match(const std::vector<Eigen::Vector3d>& ref_points,
+                                    const std::vector<Eigen::Vector3d>& ref_normals, int ref_stride,
+                                    const std::vector<Eigen::Vector3d>& pair_points,
+                                    const std::vector<Eigen::Vector3d>& pair_normals,
+                                    int max_hypotheses) const;
 
  private:
   struct Entry {
     int i;        // model reference point
-    float alpha;  // its α for this pair
+    float alpha;  // its α for this pair, in [0, 2π)
     float weight;
   };
   std::uint32_t Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,

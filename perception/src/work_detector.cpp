@@ -1,11 +1,14 @@
 #include "hcm/perception/work_detector.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <thread>
 
 #include "kd_tree.hpp"
 #include "ppf.hpp"
@@ -39,9 +42,16 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
   if (world_up.norm() < 1e-9 || !world_up.allFinite()) return fail("world_up must be a non-zero vector");
+  if (!(min_rmse_gate > 0) || !(rmse_noise_factor > 0) || !(default_noise > 0))
+    return fail("min_rmse_gate, rmse_noise_factor and default_noise must be > 0");
+  if (outline_ring_px < 1) return fail("outline_ring_px must be >= 1");
+  if (!(max_outline_continuation >= 0 && max_outline_continuation <= 1))
+    return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
+  if (threads < 1) return fail("threads must be >= 1");
   std::string r;
   if (!refiner.IsValid(&r)) return fail("refiner: " + r);
+  if (!polish.IsValid(&r)) return fail("polish: " + r);
   return true;
 }
 
@@ -53,12 +63,26 @@ double MsSince(Clock::time_point t0) {
 }
 
 struct TypeModel {
+  // One refiner pair per worker thread (refiners are not thread-safe).
+  struct Worker {
+    std::unique_ptr<PoseRefiner> refiner, polish;
+  };
   const WorkpieceModel* model = nullptr;
   std::vector<Eigen::Vector3d> dense_points, dense_normals;
   internal::KdTree dense_tree;
   internal::PpfModel ppf;
-  std::unique_ptr<PoseRefiner> refiner;
+  std::vector<std::unique_ptr<Worker>> workers;
+  std::unique_ptr<Worker> MakeWorker(const WorkDetectorConfig& cfg) const {
+    auto w = std::make_unique<Worker>();
+    w->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
+    w->refiner->SetModel(dense_points, dense_normals);
+    w->polish = std::make_unique<PoseRefiner>(cfg.polish);
+    w->polish->SetModel(dense_points, dense_normals);
+    return w;
+  }
   std::vector<Eigen::Isometry3d> symmetries;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding sphere of the dense samples (model frame)
+  double radius = 0.0;
 };
 
 struct VerifyResult {
@@ -81,6 +105,10 @@ struct WorkDetector::Impl {
     t->dense_points = dense.points;
     t->dense_normals = dense.normals;
     t->dense_tree.Build(&t->dense_points);
+    Eigen::AlignedBox3d box;
+    for (const auto& p : t->dense_points) box.extend(p);
+    t->center = box.center();
+    for (const auto& p : t->dense_points) t->radius = std::max(t->radius, (p - t->center).norm());
     // PPF model: samples thinned to the distance step.
     const double step = cfg.ppf_step_fraction * m.diameter;
     PointCloud pc{dense.points, dense.normals};
@@ -88,8 +116,7 @@ struct WorkDetector::Impl {
     internal::PpfParams params;
     params.distance_step = step;
     t->ppf.Train(thin.points, thin.normals, m.diameter, params);
-    t->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
-    t->refiner->SetModel(t->dense_points, t->dense_normals);
+    t->workers.push_back(t->MakeWorker(cfg));
     t->symmetries = m.SymmetryTransforms(8);
     slot = std::move(t);
     return *slot;
@@ -137,6 +164,106 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
       (v.supported + v.violated) > 0 ? static_cast<double>(v.supported) / (v.supported + v.violated) : 0;
   v.visible_fraction = v.facing > 0 ? static_cast<double>(v.supported) / v.facing : 0;
   return v;
+}
+
+// Render-and-compare in the image plane: surface registration cannot see a part's outline, so a pose can
+// slide along a flat face (or a cylinder's axis), or turn about the viewing ray, until the model overhangs
+// the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
+// about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
+// projection test (supported − 2 × violated samples); the best pose is kept.
+Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
+                                    const DepthCapture& cap, double tol) {
+  auto score = [&](const Eigen::Isometry3d& X) {
+    const VerifyResult v = Verify(tm, X, cap, tol, 3);
+    return v.supported - 2.0 * v.violated;
+  };
+  Eigen::Isometry3d best = X_SM;
+  double best_score = score(best);
+  for (int round = 0; round < 2; ++round) {
+    const Eigen::Vector3d c = best * tm.center;
+    const Eigen::Vector3d ray = c.normalized();
+    const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
+    for (const double step : {0.002, 0.001}) {
+      const int n = step > 0.0015 ? 3 : 1;
+      const Eigen::Isometry3d centre = best;
+      for (int i = -n; i <= n; ++i)
+        for (int j = -n; j <= n; ++j) {
+          if (i == 0 && j == 0) continue;
+          Eigen::Isometry3d X = centre;
+          X.pretranslate(step * (i * e1 + j * e2));
+          const double sc = score(X);
+          if (sc > best_score) best_score = sc, best = X;
+        }
+    }
+    for (const double step_deg : {3.0, 1.0}) {
+      const int n = step_deg > 1.5 ? 4 : 1;
+      const Eigen::Isometry3d centre = best;
+      const Eigen::Vector3d pivot = centre * tm.center;
+      for (int i = -n; i <= n; ++i) {
+        if (i == 0) continue;
+        const Eigen::AngleAxisd turn(i * step_deg * M_PI / 180.0, ray);
+        const Eigen::Isometry3d X =
+            Eigen::Translation3d(pivot) * turn * Eigen::Translation3d(-pivot) * centre;
+        const double sc = score(X);
+        if (sc > best_score) best_score = sc, best = X;
+      }
+    }
+  }
+  return best;
+}
+
+// Fraction of the ring of pixels just outside the model's projected silhouette (`ring` px wide) where the
+// sensor sees a surface within `tol` of the nearest model depth, i.e. where the model's surface continues
+// beyond its outline. 0 when the ring has no valid pixels.
+double OutlineContinuation(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap,
+                           double tol, int ring) {
+  const Intrinsics& k = cap.intrinsics;
+  std::vector<Eigen::Vector3d> uvz;
+  uvz.reserve(tm.dense_points.size());
+  int u0 = k.width, v0 = k.height, u1 = -1, v1 = -1;
+  for (const auto& pm : tm.dense_points) {
+    const Eigen::Vector3d p = X_SM * pm;
+    if (p.z() <= 0) continue;
+    const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+    uvz.emplace_back(u, v, p.z());
+    u0 = std::min(u0, static_cast<int>(u)), u1 = std::max(u1, static_cast<int>(u));
+    v0 = std::min(v0, static_cast<int>(v)), v1 = std::max(v1, static_cast<int>(v));
+  }
+  if (uvz.empty()) return 0.0;
+  const int m = ring + 3;
+  u0 -= m, v0 -= m, u1 += m, v1 += m;
+  const int w = u1 - u0 + 1, h = v1 - v0 + 1;
+  if (w <= 0 || h <= 0 || w > 4 * k.width || h > 4 * k.height) return 0.0;
+  constexpr float kFar = 1e6f;
+  cv::Mat mask(h, w, CV_8U, cv::Scalar(0)), depth(h, w, CV_32F, cv::Scalar(kFar));
+  for (const auto& q : uvz) {
+    const int x = static_cast<int>(std::lround(q.x())) - u0, y = static_cast<int>(std::lround(q.y())) - v0;
+    if (x < 0 || y < 0 || x >= w || y >= h) continue;
+    mask.at<std::uint8_t>(y, x) = 255;
+    float& d = depth.at<float>(y, x);
+    d = std::min(d, static_cast<float>(q.z()));
+  }
+  // Close the gaps between samples, then the ring = dilated silhouette minus the silhouette.
+  const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
+  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, k3);
+  cv::Mat grown, near_depth;
+  const cv::Mat kr = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 1, 2 * ring + 1));
+  cv::dilate(mask, grown, kr);
+  cv::erode(depth, near_depth,
+            cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 5, 2 * ring + 5)));
+  int valid = 0, continued = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!grown.at<std::uint8_t>(y, x) || mask.at<std::uint8_t>(y, x)) continue;
+      const int u = x + u0, v = y + v0;
+      if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+      const float d = cap.depth[static_cast<std::size_t>(v) * k.width + u];
+      const float z = near_depth.at<float>(y, x);
+      if (!(d > 0) || !std::isfinite(d) || z >= kFar) continue;
+      ++valid;
+      if (std::abs(d - z) < tol) ++continued;
+    }
+  return valid > 0 ? static_cast<double>(continued) / valid : 0.0;
 }
 
 // More than `fraction` of the model's samples lie deeper than `depth` below the plane (sensor side positive).
@@ -224,7 +351,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   // Background: big planes (floor, walls) and what lies behind them.
   t0 = Clock::now();
   std::vector<char> background(scene.size(), 0);
-  std::optional<internal::Plane> floor;  // the background plane most aligned with world up
+  std::optional<internal::Plane> floor;        // the background plane most aligned with world up
+  double floor_noise = config_.default_noise;  // RMS residual of the floor's plane fit
   const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
   std::vector<int> remaining(scene.size());
   for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
@@ -232,11 +360,23 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     auto plane = internal::FitPlaneRansac(scene.points, remaining, config_.plane_threshold,
                                           config_.plane_iterations, 1234 + k);
     if (!plane) break;
+    if (plane->inliers.size() < 0.1 * remaining.size()) break;
+    // Background only if one connected piece of the plane is large: the coplanar top faces of several
+    // parts lying at one height are as large together, but each piece is only one part's face.
+    std::vector<Eigen::Vector3d> in_pts;
+    for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
+    const auto pieces = internal::EuclideanClusters(in_pts, 3 * config_.voxel, 1);
     Eigen::AlignedBox3d box;
-    for (int i : plane->inliers) box.extend(scene.points[i]);
-    if (plane->inliers.size() < 0.1 * remaining.size() || box.diagonal().norm() < 1.5 * diameter) break;
+    if (!pieces.empty())
+      for (int j : pieces.front()) box.extend(in_pts[j]);
+    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) break;
     if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
-    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) floor = *plane;
+    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) {
+      floor = *plane;
+      double sum2 = 0;
+      for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
+      floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
+    }
     std::vector<int> keep;
     for (int i : remaining) {
       if (plane->Distance(scene.points[i]) < config_.plane_threshold)
@@ -267,23 +407,63 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   rep.stage_ms["segment"] = MsSince(t0);
   if (auto o = over_time()) return *o;
 
-  // Pose per segment, with verification.
-  double pose_ms = 0, verify_ms = 0, ppf_ms = 0;
+  const auto t_pose = Clock::now();
+  // Pose per segment, with verification. Work on the foreground cloud: a part whose visible faces split
+  // into several segments (an L-bracket's plate and the top of its upright leg, a tee's run and the rim of
+  // its branch) votes and refines with all of its points, because PPF pairs and the refinement set come
+  // from the foreground near the hypothesis, not from the segment alone. Segments are searched
+  // independently (in parallel with config.threads > 1) and merged in segment order, dropping duplicates.
+  std::vector<Eigen::Vector3d> fg_normals;
+  fg_normals.reserve(fg.size());
+  for (int i : fg_index) fg_normals.push_back(scene.normals[i]);
+  const internal::KdTree fg_tree(&fg);
   const double ppf_step = config_.ppf_step_fraction * diameter;
-  for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-    std::vector<int> seg;
-    for (int j : clusters[ci]) seg.push_back(fg_index[j]);
+  const PointCloud fg_thin = VoxelDownsample(PointCloud{fg, fg_normals}, ppf_step);
+  const internal::KdTree thin_tree(&fg_thin.points);
+  const double gate = std::max(0.008, 0.1 * diameter);
+  const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
+  const bool debug = std::getenv("HCM_PERCEPTION_DEBUG") != nullptr;
+  struct SegmentResult {
+    std::vector<Detection> detections;
+    double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+    int rejected = 0;
+  };
+  std::vector<SegmentResult> results(clusters.size());
+  std::atomic<bool> stop{false};
+  auto search = [&](std::size_t ci, TypeModel::Worker& wk, std::vector<char>& consumed,
+                    std::vector<int>& touched) {
+    SegmentResult& res = results[ci];
+    std::vector<int> nbr;
+    PointCloud support;
+    // Foreground points (not yet explained by this segment's detections) within `g` of the model at X_SM.
+    auto support_set = [&](const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
+      set->points.clear(), set->normals.clear();
+      fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
+      const Eigen::Isometry3d X_MS = X_SM.inverse();
+      for (int j : nbr)
+        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
+          set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
+    };
+    std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
     for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
-      if (auto o = over_time()) return *o;
+      if (stop.load()) return;
       auto tp = Clock::now();
       PointCloud segment;
-      for (int i : seg)
-        segment.points.push_back(scene.points[i]), segment.normals.push_back(scene.normals[i]);
+      Eigen::AlignedBox3d seg_box;
+      for (int i : seg) {
+        segment.points.push_back(fg[i]), segment.normals.push_back(fg_normals[i]);
+        seg_box.extend(fg[i]);
+      }
       const PointCloud thin = VoxelDownsample(segment, ppf_step);
       const int stride = std::max(1, static_cast<int>(thin.size()) / 40);
-      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, 3 * config_.hypotheses_per_segment);
-      ppf_ms += MsSince(tp);
+      PointCloud pairs;
+      thin_tree.Radius(seg_box.center(), 0.5 * seg_box.diagonal().norm() + diameter, &nbr);
+      for (int j : nbr)
+        pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
+      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
+                               3 * config_.hypotheses_per_segment);
+      res.ppf_ms += MsSince(tp);
       // Quick verification ranks the hypotheses; the best few are refined.
       auto tv = Clock::now();
       std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
@@ -315,28 +495,45 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       }
       std::stable_sort(ranked.begin(), ranked.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
-      verify_ms += MsSince(tv);
+      res.verify_ms += MsSince(tv);
       std::optional<Detection> best;
       double best_score = -1;
       const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
       for (int h = 0; h < n_refine; ++h) {
-        const RefineResult r = tm.refiner->Refine(segment.points, ranked[h].second, segment.normals);
+        // Coarse pass on the points near the hypothesis, then a short polish on those near the result
+        // (a tighter gate drops the neighbours' points a coarse pose still picks up).
+        auto tr = Clock::now();
+        support_set(ranked[h].second, gate, &support);
+        RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
+        support_set(r.X_SM, 0.5 * gate, &support);
+        r = wk.polish->Refine(support.points, r.X_SM, support.normals);
+        res.refine_ms += MsSince(tr);
         auto tv2 = Clock::now();
+        r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
-        verify_ms += MsSince(tv2);
         bool ok = v.support_ratio >= config_.min_support_ratio &&
                   r.inlier_fraction >= config_.min_inlier_fraction &&
-                  v.supported >= config_.min_supported_points;
+                  v.supported >= config_.min_supported_points && r.rmse <= max_rmse;
         if (ok && floor) {
           // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
           // otherwise neutral in the projection test.
           ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
         }
-        if (std::getenv("HCM_PERCEPTION_DEBUG"))
-          std::fprintf(stderr, "hyp %d: support %.3f (%d/%d) inliers %.3f rmse %.2f mm ok %d\n", h,
-                       v.support_ratio, v.supported, v.violated, r.inlier_fraction, 1e3 * r.rmse, ok);
+        double outline = 0.0;
+        if (ok) {
+          outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
+                                        config_.outline_ring_px);
+          ok = outline <= config_.max_outline_continuation;
+        }
+        res.verify_ms += MsSince(tv2);
+        if (debug)
+          std::fprintf(stderr,
+                       "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
+                       "ok %d\n",
+                       ci, h, support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
+                       1e3 * r.rmse, outline, ok);
         if (!ok) {
-          ++rep.hypotheses_rejected;
+          ++res.rejected;
           continue;
         }
         const double score = v.supported * v.support_ratio * r.inlier_fraction;
@@ -350,29 +547,73 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           d.inlier_fraction = r.inlier_fraction;
           d.rmse = r.rmse;
           d.segment = static_cast<int>(ci);
+          d.outline_continuation = outline;
           best = d;
         }
+        // A clear fit ends the search for this instance (the next hypotheses are rarely better).
+        if (v.support_ratio >= config_.early_accept_support &&
+            r.inlier_fraction >= config_.early_accept_inliers)
+          break;
       }
-      pose_ms += MsSince(tp);
       if (!best) break;
-      // Duplicate of an earlier detection (same place)? Then the segment is explained.
       bool duplicate = false;
-      for (const auto& d : rep.detections)
+      for (const auto& d : res.detections)
         if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
-      if (!duplicate) rep.detections.push_back(*best);
-      // Remove the points this instance explains and search the rest of the segment again.
+      if (!duplicate) res.detections.push_back(*best);
+      // The points this instance explains are consumed; search the rest of the segment.
       const Eigen::Isometry3d X_MS = best->X_SM.inverse();
+      const double r_explained = std::max(3 * config_.voxel, 0.003);
+      fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
+      for (int j : nbr)
+        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+          consumed[j] = 1, touched.push_back(j);
       std::vector<int> rest;
-      const double r2 = std::pow(std::max(3 * config_.voxel, 0.003), 2);
       for (int i : seg)
-        if (tm.dense_tree.Nearest(X_MS * scene.points[i], r2) < 0) rest.push_back(i);
+        if (!consumed[i]) rest.push_back(i);
       if (rest.size() == seg.size() || duplicate) break;
       seg.swap(rest);
     }
+  };
+  {
+    const int n_threads = std::max(1, std::min<int>(config_.threads, static_cast<int>(clusters.size())));
+    auto& workers = tm.workers;
+    while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(config_));
+    std::atomic<std::size_t> next{0};
+    auto run = [&](int w) {
+      std::vector<char> consumed(fg.size(), 0);
+      std::vector<int> touched;
+      for (std::size_t ci = next++; ci < clusters.size(); ci = next++) {
+        if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
+          stop = true;
+          return;
+        }
+        search(ci, *workers[w], consumed, touched);
+        for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
+        touched.clear();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int w = 1; w < n_threads; ++w) pool.emplace_back(run, w);
+    run(0);
+    for (auto& t : pool) t.join();
   }
+  if (auto o = over_time()) return *o;
+  double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+  for (const SegmentResult& res : results) {
+    ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
+    rep.hypotheses_rejected += res.rejected;
+    for (const Detection& d : res.detections) {
+      bool duplicate = false;
+      for (const auto& e : rep.detections)
+        if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (!duplicate) rep.detections.push_back(d);
+    }
+  }
+  // Stage times of the pose search are summed over the worker threads (CPU-like); "pose" is its wall time.
   rep.stage_ms["ppf"] = ppf_ms;
-  rep.stage_ms["refine"] = pose_ms - verify_ms - ppf_ms;
+  rep.stage_ms["refine"] = refine_ms;
   rep.stage_ms["verify"] = verify_ms;
+  rep.stage_ms["pose"] = MsSince(t_pose);
 
   // Grasps and graspability.
   t0 = Clock::now();
