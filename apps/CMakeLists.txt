@@ -4,9 +4,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 # The `hcm` command. Subcommands live in one file each and register themselves in main.cpp.
 add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp src/serve_command.cpp
-  src/client_command.cpp
+  src/client_command.cpp src/datagen_command.cpp src/eval_command.cpp
   src/read_all.cpp)
 target_include_directories(hcm PRIVATE src)
-target_link_libraries(hcm PRIVATE hcm::interface hcm::transport hcm::manipulation hcm::hw_sim hcm::report
+target_link_libraries(hcm PRIVATE hcm::interface hcm::transport hcm::manipulation hcm::hw_sim hcm::report hcm::eval
   nlohmann_json::nlohmann_json CLI11::CLI11 hcm_warnings)
 target_compile_definitions(hcm PRIVATE HCM_VERSION="${PROJECT_VERSION}")

@@ -17,5 +17,7 @@ void AddValidateCommand(CLI::App& app, CommandRunner& run);
 void AddDemoCommand(CLI::App& app, CommandRunner& run);
 void AddServeCommand(CLI::App& app, CommandRunner& run);
 void AddClientCommand(CLI::App& app, CommandRunner& run);
+void AddDatagenCommand(CLI::App& app, CommandRunner& run);
+void AddEvalCommand(CLI::App& app, CommandRunner& run);
 
 }  // namespace hcm::apps

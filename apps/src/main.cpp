@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   hcm::apps::AddDemoCommand(app, run);
   hcm::apps::AddServeCommand(app, run);
   hcm::apps::AddClientCommand(app, run);
+  hcm::apps::AddDatagenCommand(app, run);
+  hcm::apps::AddEvalCommand(app, run);
 
   try {
     app.parse(argc, argv);
