@@ -50,4 +50,5 @@ splits:
   test: {bin_scenes: 200, discharge_scenes: 40, noise: N1, seed: 1}
   test_n0: {bin_scenes: 200, discharge_scenes: 40, noise: N0, seed: 1}
   test_n2: {bin_scenes: 200, discharge_scenes: 40, noise: N2, seed: 1}
-  ci: {bin_scenes: 8, discharge_scenes: 4, noise: N1, seed: 2}
+  # the committed sample (datasets/bin-sim-v1-ci): more empty and distractor bins so 8 scenes show both
+  ci: {bin_scenes: 8, discharge_scenes: 4, noise: N1, seed: 2, empty_fraction: 0.15, distractor_fraction: 0.5}

@@ -251,12 +251,15 @@ void GenerateBinScene(Shared& sh, const SplitConfig& split, int index, std::uint
                       const fs::path& dir) {
   const DatagenConfig& cfg = *sh.config;
   geometry::Rng rng(seed);
-  const int level = index % 4;
+  const int ntypes = static_cast<int>(sh.targets.size());
+  const int level = (index + index / ntypes) % 4;
   const std::string level_name = "L" + std::to_string(level);
   const auto range = cfg.clutter.at(level_name);
-  const perception::WorkpieceModel& type = *sh.targets[(index / 4) % sh.targets.size()];
-  const bool empty = rng.Uniform() < cfg.empty_fraction;
-  const bool distractor = !sh.distractors.empty() && rng.Uniform() < cfg.distractor_fraction;
+  const perception::WorkpieceModel& type = *sh.targets[index % ntypes];
+  const bool empty = rng.Uniform() < (split.empty_fraction >= 0 ? split.empty_fraction : cfg.empty_fraction);
+  const bool distractor =
+      !sh.distractors.empty() &&
+      rng.Uniform() < (split.distractor_fraction >= 0 ? split.distractor_fraction : cfg.distractor_fraction);
   const int count =
       empty ? 0 : range.first + static_cast<int>(rng.Uniform() * (range.second - range.first + 1));
 
@@ -418,6 +421,8 @@ bool DatagenConfig::IsValid(std::string* why) const {
   for (const auto& [name, s] : splits)
     if (s.bin_scenes < 0 || s.discharge_scenes < 0 || s.bin_scenes + s.discharge_scenes == 0)
       return fail("splits." + name + ": needs bin_scenes or discharge_scenes > 0");
+    else if (s.empty_fraction > 1 || s.distractor_fraction > 1)
+      return fail("splits." + name + ": empty_fraction and distractor_fraction must be in [0, 1]");
   return true;
 }
 
@@ -507,6 +512,9 @@ DatagenConfig LoadDatagenConfig(const fs::path& path) {
     if (n["discharge_scenes"])
       s.discharge_scenes = static_cast<int>(Number(n["discharge_scenes"], path, key + ".discharge_scenes"));
     if (n["noise"]) s.noise = ParseNoise(n["noise"].as<std::string>(), path, key + ".noise");
+    if (n["empty_fraction"]) s.empty_fraction = Number(n["empty_fraction"], path, key + ".empty_fraction");
+    if (n["distractor_fraction"])
+      s.distractor_fraction = Number(n["distractor_fraction"], path, key + ".distractor_fraction");
     s.seed = n["seed"] ? static_cast<std::uint64_t>(Number(n["seed"], path, key + ".seed")) : Fnv1a(name);
     c.splits[name] = s;
   }

@@ -458,7 +458,10 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
   j["runtime_ms"] = rt;
   s.json = j.dump(2);
 
-  if (opt.results_out) WriteResultsCsv(*opt.results_out, results);
+  if (opt.results_out) {
+    if (opt.results_out->has_parent_path()) fs::create_directories(opt.results_out->parent_path());
+    WriteResultsCsv(*opt.results_out, results);
+  }
   if (opt.report_dir) {
     std::vector<std::pair<double, double>> recall_vs_vis;
     for (int b = 0; b < 10; ++b) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <sstream>
 
 #include "hcm/report/canvas.hpp"
@@ -39,17 +40,28 @@ Canvas DrawScene(const SceneDrawing& s) {
     const Rgb col = p.kind == DrawnPose::kCorrect ? colors::kGreen
                     : p.kind == DrawnPose::kWrong ? colors::kRed
                                                   : colors::kYellow;
-    // Outline: the mesh edges whose two faces differ in facing (silhouette) or that are sharp creases.
+    // Outline: silhouette edges (one adjacent face toward the camera, the other away) and creases (faces
+    // toward the camera meeting at more than 30°).
     const auto& m = *p.mesh;
-    for (std::size_t f = 0; f < m.num_faces(); ++f) {
-      const Eigen::Vector3d n = p.X_CM.linear() * m.FaceNormal(f);
-      const Eigen::Vector3d a = p.X_CM * m.Corner(f, 0);
-      if (n.dot(a) >= 0) continue;  // back face
+    std::map<std::pair<int, int>, std::vector<int>> edges;
+    for (std::size_t f = 0; f < m.num_faces(); ++f)
       for (int k = 0; k < 3; ++k) {
-        const auto pa = Project(s.K, p.X_CM * m.Corner(f, k)),
-                   pb = Project(s.K, p.X_CM * m.Corner(f, (k + 1) % 3));
-        if (pa && pb) c.Line(pa->x(), pa->y() + 14, pb->x(), pb->y() + 14, col);
+        const int a = m.faces()[f][k], b = m.faces()[f][(k + 1) % 3];
+        edges[{std::min(a, b), std::max(a, b)}].push_back(static_cast<int>(f));
       }
+    auto front = [&](int f) { return (p.X_CM.linear() * m.FaceNormal(f)).dot(p.X_CM * m.Corner(f, 0)) < 0; };
+    for (const auto& [e, faces] : edges) {
+      bool draw = false;
+      if (faces.size() == 1) {
+        draw = front(faces[0]);
+      } else {
+        const bool f0 = front(faces[0]), f1 = front(faces[1]);
+        draw = f0 != f1 || (f0 && m.FaceNormal(faces[0]).dot(m.FaceNormal(faces[1])) < std::cos(M_PI / 6));
+      }
+      if (!draw) continue;
+      const auto pa = Project(s.K, p.X_CM * m.vertices()[e.first]),
+                 pb = Project(s.K, p.X_CM * m.vertices()[e.second]);
+      if (pa && pb) c.Line(pa->x(), pa->y() + 14, pb->x(), pb->y() + 14, col);
     }
     if (p.X_CG) {
       const auto o = Project(s.K, p.X_CG->translation());

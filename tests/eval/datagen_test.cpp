@@ -62,7 +62,7 @@ TEST(DatagenTest, WritesAConsistentBopDatasetDeterministically) {
   EXPECT_TRUE(d.metric_model(3).continuous.has_value());  // washer
   EXPECT_NEAR(d.models_info().at(1).diameter, std::sqrt(60 * 60 + 40 * 40 + 25 * 25) * 1e-3, 1e-9);
   ASSERT_EQ(d.SceneIds("tiny").size(), 6u);
-  for (int id = 0; id < 4; ++id) {  // bin scenes: clutter level = id
+  for (int id = 0; id < 4; ++id) {  // bin scenes: type id + 1, clutter level id
     const auto images = d.ReadScene("tiny", id);
     ASSERT_EQ(images.size(), 1u);
     const BopImage& im = images[0];

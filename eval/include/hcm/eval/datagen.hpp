@@ -14,9 +14,11 @@
 //   distractor_fraction: 0.10
 //   placement: physics                         # physics (Bullet settling) or drop (hw_sim's flat drop)
 //   splits: {test: {bin_scenes: 200, discharge_scenes: 40, noise: N1, seed: 7}, ci: {...}}
+//                                              # a split may override empty_fraction / distractor_fraction
 //
 // Scene i of a split (one BOP scene folder with one image, im_id 0): bin scenes first, then discharge
-// scenes. Bin scene i: clutter level i mod 4, part type (i div 4) mod #types (homogeneous bin), empty with
+// scenes. Bin scene i: part type i mod T (T types; homogeneous bin), clutter level (i + i div T) mod 4 (so
+// every type meets every level within 4T scenes), empty with
 // probability empty_fraction, one distractor with probability distractor_fraction; every draw from a
 // generator seeded by (split seed, i). Discharge scene: a tray with 0..max_parts parts of random types
 // (flat drops), and a random type to place.
@@ -54,6 +56,7 @@ struct SplitConfig {
   int discharge_scenes = 0;
   hw_sim::NoiseProfile noise = hw_sim::NoiseProfile::kN1Industrial;
   std::uint64_t seed = 1;
+  double empty_fraction = -1, distractor_fraction = -1;  // per-split overrides (< 0: the config's)
 };
 
 struct DatagenConfig {
