@@ -12,6 +12,7 @@
 #include "hcm/eval/dataset_models.hpp"
 #include "hcm/eval/grasp_truth.hpp"
 #include "hcm/geometry/mesh_io.hpp"
+#include "hcm/hw_sim/depth_renderer.hpp"
 #include "hcm/perception/discharge_detector.hpp"
 #include "hcm/perception/work_detector.hpp"
 #include "report_draw.hpp"
@@ -97,7 +98,25 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
   int targets = 0, targets_05 = 0, tp_05 = 0;
   int adds_tp = 0, mssd5_tp = 0, mssd10_tp = 0;
   const std::vector<double> ar_fracs = {0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50};
-  std::vector<int> ar_mssd(10, 0), ar_mspd(10, 0);
+  std::vector<int> ar_mssd(10, 0), ar_mspd(10, 0), ar_vsd(100, 0);
+  hw_sim::DepthRenderer renderer;
+  std::map<int, std::shared_ptr<const geometry::TriangleMesh>> shared_meshes;
+  for (const auto& [id, info] : ds.models_info())
+    shared_meshes[id] = std::make_shared<const geometry::TriangleMesh>(ds.mesh(id));
+  // Renders one object alone: its depth image and the pixel box [u0, v0, u1, v1) it covers.
+  auto render_alone = [&](int obj, const Eigen::Isometry3d& X_CM, const hw_sim::CameraIntrinsics& k,
+                          std::array<int, 4>* box) {
+    hw_sim::RenderedFrame f;
+    const hw_sim::SceneObject o{shared_meshes.at(obj), X_CM, 1};
+    renderer.Render(k, Eigen::Isometry3d::Identity(), std::span<const hw_sim::SceneObject>(&o, 1), &f);
+    *box = {k.width, k.height, 0, 0};
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u)
+        if (f.depth.data[static_cast<std::size_t>(v) * k.width + u] > 0)
+          *box = {std::min((*box)[0], u), std::min((*box)[1], v), std::max((*box)[2], u + 1),
+                  std::max((*box)[3], v + 1)};
+    return std::move(f.depth.data);
+  };
   std::vector<double> mssd_mm, rot_deg, trans_mm;
   int top1_scenes = 0, top1_ok = 0, empty_scenes = 0, empty_false = 0, distractor_scenes = 0,
       distractor_fp = 0;
@@ -241,6 +260,16 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
         std::vector<std::vector<double>> e_mssd(ei.size(), std::vector<double>(gi.size(), kInf));
         auto e_mspd = e_mssd, e_adds = e_mssd;
         std::vector<double> scores;
+        // VSD needs each object rendered alone at both poses (δ = 15 mm, τ = 0.05…0.5·d).
+        hw_sim::CameraIntrinsics intr;
+        intr.fx = im.camera.fx, intr.fy = im.camera.fy, intr.cx = im.camera.cx, intr.cy = im.camera.cy;
+        intr.width = width, intr.height = static_cast<int>(cap.depth.size()) / width;
+        std::vector<double> taus;
+        for (double f : ar_fracs) taus.push_back(f * d);
+        std::vector<std::vector<float>> gt_depth(gi.size()), est_depth(ei.size());
+        std::vector<std::array<int, 4>> gt_box(gi.size()), est_box(ei.size());
+        std::vector<std::vector<std::vector<double>>> e_vsd(
+            10, std::vector<std::vector<double>>(ei.size(), std::vector<double>(gi.size(), kInf)));
         for (std::size_t a = 0; a < ei.size(); ++a) {
           scores.push_back(est[ei[a]].score);
           for (std::size_t b = 0; b < gi.size(); ++b) {
@@ -248,6 +277,13 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
             const auto& Xg = im.gt[gi[b]].X_CM;
             if ((Xe.translation() - Xg.translation()).norm() > d) continue;
             e_mssd[a][b] = Mssd(mm, Xe, Xg, cap_mssd);
+            if (gt_depth[b].empty()) gt_depth[b] = render_alone(obj, Xg, intr, &gt_box[b]);
+            if (est_depth[a].empty()) est_depth[a] = render_alone(obj, Xe, intr, &est_box[a]);
+            const std::array<int, 4> roi{
+                std::min(gt_box[b][0], est_box[a][0]), std::min(gt_box[b][1], est_box[a][1]),
+                std::max(gt_box[b][2], est_box[a][2]), std::max(gt_box[b][3], est_box[a][3])};
+            const auto vsd = Vsd(cap.depth, est_depth[a], gt_depth[b], width, roi, 0.015, taus);
+            for (int t = 0; t < 10; ++t) e_vsd[t][a][b] = vsd[t];
             e_mspd[a][b] = Mspd(mm, K, Xe, Xg, 50 * px_scale);
             if (e_mssd[a][b] < 0.5 * d) e_adds[a][b] = AddS(mm, Xe, Xg);
           }
@@ -292,6 +328,7 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
         for (int k = 0; k < 10; ++k) {
           ar_mssd[k] += count_matches(e_mssd, ar_fracs[k] * d);
           ar_mspd[k] += count_matches(e_mspd, (k + 1) * 5.0 * px_scale);
+          for (int t = 0; t < 10; ++t) ar_vsd[10 * k + t] += count_matches(e_vsd[t], ar_fracs[k]);
         }
         for (std::size_t b = 0; b < gi.size(); ++b) {
           const double v = visib(static_cast<int>(b));
@@ -394,8 +431,9 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
   s.discharge_ece = ExpectedCalibrationError(dis_conf, dis_correct);
   s.runtime_p50_ms = Percentile(runtime_ms, 50);
   s.runtime_p95_ms = Percentile(runtime_ms, 95);
-  double arm = 0, arp = 0;
+  double arm = 0, arp = 0, arv = 0;
   for (int k = 0; k < 10; ++k) arm += Ratio(ar_mssd[k], targets) / 10, arp += Ratio(ar_mspd[k], targets) / 10;
+  for (int k = 0; k < 100; ++k) arv += Ratio(ar_vsd[k], targets) / 100;
   json j;
   j["dataset"] = ds.root().string();
   j["split"] = split;
@@ -417,7 +455,7 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
               {"translation_error_mm", Stats(trans_mm)},
               {"ar_mssd", arm},
               {"ar_mspd", arp},
-              {"ar_vsd", nullptr},
+              {"ar_vsd", arv},
               {"targets", targets},
               {"targets_visib_ge_0.5", targets_05},
               {"tp", all.tp},

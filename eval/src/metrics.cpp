@@ -179,6 +179,26 @@ double AddS(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eige
   return sum / static_cast<double>(pts.size());
 }
 
+std::vector<double> Vsd(const std::vector<float>& d_test, const std::vector<float>& d_est,
+                        const std::vector<float>& d_gt, int width, const std::array<int, 4>& roi,
+                        double delta, const std::vector<double>& taus) {
+  std::vector<double> cost(taus.size(), 0.0);
+  std::size_t uni = 0;
+  for (int v = roi[1]; v < roi[3]; ++v)
+    for (int u = roi[0]; u < roi[2]; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * width + u;
+      const double t = d_test[i], e = d_est[i], g = d_gt[i];
+      const bool vg = g > 0 && (t == 0 || g - t <= delta);
+      const bool ve = (e > 0 && (t == 0 || e - t <= delta)) || (vg && e > 0);
+      if (!vg && !ve) continue;
+      ++uni;
+      for (std::size_t k = 0; k < taus.size(); ++k)
+        if (!(vg && ve && std::abs(e - g) < taus[k])) cost[k] += 1.0;
+    }
+  for (auto& c : cost) c = uni > 0 ? c / static_cast<double>(uni) : 1.0;
+  return cost;
+}
+
 double RotationAngleDeg(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) {
   const double c = std::clamp(((R_a.transpose() * R_b).trace() - 1.0) / 2.0, -1.0, 1.0);
   return std::acos(c) * 180.0 / M_PI;

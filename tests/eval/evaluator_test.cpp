@@ -50,6 +50,9 @@ TEST(EvaluatorTest, GroundTruthAsResultsScoresPerfectly) {
   const json j = json::parse(s.json);
   EXPECT_DOUBLE_EQ(j["detection"]["ar_mssd"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(j["detection"]["ar_mspd"].get<double>(), 1.0);
+  // VSD of a perfect pose is 0 wherever the instance is visible; AR_VSD ≈ 1 up to instances so occluded
+  // that the rendered-vs-measured visibility test leaves too few pixels.
+  EXPECT_GT(j["detection"]["ar_vsd"].get<double>(), 0.95);
   EXPECT_DOUBLE_EQ(j["detection"]["ap"].get<double>(), 1.0);
   EXPECT_TRUE(j["grasp"]["top1_success"].is_null());  // a results file has no grasps
   // Scenes with a visib_fract < 0.1 instance: the oracle's estimate there counts neither way.

@@ -86,6 +86,20 @@ TEST(MetricsTest, ATranslationGivesItsLengthAndItsProjection) {
   EXPECT_GE(Mssd(box, est, gt, 0.001), 0.001);
 }
 
+TEST(MetricsTest, VsdByHand) {
+  // A 4×1 image. gt covers pixels 0..2 at 0.50 m, the estimate pixels 1..3 at 0.51 m; the test image sees
+  // the object everywhere (0.50 m) except pixel 3 (0.40 m: something in front, so the estimate is hidden
+  // there by more than δ = 15 mm).
+  const std::vector<float> test{0.50f, 0.50f, 0.50f, 0.40f}, est{0, 0.51f, 0.51f, 0.51f},
+      gt{0.50f, 0.50f, 0.50f, 0};
+  // V_gt = {0, 1, 2}; V_est = {1, 2} (pixel 3 occluded); U = {0, 1, 2}. τ = 5 mm: all three cost 1 → 1.
+  // τ = 20 mm: pixels 1, 2 match → 1/3.
+  const auto e = Vsd(test, est, gt, 4, {0, 0, 4, 1}, 0.015, {0.005, 0.020});
+  EXPECT_NEAR(e[0], 1.0, 1e-12);
+  EXPECT_NEAR(e[1], 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(Vsd(test, gt, gt, 4, {0, 0, 4, 1}, 0.015, {0.001})[0], 0.0, 1e-12);
+}
+
 TEST(MetricsTest, HexNutGeneratorsCloseToD6) {
   const auto g = MetricModel::CloseGroup({Rot({0, 0, 1}, 60), Rot({1, 0, 0}, 180)});
   EXPECT_EQ(g.size(), 12u);

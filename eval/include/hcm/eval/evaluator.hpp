@@ -7,10 +7,10 @@
 // (metrics.hpp) to ground truths of the same object. A true positive has symmetry-aware MSSD < 0.1·diameter;
 // ground truths with visib_fract < 0.1 are not targets (an estimate matched to one counts neither way).
 // precision = TP / (TP + FP), recall = TP / targets, F1, AP (score-ranked over the whole split); the same
-// matching with ADD-S < 0.1·d, MSSD < 5 mm and < 10 mm gives those recalls; AR_MSSD / AR_MSPD as in BOP.
-// Pose errors (MSSD, rotation, translation) are over the true positives. Breakdowns: by object, clutter
-// level and visibility bin (≥ 0.75, 0.5–0.75, 0.1–0.5). VSD is not computed (needs a per-estimate render of
-// the scene's depth; not done yet).
+// matching with ADD-S < 0.1·d, MSSD < 5 mm and < 10 mm gives those recalls; AR_MSSD / AR_MSPD / AR_VSD as in
+// BOP. Pose errors (MSSD, rotation, translation) are over the true positives. Breakdowns: by object, clutter
+// level and visibility bin (≥ 0.75, 0.5–0.75, 0.1–0.5). VSD renders each model alone at the estimated and
+// the true pose (hw_sim's rasteriser) and compares against the image's depth.
 // Score of an estimate: support ratio × inlier fraction from the detector (the CSV's score when read).
 //
 // Grasp scoring (images with hcm annotations and detector output): the executed grasp (estimated pose × the

@@ -16,10 +16,13 @@
 //   MSPD = min_S max_v |π(X_est S v) − π(X_gt v)|            (pixels; π the pinhole projection)
 //   ADD-S = mean_v min_w |X_est v − X_gt w|                   (v, w: surface samples)
 //   AR_MSSD = mean over θ ∈ {0.05, 0.10, …, 0.50}·diameter of the recall at MSSD < θ;
-//   AR_MSPD = mean over θ ∈ {5, 10, …, 50}·(width/640) px of the recall at MSPD < θ.
+//   AR_MSPD = mean over θ ∈ {5, 10, …, 50}·(width/640) px of the recall at MSPD < θ;
+//   AR_VSD = mean over τ ∈ {0.05, …, 0.50}·diameter and θ ∈ {0.05, …, 0.50} of the recall at VSD_τ < θ
+//   (δ = 15 mm).
 #pragma once
 
 #include <Eigen/Geometry>
+#include <array>
 #include <limits>
 #include <optional>
 #include <string>
@@ -76,6 +79,16 @@ double AddS(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eige
 // All of the above; the symmetry that minimises MSSD gives the rotation and translation errors.
 PoseErrors ComputeErrors(const MetricModel& model, const PinholeK* K, const Eigen::Isometry3d& X_est,
                          const Eigen::Isometry3d& X_gt);
+
+// Visible Surface Discrepancy (BOP 2019 variant) for several misalignment tolerances τ at once.
+// d_test: the test depth image; d_est / d_gt: the object rendered alone at the estimated / true pose (0 =
+// no surface), all metres, row-major, same size. Visibility: V_gt = d_gt > 0 and (d_test = 0 or
+// d_gt − d_test ≤ δ); V_est likewise with d_est, united with V_gt ∩ (d_est > 0). Over U = V_gt ∪ V_est a
+// pixel costs 0 when it is in both and |d_est − d_gt| < τ, else 1; e_τ = mean cost over U (1 when U is
+// empty). `roi` = [u0, v0, u1, v1) limits the pixels looked at (where d_est or d_gt can be nonzero).
+std::vector<double> Vsd(const std::vector<float>& d_test, const std::vector<float>& d_est,
+                        const std::vector<float>& d_gt, int width, const std::array<int, 4>& roi,
+                        double delta, const std::vector<double>& taus);
 
 // Angle between two rotations, degrees, in [0, 180].
 double RotationAngleDeg(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b);
