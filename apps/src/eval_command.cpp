@@ -57,7 +57,10 @@ int RunEval(const EvalCommandOptions& o) {
             << "detection: precision " << s.precision << ", recall " << s.recall
             << " (visib >= 0.5: " << s.recall_visib_05 << "), F1 " << s.f1 << ", median MSSD "
             << s.median_mssd_mm << " mm\n"
-            << "grasp: top-1 success " << s.top1_success << "\n"
+            << "grasp: top-1 success "
+            << (s.has_grasps ? std::to_string(s.top1_success)
+                             : std::string("n/a (a results file has no grasps)"))
+            << "\n"
             << "discharge: success " << s.discharge_success << ", ECE " << s.discharge_ece << "\n"
             << std::setprecision(1) << "runtime per bin image: p50 " << s.runtime_p50_ms << " ms, p95 "
             << s.runtime_p95_ms << " ms\n";

@@ -426,6 +426,7 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
   s.recall_visib_05 = Ratio(tp_05, targets_05);
   s.f1 = s.precision + s.recall > 0 ? 2 * s.precision * s.recall / (s.precision + s.recall) : 0.0;
   s.median_mssd_mm = Percentile(mssd_mm, 50);
+  s.has_grasps = !opt.results_in;
   s.top1_success = Ratio(top1_ok, top1_scenes);
   s.discharge_success = Ratio(dis_ok, dis_scenes);
   s.discharge_ece = ExpectedCalibrationError(dis_conf, dis_correct);

@@ -153,11 +153,12 @@ std::string WriteReport(const fs::path& dir, const json& r, const std::vector<Sc
      << r["scenes"] << " scenes (" << r["bin_images"] << " bin images, " << r["discharge_images"]
      << " discharge images); detections from " << r["source"].get<std::string>() << ".\n\n"
      << "## Detection (true positive: symmetry-aware MSSD < 0.1·diameter)\n\n"
-     << "| precision | recall | recall (visib ≥ 0.5) | F1 | AP | median MSSD mm | AR_MSSD | AR_MSPD |\n"
-     << "|---|---|---|---|---|---|---|---|\n"
+     << "| precision | recall | recall (visib ≥ 0.5) | F1 | AP | median MSSD mm | AR_MSSD | AR_MSPD | AR_VSD "
+        "|\n"
+     << "|---|---|---|---|---|---|---|---|---|\n"
      << "| " << Num(d["precision"]) << " | " << Num(d["recall"]) << " | " << Num(d["recall_visib_ge_0.5"])
      << " | " << Num(d["f1"]) << " | " << Num(d["ap"]) << " | " << Num(d["median_mssd_mm"]) << " | "
-     << Num(d["ar_mssd"]) << " | " << Num(d["ar_mspd"]) << " |\n\n"
+     << Num(d["ar_mssd"]) << " | " << Num(d["ar_mspd"]) << " | " << Num(d["ar_vsd"]) << " |\n\n"
      << "Recall at ADD-S < 0.1·d " << Num(d["recall_adds_0.1d"]) << ", MSSD < 5 mm "
      << Num(d["recall_mssd_5mm"]) << ", < 10 mm " << Num(d["recall_mssd_10mm"])
      << "; rotation error median/p90 " << Num(d["rotation_error_deg"]["median"], 2) << "/"

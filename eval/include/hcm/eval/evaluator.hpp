@@ -48,6 +48,7 @@ struct EvalOptions {
 struct EvalSummary {
   int scenes = 0;
   double precision = 0, recall = 0, recall_visib_05 = 0, f1 = 0, median_mssd_mm = 0;
+  bool has_grasps = false;  // false when the detections came from a results file (no grasps in it)
   double top1_success = 0, discharge_success = 0, discharge_ece = 0;
   double runtime_p50_ms = 0, runtime_p95_ms = 0;
   std::string json;      // the full result (keys in docs/eval.md)
