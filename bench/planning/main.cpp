@@ -65,7 +65,7 @@ struct Row {
   std::string status, method, message;
   bool fallback = false;
   double time_ms = 0, cpu_ms = 0, duration_s = 0, ratio = 0, path_length = 0, min_clearance_mm = 0,
-         max_jerk = 0;
+         min_self_clearance_mm = 0, clearance_margin_mm = 0, max_jerk = 0;
   int iterations = 0;
   std::vector<std::pair<std::string, double>> stages;  // stage, ms
 };
@@ -96,7 +96,9 @@ Row Run(hcm::planning::MotionPlanner& planner, const hcm::planning::MbmProblem& 
     const Eigen::VectorXd wide = Eigen::VectorXd::Constant(p.start.size(), 1e9);
     const auto report = hcm::planning::ValidateTrajectory(*out.trajectory, planner.validation_checker(),
                                                           planner.limits(), -wide, wide, vopt);
-    r.min_clearance_mm = report.min_clearance * 1000.0;
+    r.min_clearance_mm = report.min_world_clearance * 1000.0;
+    r.min_self_clearance_mm = report.min_self_clearance * 1000.0;
+    r.clearance_margin_mm = out.clearance_margin * 1000.0;
     r.max_jerk = out.max_jerk;
   }
   return r;
@@ -117,6 +119,8 @@ nlohmann::json RowJson(const Row& r) {
     j["duration_ratio"] = r.ratio;
     j["path_length_rad"] = r.path_length;
     j["min_clearance_mm"] = r.min_clearance_mm;
+    j["min_self_clearance_mm"] = r.min_self_clearance_mm;
+    j["clearance_margin_mm"] = r.clearance_margin_mm;
     j["max_jerk"] = r.max_jerk;
     j["fallback"] = r.fallback;
     j["iterations"] = r.iterations;
@@ -124,15 +128,21 @@ nlohmann::json RowJson(const Row& r) {
   return j;
 }
 
+// The planner's default clearance margin (PlannerConfig::validation_margin), mm.
+const double kMarginMm = hcm::planning::PlannerConfig{}.validation_margin * 1000.0;
+
 struct Stats {
   double success_rate, p50, p95, p98, dur_p50, ratio_p50, jerk_p98, min_clear, cpu_p50, cpu_p95, cpu_p98;
   int successes, fallbacks;
+  double min_clear_full_margin, min_self_clear, min_shortfall;  // mm
+  int reduced_margin;                                           // successes with a reduced margin
 };
 
 Stats Summarise(const std::vector<Row>& rows) {
   std::vector<double> times, cpus, durs, ratios, jerks;
-  double min_clear = std::numeric_limits<double>::infinity();
-  int ok = 0, n = 0, fb = 0;
+  const double inf = std::numeric_limits<double>::infinity();
+  double min_clear = inf, min_full = inf, min_self = inf, shortfall = inf;
+  int ok = 0, n = 0, fb = 0, reduced = 0;
   for (const Row& r : rows) {
     if (!r.attempted) continue;
     ++n;
@@ -145,6 +155,12 @@ Stats Summarise(const std::vector<Row>& rows) {
     ratios.push_back(r.ratio);
     jerks.push_back(r.max_jerk);
     min_clear = std::min(min_clear, r.min_clearance_mm);
+    min_self = std::min(min_self, r.min_self_clearance_mm);
+    shortfall = std::min(shortfall, r.min_clearance_mm - r.clearance_margin_mm);
+    if (r.clearance_margin_mm < kMarginMm - 1e-9)
+      ++reduced;
+    else
+      min_full = std::min(min_full, r.min_clearance_mm);
   }
   return {n ? static_cast<double>(ok) / n : 0.0,
           Percentile(times, 50),
@@ -158,7 +174,11 @@ Stats Summarise(const std::vector<Row>& rows) {
           Percentile(cpus, 95),
           Percentile(cpus, 98),
           ok,
-          fb};
+          fb,
+          min_full,
+          min_self,
+          shortfall,
+          reduced};
 }
 
 int Usage(const std::string& error) {
@@ -239,8 +259,9 @@ int main(int argc, char** argv) {
       const auto p = hcm::planning::LoadMbmProblem(f.request_path, f.scene_path, robot.model);
       ++total;
       planner.SetWorld(p.world);
-      const auto& checker = planner.validation_checker();  // margin 0: the validity census
-      const bool start_ok = checker.IsValid(p.start), goal_ok = checker.IsValid(p.goal);
+      const auto& checker = planner.validation_checker();
+      // The validity census: no penetration under our sphere model (no margin).
+      const bool start_ok = checker.Clearance(p.start) >= 0.0, goal_ok = checker.Clearance(p.goal) >= 0.0;
       nlohmann::json pj = {{"id", p.id}, {"valid", start_ok && goal_ok}};
       if (!start_ok)
         pj["invalid_reason"] = "start in collision";
@@ -259,6 +280,14 @@ int main(int argc, char** argv) {
         check_seconds += ThreadCpuSeconds() - c0;
         check_count += samples;
         pj["random_states_valid"] = sink;
+      }
+      // Endpoint clearances (exact, no margin): a query cannot keep more clearance than its ends have.
+      for (const auto& [key, q] : {std::pair<const char*, const Eigen::VectorXd*>{"start", &p.start},
+                                   std::pair<const char*, const Eigen::VectorXd*>{"goal", &p.goal}}) {
+        hcm::planning::Contact worst;
+        const double c = checker.Clearance(*q, &worst);
+        pj[std::string(key) + "_clearance_mm"] = c * 1000.0;
+        pj[std::string(key) + "_clearance_pair"] = worst.self ? "self" : "world";
       }
       Row h, b;
       if (start_ok && goal_ok) {
@@ -298,6 +327,16 @@ int main(int argc, char** argv) {
       {"duration_ratio_p50", hs.ratio_p50},
       {"max_jerk_p98", hs.jerk_p98},
       {"min_clearance_mm", hs.min_clear},
+      {"min_clearance_mm_note",
+       "robot-world, exact, over the 1 kHz samples of every success; min_clearance_mm_full_margin: over the "
+       "successes whose start and goal allow the full margin; reduced_margin: successes whose start or goal "
+       "is "
+       "nearer than the margin (the margin is reduced to their clearance)"},
+      {"clearance_margin_mm", kMarginMm},
+      {"min_clearance_mm_full_margin", hs.min_clear_full_margin},
+      {"min_self_clearance_mm", hs.min_self_clear},
+      {"min_margin_shortfall_mm", hs.min_shortfall},
+      {"reduced_margin", hs.reduced_margin},
       {"checks_per_s", checks_per_s},
       {"checks_note",
        "IsValid on 2000 uniformly random states in the joint limits per problem scene, per second of thread "
@@ -315,15 +354,19 @@ int main(int argc, char** argv) {
         {"duration_s_p50", bs.dur_p50},
         {"duration_ratio_p50", bs.ratio_p50},
         {"max_jerk_p98", bs.jerk_p98},
-        {"min_clearance_mm", bs.min_clear}}}};
+        {"min_clearance_mm", bs.min_clear},
+        {"min_clearance_mm_full_margin", bs.min_clear_full_margin}}}};
   std::printf(
       "| planner | problems | valid | success | p50 ms | p95 ms | p98 ms | CPU p50 / p95 ms | duration p50 s "
       "| "
-      "÷ bound p50 | max jerk p98 | min clearance mm |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "÷ bound p50 | max jerk p98 | min clearance mm (all / full margin) | fallbacks |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   auto line = [&](const char* name, const Stats& s) {
-    std::printf("| %s | %d | %d | %.2f %% | %.2f | %.2f | %.2f | %.2f / %.2f | %.3f | %.3f | %.0f | %.2f |\n",
-                name, total, valid, 100.0 * s.success_rate, s.p50, s.p95, s.p98, s.cpu_p50, s.cpu_p95,
-                s.dur_p50, s.ratio_p50, s.jerk_p98, s.min_clear);
+    std::printf(
+        "| %s | %d | %d | %.2f %% | %.2f | %.2f | %.2f | %.2f / %.2f | %.3f | %.3f | %.0f | %.2f / %.2f | %d "
+        "|\n",
+        name, total, valid, 100.0 * s.success_rate, s.p50, s.p95, s.p98, s.cpu_p50, s.cpu_p95, s.dur_p50,
+        s.ratio_p50, s.jerk_p98, s.min_clear, s.min_clear_full_margin, s.fallbacks);
   };
   line("hcm", hs);
   line("ompl-rrtconnect", bs);

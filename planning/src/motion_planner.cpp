@@ -64,6 +64,7 @@ bool PlannerConfig::IsValid(std::string* why) const {
     return fail("simplify_fraction must be in (0, 1]");
   if (optimiser_segments < 0) return fail("optimiser_segments must be >= 0");
   if (!(optimiser_margin >= planning_margin)) return fail("optimiser_margin must be >= planning_margin");
+  if (!(optimiser_self_margin >= 0.0)) return fail("optimiser_self_margin must be >= 0");
   if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
   if (!(optimiser_cpu_time_limit_s > 0.0)) return fail("optimiser_cpu_time_limit_s must be > 0");
@@ -284,24 +285,40 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
     }
     return m.str();
   };
-  if (!im.validation_checker.IsValid(start))
+  auto penetrates = [&](const Eigen::VectorXd& q) {
+    return im.validation_checker.WorldClearance(q) < 0.0 || im.validation_checker.SelfClearance(q) < 0.0;
+  };
+  if (penetrates(start))
     return finish(PlanStatus::kStartInCollision, "start state in collision: " + describe(start));
-  if (!im.validation_checker.IsValid(goal))
+  if (penetrates(goal))
     return finish(PlanStatus::kGoalInCollision, "goal state in collision: " + describe(goal));
-  // Start or goal closer to an obstacle than the planning margin: plan this query with the validation
-  // margin instead (restored on return).
+  // Start or goal nearer to an obstacle than a margin: reduce the margins for this query to what they have
+  // (restored on return).
   struct MarginGuard {
-    SphereChecker* checker = nullptr;
-    CheckerOptions saved;
+    std::vector<std::pair<SphereChecker*, CheckerOptions>> saved;
     ~MarginGuard() {
-      if (checker) checker->set_options(saved);
+      for (auto& [checker, options] : saved) checker->set_options(options);
     }
   } guard;
-  if (!im.checker.IsValid(start) || !im.checker.IsValid(goal)) {
-    guard.checker = &im.checker;
-    guard.saved = im.checker.options();
-    im.checker.set_options(im.validation_checker.options());
-    out.message = "start or goal within the planning margin: planned with the validation margin; ";
+  const double end_clearance =
+      std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
+  const double available = std::max(0.0, end_clearance - 1e-5);
+  out.clearance_margin = std::min(im.config.validation_margin, available);
+  for (auto [checker, margin] :
+       {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},
+        std::pair<SphereChecker*, double>{
+            &im.checker, std::min(im.config.planning_margin, std::max(out.clearance_margin, available))}}) {
+    if (checker->options().world_margin <= margin) continue;
+    guard.saved.push_back({checker, checker->options()});
+    CheckerOptions reduced = checker->options();
+    reduced.world_margin = margin;
+    checker->set_options(reduced);
+  }
+  if (out.clearance_margin < im.config.validation_margin) {
+    std::ostringstream m;
+    m << "start or goal only " << end_clearance * 1000.0
+      << " mm from an obstacle: clearance margin reduced to " << out.clearance_margin * 1000.0 << " mm; ";
+    out.message = m.str();
   }
   out.timings.push_back({"check", Seconds(t_check, Clock::now())});
 
@@ -338,10 +355,10 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
         trajectory = opt.trajectory;
         out.method = seed_name + "+bspline-optimiser";
       } else {
-        out.message = "optimised trajectory rejected by validation (" + report.message + "); ";
+        out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
       }
     } else {
-      out.message = "optimiser: " + opt.message + "; ";
+      out.message += "optimiser: " + opt.message + "; ";
     }
     if (!trajectory) out.fallback = true;
   }

@@ -418,6 +418,7 @@ bool OptimiserOptions::IsValid(std::string* why) const {
   };
   if (segments < 4) return fail("segments must be >= 4");
   if (!(margin >= 0.0)) return fail("margin must be >= 0");
+  if (!(self_margin >= 0.0)) return fail("self_margin must be >= 0");
   if (!(activation > 0.0)) return fail("activation must be > 0");
   if (samples_per_segment < 1) return fail("samples_per_segment must be >= 1");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
@@ -484,39 +485,44 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     return SignedDistance(checker.world().primitives()[b], checker.SphereCentre(a), nullptr) -
            checker.sphere_radius(a);
   };
-  std::map<std::tuple<int, int, int, long>, ActivePair> active;  // keyed by (segment, a, b|self, u)
+  // Keyed by (segment, u, a, b|self): pairs at the same curve point are consecutive (one placement each).
+  std::map<std::tuple<int, long, int, int>, ActivePair> active;
   std::vector<Contact> contacts;
+  std::vector<std::pair<int, double>> extra_samples;
   for (int round = 0; round < options.max_rounds; ++round) {
     if (Clock::now() > deadline || ThreadCpuSeconds() > cpu_deadline) {
       out.message = "deadline reached after " + std::to_string(round) + " rounds";
       return out;
     }
-    // Active set from the current curve: pairs within margin + activation at every sample.
-    for (int s = 0; s < S; ++s) {
-      for (int k = 0; k < options.samples_per_segment; ++k) {
-        const double u = (k + 0.5) / options.samples_per_segment;
-        const Eigen::VectorXd q = nlp.PointAt(x.data(), s, u);
-        checker.Contacts(q, options.margin + options.activation, &contacts);
-        // Keep the nearest sphere pair per (link, obstacle) and per (link, link) at this sample.
-        std::map<std::pair<long, long>, const Contact*> nearest;
-        for (const Contact& c : contacts) {
-          const long la = checker.sphere_link(c.a);
-          const long other = c.self ? -1 - checker.sphere_link(c.b) : c.b;
-          auto& slot = nearest[{la, other}];
-          if (!slot || c.distance < slot->distance) slot = &c;
-        }
-        for (const auto& [group, cp] : nearest) {
-          const Contact& c = *cp;
-          const auto key = std::make_tuple(s, c.a, c.self ? -1 - c.b : c.b, std::lround(u * 1e6));
-          if (active.count(key)) continue;
-          ActivePair p{s, u, c.self, c.a, c.b, options.margin};
-          // Near the fixed ends the curve stays close to start/goal: do not ask for more than they have.
-          if (s <= 1)
-            p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.front(), c.self, c.a, c.b)));
-          if (s >= S - 2)
-            p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.back(), c.self, c.a, c.b)));
-          active[key] = p;
-        }
+    // Active set from the current curve: pairs within margin + activation at every sample, plus the points
+    // where the previous round's dense check found a collision between the samples.
+    std::vector<std::pair<int, double>> samples = extra_samples;
+    for (int s = 0; s < S; ++s)
+      for (int k = 0; k < options.samples_per_segment; ++k)
+        samples.push_back({s, (k + 0.5) / options.samples_per_segment});
+    for (const auto& [s, u] : samples) {
+      const Eigen::VectorXd q = nlp.PointAt(x.data(), s, u);
+      checker.Contacts(q, options.margin + options.activation, &contacts);
+      // Keep the nearest sphere pair per (link, obstacle) and per (link, link) at this sample.
+      std::map<std::pair<long, long>, const Contact*> nearest;
+      for (const Contact& c : contacts) {
+        const long la = checker.sphere_link(c.a);
+        const long other = c.self ? -1 - checker.sphere_link(c.b) : c.b;
+        auto& slot = nearest[{la, other}];
+        if (!slot || c.distance < slot->distance) slot = &c;
+      }
+      for (const auto& [group, cp] : nearest) {
+        const Contact& c = *cp;
+        const auto key = std::make_tuple(s, std::lround(u * 1e6), c.a, c.self ? -1 - c.b : c.b);
+        if (active.count(key)) continue;
+        ActivePair p{s, u, c.self, c.a, c.b, c.self ? options.self_margin : options.margin};
+        // Near the fixed ends the curve stays close to start/goal: do not ask for more than they have.
+        // Self pairs: not more than they have at either end, anywhere.
+        if (s <= 1 || c.self)
+          p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.front(), c.self, c.a, c.b)));
+        if (s >= S - 2 || c.self)
+          p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.back(), c.self, c.a, c.b)));
+        active[key] = p;
       }
     }
     std::vector<ActivePair> pairs;
@@ -532,13 +538,20 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     x = problem->x();
     // Dense check of the curve in joint-space steps of at most 0.01 rad.
     const Eigen::MatrixXd Pc = nlp.ControlPoints(x.data());
+    // Every segment is checked; the first colliding point of each becomes a sample of the next round.
     bool valid = true;
-    for (int s = 0; s < S && valid; ++s) {
+    for (int s = 0; s < S; ++s) {
       const double span =
           (Pc.middleCols(s, 4).rowwise().maxCoeff() - Pc.middleCols(s, 4).rowwise().minCoeff()).maxCoeff();
       const int n = std::max(4 * options.samples_per_segment, static_cast<int>(std::ceil(span / 0.01)));
-      for (int k = 0; k <= n && valid; ++k)
-        valid = checker.IsValid(nlp.PointAt(x.data(), s, static_cast<double>(k) / n));
+      for (int k = 0; k <= n; ++k) {
+        const double u = static_cast<double>(k) / n;
+        if (!checker.IsValid(nlp.PointAt(x.data(), s, u))) {
+          valid = false;
+          extra_samples.push_back({s, u});
+          break;
+        }
+      }
     }
     if (valid) {
       auto traj = std::make_shared<BSplineTrajectory>(Pc, 1.0);
@@ -562,6 +575,7 @@ OptimiserResult OptimiseSeed(const robot::RobotModel&, const SphereChecker& chec
   options.segments =
       config.optimiser_segments > 0 ? config.optimiser_segments : std::clamp(6 + 3 * corners, 6, 24);
   options.margin = config.optimiser_margin;
+  options.self_margin = config.optimiser_self_margin;
   options.activation = config.optimiser_activation;
   options.samples_per_segment = config.optimiser_samples_per_segment;
   options.max_iterations = config.optimiser_max_iterations;

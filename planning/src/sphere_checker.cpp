@@ -364,10 +364,8 @@ void SphereChecker::Contacts(const Eigen::Ref<const Eigen::VectorXd>& q, double 
   }
 }
 
-double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
-  PlaceAll(q);
+double SphereChecker::WorldClearancePlaced(Contact* worst) const {
   double best = std::numeric_limits<double>::infinity();
-  Contact best_contact;
   Eigen::Vector3d g;
   for (int o = 0; o < world_.size(); ++o) {
     const Primitive& prim = world_.primitives()[o];
@@ -375,23 +373,45 @@ double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Cont
       const double d = SignedDistance(prim, SphereCentre(i), worst ? &g : nullptr) - sr_[i];
       if (d < best) {
         best = d;
-        if (worst) best_contact = {false, i, o, d, g};
+        if (worst) *worst = {false, i, o, d, g};
       }
     }
   }
-  if (options_.self_collision) {
-    for (size_t p = 0; p < self_a_.size(); ++p) {
-      const int a = self_a_[p], b = self_b_[p];
-      const Eigen::Vector3d v = SphereCentre(a) - SphereCentre(b);
-      const double d = v.norm() - sr_[a] - sr_[b];
-      if (d < best) {
-        best = d;
-        if (worst) best_contact = {true, a, b, d, v.normalized()};
-      }
-    }
-  }
-  if (worst) *worst = best_contact;
   return best;
+}
+
+double SphereChecker::SelfClearancePlaced(Contact* worst) const {
+  double best = std::numeric_limits<double>::infinity();
+  if (!options_.self_collision) return best;
+  for (size_t p = 0; p < self_a_.size(); ++p) {
+    const int a = self_a_[p], b = self_b_[p];
+    const Eigen::Vector3d v = SphereCentre(a) - SphereCentre(b);
+    const double d = v.norm() - sr_[a] - sr_[b];
+    if (d < best) {
+      best = d;
+      if (worst) *worst = {true, a, b, d, v.normalized()};
+    }
+  }
+  return best;
+}
+
+double SphereChecker::WorldClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  return WorldClearancePlaced(worst);
+}
+
+double SphereChecker::SelfClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  return SelfClearancePlaced(worst);
+}
+
+double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  Contact w, s;
+  const double dw = WorldClearancePlaced(worst ? &w : nullptr);
+  const double ds = SelfClearancePlaced(worst ? &s : nullptr);
+  if (worst) *worst = dw <= ds ? w : s;
+  return std::min(dw, ds);
 }
 
 void SphereChecker::PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,

@@ -12,6 +12,7 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
   ValidationReport r;
   r.min_clearance = options.compute_min_clearance ? std::numeric_limits<double>::infinity()
                                                   : std::numeric_limits<double>::quiet_NaN();
+  r.min_world_clearance = r.min_self_clearance = r.min_clearance;
   const int n = trajectory.dof();
   Eigen::VectorXd q(n), qd(n), qdd(n), qddd(n);
   const double T = trajectory.duration();
@@ -32,7 +33,11 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
                                 q[i] > position_max[i] + options.position_tolerance))
         msg << "joint " << i << " leaves its position limits at t = " << t << " s (q = " << q[i] << ")";
     }
-    if (options.compute_min_clearance) r.min_clearance = std::min(r.min_clearance, checker.Clearance(q));
+    if (options.compute_min_clearance) {
+      r.min_world_clearance = std::min(r.min_world_clearance, checker.WorldClearance(q));
+      r.min_self_clearance = std::min(r.min_self_clearance, checker.SelfClearance(q));
+      r.min_clearance = std::min(r.min_world_clearance, r.min_self_clearance);
+    }
     if (r.first_collision_s < 0.0 && !checker.IsValid(q)) {
       r.first_collision_s = t;
       if (msg.str().empty()) msg << "collision at t = " << t << " s of " << T << " s";

@@ -61,6 +61,31 @@ TEST_F(MotionPlannerTest, RequestMistakesAreNamed) {
   EXPECT_NE(why.find("validation_margin"), std::string::npos);
 }
 
+// A goal nearer to an obstacle than the clearance margin is not "in collision": the margin is reduced to what
+// the goal has, and the message says so.
+TEST_F(MotionPlannerTest, MarginIsReducedToTheEndpointsClearance) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/box_panda/request0001.yaml",
+                                      kMbm + "/panda/box_panda/scene0001.yaml", robot_.model);
+  CollisionWorld world = p.world;
+  const SphereChecker& checker = planner_.validation_checker();
+  checker.PlaceAll(p.goal);
+  const int hand = checker.num_spheres() - 1;
+  // A small sphere 2 mm from the hand's last sphere, on the side away from the base.
+  const Eigen::Vector3d c = checker.SphereCentre(hand);
+  const Eigen::Vector3d dir = Eigen::Vector3d(c.x(), c.y(), 0.0).normalized();
+  world.Add(Primitive::Sphere("near", c + dir * (checker.sphere_radius(hand) + 0.002 + 0.01), 0.01));
+  planner_.SetWorld(world);
+  const double goal_clearance = checker.WorldClearance(p.goal);
+  ASSERT_GT(goal_clearance, 0.0);
+  ASSERT_LT(goal_clearance, 0.005);
+  const PlanOutcome out = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 10.0);
+  ASSERT_TRUE(out.ok()) << out.message;
+  EXPECT_NEAR(out.clearance_margin, goal_clearance, 2e-5);
+  EXPECT_NE(out.message.find("clearance margin reduced to"), std::string::npos) << out.message;
+  EXPECT_DOUBLE_EQ(planner_.validation_checker().options().world_margin, PlannerConfig{}.validation_margin)
+      << "the margin is restored after the call";
+}
+
 // The cage family is MotionBenchMaker's narrow-passage one: the arm reaches into a cage through its opening.
 TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
   const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
@@ -81,6 +106,11 @@ TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
                            robot_.model.PositionMin(), robot_.model.PositionMax(), vopt);
     EXPECT_TRUE(r.valid) << r.message;
     EXPECT_GT(r.min_clearance, 0.0);
+    // The default clearance margin (5 mm to obstacles) holds at every 1 kHz sample; this problem's start
+    // and goal have more than that.
+    EXPECT_DOUBLE_EQ(out.clearance_margin, PlannerConfig{}.validation_margin);
+    EXPECT_GE(r.min_world_clearance, 0.005);
+    EXPECT_GE(r.min_self_clearance, 0.0);
     Eigen::VectorXd q;
     out.trajectory->Evaluate(out.trajectory->duration(), &q, nullptr, nullptr, nullptr);
     EXPECT_LT((q - p.goal).norm(), 1e-9);

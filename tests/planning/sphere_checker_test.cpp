@@ -91,10 +91,10 @@ TEST(SphereCheckerTest, BooleanTestAgreesWithExactClearance) {
   const MbmRobot robot = LoadMbmRobot(kMbm, "ur5");
   const auto files = ListMbmFamily(kMbm + "/ur5/cage_ur5");
   const MbmProblem p = LoadMbmProblem(files[3].request_path, files[3].scene_path, robot.model);
-  for (double margin : {0.0, 0.002}) {
+  for (double margin : {0.0, 0.002, 0.005}) {
     CheckerOptions options;
     options.world_margin = margin;
-    options.self_margin = margin;
+    options.self_margin = 0.2 * margin;  // the UR5 model keeps one pair 2.5 mm apart
     SphereChecker checker(robot.model, robot.disabled_pairs, options);
     checker.SetWorld(p.world);
     std::mt19937 rng(9);
@@ -104,9 +104,11 @@ TEST(SphereCheckerTest, BooleanTestAgreesWithExactClearance) {
       Eigen::VectorXd q = p.start;
       for (int j = 0; j < q.size(); ++j) q[j] += noise(rng);
       const bool ok = checker.IsValid(q);
-      const double clearance = checker.Clearance(q);
-      if (std::abs(clearance - margin) < 1e-9) continue;
-      EXPECT_EQ(ok, clearance > margin) << "clearance " << clearance << " margin " << margin;
+      const double world = checker.WorldClearance(q), self = checker.SelfClearance(q);
+      EXPECT_DOUBLE_EQ(checker.Clearance(q), std::min(world, self));
+      if (std::abs(world - margin) < 1e-9 || std::abs(self - 0.2 * margin) < 1e-9) continue;
+      EXPECT_EQ(ok, world > margin && self > 0.2 * margin)
+          << "world " << world << " self " << self << " margin " << margin;
       valid += ok;
     }
     EXPECT_GT(valid, 100);

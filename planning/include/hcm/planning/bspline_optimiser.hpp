@@ -120,9 +120,11 @@ class TrajectoryNlp {
 };
 
 struct OptimiserOptions {
-  int segments = 8;             // >= 4
-  double margin = 0.01;         // m, required clearance where the seed allows it
-  double activation = 0.05;     // m, pairs within margin + activation of the curve become constraints
+  int segments = 8;            // >= 4
+  double margin = 0.012;       // m, required robot–world clearance (relaxed near start and goal); keep it a
+                               // few mm above the checker's world margin (the dense check between samples)
+  double self_margin = 0.003;  // m, required self-pair distance, capped by the pair's start/goal distance
+  double activation = 0.05;    // m, pairs within margin + activation of the curve become constraints
   int samples_per_segment = 6;  // collision samples per segment (between knots)
   int max_iterations = 60;      // Ipopt iterations per solve
   int max_rounds = 3;           // active-set rebuilds

@@ -11,6 +11,13 @@
 // Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
 // PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
 //
+// Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
+// (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
+// goal is itself nearer to an obstacle than a margin cannot keep it: for that query the margins are reduced
+// to the endpoints' own clearance (less 10 µm), and PlanOutcome::clearance_margin says what was enforced.
+// Start and goal are "in collision" only when they penetrate (clearance < 0), not when they are within a
+// margin.
+//
 // Time limits are wall-clock seconds for the whole call (one thread); OMPL is given a termination condition
 // that reads the clock (no watcher thread). Not thread-safe: one planner per thread.
 #pragma once
@@ -56,26 +63,32 @@ struct PlanOutcome {
   bool fallback = false;  // kHcm only: the optimiser failed and the polyline seed was returned
   std::vector<StageTiming> timings;
   double total_seconds = 0.0;
-  int iterations = 0;                            // optimiser iterations (kHcm), 0 otherwise
-  double min_clearance = 0.0;                    // m, over the validation samples (when computed), else NaN
-  double max_jerk = 0.0;                         // rad/s³, over the validation samples
-  std::vector<Eigen::VectorXd> path;             // the geometric seed/path (waypoints)
+  int iterations = 0;                 // optimiser iterations (kHcm), 0 otherwise
+  double min_clearance = 0.0;         // m, over the validation samples (when computed), else NaN
+  double max_jerk = 0.0;              // rad/s³, over the validation samples
+  double clearance_margin = 0.0;      // m, robot–world clearance the validation enforced for this query
+  std::vector<Eigen::VectorXd> path;  // the geometric seed/path (waypoints)
   std::shared_ptr<const Trajectory> trajectory;  // set on success
   bool ok() const { return status == PlanStatus::kSuccess; }
 };
 
 struct PlannerConfig {
-  double planning_margin = 0.003;   // m, sphere inflation while searching (>= 0); a query whose start or goal
-                                    // is nearer than this uses validation_margin
-  double validation_margin = 0.0;   // m, inflation in the dense validation (>= 0, <= planning_margin)
-  double edge_resolution = 0.03;    // rad, max joint step between checked states on an edge (> 0)
-  double rrt_range = 0.0;           // RRTConnect's range (rad); 0 = OMPL's default
-  double simplify_fraction = 0.25;  // share of the remaining time the simplifier may use (0, 1]
-  unsigned int seed = 1;            // OMPL's RNG seed (set once per process, at the first planner)
+  // Margins are robot–world clearances (sphere inflation against obstacles); each is reduced per query to the
+  // start's and goal's own clearance when they are nearer (see above).
+  double planning_margin = 0.008;      // m, while searching and in the optimiser's dense checks (>= 0)
+  double validation_margin = 0.005;    // m, guaranteed by the dense validation (>= 0, <= planning_margin)
+  double edge_resolution = 0.03;       // rad, max joint step between checked states on an edge (> 0)
+  double rrt_range = 0.0;              // RRTConnect's range (rad); 0 = OMPL's default
+  double simplify_fraction = 0.25;     // share of the remaining time the simplifier may use (0, 1]
+  unsigned int seed = 1;               // OMPL's RNG seed (set once per process, at the first planner)
   bool compute_min_clearance = false;  // exact clearance over the validation samples (slow; reported)
   // Trajectory optimiser (kHcm).
-  int optimiser_segments = 0;          // B-spline segments; 0 = chosen from the seed's length
-  double optimiser_margin = 0.01;      // m, clearance the optimiser enforces (>= planning_margin)
+  int optimiser_segments = 0;       // B-spline segments; 0 = chosen from the seed's length
+  double optimiser_margin = 0.012;  // m, robot–world clearance the optimiser's constraints ask for at
+                                    // its samples (>= planning_margin; relaxed near start and goal)
+  // m, lower bound on self-pair distances in the optimiser (>= 0), capped per pair by the pair's distance at
+  // start and goal (some sphere models keep neighbouring links a few mm apart in every configuration).
+  double optimiser_self_margin = 0.003;
   double optimiser_activation = 0.03;  // m, pairs nearer than margin + this enter the active set
   int optimiser_max_iterations = 40;   // Ipopt iterations per round
   // s of thread CPU time the optimiser may use within the call (CPU rather than wall-clock, so that a loaded

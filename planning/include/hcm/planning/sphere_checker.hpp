@@ -69,6 +69,10 @@ class SphereChecker {
   // Minimum over all pairs of the signed distance minus radii (no margins), m; negative = penetration.
   // *worst (optional) describes the pair that achieves it.
   double Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst = nullptr) const;
+  // The same minimum restricted to robot–world pairs (infinity for an empty world) or to the checked self
+  // pairs (infinity when self_collision is off), m, no margins.
+  double WorldClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst = nullptr) const;
+  double SelfClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst = nullptr) const;
 
   // Pairs whose distance is below `activation` (m), with normals; appended to *out (cleared first).
   // After this call, SphereCentre/SphereJacobian refer to q.
@@ -91,6 +95,8 @@ class SphereChecker {
   void ComputeBody(int k, double qk) const;
   Eigen::Vector3d LinkCentre(int link) const;  // after the link's body is computed
   void PlaceBodySpheres(int group) const;
+  double WorldClearancePlaced(Contact* worst) const;  // after PlaceAll
+  double SelfClearancePlaced(Contact* worst) const;
   bool BodyHitsWorld(int group) const;
   void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                      Eigen::Ref<Eigen::VectorXd> g, double sign) const;

@@ -22,10 +22,12 @@ struct ValidationReport {
   bool valid = false;
   std::string message;  // empty when valid; otherwise what failed first and when
   int samples = 0;
-  double first_collision_s = -1.0;  // time of the first sample in collision, -1 if none
-  double min_clearance = 0.0;       // m, only with compute_min_clearance (else NaN)
-  double max_jerk = 0.0;            // max over samples and joints of |qddd|, rad/s³
-  double max_velocity_ratio = 0.0;  // max |qd_i| / limit_i
+  double first_collision_s = -1.0;   // time of the first sample in collision, -1 if none
+  double min_clearance = 0.0;        // m, only with compute_min_clearance (else NaN): min of the two below
+  double min_world_clearance = 0.0;  // m, robot–world pairs only (compute_min_clearance, else NaN)
+  double min_self_clearance = 0.0;   // m, checked self pairs only (compute_min_clearance, else NaN)
+  double max_jerk = 0.0;             // max over samples and joints of |qddd|, rad/s³
+  double max_velocity_ratio = 0.0;   // max |qd_i| / limit_i
   double max_acceleration_ratio = 0.0;
   double max_jerk_ratio = 0.0;
 };
