@@ -12,3 +12,6 @@ hcm_add_module(planning
   PUBLIC_DEPS hcm::robot Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp ${OMPL_LIBRARIES} PkgConfig::IPOPT)
 target_include_directories(hcm_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+# The single-precision SoA loops of the sphere checker need GCC's full vectoriser (-O2 in GCC 12 only uses the
+# "very cheap" cost model, which skips loops of unknown trip count). Baseline ISA only: no -march flags.
+set_source_files_properties(src/sphere_checker.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")

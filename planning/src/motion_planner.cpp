@@ -302,7 +302,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   } guard;
   const double end_clearance =
       std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
-  const double available = std::max(0.0, end_clearance - 1e-5);
+  const double available = std::max(0.0, end_clearance - 2.0 * SphereChecker::kFloatSlack - 1e-5);
   out.clearance_margin = std::min(im.config.validation_margin, available);
   for (auto [checker, margin] :
        {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},

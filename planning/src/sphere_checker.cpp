@@ -7,6 +7,25 @@
 #include <stdexcept>
 
 namespace hcm::planning {
+namespace {
+
+// w = R b + t over [begin, end) of SoA arrays, in the arrays' precision (vectorised).
+template <typename T>
+void TransformSoA(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const T* __restrict bx,
+                  const T* __restrict by, const T* __restrict bz, T* __restrict wx, T* __restrict wy,
+                  T* __restrict wz, int begin, int end) {
+  const T r00 = static_cast<T>(R(0, 0)), r01 = static_cast<T>(R(0, 1)), r02 = static_cast<T>(R(0, 2)),
+          r10 = static_cast<T>(R(1, 0)), r11 = static_cast<T>(R(1, 1)), r12 = static_cast<T>(R(1, 2)),
+          r20 = static_cast<T>(R(2, 0)), r21 = static_cast<T>(R(2, 1)), r22 = static_cast<T>(R(2, 2));
+  const T tx = static_cast<T>(t.x()), ty = static_cast<T>(t.y()), tz = static_cast<T>(t.z());
+  for (int i = begin; i < end; ++i) {
+    wx[i] = r00 * bx[i] + r01 * by[i] + r02 * bz[i] + tx;
+    wy[i] = r10 * bx[i] + r11 * by[i] + r12 * bz[i] + ty;
+    wz[i] = r20 * bx[i] + r21 * by[i] + r22 * bz[i] + tz;
+  }
+}
+
+}  // namespace
 
 bool CheckerOptions::IsValid(std::string* why) const {
   if (!(world_margin >= 0.0) || !std::isfinite(world_margin)) {
@@ -133,6 +152,73 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   wy_.assign(num_spheres(), 0.0);
   wz_.assign(num_spheres(), 0.0);
   PlaceBodySpheres(0);
+  // Each link's spheres are contiguous (sorted by group, then link): the self test runs over index ranges.
+  link_sphere_begin_.assign(links.size(), 0);
+  link_sphere_end_.assign(links.size(), 0);
+  for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+    int first = -1, count = 0;
+    for (int i = 0; i < num_spheres(); ++i)
+      if (sphere_link_[i] == l) {
+        if (first < 0) first = i;
+        ++count;
+      }
+    if (first < 0) continue;
+    for (int i = first; i < first + count; ++i) assert(sphere_link_[i] == l);
+    link_sphere_begin_[l] = first;  // converted to the padded layout below
+    link_sphere_end_[l] = first + count;
+  }
+  // Single-precision copies (IsValid) in the padded layout.
+  fpos_.assign(num_spheres(), 0);
+  for (int g = 0; g < groups; ++g) {
+    fgb_.push_back(static_cast<int>(fbx_.size()));
+    for (int i = group_begin_[g]; i < group_begin_[g + 1]; ++i) {
+      fpos_[i] = static_cast<int>(fbx_.size());
+      fbx_.push_back(static_cast<float>(bx_[i]));
+      fby_.push_back(static_cast<float>(by_[i]));
+      fbz_.push_back(static_cast<float>(bz_[i]));
+    }
+    while (fbx_.size() % 4 != 0) {
+      fbx_.push_back(1e4f);
+      fby_.push_back(1e4f);
+      fbz_.push_back(1e4f);
+    }
+    fge_.push_back(static_cast<int>(fbx_.size()));
+  }
+  for (size_t l = 0; l < links.size(); ++l) {
+    if (link_sphere_end_[l] == link_sphere_begin_[l]) continue;
+    link_sphere_end_[l] = fpos_[link_sphere_end_[l] - 1] + 1;
+    link_sphere_begin_[l] = fpos_[link_sphere_begin_[l]];
+  }
+  fwx_ = fbx_;  // group 0 (base-fixed) spheres stay where they are
+  fwy_ = fby_;
+  fwz_ = fbz_;
+  for (const Eigen::Vector3d& c : group_centre_) {
+    fgc_x_.push_back(static_cast<float>(c.x()));
+    fgc_y_.push_back(static_cast<float>(c.y()));
+    fgc_z_.push_back(static_cast<float>(c.z()));
+  }
+  for (size_t l = 0; l < links.size(); ++l) {
+    flc_x_.push_back(static_cast<float>(link_centre_[l].x()));
+    flc_y_.push_back(static_cast<float>(link_centre_[l].y()));
+    flc_z_.push_back(static_cast<float>(link_centre_[l].z()));
+    flr_.push_back(static_cast<float>(link_radius_[l] + kFloatSlack));
+  }
+  flw_x_ = flc_x_;  // base-fixed links; the others are placed in IsValid
+  flw_y_ = flc_y_;
+  flw_z_ = flc_z_;
+  UpdateFloatRadii();
+}
+
+void SphereChecker::UpdateFloatRadii() {
+  fr_world_.assign(fbx_.size(), 0.0f);  // dummies: radius 0
+  fself_r_.assign(fbx_.size(), 0.0f);
+  for (size_t i = 0; i < sr_.size(); ++i) {
+    fr_world_[fpos_[i]] = static_cast<float>(sr_[i] + options_.world_margin + kFloatSlack);
+    fself_r_[fpos_[i]] = static_cast<float>(sr_[i] + 0.5 * options_.self_margin + kFloatSlack);
+  }
+  fgr_.resize(group_radius_.size());
+  for (size_t g = 0; g < group_radius_.size(); ++g)
+    fgr_[g] = static_cast<float>(group_radius_[g] + options_.world_margin + kFloatSlack);
 }
 
 void SphereChecker::set_options(const CheckerOptions& options) {
@@ -143,6 +229,7 @@ void SphereChecker::set_options(const CheckerOptions& options) {
     const double r = sr_[self_a_[p]] + sr_[self_b_[p]] + options_.self_margin;
     self_r2_[p] = r * r;
   }
+  UpdateFloatRadii();
   SetWorld(CollisionWorld(world_));
 }
 
@@ -178,6 +265,21 @@ void SphereChecker::SetWorld(const CollisionWorld& world) {
     }
     ob_bound_[o] = p.BoundingRadius();
   }
+  auto to_float = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+  fo_rt_ = to_float(ob_rt_);
+  fo_t_ = to_float(ob_t_);
+  fo_p_ = to_float(ob_p_);
+  fo_cx_.resize(n);
+  fo_cy_.resize(n);
+  fo_cz_.resize(n);
+  fo_bound_.resize(n);
+  for (int o = 0; o < n; ++o) {
+    fo_cx_[o] = fo_t_[3 * o];
+    fo_cy_[o] = fo_t_[3 * o + 1];
+    fo_cz_[o] = fo_t_[3 * o + 2];
+    fo_bound_[o] = static_cast<float>(ob_bound_[o] + kFloatSlack);
+  }
+  near_.assign(n, 0);
   PlaceBodySpheres(0);
   base_hits_world_ = BodyHitsWorld(0);
 }
@@ -215,21 +317,8 @@ void SphereChecker::PlaceBodySpheres(int group) const {
     }
     return;
   }
-  const Eigen::Matrix3d& R = R_[group - 1];
-  const Eigen::Vector3d& t = t_[group - 1];
-  const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2), r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2),
-               r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
-  const double* __restrict bx = bx_.data();
-  const double* __restrict by = by_.data();
-  const double* __restrict bz = bz_.data();
-  double* __restrict wx = wx_.data();
-  double* __restrict wy = wy_.data();
-  double* __restrict wz = wz_.data();
-  for (int i = begin; i < end; ++i) {
-    wx[i] = r00 * bx[i] + r01 * by[i] + r02 * bz[i] + t.x();
-    wy[i] = r10 * bx[i] + r11 * by[i] + r12 * bz[i] + t.y();
-    wz[i] = r20 * bx[i] + r21 * by[i] + r22 * bz[i] + t.z();
-  }
+  TransformSoA(R_[group - 1], t_[group - 1], bx_.data(), by_.data(), bz_.data(), wx_.data(), wy_.data(),
+               wz_.data(), begin, end);
 }
 
 bool SphereChecker::BodyHitsWorld(int group) const {
@@ -289,7 +378,143 @@ bool SphereChecker::BodyHitsWorld(int group) const {
   return false;
 }
 
-bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+void SphereChecker::PlaceBodySpheresF(int group) const {
+  const int begin = fgb_[group], end = fge_[group];
+  const Eigen::Matrix3d& R = R_[group - 1];
+  const Eigen::Vector3d& t = t_[group - 1];
+  TransformSoA(R, t, fbx_.data(), fby_.data(), fbz_.data(), fwx_.data(), fwy_.data(), fwz_.data(), begin,
+               end);
+  for (int l : group_links_[group]) {
+    const Eigen::Vector3d c = R * link_centre_[l] + t;
+    flw_x_[l] = static_cast<float>(c.x());
+    flw_y_[l] = static_cast<float>(c.y());
+    flw_z_[l] = static_cast<float>(c.z());
+  }
+}
+
+bool SphereChecker::BodyHitsWorldF(int group) const {
+  const int begin = fgb_[group], end = fge_[group];
+  if (group_begin_[group] == group_begin_[group + 1]) return false;
+  const Eigen::Vector3d gcd = R_[group - 1] * group_centre_[group] + t_[group - 1];
+  const float gx = static_cast<float>(gcd.x()), gy = static_cast<float>(gcd.y()),
+              gz = static_cast<float>(gcd.z()), gr = fgr_[group];
+  const int n = static_cast<int>(fo_cx_.size());
+  // Bounding-sphere cull against every obstacle at once.
+  {
+    const float* __restrict cx = fo_cx_.data();
+    const float* __restrict cy = fo_cy_.data();
+    const float* __restrict cz = fo_cz_.data();
+    const float* __restrict bound = fo_bound_.data();
+    unsigned char* __restrict near = near_.data();
+    for (int o = 0; o < n; ++o) {
+      const float dx = gx - cx[o], dy = gy - cy[o], dz = gz - cz[o];
+      const float reach = gr + bound[o];
+      near[o] = (dx * dx + dy * dy + dz * dz) < reach * reach;
+    }
+  }
+  const float* __restrict wx = fwx_.data();
+  const float* __restrict wy = fwy_.data();
+  const float* __restrict wz = fwz_.data();
+  const float* __restrict sr = fr_world_.data();
+  for (int o = 0; o < n; ++o) {
+    if (!near_[o]) continue;
+    const float* t = &fo_t_[3 * o];
+    const float* rt = &fo_rt_[9 * o];
+    const float* p = &fo_p_[3 * o];
+    const float t0 = t[0], t1 = t[1], t2 = t[2];
+    int hit = 0;
+    switch (ob_type_[o]) {
+      case static_cast<int>(PrimitiveType::kBox): {
+        const float hx = p[0], hy = p[1], hz = p[2];
+        for (int i = begin; i < end; ++i) {
+          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
+          const float ox = std::max(std::abs(rt[0] * px + rt[1] * py + rt[2] * pz) - hx, 0.0f);
+          const float oy = std::max(std::abs(rt[3] * px + rt[4] * py + rt[5] * pz) - hy, 0.0f);
+          const float oz = std::max(std::abs(rt[6] * px + rt[7] * py + rt[8] * pz) - hz, 0.0f);
+          hit |= (ox * ox + oy * oy + oz * oz) < sr[i] * sr[i];
+        }
+        break;
+      }
+      case static_cast<int>(PrimitiveType::kCylinder): {
+        const float rad = p[0], half = p[1];
+        for (int i = begin; i < end; ++i) {
+          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
+          const float lx = rt[0] * px + rt[1] * py + rt[2] * pz;
+          const float ly = rt[3] * px + rt[4] * py + rt[5] * pz;
+          const float lz = rt[6] * px + rt[7] * py + rt[8] * pz;
+          const float dr = std::max(std::sqrt(lx * lx + ly * ly) - rad, 0.0f);
+          const float da = std::max(std::abs(lz) - half, 0.0f);
+          hit |= (dr * dr + da * da) < sr[i] * sr[i];
+        }
+        break;
+      }
+      default: {
+        const float rad = p[0];
+        for (int i = begin; i < end; ++i) {
+          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
+          const float r = sr[i] + rad;
+          hit |= (px * px + py * py + pz * pz) < r * r;
+        }
+        break;
+      }
+    }
+    if (hit) return true;
+  }
+  return false;
+}
+
+bool SphereChecker::BodyHitsSelfF(int group) const {
+  const float* __restrict wx = fwx_.data();
+  const float* __restrict wy = fwy_.data();
+  const float* __restrict wz = fwz_.data();
+  const float* __restrict sr = fself_r_.data();
+  const float margin = static_cast<float>(options_.self_margin);
+  for (int bi = block_begin_[group]; bi < block_begin_[group + 1]; ++bi) {
+    const SelfBlock& block = blocks_[bi];
+    const float lbx = flw_x_[block.lb], lby = flw_y_[block.lb], lbz = flw_z_[block.lb];
+    const float dx = flw_x_[block.la] - lbx, dy = flw_y_[block.la] - lby, dz = flw_z_[block.la] - lbz;
+    const float lbr = flr_[block.lb] + margin;
+    const float reach = flr_[block.la] + lbr;
+    if (dx * dx + dy * dy + dz * dz >= reach * reach) continue;
+    const int b0 = link_sphere_begin_[block.lb], b1 = link_sphere_end_[block.lb];
+    for (int a = link_sphere_begin_[block.la]; a < link_sphere_end_[block.la]; ++a) {
+      const float ax = wx[a], ay = wy[a], az = wz[a], ar = sr[a];
+      // Sphere a against link b's bounding sphere first.
+      const float ex = ax - lbx, ey = ay - lby, ez = az - lbz, er = ar + lbr;
+      if (ex * ex + ey * ey + ez * ez >= er * er) continue;
+      int hit = 0;
+      for (int b = b0; b < b1; ++b) {
+        const float fx = ax - wx[b], fy = ay - wy[b], fz = az - wz[b], r = ar + sr[b];
+        hit |= (fx * fx + fy * fy + fz * fz) < r * r;
+      }
+      if (hit) return true;
+    }
+  }
+  return false;
+}
+
+bool SphereChecker::BodyHitsSelf(int g) const {
+  const double* wx = wx_.data();
+  const double* wy = wy_.data();
+  const double* wz = wz_.data();
+  for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
+    const SelfBlock& block = blocks_[bi];
+    const Eigen::Vector3d& ca = link_world_[block.la];
+    const Eigen::Vector3d& cb = link_world_[block.lb];
+    const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
+    if ((ca - cb).squaredNorm() >= reach * reach) continue;
+    bool hit = false;
+    for (int p = block.begin; p < block.end; ++p) {
+      const int a = self_a_[p], b = self_b_[p];
+      const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
+      hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
+    }
+    if (hit) return true;
+  }
+  return false;
+}
+
+bool SphereChecker::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool single_precision) const {
   assert(q.size() == dof_);
   ++checks_;
   if (base_hits_world_) return false;
@@ -297,30 +522,23 @@ bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
   for (int k = 0; k < dof_; ++k) {
     ComputeBody(k, q[k]);
     const int g = k + 1;
-    PlaceBodySpheres(g);
-    if (BodyHitsWorld(g)) return false;
-    for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];
-    if (self) {
-      const double* wx = wx_.data();
-      const double* wy = wy_.data();
-      const double* wz = wz_.data();
-      for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
-        const SelfBlock& block = blocks_[bi];
-        const Eigen::Vector3d& ca = link_world_[block.la];
-        const Eigen::Vector3d& cb = link_world_[block.lb];
-        const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
-        if ((ca - cb).squaredNorm() >= reach * reach) continue;
-        bool hit = false;
-        for (int p = block.begin; p < block.end; ++p) {
-          const int a = self_a_[p], b = self_b_[p];
-          const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
-          hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
-        }
-        if (hit) return false;
-      }
+    if (single_precision) {
+      PlaceBodySpheresF(g);
+      if (BodyHitsWorldF(g) || (self && BodyHitsSelfF(g))) return false;
+    } else {
+      PlaceBodySpheres(g);
+      if (BodyHitsWorld(g)) return false;
+      for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];
+      if (self && BodyHitsSelf(g)) return false;
     }
   }
   return true;
+}
+
+bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const { return CheckState(q, true); }
+
+bool SphereChecker::IsValidReference(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  return CheckState(q, false);
 }
 
 Eigen::Vector3d SphereChecker::LinkCentre(int link) const {

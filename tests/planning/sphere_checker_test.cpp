@@ -87,9 +87,12 @@ TEST(SphereCheckerTest, ContactGradientsMatchFiniteDifferences) {
   EXPECT_GT(checked_self, 20);
 }
 
-TEST(SphereCheckerTest, BooleanTestAgreesWithExactClearance) {
-  const MbmRobot robot = LoadMbmRobot(kMbm, "ur5");
-  const auto files = ListMbmFamily(kMbm + "/ur5/cage_ur5");
+// IsValid (single precision, vectorised) against IsValidReference (scalar double) and the exact clearances.
+class BooleanTest : public testing::TestWithParam<std::pair<const char*, const char*>> {};
+
+TEST_P(BooleanTest, AgreesWithExactClearance) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, GetParam().first);
+  const auto files = ListMbmFamily(kMbm + "/" + GetParam().first + "/" + GetParam().second);
   const MbmProblem p = LoadMbmProblem(files[3].request_path, files[3].scene_path, robot.model);
   for (double margin : {0.0, 0.002, 0.005}) {
     CheckerOptions options;
@@ -98,23 +101,39 @@ TEST(SphereCheckerTest, BooleanTestAgreesWithExactClearance) {
     SphereChecker checker(robot.model, robot.disabled_pairs, options);
     checker.SetWorld(p.world);
     std::mt19937 rng(9);
-    int valid = 0;
+    int valid = 0, near_misses = 0;
     std::normal_distribution<double> noise(0.0, 1.0);
     for (int trial = 0; trial < 3000; ++trial) {
       Eigen::VectorXd q = p.start;
       for (int j = 0; j < q.size(); ++j) q[j] += noise(rng);
-      const bool ok = checker.IsValid(q);
+      const bool ok = checker.IsValid(q), exact = checker.IsValidReference(q);
       const double world = checker.WorldClearance(q), self = checker.SelfClearance(q);
       EXPECT_DOUBLE_EQ(checker.Clearance(q), std::min(world, self));
-      if (std::abs(world - margin) < 1e-9 || std::abs(self - 0.2 * margin) < 1e-9) continue;
-      EXPECT_EQ(ok, world > margin && self > 0.2 * margin)
+      const double self_margin = 0.2 * margin, slack = SphereChecker::kFloatSlack;
+      if (std::abs(world - margin) < 1e-9 || std::abs(self - self_margin) < 1e-9) continue;
+      // The scalar double test is exact; the single-precision one is conservative by at most its slack.
+      EXPECT_EQ(exact, world > margin && self > self_margin)
           << "world " << world << " self " << self << " margin " << margin;
+      if (ok) {
+        EXPECT_TRUE(exact);
+      }
+      if (!ok && exact) {
+        EXPECT_TRUE(world < margin + 2 * slack || self < self_margin + 4 * slack)
+            << "world " << world << " self " << self;
+        ++near_misses;
+      }
       valid += ok;
     }
     EXPECT_GT(valid, 100);
     EXPECT_LT(valid, 2900);
+    EXPECT_LE(near_misses, 3);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(SphereCheckerTest, BooleanTest,
+                         testing::Values(std::make_pair("ur5", "cage_ur5"),
+                                         std::make_pair("panda", "cage_panda"),
+                                         std::make_pair("panda", "bookshelf_small_panda")));
 
 TEST(SphereCheckerTest, RejectsModelWithoutSpheresAndBadOptions) {
   const MbmRobot robot = LoadMbmRobot(kMbm, "panda");

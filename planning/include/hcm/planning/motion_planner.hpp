@@ -14,9 +14,9 @@
 // Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
 // goal is itself nearer to an obstacle than a margin cannot keep it: for that query the margins are reduced
-// to the endpoints' own clearance (less 10 µm), and PlanOutcome::clearance_margin says what was enforced.
-// Start and goal are "in collision" only when they penetrate (clearance < 0), not when they are within a
-// margin.
+// to the endpoints' own clearance (less 50 µm, more than the checker's single-precision slack), and
+// PlanOutcome::clearance_margin says what was enforced. Start and goal are "in collision" only when they
+// penetrate (clearance < 0), not when they are within a margin.
 //
 // Time limits are wall-clock seconds for the whole call (one thread); OMPL is given a termination condition
 // that reads the clock (no watcher thread). Not thread-safe: one planner per thread.

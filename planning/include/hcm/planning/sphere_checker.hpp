@@ -7,9 +7,14 @@
 // (links on the same body or disabled by the caller are skipped). Spheres fixed to the base are checked
 // against the world too (they make every state invalid when they touch an obstacle).
 //
-// Speed: IsValid computes the chain body by body and checks each body's spheres as soon as they are placed
-// (early exit), with per-body bounding-sphere culling against each obstacle, SoA sphere arrays and no heap
-// allocation. The exact queries (Clearance, Contacts) evaluate every pair in double precision.
+// Speed: IsValid computes the chain body by body (double-precision FK) and checks each body's spheres as soon
+// as they are placed (early exit). The tests run in single precision on SoA arrays in branch-free loops the
+// compiler vectorises (SSE2 baseline, no -march flags): per body, a bounding-sphere cull against all
+// obstacles at once, then the body's spheres against each remaining obstacle, then the self pairs of link
+// pairs whose bounding spheres overlap. Single precision is made conservative by adding kFloatSlack to every
+// radius: IsValid never accepts a state that the exact test rejects, and may reject states within
+// kFloatSlack of a margin. IsValidReference is the previous scalar double-precision test (exact; the oracle
+// in the tests). No heap allocation in either. The exact queries (Clearance, Contacts) use double precision.
 //
 // Frames: q in the model's joint order (rad / m); positions in the model's base frame W (= the world frame
 // of the CollisionWorld). Not thread-safe (internal buffers): use one checker per thread.
@@ -60,8 +65,11 @@ class SphereChecker {
   int sphere_link(int sphere) const { return sphere_link_[sphere]; }  // index into model.links()
   double sphere_radius(int sphere) const { return sr_[sphere]; }
 
-  // Fast validity test (see the model above). Counts one check.
+  // Fast validity test (see the model above; conservative by kFloatSlack). Counts one check.
   bool IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  // The exact scalar double-precision test (same model, no slack). Counts one check.
+  bool IsValidReference(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+  static constexpr double kFloatSlack = 2e-5;  // m, added to radii in IsValid's single-precision tests
   // Number of IsValid calls since construction (or ResetCount()).
   std::uint64_t checks() const { return checks_; }
   void ResetCount() const { checks_ = 0; }
@@ -98,6 +106,12 @@ class SphereChecker {
   double WorldClearancePlaced(Contact* worst) const;  // after PlaceAll
   double SelfClearancePlaced(Contact* worst) const;
   bool BodyHitsWorld(int group) const;
+  void PlaceBodySpheresF(int group) const;
+  bool BodyHitsWorldF(int group) const;
+  bool BodyHitsSelfF(int group) const;
+  bool BodyHitsSelf(int group) const;  // double precision, after link_world_ is updated
+  bool CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool single_precision) const;
+  void UpdateFloatRadii();
   void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                      Eigen::Ref<Eigen::VectorXd> g, double sign) const;
 
@@ -135,6 +149,20 @@ class SphereChecker {
   std::vector<double> ob_bound_;
   bool base_hits_world_ = false;
 
+  // Single-precision copies for IsValid (SoA). Radii include the margin and kFloatSlack.
+  std::vector<float> fbx_, fby_, fbz_, fr_world_;
+  std::vector<float> fgc_x_, fgc_y_, fgc_z_, fgr_;  // group bounding spheres (body frame), radius + margin
+  std::vector<float> flc_x_, flc_y_, flc_z_, flr_;  // link bounding spheres (body frame), radius
+  std::vector<float> fself_r_;  // per sphere: r + self_margin / 2 + slack (a pair hits below the sum)
+  std::vector<int> link_sphere_begin_, link_sphere_end_;  // each link's spheres (padded layout), contiguous
+  // Single-precision arrays are laid out per group padded to a multiple of 4 with far-away dummy spheres of
+  // radius 0 (never hit), so the loops run in whole SIMD blocks: fpos_[sphere] = index in that layout.
+  std::vector<int> fpos_, fgb_, fge_;
+  std::vector<float> fo_cx_, fo_cy_, fo_cz_, fo_bound_;  // obstacle centres and bounding radii
+  std::vector<float> fo_rt_, fo_t_, fo_p_;               // as ob_rt_/ob_t_/ob_p_
+  mutable std::vector<float> fwx_, fwy_, fwz_;           // sphere centres in W
+  mutable std::vector<float> flw_x_, flw_y_, flw_z_;     // link bounding centres in W
+  mutable std::vector<unsigned char> near_;              // per obstacle: within a body's bounding sphere
   // Mutable buffers.
   mutable std::vector<Eigen::Matrix3d> R_;  // body k rotation in W
   mutable std::vector<Eigen::Vector3d> t_;  // body k origin in W
