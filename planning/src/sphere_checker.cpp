@@ -10,10 +10,10 @@ namespace hcm::planning {
 namespace {
 
 // w = R b + t over [begin, end) of SoA arrays, in the arrays' precision (vectorised).
-template <typename T>
-void TransformSoA(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const T* __restrict bx,
-                  const T* __restrict by, const T* __restrict bz, T* __restrict wx, T* __restrict wy,
-                  T* __restrict wz, int begin, int end) {
+template <typename T, typename Mat, typename Vec>
+void TransformSoA(const Mat& R, const Vec& t, const T* __restrict bx, const T* __restrict by,
+                  const T* __restrict bz, T* __restrict wx, T* __restrict wy, T* __restrict wz, int begin,
+                  int end) {
   const T r00 = static_cast<T>(R(0, 0)), r01 = static_cast<T>(R(0, 1)), r02 = static_cast<T>(R(0, 2)),
           r10 = static_cast<T>(R(1, 0)), r11 = static_cast<T>(R(1, 1)), r12 = static_cast<T>(R(1, 2)),
           r20 = static_cast<T>(R(2, 0)), r21 = static_cast<T>(R(2, 1)), r22 = static_cast<T>(R(2, 2));
@@ -22,6 +22,32 @@ void TransformSoA(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const T* _
     wx[i] = r00 * bx[i] + r01 * by[i] + r02 * bz[i] + tx;
     wy[i] = r10 * bx[i] + r11 * by[i] + r12 * bz[i] + ty;
     wz[i] = r20 * bx[i] + r21 * by[i] + r22 * bz[i] + tz;
+  }
+}
+
+// Pose of body k in W from its parent's (null for the first body) and the joint value: the joint rotates
+// about (or slides along) the body's z axis at q = 0.
+template <typename M, typename V>
+void ChainBody(const M& R0, const V& t0, bool prismatic, typename M::Scalar qk, const M* R_prev,
+               const V* t_prev, M* R, V* t) {
+  M R_parent_body;
+  V t_parent_body = t0;
+  if (prismatic) {
+    R_parent_body = R0;
+    t_parent_body += qk * R0.col(2);
+  } else {
+    const auto c = std::cos(qk), s = std::sin(qk);
+    R_parent_body.col(0) = c * R0.col(0) + s * R0.col(1);
+    R_parent_body.col(1) = -s * R0.col(0) + c * R0.col(1);
+    R_parent_body.col(2) = R0.col(2);
+  }
+  if (!R_prev) {
+    *R = R_parent_body;
+    *t = t_parent_body;
+  } else {
+    R->noalias() = *R_prev * R_parent_body;
+    t->noalias() = *R_prev * t_parent_body;
+    *t += *t_prev;
   }
 }
 
@@ -189,6 +215,9 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     link_sphere_end_[l] = fpos_[link_sphere_end_[l] - 1] + 1;
     link_sphere_begin_[l] = fpos_[link_sphere_begin_[l]];
   }
+  for (const BodyFk& b : bodies_) fbodies_.push_back({b.R0.cast<float>(), b.t0.cast<float>(), b.prismatic});
+  Rf_.assign(dof_, Eigen::Matrix3f::Identity());
+  tf_.assign(dof_, Eigen::Vector3f::Zero());
   fwx_ = fbx_;  // group 0 (base-fixed) spheres stay where they are
   fwy_ = fby_;
   fwz_ = fbz_;
@@ -286,25 +315,8 @@ void SphereChecker::SetWorld(const CollisionWorld& world) {
 
 void SphereChecker::ComputeBody(int k, double qk) const {
   const BodyFk& b = bodies_[k];
-  Eigen::Matrix3d R_parent_body;
-  Eigen::Vector3d t_parent_body = b.t0;
-  if (b.prismatic) {
-    R_parent_body = b.R0;
-    t_parent_body += qk * b.R0.col(2);
-  } else {
-    const double c = std::cos(qk), s = std::sin(qk);
-    R_parent_body.col(0) = c * b.R0.col(0) + s * b.R0.col(1);
-    R_parent_body.col(1) = -s * b.R0.col(0) + c * b.R0.col(1);
-    R_parent_body.col(2) = b.R0.col(2);
-  }
-  if (k == 0) {
-    R_[0] = R_parent_body;
-    t_[0] = t_parent_body;
-  } else {
-    R_[k].noalias() = R_[k - 1] * R_parent_body;
-    t_[k].noalias() = R_[k - 1] * t_parent_body;
-    t_[k] += t_[k - 1];
-  }
+  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &R_[k - 1] : nullptr, k > 0 ? &t_[k - 1] : nullptr, &R_[k],
+            &t_[k]);
 }
 
 void SphereChecker::PlaceBodySpheres(int group) const {
@@ -378,26 +390,32 @@ bool SphereChecker::BodyHitsWorld(int group) const {
   return false;
 }
 
+void SphereChecker::ComputeBodyF(int k, float qk) const {
+  const BodyFkF& b = fbodies_[k];
+  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &Rf_[k - 1] : nullptr, k > 0 ? &tf_[k - 1] : nullptr,
+            &Rf_[k], &tf_[k]);
+}
+
 void SphereChecker::PlaceBodySpheresF(int group) const {
   const int begin = fgb_[group], end = fge_[group];
-  const Eigen::Matrix3d& R = R_[group - 1];
-  const Eigen::Vector3d& t = t_[group - 1];
+  const Eigen::Matrix3f& R = Rf_[group - 1];
+  const Eigen::Vector3f& t = tf_[group - 1];
   TransformSoA(R, t, fbx_.data(), fby_.data(), fbz_.data(), fwx_.data(), fwy_.data(), fwz_.data(), begin,
                end);
   for (int l : group_links_[group]) {
-    const Eigen::Vector3d c = R * link_centre_[l] + t;
-    flw_x_[l] = static_cast<float>(c.x());
-    flw_y_[l] = static_cast<float>(c.y());
-    flw_z_[l] = static_cast<float>(c.z());
+    const Eigen::Vector3f c = R * Eigen::Vector3f(flc_x_[l], flc_y_[l], flc_z_[l]) + t;
+    flw_x_[l] = c.x();
+    flw_y_[l] = c.y();
+    flw_z_[l] = c.z();
   }
 }
 
 bool SphereChecker::BodyHitsWorldF(int group) const {
   const int begin = fgb_[group], end = fge_[group];
   if (group_begin_[group] == group_begin_[group + 1]) return false;
-  const Eigen::Vector3d gcd = R_[group - 1] * group_centre_[group] + t_[group - 1];
-  const float gx = static_cast<float>(gcd.x()), gy = static_cast<float>(gcd.y()),
-              gz = static_cast<float>(gcd.z()), gr = fgr_[group];
+  const Eigen::Vector3f gc =
+      Rf_[group - 1] * Eigen::Vector3f(fgc_x_[group], fgc_y_[group], fgc_z_[group]) + tf_[group - 1];
+  const float gx = gc.x(), gy = gc.y(), gz = gc.z(), gr = fgr_[group];
   const int n = static_cast<int>(fo_cx_.size());
   // Bounding-sphere cull against every obstacle at once.
   {
@@ -412,53 +430,37 @@ bool SphereChecker::BodyHitsWorldF(int group) const {
       near[o] = (dx * dx + dy * dy + dz * dz) < reach * reach;
     }
   }
-  const float* __restrict wx = fwx_.data();
-  const float* __restrict wy = fwy_.data();
-  const float* __restrict wz = fwz_.data();
-  const float* __restrict sr = fr_world_.data();
+  // The body's spheres against each remaining obstacle, four lanes at a time (Eigen packets).
+  using A4 = Eigen::Array4f;
+  using M4 = Eigen::Map<const A4>;
   for (int o = 0; o < n; ++o) {
     if (!near_[o]) continue;
     const float* t = &fo_t_[3 * o];
     const float* rt = &fo_rt_[9 * o];
     const float* p = &fo_p_[3 * o];
-    const float t0 = t[0], t1 = t[1], t2 = t[2];
-    int hit = 0;
-    switch (ob_type_[o]) {
-      case static_cast<int>(PrimitiveType::kBox): {
-        const float hx = p[0], hy = p[1], hz = p[2];
-        for (int i = begin; i < end; ++i) {
-          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
-          const float ox = std::max(std::abs(rt[0] * px + rt[1] * py + rt[2] * pz) - hx, 0.0f);
-          const float oy = std::max(std::abs(rt[3] * px + rt[4] * py + rt[5] * pz) - hy, 0.0f);
-          const float oz = std::max(std::abs(rt[6] * px + rt[7] * py + rt[8] * pz) - hz, 0.0f);
-          hit |= (ox * ox + oy * oy + oz * oz) < sr[i] * sr[i];
-        }
-        break;
+    const int type = ob_type_[o];
+    for (int i = begin; i < end; i += 4) {
+      const A4 px = M4(&fwx_[i]) - t[0], py = M4(&fwy_[i]) - t[1], pz = M4(&fwz_[i]) - t[2];
+      const A4 r = M4(&fr_world_[i]);
+      A4 d2;
+      if (type == static_cast<int>(PrimitiveType::kBox)) {
+        const A4 ox = ((rt[0] * px + rt[1] * py + rt[2] * pz).abs() - p[0]).max(0.0f);
+        const A4 oy = ((rt[3] * px + rt[4] * py + rt[5] * pz).abs() - p[1]).max(0.0f);
+        const A4 oz = ((rt[6] * px + rt[7] * py + rt[8] * pz).abs() - p[2]).max(0.0f);
+        d2 = ox * ox + oy * oy + oz * oz - r * r;
+      } else if (type == static_cast<int>(PrimitiveType::kCylinder)) {
+        const A4 lx = rt[0] * px + rt[1] * py + rt[2] * pz;
+        const A4 ly = rt[3] * px + rt[4] * py + rt[5] * pz;
+        const A4 lz = rt[6] * px + rt[7] * py + rt[8] * pz;
+        const A4 dr = ((lx * lx + ly * ly).sqrt() - p[0]).max(0.0f);
+        const A4 da = (lz.abs() - p[1]).max(0.0f);
+        d2 = dr * dr + da * da - r * r;
+      } else {
+        const A4 rs = r + p[0];
+        d2 = px * px + py * py + pz * pz - rs * rs;
       }
-      case static_cast<int>(PrimitiveType::kCylinder): {
-        const float rad = p[0], half = p[1];
-        for (int i = begin; i < end; ++i) {
-          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
-          const float lx = rt[0] * px + rt[1] * py + rt[2] * pz;
-          const float ly = rt[3] * px + rt[4] * py + rt[5] * pz;
-          const float lz = rt[6] * px + rt[7] * py + rt[8] * pz;
-          const float dr = std::max(std::sqrt(lx * lx + ly * ly) - rad, 0.0f);
-          const float da = std::max(std::abs(lz) - half, 0.0f);
-          hit |= (dr * dr + da * da) < sr[i] * sr[i];
-        }
-        break;
-      }
-      default: {
-        const float rad = p[0];
-        for (int i = begin; i < end; ++i) {
-          const float px = wx[i] - t0, py = wy[i] - t1, pz = wz[i] - t2;
-          const float r = sr[i] + rad;
-          hit |= (px * px + py * py + pz * pz) < r * r;
-        }
-        break;
-      }
+      if ((d2 < 0.0f).any()) return true;
     }
-    if (hit) return true;
   }
   return false;
 }
@@ -520,12 +522,13 @@ bool SphereChecker::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool 
   if (base_hits_world_) return false;
   const bool self = options_.self_collision;
   for (int k = 0; k < dof_; ++k) {
-    ComputeBody(k, q[k]);
     const int g = k + 1;
     if (single_precision) {
+      ComputeBodyF(k, static_cast<float>(q[k]));
       PlaceBodySpheresF(g);
       if (BodyHitsWorldF(g) || (self && BodyHitsSelfF(g))) return false;
     } else {
+      ComputeBody(k, q[k]);
       PlaceBodySpheres(g);
       if (BodyHitsWorld(g)) return false;
       for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];

@@ -106,6 +106,7 @@ class SphereChecker {
   double WorldClearancePlaced(Contact* worst) const;  // after PlaceAll
   double SelfClearancePlaced(Contact* worst) const;
   bool BodyHitsWorld(int group) const;
+  void ComputeBodyF(int k, float qk) const;  // single-precision FK into Rf_/tf_
   void PlaceBodySpheresF(int group) const;
   bool BodyHitsWorldF(int group) const;
   bool BodyHitsSelfF(int group) const;
@@ -150,6 +151,14 @@ class SphereChecker {
   bool base_hits_world_ = false;
 
   // Single-precision copies for IsValid (SoA). Radii include the margin and kFloatSlack.
+  struct BodyFkF {
+    Eigen::Matrix3f R0;
+    Eigen::Vector3f t0;
+    bool prismatic = false;
+  };
+  std::vector<BodyFkF> fbodies_;
+  mutable std::vector<Eigen::Matrix3f> Rf_;
+  mutable std::vector<Eigen::Vector3f> tf_;
   std::vector<float> fbx_, fby_, fbz_, fr_world_;
   std::vector<float> fgc_x_, fgc_y_, fgc_z_, fgr_;  // group bounding spheres (body frame), radius + margin
   std::vector<float> flc_x_, flc_y_, flc_z_, flr_;  // link bounding spheres (body frame), radius
