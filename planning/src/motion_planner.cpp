@@ -60,6 +60,7 @@ bool PlannerConfig::IsValid(std::string* why) const {
     return fail("validation_margin must be in [0, planning_margin]");
   if (!(edge_resolution > 0.0)) return fail("edge_resolution must be > 0");
   if (!(rrt_range >= 0.0)) return fail("rrt_range must be >= 0");
+  if (!(rrt_restart_s >= 0.0)) return fail("rrt_restart_s must be >= 0");
   if (!(simplify_fraction > 0.0 && simplify_fraction <= 1.0))
     return fail("simplify_fraction must be in (0, 1]");
   if (optimiser_segments < 0) return fail("optimiser_segments must be >= 0");
@@ -174,16 +175,33 @@ struct MotionPlanner::Impl {
       s[i] = start[i];
       g[i] = goal[i];
     }
-    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
-    pdef->setStartAndGoalStates(s, g);
-    auto planner = std::make_shared<og::RRTConnect>(si);
-    if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
-    planner->setProblemDefinition(pdef);
-    planner->setup();
-    const ob::PlannerTerminationCondition ptc([deadline] { return Clock::now() > deadline; });
-    const ob::PlannerStatus status = planner->solve(ptc);
+    // RRTConnect's run time is heavy-tailed: restart it with fresh trees after a budget that doubles each
+    // attempt (the RNG stream continues, so every attempt differs), until the deadline.
+    std::shared_ptr<ob::ProblemDefinition> pdef;
+    ob::PlannerStatus status = ob::PlannerStatus::TIMEOUT;
+    double budget =
+        config.rrt_restart_s > 0.0 ? config.rrt_restart_s : std::numeric_limits<double>::infinity();
+    int attempts = 0;
+    while (status != ob::PlannerStatus::EXACT_SOLUTION && Clock::now() < deadline) {
+      pdef = std::make_shared<ob::ProblemDefinition>(si);
+      pdef->setStartAndGoalStates(s, g);
+      auto planner = std::make_shared<og::RRTConnect>(si);
+      if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
+      planner->setProblemDefinition(pdef);
+      planner->setup();
+      const auto attempt_end =
+          std::isfinite(budget)
+              ? std::min(deadline, Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                      std::chrono::duration<double>(budget)))
+              : deadline;
+      const ob::PlannerTerminationCondition ptc([attempt_end] { return Clock::now() > attempt_end; });
+      status = planner->solve(ptc);
+      budget *= 2.0;
+      ++attempts;
+    }
     const auto t1 = Clock::now();
     out->timings.push_back({"seed", Seconds(t0, t1)});
+    out->rrt_attempts = attempts;
     if (status != ob::PlannerStatus::EXACT_SOLUTION) return false;
     auto* geometric = pdef->getSolutionPath()->as<og::PathGeometric>();
     og::PathGeometric solution(*geometric);

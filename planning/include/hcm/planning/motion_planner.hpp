@@ -64,6 +64,7 @@ struct PlanOutcome {
   std::vector<StageTiming> timings;
   double total_seconds = 0.0;
   int iterations = 0;                 // optimiser iterations (kHcm), 0 otherwise
+  int rrt_attempts = 0;               // RRTConnect attempts (restarts + 1), 0 if not run
   double min_clearance = 0.0;         // m, over the validation samples (when computed), else NaN
   double max_jerk = 0.0;              // rad/s³, over the validation samples
   double clearance_margin = 0.0;      // m, robot–world clearance the validation enforced for this query
@@ -75,10 +76,13 @@ struct PlanOutcome {
 struct PlannerConfig {
   // Margins are robot–world clearances (sphere inflation against obstacles); each is reduced per query to the
   // start's and goal's own clearance when they are nearer (see above).
-  double planning_margin = 0.008;      // m, while searching and in the optimiser's dense checks (>= 0)
-  double validation_margin = 0.005;    // m, guaranteed by the dense validation (>= 0, <= planning_margin)
-  double edge_resolution = 0.03;       // rad, max joint step between checked states on an edge (> 0)
-  double rrt_range = 0.0;              // RRTConnect's range (rad); 0 = OMPL's default
+  double planning_margin = 0.008;    // m, while searching and in the optimiser's dense checks (>= 0)
+  double validation_margin = 0.005;  // m, guaranteed by the dense validation (>= 0, <= planning_margin)
+  double edge_resolution = 0.03;     // rad, max joint step between checked states on an edge (> 0)
+  double rrt_range = 0.0;            // RRTConnect's range (rad); 0 = OMPL's default
+  // s, RRTConnect restarts with fresh trees after this budget, doubling it each attempt (cuts the heavy tail
+  // of its run time); 0 = one attempt until the deadline. Both methods use it.
+  double rrt_restart_s = 0.05;
   double simplify_fraction = 0.25;     // share of the remaining time the simplifier may use (0, 1]
   unsigned int seed = 1;               // OMPL's RNG seed (set once per process, at the first planner)
   bool compute_min_clearance = false;  // exact clearance over the validation samples (slow; reported)
@@ -89,7 +93,7 @@ struct PlannerConfig {
   // m, lower bound on self-pair distances in the optimiser (>= 0), capped per pair by the pair's distance at
   // start and goal (some sphere models keep neighbouring links a few mm apart in every configuration).
   double optimiser_self_margin = 0.003;
-  double optimiser_activation = 0.03;  // m, pairs nearer than margin + this enter the active set
+  double optimiser_activation = 0.015; // m, pairs nearer than margin + this enter the active set
   int optimiser_max_iterations = 40;   // Ipopt iterations per round
   // s of thread CPU time the optimiser may use within the call (CPU rather than wall-clock, so that a loaded
   // machine does not change which method wins; the call's wall-clock limit still applies).
