@@ -321,11 +321,15 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   const double end_clearance =
       std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
   const double available = std::max(0.0, end_clearance - 2.0 * SphereChecker::kFloatSlack - 1e-5);
-  out.clearance_margin = std::min(im.config.validation_margin, available);
+  // The search keeps what the endpoints allow up to planning_margin; validation keeps a buffer below it (the
+  // configured difference, at most half the search margin) so that motion between checked states fits.
+  const double search_margin = std::min(im.config.planning_margin, available);
+  const double buffer =
+      std::min(im.config.planning_margin - im.config.validation_margin, 0.5 * search_margin);
+  out.clearance_margin = std::min(im.config.validation_margin, search_margin - buffer);
   for (auto [checker, margin] :
        {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},
-        std::pair<SphereChecker*, double>{
-            &im.checker, std::min(im.config.planning_margin, std::max(out.clearance_margin, available))}}) {
+        std::pair<SphereChecker*, double>{&im.checker, search_margin}}) {
     if (checker->options().world_margin <= margin) continue;
     guard.saved.push_back({checker, checker->options()});
     CheckerOptions reduced = checker->options();

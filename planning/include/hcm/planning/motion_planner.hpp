@@ -13,13 +13,12 @@
 //
 // Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
-// goal is itself nearer to an obstacle than a margin cannot keep it: for that query the margins are reduced
-// to the endpoints' own clearance (less 50 µm, more than the checker's single-precision slack), and
-// PlanOutcome::clearance_margin says what was enforced. Start and goal are "in collision" only when they
-// penetrate (clearance < 0), not when they are within a margin.
-//
-// Time limits are wall-clock seconds for the whole call (one thread); OMPL is given a termination condition
-// that reads the clock (no watcher thread). Not thread-safe: one planner per thread.
+// goal is itself nearer to an obstacle than planning_margin cannot keep it: for that query the search margin
+// is reduced to the endpoints' own clearance c (less 50 µm, more than the checker's single-precision slack)
+// and the validated margin to min(validation_margin, c - min(planning_margin - validation_margin, c / 2)),
+// so that the search keeps a buffer above what is validated. PlanOutcome::clearance_margin says what was
+// enforced. Start and goal are "in collision" only when they penetrate (clearance < 0), not when they are
+// within a margin.
 #pragma once
 
 #include <Eigen/Core>
@@ -78,7 +77,7 @@ struct PlannerConfig {
   // start's and goal's own clearance when they are nearer (see above).
   double planning_margin = 0.008;    // m, while searching and in the optimiser's dense checks (>= 0)
   double validation_margin = 0.005;  // m, guaranteed by the dense validation (>= 0, <= planning_margin)
-  double edge_resolution = 0.03;     // rad, max joint step between checked states on an edge (> 0)
+  double edge_resolution = 0.02;     // rad, max joint step between checked states on an edge (> 0)
   double rrt_range = 0.0;            // RRTConnect's range (rad); 0 = OMPL's default
   // s, RRTConnect restarts with fresh trees after this budget, doubling it each attempt (cuts the heavy tail
   // of its run time); 0 = one attempt until the deadline. Both methods use it.
@@ -93,8 +92,8 @@ struct PlannerConfig {
   // m, lower bound on self-pair distances in the optimiser (>= 0), capped per pair by the pair's distance at
   // start and goal (some sphere models keep neighbouring links a few mm apart in every configuration).
   double optimiser_self_margin = 0.003;
-  double optimiser_activation = 0.015; // m, pairs nearer than margin + this enter the active set
-  int optimiser_max_iterations = 40;   // Ipopt iterations per round
+  double optimiser_activation = 0.015;  // m, pairs nearer than margin + this enter the active set
+  int optimiser_max_iterations = 40;    // Ipopt iterations per round
   // s of thread CPU time the optimiser may use within the call (CPU rather than wall-clock, so that a loaded
   // machine does not change which method wins; the call's wall-clock limit still applies).
   double optimiser_cpu_time_limit_s = 0.1;
