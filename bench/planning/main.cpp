@@ -288,6 +288,7 @@ int main(int argc, char** argv) {
         const double c = checker.Clearance(*q, &worst);
         pj[std::string(key) + "_clearance_mm"] = c * 1000.0;
         pj[std::string(key) + "_clearance_pair"] = worst.self ? "self" : "world";
+        pj[std::string(key) + "_world_clearance_mm"] = checker.WorldClearance(*q) * 1000.0;
       }
       Row h, b;
       if (start_ok && goal_ok) {
