@@ -115,6 +115,9 @@ class SphereMotionValidator : public ob::MotionValidator {
   double resolution_;
 };
 
+// m, the smallest buffer between the search and the validated margin when the endpoints force a reduction.
+constexpr double kMinimumBuffer = 0.0005;
+
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
@@ -322,10 +325,12 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
   const double available = std::max(0.0, end_clearance - 2.0 * SphereChecker::kFloatSlack - 1e-5);
   // The search keeps what the endpoints allow up to planning_margin; validation keeps a buffer below it (the
-  // configured difference, at most half the search margin) so that motion between checked states fits.
+  // configured difference, at most half the search margin, and no more than keeps the full validation
+  // margin, but at least kMinimumBuffer) so that motion between checked states fits.
   const double search_margin = std::min(im.config.planning_margin, available);
   const double buffer =
-      std::min(im.config.planning_margin - im.config.validation_margin, 0.5 * search_margin);
+      std::min({im.config.planning_margin - im.config.validation_margin, 0.5 * search_margin,
+                std::max(kMinimumBuffer, search_margin - im.config.validation_margin)});
   out.clearance_margin = std::min(im.config.validation_margin, search_margin - buffer);
   for (auto [checker, margin] :
        {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},

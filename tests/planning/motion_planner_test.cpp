@@ -80,7 +80,7 @@ TEST_F(MotionPlannerTest, MarginIsReducedToTheEndpointsClearance) {
   ASSERT_LT(goal_clearance, 0.005);
   const PlanOutcome out = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 10.0);
   ASSERT_TRUE(out.ok()) << out.message;
-  EXPECT_NEAR(out.clearance_margin, 0.5 * goal_clearance, 1e-4);  // half kept as the search buffer
+  EXPECT_NEAR(out.clearance_margin, goal_clearance - 0.0005, 1e-4);  // 0.5 mm kept as the search buffer
   EXPECT_NE(out.message.find("clearance margin reduced to"), std::string::npos) << out.message;
   EXPECT_DOUBLE_EQ(planner_.validation_checker().options().world_margin, PlannerConfig{}.validation_margin)
       << "the margin is restored after the call";

@@ -15,8 +15,9 @@
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
 // goal is itself nearer to an obstacle than planning_margin cannot keep it: for that query the search margin
 // is reduced to the endpoints' own clearance c (less 50 µm, more than the checker's single-precision slack)
-// and the validated margin to min(validation_margin, c - min(planning_margin - validation_margin, c / 2)),
-// so that the search keeps a buffer above what is validated. PlanOutcome::clearance_margin says what was
+// and the validated margin to min(validation_margin, c - b), buffer b = min(planning_margin -
+// validation_margin, c / 2, max(0.5 mm, c - validation_margin)): the full validation margin holds down to
+// c = validation_margin + 0.5 mm and the search stays above it. PlanOutcome::clearance_margin says what was
 // enforced. Start and goal are "in collision" only when they penetrate (clearance < 0), not when they are
 // within a margin.
 #pragma once
