@@ -60,10 +60,12 @@ bool PlannerConfig::IsValid(std::string* why) const {
     return fail("validation_margin must be in [0, planning_margin]");
   if (!(edge_resolution > 0.0)) return fail("edge_resolution must be > 0");
   if (!(rrt_range >= 0.0)) return fail("rrt_range must be >= 0");
+  if (!(rrt_restart_s >= 0.0)) return fail("rrt_restart_s must be >= 0");
   if (!(simplify_fraction > 0.0 && simplify_fraction <= 1.0))
     return fail("simplify_fraction must be in (0, 1]");
   if (optimiser_segments < 0) return fail("optimiser_segments must be >= 0");
   if (!(optimiser_margin >= planning_margin)) return fail("optimiser_margin must be >= planning_margin");
+  if (!(optimiser_self_margin >= 0.0)) return fail("optimiser_self_margin must be >= 0");
   if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
   if (!(optimiser_cpu_time_limit_s > 0.0)) return fail("optimiser_cpu_time_limit_s must be > 0");
@@ -112,6 +114,9 @@ class SphereMotionValidator : public ob::MotionValidator {
   const SphereChecker* checker_;
   double resolution_;
 };
+
+// m, the smallest buffer between the search and the validated margin when the endpoints force a reduction.
+constexpr double kMinimumBuffer = 0.0005;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -173,16 +178,33 @@ struct MotionPlanner::Impl {
       s[i] = start[i];
       g[i] = goal[i];
     }
-    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
-    pdef->setStartAndGoalStates(s, g);
-    auto planner = std::make_shared<og::RRTConnect>(si);
-    if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
-    planner->setProblemDefinition(pdef);
-    planner->setup();
-    const ob::PlannerTerminationCondition ptc([deadline] { return Clock::now() > deadline; });
-    const ob::PlannerStatus status = planner->solve(ptc);
+    // RRTConnect's run time is heavy-tailed: restart it with fresh trees after a budget that doubles each
+    // attempt (the RNG stream continues, so every attempt differs), until the deadline.
+    std::shared_ptr<ob::ProblemDefinition> pdef;
+    ob::PlannerStatus status = ob::PlannerStatus::TIMEOUT;
+    double budget =
+        config.rrt_restart_s > 0.0 ? config.rrt_restart_s : std::numeric_limits<double>::infinity();
+    int attempts = 0;
+    while (status != ob::PlannerStatus::EXACT_SOLUTION && Clock::now() < deadline) {
+      pdef = std::make_shared<ob::ProblemDefinition>(si);
+      pdef->setStartAndGoalStates(s, g);
+      auto planner = std::make_shared<og::RRTConnect>(si);
+      if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
+      planner->setProblemDefinition(pdef);
+      planner->setup();
+      const auto attempt_end =
+          std::isfinite(budget)
+              ? std::min(deadline, Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                      std::chrono::duration<double>(budget)))
+              : deadline;
+      const ob::PlannerTerminationCondition ptc([attempt_end] { return Clock::now() > attempt_end; });
+      status = planner->solve(ptc);
+      budget *= 2.0;
+      ++attempts;
+    }
     const auto t1 = Clock::now();
     out->timings.push_back({"seed", Seconds(t0, t1)});
+    out->rrt_attempts = attempts;
     if (status != ob::PlannerStatus::EXACT_SOLUTION) return false;
     auto* geometric = pdef->getSolutionPath()->as<og::PathGeometric>();
     og::PathGeometric solution(*geometric);
@@ -284,24 +306,46 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
     }
     return m.str();
   };
-  if (!im.validation_checker.IsValid(start))
+  auto penetrates = [&](const Eigen::VectorXd& q) {
+    return im.validation_checker.WorldClearance(q) < 0.0 || im.validation_checker.SelfClearance(q) < 0.0;
+  };
+  if (penetrates(start))
     return finish(PlanStatus::kStartInCollision, "start state in collision: " + describe(start));
-  if (!im.validation_checker.IsValid(goal))
+  if (penetrates(goal))
     return finish(PlanStatus::kGoalInCollision, "goal state in collision: " + describe(goal));
-  // Start or goal closer to an obstacle than the planning margin: plan this query with the validation
-  // margin instead (restored on return).
+  // Start or goal nearer to an obstacle than a margin: reduce the margins for this query to what they have
+  // (restored on return).
   struct MarginGuard {
-    SphereChecker* checker = nullptr;
-    CheckerOptions saved;
+    std::vector<std::pair<SphereChecker*, CheckerOptions>> saved;
     ~MarginGuard() {
-      if (checker) checker->set_options(saved);
+      for (auto& [checker, options] : saved) checker->set_options(options);
     }
   } guard;
-  if (!im.checker.IsValid(start) || !im.checker.IsValid(goal)) {
-    guard.checker = &im.checker;
-    guard.saved = im.checker.options();
-    im.checker.set_options(im.validation_checker.options());
-    out.message = "start or goal within the planning margin: planned with the validation margin; ";
+  const double end_clearance =
+      std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
+  const double available = std::max(0.0, end_clearance - 2.0 * SphereChecker::kFloatSlack - 1e-5);
+  // The search keeps what the endpoints allow up to planning_margin; validation keeps a buffer below it (the
+  // configured difference, at most half the search margin, and no more than keeps the full validation
+  // margin, but at least kMinimumBuffer) so that motion between checked states fits.
+  const double search_margin = std::min(im.config.planning_margin, available);
+  const double buffer =
+      std::min({im.config.planning_margin - im.config.validation_margin, 0.5 * search_margin,
+                std::max(kMinimumBuffer, search_margin - im.config.validation_margin)});
+  out.clearance_margin = std::min(im.config.validation_margin, search_margin - buffer);
+  for (auto [checker, margin] :
+       {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},
+        std::pair<SphereChecker*, double>{&im.checker, search_margin}}) {
+    if (checker->options().world_margin <= margin) continue;
+    guard.saved.push_back({checker, checker->options()});
+    CheckerOptions reduced = checker->options();
+    reduced.world_margin = margin;
+    checker->set_options(reduced);
+  }
+  if (out.clearance_margin < im.config.validation_margin) {
+    std::ostringstream m;
+    m << "start or goal only " << end_clearance * 1000.0
+      << " mm from an obstacle: clearance margin reduced to " << out.clearance_margin * 1000.0 << " mm; ";
+    out.message = m.str();
   }
   out.timings.push_back({"check", Seconds(t_check, Clock::now())});
 
@@ -338,10 +382,10 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
         trajectory = opt.trajectory;
         out.method = seed_name + "+bspline-optimiser";
       } else {
-        out.message = "optimised trajectory rejected by validation (" + report.message + "); ";
+        out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
       }
     } else {
-      out.message = "optimiser: " + opt.message + "; ";
+      out.message += "optimiser: " + opt.message + "; ";
     }
     if (!trajectory) out.fallback = true;
   }

@@ -7,6 +7,51 @@
 #include <stdexcept>
 
 namespace hcm::planning {
+namespace {
+
+// w = R b + t over [begin, end) of SoA arrays, in the arrays' precision (vectorised).
+template <typename T, typename Mat, typename Vec>
+void TransformSoA(const Mat& R, const Vec& t, const T* __restrict bx, const T* __restrict by,
+                  const T* __restrict bz, T* __restrict wx, T* __restrict wy, T* __restrict wz, int begin,
+                  int end) {
+  const T r00 = static_cast<T>(R(0, 0)), r01 = static_cast<T>(R(0, 1)), r02 = static_cast<T>(R(0, 2)),
+          r10 = static_cast<T>(R(1, 0)), r11 = static_cast<T>(R(1, 1)), r12 = static_cast<T>(R(1, 2)),
+          r20 = static_cast<T>(R(2, 0)), r21 = static_cast<T>(R(2, 1)), r22 = static_cast<T>(R(2, 2));
+  const T tx = static_cast<T>(t.x()), ty = static_cast<T>(t.y()), tz = static_cast<T>(t.z());
+  for (int i = begin; i < end; ++i) {
+    wx[i] = r00 * bx[i] + r01 * by[i] + r02 * bz[i] + tx;
+    wy[i] = r10 * bx[i] + r11 * by[i] + r12 * bz[i] + ty;
+    wz[i] = r20 * bx[i] + r21 * by[i] + r22 * bz[i] + tz;
+  }
+}
+
+// Pose of body k in W from its parent's (null for the first body) and the joint value: the joint rotates
+// about (or slides along) the body's z axis at q = 0.
+template <typename M, typename V>
+void ChainBody(const M& R0, const V& t0, bool prismatic, typename M::Scalar qk, const M* R_prev,
+               const V* t_prev, M* R, V* t) {
+  M R_parent_body;
+  V t_parent_body = t0;
+  if (prismatic) {
+    R_parent_body = R0;
+    t_parent_body += qk * R0.col(2);
+  } else {
+    const auto c = std::cos(qk), s = std::sin(qk);
+    R_parent_body.col(0) = c * R0.col(0) + s * R0.col(1);
+    R_parent_body.col(1) = -s * R0.col(0) + c * R0.col(1);
+    R_parent_body.col(2) = R0.col(2);
+  }
+  if (!R_prev) {
+    *R = R_parent_body;
+    *t = t_parent_body;
+  } else {
+    R->noalias() = *R_prev * R_parent_body;
+    t->noalias() = *R_prev * t_parent_body;
+    *t += *t_prev;
+  }
+}
+
+}  // namespace
 
 bool CheckerOptions::IsValid(std::string* why) const {
   if (!(world_margin >= 0.0) || !std::isfinite(world_margin)) {
@@ -133,6 +178,76 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   wy_.assign(num_spheres(), 0.0);
   wz_.assign(num_spheres(), 0.0);
   PlaceBodySpheres(0);
+  // Each link's spheres are contiguous (sorted by group, then link): the self test runs over index ranges.
+  link_sphere_begin_.assign(links.size(), 0);
+  link_sphere_end_.assign(links.size(), 0);
+  for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+    int first = -1, count = 0;
+    for (int i = 0; i < num_spheres(); ++i)
+      if (sphere_link_[i] == l) {
+        if (first < 0) first = i;
+        ++count;
+      }
+    if (first < 0) continue;
+    for (int i = first; i < first + count; ++i) assert(sphere_link_[i] == l);
+    link_sphere_begin_[l] = first;  // converted to the padded layout below
+    link_sphere_end_[l] = first + count;
+  }
+  // Single-precision copies (IsValid) in the padded layout.
+  fpos_.assign(num_spheres(), 0);
+  for (int g = 0; g < groups; ++g) {
+    fgb_.push_back(static_cast<int>(fbx_.size()));
+    for (int i = group_begin_[g]; i < group_begin_[g + 1]; ++i) {
+      fpos_[i] = static_cast<int>(fbx_.size());
+      fbx_.push_back(static_cast<float>(bx_[i]));
+      fby_.push_back(static_cast<float>(by_[i]));
+      fbz_.push_back(static_cast<float>(bz_[i]));
+    }
+    while (fbx_.size() % 4 != 0) {
+      fbx_.push_back(1e4f);
+      fby_.push_back(1e4f);
+      fbz_.push_back(1e4f);
+    }
+    fge_.push_back(static_cast<int>(fbx_.size()));
+  }
+  for (size_t l = 0; l < links.size(); ++l) {
+    if (link_sphere_end_[l] == link_sphere_begin_[l]) continue;
+    link_sphere_end_[l] = fpos_[link_sphere_end_[l] - 1] + 1;
+    link_sphere_begin_[l] = fpos_[link_sphere_begin_[l]];
+  }
+  for (const BodyFk& b : bodies_) fbodies_.push_back({b.R0.cast<float>(), b.t0.cast<float>(), b.prismatic});
+  Rf_.assign(dof_, Eigen::Matrix3f::Identity());
+  tf_.assign(dof_, Eigen::Vector3f::Zero());
+  fwx_ = fbx_;  // group 0 (base-fixed) spheres stay where they are
+  fwy_ = fby_;
+  fwz_ = fbz_;
+  for (const Eigen::Vector3d& c : group_centre_) {
+    fgc_x_.push_back(static_cast<float>(c.x()));
+    fgc_y_.push_back(static_cast<float>(c.y()));
+    fgc_z_.push_back(static_cast<float>(c.z()));
+  }
+  for (size_t l = 0; l < links.size(); ++l) {
+    flc_x_.push_back(static_cast<float>(link_centre_[l].x()));
+    flc_y_.push_back(static_cast<float>(link_centre_[l].y()));
+    flc_z_.push_back(static_cast<float>(link_centre_[l].z()));
+    flr_.push_back(static_cast<float>(link_radius_[l] + kFloatSlack));
+  }
+  flw_x_ = flc_x_;  // base-fixed links; the others are placed in IsValid
+  flw_y_ = flc_y_;
+  flw_z_ = flc_z_;
+  UpdateFloatRadii();
+}
+
+void SphereChecker::UpdateFloatRadii() {
+  fr_world_.assign(fbx_.size(), 0.0f);  // dummies: radius 0
+  fself_r_.assign(fbx_.size(), 0.0f);
+  for (size_t i = 0; i < sr_.size(); ++i) {
+    fr_world_[fpos_[i]] = static_cast<float>(sr_[i] + options_.world_margin + kFloatSlack);
+    fself_r_[fpos_[i]] = static_cast<float>(sr_[i] + 0.5 * options_.self_margin + kFloatSlack);
+  }
+  fgr_.resize(group_radius_.size());
+  for (size_t g = 0; g < group_radius_.size(); ++g)
+    fgr_[g] = static_cast<float>(group_radius_[g] + options_.world_margin + kFloatSlack);
 }
 
 void SphereChecker::set_options(const CheckerOptions& options) {
@@ -143,6 +258,7 @@ void SphereChecker::set_options(const CheckerOptions& options) {
     const double r = sr_[self_a_[p]] + sr_[self_b_[p]] + options_.self_margin;
     self_r2_[p] = r * r;
   }
+  UpdateFloatRadii();
   SetWorld(CollisionWorld(world_));
 }
 
@@ -178,31 +294,29 @@ void SphereChecker::SetWorld(const CollisionWorld& world) {
     }
     ob_bound_[o] = p.BoundingRadius();
   }
+  auto to_float = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+  fo_rt_ = to_float(ob_rt_);
+  fo_t_ = to_float(ob_t_);
+  fo_p_ = to_float(ob_p_);
+  fo_cx_.resize(n);
+  fo_cy_.resize(n);
+  fo_cz_.resize(n);
+  fo_bound_.resize(n);
+  for (int o = 0; o < n; ++o) {
+    fo_cx_[o] = fo_t_[3 * o];
+    fo_cy_[o] = fo_t_[3 * o + 1];
+    fo_cz_[o] = fo_t_[3 * o + 2];
+    fo_bound_[o] = static_cast<float>(ob_bound_[o] + kFloatSlack);
+  }
+  near_.assign(n, 0);
   PlaceBodySpheres(0);
   base_hits_world_ = BodyHitsWorld(0);
 }
 
 void SphereChecker::ComputeBody(int k, double qk) const {
   const BodyFk& b = bodies_[k];
-  Eigen::Matrix3d R_parent_body;
-  Eigen::Vector3d t_parent_body = b.t0;
-  if (b.prismatic) {
-    R_parent_body = b.R0;
-    t_parent_body += qk * b.R0.col(2);
-  } else {
-    const double c = std::cos(qk), s = std::sin(qk);
-    R_parent_body.col(0) = c * b.R0.col(0) + s * b.R0.col(1);
-    R_parent_body.col(1) = -s * b.R0.col(0) + c * b.R0.col(1);
-    R_parent_body.col(2) = b.R0.col(2);
-  }
-  if (k == 0) {
-    R_[0] = R_parent_body;
-    t_[0] = t_parent_body;
-  } else {
-    R_[k].noalias() = R_[k - 1] * R_parent_body;
-    t_[k].noalias() = R_[k - 1] * t_parent_body;
-    t_[k] += t_[k - 1];
-  }
+  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &R_[k - 1] : nullptr, k > 0 ? &t_[k - 1] : nullptr, &R_[k],
+            &t_[k]);
 }
 
 void SphereChecker::PlaceBodySpheres(int group) const {
@@ -215,21 +329,8 @@ void SphereChecker::PlaceBodySpheres(int group) const {
     }
     return;
   }
-  const Eigen::Matrix3d& R = R_[group - 1];
-  const Eigen::Vector3d& t = t_[group - 1];
-  const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2), r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2),
-               r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
-  const double* __restrict bx = bx_.data();
-  const double* __restrict by = by_.data();
-  const double* __restrict bz = bz_.data();
-  double* __restrict wx = wx_.data();
-  double* __restrict wy = wy_.data();
-  double* __restrict wz = wz_.data();
-  for (int i = begin; i < end; ++i) {
-    wx[i] = r00 * bx[i] + r01 * by[i] + r02 * bz[i] + t.x();
-    wy[i] = r10 * bx[i] + r11 * by[i] + r12 * bz[i] + t.y();
-    wz[i] = r20 * bx[i] + r21 * by[i] + r22 * bz[i] + t.z();
-  }
+  TransformSoA(R_[group - 1], t_[group - 1], bx_.data(), by_.data(), bz_.data(), wx_.data(), wy_.data(),
+               wz_.data(), begin, end);
 }
 
 bool SphereChecker::BodyHitsWorld(int group) const {
@@ -289,38 +390,158 @@ bool SphereChecker::BodyHitsWorld(int group) const {
   return false;
 }
 
-bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+void SphereChecker::ComputeBodyF(int k, float qk) const {
+  const BodyFkF& b = fbodies_[k];
+  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &Rf_[k - 1] : nullptr, k > 0 ? &tf_[k - 1] : nullptr,
+            &Rf_[k], &tf_[k]);
+}
+
+void SphereChecker::PlaceBodySpheresF(int group) const {
+  const int begin = fgb_[group], end = fge_[group];
+  const Eigen::Matrix3f& R = Rf_[group - 1];
+  const Eigen::Vector3f& t = tf_[group - 1];
+  TransformSoA(R, t, fbx_.data(), fby_.data(), fbz_.data(), fwx_.data(), fwy_.data(), fwz_.data(), begin,
+               end);
+  for (int l : group_links_[group]) {
+    const Eigen::Vector3f c = R * Eigen::Vector3f(flc_x_[l], flc_y_[l], flc_z_[l]) + t;
+    flw_x_[l] = c.x();
+    flw_y_[l] = c.y();
+    flw_z_[l] = c.z();
+  }
+}
+
+bool SphereChecker::BodyHitsWorldF(int group) const {
+  const int begin = fgb_[group], end = fge_[group];
+  if (group_begin_[group] == group_begin_[group + 1]) return false;
+  const Eigen::Vector3f gc =
+      Rf_[group - 1] * Eigen::Vector3f(fgc_x_[group], fgc_y_[group], fgc_z_[group]) + tf_[group - 1];
+  const float gx = gc.x(), gy = gc.y(), gz = gc.z(), gr = fgr_[group];
+  const int n = static_cast<int>(fo_cx_.size());
+  // Bounding-sphere cull against every obstacle at once.
+  {
+    const float* __restrict cx = fo_cx_.data();
+    const float* __restrict cy = fo_cy_.data();
+    const float* __restrict cz = fo_cz_.data();
+    const float* __restrict bound = fo_bound_.data();
+    unsigned char* __restrict near = near_.data();
+    for (int o = 0; o < n; ++o) {
+      const float dx = gx - cx[o], dy = gy - cy[o], dz = gz - cz[o];
+      const float reach = gr + bound[o];
+      near[o] = (dx * dx + dy * dy + dz * dz) < reach * reach;
+    }
+  }
+  // The body's spheres against each remaining obstacle, four lanes at a time (Eigen packets).
+  using A4 = Eigen::Array4f;
+  using M4 = Eigen::Map<const A4>;
+  for (int o = 0; o < n; ++o) {
+    if (!near_[o]) continue;
+    const float* t = &fo_t_[3 * o];
+    const float* rt = &fo_rt_[9 * o];
+    const float* p = &fo_p_[3 * o];
+    const int type = ob_type_[o];
+    for (int i = begin; i < end; i += 4) {
+      const A4 px = M4(&fwx_[i]) - t[0], py = M4(&fwy_[i]) - t[1], pz = M4(&fwz_[i]) - t[2];
+      const A4 r = M4(&fr_world_[i]);
+      A4 d2;
+      if (type == static_cast<int>(PrimitiveType::kBox)) {
+        const A4 ox = ((rt[0] * px + rt[1] * py + rt[2] * pz).abs() - p[0]).max(0.0f);
+        const A4 oy = ((rt[3] * px + rt[4] * py + rt[5] * pz).abs() - p[1]).max(0.0f);
+        const A4 oz = ((rt[6] * px + rt[7] * py + rt[8] * pz).abs() - p[2]).max(0.0f);
+        d2 = ox * ox + oy * oy + oz * oz - r * r;
+      } else if (type == static_cast<int>(PrimitiveType::kCylinder)) {
+        const A4 lx = rt[0] * px + rt[1] * py + rt[2] * pz;
+        const A4 ly = rt[3] * px + rt[4] * py + rt[5] * pz;
+        const A4 lz = rt[6] * px + rt[7] * py + rt[8] * pz;
+        const A4 dr = ((lx * lx + ly * ly).sqrt() - p[0]).max(0.0f);
+        const A4 da = (lz.abs() - p[1]).max(0.0f);
+        d2 = dr * dr + da * da - r * r;
+      } else {
+        const A4 rs = r + p[0];
+        d2 = px * px + py * py + pz * pz - rs * rs;
+      }
+      if ((d2 < 0.0f).any()) return true;
+    }
+  }
+  return false;
+}
+
+bool SphereChecker::BodyHitsSelfF(int group) const {
+  const float* __restrict wx = fwx_.data();
+  const float* __restrict wy = fwy_.data();
+  const float* __restrict wz = fwz_.data();
+  const float* __restrict sr = fself_r_.data();
+  const float margin = static_cast<float>(options_.self_margin);
+  for (int bi = block_begin_[group]; bi < block_begin_[group + 1]; ++bi) {
+    const SelfBlock& block = blocks_[bi];
+    const float lbx = flw_x_[block.lb], lby = flw_y_[block.lb], lbz = flw_z_[block.lb];
+    const float dx = flw_x_[block.la] - lbx, dy = flw_y_[block.la] - lby, dz = flw_z_[block.la] - lbz;
+    const float lbr = flr_[block.lb] + margin;
+    const float reach = flr_[block.la] + lbr;
+    if (dx * dx + dy * dy + dz * dz >= reach * reach) continue;
+    const int b0 = link_sphere_begin_[block.lb], b1 = link_sphere_end_[block.lb];
+    for (int a = link_sphere_begin_[block.la]; a < link_sphere_end_[block.la]; ++a) {
+      const float ax = wx[a], ay = wy[a], az = wz[a], ar = sr[a];
+      // Sphere a against link b's bounding sphere first.
+      const float ex = ax - lbx, ey = ay - lby, ez = az - lbz, er = ar + lbr;
+      if (ex * ex + ey * ey + ez * ez >= er * er) continue;
+      int hit = 0;
+      for (int b = b0; b < b1; ++b) {
+        const float fx = ax - wx[b], fy = ay - wy[b], fz = az - wz[b], r = ar + sr[b];
+        hit |= (fx * fx + fy * fy + fz * fz) < r * r;
+      }
+      if (hit) return true;
+    }
+  }
+  return false;
+}
+
+bool SphereChecker::BodyHitsSelf(int g) const {
+  const double* wx = wx_.data();
+  const double* wy = wy_.data();
+  const double* wz = wz_.data();
+  for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
+    const SelfBlock& block = blocks_[bi];
+    const Eigen::Vector3d& ca = link_world_[block.la];
+    const Eigen::Vector3d& cb = link_world_[block.lb];
+    const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
+    if ((ca - cb).squaredNorm() >= reach * reach) continue;
+    bool hit = false;
+    for (int p = block.begin; p < block.end; ++p) {
+      const int a = self_a_[p], b = self_b_[p];
+      const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
+      hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
+    }
+    if (hit) return true;
+  }
+  return false;
+}
+
+bool SphereChecker::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool single_precision) const {
   assert(q.size() == dof_);
   ++checks_;
   if (base_hits_world_) return false;
   const bool self = options_.self_collision;
   for (int k = 0; k < dof_; ++k) {
-    ComputeBody(k, q[k]);
     const int g = k + 1;
-    PlaceBodySpheres(g);
-    if (BodyHitsWorld(g)) return false;
-    for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];
-    if (self) {
-      const double* wx = wx_.data();
-      const double* wy = wy_.data();
-      const double* wz = wz_.data();
-      for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
-        const SelfBlock& block = blocks_[bi];
-        const Eigen::Vector3d& ca = link_world_[block.la];
-        const Eigen::Vector3d& cb = link_world_[block.lb];
-        const double reach = link_radius_[block.la] + link_radius_[block.lb] + options_.self_margin;
-        if ((ca - cb).squaredNorm() >= reach * reach) continue;
-        bool hit = false;
-        for (int p = block.begin; p < block.end; ++p) {
-          const int a = self_a_[p], b = self_b_[p];
-          const double dx = wx[a] - wx[b], dy = wy[a] - wy[b], dz = wz[a] - wz[b];
-          hit |= (dx * dx + dy * dy + dz * dz) < self_r2_[p];
-        }
-        if (hit) return false;
-      }
+    if (single_precision) {
+      ComputeBodyF(k, static_cast<float>(q[k]));
+      PlaceBodySpheresF(g);
+      if (BodyHitsWorldF(g) || (self && BodyHitsSelfF(g))) return false;
+    } else {
+      ComputeBody(k, q[k]);
+      PlaceBodySpheres(g);
+      if (BodyHitsWorld(g)) return false;
+      for (int l : group_links_[g]) link_world_[l] = R_[k] * link_centre_[l] + t_[k];
+      if (self && BodyHitsSelf(g)) return false;
     }
   }
   return true;
+}
+
+bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const { return CheckState(q, true); }
+
+bool SphereChecker::IsValidReference(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  return CheckState(q, false);
 }
 
 Eigen::Vector3d SphereChecker::LinkCentre(int link) const {
@@ -364,10 +585,8 @@ void SphereChecker::Contacts(const Eigen::Ref<const Eigen::VectorXd>& q, double 
   }
 }
 
-double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
-  PlaceAll(q);
+double SphereChecker::WorldClearancePlaced(Contact* worst) const {
   double best = std::numeric_limits<double>::infinity();
-  Contact best_contact;
   Eigen::Vector3d g;
   for (int o = 0; o < world_.size(); ++o) {
     const Primitive& prim = world_.primitives()[o];
@@ -375,23 +594,45 @@ double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Cont
       const double d = SignedDistance(prim, SphereCentre(i), worst ? &g : nullptr) - sr_[i];
       if (d < best) {
         best = d;
-        if (worst) best_contact = {false, i, o, d, g};
+        if (worst) *worst = {false, i, o, d, g};
       }
     }
   }
-  if (options_.self_collision) {
-    for (size_t p = 0; p < self_a_.size(); ++p) {
-      const int a = self_a_[p], b = self_b_[p];
-      const Eigen::Vector3d v = SphereCentre(a) - SphereCentre(b);
-      const double d = v.norm() - sr_[a] - sr_[b];
-      if (d < best) {
-        best = d;
-        if (worst) best_contact = {true, a, b, d, v.normalized()};
-      }
-    }
-  }
-  if (worst) *worst = best_contact;
   return best;
+}
+
+double SphereChecker::SelfClearancePlaced(Contact* worst) const {
+  double best = std::numeric_limits<double>::infinity();
+  if (!options_.self_collision) return best;
+  for (size_t p = 0; p < self_a_.size(); ++p) {
+    const int a = self_a_[p], b = self_b_[p];
+    const Eigen::Vector3d v = SphereCentre(a) - SphereCentre(b);
+    const double d = v.norm() - sr_[a] - sr_[b];
+    if (d < best) {
+      best = d;
+      if (worst) *worst = {true, a, b, d, v.normalized()};
+    }
+  }
+  return best;
+}
+
+double SphereChecker::WorldClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  return WorldClearancePlaced(worst);
+}
+
+double SphereChecker::SelfClearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  return SelfClearancePlaced(worst);
+}
+
+double SphereChecker::Clearance(const Eigen::Ref<const Eigen::VectorXd>& q, Contact* worst) const {
+  PlaceAll(q);
+  Contact w, s;
+  const double dw = WorldClearancePlaced(worst ? &w : nullptr);
+  const double ds = SelfClearancePlaced(worst ? &s : nullptr);
+  if (worst) *worst = dw <= ds ? w : s;
+  return std::min(dw, ds);
 }
 
 void SphereChecker::PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
