@@ -228,6 +228,8 @@ int RunDemo(const DemoOptions& options) {
         jr["discharge_wall_s"] = rec.discharge_s;
         jr["planning_wall_s"] = rec.planning_s;
         jr["motion_s"] = rec.motion_s;
+        jr["steps_s"] = Json::array();
+        for (const auto& [name, seconds] : rec.steps_s) jr["steps_s"].push_back({name, seconds});
         jr["destination"] = rec.destination;
         results.push_back(jr);
         if (r.success) {

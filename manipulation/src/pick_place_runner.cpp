@@ -237,8 +237,10 @@ struct PickPlaceRunner::Impl {
   }
 
   // Hold + turn a hardware stop / fault into the command's outcome.
-  std::optional<WorkOutcome> CheckedHold(double seconds, const std::function<bool()>& until = {}) {
+  std::optional<WorkOutcome> CheckedHold(double seconds, const std::function<bool()>& until = {},
+                                         const char* label = "hold:compute") {
     const ExecutionOutcome out = Hold(seconds, until);
+    record.steps_s.emplace_back(label, out.duration_s);
     return MotionFailure(out, "holding still");
   }
 
@@ -313,6 +315,7 @@ struct PickPlaceRunner::Impl {
         return false;
       };
       const ExecutionOutcome out = Run(SampleForControl(*segment.trajectory, ports.arm->period_s()), options);
+      record.steps_s.emplace_back(segment.name, out.duration_s);
       if (auto failure = MotionFailure(out, segment.name)) return failure;
       if (out.status == ExecutionStatus::kCompleted) return std::nullopt;
       // Stopped on the path because of an obstacle: replan the rest of this segment.
@@ -355,14 +358,15 @@ struct PickPlaceRunner::Impl {
           break;
         }
         last_replan_failure = why;
-        if (auto failure = CheckedHold(cfg.replan_wait_s)) return failure;
+        if (auto failure = CheckedHold(cfg.replan_wait_s, {}, "hold:replan")) return failure;
       }
     }
   }
 
   std::optional<WorkOutcome> WaitGripper(bool want_holding, const char* what) {
     const auto done = [&] { return ports.gripper->state().holding == want_holding; };
-    if (auto failure = CheckedHold(cfg.grip_timeout_s, done)) return failure;
+    if (auto failure = CheckedHold(cfg.grip_timeout_s, done, want_holding ? "hold:grip" : "hold:release"))
+      return failure;
     const hi::GripperState s = ports.gripper->state();
     if (s.status != hi::HardwareStatus::kOk)
       return Failure(hi::subsystem::kEndEffector,

@@ -208,31 +208,37 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     }
     waypoints.push_back(*q);
   }
-  // Does the plain joint-space line stay on the Cartesian line?
-  const Eigen::VectorXd& q_end = waypoints.back();
-  const int checks = std::max(2, static_cast<int>(std::ceil(length / 0.001)));
-  double deviation = 0.0;
-  for (int i = 0; i <= checks; ++i) {
-    const double s = static_cast<double>(i) / checks;
-    robot::ForwardKinematics(model, data, (1.0 - s) * q_from + s * q_end);
-    const Eigen::Vector3d p = data.X_base_tcp.translation();
-    const Eigen::Vector3d a = X_from.translation(), b = X_to.translation();
-    const Eigen::Vector3d ab = b - a;
-    const double u = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-    deviation = std::max(deviation, (p - (a + u * ab)).norm());
+  // The fewest waypoints whose joint-space lines keep the TCP on the Cartesian line: from each kept waypoint,
+  // the farthest dense waypoint that the plain joint line reaches within max_line_deviation (1 mm checks).
+  const Eigen::Vector3d a = X_from.translation(), ab = X_to.translation() - X_from.translation();
+  auto deviation = [&](const Eigen::VectorXd& qa, const Eigen::VectorXd& qb, double span) {
+    const int checks = std::max(2, static_cast<int>(std::ceil(span / 0.001)));
+    double worst = 0.0;
+    for (int i = 0; i <= checks; ++i) {
+      const double s = static_cast<double>(i) / checks;
+      robot::ForwardKinematics(model, data, (1.0 - s) * qa + s * qb);
+      const Eigen::Vector3d p = data.X_base_tcp.translation();
+      const double u = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      worst = std::max(worst, (p - (a + u * ab)).norm());
+    }
+    return worst;
+  };
+  const Eigen::VectorXd q_end = waypoints.back();
+  std::vector<Eigen::VectorXd> path{q_from};
+  for (size_t i = 0; i + 1 < waypoints.size();) {
+    size_t j = i + 1;
+    while (j + 1 < waypoints.size() &&
+           deviation(waypoints[i], waypoints[j + 1], length * static_cast<double>(j + 1 - i) / n) <=
+               options_.max_line_deviation)
+      ++j;
+    path.push_back(waypoints[j]);
+    i = j;
   }
   SegmentPlan seg;
   seg.name = name;
   seg.q_start = q_from;
   seg.q_end = q_end;
-  std::vector<Eigen::VectorXd> path;
-  if (deviation <= options_.max_line_deviation) {
-    path = {q_from, q_end};
-    seg.method = "joint-line";
-  } else {
-    path = waypoints;
-    seg.method = "ik-waypoints";
-  }
+  seg.method = path.size() == 2 ? "joint-line" : "ik-waypoints(" + std::to_string(path.size()) + ")";
   // Collision along the path at the planner's edge resolution.
   const double resolution = free_space_.config().edge_resolution;
   for (size_t i = 0; i + 1 < path.size(); ++i) {

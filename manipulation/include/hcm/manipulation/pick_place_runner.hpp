@@ -116,6 +116,9 @@ struct CommandRecord {
   double max_tcp_speed = 0.0;
   int replans = 0;
   bool gripped = false, released = false;
+  // Clock seconds per executed step, in order: the six segments ("to_pregrasp", ...) and the holds
+  // ("hold:compute", "hold:grip", "hold:release", "hold:replan").
+  std::vector<std::pair<std::string, double>> steps_s;
 };
 
 class PickPlaceRunner final : public WorkRunner {
