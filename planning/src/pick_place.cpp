@@ -161,6 +161,8 @@ bool PickPlaceOptions::IsValid(std::string* why) const {
   if (!(max_line_deviation > 0.0)) return fail("max_line_deviation must be > 0 m");
   if (!(line_step > 0.0)) return fail("line_step must be > 0 m");
   if (!(max_joint_jump > 0.0)) return fail("max_joint_jump must be > 0 rad");
+  if (!(max_carry_tilt > 0.0)) return fail("max_carry_tilt must be > 0 rad");
+  if (carry_attempts < 1) return fail("carry_attempts must be >= 1");
   return true;
 }
 
@@ -260,6 +262,20 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   return seg;
 }
 
+double PickPlacePlanner::MaxToolTilt(const Trajectory& trajectory) const {
+  const robot::RobotModel& model = ik_.model();
+  robot::RobotData data(model);
+  Eigen::VectorXd q(model.dof());
+  double worst = 0.0;
+  for (double t = 0.0;; t += 0.01) {
+    trajectory.Evaluate(std::min(t, trajectory.duration()), &q, nullptr, nullptr, nullptr);
+    robot::ForwardKinematics(model, data, q);
+    worst = std::max(worst, std::acos(std::clamp(-data.X_base_tcp.linear()(2, 2), -1.0, 1.0)));
+    if (t >= trajectory.duration()) break;
+  }
+  return worst;
+}
+
 std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                                       const Eigen::VectorXd& q_to, double time_limit_s,
                                                       std::string* why) {
@@ -349,7 +365,18 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
         note(kFreeSpaceFailed, why);
         break;
       }
-      auto transfer = PlanFree("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
+      std::optional<SegmentPlan> transfer;
+      for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
+        transfer = PlanFree("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
+        if (!transfer) break;
+        const double tilt = MaxToolTilt(*transfer->trajectory);
+        if (tilt <= options_.max_carry_tilt) break;
+        why = "transfer: the tool tilts " +
+              std::to_string(static_cast<int>(std::lround(tilt * 180.0 / M_PI))) +
+              " deg from down while carrying (limit " +
+              std::to_string(static_cast<int>(std::lround(options_.max_carry_tilt * 180.0 / M_PI))) + " deg)";
+        transfer.reset();
+      }
       if (!transfer) {
         note(kFreeSpaceFailed, why);
         continue;

@@ -138,5 +138,30 @@ TEST_F(PickPlaceTest, UnreachableAndBlockedAreNamed) {
   EXPECT_EQ(pp.Plan(request, 2.0).message, "q_start has 5 entries, the robot has 6");
 }
 
+// A carry tilt limit the transfer cannot keep: every attempt is rejected and the failure says why.
+TEST_F(PickPlaceTest, TransferThatTiltsTheToolTooFarFails) {
+  PickPlaceOptions options;
+  options.max_carry_tilt = 1e-4;
+  options.carry_attempts = 2;
+  PickPlacePlanner pp(planner_, line_checker_, ik_, options);
+  PickPlaceRequest request;
+  request.q_start = q_start_;
+  // A grasp 0.5 rad off vertical: the part is carried tilted at least that much.
+  request.X_base_grasp = Down(0.5, 0.1, 0.06);
+  request.X_base_grasp.linear() =
+      request.X_base_grasp.linear() * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX());
+  request.X_base_release = Down(0.2, -0.45, 0.06);
+  const PickPlacePlan plan = pp.Plan(request, 5.0);
+  EXPECT_EQ(plan.status, PickPlaceStatus::kTransferFailed) << plan.message;
+  EXPECT_NE(plan.message.find("transfer: the tool tilts"), std::string::npos) << plan.message;
+  EXPECT_NE(plan.message.find("(limit 0 deg)"), std::string::npos) << plan.message;
+  // With the default limit (80 deg) the same request plans, and its transfer keeps within it.
+  PickPlacePlanner relaxed(planner_, line_checker_, ik_);
+  const PickPlacePlan ok = relaxed.Plan(request, 5.0);
+  ASSERT_TRUE(ok.ok()) << ok.message;
+  EXPECT_LE(relaxed.MaxToolTilt(*ok.Find("transfer")->trajectory), PickPlaceOptions{}.max_carry_tilt);
+  EXPECT_NEAR(relaxed.MaxToolTilt(*ok.Find("approach")->trajectory), 0.5, 0.01);
+}
+
 }  // namespace
 }  // namespace hcm::planning

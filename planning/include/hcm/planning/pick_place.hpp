@@ -82,6 +82,11 @@ struct PickPlaceOptions {
   double line_step = 0.01;            // m between dense IK waypoints (when the joint line deviates)
   double max_joint_jump = 0.25;       // rad between consecutive line waypoints (a branch switch otherwise)
   PlanMethod method = PlanMethod::kHcm;
+  // rad: the largest angle between the TCP z axis (the cup axis) and world down while the part is carried
+  // (a vacuum cup loses its part when tilted too far); a transfer that exceeds it is planned again (up to
+  // carry_attempts times in all), then fails. The base frame's z is taken as up.
+  double max_carry_tilt = 1.4;
+  int carry_attempts = 4;
   bool IsValid(std::string* why) const;
 };
 
@@ -119,6 +124,8 @@ class PickPlacePlanner {
   // A free-space motion (MotionPlanner) as a segment; nullopt with *why on failure.
   std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
+  // The largest angle (rad, sampled every 10 ms) between the TCP z axis and base −z along a trajectory.
+  double MaxToolTilt(const Trajectory& trajectory) const;
 
  private:
   MotionPlanner& free_space_;
