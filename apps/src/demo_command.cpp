@@ -60,8 +60,8 @@ bool InsideXy(const geometry::Aabb& box, const Eigen::Vector3d& p) {
 // The cell from above: table, containers, parts, obstacles, people, the TCP's recent path.
 void DrawTopView(const hw_sim::World& world, const std::vector<Eigen::Vector2d>& trail,
                  const std::string& title, const std::string& path) {
-  constexpr int kW = 640, kH = 560;
-  const double x0 = -1.0, y0 = -1.0, scale = 280.0;  // px per m; world x → right, y → up
+  constexpr int kW = 640, kH = 640;
+  const double x0 = -1.0, y0 = -1.7, scale = 160.0;  // px per m; world x → right, y → up
   report::Canvas c(kW, kH);
   auto px = [&](double x) { return (x - x0) * scale; };
   auto py = [&](double y) { return kH - 40 - (y - y0) * scale; };
@@ -162,7 +162,7 @@ int RunDemo(const DemoOptions& options) {
       if (danger_since < 0) danger_since = s.t;
       // In danger the arm must be at a standstill once the stopping time has passed.
       if (s.t - danger_since > stop_time + 0.05 && s.tcp_speed > 0.01) ++danger_motion_samples;
-      picture("danger", "a person in the danger area: standstill");
+      if (!world.intruders().capsules.empty()) picture("danger", "a person in the danger area: standstill");
     } else {
       danger_since = -1.0;
     }
