@@ -93,8 +93,8 @@ void DrawTopView(const hw_sim::World& world, const std::vector<Eigen::Vector2d>&
   c.Circle(px(base.x()), py(base.y()), 8, {0, 0, 0}, true);
   c.Text(10, 10, title, {0, 0, 0}, 2);
   c.Text(10, kH - 24,
-         "top view, 1 m = " + std::to_string(static_cast<int>(scale)) +
-             " px; blue parts, orange obstacles, red people",
+         "top view, " + std::to_string(static_cast<int>(scale)) +
+             " px per m, blue parts, orange obstacles, red people",
          {0, 0, 0});
   c.WritePng(path);
 }
