@@ -7,20 +7,6 @@
 
 namespace hcm::eval {
 
-Eigen::Isometry3d FrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z_in,
-                             const Eigen::Vector3d& x_hint) {
-  const Eigen::Vector3d z = z_in.normalized();
-  Eigen::Vector3d x = x_hint - x_hint.dot(z) * z;
-  if (x.norm() < 1e-6) x = z.unitOrthogonal();
-  x.normalize();
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear().col(0) = x;
-  X.linear().col(1) = z.cross(x);
-  X.linear().col(2) = z;
-  X.translation() = origin;
-  return X;
-}
-
 std::vector<ModelGrasp> GraspSet(const perception::WorkpieceModel& model, const MetricModel& symmetries) {
   std::vector<ModelGrasp> out;
   const auto syms = symmetries.Enumerate(kGraspSymmetrySteps);
@@ -28,12 +14,12 @@ std::vector<ModelGrasp> GraspSet(const perception::WorkpieceModel& model, const 
     for (std::size_t i = 0; i < model.vacuum_grasps.size(); ++i) {
       const auto& g = model.vacuum_grasps[i];
       out.push_back({GraspKind::kVacuum, static_cast<int>(i), static_cast<int>(s),
-                     syms[s] * FrameWithZ(g.point, -g.normal, Eigen::Vector3d::UnitX()), 0.0});
+                     syms[s] * perception::TcpFrameWithZ(g.point, -g.normal, Eigen::Vector3d::UnitX()), 0.0});
     }
     for (std::size_t i = 0; i < model.jaw_grasps.size(); ++i) {
       const auto& g = model.jaw_grasps[i];
       out.push_back({GraspKind::kJaw, static_cast<int>(i), static_cast<int>(s),
-                     syms[s] * FrameWithZ(g.center, g.approach, g.closing_axis), g.width});
+                     syms[s] * perception::TcpFrameWithZ(g.center, g.approach, g.closing_axis), g.width});
     }
   }
   return out;

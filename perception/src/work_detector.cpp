@@ -285,19 +285,6 @@ bool ContactVisible(const Eigen::Vector3d& p_S, const DepthCapture& cap, double 
   return d > 0 && std::abs(d - p_S.z()) < tol;
 }
 
-Eigen::Isometry3d FrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z,
-                             const Eigen::Vector3d& x_hint) {
-  Eigen::Vector3d x = x_hint - x_hint.dot(z) * z;
-  if (x.norm() < 1e-6) x = z.unitOrthogonal();
-  x.normalize();
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear().col(0) = x;
-  X.linear().col(1) = z.cross(x);
-  X.linear().col(2) = z;
-  X.translation() = origin;
-  return X;
-}
-
 }  // namespace
 
 DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t type_id,
@@ -670,7 +657,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     for (const auto& S : tm.symmetries) {
       for (std::size_t gi = 0; gi < model->vacuum_grasps.size(); ++gi) {
         const VacuumGrasp& vg = model->vacuum_grasps[gi];
-        const Eigen::Isometry3d X_MG = S * FrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
+        const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
         GraspChoice g;
         g.kind = GraspChoice::Kind::kVacuum;
         g.index = static_cast<int>(gi);
@@ -679,7 +666,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       }
       for (std::size_t gi = 0; gi < model->jaw_grasps.size(); ++gi) {
         const ParallelJawGrasp& jg = model->jaw_grasps[gi];
-        const Eigen::Isometry3d X_MG = S * FrameWithZ(jg.center, jg.approach, jg.closing_axis);
+        const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(jg.center, jg.approach, jg.closing_axis);
         GraspChoice g;
         g.kind = GraspChoice::Kind::kParallelJaw;
         g.index = static_cast<int>(gi);
@@ -719,14 +706,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
 }
 
 Eigen::AlignedBox3d AreaToWorldBox(const interface::FrameRegistry& frames, const interface::Area3D& area) {
-  auto world = [&](const interface::WorldPosition& p) {
-    const interface::FrameId id = frames.Resolve(p.frame_id, interface::FrameKind::kWorld);
-    return Eigen::Vector3d(frames.WorldFromFrame(id) * frames.ToVector(id, p.position));
-  };
-  Eigen::AlignedBox3d box;
-  box.extend(world(area.start));
-  box.extend(world(area.end));
-  return box;
+  return interface::AreaWorldBox(frames, area);
 }
 
 WorkDetectionService::WorkDetectionService(std::shared_ptr<WorkDetector> detector,

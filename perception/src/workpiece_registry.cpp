@@ -455,4 +455,18 @@ double Add(const std::vector<Eigen::Vector3d>& points, const Eigen::Isometry3d& 
   return sum / static_cast<double>(points.size());
 }
 
+Eigen::Isometry3d TcpFrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z_in,
+                                const Eigen::Vector3d& x_hint) {
+  const Eigen::Vector3d z = z_in.normalized();
+  Eigen::Vector3d x = x_hint - x_hint.dot(z) * z;
+  if (x.norm() < 1e-6) x = z.unitOrthogonal();
+  x.normalize();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = z.cross(x);
+  X.linear().col(2) = z;
+  X.translation() = origin;
+  return X;
+}
+
 }  // namespace hcm::perception

@@ -36,9 +36,6 @@ struct ModelGrasp {
 
 inline constexpr int kGraspSymmetrySteps = 36;  // continuous symmetries discretised at 10°
 
-// TCP frame with z along `z` and x as close to `x_hint` as possible (perception's construction).
-Eigen::Isometry3d FrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z,
-                             const Eigen::Vector3d& x_hint);
 // Every grasp of `model` under every symmetry of `symmetries`.
 std::vector<ModelGrasp> GraspSet(const perception::WorkpieceModel& model, const MetricModel& symmetries);
 

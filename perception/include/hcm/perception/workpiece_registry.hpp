@@ -52,6 +52,11 @@ struct ContinuousSymmetry {
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // a point on the axis, m
 };
 
+// The TCP frame of a grasp: origin at `origin`, z along `z` (normalised; into the part), x as close to
+// `x_hint` as possible (any x orthogonal to z when the hint is parallel to it), y = z × x.
+Eigen::Isometry3d TcpFrameWithZ(const Eigen::Vector3d& origin, const Eigen::Vector3d& z,
+                                const Eigen::Vector3d& x_hint);
+
 struct VacuumGrasp {
   Eigen::Vector3d point = Eigen::Vector3d::Zero();    // contact point on the surface, m
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // outward surface normal there (unit)
