@@ -6,7 +6,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_library(hcm_sim_cell STATIC src/sim_cell.cpp)
 add_library(hcm::sim_cell ALIAS hcm_sim_cell)
 target_include_directories(hcm_sim_cell PUBLIC include)
-target_link_libraries(hcm_sim_cell PUBLIC hcm::manipulation hcm::hw_sim PRIVATE hcm::perception hcm_warnings)
+target_link_libraries(hcm_sim_cell PUBLIC hcm::manipulation hcm::hw_sim hcm::perception PRIVATE hcm_warnings)
 
 # The `hcm` command. Subcommands live in one file each and register themselves in main.cpp.
 add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp src/serve_command.cpp

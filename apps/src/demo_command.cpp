@@ -13,6 +13,7 @@
 // for a bad cell file.
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -133,7 +134,17 @@ int RunDemo(const DemoOptions& options) {
   TruthCollisionCheck truth(world);
   std::vector<double> tl_t, tl_category, tl_k, tl_speed;
   std::vector<Eigen::Vector2d> trail;
-  long collisions = 0, collision_samples_logged = 0, danger_motion_samples = 0;
+  long collisions = 0, danger_motion_samples = 0;
+  // Contiguous colliding samples form one event: when, which command, the deepest contact and its words.
+  struct CollisionEvent {
+    double t_begin = 0, t_end = 0, depth_mm = 0;
+    long samples = 0;
+    hi::CommandId command = 0;
+    std::string what;
+  };
+  std::vector<CollisionEvent> collision_events;
+  bool in_collision = false;
+  std::atomic<hi::CommandId> current_command{0};
   double danger_since = -1.0;
   const double stop_time = control::TransitionTime(1.0, 0.0, control::ControllerConfig{}.follower.shaper);
   std::map<std::string, bool> pictured;
@@ -154,9 +165,20 @@ int RunDemo(const DemoOptions& options) {
     tl_speed.push_back(s.tcp_speed);
     if (truth.Collides(*s.q)) {
       ++collisions;
-      if (collision_samples_logged++ < 3)
-        std::cout << "  collision with the true cell at t = " << Fixed(s.t, 3)
-                  << " s: " << truth.Describe(*s.q) << "\n";
+      if (!in_collision) collision_events.push_back({s.t, s.t, 0.0, 0, current_command.load(), ""});
+      CollisionEvent& e = collision_events.back();
+      const double depth_mm = -1e3 * truth.Clearance(*s.q);
+      if (e.samples++ == 0 || depth_mm > e.depth_mm) {
+        e.depth_mm = depth_mm;
+        e.what = truth.Describe(*s.q);
+      }
+      e.t_end = s.t;
+      in_collision = true;
+    } else if (in_collision) {
+      in_collision = false;
+      const CollisionEvent& e = collision_events.back();
+      std::cout << "  collision with the true cell, command " << e.command << ", t = " << Fixed(e.t_begin, 2)
+                << ".." << Fixed(e.t_end, 2) << " s (" << e.samples << " samples): " << e.what << "\n";
     }
     if (s.category == hi::AreaCategory::kDanger) {
       if (danger_since < 0) danger_since = s.t;
@@ -197,6 +219,7 @@ int RunDemo(const DemoOptions& options) {
       int consecutive_failures = 0;
       while (commands < max_commands && consecutive_failures < 2 && !cell.function().fatal()) {
         const hi::WorkCommand cmd = cell.Command(next_id++, type);
+        current_command = cmd.command_id;
         const hi::CommandReception reception = cell.function().SendWorkCommand(cmd);
         if (reception.response != hi::WorkCommandResponse::kReceived) {
           std::cout << "command " << cmd.command_id << ": " << hi::ToString(reception.response) << " "
@@ -263,6 +286,14 @@ int RunDemo(const DemoOptions& options) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double sim_s = world.now();
   const long speed_violations = danger_motion_samples + static_cast<long>(std::lround(overspeed_s / 0.01));
+  Json collision_events_json = Json::array();
+  for (const CollisionEvent& e : collision_events)
+    collision_events_json.push_back({{"commandId", e.command},
+                                     {"t_begin_s", e.t_begin},
+                                     {"t_end_s", e.t_end},
+                                     {"samples", e.samples},
+                                     {"depth_mm", e.depth_mm},
+                                     {"worst", e.what}});
   Json summary = {
       {"cell", cell_config.name},
       {"commands", commands},
@@ -275,6 +306,7 @@ int RunDemo(const DemoOptions& options) {
       {"speed_limit_violations", speed_violations},
       {"warning_overspeed_s", overspeed_s},
       {"danger_motion_samples", danger_motion_samples},
+      {"collision_events", collision_events_json},
       {"sim_time_s", sim_s},
       {"wall_time_s", wall_s},
       {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},

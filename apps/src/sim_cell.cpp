@@ -1,6 +1,8 @@
 #include "hcm/apps/sim_cell.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "hcm/perception/discharge_detector.hpp"
@@ -69,6 +71,48 @@ hi::Area3D WorldArea(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 
 }  // namespace
+
+perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
+                                                const perception::EndEffectorGeometry& base) {
+  const int tcp_body = static_cast<int>(model.bodies().size()) - 1;
+  const Eigen::Isometry3d X_tcp_body = model.X_body_tcp().inverse();
+  // Spheres of each link on the TCP's body in the TCP frame: height above the lip h = −z, lateral extent.
+  struct Ball {
+    double h, r, extent;
+  };
+  std::vector<Ball> tool;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const robot::LinkFrame& link : model.links()) {
+    if (link.body != tcp_body || link.spheres.empty()) continue;
+    std::vector<Ball> balls;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const robot::Sphere& sp : link.spheres) {
+      const Eigen::Vector3d c = X_tcp_body * link.X_body_link * sp.centre_in_link;
+      balls.push_back({-c.z(), sp.radius, c.head<2>().norm() + sp.radius});
+      lowest = std::min(lowest, -c.z() - sp.radius);
+    }
+    if (lowest < nearest) nearest = lowest, tool = std::move(balls);
+  }
+  if (tool.empty())
+    throw std::invalid_argument("ToolEndEffector: no link on the TCP's body of '" + model.name() +
+                                "' has collision spheres, so there is no tool to check grasps with");
+  double thinnest = std::numeric_limits<double>::infinity();
+  for (const Ball& b : tool) thinnest = std::min(thinnest, b.extent);
+  perception::EndEffectorGeometry ee = base;
+  ee.cup_radius = thinnest;
+  double body_bottom = std::numeric_limits<double>::infinity(), body_radius = thinnest, top = 0.0;
+  for (const Ball& b : tool) {
+    top = std::max(top, b.h + b.r);
+    if (b.extent > thinnest + 1e-6) {
+      body_bottom = std::min(body_bottom, b.h - b.r);
+      body_radius = std::max(body_radius, b.extent);
+    }
+  }
+  ee.cup_length = std::isfinite(body_bottom) ? std::max(1e-3, body_bottom) : top;
+  ee.body_radius = body_radius;
+  ee.body_length = std::max(1e-3, top - ee.cup_length);
+  return ee;
+}
 
 planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world) {
   const Eigen::Isometry3d X_base_W = world.X_world_base().inverse();
@@ -147,13 +191,19 @@ void TruthCollisionCheck::Rebuild(const std::set<int>& excluded) {
     if (excluded.count(p.id)) continue;
     const hw_sim::PartType* type = world_.scene().FindPartType(p.type);
     if (!type || !type->mesh) continue;
-    // The part's own oriented bounding box (tight for boxes, pins and nuts), shrunk by 1 mm a side.
+    // The part's own hull shrunk by 1 mm a side: a cylinder for solids of revolution (pins), else its
+    // oriented bounding box (tight for boxes, close for nuts).
     geometry::Aabb local;
     for (const Eigen::Vector3d& v : type->mesh->vertices()) local.Extend(v);
     const Eigen::Vector3d size = (local.max - local.min - Eigen::Vector3d::Constant(0.002)).cwiseMax(0.001);
-    w.Add(planning::Primitive::Box(
-        "part" + std::to_string(p.id),
-        X_base_W * p.X_WP * Eigen::Isometry3d(Eigen::Translation3d(local.Center())), size));
+    const Eigen::Isometry3d X_base_hull =
+        X_base_W * p.X_WP * Eigen::Isometry3d(Eigen::Translation3d(local.Center()));
+    const std::string name = "part" + std::to_string(p.id);
+    if (type->revolution_radius > 0.0)
+      w.Add(planning::Primitive::Cylinder(name, X_base_hull,
+                                          std::max(0.0005, type->revolution_radius - 0.001), size.z()));
+    else
+      w.Add(planning::Primitive::Box(name, X_base_hull, size));
   }
   checker_.SetWorld(w);
 }
@@ -190,8 +240,18 @@ struct SimCell::Impl {
     }
     const std::string datasets =
         options.world.datasets_dir.empty() ? hw_sim::DefaultDatasetsDir() : options.world.datasets_dir;
-    registry = std::make_shared<const perception::WorkpieceRegistry>(
-        perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml"));
+    // The registry's end-effector models describe tools per part for offline datasets; this cell has one
+    // tool, the robot's, and every grasp is checked with it.
+    const perception::WorkpieceRegistry loaded =
+        perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml");
+    auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
+    for (std::uint64_t id : loaded.Ids()) {
+      perception::WorkpieceModel m = *loaded.Find(id);
+      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum)
+        m.end_effector = ToolEndEffector(world->nominal_model(), m.end_effector);
+      cell_registry->Add(std::move(m));
+    }
+    registry = cell_registry;
     if (cell.cameras.empty())
       throw std::invalid_argument("SimCell: the cell has no camera for the work detection");
     // The first camera looks at the work; the second (if any) at the destination.

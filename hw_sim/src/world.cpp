@@ -123,7 +123,9 @@ World::World(const CellConfig& cell, WorldOptions options)
   for (std::size_t i = 0; i < cell.workpiece_types.size(); ++i) {
     const WorkpieceTypeSpec& t = cell.workpiece_types[i];
     const std::string at = "cell.workpieces.types[" + std::to_string(i) + "]";
-    scene_.AddPartType(PartType::FromMesh(t.id, t.name, MakeMesh(t, options_.datasets_dir, at), t.mass));
+    PartType type = PartType::FromMesh(t.id, t.name, MakeMesh(t, options_.datasets_dir, at), t.mass);
+    if (t.shape == "cylinder" || t.shape == "pin") type.revolution_radius = t.dimensions[0];
+    scene_.AddPartType(std::move(type));
   }
   for (std::size_t i = 0; i < cell.fills.size(); ++i) {
     const FillSpec& f = cell.fills[i];

@@ -40,14 +40,17 @@ std::string DescribeCollision(const SphereChecker& checker, const robot::RobotMo
   const double d = checker.Clearance(q, &worst);
   if (worst.a < 0) return "";
   const std::string a = model.links()[checker.sphere_link(worst.a)].name;
-  const std::string depth = std::to_string(static_cast<int>(std::lround(-d * 1e3))) + " mm";
+  // A contact inside the checker's margins only (d >= 0) is "within" the other body, not "into" it.
+  const long mm = std::lround(std::abs(d) * 1e3);
+  const std::string relation =
+      d < 0 ? std::to_string(mm) + " mm into" : "within " + std::to_string(mm) + " mm of";
   if (worst.self)
-    return "link '" + a + "' " + depth + " into link '" + model.links()[checker.sphere_link(worst.b)].name +
+    return "link '" + a + "' " + relation + " link '" + model.links()[checker.sphere_link(worst.b)].name +
            "'";
   const auto& obstacles = checker.world().primitives();
   const std::string b =
       worst.b >= 0 && worst.b < static_cast<int>(obstacles.size()) ? obstacles[worst.b].name : "?";
-  return "link '" + a + "' " + depth + " into obstacle '" + b + "'";
+  return "link '" + a + "' " + relation + " obstacle '" + b + "'";
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
 # The `hcm` command, run as a user would: exit codes and the lines it prints.
+hcm_add_test(sim_cell_test.cpp DEPS hcm::sim_cell)
 set(HCM $<TARGET_FILE:hcm>)
 set(DATA ${CMAKE_SOURCE_DIR}/tests/data/interface)
 

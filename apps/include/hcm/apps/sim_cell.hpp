@@ -27,6 +27,7 @@
 #include "hcm/interface/ports.hpp"
 #include "hcm/manipulation/command_intake.hpp"
 #include "hcm/manipulation/pick_place_runner.hpp"
+#include "hcm/perception/workpiece_registry.hpp"
 #include "hcm/planning/collision_world.hpp"
 #include "hcm/planning/sphere_checker.hpp"
 #include "hcm/robot/data.hpp"
@@ -80,6 +81,15 @@ class SimCell {
   std::unique_ptr<Impl> impl_;
 };
 
+// The vacuum tool of `model` as the detector's end-effector model, so that the detector's interference check
+// and the arm's collision model are one tool: the cup and body cylinders (TCP frame, z into the part) that
+// contain every collision sphere of the tool link (the link on the TCP's body whose spheres come nearest the
+// TCP): cup_radius = the thinnest spheres' lateral extent, cup_length = where the wider spheres begin above
+// the lip, body_radius/body_length = the wider spheres' extent. The jaw fields are `base`'s. Throws
+// std::invalid_argument when no link on the TCP's body has collision spheres.
+perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
+                                                const perception::EndEffectorGeometry& base);
+
 // The known static cell (table with a hole for the robot's mount, containers, known obstacles) in the
 // robot base frame: what the function plans against before anything is sensed.
 planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world);
@@ -94,6 +104,8 @@ class TruthCollisionCheck {
   bool Collides(const Eigen::VectorXd& q);
   // The worst pair of the last Collides() call, in words (see planning::DescribeCollision).
   std::string Describe(const Eigen::VectorXd& q) const;
+  // The signed distance of the last Collides() call's world at q (m, < 0 = penetration depth).
+  double Clearance(const Eigen::VectorXd& q) const { return checker_.Clearance(q); }
 
  private:
   void Rebuild(const std::set<int>& excluded);

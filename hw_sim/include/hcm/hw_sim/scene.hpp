@@ -74,6 +74,10 @@ struct PartType {
   double mass = 0.1;
   Eigen::Vector3d com = Eigen::Vector3d::Zero();                           // in P
   Eigen::Matrix3d inertia_about_com = Eigen::Matrix3d::Identity() * 1e-5;  // kg·m², axes of P
+  // > 0: the part is a solid of revolution about P's z axis of this radius (cylinders, pins), so that a
+  // collision check can use a cylinder (over the mesh's z extent) instead of the mesh's bounding box, whose
+  // edges stand up to (√2 − 1)·r proud of the surface. 0: use the bounding box. m.
+  double revolution_radius = 0.0;
 
   // A type whose COM is the mesh centroid and whose inertia is that of a solid box of the mesh's bounding
   // box with this mass (a documented approximation). Throws std::invalid_argument for an empty mesh or a

@@ -1,0 +1,79 @@
+// SimCell's wiring helpers: the cell's one tool as the detector's end-effector model.
+#include "hcm/apps/sim_cell.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "hcm/robot/model.hpp"
+
+namespace hcm::apps {
+namespace {
+
+const std::string kUr5e = HCM_SOURCE_DIR "/datasets/robots/ur5e_vacuum.urdf";
+
+// Inside the detector's tool model: the cup cylinder up to cup_length above the lip (and below it, inside the
+// part being grasped, which the interference check leaves out), the body above it.
+bool InsideToolModel(const perception::EndEffectorGeometry& ee, const Eigen::Vector3d& p_tcp, double tol) {
+  const double h = -p_tcp.z(), r = p_tcp.head<2>().norm();
+  if (h > ee.cup_length + ee.body_length + tol) return false;
+  return r <= (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + tol;
+}
+
+TEST(ToolEndEffector, ContainsEveryCollisionSphereOfTheUr5eTool) {
+  const robot::RobotModel model = robot::RobotModel::FromUrdfFile(kUr5e);
+  const perception::EndEffectorGeometry ee = ToolEndEffector(model, {});
+  // The URDF's cup (capsule r 5 mm) and body (capsule r 20 mm) as covered by robot::SpheresCovering.
+  EXPECT_NEAR(ee.cup_radius, std::hypot(0.005, 0.002), 1e-9);
+  EXPECT_NEAR(ee.body_radius, std::hypot(0.020, 0.009), 1e-9);
+  EXPECT_NEAR(ee.cup_length, 0.13 - 0.092 - std::hypot(0.020, 0.009), 1e-9);
+  EXPECT_NEAR(ee.cup_length + ee.body_length, 0.13 + std::hypot(0.020, 0.009) - 0.02, 1e-9);
+  // Every sphere of the tool link, sampled on its surface, lies inside the model.
+  const int link = model.FindLink("vacuum_gripper");
+  ASSERT_GE(link, 0);
+  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
+  int samples = 0;
+  for (const robot::Sphere& s : model.links()[link].spheres) {
+    for (int i = 0; i < 12; ++i) {
+      for (int j = 0; j <= 6; ++j) {
+        const double az = 2 * M_PI * i / 12, el = M_PI * j / 6 - M_PI / 2;
+        const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+        EXPECT_TRUE(InsideToolModel(ee, X_tcp_link * (s.centre_in_link + s.radius * d), 1e-9));
+        ++samples;
+      }
+    }
+  }
+  EXPECT_GT(samples, 0);
+}
+
+TEST(ToolEndEffector, KeepsTheJawFieldsOfTheBase) {
+  perception::EndEffectorGeometry base;
+  base.finger_width = 0.011;
+  base.finger_length = 0.033;
+  const perception::EndEffectorGeometry ee = ToolEndEffector(robot::RobotModel::FromUrdfFile(kUr5e), base);
+  EXPECT_EQ(ee.finger_width, 0.011);
+  EXPECT_EQ(ee.finger_length, 0.033);
+}
+
+TEST(ToolEndEffector, ModelWithoutToolSpheresIsRefusedSayingSo) {
+  const std::string urdf = R"(<robot name="bare">
+    <link name="base"/>
+    <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+      <limit lower="-3" upper="3" velocity="1" effort="10"/></joint></robot>)";
+  robot::LoadOptions options;
+  options.tip_link = "l1";
+  const robot::RobotModel model = robot::RobotModel::FromUrdfString(urdf, options);
+  try {
+    ToolEndEffector(model, {});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no link on the TCP's body of 'bare' has collision spheres"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace hcm::apps
