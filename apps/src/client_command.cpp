@@ -39,7 +39,6 @@ struct ClientOptions {
 std::atomic<bool> g_client_stop{false};
 extern "C" void OnClientSignal(int) { g_client_stop = true; }
 
-
 // The endpoint with the token read from its file; nullopt (after printing why) on failure.
 std::optional<transport::Endpoint> Resolve(const ClientOptions& options) {
   transport::Endpoint endpoint = options.endpoint;

@@ -13,7 +13,6 @@
 // for a bad cell file.
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -22,19 +21,13 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <sstream>
 
 #include "commands.hpp"
 #include "hcm/apps/sim_cell.hpp"
-#include "hcm/control/speed_override.hpp"
 #include "hcm/interface/json.hpp"
-#include "hcm/interface/subsystem_ids.hpp"
-#include "hcm/planning/sphere_checker.hpp"
 #include "hcm/report/canvas.hpp"
 #include "hcm/report/chart.hpp"
-#include "hcm/robot/collision.hpp"
-#include "hcm/robot/kinematics.hpp"
 
 namespace hcm::apps {
 namespace {
@@ -52,10 +45,6 @@ std::string Fixed(double v, int digits = 2) {
   std::ostringstream s;
   s << std::fixed << std::setprecision(digits) << v;
   return s.str();
-}
-
-bool InsideXy(const geometry::Aabb& box, const Eigen::Vector3d& p) {
-  return p.x() > box.min.x() && p.x() < box.max.x() && p.y() > box.min.y() && p.y() < box.max.y();
 }
 
 // The cell from above: table, containers, parts, obstacles, people, the TCP's recent path.
@@ -130,23 +119,10 @@ int RunDemo(const DemoOptions& options) {
       << "   monitoring areas from the planned swept volume, 1 kHz computed torque with the speed override;\n"
       << "   a worker walks in, a parcel is put down on a planned path for a while)\n\n";
 
-  // Observation on the worker thread, every 10 ticks: timeline, truth check, speed limits, pictures.
-  TruthCollisionCheck truth(world);
+  // Observation on the worker thread, every 10 ticks: the timeline and the pictures (the referee of
+  // ClearBin checks collisions and speed limits on the same samples).
   std::vector<double> tl_t, tl_category, tl_k, tl_speed;
   std::vector<Eigen::Vector2d> trail;
-  long collisions = 0, danger_motion_samples = 0;
-  // Contiguous colliding samples form one event: when, which command, the deepest contact and its words.
-  struct CollisionEvent {
-    double t_begin = 0, t_end = 0, depth_mm = 0;
-    long samples = 0;
-    hi::CommandId command = 0;
-    std::string what;
-  };
-  std::vector<CollisionEvent> collision_events;
-  bool in_collision = false;
-  std::atomic<hi::CommandId> current_command{0};
-  double danger_since = -1.0;
-  const double stop_time = control::TransitionTime(1.0, 0.0, control::ControllerConfig{}.follower.shaper);
   std::map<std::string, bool> pictured;
   const std::string report_dir = options.report_dir;
   if (!report_dir.empty()) std::filesystem::create_directories(report_dir);
@@ -156,166 +132,90 @@ int RunDemo(const DemoOptions& options) {
     DrawTopView(world, trail, title + " (t = " + Fixed(world.now(), 1) + " s)",
                 report_dir + "/topview_" + key + ".png");
   };
-  long tick = 0;
-  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
-    if (tick++ % 10 != 0) return;
+  auto on_tick = [&](const manipulation::TickSample& s) {
     tl_t.push_back(s.t);
     tl_category.push_back(static_cast<int>(s.category));
     tl_k.push_back(s.k);
     tl_speed.push_back(s.tcp_speed);
-    if (truth.Collides(*s.q)) {
-      ++collisions;
-      if (!in_collision) collision_events.push_back({s.t, s.t, 0.0, 0, current_command.load(), ""});
-      CollisionEvent& e = collision_events.back();
-      const double depth_mm = -1e3 * truth.Clearance(*s.q);
-      if (e.samples++ == 0 || depth_mm > e.depth_mm) {
-        e.depth_mm = depth_mm;
-        e.what = truth.Describe(*s.q);
-      }
-      e.t_end = s.t;
-      in_collision = true;
-    } else if (in_collision) {
-      in_collision = false;
-      const CollisionEvent& e = collision_events.back();
-      std::cout << "  collision with the true cell, command " << e.command << ", t = " << Fixed(e.t_begin, 2)
-                << ".." << Fixed(e.t_end, 2) << " s (" << e.samples << " samples): " << e.what << "\n";
-    }
-    if (s.category == hi::AreaCategory::kDanger) {
-      if (danger_since < 0) danger_since = s.t;
-      // In danger the arm must be at a standstill once the stopping time has passed.
-      if (s.t - danger_since > stop_time + 0.05 && s.tcp_speed > 0.01) ++danger_motion_samples;
-      if (!world.intruders().capsules.empty()) picture("danger", "a person in the danger area: standstill");
-    } else {
-      danger_since = -1.0;
-    }
+    if (s.category == hi::AreaCategory::kDanger && !world.intruders().capsules.empty())
+      picture("danger", "a person in the danger area: standstill");
     if (!world.intruders().obstacles.empty()) picture("obstacle", "a parcel on the path: stop, replan");
     const Eigen::Vector3d tcp = world.gripper().X_W_tcp().translation();
     trail.emplace_back(tcp.x(), tcp.y());
     if (trail.size() > 600) trail.erase(trail.begin(), trail.begin() + 100);
-  });
+  };
+  auto on_collision = [](const CollisionEvent& e) {
+    std::cout << "  collision with the true cell, command " << e.command << ", t = " << Fixed(e.t_begin_s, 2)
+              << ".." << Fixed(e.t_end_s, 2) << " s (" << e.samples << " samples): " << e.worst << "\n";
+  };
   picture("start", "start");
-
-  std::vector<hi::WorkpieceTypeId> types;
-  for (const hw_sim::FillSpec& f : cell_config.fills)
-    if (std::find(types.begin(), types.end(), f.type) == types.end()) types.push_back(f.type);
-  const int max_commands = options.max_commands > 0 ? options.max_commands : 3 * std::max(1, parts_total);
 
   std::cout << std::left << std::setw(6) << "cmd" << std::setw(6) << "type" << std::setw(9) << "result"
             << std::setw(10) << "cycle s"
             << "safe/caution/warning/danger s   replans  errors\n";
   Json results = Json::array();
-  std::vector<double> cycle_times;
-  int commands = 0, succeeded = 0;
-  double overspeed_s = 0.0;
-  hi::CommandId next_id = 1;
-  // Round after round over the types: a type whose detection finds nothing pickable is left for the next
-  // round (taking other parts may uncover it); stop when a whole round places nothing.
-  std::set<hi::WorkpieceTypeId> exhausted;
-  bool progress = true;
-  while (progress && commands < max_commands && !cell.function().fatal()) {
-    progress = false;
-    for (hi::WorkpieceTypeId type : types) {
-      if (exhausted.count(type)) continue;
-      int consecutive_failures = 0;
-      while (commands < max_commands && consecutive_failures < 2 && !cell.function().fatal()) {
-        const hi::WorkCommand cmd = cell.Command(next_id++, type);
-        current_command = cmd.command_id;
-        const hi::CommandReception reception = cell.function().SendWorkCommand(cmd);
-        if (reception.response != hi::WorkCommandResponse::kReceived) {
-          std::cout << "command " << cmd.command_id << ": " << hi::ToString(reception.response) << " "
-                    << reception.message << "\n";
-          break;
-        }
-        ++commands;
-        cell.inbox().WaitFor(static_cast<size_t>(commands), 1e9);
-        cell.function().WaitIdle();
-        const hi::WorkResult r = cell.inbox().results().back();
-        const std::vector<manipulation::CommandRecord> records = cell.runner().records();
-        const manipulation::CommandRecord rec =
-            records.empty() ? manipulation::CommandRecord{} : records.back();
-        std::string errors;
-        for (const hi::ErrorInfo& e : r.errors)
-          errors += "[" + std::to_string(e.subsystem_id) + "] " + e.message + " ";
-        std::cout << std::setw(6) << r.command_id << std::setw(6) << type << std::setw(9)
-                  << (r.success ? "success" : "failed") << std::setw(10) << Fixed(r.cycle_time)
-                  << std::setw(33)
-                  << (Fixed(rec.time_per_category[0]) + "/" + Fixed(rec.time_per_category[1]) + "/" +
-                      Fixed(rec.time_per_category[2]) + "/" + Fixed(rec.time_per_category[3]))
-                  << std::setw(9) << rec.replans << errors << "\n";
-        overspeed_s += rec.warning_overspeed_s;
-        Json jr = Json::parse(hi::ToJson(r));
-        jr["workpiece_type_id"] = type;
-        jr["time_per_category_s"] = rec.time_per_category;
-        jr["replans"] = rec.replans;
-        jr["recognise_wall_s"] = rec.recognise_s;
-        jr["discharge_wall_s"] = rec.discharge_s;
-        jr["planning_wall_s"] = rec.planning_s;
-        jr["motion_s"] = rec.motion_s;
-        jr["steps_s"] = Json::array();
-        for (const auto& [name, seconds] : rec.steps_s) jr["steps_s"].push_back({name, seconds});
-        jr["destination"] = rec.destination;
-        results.push_back(jr);
-        if (r.success) {
-          ++succeeded;
-          progress = true;
-          cycle_times.push_back(r.cycle_time);
-          consecutive_failures = 0;
-        } else {
-          ++consecutive_failures;
-          if (!r.errors.empty() && r.errors.front().subsystem_id == hi::subsystem::kWorkDetection) {
-            if (r.errors.front().message.find("found no graspable") != std::string::npos &&
-                consecutive_failures == 1 && !progress)
-              exhausted.insert(type);
-            break;  // nothing of this type now: the next type
-          }
-        }
-      }
-    }
-  }
-  if (cell.function().fatal()) std::cout << "the function is in the fatal state; stopped\n";
-  cell.function().WaitIdle();
+  auto on_result = [&](const hi::WorkResult& r, const manipulation::CommandRecord& rec,
+                       hi::WorkpieceTypeId type) {
+    std::string errors;
+    for (const hi::ErrorInfo& e : r.errors)
+      errors += "[" + std::to_string(e.subsystem_id) + "] " + e.message + " ";
+    std::cout << std::setw(6) << r.command_id << std::setw(6) << type << std::setw(9)
+              << (r.success ? "success" : "failed") << std::setw(10) << Fixed(r.cycle_time) << std::setw(33)
+              << (Fixed(rec.time_per_category[0]) + "/" + Fixed(rec.time_per_category[1]) + "/" +
+                  Fixed(rec.time_per_category[2]) + "/" + Fixed(rec.time_per_category[3]))
+              << std::setw(9) << rec.replans << errors << "\n";
+    Json jr = Json::parse(hi::ToJson(r));
+    jr["workpiece_type_id"] = type;
+    jr["time_per_category_s"] = rec.time_per_category;
+    jr["replans"] = rec.replans;
+    jr["recognise_wall_s"] = rec.recognise_s;
+    jr["discharge_wall_s"] = rec.discharge_s;
+    jr["planning_wall_s"] = rec.planning_s;
+    jr["motion_s"] = rec.motion_s;
+    jr["steps_s"] = Json::array();
+    for (const auto& [name, seconds] : rec.steps_s) jr["steps_s"].push_back({name, seconds});
+    jr["destination"] = rec.destination;
+    results.push_back(jr);
+  };
+  ClearBinOptions clear_options;
+  clear_options.max_commands = options.max_commands;
+  const ClearBinOutcome outcome = ClearBin(cell, clear_options, on_result, on_tick, on_collision);
+  if (outcome.fatal) std::cout << "the function is in the fatal state; stopped\n";
 
-  const geometry::Aabb tray = cell_config.trays.empty()
-                                  ? geometry::Aabb{}
-                                  : world.scene().FindContainer(cell_config.trays[0].name)->InteriorInWorld();
-  int parts_placed = 0;
-  for (const hw_sim::Part& p : world.scene().parts())
-    parts_placed += !p.held && InsideXy(tray, p.X_WP.translation());
-  std::sort(cycle_times.begin(), cycle_times.end());
-  const double p50 = cycle_times.empty() ? 0.0 : cycle_times[cycle_times.size() / 2];
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double sim_s = world.now();
-  const long speed_violations = danger_motion_samples + static_cast<long>(std::lround(overspeed_s / 0.01));
-  Json collision_events_json = Json::array();
-  for (const CollisionEvent& e : collision_events)
-    collision_events_json.push_back({{"commandId", e.command},
-                                     {"t_begin_s", e.t_begin},
-                                     {"t_end_s", e.t_end},
-                                     {"samples", e.samples},
-                                     {"depth_mm", e.depth_mm},
-                                     {"worst", e.what}});
+  const double p50 = outcome.cycle_time_s_p50;
+  Json collision_events = Json::array();
+  for (const CollisionEvent& e : outcome.collision_events)
+    collision_events.push_back({{"commandId", e.command},
+                                {"t_begin_s", e.t_begin_s},
+                                {"t_end_s", e.t_end_s},
+                                {"samples", e.samples},
+                                {"depth_mm", e.depth_mm},
+                                {"worst", e.worst}});
   Json summary = {
       {"cell", cell_config.name},
-      {"commands", commands},
-      {"succeeded", succeeded},
-      {"parts_total", parts_total},
-      {"parts_placed", parts_placed},
+      {"commands", outcome.commands},
+      {"succeeded", outcome.succeeded},
+      {"parts_total", outcome.parts_total},
+      {"parts_placed", outcome.parts_placed},
       {"cycle_time_s_p50", p50},
       {"picks_per_hour_p50", p50 > 0 ? 3600.0 / p50 : 0.0},
-      {"collisions", collisions},
-      {"speed_limit_violations", speed_violations},
-      {"warning_overspeed_s", overspeed_s},
-      {"danger_motion_samples", danger_motion_samples},
-      {"collision_events", collision_events_json},
+      {"collisions", outcome.collision_samples},
+      {"collision_events", collision_events},
+      {"speed_limit_violations", outcome.speed_limit_violations()},
+      {"warning_overspeed_s", outcome.warning_overspeed_s},
+      {"danger_motion_samples", outcome.danger_motion_samples},
       {"sim_time_s", sim_s},
       {"wall_time_s", wall_s},
       {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
       {"results", results},
   };
   picture("end", "end");
-  std::cout << "\nsummary: " << parts_placed << "/" << parts_total << " parts placed, " << succeeded << "/"
-            << commands << " commands succeeded, cycle time p50 " << Fixed(p50) << " s, " << collisions
-            << " collision samples, " << speed_violations << " speed-limit violations, " << Fixed(sim_s, 1)
+  std::cout << "\nsummary: " << outcome.parts_placed << "/" << outcome.parts_total << " parts placed, "
+            << outcome.succeeded << "/" << outcome.commands << " commands succeeded, cycle time p50 "
+            << Fixed(p50) << " s, " << outcome.collision_samples << " collision samples, "
+            << outcome.speed_limit_violations() << " speed-limit violations, " << Fixed(sim_s, 1)
             << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
             << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
 
@@ -339,7 +239,7 @@ int RunDemo(const DemoOptions& options) {
     std::cout << "report: " << report_dir << "/results.json, timeline.png, topview_*.png\n";
   }
   std::cout << "hcm demo: done\n";
-  return parts_placed == parts_total && collisions == 0 && speed_violations == 0 ? 0 : 1;
+  return outcome.accepted() ? 0 : 1;
 }
 
 }  // namespace

@@ -21,7 +21,6 @@ struct ValidateOptions {
   bool quiet = false;
 };
 
-
 int RunValidate(const ValidateOptions& options) {
   using namespace hcm::interface;
   std::string text;
@@ -63,8 +62,9 @@ int RunValidate(const ValidateOptions& options) {
 
 void AddValidateCommand(CLI::App& app, CommandRunner& run) {
   auto options = std::make_shared<ValidateOptions>();
-  CLI::App* cmd = app.add_subcommand("validate", "Check a JSON message of the interface: exit 0 valid, 1 "
-                                                 "invalid (one line per problem on stderr), 2 unreadable");
+  CLI::App* cmd = app.add_subcommand("validate",
+                                     "Check a JSON message of the interface: exit 0 valid, 1 "
+                                     "invalid (one line per problem on stderr), 2 unreadable");
   cmd->add_option("file", options->file, "JSON file, or - for standard input")->required();
   std::vector<std::string> names;
   for (int t = 0; t <= static_cast<int>(hcm::interface::MessageType::kArea3D); ++t) {
@@ -72,7 +72,8 @@ void AddValidateCommand(CLI::App& app, CommandRunner& run) {
   }
   cmd->add_option("--type", options->type, "message type (inferred from the fields when omitted)")
       ->check(CLI::IsMember(names));
-  cmd->add_option("--frames", options->frames, "FrameId registry YAML (default: FrameId 0 = world, m, [x,y,z,w])");
+  cmd->add_option("--frames", options->frames,
+                  "FrameId registry YAML (default: FrameId 0 = world, m, [x,y,z,w])");
   cmd->add_flag("--strict-areas", options->strict_areas, "reject areas given end → start instead of warning");
   cmd->add_flag("-q,--quiet", options->quiet, "print nothing when valid");
   cmd->callback([options, &run] { run = [options] { return RunValidate(*options); }; });

@@ -202,6 +202,22 @@ World::World(const CellConfig& cell, WorldOptions options)
   wall_start_ = std::chrono::steady_clock::now();
 }
 
+void World::RetimeObstacle(const std::string& name, double appear_s, double vanish_s) {
+  if (!(vanish_s > appear_s))
+    throw std::invalid_argument("World::RetimeObstacle('" + name + "'): vanish_s (" + std::to_string(vanish_s) +
+                                ") must be later than appear_s (" + std::to_string(appear_s) + ")");
+  for (TimedObstacle& o : timed_) {
+    if (o.solid.name != name) continue;
+    o.appear_s = appear_s;
+    o.vanish_s = vanish_s;
+    return;
+  }
+  std::string names;
+  for (const TimedObstacle& o : timed_) names += (names.empty() ? "" : ", ") + o.solid.name;
+  throw std::invalid_argument("World::RetimeObstacle: no unknown obstacle named '" + name + "' (the cell has: " +
+                              (names.empty() ? "none" : names) + ")");
+}
+
 void World::UpdateIntruders(double t_s) {
   intruders_.capsules.clear();
   for (const HumanAgent& p : people_) {

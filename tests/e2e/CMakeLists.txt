@@ -1,2 +1,3 @@
 # End-to-end: the function on the simulated cell, through its ports only (apps' SimCell wiring).
 hcm_add_test(pick_place_test.cpp DEPS hcm::sim_cell)
+hcm_add_test(cell_scenarios_test.cpp DEPS hcm::sim_cell)

@@ -167,6 +167,29 @@ TEST(World, UnknownObstacleAppearsAndVanishes) {
   EXPECT_TRUE(world.intruders().obstacles.empty());
 }
 
+TEST(World, RetimedObstacleAppearsWhenTheScenarioSaysAndBadRetimesAreNamed) {
+  CellConfig cell = FastCell();
+  cell.people.clear();
+  std::erase_if(cell.obstacles, [](const ObstacleSpec& o) { return !o.known && o.name != "cart"; });
+  for (ObstacleSpec& o : cell.obstacles)
+    if (!o.known) o.appear_s = 100.0;  // not in this run unless re-timed
+  World world(cell);
+  world.RunFor(0.05);
+  EXPECT_TRUE(world.intruders().obstacles.empty());
+  world.RetimeObstacle("cart", world.now(), world.now() + 0.1);
+  world.RunFor(0.05);
+  ASSERT_EQ(world.intruders().obstacles.size(), 1u);
+  world.RunFor(0.1);
+  EXPECT_TRUE(world.intruders().obstacles.empty());
+  try {
+    world.RetimeObstacle("crate", 0.0, 1.0);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "World::RetimeObstacle: no unknown obstacle named 'crate' (the cell has: cart)");
+  }
+  EXPECT_THROW(world.RetimeObstacle("cart", 1.0, 1.0), std::invalid_argument);
+}
+
 TEST(World, PacedWorldIsNeverFasterThanItsRealTimeFactor) {
   // Only a lower bound on wall time is checked (sleep_until guarantees it; a loaded machine only adds).
   WorldOptions paced;

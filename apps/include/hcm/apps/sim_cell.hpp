@@ -15,6 +15,7 @@
 #pragma once
 
 #include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -116,5 +117,74 @@ class TruthCollisionCheck {
   size_t obstacles_ = 0, parts_ = 0;
   bool first_ = true;
 };
+
+// Contiguous colliding samples of the executed motion: when, during which command, the deepest contact.
+struct CollisionEvent {
+  hi::CommandId command = 0;              // the command being run (0: between commands)
+  double t_begin_s = 0.0, t_end_s = 0.0;  // simulated time of the first and last colliding sample
+  long samples = 0;
+  double depth_mm = 0.0;  // deepest penetration seen
+  std::string worst;      // that contact in words (TruthCollisionCheck::Describe)
+};
+
+// The referee of an executed run, sample by sample (the demo's and the e2e tests' judge): the arm against
+// the true cell (TruthCollisionCheck) and, in the danger category, motion after the stopping time.
+// Feed it from the runner's tick observer (on the thread that steps the world).
+class MotionReferee {
+ public:
+  explicit MotionReferee(hw_sim::World& world);
+  // One sample; `command` = the command being run.
+  void Observe(const manipulation::TickSample& sample, hi::CommandId command);
+  // Called when a collision event ends (its last sample was the previous one). May be empty.
+  std::function<void(const CollisionEvent&)> on_collision_event;
+
+  long collision_samples() const { return collision_samples_; }
+  const std::vector<CollisionEvent>& collision_events() const { return events_; }
+  // Samples with TCP speed > 1 cm/s later than the controller's stopping time (+ 50 ms) into a danger spell.
+  long danger_motion_samples() const { return danger_motion_samples_; }
+  double stopping_time_s() const { return stop_time_s_; }
+
+ private:
+  TruthCollisionCheck truth_;
+  std::vector<CollisionEvent> events_;
+  bool in_collision_ = false;
+  long collision_samples_ = 0, danger_motion_samples_ = 0;
+  double danger_since_ = -1.0, stop_time_s_ = 0.0;
+};
+
+struct ClearBinOptions {
+  int max_commands = 0;          // 0: 3 × the parts in the cell
+  int observe_every_ticks = 10;  // the referee's (and on_tick's) sampling of the 1 kHz loop
+};
+
+// What ClearBin did, measured.
+struct ClearBinOutcome {
+  int commands = 0;   // work commands received
+  int succeeded = 0;  // of them, successful
+  int parts_total = 0;
+  int parts_placed = 0;  // parts lying (not held) inside the first tray's footprint at the end
+  std::vector<hi::WorkResult> results;
+  std::vector<manipulation::CommandRecord> records;  // the runner's, one per result
+  std::vector<hi::WorkpieceTypeId> types;            // the workpiece type of each command
+  double cycle_time_s_p50 = 0.0;                     // of the successful commands, simulated s
+  double warning_overspeed_s = 0.0;                  // summed over the commands (manipulation::CommandRecord)
+  long collision_samples = 0, danger_motion_samples = 0;
+  std::vector<CollisionEvent> collision_events;
+  bool fatal = false;  // the function ended in the fatal state
+  // Speed-limit violations in 10 ms samples: danger motion plus warning overspeed.
+  long speed_limit_violations() const;
+  // Every part placed, no collision, no speed-limit violation.
+  bool accepted() const;
+};
+
+// The main job: the first bin cleared command by command through the function's port, one workpiece type
+// after the other until detection finds no more of it, round after round until a round places nothing or
+// max_commands were sent. Installs the runner's tick observer (the referee, then on_tick every
+// observe_every_ticks); on_result is called after each work result. Either callback may be empty.
+ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
+                         const std::function<void(const hi::WorkResult&, const manipulation::CommandRecord&,
+                                                  hi::WorkpieceTypeId)>& on_result = {},
+                         const std::function<void(const manipulation::TickSample&)>& on_tick = {},
+                         const std::function<void(const CollisionEvent&)>& on_collision_event = {});
 
 }  // namespace hcm::apps

@@ -77,6 +77,11 @@ class World {
   WsSensor& ws() { return *ws_; }
   const std::vector<HumanAgent>& people() const { return people_; }
   const std::vector<TimedObstacle>& timed_obstacles() const { return timed_; }
+  // Re-times the unknown obstacle `name` (one of cell.obstacles with known: false): active from appear_s
+  // until vanish_s of simulated time, from the next Step on. For scripted scenarios that react to the run
+  // ("put the parcel down now"); call on the thread that steps the world. Throws std::invalid_argument for
+  // an unknown name or vanish_s <= appear_s.
+  void RetimeObstacle(const std::string& name, double appear_s, double vanish_s);
   // What the safety sensors see now (present people's capsules, active unknown obstacles).
   const Intruders& intruders() const { return intruders_; }
   const robot::RobotModel& nominal_model() const { return nominal_; }

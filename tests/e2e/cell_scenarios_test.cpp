@@ -1,0 +1,148 @@
+// End to end, whole scenarios on the simulated cell: the default cell cleared (the main job's acceptance),
+// a person in the danger area, an obstacle put down on the path. The referee (MotionReferee) checks the
+// executed motion against the true cell every 10 ms.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "hcm/apps/sim_cell.hpp"
+
+namespace hcm::apps {
+namespace {
+
+SimCellOptions Deterministic() {
+  SimCellOptions o;
+  o.function.charge_compute_time = false;  // simulated time independent of this machine's speed
+  return o;
+}
+
+std::string Describe(const std::vector<CollisionEvent>& events) {
+  std::string s;
+  for (const CollisionEvent& e : events)
+    s += "command " + std::to_string(e.command) + " t " + std::to_string(e.t_begin_s) + ".." +
+         std::to_string(e.t_end_s) + ": " + e.worst + "\n";
+  return s;
+}
+
+int PartsInTray(SimCell& cell) {
+  const geometry::Aabb tray = cell.world().scene().FindContainer("tray")->InteriorInWorld();
+  int n = 0;
+  for (const hw_sim::Part& p : cell.world().scene().parts()) {
+    const Eigen::Vector3d c = p.X_WP.translation();
+    n += !p.held && c.x() > tray.min.x() && c.x() < tray.max.x() && c.y() > tray.min.y() &&
+         c.y() < tray.max.y();
+  }
+  return n;
+}
+
+hi::WorkResult RunOne(SimCell& cell, const hi::WorkCommand& cmd) {
+  const size_t before = cell.inbox().results().size();
+  const hi::CommandReception r = cell.function().SendWorkCommand(cmd);
+  if (r.response != hi::WorkCommandResponse::kReceived) {
+    ADD_FAILURE() << "not received: " << r.message;
+    return {};
+  }
+  EXPECT_TRUE(cell.inbox().WaitFor(before + 1, 600.0));
+  cell.function().WaitIdle();
+  return cell.inbox().results().back();
+}
+
+// The acceptance: ≥ 95 % of the parts placed, zero collisions (every 10 ms against the true cell),
+// zero speed-limit violations; the worker walks into every area category and the parcel stands in the
+// cell for a while on the way.
+TEST(CellScenarios, DefaultCellIsClearedWithoutCollisionsOrSpeedLimitViolations) {
+  SimCell cell(hw_sim::LoadDefaultCell(), Deterministic());
+  const ClearBinOutcome out = ClearBin(cell, {});
+  EXPECT_FALSE(out.fatal);
+  EXPECT_EQ(out.parts_total, 12);
+  EXPECT_GE(out.parts_placed, static_cast<int>(std::ceil(0.95 * out.parts_total)));
+  EXPECT_EQ(out.collision_samples, 0) << Describe(out.collision_events);
+  EXPECT_EQ(out.danger_motion_samples, 0);
+  EXPECT_EQ(out.speed_limit_violations(), 0) << "warning overspeed " << out.warning_overspeed_s << " s";
+  // Exactly one result per received command, in order.
+  const std::vector<hi::WorkResult> results = cell.inbox().results();
+  ASSERT_EQ(results.size(), static_cast<size_t>(out.commands));
+  for (size_t i = 0; i < results.size(); ++i) EXPECT_EQ(results[i].command_id, i + 1);
+  EXPECT_EQ(out.succeeded, out.parts_placed);
+}
+
+// The worker reaches into the danger area during the first command: the arm is at a standstill once the
+// controller's stopping time has passed in every danger spell, and moves on after the worker has left.
+TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
+  SimCell cell(config, Deterministic());
+  MotionReferee referee(cell.world());
+  struct Sample {
+    double t, speed;
+    bool danger;
+  };
+  std::vector<Sample> samples;
+  long tick = 0;
+  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
+    if (tick++ % 10 != 0) return;
+    referee.Observe(s, 1);
+    samples.push_back({s.t, s.tcp_speed, s.category == hi::AreaCategory::kDanger});
+  });
+  const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
+  cell.runner().SetTickObserver({});
+  EXPECT_TRUE(r.success);
+  EXPECT_EQ(PartsInTray(cell), 1);
+  const manipulation::CommandRecord rec = cell.runner().records().back();
+  EXPECT_GT(rec.time_per_category[3], 1.0) << "the worker was expected in the danger area for a while";
+  EXPECT_EQ(referee.danger_motion_samples(), 0);
+  EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
+  // Standstill inside each danger spell after the stopping time; motion after the last one.
+  double spell_start = -1, last_danger = -1;
+  for (const Sample& s : samples) {
+    if (!s.danger) {
+      spell_start = -1;
+      continue;
+    }
+    if (spell_start < 0) spell_start = s.t;
+    last_danger = s.t;
+    if (s.t - spell_start > referee.stopping_time_s() + 0.05) EXPECT_LE(s.speed, 0.01) << "t = " << s.t;
+  }
+  ASSERT_GT(last_danger, 0);
+  double moved_after = 0;
+  for (const Sample& s : samples)
+    if (s.t > last_danger) moved_after = std::max(moved_after, s.speed);
+  EXPECT_GT(moved_after, 0.1) << "no motion after the worker left the danger area";
+}
+
+// A parcel is put down on the path while the arm carries the part (the surrounding sensor here sees people
+// only, so only the WS recognition reports it): the arm stops on its path, the rest is replanned around the
+// parcel and the command completes, without touching it.
+TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  config.people.clear();
+  config.surrounding.detect_obstacles = false;
+  for (hw_sim::ObstacleSpec& o : config.obstacles)
+    if (o.name == "parcel") o.appear_s = 1e9, o.vanish_s = 2e9;  // until the scenario puts it down
+  SimCell cell(config, Deterministic());
+  MotionReferee referee(cell.world());
+  bool put_down = false;
+  double put_down_at = 0;
+  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
+    hw_sim::World& world = cell.world();
+    if (!put_down && world.gripper().held_part()) {
+      world.RetimeObstacle("parcel", world.now(), std::numeric_limits<double>::infinity());
+      put_down = true;
+      put_down_at = world.now();
+    }
+    referee.Observe(s, 1);
+  });
+  const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
+  cell.runner().SetTickObserver({});
+  ASSERT_TRUE(put_down);
+  EXPECT_TRUE(r.success);
+  EXPECT_EQ(PartsInTray(cell), 1);
+  EXPECT_EQ(cell.world().intruders().obstacles.size(), 1u) << "the parcel is still there";
+  const manipulation::CommandRecord rec = cell.runner().records().back();
+  EXPECT_GE(rec.replans, 1) << "parcel put down at t = " << put_down_at << " s";
+  EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
+}
+
+}  // namespace
+}  // namespace hcm::apps
