@@ -118,6 +118,7 @@ struct PickPlaceRunner::Impl {
         planner(model, disabled, limits, cfg.planner),
         line_checker(model, disabled),
         obstacle_checker(model, disabled),
+        watch_checker(model, disabled),
         ik(model),
         pick_place(planner, line_checker, ik, cfg.pick_place),
         controller(model, cell.controller) {
@@ -131,6 +132,12 @@ struct PickPlaceRunner::Impl {
           [this](const hi::SurroundingRecognitionResult& r, double t) { latch.OnResult(r, t); });
     if (ports.ws)
       ws_sub = ports.ws->Subscribe([this](const hi::WsRecognitionResult& r, double t) { OnWs(r, t); });
+  }
+
+  // Unsubscribe first: a message delivered during destruction must not find its members gone.
+  ~Impl() {
+    ws_sub.Reset();
+    surrounding_sub.Reset();
   }
 
   // WS points → world, kept with their stamp (the newest message replaces the older ones).
@@ -148,10 +155,36 @@ struct PickPlaceRunner::Impl {
         ++ws_rejected;  // a point in an unknown frame: ignored, counted
       }
     }
-    std::lock_guard<std::mutex> lock(ws_mutex);
-    ws_points = std::move(points);
-    ws_stamp = stamp;
-    ws_sequence.fetch_add(1, std::memory_order_release);
+    {
+      std::lock_guard<std::mutex> lock(ws_mutex);
+      ws_points = std::move(points);
+      ws_stamp = stamp;
+    }
+    CheckWatchedPath();
+  }
+
+  // The remaining path of the segment being executed against the newest WS data, on the thread that
+  // delivers WS messages: the 1 kHz loop only reads watch_blocked (and moves watch_progress), so building
+  // the sensed world and checking the path never allocate or block inside it.
+  void CheckWatchedPath() {
+    std::lock_guard<std::mutex> lock(watch_mutex);
+    if (watch_samples.empty() || watch_blocked.load(std::memory_order_acquire)) return;
+    const planning::CollisionWorld sensed = SensedWorld();
+    if (sensed.primitives().empty()) return;
+    watch_checker.SetWorld(sensed);
+    for (size_t i = watch_progress.load(std::memory_order_acquire); i < watch_samples.size(); ++i) {
+      if (!watch_checker.IsValid(watch_samples[i])) {
+        watch_blocked.store(true, std::memory_order_release);
+        return;
+      }
+    }
+  }
+
+  void WatchPath(std::vector<Eigen::VectorXd> samples) {
+    std::lock_guard<std::mutex> lock(watch_mutex);
+    watch_samples = std::move(samples);
+    watch_progress.store(0, std::memory_order_release);
+    watch_blocked.store(false, std::memory_order_release);
   }
 
   // The sensed obstacles now: one box per occupied voxel, in the base frame.
@@ -286,17 +319,13 @@ struct PickPlaceRunner::Impl {
           if (t >= T) break;
         }
       }
-      std::uint64_t seen = ws_sequence.load(std::memory_order_acquire);
-      size_t progress = 0;
-      bool blocked = false;
+      WatchPath(samples);
       ExecutionOptions options = BaseOptions();
       options.stop_request = [&] {
-        if (blocked) return true;
-        const std::uint64_t now_seq = ws_sequence.load(std::memory_order_acquire);
-        if (now_seq == seen) return false;
-        seen = now_seq;
-        // Where along the segment the reference is (monotonic search forward).
+        if (watch_blocked.load(std::memory_order_acquire)) return true;
+        // Where along the segment the reference is (monotonic search forward; no allocation).
         const Eigen::VectorXd& q_ref = controller.reference().q;
+        size_t progress = watch_progress.load(std::memory_order_relaxed);
         double best = (samples[progress] - q_ref).squaredNorm();
         for (size_t i = progress + 1; i < samples.size(); ++i) {
           const double d = (samples[i] - q_ref).squaredNorm();
@@ -304,17 +333,11 @@ struct PickPlaceRunner::Impl {
           best = d;
           progress = i;
         }
-        obstacle_checker.SetWorld(SensedWorld());
-        if (obstacle_checker.world().primitives().empty()) return false;
-        for (size_t i = progress; i < samples.size(); ++i) {
-          if (!obstacle_checker.IsValid(samples[i])) {
-            blocked = true;
-            return true;
-          }
-        }
+        watch_progress.store(progress, std::memory_order_release);
         return false;
       };
       const ExecutionOutcome out = Run(SampleForControl(*segment.trajectory, ports.arm->period_s()), options);
+      WatchPath({});
       record.steps_s.emplace_back(segment.name, out.duration_s);
       if (auto failure = MotionFailure(out, segment.name)) return failure;
       if (out.status == ExecutionStatus::kCompleted) return std::nullopt;
@@ -391,6 +414,11 @@ struct PickPlaceRunner::Impl {
   planning::MotionPlanner planner;
   planning::SphereChecker line_checker;
   planning::SphereChecker obstacle_checker;
+  std::mutex watch_mutex;                      // guards watch_samples and watch_checker
+  std::vector<Eigen::VectorXd> watch_samples;  // the executing segment every 20 ms; empty: no watch
+  std::atomic<size_t> watch_progress{0};       // index of the sample nearest the reference
+  std::atomic<bool> watch_blocked{false};      // new WS data blocks the rest of the watched segment
+  planning::SphereChecker watch_checker;
   planning::TcpIk ik;
   planning::PickPlacePlanner pick_place;
   control::ArmController controller;
@@ -401,7 +429,6 @@ struct PickPlaceRunner::Impl {
   std::mutex ws_mutex;
   std::vector<Eigen::Vector3d> ws_points;
   double ws_stamp = -1e300;
-  std::atomic<std::uint64_t> ws_sequence{0};
   std::atomic<std::uint64_t> ws_rejected{0};
   TickObserver observer;
   const hi::CancellationToken* cancel = nullptr;
