@@ -2,7 +2,7 @@
 # Every benchmark takes --json PATH and prints a table; `make bench` writes bench/results/<name>.json.
 # name:module pairs; with HCM_MODULES set, a benchmark whose module is not built is skipped.
 foreach(pair dynamics:robot sim:hw_sim sim_step:hw_sim planning:planning control:control perception:perception
-             transport:transport)
+             transport:transport cell:apps)
   string(REPLACE ":" ";" pair_list ${pair})
   list(GET pair_list 0 name)
   list(GET pair_list 1 module)

@@ -1,0 +1,135 @@
+// hcm-bench-cell --json PATH [--cell FILE] [--cores N]
+//
+// The targets for the function on the simulated cell: pick-and-place cycle time per part (simulated
+// time, from receipt of the work command to its result, detection and planning wall time charged as the arm
+// holding still) and the simulation's speed relative to real time, with the process pinned to N cores
+// (default 1: the target is "≥ 10× faster than real time on one core"; the detector's threads then share
+// that core, so its charged time is the one-core time). Runs apps::ClearBin on the embedded default cell (or
+// --cell). Prints a table and writes JSON: cycle_time_s_p50 / p90 (successful commands), picks_per_hour_p50,
+// motion_cycle_s_p50 (the cycle without the charged compute), per-step medians (steps_s_p50), parts placed,
+// collision samples, speed-limit violations, sim_time_s, wall_time_s, real_time_factor, cores.
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "hcm/apps/sim_cell.hpp"
+
+namespace {
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double idx = p * (v.size() - 1);
+  const auto lo = static_cast<std::size_t>(idx);
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
+}
+
+int Usage(const char* why) {
+  std::fprintf(stderr, "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N]\n",
+               why);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string json_path, cell_file;
+  int cores = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json" && i + 1 < argc) {
+      json_path = argv[++i];
+    } else if (a == "--cell" && i + 1 < argc) {
+      cell_file = argv[++i];
+    } else if (a == "--cores" && i + 1 < argc) {
+      cores = std::atoi(argv[++i]);
+      if (cores < 1) return Usage("--cores needs a positive number");
+    } else {
+      return Usage(("unknown argument '" + a + "'").c_str());
+    }
+  }
+  // Pin before anything starts a thread: threads inherit the mask.
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  cpu_set_t allowed;
+  sched_getaffinity(0, sizeof(allowed), &allowed);
+  int pinned = 0;
+  for (int c = 0; c < CPU_SETSIZE && pinned < cores; ++c)
+    if (CPU_ISSET(c, &allowed)) CPU_SET(c, &set), ++pinned;
+  if (sched_setaffinity(0, sizeof(set), &set) != 0) return Usage("cannot pin the process to the cores");
+
+  hcm::hw_sim::CellConfig config;
+  try {
+    config = cell_file.empty() ? hcm::hw_sim::LoadDefaultCell() : hcm::hw_sim::LoadCellYamlFile(cell_file);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hcm-bench-cell: %s\n", e.what());
+    return 2;
+  }
+  const auto wall0 = std::chrono::steady_clock::now();
+  hcm::apps::SimCell cell(config);  // compute time charged (the default)
+  const hcm::apps::ClearBinOutcome out = hcm::apps::ClearBin(cell, {});
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double sim_s = cell.world().now();
+
+  std::vector<double> cycles, motion_cycles;
+  std::map<std::string, std::vector<double>> steps;
+  for (std::size_t i = 0; i < out.results.size(); ++i) {
+    if (!out.results[i].success) continue;
+    cycles.push_back(out.results[i].cycle_time);
+    double compute = 0.0;
+    std::map<std::string, double> per_step;
+    for (const auto& [name, seconds] : out.records[i].steps_s) {
+      per_step[name] += seconds;
+      if (name == "hold:compute") compute += seconds;
+    }
+    for (const auto& [name, seconds] : per_step) steps[name].push_back(seconds);
+    motion_cycles.push_back(out.results[i].cycle_time - compute);
+  }
+  const double p50 = Percentile(cycles, 0.5);
+  nlohmann::json steps_p50 = nlohmann::json::object();
+  for (const auto& [name, v] : steps) steps_p50[name] = Percentile(v, 0.5);
+  const nlohmann::json j = {
+      {"benchmark", "cell"},
+      {"cell", config.name},
+      {"cores", pinned},
+      {"commands", out.commands},
+      {"succeeded", out.succeeded},
+      {"parts_total", out.parts_total},
+      {"parts_placed", out.parts_placed},
+      {"cycle_time_s_p50", p50},
+      {"cycle_time_s_p90", Percentile(cycles, 0.9)},
+      {"picks_per_hour_p50", p50 > 0 ? 3600.0 / p50 : 0.0},
+      {"motion_cycle_s_p50", Percentile(motion_cycles, 0.5)},
+      {"steps_s_p50", steps_p50},
+      {"collisions", out.collision_samples},
+      {"speed_limit_violations", out.speed_limit_violations()},
+      {"sim_time_s", sim_s},
+      {"wall_time_s", wall_s},
+      {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
+      {"target_cycle_time_s", 4.0},
+      {"target_real_time_factor", 10.0},
+  };
+  std::printf("%-28s %10s\n", "metric", "value");
+  std::printf("%-28s %10d\n", "cores", pinned);
+  std::printf("%-28s %7d/%d\n", "parts placed", out.parts_placed, out.parts_total);
+  std::printf("%-28s %7d/%d\n", "commands succeeded", out.succeeded, out.commands);
+  std::printf("%-28s %10.2f   (target <= 4.0)\n", "cycle time p50 (sim s)", p50);
+  std::printf("%-28s %10.2f\n", "cycle time p90 (sim s)", Percentile(cycles, 0.9));
+  std::printf("%-28s %10.2f\n", "motion-only cycle p50 (s)", Percentile(motion_cycles, 0.5));
+  for (const auto& [name, v] : steps) std::printf("  step %-23s %10.2f\n", name.c_str(), Percentile(v, 0.5));
+  std::printf("%-28s %10ld\n", "collision samples", out.collision_samples);
+  std::printf("%-28s %10ld\n", "speed-limit violations", out.speed_limit_violations());
+  std::printf("%-28s %10.1f   (target >= 10)\n", "real-time factor", wall_s > 0 ? sim_s / wall_s : 0.0);
+  if (!json_path.empty()) std::ofstream(json_path) << j.dump(2) << "\n";
+  return 0;
+}
