@@ -1,5 +1,11 @@
-// hcm-bench-sim --json PATH [--iterations N] [--seed S] [--dump DIR]
+// hcm-bench-sim --json PATH [--iterations N] [--seed S] [--dump DIR] [--seconds S]
 //
+// Part 1, the whole simulator (stepping.hpp): the default cell stepped at 1 kHz on one thread for --seconds
+// (default 20) of simulated time under a computed-torque controller, the WS and surrounding sensors at their
+// rates, the worker walking, one capture per simulated second from each camera: real_time_factor,
+// step_us_p50/p95, capture_ms_p50.
+//
+// Part 2, the renderer:
 // Renders a bin holding 30 procedural part meshes (hex nuts, washers, chamfered pins, L-brackets, T-pipes,
 // capsules; random poses inside the bin, NOT physically settled: parts may interpenetrate) on a table, seen
 // by a 640×480 depth camera 1 m above the bin floor, with the N0, N1 and N2 noise profiles. Measures, on one
@@ -7,8 +13,7 @@
 //   render_ms  — DepthRenderer::Render (rasterise + resolve depth, mask and incidence);
 //   capture_ms — DepthCamera::Capture (render + noise + copying the ground-truth images into the frame).
 // Wall-clock and thread-CPU times are both reported: on a shared machine the wall clock includes time
-// spent descheduled. JSON keys: render_ms_p50 / render_ms_p95 over every capture of every profile;
-// real_time_factor and step_us_p50 are null (the arm stepping loop is not part of this benchmark yet); rows
+// spent descheduled. JSON keys: render_ms_p50 / render_ms_p95 over every capture of every profile; rows
 // per profile.
 #include <algorithm>
 #include <chrono>
@@ -23,6 +28,7 @@
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/geometry/random.hpp"
 #include "hcm/hw_sim/depth_camera.hpp"
+#include "stepping.hpp"
 
 namespace {
 
@@ -95,7 +101,7 @@ Bench MakeScene(std::uint64_t seed) {
 int Usage(const char* argv0, int code) {
   std::fprintf(code ? stderr : stdout,
                "usage: %s [--json PATH] [--iterations N (default 200)] [--seed S (default 1)] [--dump DIR "
-               "(last frame per profile as 16-bit PGM)]\n",
+               "(last frame per profile as 16-bit PGM)] [--seconds S (default 20, stepping)]\n",
                argv0);
   return code;
 }
@@ -105,6 +111,7 @@ int Usage(const char* argv0, int code) {
 int main(int argc, char** argv) {
   std::string json_path, dump_dir;
   int iterations = 200;
+  double seconds = 20.0;
   std::uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -123,6 +130,12 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--dump") {
       dump_dir = argv[++i];
+    } else if (a == "--seconds") {
+      seconds = std::atof(argv[++i]);
+      if (!(seconds > 0)) {
+        std::fprintf(stderr, "hcm-bench-sim: --seconds must be > 0\n");
+        return 2;
+      }
     } else if (a == "--seed") {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else {
@@ -208,8 +221,15 @@ int main(int argc, char** argv) {
       "render_ms p50 %.3f, p95 %.3f wall; %.3f / %.3f thread CPU (target <= 10 ms); 1-min load average "
       "%.2f\n",
       p50, p95, cpu50, cpu95, load);
+  const hcm::bench::SteppingResult st = hcm::bench::RunDefaultCellStepping(seconds);
   std::printf(
-      "real_time_factor and step_us_p50: null (the arm stepping loop is not in this benchmark yet)\n");
+      "stepping: default cell, %.1f s simulated (%ld steps, %ld captures) in %.2f s wall: real_time_factor "
+      "%.1f (target >= 20), step_us p50 %.1f p95 %.1f, controller_us p50 %.1f, capture_ms p50 %.2f, "
+      "surrounding messages %llu, torque clips %llu\n",
+      st.sim_seconds, st.steps, st.captures, st.wall_seconds, st.real_time_factor, st.step_us_p50,
+      st.step_us_p95, st.controller_us_p50, st.capture_ms_p50,
+      static_cast<unsigned long long>(st.surrounding_messages),
+      static_cast<unsigned long long>(st.torque_clips));
 
   if (!json_path.empty()) {
     std::ofstream out(json_path);
@@ -217,13 +237,18 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "hcm-bench-sim: cannot write '%s'\n", json_path.c_str());
       return 1;
     }
-    out << "{\n  \"real_time_factor\": null,\n  \"step_us_p50\": null,\n"
+    out << "{\n  \"real_time_factor\": " << st.real_time_factor << ",\n  \"step_us_p50\": " << st.step_us_p50
+        << ",\n  \"step_us_p95\": " << st.step_us_p95
+        << ",\n  \"controller_us_p50\": " << st.controller_us_p50
+        << ",\n  \"capture_ms_p50\": " << st.capture_ms_p50
+        << ",\n  \"stepping\": {\"sim_seconds\": " << st.sim_seconds
+        << ", \"wall_seconds\": " << st.wall_seconds << ", \"steps\": " << st.steps
+        << ", \"captures\": " << st.captures << "},\n"
         << "  \"render_ms_p50\": " << p50 << ",\n  \"render_ms_p95\": " << p95 << ",\n"
         << "  \"render_cpu_ms_p50\": " << cpu50 << ",\n  \"render_cpu_ms_p95\": " << cpu95 << ",\n"
         << "  \"note\": \"render_ms_* are wall clock, render_cpu_ms_* this thread's CPU time (30-part bin, "
-           "640x480, one core); real_time_factor and step_us_p50 are "
-           "null "
-           "until the simulator stepping loop is benchmarked\",\n"
+           "640x480, one core); real_time_factor and step_us_* from the default cell stepped at 1 kHz "
+           "on one thread with one capture per simulated second per camera\",\n"
         << "  \"scene\": {\"objects\": " << bench.scene.size() << ", \"triangles\": " << total_triangles
         << ", \"part_triangles\": " << bench.part_triangles << ", \"iterations\": " << iterations
         << ", \"seed\": " << seed << "},\n  \"load_average_1min\": " << load << ",\n  \"rows\": [\n";
