@@ -193,6 +193,9 @@ World::World(const CellConfig& cell, WorldOptions options)
       throw CellConfigError("cell.cameras[" + std::to_string(i) + "]: " + e.what());
     }
   }
+  streamed_.resize(cameras_.size());
+  exposed_.assign(cameras_.size(), 0);
+  next_expose_ns_.assign(cameras_.size(), 0);
   for (const Solid& s : scene_.solids()) solid_meshes_.push_back(SolidMesh(s));
   for (const TimedObstacle& o : timed_) timed_meshes_.push_back(SolidMesh(o.solid));
 
@@ -204,8 +207,9 @@ World::World(const CellConfig& cell, WorldOptions options)
 
 void World::RetimeObstacle(const std::string& name, double appear_s, double vanish_s) {
   if (!(vanish_s > appear_s))
-    throw std::invalid_argument("World::RetimeObstacle('" + name + "'): vanish_s (" + std::to_string(vanish_s) +
-                                ") must be later than appear_s (" + std::to_string(appear_s) + ")");
+    throw std::invalid_argument("World::RetimeObstacle('" + name + "'): vanish_s (" +
+                                std::to_string(vanish_s) + ") must be later than appear_s (" +
+                                std::to_string(appear_s) + ")");
   for (TimedObstacle& o : timed_) {
     if (o.solid.name != name) continue;
     o.appear_s = appear_s;
@@ -214,8 +218,8 @@ void World::RetimeObstacle(const std::string& name, double appear_s, double vani
   }
   std::string names;
   for (const TimedObstacle& o : timed_) names += (names.empty() ? "" : ", ") + o.solid.name;
-  throw std::invalid_argument("World::RetimeObstacle: no unknown obstacle named '" + name + "' (the cell has: " +
-                              (names.empty() ? "none" : names) + ")");
+  throw std::invalid_argument("World::RetimeObstacle: no unknown obstacle named '" + name +
+                              "' (the cell has: " + (names.empty() ? "none" : names) + ")");
 }
 
 void World::UpdateIntruders(double t_s) {
@@ -247,6 +251,11 @@ void World::Step() {
   UpdateIntruders(t_next);
   surrounding_->Tick(t_next, intruders_);
   ws_->Tick(t_next, intruders_);
+  for (std::size_t i = 0; i < next_expose_ns_.size(); ++i) {
+    if (cell_.cameras[i].rate_hz <= 0.0 || next_ns < next_expose_ns_[i]) continue;
+    ExposeStreaming(i);
+    next_expose_ns_[i] += SimClock::ToNs(1.0 / cell_.cameras[i].rate_hz);
+  }
   for (auto& [id, observer] : observers_) observer(*this);
   if (options_.pace_to_wall_clock) {
     const double sim_elapsed = static_cast<double>(next_ns - sim_start_ns_) * 1e-9;
@@ -296,7 +305,19 @@ const std::vector<SceneObject>& World::RenderObjects() {
 
 void World::Capture(std::size_t index, DepthFrame* out) {
   DepthCamera& camera = *cameras_.at(index);
+  if (cell_.cameras[index].rate_hz > 0.0) {
+    if (!exposed_[index]) ExposeStreaming(index);
+    *out = streamed_[index];
+    return;
+  }
   camera.Capture(RenderObjects(), out);
+  out->stamp_s = now();
+}
+
+void World::ExposeStreaming(std::size_t index) {
+  cameras_[index]->Capture(RenderObjects(), &streamed_[index]);
+  streamed_[index].stamp_s = now();
+  exposed_[index] = 1;
 }
 
 int World::AddStepObserver(std::function<void(const World&)> observer) {

@@ -205,6 +205,27 @@ TEST(World, PacedWorldIsNeverFasterThanItsRealTimeFactor) {
 
 // The bin camera of the default cell looks straight down on the bin: it sees every part in the bin
 // (instance id = part id + 1), the bin floor at its true depth, and nothing of the tray.
+// A camera with rate_hz streams: Capture returns the newest exposure, every 1/rate s of simulated time; a
+// triggered camera renders at the moment of the call.
+TEST(WorldCameras, StreamingCameraDeliversItsNewestExposureAtItsRate) {
+  CellConfig cell = LoadDefaultCell();
+  cell.people.clear();
+  cell.cameras[0].rate_hz = 10.0;  // the bin camera streams at 10 Hz; the tray camera stays triggered
+  World world(cell);
+  DepthFrame a, b, c, t;
+  world.Capture(0, &a);  // before the first step: exposed at once
+  EXPECT_EQ(a.stamp_s, 0.0);
+  world.RunFor(0.05);
+  world.Capture(0, &b);  // the exposure due at t = 0 (taken in the first step), not a new one
+  EXPECT_NEAR(b.stamp_s, 0.001, 1e-9);
+  world.RunFor(0.06);  // past t = 0.1
+  world.Capture(0, &c);
+  EXPECT_NEAR(c.stamp_s, 0.1, 1e-9);
+  EXPECT_GT(c.sequence, b.sequence);
+  world.Capture(1, &t);  // triggered: now
+  EXPECT_NEAR(t.stamp_s, world.now(), 1e-12);
+}
+
 TEST(WorldCameras, BinCameraSeesThePartsAndTheFloor) {
   World world(LoadDefaultCell());
   ASSERT_EQ(world.num_cameras(), 2u);

@@ -71,7 +71,7 @@ struct CameraSpec {
   Eigen::Isometry3d X_world_camera = Eigen::Isometry3d::Identity();
   int width = 640, height = 480;
   double fx = 600.0, fy = 600.0, cx = 319.5, cy = 239.5;
-  double rate_hz = 0.0;       // 0: capture on trigger
+  double rate_hz = 0.0;       // 0: capture on trigger; > 0: streams, World::Capture gives the newest exposure
   std::string noise_profile;  // empty: the cell's
 };
 

@@ -31,6 +31,7 @@ struct DepthCameraConfig {
 /// One capture: the sensor's output (`depth`, with noise) and the ground truth it came from.
 struct DepthFrame {
   std::uint64_t sequence = 0;  // capture index k
+  double stamp_s = 0.0;  // simulated time of the exposure (set by World::Capture; 0 when captured directly)
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
   DepthImage depth;  // noisy depth, metres along z, 0 = no return
   /// Ground truth: the ideal (N0) depth, the visible instance per pixel (not affected by dropouts) and the

@@ -7,8 +7,11 @@
 //
 // Depth cameras: one DepthCamera per cell.cameras entry (noise profile: the camera's, else the cell's; seed
 // cell.seed + 10 + index). Capture(i) renders the scene as it is now (static solids, active timed obstacles,
-// every part including a held one; the mask's instance id is part id + 1) and applies the noise. The arm
-// itself is not rendered (documented gap): capture when the arm is out of the camera's view.
+// every part including a held one; the mask's instance id is part id + 1) and applies the noise. A camera
+// with rate_hz > 0 streams instead: the world exposes it every 1/rate_hz s of simulated time within Step()
+// (the first exposure at t = 0), and Capture(i) returns the newest exposure (rendering one at once when
+// there is none yet), as a free-running camera's latest frame. The arm itself is not rendered (documented
+// gap): capture when the arm is out of the camera's view.
 //
 // One Step() advances everything by one period dt, in this order: people and timed obstacles move to
 // t + dt; the arm integrates the period under the last command; the clock advances to t + dt; the gripper
@@ -95,7 +98,8 @@ class World {
   const DepthCamera& camera(std::size_t index) const { return *cameras_.at(index); }
   int CameraIndex(const std::string& name) const;
   int CameraIndex(interface::FrameId frame_id) const;
-  // Renders camera `index` now (see above). Throws std::out_of_range for a bad index.
+  // Camera `index`'s frame (see above): rendered now on trigger, the newest exposure when it streams.
+  // out->stamp_s is the exposure time. Throws std::out_of_range for a bad index.
   void Capture(std::size_t index, DepthFrame* out);
   // The objects the cameras see now (solids, active timed obstacles, parts); meshes are cached.
   const std::vector<SceneObject>& RenderObjects();
@@ -106,6 +110,7 @@ class World {
 
  private:
   void UpdateIntruders(double t_s);
+  void ExposeStreaming(std::size_t index);
 
   CellConfig cell_;
   WorldOptions options_;
@@ -125,6 +130,9 @@ class World {
   std::unique_ptr<SurroundingSensor> surrounding_;
   std::unique_ptr<WsSensor> ws_;
   std::vector<std::unique_ptr<DepthCamera>> cameras_;
+  std::vector<DepthFrame> streamed_;          // per camera: the newest exposure of a streaming camera
+  std::vector<std::int64_t> next_expose_ns_;  // per streaming camera: when the next exposure is due
+  std::vector<char> exposed_;                 // per camera: streamed_ holds an exposure
   std::vector<std::shared_ptr<const geometry::TriangleMesh>> solid_meshes_, timed_meshes_;
   std::vector<SceneObject> render_objects_;
   std::map<int, std::function<void(const World&)>> observers_;
