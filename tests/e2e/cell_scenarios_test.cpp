@@ -102,7 +102,9 @@ TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) 
     }
     if (spell_start < 0) spell_start = s.t;
     last_danger = s.t;
-    if (s.t - spell_start > referee.stopping_time_s() + 0.05) EXPECT_LE(s.speed, 0.01) << "t = " << s.t;
+    if (s.t - spell_start > referee.stopping_time_s() + 0.05) {
+      EXPECT_LE(s.speed, 0.01) << "t = " << s.t;
+    }
   }
   ASSERT_GT(last_danger, 0);
   double moved_after = 0;
