@@ -9,7 +9,7 @@ target_include_directories(hcm_sim_cell PUBLIC include)
 target_link_libraries(hcm_sim_cell PUBLIC hcm::manipulation hcm::hw_sim PRIVATE hcm::perception hcm_warnings)
 
 # The `hcm` command. Subcommands live in one file each and register themselves in main.cpp.
-add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp src/serve_command.cpp
+add_executable(hcm src/main.cpp src/validate_command.cpp src/demo_command.cpp src/serve_command.cpp src/serve_cell.cpp
   src/client_command.cpp src/datagen_command.cpp src/eval_command.cpp
   src/read_all.cpp)
 target_include_directories(hcm PRIVATE src)

@@ -1,6 +1,7 @@
-// `hcm serve`'s hook: the options of the command and the local implementations behind each role, so that
-// the lead engineer can wire the simulated cell in (DefaultServeBackends in serve_command.cpp) and tests can
-// run the real command with test doubles (tests/transport/test_server_main.cpp).
+// `hcm serve`: the options of the command and the implementations behind each role. RunServe
+// (serve_command.cpp, transport only) serves whatever ServeBackends gives; DefaultServeBackends
+// (serve_cell.cpp) gives the simulated cell; tests run RunServe with test doubles
+// (tests/transport/test_server_main.cpp).
 #pragma once
 
 #include <functional>
@@ -23,6 +24,18 @@ struct ServeOptions {
   std::string journal = "hcm-results.journal";
   std::string frames;    // FrameRegistry YAML for request validation; empty = FrameRegistry::Default()
   double run_for_s = 0;  // > 0: stop by itself after this long (tests, demos); 0 = until a signal
+
+  // The simulated cell (DefaultServeBackends): its YAML file; empty = the embedded default cell.
+  std::string cell_file;
+  // --role function: the subsystems to use by address instead of the cell's own ("host:port"; empty =
+  // the cell's own on its cameras / safety sensors). The TLS root, server name and token apply to all.
+  std::string work_detection_address;
+  std::string discharge_detection_address;
+  std::string surrounding_address;
+  std::string ws_address;
+  std::string subsystem_tls_ca;
+  std::string subsystem_tls_server_name;
+  std::string subsystem_token_file;
 };
 
 // Local implementations behind each role. A factory that is empty, or returns nullptr, means "not available
@@ -37,8 +50,13 @@ struct ServeBackends {
   std::function<std::unique_ptr<hi::ManipulationFunctionPort>(hi::UpperApplication& upper)> function;
 };
 
-// What `hcm serve` serves (defined in serve_command.cpp): the place where the simulated cell is wired in.
-ServeBackends DefaultServeBackends();
+// What `hcm serve` serves (serve_cell.cpp): the simulated cell of options.cell_file, paced to the wall
+// clock; for --role function with the subsystems of the *_address options by address.
+ServeBackends DefaultServeBackends(const ServeOptions& options);
+
+// Reads the first line of `file` into *token (nothing to do for an empty file name). False, with the
+// reason on `err` prefixed by `who`, when the file cannot be read or the line is empty.
+bool ReadTokenFile(const std::string& file, std::string* token, const std::string& who, std::ostream& err);
 
 // The whole `hcm serve` command: validates the listen policy, builds the role's server with the backend,
 // prints "hcm serve: <role> listening on <host:port>" to `out`, serves until SIGINT/SIGTERM or run_for_s,

@@ -19,11 +19,17 @@ constexpr hi::FrameId kWorkpieceFrame = 100;
 // A depth source over one of the world's cameras: each Capture renders the scene as it is now.
 class SimDepthSource final : public perception::DepthSource {
  public:
-  SimDepthSource(hw_sim::World& world, std::size_t camera) : world_(world), camera_(camera) {}
+  SimDepthSource(hw_sim::World& world, std::size_t camera, std::mutex* world_mutex)
+      : world_(world), camera_(camera), world_mutex_(world_mutex) {}
   hi::CallResult<perception::DepthCapture> Capture(const hi::CallOptions& options) override {
     if (options.cancel.cancelled())
       return hi::CallResult<perception::DepthCapture>::Error(hi::CallStatus::Code::kCancelled, "cancelled");
-    world_.Capture(camera_, &frame_);
+    if (world_mutex_) {
+      std::lock_guard lock(*world_mutex_);
+      world_.Capture(camera_, &frame_);
+    } else {
+      world_.Capture(camera_, &frame_);
+    }
     perception::DepthCapture out;
     const hw_sim::CameraIntrinsics& k = world_.camera(camera_).intrinsics();
     out.intrinsics.fx = k.fx;
@@ -40,6 +46,7 @@ class SimDepthSource final : public perception::DepthSource {
  private:
   hw_sim::World& world_;
   std::size_t camera_;
+  std::mutex* world_mutex_;
   hw_sim::DepthFrame frame_;
 };
 
@@ -194,22 +201,25 @@ struct SimCell::Impl {
         perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml"));
     if (cell.cameras.empty())
       throw std::invalid_argument("SimCell: the cell has no camera for the work detection");
+    std::vector<std::uint64_t> types;
+    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) types.push_back(t.id);
     // The first camera looks at the work; the second (if any) at the destination.
     // The arm reaches into this bin comfortably up to ~40° off vertical (steeper grasps put the tool body
     // into the bin walls, which the detector removes as background before its interference check).
-    perception::WorkDetectorConfig detector_config;
-    detector_config.max_tilt_deg = 40.0;
-    auto detector = std::make_shared<perception::WorkDetector>(registry, detector_config);
-    std::vector<std::uint64_t> types;
-    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) types.push_back(t.id);
-    detector->Prepare(types);
-    work_detection = std::make_unique<perception::WorkDetectionService>(
-        detector, std::make_shared<SimDepthSource>(*world, 0), frames, cell.cameras[0].frame_id,
-        kWorkpieceFrame);
-    if (options.with_discharge_detection && cell.cameras.size() > 1) {
+    if (!options.work_detection) {
+      perception::WorkDetectorConfig detector_config;
+      detector_config.max_tilt_deg = 40.0;
+      auto detector = std::make_shared<perception::WorkDetector>(registry, detector_config);
+      detector->Prepare(types);
+      work_detection = std::make_unique<perception::WorkDetectionService>(
+          detector, std::make_shared<SimDepthSource>(*world, 0, options.capture_mutex), frames,
+          cell.cameras[0].frame_id, kWorkpieceFrame);
+    }
+    if (!options.discharge_detection && options.with_discharge_detection && cell.cameras.size() > 1) {
       discharge_detection = std::make_unique<perception::DischargeDetectionService>(
           std::make_shared<perception::DischargeDetector>(registry),
-          std::make_shared<SimDepthSource>(*world, 1), frames, cell.cameras[1].frame_id);
+          std::make_shared<SimDepthSource>(*world, 1, options.capture_mutex), frames,
+          cell.cameras[1].frame_id);
     }
     manipulation::FunctionCell fc;
     fc.model = &world->nominal_model();
@@ -217,18 +227,22 @@ struct SimCell::Impl {
     fc.static_world_base = KnownStaticWorld(*world);
     fc.frames = frames;
     manipulation::PickPlacePorts ports;
-    ports.work_detection = work_detection.get();
-    ports.discharge_detection = discharge_detection.get();
-    ports.surrounding = options.with_surrounding ? &world->surrounding() : nullptr;
-    ports.ws = options.with_ws ? &world->ws() : nullptr;
+    ports.work_detection = options.work_detection ? options.work_detection : work_detection.get();
+    ports.discharge_detection =
+        options.discharge_detection ? options.discharge_detection : discharge_detection.get();
+    ports.surrounding = options.surrounding        ? options.surrounding
+                        : options.with_surrounding ? &world->surrounding()
+                                                   : nullptr;
+    ports.ws = options.ws ? options.ws : options.with_ws ? &world->ws() : nullptr;
     ports.arm = &world->arm();
     ports.gripper = &world->gripper();
     ports.clock = &world->clock();
     runner = std::make_unique<manipulation::PickPlaceRunner>(fc, ports, options.function);
     manipulation::IntakeConfig intake_config;
     intake_config.known_workpiece_types = {types.begin(), types.end()};
+    hi::UpperApplication& upper = options.upper ? *options.upper : inbox;
     intake =
-        std::make_unique<manipulation::CommandIntake>(intake_config, frames, *runner, inbox, world->clock());
+        std::make_unique<manipulation::CommandIntake>(intake_config, frames, *runner, upper, world->clock());
   }
   ~Impl() { intake.reset(); }  // stop the worker before what it uses goes
 
@@ -251,6 +265,8 @@ manipulation::CommandIntake& SimCell::function() { return *impl_->intake; }
 manipulation::PickPlaceRunner& SimCell::runner() { return *impl_->runner; }
 ResultInbox& SimCell::inbox() { return impl_->inbox; }
 const hi::FrameRegistry& SimCell::frames() const { return impl_->frames; }
+hi::WorkDetection* SimCell::own_work_detection() { return impl_->work_detection.get(); }
+hi::DischargeDetection* SimCell::own_discharge_detection() { return impl_->discharge_detection.get(); }
 
 hi::WorkCommand SimCell::Command(hi::CommandId id, hi::WorkpieceTypeId type, bool with_candidate_area,
                                  bool with_discharge_pose) const {

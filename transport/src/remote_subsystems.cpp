@@ -279,7 +279,7 @@ StreamStats RemoteWsRecognition::stream_stats() const { return stats_->Snapshot(
 // ---- by address
 
 bool RemoteSubsystemsConfig::IsValid(std::string* why) const {
-  if (!work_detection) {
+  if (!work_detection && work_detection_required) {
     if (why) *why = "work detection is mandatory: give its address";
     return false;
   }
@@ -308,7 +308,8 @@ RemoteSubsystems ConnectRemoteSubsystems(const RemoteSubsystemsConfig& config) {
     c.frames = config.frames;
     return c;
   };
-  out.work_detection = std::make_unique<RemoteWorkDetection>(remote(*config.work_detection));
+  if (config.work_detection)
+    out.work_detection = std::make_unique<RemoteWorkDetection>(remote(*config.work_detection));
   if (config.discharge_detection) {
     out.discharge_detection = std::make_unique<RemoteDischargeDetection>(remote(*config.discharge_detection));
   }

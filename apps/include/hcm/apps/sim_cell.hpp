@@ -56,6 +56,16 @@ struct SimCellOptions {
   bool realtime = false;  // pace the simulation to the wall clock
   manipulation::PickPlaceConfig function;
   hw_sim::WorldOptions world;
+  // Neighbours from elsewhere (e.g. remote subsystems over gRPC, `hcm serve`): when set, the function uses
+  // this port instead of the cell's own (and the cell's own detection is not built). Must outlive the cell.
+  hi::WorkDetection* work_detection = nullptr;
+  hi::DischargeDetection* discharge_detection = nullptr;
+  hi::SurroundingMonitor* surrounding = nullptr;
+  hi::WsRecognition* ws = nullptr;
+  hi::UpperApplication* upper = nullptr;  // the work results go here instead of inbox()
+  // When the world is stepped on another thread than the detections' callers: the cameras lock this
+  // around each capture (the stepping thread must hold it around each step).
+  std::mutex* capture_mutex = nullptr;
 };
 
 class SimCell {
@@ -69,6 +79,9 @@ class SimCell {
   manipulation::PickPlaceRunner& runner();
   ResultInbox& inbox();
   const hi::FrameRegistry& frames() const;
+  // The cell's own detections on its cameras (nullptr when replaced through the options or absent).
+  hi::WorkDetection* own_work_detection();
+  hi::DischargeDetection* own_discharge_detection();
 
   // A work command for `type`: the first bin's interior as the work area; the first tray's interior as the
   // discharge candidate area (with_candidate_area) and/or the tray's centre as the discharge pose.

@@ -117,8 +117,10 @@ struct RemoteSubsystemsConfig {
   std::optional<Endpoint> surrounding;
   std::optional<Endpoint> ws;
   const hi::FrameRegistry* frames = nullptr;  // for validating answers; see RemoteConfig
+  // The function needs a work detection; false when it has a local one and only others are remote.
+  bool work_detection_required = true;
 
-  bool IsValid(std::string* why) const;  // every given endpoint valid; work detection given
+  bool IsValid(std::string* why) const;  // every given endpoint valid; work detection given if required
 };
 
 struct RemoteSubsystems {
