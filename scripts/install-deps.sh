@@ -51,6 +51,7 @@ transport libgrpc++-dev           # gRPC C++ runtime and its CMake config (find_
 transport libprotobuf-dev         # protobuf headers and library; libgrpc++-dev does not pull it in
 transport python3-grpcio          # the Python upper-application example and its test
 transport python3-protobuf        # protobuf runtime for the generated Python messages
+transport python3-yaml            # the cell-pick test (tests/transport) writes a variant of the default cell
 transport openssl                 # self-signed certificates in the TLS tests
 LIST
 )

@@ -43,6 +43,13 @@ if(HCM_SYSTEM_PYTHON)
             $<TARGET_FILE:transport_test_server> hcm-client $<TARGET_FILE:hcm>
             ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
   set_tests_properties(transport_hcm_client PROPERTIES LABELS transport TIMEOUT 60 PASS_REGULAR_EXPRESSION "PASSED")
+  # The real thing: `hcm serve` with the simulated cell, every subsystem in its own process; a pick over gRPC.
+  add_test(NAME transport_cell_pick_over_grpc
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:hcm> cell-pick ${HCM_TRANSPORT_PYTHON_DIR} ${CMAKE_SOURCE_DIR}/transport/examples/upper_app.py
+            ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
+  set_tests_properties(transport_cell_pick_over_grpc PROPERTIES LABELS transport TIMEOUT 600
+                       PASS_REGULAR_EXPRESSION "PASSED")
 endif()
 
 # `hcm serve` refuses a non-loopback listen without TLS and a token (exit 2, the reason on stderr).

@@ -7,6 +7,13 @@ client scenario against it and checks its output. Bounded: every wait has a time
   scenarios: python-upper-app PYTHONPATH EXAMPLE COMMAND_JSON
              python-upper-app-tls PYTHONPATH EXAMPLE COMMAND_JSON   (self-signed cert + token, via openssl)
              hcm-client HCM_BINARY COMMAND_JSON
+  and, with SERVER_BINARY = the real `hcm` (its simulated cell, not a double):
+             cell-pick PYTHONPATH EXAMPLE COMMAND_JSON DEFAULT_CELL_YAML
+               the default cell without its people and unknown obstacles (they would keep the arm standing
+               still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
+               function` using them by address; one pick through `hcm client` (received, then a successful
+               work result); then the work detection is stopped and the next command, sent by the Python
+               example, is received and fails naming the work detection at its address.
 """
 import json
 import os
@@ -15,18 +22,30 @@ import sys
 import tempfile
 
 
-def start_server(binary, journal, extra=()):
-    server = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--journal", journal, "--run-for", "60", *extra],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    line = server.stdout.readline()  # "hcm serve: function listening on 127.0.0.1:NNNN"
+def start(argv):
+    """Starts a server that prints "hcm serve: ROLE listening on HOST:PORT" once ready; returns it and the address."""
+    server = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    line = server.stdout.readline()
     if "listening on " not in line:
         server.kill()
-        sys.exit(f"server did not start: {line!r}")
+        sys.exit(f"server did not start: {' '.join(argv)}: {line!r}")
     return server, line.strip().rsplit(" ", 1)[1]
 
 
-def run(argv, env=None):
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=30, env=env)
+def start_server(binary, journal, extra=()):
+    return start([binary, "--listen", "127.0.0.1:0", "--journal", journal, "--run-for", "60", *extra])
+
+
+def stop(server):
+    server.terminate()
+    try:
+        server.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        server.kill()
+
+
+def run(argv, env=None, timeout=30):
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, env=env)
     print("$", " ".join(argv), "->", done.returncode)
     print(done.stdout, end="")
     print(done.stderr, end="", file=sys.stderr)
@@ -38,8 +57,94 @@ def check(condition, what):
         sys.exit("FAILED: " + what)
 
 
+def quiet_cell(default_cell, path):
+    """The default cell without people and unknown (timed) obstacles."""
+    import yaml  # Debian's python3-yaml
+    with open(default_cell, encoding="utf-8") as f:
+        doc = yaml.safe_load(f)
+    cell = doc["cell"]
+    cell.pop("people", None)
+    cell["obstacles"] = [o for o in cell.get("obstacles", []) if o.get("known", True)]
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.safe_dump(doc, f)
+    return path
+
+
+def streams_alive(pythonpath, surrounding, ws):
+    """10 surrounding and 3 WS messages: consecutive sequence numbers, rising stamps, liveness items."""
+    sys.path.insert(0, pythonpath)
+    import grpc
+    from hcm.v1 import subsystems_pb2, subsystems_pb2_grpc
+    for address, stub_type, count in ((surrounding, subsystems_pb2_grpc.SurroundingRecognitionStub, 10),
+                                      (ws, subsystems_pb2_grpc.WsRecognitionStub, 3)):
+        with grpc.insecure_channel(address) as channel:
+            updates = stub_type(channel).Subscribe(subsystems_pb2.SubscribeRequest(), timeout=30)
+            got = [u for _, u in zip(range(count), updates)]
+            updates.cancel()
+        print(f"{address}: sequences {[u.sequence for u in got]}, stamps {[round(u.stamp_s, 3) for u in got]}")
+        check(len(got) == count, f"{count} messages from {address}")
+        check([u.sequence for u in got] == list(range(got[0].sequence, got[0].sequence + count)), "no gap")
+        check(all(b.stamp_s > a.stamp_s for a, b in zip(got, got[1:])), "stamps rise: the World runs")
+        if stub_type is subsystems_pb2_grpc.SurroundingRecognitionStub:
+            check(all(len(u.result.intrusions) >= 1 for u in got), "every surrounding message has an intrusion item")
+
+
+def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
+    cell = ["--cell", quiet_cell(default_cell, os.path.join(tmp, "quiet_cell.yaml"))]
+    servers = []
+    try:
+        addresses = {}
+        for role in ("work-detection", "discharge-detection", "surrounding", "ws"):
+            server, addresses[role] = start([hcm, "serve", "--role", role, "--listen", "127.0.0.1:0", "--run-for", "600",
+                                            *cell])
+            servers.append(server)
+        remote = [arg for role, address in addresses.items() for arg in (f"--{role}", address)]
+        function, address = start([hcm, "serve", "--role", "function", "--listen", "127.0.0.1:0", "--journal",
+                                   os.path.join(tmp, "journal"), "--run-for", "600", *cell, *remote])
+        servers.append(function)
+
+        # One pick with the upper application being `hcm client`.
+        done = run([hcm, "client", "--server", address, "send-command", command])
+        check(done.returncode == 0 and done.stdout.strip() == '"received"', "send-command received")
+        watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"], timeout=400)
+        check(watched.returncode == 0, "watch-results exit 0")
+        result = json.loads(watched.stdout)
+        first_id = json.load(open(command))["commandId"]
+        check(result["commandId"] == first_id and result["success"] is True,
+              f"the pick succeeded over gRPC with remote subsystems: {result}")
+
+        # The safety sensors' own processes stream on their World's clock.
+        streams_alive(pythonpath, addresses["surrounding"], addresses["ws"])
+
+        # The work detection goes away: the next command (the Python example) fails naming it.
+        stop(servers[0])
+        second = os.path.join(tmp, "second.json")
+        with open(second, "w", encoding="utf-8") as f:
+            json.dump(dict(json.load(open(command)), commandId=first_id + 1), f)
+        done = run([sys.executable, example, "--server", address, "--timeout", "120", second],
+                   dict(os.environ, PYTHONPATH=pythonpath), timeout=150)
+        check(done.returncode == 0, "upper_app.py exit 0")
+        lines = done.stdout.splitlines()
+        check(lines[0] == '"received"', "the second command is received")
+        result = json.loads(lines[1])
+        errors = result.get("errors", [])
+        check(result["commandId"] == first_id + 1 and result["success"] is False and errors,
+              f"the second command failed: {result}")
+        check(errors[0]["subsystemId"] == 2 and f"work-detection at {addresses['work-detection']}" in
+              errors[0]["message"] and "unavailable" in errors[0]["message"],
+              f"the failure names the work detection at its address: {errors[0]}")
+    finally:
+        for server in servers:
+            stop(server)
+
+
 def main():
     binary, scenario, rest = sys.argv[1], sys.argv[2], sys.argv[3:]
+    if scenario == "cell-pick":
+        with tempfile.TemporaryDirectory() as tmp:
+            cell_pick(binary, tmp, *rest)
+        print("PASSED")
+        return
     with tempfile.TemporaryDirectory() as tmp:
         extra, client_args = [], []
         if scenario == "python-upper-app-tls":
@@ -90,11 +195,7 @@ def main():
             else:
                 sys.exit(f"unknown scenario {scenario}")
         finally:
-            server.terminate()
-            try:
-                server.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                server.kill()
+            stop(server)
     print("PASSED")
 
 
