@@ -12,11 +12,13 @@ client scenario against it and checks its output. Bounded: every wait has a time
                the default cell without its people and unknown obstacles (they would keep the arm standing
                still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
                function` using them by address; one pick through `hcm client` (received, then a successful
-               work result); then the work detection is stopped and the next command, sent by the Python
-               example, is received and fails naming the work detection at its address.
+               work result); the safety sensors' streams; then the work detection hangs (SIGSTOP) and the
+               next command, sent by the Python example, is received and fails naming it (timed out); then
+               it is stopped and the next one fails naming it (unavailable).
 """
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -116,23 +118,31 @@ def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
         # The safety sensors' own processes stream on their World's clock.
         streams_alive(pythonpath, addresses["surrounding"], addresses["ws"])
 
-        # The work detection goes away: the next command (the Python example) fails naming it.
-        stop(servers[0])
-        second = os.path.join(tmp, "second.json")
-        with open(second, "w", encoding="utf-8") as f:
-            json.dump(dict(json.load(open(command)), commandId=first_id + 1), f)
-        done = run([sys.executable, example, "--server", address, "--timeout", "120", second],
-                   dict(os.environ, PYTHONPATH=pythonpath), timeout=150)
-        check(done.returncode == 0, "upper_app.py exit 0")
-        lines = done.stdout.splitlines()
-        check(lines[0] == '"received"', "the second command is received")
-        result = json.loads(lines[1])
-        errors = result.get("errors", [])
-        check(result["commandId"] == first_id + 1 and result["success"] is False and errors,
-              f"the second command failed: {result}")
-        check(errors[0]["subsystemId"] == 2 and f"work-detection at {addresses['work-detection']}" in
-              errors[0]["message"] and "unavailable" in errors[0]["message"],
-              f"the failure names the work detection at its address: {errors[0]}")
+        # The work detection hangs (SIGSTOP: connected, never answers): the next command, sent by the Python
+        # example, is received and fails naming it once the call's deadline has passed; then it goes away
+        # (stopped): the command after that fails naming it as unavailable.
+        work_detection = servers[0]
+        env = dict(os.environ, PYTHONPATH=pythonpath)
+        for offset, state, expected in ((1, "hanging", "timed out"), (2, "gone", "is unavailable")):
+            if state == "hanging":
+                os.kill(work_detection.pid, signal.SIGSTOP)
+            else:
+                os.kill(work_detection.pid, signal.SIGCONT)
+                stop(work_detection)
+            path = os.path.join(tmp, f"command{offset}.json")
+            with open(path, "w", encoding="utf-8") as f:
+                json.dump(dict(json.load(open(command)), commandId=first_id + offset), f)
+            done = run([sys.executable, example, "--server", address, "--timeout", "120", path], env, timeout=150)
+            check(done.returncode == 0, "upper_app.py exit 0")
+            lines = done.stdout.splitlines()
+            check(lines[0] == '"received"', f"the command with work detection {state} is received")
+            result = json.loads(lines[1])
+            errors = result.get("errors", [])
+            check(result["commandId"] == first_id + offset and result["success"] is False and errors,
+                  f"the command with work detection {state} failed: {result}")
+            check(errors[0]["subsystemId"] == 2 and f"work-detection at {addresses['work-detection']}" in
+                  errors[0]["message"] and expected in errors[0]["message"],
+                  f"the failure names the work detection ({expected}): {errors[0]}")
     finally:
         for server in servers:
             stop(server)
