@@ -198,19 +198,23 @@ class LockedPacedArm final : public hi::ArmHardware {
   Wall::time_point wall_start_;
 };
 
-hw_sim::CellConfig LoadCell(const std::string& file) {
-  return file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(file);
+// The cell of --cell (else the embedded default) with the command line's overrides.
+hw_sim::CellConfig LoadCell(const ServeOptions& options) {
+  hw_sim::CellConfig cell =
+      options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
+  if (options.surrounding_rate_hz > 0) cell.surrounding.rate_hz = options.surrounding_rate_hz;
+  return cell;
 }
 
 // One subsystem's process: a cell whose World runs on the wall clock (nothing else steps it), its ports
 // called from gRPC's threads one at a time.
 class SubsystemCell {
  public:
-  explicit SubsystemCell(const std::string& cell_file, bool with_discharge) {
+  SubsystemCell(const hw_sim::CellConfig& cell, bool with_discharge) {
     SimCellOptions options;
     options.with_discharge_detection = with_discharge;
     options.capture_mutex = &world_mutex_;
-    cell_ = std::make_unique<SimCell>(LoadCell(cell_file), options);
+    cell_ = std::make_unique<SimCell>(cell, options);
     hw_sim::World& world = cell_->world();
     arm_ = std::make_unique<LockedPacedArm>(world.arm(), world.clock(), world_mutex_);
     stepper_ =
@@ -232,7 +236,7 @@ class SubsystemCell {
 template <class Port>
 class CellPort : public Port {
  protected:
-  CellPort(const std::string& cell_file, bool with_discharge) : cell_(cell_file, with_discharge) {}
+  CellPort(const hw_sim::CellConfig& cell, bool with_discharge) : cell_(cell, with_discharge) {}
   SimCell& cell() { return cell_.cell(); }
   std::unique_lock<std::mutex> OneCall() { return std::unique_lock(cell_.call_mutex()); }
 
@@ -242,7 +246,7 @@ class CellPort : public Port {
 
 class CellWorkDetection final : public CellPort<hi::WorkDetection> {
  public:
-  explicit CellWorkDetection(const std::string& cell_file) : CellPort(cell_file, false) {}
+  explicit CellWorkDetection(const hw_sim::CellConfig& config) : CellPort(config, false) {}
   hi::CallResult<hi::WorkpieceRecognitionResultList> RecognizeWorkpieces(
       hi::WorkpieceTypeId type, const hi::Area3D& area, const hi::CallOptions& options) override {
     auto lock = OneCall();
@@ -252,7 +256,7 @@ class CellWorkDetection final : public CellPort<hi::WorkDetection> {
 
 class CellDischargeDetection final : public CellPort<hi::DischargeDetection> {
  public:
-  explicit CellDischargeDetection(const std::string& cell_file) : CellPort(cell_file, true) {
+  explicit CellDischargeDetection(const hw_sim::CellConfig& config) : CellPort(config, true) {
     if (!cell().own_discharge_detection())
       throw std::invalid_argument("the cell has no second camera for the discharge detection");
   }
@@ -266,7 +270,7 @@ class CellDischargeDetection final : public CellPort<hi::DischargeDetection> {
 
 class CellSurrounding final : public CellPort<hi::SurroundingMonitor> {
  public:
-  explicit CellSurrounding(const std::string& cell_file) : CellPort(cell_file, false) {}
+  explicit CellSurrounding(const hw_sim::CellConfig& config) : CellPort(config, false) {}
   hi::CallResult<hi::SetResult> SetMonitoringAreas(const hi::AreaSettingList& areas,
                                                    const hi::CallOptions& options) override {
     return cell().world().surrounding().SetMonitoringAreas(areas, options);
@@ -278,7 +282,7 @@ class CellSurrounding final : public CellPort<hi::SurroundingMonitor> {
 
 class CellWs final : public CellPort<hi::WsRecognition> {
  public:
-  explicit CellWs(const std::string& cell_file) : CellPort(cell_file, false) {}
+  explicit CellWs(const hw_sim::CellConfig& config) : CellPort(config, false) {}
   hi::Subscription Subscribe(hi::WsCallback callback) override {
     return cell().world().ws().Subscribe(std::move(callback));
   }
@@ -318,7 +322,7 @@ class CellFunction final : public hi::ManipulationFunctionPort {
     cell_options.discharge_detection = remote_.discharge_detection.get();
     cell_options.surrounding = remote_.surrounding.get();
     cell_options.ws = remote_.ws.get();
-    cell_ = std::make_unique<SimCell>(LoadCell(options.cell_file), cell_options);
+    cell_ = std::make_unique<SimCell>(LoadCell(options), cell_options);
     hw_sim::World& world = cell_->world();
     stepper_ = std::make_unique<IdleStepper>(world.arm(), world.nominal_model(), world.clock(),
                                              [this] { return cell_->function().busy(); });
@@ -342,11 +346,12 @@ class CellFunction final : public hi::ManipulationFunctionPort {
 
 ServeBackends DefaultServeBackends(const ServeOptions& options) {
   ServeBackends backends;
-  const std::string cell = options.cell_file;
-  backends.work_detection = [cell] { return std::make_unique<CellWorkDetection>(cell); };
-  backends.discharge_detection = [cell] { return std::make_unique<CellDischargeDetection>(cell); };
-  backends.surrounding = [cell] { return std::make_unique<CellSurrounding>(cell); };
-  backends.ws = [cell] { return std::make_unique<CellWs>(cell); };
+  backends.work_detection = [options] { return std::make_unique<CellWorkDetection>(LoadCell(options)); };
+  backends.discharge_detection = [options] {
+    return std::make_unique<CellDischargeDetection>(LoadCell(options));
+  };
+  backends.surrounding = [options] { return std::make_unique<CellSurrounding>(LoadCell(options)); };
+  backends.ws = [options] { return std::make_unique<CellWs>(LoadCell(options)); };
   backends.function = [options](hi::UpperApplication& upper) {
     return std::make_unique<CellFunction>(options, upper);
   };
@@ -361,6 +366,10 @@ void AddServeCommand(CLI::App& app, CommandRunner& run) {
       ->check(CLI::IsMember({"work-detection", "discharge-detection", "surrounding", "ws", "function"}));
   serve->add_option("--cell", options->cell_file,
                     "cell description YAML (default: the embedded default cell)");
+  serve
+      ->add_option("--surrounding-rate", options->surrounding_rate_hz,
+                   "Hz of the cell's surrounding sensor (default: the cell's)")
+      ->check(CLI::PositiveNumber);
   serve->add_option("--listen", options->listen,
                     "host:port (default 127.0.0.1:50051; non-loopback needs TLS and a token)");
   serve->add_option("--tls-cert", options->tls_cert, "PEM certificate chain of this server");
