@@ -235,6 +235,9 @@ class SubsystemCell {
 // A port of a SubsystemCell (the cell lives as long as the port).
 template <class Port>
 class CellPort : public Port {
+ public:
+  const hi::FrameRegistry& frames() { return cell_.cell().frames(); }
+
  protected:
   CellPort(const hw_sim::CellConfig& cell, bool with_discharge) : cell_(cell, with_discharge) {}
   SimCell& cell() { return cell_.cell(); }
@@ -342,16 +345,26 @@ class CellFunction final : public hi::ManipulationFunctionPort {
   std::unique_ptr<IdleStepper> stepper_;
 };
 
+// A factory of the port T on the cell of `options` that keeps the cell's FrameIds in *frames.
+template <class T>
+auto MakeCellPort(const ServeOptions& options, std::shared_ptr<std::optional<hi::FrameRegistry>> frames) {
+  return [options, frames] {
+    auto port = std::make_unique<T>(LoadCell(options));
+    *frames = port->frames();
+    return port;
+  };
+}
+
 }  // namespace
 
 ServeBackends DefaultServeBackends(const ServeOptions& options) {
   ServeBackends backends;
-  backends.work_detection = [options] { return std::make_unique<CellWorkDetection>(LoadCell(options)); };
-  backends.discharge_detection = [options] {
-    return std::make_unique<CellDischargeDetection>(LoadCell(options));
-  };
-  backends.surrounding = [options] { return std::make_unique<CellSurrounding>(LoadCell(options)); };
-  backends.ws = [options] { return std::make_unique<CellWs>(LoadCell(options)); };
+  auto frames = std::make_shared<std::optional<hi::FrameRegistry>>();  // of the last port made
+  backends.work_detection = MakeCellPort<CellWorkDetection>(options, frames);
+  backends.discharge_detection = MakeCellPort<CellDischargeDetection>(options, frames);
+  backends.surrounding = MakeCellPort<CellSurrounding>(options, frames);
+  backends.ws = MakeCellPort<CellWs>(options, frames);
+  backends.frames = [frames] { return *frames; };
   backends.function = [options](hi::UpperApplication& upper) {
     return std::make_unique<CellFunction>(options, upper);
   };

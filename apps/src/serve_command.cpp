@@ -147,6 +147,7 @@ int RunServe(const ServeOptions& options, const ServeBackends& backends, std::os
     err << missing;
     return 2;
   }
+  if (!frames && backends.frames) frames = backends.frames();
   transport::SubsystemServerConfig config;
   config.listen = listen;
   config.frames = frames ? &*frames : nullptr;

@@ -7,8 +7,10 @@
 #include <functional>
 #include <iosfwd>
 #include <memory>
+#include <optional>
 #include <string>
 
+#include "hcm/interface/frames.hpp"
 #include "hcm/interface/ports.hpp"
 
 namespace hcm::apps {
@@ -49,6 +51,9 @@ struct ServeBackends {
   std::function<std::unique_ptr<hi::SurroundingMonitor>()> surrounding;
   std::function<std::unique_ptr<hi::WsRecognition>()> ws;
   std::function<std::unique_ptr<hi::ManipulationFunctionPort>(hi::UpperApplication& upper)> function;
+  // The FrameIds a subsystem's requests may use when --frames is not given (e.g. those of the cell the port
+  // was made on); called after the port was made. Empty, or nullopt: FrameRegistry::Default().
+  std::function<std::optional<hi::FrameRegistry>()> frames;
 };
 
 // What `hcm serve` serves (serve_cell.cpp): the simulated cell of options.cell_file, paced to the wall

@@ -11,8 +11,8 @@ client scenario against it and checks its output. Bounded: every wait has a time
              cell-pick PYTHONPATH EXAMPLE COMMAND_JSON DEFAULT_CELL_YAML
                the default cell without its people and unknown obstacles (they would keep the arm standing
                still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
-               function` using them by address; one pick through `hcm client` (received, then a successful
-               work result); the safety sensors' streams; then the work detection hangs (SIGSTOP) and the
+               function` using them by address; one pick through `hcm client` (received, a second command
+               busy, then a successful work result); the safety sensors' streams; then the work detection hangs (SIGSTOP) and the
                next command, sent by the Python example, is received and fails naming it (timed out); then
                it is stopped and the next one fails naming it (unavailable).
 """
@@ -108,10 +108,16 @@ def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
         # One pick with the upper application being `hcm client`.
         done = run([hcm, "client", "--server", address, "send-command", command])
         check(done.returncode == 0 and done.stdout.strip() == '"received"', "send-command received")
+        first_id = json.load(open(command))["commandId"]
+        # While it runs, another command is refused as busy (and gets no result).
+        other = os.path.join(tmp, "other.json")
+        with open(other, "w", encoding="utf-8") as f:
+            json.dump(dict(json.load(open(command)), commandId=first_id + 100), f)
+        busy = run([hcm, "client", "--server", address, "send-command", other])
+        check(busy.returncode == 1 and busy.stdout.strip() == '"busy"', "a second command while one runs: busy")
         watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"], timeout=400)
         check(watched.returncode == 0, "watch-results exit 0")
         result = json.loads(watched.stdout)
-        first_id = json.load(open(command))["commandId"]
         check(result["commandId"] == first_id and result["success"] is True,
               f"the pick succeeded over gRPC with remote subsystems: {result}")
 
