@@ -22,6 +22,7 @@
 #include "commands.hpp"
 #include "hcm/interface/json.hpp"
 #include "hcm/transport/function_client.hpp"
+#include "serve_command.hpp"
 
 namespace hcm::apps {
 namespace {
@@ -39,17 +40,11 @@ struct ClientOptions {
 std::atomic<bool> g_client_stop{false};
 extern "C" void OnClientSignal(int) { g_client_stop = true; }
 
-
 // The endpoint with the token read from its file; nullopt (after printing why) on failure.
 std::optional<transport::Endpoint> Resolve(const ClientOptions& options) {
   transport::Endpoint endpoint = options.endpoint;
-  if (!options.token_file.empty()) {
-    std::ifstream in(options.token_file);
-    if (!in || !std::getline(in, endpoint.bearer_token) || endpoint.bearer_token.empty()) {
-      std::cerr << "hcm client: cannot read a token from '" << options.token_file << "'\n";
-      return std::nullopt;
-    }
-  }
+  if (!ReadTokenFile(options.token_file, &endpoint.bearer_token, "hcm client", std::cerr))
+    return std::nullopt;
   std::string why;
   if (!endpoint.IsValid(&why)) {
     std::cerr << "hcm client: " << why << "\n";
