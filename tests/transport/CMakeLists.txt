@@ -50,6 +50,12 @@ if(HCM_SYSTEM_PYTHON)
             ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
   set_tests_properties(transport_cell_pick_over_grpc PROPERTIES LABELS transport TIMEOUT 600
                        PASS_REGULAR_EXPRESSION "PASSED")
+  # A work detection behind TLS + token, used by the function through --subsystem-tls-*.
+  add_test(NAME transport_cell_remote_subsystem_tls
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:hcm> cell-tls ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json)
+  set_tests_properties(transport_cell_remote_subsystem_tls PROPERTIES LABELS transport TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "PASSED")
 endif()
 
 # `hcm serve` refuses a non-loopback listen without TLS and a token (exit 2, the reason on stderr).

@@ -8,6 +8,9 @@ client scenario against it and checks its output. Bounded: every wait has a time
              python-upper-app-tls PYTHONPATH EXAMPLE COMMAND_JSON   (self-signed cert + token, via openssl)
              hcm-client HCM_BINARY COMMAND_JSON
   and, with SERVER_BINARY = the real `hcm` (its simulated cell, not a double):
+             cell-tls COMMAND_JSON
+               a work detection served with TLS and a token, used by the function with --subsystem-tls-*:
+               reached with the token, refused (unauthenticated) without it
              cell-pick PYTHONPATH EXAMPLE COMMAND_JSON DEFAULT_CELL_YAML
                the default cell without its people and unknown obstacles (they would keep the arm standing
                still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
@@ -22,6 +25,17 @@ import signal
 import subprocess
 import sys
 import tempfile
+
+
+def make_tls(tmp, token_text="py-token-42"):
+    """A self-signed certificate for localhost / 127.0.0.1, its key and a token file (paths)."""
+    cert, key, token = (os.path.join(tmp, n) for n in ("cert.pem", "key.pem", "token"))
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                    "-subj", "/CN=localhost", "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1",
+                    "-keyout", key, "-out", cert], check=True, capture_output=True, timeout=30)
+    with open(token, "w", encoding="utf-8") as f:
+        f.write(token_text + "\n")
+    return cert, key, token
 
 
 def start(argv):
@@ -154,22 +168,59 @@ def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
             stop(server)
 
 
+def cell_tls(hcm, tmp, command):
+    """A work detection served with TLS and a token: the function reaches it with --subsystem-tls-* (a command
+    whose work area the bin camera does not see fails with the detector's own reason), and without the token
+    its calls are refused (the command fails naming it as unauthenticated)."""
+    cert, key, token = make_tls(tmp, "vision-pc-token")
+    wrong = os.path.join(tmp, "wrong-token")
+    with open(wrong, "w", encoding="utf-8") as f:
+        f.write("not-the-token\n")
+    servers = []
+    try:
+        detection, detection_address = start([hcm, "serve", "--role", "work-detection", "--listen", "127.0.0.1:0",
+                                              "--run-for", "300", "--tls-cert", cert, "--tls-key", key,
+                                              "--token-file", token])
+        servers.append(detection)
+        empty = dict(json.load(open(command)))
+        # On the table beside the bin, out of the bin camera's view: the detector itself answers why.
+        empty["workArea"] = {"start": {"frameId": 0, "position": [-0.6, -0.5, 0.03]},
+                             "end": {"frameId": 0, "position": [-0.4, -0.3, 0.2]}}
+        path = os.path.join(tmp, "empty.json")
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(empty, f)
+        for token_file, expected in ((token, "no depth points inside the commanded area"), (wrong, "unauthenticated")):
+            function, address = start([hcm, "serve", "--role", "function", "--listen", "127.0.0.1:0", "--journal",
+                                       os.path.join(tmp, f"journal-{len(servers)}"), "--run-for", "300",
+                                       "--work-detection", detection_address, "--subsystem-tls-ca", cert,
+                                       "--subsystem-tls-server-name", "localhost", "--subsystem-token-file",
+                                       token_file])
+            servers.append(function)
+            done = run([hcm, "client", "--server", address, "send-command", path])
+            check(done.returncode == 0 and done.stdout.strip() == '"received"', "send-command received")
+            watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"], timeout=120)
+            result = json.loads(watched.stdout)
+            errors = result.get("errors", [])
+            check(result["success"] is False and errors and errors[0]["subsystemId"] == 2 and
+                  expected in errors[0]["message"], f"failed naming the work detection ({expected}): {result}")
+            stop(function)
+    finally:
+        for server in servers:
+            stop(server)
+
+
 def main():
     binary, scenario, rest = sys.argv[1], sys.argv[2], sys.argv[3:]
-    if scenario == "cell-pick":
+    cell_scenarios = {"cell-pick": cell_pick, "cell-tls": cell_tls}
+    if scenario in cell_scenarios:
         with tempfile.TemporaryDirectory() as tmp:
-            cell_pick(binary, tmp, *rest)
+            cell_scenarios[scenario](binary, tmp, *rest)
         print("PASSED")
         return
     with tempfile.TemporaryDirectory() as tmp:
         extra, client_args = [], []
         if scenario == "python-upper-app-tls":
-            cert, key, token = (os.path.join(tmp, n) for n in ("cert.pem", "key.pem", "token"))
-            subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
-                            "-subj", "/CN=localhost", "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1",
-                            "-keyout", key, "-out", cert], check=True, capture_output=True, timeout=30)
-            with open(token, "w", encoding="utf-8") as f:
-                f.write("py-token-42\n")
+            cert, key, token = make_tls(tmp)
             extra = ["--tls-cert", cert, "--tls-key", key, "--token-file", token]
             client_args = ["--tls-ca", cert, "--tls-server-name", "localhost", "--token-file", token]
         server, address = start_server(binary, os.path.join(tmp, "journal"), extra)
