@@ -15,7 +15,7 @@ client scenario against it and checks its output. Bounded: every wait has a time
                the default cell without its people and unknown obstacles (they would keep the arm standing
                still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
                function` using them by address; one pick through `hcm client` (received, a second command
-               busy, then a successful work result); the safety sensors' streams; then the work detection hangs (SIGSTOP) and the
+               busy, then a successful work result); the safety sensors' streams; a request in a camera frame refused by the cell's FrameIds; then the work detection hangs (SIGSTOP) and the
                next command, sent by the Python example, is received and fails naming it (timed out); then
                it is stopped and the next one fails naming it (unavailable).
 """
@@ -105,6 +105,27 @@ def streams_alive(pythonpath, surrounding, ws):
             check(all(len(u.result.intrusions) >= 1 for u in got), "every surrounding message has an intrusion item")
 
 
+def camera_frame_request(pythonpath, address):
+    """The work detection's process validates against its cell's FrameIds: the bin's interior given in the bin
+    camera's frame (FrameId 10 of the default cell) is known there, and refused because the spec wants the
+    area in a world frame: INVALID_ARGUMENT naming the field and the camera."""
+    sys.path.insert(0, pythonpath)
+    import grpc
+    from hcm.v1 import subsystems_pb2, subsystems_pb2_grpc, types_pb2
+    area = types_pb2.Area3D(start=types_pb2.Position(frame_id=10, position=[-0.19, 0.14, 1.19]),
+                            end=types_pb2.Position(frame_id=10, position=[0.19, -0.14, 1.05]))
+    with grpc.insecure_channel(address) as channel:
+        try:
+            subsystems_pb2_grpc.WorkDetectionStub(channel).RecognizeWorkpieces(
+                subsystems_pb2.RecognizeWorkpiecesRequest(workpiece_type_id=2, area=area), timeout=60)
+            check(False, "an area in a sensor frame is refused")
+        except grpc.RpcError as error:
+            print(f"{address}: {error.code().name}: {error.details()}")
+            check(error.code() == grpc.StatusCode.INVALID_ARGUMENT and
+                  "/area/start/frameId: FrameId 10 ('bin_camera') is a sensor frame" in error.details(),
+                  "refused naming the field and the cell's camera")
+
+
 def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
     cell = ["--cell", quiet_cell(default_cell, os.path.join(tmp, "quiet_cell.yaml"))]
     servers = []
@@ -137,6 +158,8 @@ def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
 
         # The safety sensors' own processes stream on their World's clock.
         streams_alive(pythonpath, addresses["surrounding"], addresses["ws"])
+        # The work detection's process knows its cell's FrameIds.
+        camera_frame_request(pythonpath, addresses["work-detection"])
 
         # The work detection hangs (SIGSTOP: connected, never answers): the next command, sent by the Python
         # example, is received and fails naming it once the call's deadline has passed; then it goes away
