@@ -100,6 +100,10 @@ class IdleStepper {
   }
 
  private:
+  // Why the two never step the world at once: a hold starts only under mutex_ with no caller inside
+  // Exclusive (callers_ is raised under the same mutex before the call) and with busy() false, i.e. no
+  // command on the worker; a caller waits until the running hold has returned (stepping_ false) before it
+  // calls. The intake sets busy() inside SendWorkCommand and clears it only after Run has returned.
   void Loop() {
     std::unique_lock lock(mutex_);
     while (!quit_) {
@@ -119,9 +123,8 @@ class IdleStepper {
 
   // Holds the arm still (in 1 s standing trajectories) until stop_hold_.
   void Hold() {
-    arm_.Read(state_);
-    Eigen::VectorXd q = state_.position;
-    bool fresh = true;
+    Eigen::VectorXd q;
+    bool fresh = true;  // (re)read the position to hold
     const double dt = arm_.period_s();
     const int n = static_cast<int>(1.0 / dt) + 2;
     while (!stop_hold_) {
