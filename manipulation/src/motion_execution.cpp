@@ -1,11 +1,20 @@
 #include "hcm/manipulation/motion_execution.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
 
 #include "hcm/robot/kinematics.hpp"
 
 namespace hcm::manipulation {
+namespace {
+std::string FormatSeconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f s", s);
+  return buf;
+}
+}  // namespace
 
 void SurroundingLatch::OnResult(const hi::SurroundingRecognitionResult& result, double stamp_s) {
   hi::AreaCategory worst = hi::AreaCategory::kSafe;
@@ -90,6 +99,7 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
   ExecutionStatus stop_status = ExecutionStatus::kCancelled;
   std::string stop_message;
   double warning_since = -1.0;
+  double safety_wait_s = 0.0;  // time held at a standstill by the area category
   while (true) {
     hi::HardwareStatus status = arm.AwaitNextCycle();
     if (status == hi::HardwareStatus::kOk) status = arm.Read(state);
@@ -158,9 +168,19 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
       outcome.status = ExecutionStatus::kCompleted;
       break;
     }
-    if (now - start > options.timeout_s) {
+    // Held at a standstill by the area category (not by our own stop request): waiting, not moving.
+    if (!stopping && std::abs(controller.reference().k) < 1e-9 && at_rest) safety_wait_s += arm.period_s();
+    if (safety_wait_s > options.safety_wait_timeout_s) {
       outcome.status = ExecutionStatus::kTimeout;
-      outcome.message = "the motion did not finish within " + std::to_string(options.timeout_s) + " s";
+      outcome.message = "the area category held the arm at a standstill for more than " +
+                        FormatSeconds(options.safety_wait_timeout_s) + " (a person in the danger area)";
+      break;
+    }
+    if (now - start - safety_wait_s > options.timeout_s) {
+      outcome.status = ExecutionStatus::kTimeout;
+      outcome.message = "the motion did not finish within " + FormatSeconds(options.timeout_s) +
+                        " of motion (not counting " + FormatSeconds(safety_wait_s) +
+                        " held at a standstill by the area category)";
       break;
     }
   }

@@ -77,6 +77,7 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (max_replans < 0) return fail("max_replans must be >= 0");
   if (!(replan_wait_s >= 0)) return fail("replan_wait_s must be >= 0 s");
   if (!(segment_timeout_s > 0)) return fail("segment_timeout_s must be > 0 s");
+  if (!(safety_wait_timeout_s > 0)) return fail("safety_wait_timeout_s must be > 0 s");
   if (!(ws_voxel > 0)) return fail("ws_voxel must be > 0 m");
   if (!(ws_memory_s > 0)) return fail("ws_memory_s must be > 0 s");
   if (!(acceleration_limit > 0) || !(jerk_limit > 0))
@@ -246,6 +247,7 @@ struct PickPlaceRunner::Impl {
   ExecutionOptions BaseOptions() const {
     ExecutionOptions o;
     o.timeout_s = cfg.segment_timeout_s;
+    o.safety_wait_timeout_s = cfg.safety_wait_timeout_s;
     o.cancel = cancel;
     o.category_without_monitor = cfg.category_without_monitor;
     return o;

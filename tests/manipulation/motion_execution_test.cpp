@@ -35,7 +35,8 @@ TEST(SurroundingLatch, KeepsTheRiskiestIntrudedCategoryOfTheLatestMessage) {
 
 planning::KinematicLimits Limits(const robot::RobotModel& model) {
   const int n = model.dof();
-  return planning::LimitsFromModel(model, Eigen::VectorXd::Constant(n, 3.0), Eigen::VectorXd::Constant(n, 30.0));
+  return planning::LimitsFromModel(model, Eigen::VectorXd::Constant(n, 3.0),
+                                   Eigen::VectorXd::Constant(n, 30.0));
 }
 
 TEST(SampleForControl, SamplesTheTrajectoryOnTheControlGrid) {
@@ -85,8 +86,8 @@ TEST(ExecuteTrajectory, CompletesWithoutASurroundingSubsystem) {
   ExecutionOptions options;
   const control::JointTrajectory motion = rig.Motion();
   const double planned = motion.duration();
-  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, motion, rig.state, rig.data,
-                                         options);
+  const auto outcome =
+      ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, motion, rig.state, rig.data, options);
   ASSERT_TRUE(outcome.ok()) << outcome.message;
   // Plus the override's start from rest and settling, and, on a fresh controller, the arbiter's resume hold
   // (its history starts in danger: before any report the surroundings count as dangerous).
@@ -108,21 +109,51 @@ TEST(ExecuteTrajectory, DangerStopsOnThePathAndSafeResumes) {
       [&](const TickSample& s) {
         // The sensor reports every 33 ms: danger between 0.6 s and 1.6 s, safe otherwise.
         if (static_cast<long>(std::lround(s.t * 1000)) % 33 == 0) {
-          latch.OnResult(Report(s.t > 0.6 && s.t < 1.6 ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe), s.t);
+          latch.OnResult(Report(s.t > 0.6 && s.t < 1.6 ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe),
+                         s.t);
         }
-        if (s.t > 1.3 && s.t < 1.6) max_speed_in_danger_after_stop = std::max(max_speed_in_danger_after_stop, s.tcp_speed);
+        if (s.t > 1.3 && s.t < 1.6)
+          max_speed_in_danger_after_stop = std::max(max_speed_in_danger_after_stop, s.tcp_speed);
       });
   ASSERT_TRUE(outcome.ok()) << outcome.message;
-  EXPECT_GT(outcome.time_per_category[3], 0.9);  // ≈ 1 s of danger
+  EXPECT_GT(outcome.time_per_category[3], 0.9);     // ≈ 1 s of danger
   EXPECT_LT(max_speed_in_danger_after_stop, 1e-3);  // at standstill well within the stop time
+}
+
+// A person standing in the danger area for longer than the motion timeout: the wait does not count as
+// motion time; it has its own, longer bound, and running out of it says why.
+TEST(ExecuteTrajectory, WaitingForAPersonDoesNotCountAsMotionTimeButIsBounded) {
+  auto run = [](double danger_until, double safety_wait_timeout) {
+    Rig rig;
+    SurroundingLatch latch;
+    ExecutionOptions options;
+    options.timeout_s = 3.0;
+    options.safety_wait_timeout_s = safety_wait_timeout;
+    return ExecuteTrajectory(
+        rig.plant, rig.controller, &latch, rig.clock, rig.Motion(), rig.state, rig.data, options,
+        [&](const TickSample& s) {
+          if (static_cast<long>(std::lround(s.t * 1000)) % 33 == 0)
+            latch.OnResult(
+                Report(s.t > 0.6 && s.t < danger_until ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe),
+                s.t);
+        });
+  };
+  const ExecutionOutcome waited = run(6.0, 600.0);
+  ASSERT_TRUE(waited.ok()) << waited.message;
+  EXPECT_GT(waited.duration_s, 6.0);  // longer than timeout_s: the standstill did not count
+  const ExecutionOutcome gave_up = run(60.0, 2.0);
+  EXPECT_EQ(gave_up.status, ExecutionStatus::kTimeout);
+  EXPECT_EQ(
+      gave_up.message,
+      "the area category held the arm at a standstill for more than 2.0 s (a person in the danger area)");
 }
 
 TEST(ExecuteTrajectory, StopRequestStopsOnThePath) {
   Rig rig;
   ExecutionOptions options;
   options.stop_request = [&] { return rig.clock.Now() > 0.5; };
-  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state,
-                                         rig.data, options);
+  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(),
+                                         rig.state, rig.data, options);
   EXPECT_EQ(outcome.status, ExecutionStatus::kCancelled);
   EXPECT_EQ(outcome.message, "stopped on the path on request");
   EXPECT_LT(rig.plant.qd().cwiseAbs().maxCoeff(), options.settle_velocity_tol);
@@ -132,8 +163,8 @@ TEST(ExecuteTrajectory, EmergencyStopEndsTheMotion) {
   Rig rig;
   ExecutionOptions options;
   bool triggered = false;
-  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state,
-                                         rig.data, options, [&](const TickSample& s) {
+  const auto outcome = ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(),
+                                         rig.state, rig.data, options, [&](const TickSample& s) {
                                            if (s.t > 0.4 && !triggered) {
                                              rig.plant.TriggerEStop(hw_sim::StopCategory::kCategory0);
                                              triggered = true;
@@ -150,11 +181,13 @@ TEST(ExecuteTrajectory, RefusedTrajectoryIsReported) {
   far.positions.colwise() += Eigen::VectorXd::Constant(6, 0.5);  // does not start where the arm is
   // The controller holds the measured position only after its first tick; give it one.
   ExecutionOptions options;
-  ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state, rig.data, options);
+  ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, rig.Motion(), rig.state, rig.data,
+                    options);
   const auto outcome =
       ExecuteTrajectory(rig.plant, rig.controller, nullptr, rig.clock, far, rig.state, rig.data, options);
   EXPECT_EQ(outcome.status, ExecutionStatus::kInvalidTrajectory);
-  EXPECT_NE(outcome.message.find("the controller refused the trajectory: "), std::string::npos) << outcome.message;
+  EXPECT_NE(outcome.message.find("the controller refused the trajectory: "), std::string::npos)
+      << outcome.message;
 }
 
 }  // namespace

@@ -2,8 +2,8 @@
 // the work itself on a worker thread, and exactly one work result per received command, whatever happens.
 //
 // The intake knows nothing about motion: it validates commands, keeps the function's state (idle, running,
-// fatal), runs each accepted command through a WorkRunner, measures the cycle time and delivers results to the
-// upper application in order on a dispatcher thread (a slow upper application never stalls the worker).
+// fatal), runs each accepted command through a WorkRunner, measures the cycle time and delivers results to
+// the upper application in order on a dispatcher thread (a slow upper application never stalls the worker).
 //
 // Guarantees (tested):
 // - SendWorkCommand never blocks on running work and is safe from any number of threads.
@@ -39,10 +39,10 @@ namespace hi = hcm::interface;
 
 // The work command's properties the function understands (spec: "usable names must be defined beforehand").
 struct CommandProperties {
-  std::string arm;              // "arm": which arm to use; one of IntakeConfig::arms (default: the first)
-  double speed = 1.0;           // "speed": maximum speed override in (0, 1]
+  std::string arm;     // "arm": which arm to use; one of IntakeConfig::arms (default: the first)
+  double speed = 1.0;  // "speed": maximum speed override in (0, 1]
   hi::GripperKind grasp = hi::GripperKind::kVacuum;  // "grasp": "vacuum" or "jaw"
-  bool grasp_given = false;     // whether the command named the grasp (else the cell's end-effector decides)
+  bool grasp_given = false;  // whether the command named the grasp (else the cell's end-effector decides)
 };
 
 struct IntakeConfig {

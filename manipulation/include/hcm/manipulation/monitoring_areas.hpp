@@ -35,13 +35,14 @@
 namespace hcm::manipulation {
 
 struct SeparationParameters {
-  double human_speed = 1.6;            // v_h, m/s
-  double reaction_time = 0.1;          // T_r, s (a 30 Hz sensor period plus processing)
-  double detection_capability = 0.04;  // d, m: C = 8·(d − 0.014) for d ≤ 0.04 m, else 0.85 m (ISO 13855 reach)
-  double human_uncertainty = 0.05;     // Z_d, m
-  double robot_uncertainty = 0.01;     // Z_r, m
-  double floor_z = 0.0;                // areas start at the floor (world z, m)
-  double head_room = 0.3;              // areas end this far above the swept volume's top, m
+  double human_speed = 1.6;    // v_h, m/s
+  double reaction_time = 0.1;  // T_r, s (a 30 Hz sensor period plus processing)
+  double detection_capability =
+      0.04;  // d, m: C = 8·(d − 0.014) for d ≤ 0.04 m, else 0.85 m (ISO 13855 reach)
+  double human_uncertainty = 0.05;  // Z_d, m
+  double robot_uncertainty = 0.01;  // Z_r, m
+  double floor_z = 0.0;             // areas start at the floor (world z, m)
+  double head_room = 0.3;           // areas end this far above the swept volume's top, m
   bool layered = true;
 
   bool IsValid(std::string* why) const;
@@ -50,10 +51,10 @@ struct SeparationParameters {
 
 // How fast the arm moves and how it stops, per speed mode (from control's stop prediction).
 struct StoppingBehaviour {
-  double full_speed_tcp = 1.0;     // max TCP speed of the planned motion at override 1, m/s
-  double warning_speed_tcp = 0.25; // TCP speed cap in the warning mode, m/s
-  double stop_time_full = 0.5;     // T_s from full speed, s
-  double stop_distance_full = 0.2; // S_s from full speed, m (TCP path)
+  double full_speed_tcp = 1.0;      // max TCP speed of the planned motion at override 1, m/s
+  double warning_speed_tcp = 0.25;  // TCP speed cap in the warning mode, m/s
+  double stop_time_full = 0.5;      // T_s from full speed, s
+  double stop_distance_full = 0.2;  // S_s from full speed, m (TCP path)
   double stop_time_warning = 0.2;
   double stop_distance_warning = 0.03;
   double transition_full_to_caution = 0.3;     // T_fc, s

@@ -49,7 +49,8 @@ enum class ExecutionStatus {
   kHardwareStop,       // e-stop or drive fault (the hardware status says which)
   kControlFault,       // tracking supervision latched a fault; the arm was stopped on its path
   kCancelled,          // the caller's token was cancelled; the arm was stopped on its path
-  kTimeout,            // not settled within ExecutionOptions::timeout_s (e.g. a person kept it stopped)
+  kTimeout,            // not settled within ExecutionOptions::timeout_s of moving time, or held at a
+                       // standstill by the area category for longer than safety_wait_timeout_s
   kInvalidTrajectory,  // the controller refused the trajectory (message says why)
 };
 const char* ToString(ExecutionStatus status);
@@ -64,7 +65,11 @@ struct TickSample {
 using TickObserver = std::function<void(const TickSample&)>;
 
 struct ExecutionOptions {
-  double timeout_s = 60.0;            // on the caller's clock (simulated or wall)
+  // On the caller's clock (simulated or wall). timeout_s bounds the time the motion runs, not counting the
+  // time the area category holds the arm at a standstill (override 0: a person in the danger area), which
+  // safety_wait_timeout_s bounds on its own: a person may stand in the cell for minutes.
+  double timeout_s = 60.0;
+  double safety_wait_timeout_s = 600.0;
   double settle_position_tol = 2e-3;  // rad, |q − q_end| per joint to count as arrived
   double settle_velocity_tol = 2e-2;  // rad/s
   const hi::CancellationToken* cancel = nullptr;

@@ -77,9 +77,12 @@ struct PickPlaceConfig {
   double grip_timeout_s = 0.3;    // s on the arm's clock for the gripper to report the part held / let go
   int max_replans = 3;            // per command
   double replan_wait_s = 0.5;     // hold still this long before another replanning attempt
-  double segment_timeout_s = 30;  // per segment (ExecutionOptions::timeout_s)
-  double ws_voxel = 0.05;         // m, WS points are merged into boxes of this edge for planning
-  double ws_memory_s = 0.5;       // WS points older than this (on the clock) no longer count
+  double segment_timeout_s = 30;  // per segment, of motion (ExecutionOptions::timeout_s)
+  // Per segment: the longest the area category may hold the arm at a standstill (a person in the danger
+  // area) before the command fails (ExecutionOptions::safety_wait_timeout_s).
+  double safety_wait_timeout_s = 600;
+  double ws_voxel = 0.05;    // m, WS points are merged into boxes of this edge for planning
+  double ws_memory_s = 0.5;  // WS points older than this (on the clock) no longer count
   bool charge_compute_time = true;
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
   SeparationParameters separation;
