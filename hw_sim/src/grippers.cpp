@@ -100,11 +100,23 @@ void SimGripper::Detach(bool lost) {
   if (lost) ++lost_;
 }
 
+void SimGripper::InjectFault(GripperFault fault) {
+  std::lock_guard lock(mutex_);
+  if (fault == GripperFault::kDropHeldPart) drop_pending_ = true;
+  if (fault == GripperFault::kNextGripFails) next_grip_fails_ = true;
+}
+
 void SimGripper::Update(double dt) {
   std::lock_guard lock(mutex_);
   const Eigen::Isometry3d X_W_tcp = X_W_base_ * arm_->X_base_tcp();
+  if (drop_pending_) {
+    drop_pending_ = false;
+    if (held_) Detach(true);
+  }
   if (request_ == Request::kGrip) {
-    if (!held_) {
+    if (next_grip_fails_) {
+      next_grip_fails_ = false;
+    } else if (!held_) {
       if (const std::optional<int> id = FindGraspable(X_W_tcp)) Attach(*id, X_W_tcp);
     }
   } else if (request_ == Request::kRelease) {

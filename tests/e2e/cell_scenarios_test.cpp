@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "hcm/apps/sim_cell.hpp"
+#include "hcm/interface/subsystem_ids.hpp"
 
 namespace hcm::apps {
 namespace {
@@ -143,6 +144,55 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
   EXPECT_EQ(cell.world().intruders().obstacles.size(), 1u) << "the parcel is still there";
   const manipulation::CommandRecord rec = cell.runner().records().back();
   EXPECT_GE(rec.replans, 1) << "parcel put down at t = " << put_down_at << " s";
+  EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
+}
+
+// Gripper faults: a grip that finds nothing (a blocked vacuum line) and a part lost on the way (a torn cup)
+// each fail their command naming the end-effector, and the function carries on with the next command.
+TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCommandWorks) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  config.people.clear();
+  std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
+  SimCell cell(config, Deterministic());
+  MotionReferee referee(cell.world());
+  double held_since = -1;
+  bool drop = false, dropped = false;
+  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
+    hw_sim::World& world = cell.world();
+    if (!world.gripper().held_part()) {
+      held_since = -1;
+    } else if (held_since < 0) {
+      held_since = world.now();
+    } else if (drop && !dropped && world.now() - held_since > 1.5) {  // out of the bin, on the way
+      world.gripper().InjectFault(hw_sim::GripperFault::kDropHeldPart);
+      dropped = true;
+    }
+    referee.Observe(s, 0);
+  });
+
+  cell.world().gripper().InjectFault(hw_sim::GripperFault::kNextGripFails);
+  const hi::WorkResult no_seal = RunOne(cell, cell.Command(1, 1));
+  EXPECT_FALSE(no_seal.success);
+  ASSERT_FALSE(no_seal.errors.empty());
+  EXPECT_EQ(no_seal.errors[0].subsystem_id, hi::subsystem::kEndEffector);
+  EXPECT_EQ(no_seal.errors[0].message.rfind("grip: no part held", 0), 0u) << no_seal.errors[0].message;
+
+  drop = true;
+  const hi::WorkResult lost = RunOne(cell, cell.Command(2, 1));
+  ASSERT_TRUE(dropped);
+  EXPECT_FALSE(lost.success);
+  ASSERT_FALSE(lost.errors.empty());
+  EXPECT_EQ(lost.errors[0].subsystem_id, hi::subsystem::kEndEffector);
+  EXPECT_TRUE(lost.errors[0].message == "the part was lost during the lift" ||
+              lost.errors[0].message == "the part was lost during the transfer")
+      << lost.errors[0].message;
+  EXPECT_EQ(PartsInTray(cell), 0);
+
+  const hi::WorkResult ok = RunOne(cell, cell.Command(3, 1));
+  cell.runner().SetTickObserver({});
+  EXPECT_TRUE(ok.success);
+  EXPECT_EQ(PartsInTray(cell), 1);
+  EXPECT_EQ(cell.inbox().results().size(), 3u);
   EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
 }
 

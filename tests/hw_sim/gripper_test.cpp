@@ -146,6 +146,32 @@ TEST(VacuumGripper, LosesAPartBeyondItsForceLimit) {
                std::invalid_argument);
 }
 
+TEST(VacuumGripper, InjectedFaultsDropTheHeldPartAndFailTheNextGrip) {
+  Fixture f;
+  VacuumGripper cup(&f.scene, f.arm.get(), Eigen::Isometry3d::Identity());
+  const int id = f.AddBoxUnderCup(0.0);
+  cup.InjectFault(GripperFault::kDropHeldPart);  // nothing held: no effect
+  cup.Grip();
+  cup.Update(1e-3);
+  ASSERT_TRUE(cup.state().holding);
+  cup.InjectFault(GripperFault::kDropHeldPart);
+  cup.Update(1e-3);
+  EXPECT_FALSE(cup.state().holding);
+  EXPECT_FALSE(cup.held_part());
+  EXPECT_EQ(cup.lost_count(), 1u);
+  EXPECT_NEAR(f.scene.PartWorldAabb(*f.scene.FindPart(id)).min.z(), 0.0, 1e-12);  // fell onto the table
+  // The part lies within reach of the cup again, but the vacuum line is blocked for one grip.
+  f.scene.FindPart(id)->X_WP.translation() = f.X_W_tcp.translation() + f.X_W_tcp.linear().col(2) * 0.0125;
+  f.scene.FindPart(id)->X_WP.linear() = f.X_W_tcp.linear();
+  cup.InjectFault(GripperFault::kNextGripFails);
+  cup.Grip();
+  cup.Update(1e-3);
+  EXPECT_FALSE(cup.state().holding);
+  cup.Grip();  // the fault was for one grip
+  cup.Update(1e-3);
+  EXPECT_TRUE(cup.state().holding);
+}
+
 TEST(ParallelJawGripper, CapturesAPartBetweenTheFingers) {
   Fixture f;
   ParallelJawGripper jaw(&f.scene, f.arm.get(), Eigen::Isometry3d::Identity());

@@ -22,7 +22,12 @@
 // With nothing captured they close to min_width. Release() opens them to max_width. The jaw does not drop
 // parts on its own (friction grip assumed sufficient) unless m·|a_tcp − g| exceeds max_force.
 //
-// Thread safety: Grip/Release/state lock a mutex; Update runs in the world's thread.
+// Fault injection (InjectFault, for tests and scripted scenarios): kDropHeldPart loses the held part in the
+// next Update, as a torn cup or a vacuum leak would (counted in lost_count; nothing happens when nothing is
+// held); kNextGripFails makes the next grip request find nothing, as a blocked vacuum line or a jammed jaw
+// would (the state keeps reporting not holding).
+//
+// Thread safety: Grip/Release/state/InjectFault lock a mutex; Update runs in the world's thread.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -54,6 +59,8 @@ struct ParallelJawConfig {
   bool IsValid(std::string* why) const;
 };
 
+enum class GripperFault { kDropHeldPart, kNextGripFails };
+
 class SimGripper : public interface::Gripper {
  public:
   // scene and arm must outlive the gripper. X_W_base: the robot base in the world.
@@ -67,6 +74,7 @@ class SimGripper : public interface::Gripper {
   void Update(double dt);
   std::optional<int> held_part() const;
   std::uint64_t lost_count() const;
+  void InjectFault(GripperFault fault);
   Eigen::Isometry3d X_W_tcp() const;
 
  protected:
@@ -93,6 +101,7 @@ class SimGripper : public interface::Gripper {
   Eigen::Vector3d previous_velocity_ = Eigen::Vector3d::Zero();
   bool has_previous_velocity_ = false;
   std::uint64_t lost_ = 0;
+  bool drop_pending_ = false, next_grip_fails_ = false;
 };
 
 class VacuumGripper final : public SimGripper {
