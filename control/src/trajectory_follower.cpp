@@ -200,11 +200,19 @@ double TrajectoryFollower::TargetOverride(AreaCategory category) const {
   return std::max(0.0, k);
 }
 
+void TrajectoryFollower::SetMaxOverride(double k_max) {
+  if (!(k_max > 0.0 && k_max <= 1.0))
+    throw std::invalid_argument("TrajectoryFollower::SetMaxOverride: k_max must be in (0, 1], got " +
+                                std::to_string(k_max));
+  max_override_ = k_max;
+}
+
 const JointReference& TrajectoryFollower::Step(AreaCategory category, double dt, double extra_k_limit) {
   assert(dt > 0.0);
-  const double target = (stop_commanded_ || !has_trajectory_)
-                            ? 0.0
-                            : std::max(0.0, std::min(TargetOverride(category), extra_k_limit));
+  const double target =
+      (stop_commanded_ || !has_trajectory_)
+          ? 0.0
+          : std::max(0.0, std::min({TargetOverride(category), extra_k_limit, max_override_}));
   const ShaperLimits& limits = stop_commanded_ ? config_.stop_shaper : config_.shaper;
   const OverrideShaper::StepResult step = shaper_.Step(target, dt, limits);
   ref_.k = shaper_.k();

@@ -450,6 +450,18 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
                        "; the function needs a recovery call",
                    true);
 
+  // The command's properties: its grasp must be the cell's end-effector; its speed caps the override.
+  const CommandProperties& props = accepted.properties;
+  if (props.grasp_given && props.grasp != ports.gripper->kind()) {
+    const auto name = [](hi::GripperKind k) {
+      return k == hi::GripperKind::kVacuum ? std::string("a vacuum cup") : std::string("a parallel jaw");
+    };
+    return Failure(hi::subsystem::kManipulationFunction, "the command asks for " + name(props.grasp) +
+                                                             " grasp, but this cell's end-effector is " +
+                                                             name(ports.gripper->kind()));
+  }
+  controller.SetMaxOverride(props.speed);
+
   // 1. Recognise.
   auto t0 = WallClock::now();
   hi::CallResult<hi::WorkpieceRecognitionResultList> found =

@@ -114,6 +114,27 @@ TEST(TrajectoryFollower, CategorySpeedsReachedWithinTheTransitionTime) {
   }
 }
 
+TEST(TrajectoryFollower, MaxOverrideCapsEveryCategoryAndIsValidated) {
+  const auto path = DefaultPath(6, 10.0);
+  FollowerConfig config;
+  TrajectoryFollower f(config, 6);
+  f.SetMaxOverride(0.4);
+  f.SetTrajectory(path.Sampled());
+  double k_max = 0.0;
+  for (int i = 0; i < 1500; ++i) k_max = std::max(k_max, f.Step(AreaCategory::kSafe, kDt).k);
+  EXPECT_NEAR(k_max, 0.4, 1e-12);  // reached, never exceeded
+  for (int i = 0; i < 1500; ++i) f.Step(AreaCategory::kWarning, kDt);
+  EXPECT_NEAR(f.reference().k, 0.25, 1e-12);  // a lower category override still wins
+  try {
+    f.SetMaxOverride(1.5);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "TrajectoryFollower::SetMaxOverride: k_max must be in (0, 1], got 1.500000");
+  }
+  EXPECT_THROW(f.SetMaxOverride(0.0), std::invalid_argument);
+  EXPECT_DOUBLE_EQ(f.max_override(), 0.4);
+}
+
 TEST(TrajectoryFollower, TcpCapAndFeasibleOverrideProfileAreLookedAhead) {
   const auto path = DefaultPath(3, 4.0);
   const JointTrajectory traj = path.Sampled();

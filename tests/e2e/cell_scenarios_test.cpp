@@ -196,5 +196,34 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
   EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
 }
 
+// The command's properties act: "speed" caps the override of the whole motion; a "grasp" the cell's
+// end-effector cannot do fails the command at once, without motion.
+TEST(CellScenarios, SpeedPropertyCapsTheOverrideAndAnImpossibleGraspIsRefused) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  config.people.clear();
+  std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
+  SimCell cell(config, Deterministic());
+  double k_max = 0.0;
+  cell.runner().SetTickObserver([&](const manipulation::TickSample& s) { k_max = std::max(k_max, s.k); });
+  hi::WorkCommand slow = cell.Command(1, 1);
+  slow.properties.push_back({"speed", "0.5"});
+  const hi::WorkResult r = RunOne(cell, slow);
+  EXPECT_TRUE(r.success);
+  EXPECT_GT(k_max, 0.45);
+  EXPECT_LE(k_max, 0.5 + 1e-12);
+
+  const Eigen::VectorXd q0 = cell.world().arm().q();
+  hi::WorkCommand jaw = cell.Command(2, 1);
+  jaw.properties.push_back({"grasp", "jaw"});
+  const hi::WorkResult refused = RunOne(cell, jaw);
+  cell.runner().SetTickObserver({});
+  EXPECT_FALSE(refused.success);
+  ASSERT_EQ(refused.errors.size(), 1u);
+  EXPECT_EQ(refused.errors[0].subsystem_id, hi::subsystem::kManipulationFunction);
+  EXPECT_EQ(refused.errors[0].message,
+            "the command asks for a parallel jaw grasp, but this cell's end-effector is a vacuum cup");
+  EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 }  // namespace
 }  // namespace hcm::apps

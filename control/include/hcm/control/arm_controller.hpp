@@ -62,6 +62,8 @@ class ArmController {
   // Resets the reference to hold q at rest (e.g. the measured position after an e-stop brought the arm to a
   // stop away from its reference). The next trajectory must start at q.
   void HoldAt(const Eigen::VectorXd& q) { follower_.Hold(q); }
+  // The largest speed override from now on, in (0, 1] (TrajectoryFollower::SetMaxOverride).
+  void SetMaxOverride(double k_max) { follower_.SetMaxOverride(k_max); }
 
   // Payload at the TCP for the nominal model (affects the torque computation and the next SetTrajectory).
   void AttachPayload(const robot::Payload& payload) { ct_.data().AttachPayload(model_, payload); }

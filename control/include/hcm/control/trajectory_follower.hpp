@@ -9,6 +9,7 @@
 //   * the category's TCP speed cap divided by the TCP speed per unit k, ‖J(q) q'‖, looked ahead over the
 //     time a full stop takes (so the shaper has time to slow down before a fast stretch of the path),
 //   * the path's feasible override (velocity and torque limits, PathSpeedProfile::k_max), looked ahead too,
+//   * the maximum override set by the caller (SetMaxOverride: a work command's "speed" property),
 //   * 0 while a controlled stop is commanded (CommandStop; shaped with the stop limits).
 #pragma once
 
@@ -90,6 +91,11 @@ class TrajectoryFollower {
   // category override act again.
   void CommandStop() { stop_commanded_ = true; }
   void ClearStop() { stop_commanded_ = false; }
+
+  // Caps the target override at k_max in (0, 1] (default 1) until set again: a fraction of full speed for
+  // everything that follows, on top of the category's override. Throws std::invalid_argument otherwise.
+  void SetMaxOverride(double k_max);
+  double max_override() const { return max_override_; }
   bool stop_commanded() const { return stop_commanded_; }
 
   // Advances by dt (> 0) under `category`; `extra_k_limit` is an additional cap on the target (e.g. the
@@ -122,6 +128,7 @@ class TrajectoryFollower {
   bool has_trajectory_ = false;
   bool has_reference_ = false;
   bool stop_commanded_ = false;
+  double max_override_ = 1.0;
   OverrideShaper shaper_;
   JointReference ref_;
   Eigen::VectorXd ddq_ds2_;  // q''(τ) scratch
