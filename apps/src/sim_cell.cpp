@@ -76,6 +76,17 @@ geometry::Aabb MountFootprint(const hw_sim::World& world) {
   return box;
 }
 
+// A solid as a planning primitive in the base frame: boxes and cylinders as they are, a mesh as its oriented
+// bounding box.
+planning::Primitive SolidPrimitive(const hw_sim::Solid& s, const Eigen::Isometry3d& X_base_W) {
+  if (s.shape == hw_sim::SolidShape::kCylinder)
+    return planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length);
+  Eigen::Isometry3d X_S_box;
+  Eigen::Vector3d size;
+  s.MeshBox(&X_S_box, &size);
+  return planning::Primitive::Box(s.name, X_base_W * s.X_WS * X_S_box, size);
+}
+
 hi::Area3D WorldArea(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   hi::Area3D area;
   area.start = hi::WorldPosition{hi::FrameId{0}, {a.x(), a.y(), a.z()}};
@@ -152,10 +163,8 @@ planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world) {
           out.Add(planning::Primitive::Box(s.name + "/" + std::to_string(k++), X_base_W * X, hi_corner - lo));
         }
       }
-    } else if (s.shape == hw_sim::SolidShape::kBox) {
-      out.Add(planning::Primitive::Box(s.name, X_base_W * s.X_WS, s.size));
     } else {
-      out.Add(planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length));
+      out.Add(SolidPrimitive(s, X_base_W));
     }
   }
   return out;
@@ -195,10 +204,7 @@ void TruthCollisionCheck::Rebuild(const std::set<int>& excluded) {
   planning::CollisionWorld w = KnownStaticWorld(world_);
   const Eigen::Isometry3d X_base_W = world_.X_world_base().inverse();
   for (const hw_sim::Solid& s : world_.intruders().obstacles) {
-    if (s.shape == hw_sim::SolidShape::kBox)
-      w.Add(planning::Primitive::Box(s.name, X_base_W * s.X_WS, s.size));
-    else
-      w.Add(planning::Primitive::Cylinder(s.name, X_base_W * s.X_WS, s.radius, s.length));
+    w.Add(SolidPrimitive(s, X_base_W));
   }
   for (const hw_sim::Part& p : world_.scene().parts()) {
     if (excluded.count(p.id)) continue;

@@ -209,7 +209,9 @@ void ParseRobot(const YAML::Node& node, const std::string& path, RobotSpec& r) {
 }
 
 ObstacleSpec Obstacle(const YAML::Node& node, const std::string& path) {
-  CheckMap(node, path, {"name", "shape", "pose", "size", "radius", "length", "known", "appear", "vanish"});
+  CheckMap(node, path,
+           {"name", "shape", "pose", "size", "radius", "length", "mesh", "mesh_scale", "known", "appear",
+            "vanish"});
   ObstacleSpec o;
   o.name = String(node, "name", path, true);
   const std::string shape = String(node, "shape", path, true);
@@ -223,8 +225,12 @@ ObstacleSpec Obstacle(const YAML::Node& node, const std::string& path) {
     Required(node, "length", path);
     o.radius = Positive(node, "radius", path, 0.0);
     o.length = Positive(node, "length", path, 0.0);
+  } else if (shape == "mesh") {
+    o.shape = SolidShape::kMesh;
+    o.mesh = String(node, "mesh", path, true);
+    o.mesh_scale = Positive(node, "mesh_scale", path, 1.0);
   } else {
-    Fail(path + ".shape", "expected box or cylinder, got '" + shape + "'");
+    Fail(path + ".shape", "expected box, cylinder or mesh, got '" + shape + "'");
   }
   o.known = Bool(node, "known", path, true);
   o.appear_s = NumberOr(node, "appear", path, o.appear_s);

@@ -74,6 +74,12 @@ bool CapsuleIntersectsAabb(const Capsule& capsule, const geometry::Aabb& box) {
 
 bool SolidIntersectsAabb(const Solid& solid, const geometry::Aabb& box) {
   if (box.IsEmpty()) return false;
+  if (solid.shape == SolidShape::kMesh) {  // its oriented bounding box (conservative)
+    Eigen::Isometry3d X_S_box;
+    Eigen::Vector3d size;
+    solid.MeshBox(&X_S_box, &size);
+    return SolidIntersectsAabb(Solid::Box(solid.name, solid.X_WS * X_S_box, size), box);
+  }
   if (solid.shape == SolidShape::kCylinder) {
     const geometry::Aabb s = solid.WorldAabb();
     return (s.min.array() <= box.max.array()).all() && (box.min.array() <= s.max.array()).all();

@@ -32,6 +32,11 @@ bool OverlapXy(const geometry::Aabb& a, const geometry::Aabb& b) {
 
 geometry::Aabb Solid::WorldAabb() const {
   if (shape == SolidShape::kBox) return TransformedBox(X_WS, -0.5 * size, 0.5 * size);
+  if (shape == SolidShape::kMesh) {
+    geometry::Aabb box;
+    for (const Eigen::Vector3d& v : mesh->vertices()) box.Extend(X_WS * v);
+    return box;
+  }
   // Cylinder: exact AABB of the two end discs.
   const Eigen::Vector3d axis = X_WS.linear().col(2);
   const Eigen::Vector3d c0 = X_WS * Eigen::Vector3d(0, 0, -0.5 * length);
@@ -55,6 +60,31 @@ Solid Solid::Box(std::string name, const Eigen::Isometry3d& X_WS, const Eigen::V
   s.size = size;
   s.role = std::move(role);
   return s;
+}
+
+Solid Solid::Mesh(std::string name, const Eigen::Isometry3d& X_WS,
+                  std::shared_ptr<const geometry::TriangleMesh> mesh, std::string role) {
+  if (!mesh || mesh->num_faces() == 0)
+    throw std::invalid_argument("Solid::Mesh('" + name + "'): the mesh is empty");
+  Solid s;
+  s.name = std::move(name);
+  s.shape = SolidShape::kMesh;
+  s.X_WS = X_WS;
+  s.mesh = std::move(mesh);
+  s.role = std::move(role);
+  return s;
+}
+
+void Solid::MeshBox(Eigen::Isometry3d* X_S_box, Eigen::Vector3d* box_size) const {
+  if (shape != SolidShape::kMesh) {
+    *X_S_box = Eigen::Isometry3d::Identity();
+    *box_size = shape == SolidShape::kBox ? size : Eigen::Vector3d(2 * radius, 2 * radius, length);
+    return;
+  }
+  geometry::Aabb local;
+  for (const Eigen::Vector3d& v : mesh->vertices()) local.Extend(v);
+  *X_S_box = Eigen::Isometry3d(Eigen::Translation3d(local.Center()));
+  *box_size = local.max - local.min;
 }
 
 Solid Solid::Cylinder(std::string name, const Eigen::Isometry3d& X_WS, double radius, double length,

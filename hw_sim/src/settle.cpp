@@ -96,6 +96,11 @@ SettleReport FillContainerSettled(Scene& scene, const std::string& name, interfa
     std::unique_ptr<btCollisionShape> shape;
     if (s.shape == SolidShape::kBox) {
       shape = std::make_unique<btBoxShape>(Bt(0.5 * s.size));
+    } else if (s.shape == SolidShape::kMesh) {  // its convex hull (documented approximation)
+      auto hull = std::make_unique<btConvexHullShape>();
+      for (const Eigen::Vector3d& v : s.mesh->vertices()) hull->addPoint(Bt(v), false);
+      hull->recalcLocalAabb();
+      shape = std::move(hull);
     } else {
       shape = std::make_unique<btCylinderShapeZ>(
           btVector3(btScalar(s.radius), btScalar(s.radius), btScalar(0.5 * s.length)));

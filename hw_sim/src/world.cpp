@@ -41,6 +41,7 @@ NoiseProfile ParseProfile(const std::string& name) {
 }
 
 std::shared_ptr<const geometry::TriangleMesh> SolidMesh(const Solid& s) {
+  if (s.shape == SolidShape::kMesh) return s.mesh;
   return std::make_shared<const geometry::TriangleMesh>(
       s.shape == SolidShape::kBox ? geometry::MakeBox(s.size) : geometry::MakeCylinder(s.radius, s.length));
 }
@@ -110,9 +111,22 @@ World::World(const CellConfig& cell, WorldOptions options)
   };
   for (const ContainerSpec& b : cell.bins) add_container(b, "bin");
   for (const ContainerSpec& t : cell.trays) add_container(t, "tray");
-  for (const ObstacleSpec& o : cell.obstacles) {
-    Solid s = o.shape == SolidShape::kBox ? Solid::Box(o.name, o.pose, o.size)
-                                          : Solid::Cylinder(o.name, o.pose, o.radius, o.length);
+  for (std::size_t i = 0; i < cell.obstacles.size(); ++i) {
+    const ObstacleSpec& o = cell.obstacles[i];
+    Solid s;
+    if (o.shape == SolidShape::kMesh) {
+      const std::string at = "cell.obstacles[" + std::to_string(i) + "].mesh";
+      try {
+        geometry::TriangleMesh mesh = geometry::ReadMesh(Resolve(options_.datasets_dir, o.mesh));
+        mesh.Scale(o.mesh_scale);
+        s = Solid::Mesh(o.name, o.pose, std::make_shared<const geometry::TriangleMesh>(std::move(mesh)));
+      } catch (const std::exception& e) {
+        throw CellConfigError(at + ": " + e.what());
+      }
+    } else {
+      s = o.shape == SolidShape::kBox ? Solid::Box(o.name, o.pose, o.size)
+                                      : Solid::Cylinder(o.name, o.pose, o.radius, o.length);
+    }
     if (o.known) {
       scene_.AddSolid(std::move(s));
     } else {

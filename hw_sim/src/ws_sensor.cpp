@@ -74,7 +74,25 @@ interface::WsRecognitionResult WsSensor::Measure(const Intruders& intruders) {
   for (const Solid& s : intruders.obstacles) {
     for (int k = 0; k < config_.points_per_obstacle; ++k) {
       Eigen::Vector3d p_S;
-      if (s.shape == SolidShape::kBox) {
+      if (s.shape == SolidShape::kMesh) {
+        // Area-weighted triangle, uniform point in it.
+        const auto& faces = s.mesh->faces();
+        const auto& v = s.mesh->vertices();
+        double total = 0.0;
+        for (const auto& f : faces) total += 0.5 * (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]).norm();
+        double pick = rng_.Uniform() * total;
+        std::size_t i = 0;
+        for (; i + 1 < faces.size(); ++i) {
+          const double a =
+              0.5 * (v[faces[i][1]] - v[faces[i][0]]).cross(v[faces[i][2]] - v[faces[i][0]]).norm();
+          if (pick < a) break;
+          pick -= a;
+        }
+        double r1 = rng_.Uniform(), r2 = rng_.Uniform();
+        if (r1 + r2 > 1.0) r1 = 1.0 - r1, r2 = 1.0 - r2;
+        const auto& f = faces[i];
+        p_S = v[f[0]] + r1 * (v[f[1]] - v[f[0]]) + r2 * (v[f[2]] - v[f[0]]);
+      } else if (s.shape == SolidShape::kBox) {
         const Eigen::Vector3d h = 0.5 * s.size;
         const double areas[3] = {h.y() * h.z(), h.x() * h.z(), h.x() * h.y()};
         double pick = rng_.Uniform() * (areas[0] + areas[1] + areas[2]);

@@ -123,6 +123,10 @@ INSTANTIATE_TEST_SUITE_P(
         Bad{ROBOT "  obstacles:\n    - {name: o, shape: box, pose: {position: [0, 0, 0]}, size: [1, 1, 1], "
                   "appear: 3}\n",
             "cell.obstacles[0].known: a known obstacle cannot appear or vanish"},
+        Bad{ROBOT "  obstacles:\n    - {name: o, shape: mesh, pose: {position: [0, 0, 0]}}\n",
+            "cell.obstacles[0].mesh: missing"},
+        Bad{ROBOT "  obstacles:\n    - {name: o, shape: cone, pose: {position: [0, 0, 0]}}\n",
+            "cell.obstacles[0].shape: expected box, cylinder or mesh, got 'cone'"},
         Bad{ROBOT "  ws_sensor:\n    presence_areas:\n      - {start: [0, 0, 0]}\n",
             "cell.ws_sensor.presence_areas[0].end: missing"}));
 

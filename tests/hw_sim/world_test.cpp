@@ -5,9 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <filesystem>
 #include <set>
 #include <tuple>
 
+#include "hcm/geometry/mesh_io.hpp"
+#include "hcm/geometry/primitives.hpp"
+#include "hcm/hw_sim/people.hpp"
 #include "hcm/robot/dynamics.hpp"
 
 namespace hcm::hw_sim {
@@ -188,6 +192,69 @@ TEST(World, RetimedObstacleAppearsWhenTheScenarioSaysAndBadRetimesAreNamed) {
     EXPECT_STREQ(e.what(), "World::RetimeObstacle: no unknown obstacle named 'crate' (the cell has: cart)");
   }
   EXPECT_THROW(world.RetimeObstacle("cart", 1.0, 1.0), std::invalid_argument);
+}
+
+// An unknown obstacle given as a mesh file: read and scaled at construction, rendered by the cameras, its
+// surface sampled by the WS sensor, its oriented bounding box used by the intrusion test.
+TEST(World, MeshObstacleIsRenderedSampledAndIntrudes) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "hcm_world_mesh_obstacle";
+  std::filesystem::create_directories(dir);
+  const geometry::TriangleMesh nut_mm = [] {
+    geometry::TriangleMesh m = geometry::MakeBox({0.10, 0.08, 0.06});  // metres...
+    m.Scale(1000.0);                                                   // ...written in millimetres
+    return m;
+  }();
+  geometry::WritePly(dir / "nut.ply", nut_mm);
+  CellConfig cell = FastCell();
+  cell.people.clear();
+  std::erase_if(cell.obstacles, [](const ObstacleSpec& o) { return !o.known; });
+  ObstacleSpec o;
+  o.name = "nut";
+  o.shape = SolidShape::kMesh;
+  o.mesh = (dir / "nut.ply").string();
+  o.mesh_scale = 0.001;
+  o.pose = Eigen::Isometry3d(Eigen::Translation3d(0.5, 0.0, 0.20));  // in the bin, under the bin camera
+  o.known = false;
+  cell.obstacles.push_back(o);
+  World world(cell);
+  world.RunFor(0.05);
+  ASSERT_EQ(world.intruders().obstacles.size(), 1u);
+  const Solid& nut = world.intruders().obstacles[0];
+  EXPECT_EQ(nut.shape, SolidShape::kMesh);
+  const geometry::Aabb box = nut.WorldAabb();
+  EXPECT_NEAR(box.max.z() - box.min.z(), 0.06, 1e-9);  // scaled back to metres
+  // WS points: on the nut's surface (inside its box), in the WS sensor's frame → world.
+  const interface::WsRecognitionResult ws = world.ws().Measure(world.intruders());
+  int on_nut = 0;
+  const double tol = 6.0 * cell.ws.point_noise + 1e-6;  // the sensor's point noise
+  const Eigen::Isometry3d X_W_ws = world.frames().WorldFromFrame(cell.ws.frame_id);
+  for (const auto& item : ws.items) {
+    const auto* point = std::get_if<interface::PointInfo>(&item);
+    if (!point) continue;
+    const Eigen::Vector3d p = X_W_ws * world.frames().ToVector(cell.ws.frame_id, point->position.position);
+    on_nut += ((p.array() >= box.min.array() - tol) && (p.array() <= box.max.array() + tol)).all();
+  }
+  EXPECT_EQ(on_nut, cell.ws.points_per_obstacle);
+  // The bin camera sees its top face (6 cm above its centre at z 0.20) from 1.2 m.
+  DepthFrame frame;
+  world.Capture(0, &frame);
+  EXPECT_NEAR(frame.truth.depth.at(320, 240), 1.2 - 0.23, 1e-3);
+  // Intrusion: its oriented bounding box against an area around it, and not against one beside it.
+  EXPECT_TRUE(
+      SolidIntersectsAabb(nut, {Eigen::Vector3d(0.54, -0.02, 0.15), Eigen::Vector3d(0.6, 0.02, 0.25)}));
+  EXPECT_FALSE(
+      SolidIntersectsAabb(nut, {Eigen::Vector3d(0.7, -0.02, 0.15), Eigen::Vector3d(0.8, 0.02, 0.25)}));
+  // A missing file names the key.
+  cell.obstacles.back().mesh = (dir / "missing.ply").string();
+  try {
+    World broken(cell);
+    FAIL() << "expected CellConfigError";
+  } catch (const CellConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(
+                  "cell.obstacles[" + std::to_string(cell.obstacles.size() - 1) + "].mesh: ", 0),
+              0u)
+        << e.what();
+  }
 }
 
 TEST(World, PacedWorldIsNeverFasterThanItsRealTimeFactor) {

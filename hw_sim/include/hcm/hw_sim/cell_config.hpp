@@ -60,6 +60,8 @@ struct ObstacleSpec {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box
   double radius = 0.0, length = 0.0;               // cylinder
+  std::string mesh;                                // mesh: PLY/OFF path relative to the datasets directory
+  double mesh_scale = 1.0;                         // mesh: multiplies the file's coordinates into metres
   double appear_s = -std::numeric_limits<double>::infinity();
   double vanish_s = std::numeric_limits<double>::infinity();
   bool known = true;  // known obstacles are part of the static cell; unknown ones are seen by the WS sensor

@@ -29,24 +29,33 @@
 
 namespace hcm::hw_sim {
 
-enum class SolidShape { kBox, kCylinder };
+enum class SolidShape { kBox, kCylinder, kMesh };
 
-// A rigid static solid: a box of edge lengths `size` centred on its frame, or a cylinder of `radius` and
-// `length` along its frame's z axis, centred on its frame.
+// A rigid static solid: a box of edge lengths `size` centred on its frame, a cylinder of `radius` and
+// `length` along its frame's z axis, centred on its frame, or a closed triangle mesh in its frame (metres).
+// Consumers that need a simple shape use a mesh solid's oriented bounding box (MeshBox below):
+// the safety sensors' intrusion test, the known-world model of the function; the cameras render the mesh
+// and the WS sensor samples points on its surface.
 struct Solid {
   std::string name;
   SolidShape shape = SolidShape::kBox;
   Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box
-  double radius = 0.0;                             // cylinder
-  double length = 0.0;                             // cylinder
-  std::string role;                                // "table", "bin", "tray", "obstacle", ...
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();      // box
+  double radius = 0.0;                                 // cylinder
+  double length = 0.0;                                 // cylinder
+  std::shared_ptr<const geometry::TriangleMesh> mesh;  // mesh (frame S)
+  std::string role;                                    // "table", "bin", "tray", "obstacle", ...
 
   geometry::Aabb WorldAabb() const;
   static Solid Box(std::string name, const Eigen::Isometry3d& X_WS, const Eigen::Vector3d& size,
                    std::string role = "obstacle");
   static Solid Cylinder(std::string name, const Eigen::Isometry3d& X_WS, double radius, double length,
                         std::string role = "obstacle");
+  // Throws std::invalid_argument for a null or empty mesh.
+  static Solid Mesh(std::string name, const Eigen::Isometry3d& X_WS,
+                    std::shared_ptr<const geometry::TriangleMesh> mesh, std::string role = "obstacle");
+  // A mesh solid's bounding box in its own frame: its centre X_S_box (axes of S) and size. For a box the box.
+  void MeshBox(Eigen::Isometry3d* X_S_box, Eigen::Vector3d* size) const;
 };
 
 // An open-top container (bin/tote or tray): outer size, wall and floor thickness. X_WC is the centre of its
