@@ -9,6 +9,7 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 hcm_add_module(planning
   SOURCES src/collision_world.cpp src/sphere_checker.cpp src/mbm_problem.cpp src/trajectory.cpp
           src/validation.cpp src/motion_planner.cpp src/optimiser.cpp src/pick_place.cpp
+          src/time_optimal.cpp
   PUBLIC_DEPS hcm::robot Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp ${OMPL_LIBRARIES} PkgConfig::IPOPT)
 target_include_directories(hcm_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

@@ -1,0 +1,158 @@
+// Time-optimal timing of a joint-space waypoint path that does not stop at interior waypoints.
+//
+// Two steps:
+//  1. BlendedPath: the polyline through the waypoints with every interior corner replaced by a quintic
+//     blend (a quintic Hermite curve from w - l*u_in to w + l*u_out with tangent u_in / u_out and zero second
+//     derivative at both ends, so the path q(s) is C² in its parameter s, curvature included). The blend
+//     length l is chosen so that the blend stays within `max_deviation` (joint-space Euclidean distance, rad)
+//     of the polyline, and each blend uses at most half of a segment it shares with another blend (the whole
+//     of an end segment). Corners sharper than `max_turn_angle` are not blended: the path is split there and
+//     the motion comes to rest at that waypoint (as PolylineTrajectory does everywhere).
+//  2. TimeOptimalTrajectory: on each rest-to-rest section of the path, s(t) is the time-optimal timing under
+//     |qd_i| <= v_i and |qdd_i| <= a_i, computed by reachability analysis (TOPP-RA: backward pass of the
+//     largest controllable s-dot², forward pass taking the largest feasible path acceleration, on a grid with
+//     constraints collocated at the grid points; piecewise-constant path acceleration). When jerk limits are
+//     used, s(t) is then passed through a moving-average (FIR) filter of width T_f: this makes s-dot-dot
+//     continuous and the path jerk piecewise constant (|s'''| <= max jump of s-dot-dot / T_f), and it ends at
+//     rest with zero acceleration (the filtered trajectory lasts T_f longer). For a single straight segment a
+//     filter of width a/j turns the optimal trapezoid into exactly the optimal double-S profile (when the
+//     acceleration phase lasts at least a/j).
+//
+// What is guaranteed (contract):
+//  * the executed q(t) lies on the BlendedPath (deviation from the polyline <= max_deviation, rad);
+//  * q, qd, qdd are continuous in t; with jerk limits also qdd is continuous and qddd is bounded
+//    (piecewise continuous); without them qdd jumps where the bang-bang timing switches;
+//  * rest (qd = qdd = 0) at t = 0 and t = duration();
+//  * |qd_i| <= v_i, |qdd_i| <= a_i (and |qddd_i| <= j_i with jerk limits) at every sample of a dense check
+//    at `check_step` (default 0.5 ms), after which the timing is stretched uniformly by the factor needed
+//    (constraints collocated on the grid and the filter can otherwise overshoot by a few per cent); between
+//    check samples the values are continuous (qddd piecewise), so any excess is of the order of the change
+//    over half a check step.
+// Not handled here: joint position limits (the waypoints' polyline and the blends stay inside the convex
+// hull of the neighbouring waypoints, so box limits that hold at the waypoints hold on the path), torque
+// limits (the controller's path-speed analysis slows the reference where torque would be exceeded).
+//
+// Units: rad (m for prismatic joints), s; limits per joint, > 0 and finite.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hcm/planning/trajectory.hpp"
+
+namespace hcm::planning {
+
+struct BlendOptions {
+  double max_deviation = 0.05;  // rad, joint-space distance of a blend from the polyline (>= 0; 0 = none)
+  double max_turn_angle = 2.7;  // rad, corners turning more than this are not blended (rest there), (0, π]
+  bool IsValid(std::string* why) const;
+};
+
+// One rest-to-rest stretch of C² path: q(s), s in [0, length()].
+class BlendedPath {
+ public:
+  // `waypoints`: >= 2 after dropping consecutive duplicates (distance <= 1e-12), all of one size, with no
+  // corner sharper than max_turn_angle (TimeOptimalTrajectory splits there). Throws std::invalid_argument
+  // otherwise or for invalid options.
+  BlendedPath(std::vector<Eigen::VectorXd> waypoints, const BlendOptions& options);
+  int dof() const { return dof_; }
+  double length() const { return piece_start_.back(); }
+  // q(s) and its derivatives d/ds, d²/ds², d³/ds³ (s clamped to [0, length()]); outputs may be null.
+  void Evaluate(double s, Eigen::VectorXd* q, Eigen::VectorXd* dq, Eigen::VectorXd* ddq,
+                Eigen::VectorXd* dddq) const;
+  // Largest distance of a blend from the polyline (rad), measured on 200 samples per blend.
+  double deviation() const { return deviation_; }
+  // Number of blended corners.
+  int blends() const { return blends_; }
+  // Piece boundaries in s (lines and blends alternate; zero-length lines are dropped).
+  const std::vector<double>& piece_starts() const { return piece_start_; }
+  bool piece_is_blend(size_t piece) const { return pieces_.at(piece).blend; }
+  const std::vector<Eigen::VectorXd>& waypoints() const { return waypoints_; }
+  // Configurations along the path from q(0) to q(length()), consecutive ones at most `max_joint_step` apart
+  // in every joint (rad, > 0), for collision checks of the executed path.
+  std::vector<Eigen::VectorXd> Sample(double max_joint_step) const;
+
+ private:
+  struct Piece {
+    bool blend = false;
+    Eigen::VectorXd origin;       // line: start point; blend: the corner waypoint w
+    Eigen::VectorXd u_in, u_out;  // line: direction (u_in); blend: unit directions in and out
+    double half_length = 0.0;     // blend: l (the piece has length 2 l)
+  };
+  int dof_ = 0;
+  std::vector<Eigen::VectorXd> waypoints_;
+  std::vector<Piece> pieces_;
+  std::vector<double> piece_start_;  // size pieces_ + 1
+  double deviation_ = 0.0;
+  double max_tangent_ = 1.0;  // max over the path of max_i |dq_i/ds|
+  int blends_ = 0;
+};
+
+struct TimeOptimalOptions {
+  BlendOptions blend;
+  bool use_jerk = true;      // filter the timing for continuous acceleration within the jerk limits
+  double grid_step = 0.004;  // rad of path parameter between TOPP grid points (> 0) ...
+  int grid_per_blend = 24;   // ... and at least this many grid intervals per blend (>= 1)
+  double check_step = 5e-4;  // s between the samples of the limit check (> 0)
+  int max_refinements = 6;   // re-timings with tightened limits before the final uniform stretch (>= 0)
+  bool IsValid(std::string* why) const;
+};
+
+// A TOPP-timed trajectory along the BlendedPath(s) of a waypoint list.
+class TimeOptimalTrajectory : public Trajectory {
+ public:
+  // Throws std::invalid_argument for no waypoints, mismatched sizes, non-finite values, invalid limits or
+  // invalid options (the message names the problem). One waypoint (or all equal) gives a trajectory of
+  // duration 0 at rest.
+  TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoints, const KinematicLimits& limits,
+                        const TimeOptimalOptions& options = {});
+  ~TimeOptimalTrajectory() override;
+  int dof() const override { return dof_; }
+  double duration() const override;
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override;
+
+  // The rest-to-rest sections (split at corners sharper than max_turn_angle).
+  const std::vector<BlendedPath>& paths() const { return paths_; }
+  // Configurations along the executed path (all sections), at most max_joint_step apart per joint.
+  std::vector<Eigen::VectorXd> SamplePath(double max_joint_step) const;
+  // Largest blend deviation from the polyline over all sections (rad).
+  double deviation() const;
+  // Uniform stretch applied after the refinements (>= 1; 1 = none needed).
+  double time_stretch() const { return stretch_; }
+  // Width of the FIR filter (s; 0 without jerk limits).
+  double filter_width() const { return filter_width_; }
+
+ private:
+  struct Section;
+  int dof_ = 0;
+  Eigen::VectorXd rest_;  // the single configuration when there is no motion
+  std::vector<BlendedPath> paths_;
+  std::vector<std::unique_ptr<Section>> sections_;
+  std::vector<double> section_start_;  // in stretched time, size sections_ + 1
+  double stretch_ = 1.0;
+  double filter_width_ = 0.0;
+};
+
+// What ChooseBlendedTiming produced.
+struct BlendedTimingResult {
+  std::shared_ptr<const Trajectory> trajectory;  // never null
+  bool blended = false;                          // a TimeOptimalTrajectory (else the PolylineTrajectory)
+  double deviation = 0.0;                        // rad, blend deviation of the accepted path (0 if none)
+  int attempts = 0;                              // blended paths tried
+  std::string note;                              // why the polyline was kept, when it was
+};
+
+// The faster of PolylineTrajectory(waypoints) and a TimeOptimalTrajectory whose executed path `accept`s
+// (e.g. collision-free and within a Cartesian deviation): the blend deviation starts at
+// options.blend.max_deviation and is halved after each rejected path, at most `attempts` times (>= 1). The
+// polyline itself is not checked here (the caller has). Throws as the two constructors do.
+BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
+                                        const KinematicLimits& limits, const TimeOptimalOptions& options,
+                                        const std::function<bool(const TimeOptimalTrajectory&)>& accept,
+                                        int attempts = 4);
+
+}  // namespace hcm::planning

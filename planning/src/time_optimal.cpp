@@ -1,0 +1,612 @@
+#include "hcm/planning/time_optimal.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace hcm::planning {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kTiny = 1e-12;
+// The dense check aims at this fraction of the jerk limit, so that what falls between its samples (the jerk
+// is piecewise constant) stays within it; velocity and acceleration are continuous and checked at 1.
+constexpr double kCheckTarget = 0.998;
+
+// Distance of a 2-D point from the union of the rays {-t e1} and {t (cos θ, sin θ)}, t >= 0.
+double DistanceToCorner(double x, double y, double c, double s) {
+  const double d_in = x <= 0.0 ? std::abs(y) : std::hypot(x, y);  // ray along -e1
+  const double t = std::max(0.0, x * c + y * s);
+  const double d_out = std::hypot(x - t * c, y - t * s);
+  return std::min(d_in, d_out);
+}
+
+// Blend shape (see BlendedPath): q(λ) - w = l (u_in A(λ) + u_out B(λ)).
+double BlendA(double l) { return -1.0 + 2.0 * l - 2.0 * l * l * l + l * l * l * l; }
+double BlendB(double l) { return 2.0 * l * l * l - l * l * l * l; }
+
+// Largest distance of the unit blend (l = 1) from its corner's two rays, for a turn angle θ.
+double UnitBlendDeviation(double theta) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  double worst = 0.0;
+  for (int k = 0; k <= 200; ++k) {
+    const double l = k / 200.0;
+    const double a = BlendA(l), b = BlendB(l);
+    worst = std::max(worst, DistanceToCorner(a + b * c, b * s, c, s));
+  }
+  return worst;
+}
+
+double TurnAngle(const Eigen::VectorXd& u_in, const Eigen::VectorXd& u_out) {
+  return std::acos(std::clamp(u_in.dot(u_out), -1.0, 1.0));
+}
+
+std::vector<Eigen::VectorXd> WithoutDuplicates(const std::vector<Eigen::VectorXd>& waypoints) {
+  std::vector<Eigen::VectorXd> out;
+  for (const Eigen::VectorXd& w : waypoints)
+    if (out.empty() || (w - out.back()).norm() > kTiny) out.push_back(w);
+  return out;
+}
+
+}  // namespace
+
+bool BlendOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = "BlendOptions." + m;
+    return false;
+  };
+  if (!(max_deviation >= 0.0) || !std::isfinite(max_deviation))
+    return fail("max_deviation must be >= 0 and finite");
+  if (!(max_turn_angle > 0.0 && max_turn_angle <= M_PI)) return fail("max_turn_angle must be in (0, pi]");
+  return true;
+}
+
+bool TimeOptimalOptions::IsValid(std::string* why) const {
+  if (!blend.IsValid(why)) return false;
+  auto fail = [&](const std::string& m) {
+    if (why) *why = "TimeOptimalOptions." + m;
+    return false;
+  };
+  if (!(grid_step > 0.0) || !std::isfinite(grid_step)) return fail("grid_step must be > 0");
+  if (grid_per_blend < 1) return fail("grid_per_blend must be >= 1");
+  if (!(check_step > 0.0) || !std::isfinite(check_step)) return fail("check_step must be > 0");
+  if (max_refinements < 0) return fail("max_refinements must be >= 0");
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// BlendedPath
+
+BlendedPath::BlendedPath(std::vector<Eigen::VectorXd> waypoints, const BlendOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("BlendedPath: " + why);
+  if (waypoints.empty()) throw std::invalid_argument("BlendedPath: needs at least two distinct waypoints");
+  dof_ = static_cast<int>(waypoints.front().size());
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    if (waypoints[i].size() != dof_)
+      throw std::invalid_argument("BlendedPath: waypoint " + std::to_string(i) + " has " +
+                                  std::to_string(waypoints[i].size()) + " entries, waypoint 0 has " +
+                                  std::to_string(dof_));
+    if (!waypoints[i].allFinite())
+      throw std::invalid_argument("BlendedPath: waypoint " + std::to_string(i) + " is not finite");
+  }
+  waypoints_ = WithoutDuplicates(waypoints);
+  if (waypoints_.size() < 2)
+    throw std::invalid_argument("BlendedPath: needs at least two distinct waypoints");
+  const int segments = static_cast<int>(waypoints_.size()) - 1;
+  std::vector<Eigen::VectorXd> u(segments);
+  std::vector<double> length(segments);
+  for (int j = 0; j < segments; ++j) {
+    const Eigen::VectorXd d = waypoints_[j + 1] - waypoints_[j];
+    length[j] = d.norm();
+    u[j] = d / length[j];
+    max_tangent_ = j == 0 ? u[j].cwiseAbs().maxCoeff() : std::max(max_tangent_, u[j].cwiseAbs().maxCoeff());
+  }
+  // Blend half-lengths l_k at the interior waypoints k = 1 .. segments - 1 (0 at the ends).
+  std::vector<double> l(waypoints_.size(), 0.0);
+  auto share = [&](int j) { return (j == 0 || j == segments - 1) ? 1.0 : 0.5; };
+  std::vector<double> unit_deviation(waypoints_.size(), 0.0);
+  for (int k = 1; k < segments; ++k) {
+    const double theta = TurnAngle(u[k - 1], u[k]);
+    if (theta > options.max_turn_angle) {
+      std::ostringstream m;
+      m << "BlendedPath: the corner at waypoint " << k << " turns " << theta
+        << " rad, more than max_turn_angle " << options.max_turn_angle << " (split the path there)";
+      throw std::invalid_argument(m.str());
+    }
+    unit_deviation[k] = UnitBlendDeviation(theta);
+    double cap = std::min(share(k - 1) * length[k - 1], share(k) * length[k]);
+    if (segments == 2) cap = std::min(length[0], length[1]);
+    l[k] = unit_deviation[k] > kTiny ? std::min(cap, options.max_deviation / unit_deviation[k]) : cap;
+    if (!(l[k] > 0.0)) {
+      std::ostringstream m;
+      m << "BlendedPath: the corner at waypoint " << k << " cannot be blended within max_deviation "
+        << options.max_deviation << " rad (split the path there)";
+      throw std::invalid_argument(m.str());
+    }
+  }
+  // Pieces: line j (shortened by the blends at its ends), then the blend at waypoint j + 1.
+  piece_start_.push_back(0.0);
+  for (int j = 0; j < segments; ++j) {
+    const double line = length[j] - l[j] - l[j + 1];
+    if (line > kTiny) {
+      Piece p;
+      p.origin = waypoints_[j] + l[j] * u[j];
+      p.u_in = u[j];
+      pieces_.push_back(p);
+      piece_start_.push_back(piece_start_.back() + line);
+    }
+    if (j + 1 < segments) {
+      Piece b;
+      b.blend = true;
+      b.origin = waypoints_[j + 1];
+      b.u_in = u[j];
+      b.u_out = u[j + 1];
+      b.half_length = l[j + 1];
+      pieces_.push_back(b);
+      piece_start_.push_back(piece_start_.back() + 2.0 * l[j + 1]);
+      deviation_ = std::max(deviation_, l[j + 1] * unit_deviation[j + 1]);
+      ++blends_;
+    }
+  }
+}
+
+void BlendedPath::Evaluate(double s, Eigen::VectorXd* q, Eigen::VectorXd* dq, Eigen::VectorXd* ddq,
+                           Eigen::VectorXd* dddq) const {
+  s = std::clamp(s, 0.0, length());
+  const auto it = std::upper_bound(piece_start_.begin(), piece_start_.end(), s);
+  size_t i = static_cast<size_t>(std::max<std::ptrdiff_t>(0, (it - piece_start_.begin()) - 1));
+  i = std::min(i, pieces_.size() - 1);
+  const Piece& p = pieces_[i];
+  const double sigma = s - piece_start_[i];
+  if (!p.blend) {
+    if (q) *q = p.origin + sigma * p.u_in;
+    if (dq) *dq = p.u_in;
+    if (ddq) ddq->setZero(dof_);
+    if (dddq) dddq->setZero(dof_);
+    return;
+  }
+  // λ in [0, 1] over the blend's length 2 l. The tangent is the smoothstep m(λ) = 3λ² - 2λ³ between the
+  // unit directions in and out, so dq/ds never vanishes for turns below π.
+  const double l = p.half_length;
+  const double lambda = std::clamp(sigma / (2.0 * l), 0.0, 1.0);
+  const double m = lambda * lambda * (3.0 - 2.0 * lambda);
+  if (q) *q = p.origin + l * (BlendA(lambda) * p.u_in + BlendB(lambda) * p.u_out);
+  if (dq) *dq = (1.0 - m) * p.u_in + m * p.u_out;
+  if (ddq) *ddq = (3.0 * lambda * (1.0 - lambda) / l) * (p.u_out - p.u_in);
+  if (dddq) *dddq = ((1.5 - 3.0 * lambda) / (l * l)) * (p.u_out - p.u_in);
+}
+
+std::vector<Eigen::VectorXd> BlendedPath::Sample(double max_joint_step) const {
+  if (!(max_joint_step > 0.0)) throw std::invalid_argument("BlendedPath::Sample: max_joint_step must be > 0");
+  const int n = std::max(1, static_cast<int>(std::ceil(length() * max_tangent_ / max_joint_step)));
+  std::vector<Eigen::VectorXd> out(n + 1);
+  for (int k = 0; k <= n; ++k) Evaluate(length() * k / n, &out[k], nullptr, nullptr, nullptr);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// TOPP by reachability analysis on one BlendedPath, then the FIR filter.
+
+namespace {
+
+// Piecewise-constant path acceleration: s(t) on knots t_k with s_k, v_k = s-dot, u_k on [t_k, t_k+1].
+struct PathTiming {
+  std::vector<double> t, s, v, u, S;  // S: integral of s(t) from 0 to t_k
+  double length = 0.0;
+  double T() const { return t.back(); }
+
+  // s, s-dot, s-dot-dot and the integral of s at time t (s = 0 before 0, s = length after T()).
+  void Eval(double time, double* s_out, double* sd, double* sdd, double* integral) const {
+    if (time <= 0.0) {
+      *s_out = 0.0;
+      *sd = 0.0;
+      *sdd = 0.0;
+      *integral = 0.0;
+      return;
+    }
+    if (time >= T()) {
+      *s_out = length;
+      *sd = 0.0;
+      *sdd = 0.0;
+      *integral = S.back() + length * (time - T());
+      return;
+    }
+    const auto it = std::upper_bound(t.begin(), t.end(), time);
+    const size_t k = static_cast<size_t>((it - t.begin()) - 1);
+    const double d = time - t[k];
+    *s_out = s[k] + v[k] * d + 0.5 * u[k] * d * d;
+    *sd = v[k] + u[k] * d;
+    *sdd = u[k];
+    *integral = S[k] + s[k] * d + 0.5 * v[k] * d * d + u[k] * d * d * d / 6.0;
+  }
+};
+
+struct GridPoint {
+  double s = 0.0;
+  Eigen::VectorXd dq, ddq, dddq;  // dddq on the interval that starts here
+  double x_cap = kInf;            // velocity and path-jerk caps on s-dot²
+};
+
+// Feasible constant path accelerations u on the grid interval from g to g_next (length delta) for s-dot² = x
+// at g, with the next point's s-dot² = x + 2 delta u in [0, next_hi] (interval [*lo, *up]); false when empty.
+// The joint acceleration limits are imposed at both ends of the interval (q' u + q'' s-dot² at g with x and
+// at g_next with x + 2 delta u), so that they hold to second order in between.
+bool AccelerationRange(const GridPoint& g, const GridPoint& g_next, const Eigen::VectorXd& a,
+                       const Eigen::VectorXd& jerk_budget, double x, double delta, double next_hi, double* lo,
+                       double* up) {
+  double l = -x / (2.0 * delta), h = (next_hi - x) / (2.0 * delta);
+  auto impose = [&](double c, double b, double limit) {
+    if (std::abs(c) > kTiny) {
+      const double r1 = (-limit - b) / c, r2 = (limit - b) / c;
+      l = std::max(l, std::min(r1, r2));
+      h = std::min(h, std::max(r1, r2));
+      return true;
+    }
+    return std::abs(b) <= limit;
+  };
+  for (int i = 0; i < a.size(); ++i) {
+    if (!impose(g.dq[i], g.ddq[i] * x, a[i])) return false;
+    if (!impose(g_next.dq[i] + 2.0 * delta * g_next.ddq[i], g_next.ddq[i] * x, a[i])) return false;
+    // The path's share of the joint jerk, 3 q'' s-dot u + q''' s-dot^3, within its budget.
+    if (std::isfinite(jerk_budget[i])) {
+      const double sd = std::sqrt(x);
+      if (!impose(3.0 * g.ddq[i] * sd, g.dddq[i] * x * sd, jerk_budget[i])) return false;
+    }
+  }
+  *lo = l;
+  *up = h;
+  return l <= h + 1e-12 * (1.0 + std::abs(l));
+}
+
+PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::VectorXd& a,
+                const Eigen::VectorXd& jerk_budget, const TimeOptimalOptions& options) {
+  // Grid: every piece boundary is a grid point; lines at grid_step, blends with >= grid_per_blend intervals.
+  std::vector<double> grid{0.0};
+  const auto& starts = path.piece_starts();
+  for (size_t i = 0; i + 1 < starts.size(); ++i) {
+    const double len = starts[i + 1] - starts[i];
+    int n = std::max(1, static_cast<int>(std::ceil(len / options.grid_step)));
+    if (path.piece_is_blend(i)) n = std::max(n, options.grid_per_blend);
+    for (int k = 1; k <= n; ++k) grid.push_back(starts[i] + len * k / n);
+  }
+  grid.back() = path.length();
+  const int n = static_cast<int>(grid.size());
+  const int dof = path.dof();
+  std::vector<GridPoint> g(n);
+  Eigen::VectorXd d3a(dof), d3b(dof);
+  for (int k = 0; k < n; ++k) {
+    g[k].s = grid[k];
+    path.Evaluate(grid[k], nullptr, &g[k].dq, &g[k].ddq, nullptr);
+    // |q'''| on both sides of the point (it jumps at piece boundaries).
+    path.Evaluate(std::max(0.0, grid[k] - 1e-9), nullptr, nullptr, nullptr, &d3a);
+    path.Evaluate(std::min(path.length(), grid[k] + 1e-9), nullptr, nullptr, nullptr, &d3b);
+    g[k].dddq = d3b;
+    for (int i = 0; i < dof; ++i) {
+      const double c = std::abs(g[k].dq[i]);
+      if (c > kTiny) g[k].x_cap = std::min(g[k].x_cap, (v[i] / c) * (v[i] / c));
+      const double d3 = std::max(std::abs(d3a[i]), std::abs(d3b[i]));
+      if (d3 > kTiny && std::isfinite(jerk_budget[i]))
+        g[k].x_cap = std::min(g[k].x_cap, std::pow(jerk_budget[i] / d3, 2.0 / 3.0));
+    }
+  }
+  // Backward pass: hi[k] = largest s-dot² at k from which the end can still be reached at rest.
+  std::vector<double> hi(n, 0.0);
+  for (int k = n - 2; k >= 0; --k) {
+    const double delta = grid[k + 1] - grid[k];
+    double lo, up;
+    double x_hi = g[k].x_cap;
+    if (!std::isfinite(x_hi)) x_hi = 1e12;
+    if (AccelerationRange(g[k], g[k + 1], a, jerk_budget, x_hi, delta, hi[k + 1], &lo, &up)) {
+      hi[k] = x_hi;
+      continue;
+    }
+    double x_lo = 0.0;  // feasible: rest is always controllable
+    for (int it = 0; it < 60 && x_hi - x_lo > 1e-13 * (1.0 + x_hi); ++it) {
+      const double mid = 0.5 * (x_lo + x_hi);
+      (AccelerationRange(g[k], g[k + 1], a, jerk_budget, mid, delta, hi[k + 1], &lo, &up) ? x_lo : x_hi) =
+          mid;
+    }
+    hi[k] = x_lo;
+  }
+  // Forward pass: the largest feasible acceleration from rest.
+  std::vector<double> x(n, 0.0);
+  for (int k = 0; k + 1 < n; ++k) {
+    const double delta = grid[k + 1] - grid[k];
+    double lo = 0.0, up = 0.0;
+    AccelerationRange(g[k], g[k + 1], a, jerk_budget, x[k], delta, hi[k + 1], &lo, &up);
+    x[k + 1] = std::clamp(x[k] + 2.0 * delta * std::max(up, lo), 0.0, hi[k + 1]);
+  }
+  x[n - 1] = 0.0;
+  PathTiming out;
+  out.length = path.length();
+  out.t.assign(1, 0.0);
+  out.S.assign(1, 0.0);
+  for (int k = 0; k < n; ++k) {
+    out.s.push_back(grid[k]);
+    out.v.push_back(std::sqrt(x[k]));
+  }
+  for (int k = 0; k + 1 < n; ++k) {
+    const double delta = grid[k + 1] - grid[k];
+    const double sum = out.v[k] + out.v[k + 1];
+    assert(sum > 0.0);
+    const double h = 2.0 * delta / sum;
+    const double u = (out.v[k + 1] - out.v[k]) / h;
+    out.u.push_back(u);
+    out.S.push_back(out.S.back() + out.s[k] * h + 0.5 * out.v[k] * h * h + u * h * h * h / 6.0);
+    out.t.push_back(out.t.back() + h);
+  }
+  out.u.push_back(0.0);
+  return out;
+}
+
+}  // namespace
+
+// One rest-to-rest section: its path, the TOPP timing, the filter, the uniform stretch.
+struct TimeOptimalTrajectory::Section {
+  const BlendedPath* path = nullptr;
+  PathTiming timing;
+  double filter = 0.0;   // FIR width T_f (s)
+  double stretch = 1.0;  // c >= 1: section time = c * filtered time
+  // A single straight line with jerk limits: the exact double-S profile of its tightest joint instead.
+  bool line = false;
+  RestToRestProfile profile;
+  double duration() const { return stretch * (line ? profile.duration() : timing.T() + filter); }
+
+  // s and its time derivatives at filtered (unstretched) time t.
+  void PathState(double t, double* s, double* sd, double* sdd, double* sddd) const {
+    if (line) {
+      profile.Evaluate(t, s, sd, sdd, sddd);
+      return;
+    }
+    double s1, sd1, sdd1, S1;
+    timing.Eval(t, &s1, &sd1, &sdd1, &S1);
+    if (filter <= 0.0) {
+      *s = s1;
+      *sd = sd1;
+      *sdd = sdd1;
+      *sddd = 0.0;
+      return;
+    }
+    double s0, sd0, sdd0, S0;
+    timing.Eval(t - filter, &s0, &sd0, &sdd0, &S0);
+    *s = std::clamp((S1 - S0) / filter, 0.0, timing.length);
+    *sd = (s1 - s0) / filter;
+    *sdd = (sd1 - sd0) / filter;
+    *sddd = (sdd1 - sdd0) / filter;
+  }
+
+  // q and derivatives at section time t (stretched). Work vectors must have the path's dof.
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd, Eigen::VectorXd& dq, Eigen::VectorXd& ddq, Eigen::VectorXd& dddq,
+                double* jerk_filter_part = nullptr, Eigen::VectorXd* jerk_path_part = nullptr) const {
+    double s, sd, sdd, sddd;
+    PathState(t / stretch, &s, &sd, &sdd, &sddd);
+    path->Evaluate(s, q, &dq, &ddq, &dddq);
+    const double c1 = 1.0 / stretch, c2 = c1 * c1, c3 = c2 * c1;
+    if (qd) *qd = (sd * c1) * dq;
+    if (qdd) *qdd = (sdd * c2) * dq + (sd * sd * c2) * ddq;
+    if (qddd) *qddd = (sddd * c3) * dq + (3.0 * sd * sdd * c3) * ddq + (sd * sd * sd * c3) * dddq;
+    if (jerk_filter_part) *jerk_filter_part = sddd * c3;
+    if (jerk_path_part) *jerk_path_part = (3.0 * sd * sdd * c3) * ddq + (sd * sd * sd * c3) * dddq;
+  }
+};
+
+namespace {
+
+struct Ratios {
+  double v = 0.0, a = 0.0, j = 0.0;
+  double j_filter = 0.0, j_path = 0.0;  // parts of the jerk ratio at its worst sample
+};
+
+}  // namespace
+
+TimeOptimalTrajectory::~TimeOptimalTrajectory() = default;
+
+TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoints,
+                                             const KinematicLimits& limits,
+                                             const TimeOptimalOptions& options) {
+  if (waypoints.empty()) throw std::invalid_argument("TimeOptimalTrajectory: needs at least one waypoint");
+  dof_ = static_cast<int>(waypoints.front().size());
+  std::string why;
+  if (!limits.IsValid(dof_, &why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
+  if (!options.IsValid(&why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    if (waypoints[i].size() != dof_)
+      throw std::invalid_argument("TimeOptimalTrajectory: waypoint " + std::to_string(i) + " has " +
+                                  std::to_string(waypoints[i].size()) + " entries, waypoint 0 has " +
+                                  std::to_string(dof_));
+    if (!waypoints[i].allFinite())
+      throw std::invalid_argument("TimeOptimalTrajectory: waypoint " + std::to_string(i) + " is not finite");
+  }
+  rest_ = waypoints.front();
+  const std::vector<Eigen::VectorXd> w = WithoutDuplicates(waypoints);
+  // Split into sections at corners that are not blended (too sharp, or no deviation allowed).
+  std::vector<std::vector<Eigen::VectorXd>> parts;
+  if (w.size() >= 2) {
+    parts.push_back({w[0], w[1]});
+    for (size_t k = 1; k + 1 < w.size(); ++k) {
+      const Eigen::VectorXd u_in = (w[k] - w[k - 1]).normalized(), u_out = (w[k + 1] - w[k]).normalized();
+      const double theta = TurnAngle(u_in, u_out);
+      const bool blend = options.blend.max_deviation > 0.0 && theta <= options.blend.max_turn_angle;
+      if (!blend) parts.push_back({w[k]});
+      parts.back().push_back(w[k + 1]);
+    }
+  }
+  paths_.reserve(parts.size());
+  for (auto& part : parts) paths_.emplace_back(std::move(part), options.blend);
+
+  const Eigen::VectorXd& v = limits.velocity;
+  const Eigen::VectorXd& a = limits.acceleration;
+  const Eigen::VectorXd& j = limits.jerk;
+  Eigen::VectorXd dq(dof_), ddq(dof_), dddq(dof_), qd(dof_), qdd(dof_), qddd(dof_), jp(dof_);
+  section_start_.push_back(0.0);
+  for (const BlendedPath& path : paths_) {
+    if (options.use_jerk && path.piece_starts().size() == 2 && !path.piece_is_blend(0)) {
+      // One straight line: per unit of path length the limits are those of the tightest joint.
+      Eigen::VectorXd u;
+      path.Evaluate(0.0, nullptr, &u, nullptr, nullptr);
+      double vs = kInf, as = kInf, js = kInf;
+      for (int i = 0; i < dof_; ++i) {
+        if (std::abs(u[i]) <= kTiny) continue;
+        vs = std::min(vs, v[i] / std::abs(u[i]));
+        as = std::min(as, a[i] / std::abs(u[i]));
+        js = std::min(js, j[i] / std::abs(u[i]));
+      }
+      auto line = std::make_unique<Section>();
+      line->path = &path;
+      line->line = true;
+      line->profile = RestToRestProfile(path.length(), vs, as, js);
+      section_start_.push_back(section_start_.back() + line->duration());
+      sections_.push_back(std::move(line));
+      continue;
+    }
+    // Refinement: time with scaled limits, filter, check densely; tighten what was exceeded.
+    double beta_v = 1.0, beta_a = 1.0, gamma = 0.5;
+    double filter = options.use_jerk ? (a.array() / j.array()).maxCoeff() : 0.0;
+    auto best = std::make_unique<Section>();
+    double best_duration = kInf;
+    bool retime = true;
+    PathTiming timing;
+    for (int it = 0; it <= options.max_refinements; ++it) {
+      if (retime) {
+        const Eigen::VectorXd jerk_budget =
+            options.use_jerk ? Eigen::VectorXd(gamma * j) : Eigen::VectorXd::Constant(dof_, kInf);
+        timing = Topp(path, beta_v * v, beta_a * a, jerk_budget, options);
+        retime = false;
+      }
+      Section trial;
+      trial.path = &path;
+      trial.timing = timing;
+      trial.filter = filter;
+      const double T = trial.duration();
+      Ratios r;
+      const int samples = std::max(2, static_cast<int>(std::ceil(T / options.check_step)));
+      for (int k = 0; k <= samples; ++k) {
+        double jf = 0.0;
+        trial.Evaluate(T * k / samples, nullptr, &qd, &qdd, options.use_jerk ? &qddd : nullptr, dq, ddq, dddq,
+                       &jf, options.use_jerk ? &jp : nullptr);
+        for (int i = 0; i < dof_; ++i) {
+          r.v = std::max(r.v, std::abs(qd[i]) / v[i]);
+          r.a = std::max(r.a, std::abs(qdd[i]) / a[i]);
+          if (options.use_jerk) {
+            const double rj = std::abs(qddd[i]) / (kCheckTarget * j[i]);
+            if (rj > r.j) {
+              r.j = rj;
+              r.j_filter = std::abs(jf * dq[i]) / (kCheckTarget * j[i]);
+              r.j_path = std::abs(jp[i]) / (kCheckTarget * j[i]);
+            }
+          }
+        }
+      }
+      trial.stretch = std::max({1.0, r.v, std::sqrt(r.a), std::cbrt(r.j)});
+      if (trial.duration() < best_duration) {
+        best_duration = trial.duration();
+        *best = std::move(trial);
+      }
+      if (r.v <= 1.0 && r.a <= 1.0 && r.j <= 1.0) {
+        // Within every limit. A filter wider than the jerk needs costs time: narrow it once and retry.
+        if (options.use_jerk && r.j < 0.9 && r.j_filter > r.j_path) {
+          filter *= std::max(0.5, r.j);
+          continue;
+        }
+        break;
+      }
+      if (r.v > 1.0) {
+        beta_v /= r.v * 1.001;
+        retime = true;
+      }
+      if (r.a > 1.0) {
+        beta_a /= r.a * 1.001;
+        retime = true;
+      }
+      if (r.j > 1.0) {
+        if (r.j_filter >= r.j_path) {
+          filter *= r.j * 1.001;
+        } else {
+          gamma /= r.j * r.j;
+          retime = true;
+        }
+      }
+    }
+    filter_width_ = std::max(filter_width_, best->filter);
+    stretch_ = std::max(stretch_, best->stretch);
+    section_start_.push_back(section_start_.back() + best->duration());
+    sections_.push_back(std::move(best));
+  }
+}
+
+double TimeOptimalTrajectory::duration() const { return section_start_.back(); }
+
+void TimeOptimalTrajectory::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                                     Eigen::VectorXd* qddd) const {
+  if (sections_.empty()) {
+    if (q) *q = rest_;
+    if (qd) qd->setZero(dof_);
+    if (qdd) qdd->setZero(dof_);
+    if (qddd) qddd->setZero(dof_);
+    return;
+  }
+  t = std::clamp(t, 0.0, duration());
+  const auto it = std::upper_bound(section_start_.begin(), section_start_.end(), t);
+  size_t i = static_cast<size_t>(std::max<std::ptrdiff_t>(0, (it - section_start_.begin()) - 1));
+  i = std::min(i, sections_.size() - 1);
+  thread_local Eigen::VectorXd dq, ddq, dddq;
+  dq.resize(dof_);
+  ddq.resize(dof_);
+  dddq.resize(dof_);
+  sections_[i]->Evaluate(t - section_start_[i], q, qd, qdd, qddd, dq, ddq, dddq);
+}
+
+std::vector<Eigen::VectorXd> TimeOptimalTrajectory::SamplePath(double max_joint_step) const {
+  std::vector<Eigen::VectorXd> out;
+  if (paths_.empty()) return {rest_};
+  for (const BlendedPath& p : paths_) {
+    std::vector<Eigen::VectorXd> part = p.Sample(max_joint_step);
+    out.insert(out.end(), part.begin() + (out.empty() ? 0 : 1), part.end());
+  }
+  return out;
+}
+
+double TimeOptimalTrajectory::deviation() const {
+  double d = 0.0;
+  for (const BlendedPath& p : paths_) d = std::max(d, p.deviation());
+  return d;
+}
+
+BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
+                                        const KinematicLimits& limits, const TimeOptimalOptions& options,
+                                        const std::function<bool(const TimeOptimalTrajectory&)>& accept,
+                                        int attempts) {
+  if (attempts < 1) throw std::invalid_argument("ChooseBlendedTiming: attempts must be >= 1");
+  BlendedTimingResult out;
+  auto polyline = std::make_shared<PolylineTrajectory>(waypoints, limits);
+  out.trajectory = polyline;
+  TimeOptimalOptions o = options;
+  for (int k = 0; k < attempts; ++k) {
+    ++out.attempts;
+    auto timed = std::make_shared<TimeOptimalTrajectory>(waypoints, limits, o);
+    if (timed->duration() >= polyline->duration()) {
+      out.note = "the blended timing is not faster than the polyline";
+      return out;
+    }
+    if (accept && !accept(*timed)) {
+      out.note =
+          "blended path rejected down to a deviation of " + std::to_string(o.blend.max_deviation) + " rad";
+      o.blend.max_deviation *= 0.5;
+      continue;
+    }
+    out.trajectory = timed;
+    out.blended = true;
+    out.deviation = timed->deviation();
+    out.note.clear();
+    return out;
+  }
+  return out;
+}
+
+}  // namespace hcm::planning
