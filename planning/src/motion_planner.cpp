@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "edge_check.hpp"
+#include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "optimiser_internal.hpp"
 
@@ -70,6 +71,8 @@ bool PlannerConfig::IsValid(std::string* why) const {
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
   if (!(optimiser_cpu_time_limit_s > 0.0)) return fail("optimiser_cpu_time_limit_s must be > 0");
   if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
+  if (!(blend_deviation >= 0.0) || !std::isfinite(blend_deviation))
+    return fail("blend_deviation must be >= 0 and finite");
   return true;
 }
 
@@ -388,6 +391,36 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       out.message += "optimiser: " + opt.message + "; ";
     }
     if (!trajectory) out.fallback = true;
+  }
+  if (method == PlanMethod::kHcm && path.size() > 2 && im.config.blend_deviation > 0.0 &&
+      (!trajectory || im.config.blend_when_faster)) {
+    // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is faster
+    // than what there is and the blended path passes the search checker at the edge resolution and the dense
+    // validation.
+    const auto t0 = Clock::now();
+    TimeOptimalOptions timing;
+    timing.blend.max_deviation = im.config.blend_deviation;
+    const BlendedTimingResult timed =
+        ChooseBlendedTiming(path, im.limits, timing, [&](const TimeOptimalTrajectory& t) {
+          if (trajectory && t.duration() >= trajectory->duration()) return false;
+          for (const Eigen::VectorXd& q : t.SamplePath(im.config.edge_resolution))
+            if (!im.checker.IsValid(q)) return false;
+          return true;
+        });
+    out.timings.push_back({"blend", Seconds(t0, Clock::now())});
+    if (timed.blended) {
+      const auto t1 = Clock::now();
+      const ValidationReport blended_report =
+          ValidateTrajectory(*timed.trajectory, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+      out.timings.push_back({"validate", Seconds(t1, Clock::now())});
+      if (blended_report.valid) {
+        trajectory = timed.trajectory;
+        report = blended_report;
+        out.method = seed_name + "+blended-topp";
+      } else {
+        out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
+      }
+    }
   }
   if (!trajectory) {
     const auto t0 = Clock::now();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 
+#include "hcm/planning/time_optimal.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 namespace hcm::planning {
@@ -257,7 +258,24 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
       }
     }
   }
-  seg.trajectory = std::make_shared<PolylineTrajectory>(path, free_space_.limits());
+  // Timed without stopping at the interior waypoints when the blended path that is executed keeps the TCP
+  // within max_line_deviation of the line and is collision-free (else the polyline, resting at each).
+  TimeOptimalOptions timing;
+  timing.blend.max_deviation = 0.01;  // rad, halved while the blended path is rejected
+  const BlendedTimingResult timed =
+      ChooseBlendedTiming(path, free_space_.limits(), timing, [&](const TimeOptimalTrajectory& t) {
+        for (const Eigen::VectorXd& q : t.SamplePath(std::min(resolution, 0.001))) {
+          robot::ForwardKinematics(model, data, q);
+          const Eigen::Vector3d p = data.X_base_tcp.translation();
+          const double u =
+              ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+          if ((p - (a + u * ab)).norm() > options_.max_line_deviation || !line_checker_.IsValid(q))
+            return false;
+        }
+        return true;
+      });
+  seg.trajectory = timed.trajectory;
+  if (timed.blended) seg.method += "+blended";
   seg.planning_seconds = Seconds(t0);
   return seg;
 }

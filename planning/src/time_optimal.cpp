@@ -306,7 +306,7 @@ PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::
       continue;
     }
     double x_lo = 0.0;  // feasible: rest is always controllable
-    for (int it = 0; it < 60 && x_hi - x_lo > 1e-13 * (1.0 + x_hi); ++it) {
+    for (int it = 0; it < 40 && x_hi - x_lo > 1e-10 * (1.0 + x_lo); ++it) {
       const double mid = 0.5 * (x_lo + x_hi);
       (AccelerationRange(g[k], g[k + 1], a, jerk_budget, mid, delta, hi[k + 1], &lo, &up) ? x_lo : x_hi) =
           mid;
@@ -486,13 +486,18 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
       const double T = trial.duration();
       Ratios r;
       const int samples = std::max(2, static_cast<int>(std::ceil(T / options.check_step)));
+      // Between samples a value can exceed its sampled neighbours by about its rate times half a step: that
+      // first-order margin is added (velocity: from the acceleration; acceleration: from the jerk, when
+      // limited; the jerk itself is piecewise constant and checked against kCheckTarget of its limit).
+      const double half = 0.5 * T / samples;
       for (int k = 0; k <= samples; ++k) {
         double jf = 0.0;
         trial.Evaluate(T * k / samples, nullptr, &qd, &qdd, options.use_jerk ? &qddd : nullptr, dq, ddq, dddq,
                        &jf, options.use_jerk ? &jp : nullptr);
         for (int i = 0; i < dof_; ++i) {
-          r.v = std::max(r.v, std::abs(qd[i]) / v[i]);
-          r.a = std::max(r.a, std::abs(qdd[i]) / a[i]);
+          r.v = std::max(r.v, (std::abs(qd[i]) + half * std::abs(qdd[i])) / v[i]);
+          r.a =
+              std::max(r.a, (std::abs(qdd[i]) + (options.use_jerk ? half * std::abs(qddd[i]) : 0.0)) / a[i]);
           if (options.use_jerk) {
             const double rj = std::abs(qddd[i]) / (kCheckTarget * j[i]);
             if (rj > r.j) {
@@ -590,7 +595,7 @@ BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& wayp
   for (int k = 0; k < attempts; ++k) {
     ++out.attempts;
     auto timed = std::make_shared<TimeOptimalTrajectory>(waypoints, limits, o);
-    if (timed->duration() >= polyline->duration()) {
+    if (timed->duration() >= polyline->duration() * (1.0 - 1e-9)) {
       out.note = "the blended timing is not faster than the polyline";
       return out;
     }

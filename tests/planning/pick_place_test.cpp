@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "hcm/planning/time_optimal.hpp"
+#include "hcm/planning/validation.hpp"
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/kinematics.hpp"
 
@@ -161,6 +163,53 @@ TEST_F(PickPlaceTest, TransferThatTiltsTheToolTooFarFails) {
   ASSERT_TRUE(ok.ok()) << ok.message;
   EXPECT_LE(relaxed.MaxToolTilt(*ok.Find("transfer")->trajectory), PickPlaceOptions{}.max_carry_tilt);
   EXPECT_NEAR(relaxed.MaxToolTilt(*ok.Find("approach")->trajectory), 0.5, 0.01);
+}
+
+// The straight lines through several IK waypoints are timed without stopping at them (blended corners):
+// at 1 kHz the TCP stays within max_line_deviation of the line, the arm within the limits and collision-free,
+// and each such line is faster than the polyline resting at every waypoint.
+TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
+  PickPlacePlanner pp(planner_, line_checker_, ik_);
+  PickPlaceRequest request;
+  request.q_start = q_start_;
+  request.X_base_grasp = Down(0.45, 0.25, 0.03);
+  request.X_base_release = Down(0.35, -0.35, 0.06);
+  request.lift_height = 0.25;
+  request.place_distance = 0.2;
+  const PickPlacePlan plan = pp.Plan(request, 5.0);
+  ASSERT_TRUE(plan.ok()) << ToString(plan.status) << ": " << plan.message;
+  int blended = 0;
+  for (const char* name : {"approach", "lift", "place", "retreat"}) {
+    const SegmentPlan& s = *plan.Find(name);
+    SCOPED_TRACE(std::string(name) + " " + s.method);
+    robot::RobotData data(model_);
+    robot::ForwardKinematics(model_, data, s.q_start);
+    const Eigen::Vector3d a = data.X_base_tcp.translation(), b = Tcp(s.q_end);
+    const ValidationReport r =
+        ValidateTrajectory(*s.trajectory, line_checker_, limits_, model_.PositionMin(), model_.PositionMax());
+    EXPECT_TRUE(r.valid) << r.message;
+    Eigen::VectorXd q(6);
+    double worst = 0.0;
+    for (double t = 0.0; t <= s.trajectory->duration(); t += 1e-3) {
+      s.trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
+      const Eigen::Vector3d p = Tcp(q);
+      const double u = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      worst = std::max(worst, (p - (a + u * (b - a))).norm());
+    }
+    EXPECT_LE(worst, PickPlaceOptions{}.max_line_deviation + 1e-6);
+    if (s.method.find("+blended") == std::string::npos) continue;
+    ++blended;
+    // Faster than the polyline through the same waypoints.
+    const auto* timed = dynamic_cast<const TimeOptimalTrajectory*>(s.trajectory.get());
+    ASSERT_NE(timed, nullptr);
+    std::vector<Eigen::VectorXd> waypoints;
+    for (const BlendedPath& path : timed->paths())
+      for (const Eigen::VectorXd& w : path.waypoints())
+        if (waypoints.empty() || (w - waypoints.back()).norm() > 0) waypoints.push_back(w);
+    EXPECT_GT(waypoints.size(), 2u);
+    EXPECT_LT(s.trajectory->duration(), PolylineTrajectory(waypoints, limits_).duration());
+  }
+  EXPECT_GE(blended, 1);
 }
 
 }  // namespace

@@ -168,7 +168,7 @@ TEST(TimeOptimalTrajectoryTest, StraightSegmentIsTheTrapezoid) {
     const double expected = len >= v * v / acc ? len / v + v / acc : 2.0 * std::sqrt(len / acc);
     const TimeOptimalTrajectory traj(w, l, o);
     EXPECT_NEAR(traj.duration(), expected, 2e-3 * expected) << "scale " << scale;
-    EXPECT_LE(traj.time_stretch(), 1.0 + 1e-6);
+    EXPECT_LE(traj.time_stretch(), 1.002);  // the check's first-order margin between its samples
     CheckTrajectory(traj, w, l, false);
   }
 }

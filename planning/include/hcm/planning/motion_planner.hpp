@@ -7,7 +7,11 @@
 //  * kHcm: a straight-line seed when it is collision-free, otherwise RRTConnect + PathSimplifier; then the
 //    trajectory optimiser (optimiser.hpp) turns the seed into a smooth C² cubic B-spline within the
 //    velocity/acceleration/jerk limits with clearance constraints; if the optimiser fails, the seed's
-//    PolylineTrajectory is returned and PlanOutcome::fallback says so.
+//    polyline is returned (PlanOutcome::fallback says so). A seed polyline of > 2 waypoints is also timed by
+//    TimeOptimalTrajectory (blended corners, no stop at the waypoints; method "...+blended-topp"), which is
+//    returned instead when it is faster than the polyline (and, with PlannerConfig::blend_when_faster, than
+//    the optimiser's trajectory) and its blended path passes the search checker at edge_resolution and the
+//    validation; otherwise the polyline is timed by PolylineTrajectory.
 // Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
 // PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
 //
@@ -99,6 +103,12 @@ struct PlannerConfig {
   // machine does not change which method wins; the call's wall-clock limit still applies).
   double optimiser_cpu_time_limit_s = 0.1;
   int optimiser_samples_per_segment = 6;  // collision samples per B-spline segment
+  // kHcm, seeds with > 2 waypoints: the seed polyline timed by TimeOptimalTrajectory (corners blended within
+  // this joint-space deviation, rad, halved up to 3 times while the blended path collides; 0 = never) ...
+  double blend_deviation = 0.2;
+  // ... replaces the optimiser's trajectory when it is shorter in time (else only the failed optimiser's
+  // polyline fallback is blended).
+  bool blend_when_faster = true;
   bool IsValid(std::string* why) const;
 };
 

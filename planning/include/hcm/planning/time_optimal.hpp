@@ -94,7 +94,7 @@ class BlendedPath {
 struct TimeOptimalOptions {
   BlendOptions blend;
   bool use_jerk = true;      // filter the timing for continuous acceleration within the jerk limits
-  double grid_step = 0.004;  // rad of path parameter between TOPP grid points (> 0) ...
+  double grid_step = 0.01;  // rad of path parameter between TOPP grid points (> 0) ...
   int grid_per_blend = 24;   // ... and at least this many grid intervals per blend (>= 1)
   double check_step = 5e-4;  // s between the samples of the limit check (> 0)
   int max_refinements = 6;   // re-timings with tightened limits before the final uniform stretch (>= 0)

@@ -1,0 +1,193 @@
+// hcm-bench-timing: durations of the same planned paths timed by PolylineTrajectory (rest at every waypoint)
+// and by TimeOptimalTrajectory (blended corners + TOPP, jerk-filtered), on MotionBenchMaker problems.
+//
+//   hcm-bench-timing --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S] [--deviation RAD]
+//                    [--json PATH]
+//
+// For every valid problem: OMPL RRTConnect + PathSimplifier on the planner's checker (the path the
+// MotionPlanner falls back to), then on that path: the polyline's duration, the blended timing accepted by
+// the same rule as the MotionPlanner's fallback (blended path collision-free under the search checker at the
+// edge resolution, the deviation halved up to 4 times; else the polyline), whether it passes the 1 kHz
+// validation (limits and the validation margin), the blended timing without jerk limits (TOPP only) and the
+// jerk-limited per-joint lower bound. Times are thread CPU time of the timing call (TimeOptimalTrajectory
+// construction + accept checks). Prints a Markdown table and writes JSON.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "../planning/mbm_bench.hpp"
+#include "hcm/planning/mbm_problem.hpp"
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/time_optimal.hpp"
+#include "hcm/planning/validation.hpp"
+
+namespace {
+
+namespace pl = hcm::planning;
+using hcm::bench::Percentile;
+using hcm::bench::ThreadCpuSeconds;
+
+int Usage(const std::string& error) {
+  std::cerr << "hcm-bench-timing: " << error
+            << "\nusage: hcm-bench-timing --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S] "
+               "[--deviation RAD] [--json PATH]\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string robot_name = "ur5", mbm_root = HCM_DEFAULT_MBM_DIR, json_path;
+  int limit = 0;
+  double time_limit = 2.0;
+  pl::TimeOptimalOptions options;
+  options.blend.max_deviation = pl::PlannerConfig{}.blend_deviation;
+  // Option name -> what its value sets.
+  const std::map<std::string, std::function<void(const std::string&)>> setters = {
+      {"--robot", [&](const std::string& v) { robot_name = v; }},
+      {"--problems", [&](const std::string& v) { mbm_root = v; }},
+      {"--limit", [&](const std::string& v) { limit = std::stoi(v); }},
+      {"--time-limit", [&](const std::string& v) { time_limit = std::stod(v); }},
+      {"--deviation", [&](const std::string& v) { options.blend.max_deviation = std::stod(v); }},
+      {"--json", [&](const std::string& v) { json_path = v; }}};
+  for (int i = 1; i < argc; i += 2) {
+    const auto it = setters.find(argv[i]);
+    if (it == setters.end()) return Usage(std::string("unknown option '") + argv[i] + "'");
+    if (i + 1 >= argc) return Usage(std::string("missing value after ") + argv[i]);
+    try {
+      it->second(argv[i + 1]);
+    } catch (const std::exception& e) {
+      return Usage(std::string("bad value for ") + argv[i] + ": " + e.what());
+    }
+  }
+  if (robot_name != "panda" && robot_name != "ur5") return Usage("robot must be panda or ur5");
+  std::vector<std::string> families;
+  try {
+    families = pl::ListMbmFamilies(mbm_root, robot_name);
+  } catch (const std::exception& e) {
+    return Usage(std::string("cannot read problems: ") + e.what());
+  }
+  const pl::MbmRobot robot = pl::LoadMbmRobot(mbm_root, robot_name);
+  const pl::KinematicLimits limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
+  pl::MotionPlanner planner(robot.model, robot.disabled_pairs, limits);
+  const Eigen::VectorXd qmin = robot.model.PositionMin(), qmax = robot.model.PositionMax();
+  pl::TimeOptimalOptions no_jerk = options;
+  no_jerk.use_jerk = false;
+
+  nlohmann::json problems = nlohmann::json::array();
+  std::vector<double> ratio, ratio_nojerk, ratio_bound_poly, ratio_bound_blend, cpu_ms, dur_poly, dur_blend;
+  int total = 0, valid = 0, planned = 0, multi = 0, blended = 0, validated = 0;
+  for (const std::string& family_dir : families) {
+    auto files = pl::ListMbmFamily(family_dir);
+    if (limit > 0 && static_cast<int>(files.size()) > limit) files.resize(limit);
+    for (const auto& f : files) {
+      const auto p = pl::LoadMbmProblem(f.request_path, f.scene_path, robot.model);
+      ++total;
+      planner.SetWorld(p.world);
+      if (planner.validation_checker().Clearance(p.start) < 0.0 ||
+          planner.validation_checker().Clearance(p.goal) < 0.0)
+        continue;
+      ++valid;
+      const pl::PlanOutcome out = planner.Plan(p.start, p.goal, pl::PlanMethod::kOmplRrtConnect, time_limit);
+      nlohmann::json pj = {{"id", p.id}, {"planned", out.ok()}};
+      if (!out.ok()) {
+        problems.push_back(pj);
+        continue;
+      }
+      ++planned;
+      const std::vector<Eigen::VectorXd>& path = out.path;
+      const double c0 = ThreadCpuSeconds();
+      const pl::BlendedTimingResult timed =
+          pl::ChooseBlendedTiming(path, limits, options, [&](const pl::TimeOptimalTrajectory& t) {
+            for (const Eigen::VectorXd& q : t.SamplePath(planner.config().edge_resolution))
+              if (!planner.checker().IsValid(q)) return false;
+            return true;
+          });
+      const double cpu = (ThreadCpuSeconds() - c0) * 1e3;
+      const pl::PolylineTrajectory poly(path, limits);
+      const double bound = pl::JerkLimitedLowerBound(p.start, p.goal, limits);
+      pj["waypoints"] = path.size();
+      pj["polyline_s"] = poly.duration();
+      pj["blended_s"] = timed.trajectory->duration();
+      pj["blended"] = timed.blended;
+      pj["timing_cpu_ms"] = cpu;
+      pj["lower_bound_s"] = bound;
+      if (!timed.note.empty()) pj["note"] = timed.note;
+      if (path.size() > 2) {
+        ++multi;
+        cpu_ms.push_back(cpu);
+        dur_poly.push_back(poly.duration());
+        dur_blend.push_back(timed.trajectory->duration());
+        ratio.push_back(timed.trajectory->duration() / poly.duration());
+        if (bound > 0) {
+          ratio_bound_poly.push_back(poly.duration() / bound);
+          ratio_bound_blend.push_back(timed.trajectory->duration() / bound);
+        }
+        const pl::TimeOptimalTrajectory topp(path, limits, no_jerk);
+        pj["topp_no_jerk_s"] = topp.duration();
+        ratio_nojerk.push_back(topp.duration() / poly.duration());
+      }
+      if (timed.blended) {
+        ++blended;
+        pj["deviation_rad"] = timed.deviation;
+        const pl::ValidationReport r =
+            pl::ValidateTrajectory(*timed.trajectory, planner.validation_checker(), limits, qmin, qmax);
+        pj["validation"] = r.valid ? "valid" : r.message;
+        pj["max_jerk_ratio"] = r.max_jerk_ratio;
+        pj["max_acceleration_ratio"] = r.max_acceleration_ratio;
+        validated += r.valid;
+      }
+      problems.push_back(pj);
+    }
+    std::fprintf(stderr, "%s done (%d problems so far)\n", family_dir.c_str(), total);
+  }
+  nlohmann::json summary = {
+      {"robot", robot_name},
+      {"problems", total},
+      {"valid", valid},
+      {"planned", planned},
+      {"multi_waypoint_paths", multi},
+      {"blended_accepted", blended},
+      {"blended_validated", validated},
+      {"deviation_rad", options.blend.max_deviation},
+      {"duration_ratio_p50", Percentile(ratio, 50)},
+      {"duration_ratio_p95", Percentile(ratio, 95)},
+      {"duration_ratio_max", Percentile(ratio, 100)},
+      {"topp_no_jerk_ratio_p50", Percentile(ratio_nojerk, 50)},
+      {"polyline_s_p50", Percentile(dur_poly, 50)},
+      {"blended_s_p50", Percentile(dur_blend, 50)},
+      {"polyline_over_bound_p50", Percentile(ratio_bound_poly, 50)},
+      {"blended_over_bound_p50", Percentile(ratio_bound_blend, 50)},
+      {"timing_cpu_ms_p50", Percentile(cpu_ms, 50)},
+      {"timing_cpu_ms_p95", Percentile(cpu_ms, 95)},
+      {"note",
+       "ratios over the RRTConnect+simplify paths with > 2 waypoints; blended = "
+       "ChooseBlendedTiming (the faster of polyline and blended, blended path checked)"}};
+  std::printf(
+      "| robot | paths (>2 wp) | blended accepted / validated | duration p50 s polyline → blended | ratio "
+      "p50 / "
+      "p95 / max | TOPP without jerk ratio p50 | ÷ lower bound p50 polyline → blended | timing CPU p50 / p95 "
+      "ms "
+      "|\n|---|---|---|---|---|---|---|---|\n");
+  std::printf("| %s | %d | %d / %d | %.3f → %.3f | %.3f / %.3f / %.3f | %.3f | %.3f → %.3f | %.2f / %.2f |\n",
+              robot_name.c_str(), multi, blended, validated, Percentile(dur_poly, 50),
+              Percentile(dur_blend, 50), Percentile(ratio, 50), Percentile(ratio, 95), Percentile(ratio, 100),
+              Percentile(ratio_nojerk, 50), Percentile(ratio_bound_poly, 50),
+              Percentile(ratio_bound_blend, 50), Percentile(cpu_ms, 50), Percentile(cpu_ms, 95));
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << nlohmann::json{{"summary", summary}, {"problems", problems}}.dump(1) << "\n";
+    if (!out) {
+      std::cerr << "hcm-bench-timing: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}
