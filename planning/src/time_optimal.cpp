@@ -15,7 +15,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTiny = 1e-12;
 // The dense check aims at this fraction of the jerk limit, so that what falls between its samples (the jerk
 // is piecewise constant) stays within it; velocity and acceleration are continuous and checked at 1.
-constexpr double kCheckTarget = 0.998;
+constexpr double kCheckTarget = 0.99;
 
 // Distance of a 2-D point from the union of the rays {-t e1} and {t (cos θ, sin θ)}, t >= 0.
 double DistanceToCorner(double x, double y, double c, double s) {
@@ -237,8 +237,8 @@ struct GridPoint {
 // The joint acceleration limits are imposed at both ends of the interval (q' u + q'' s-dot² at g with x and
 // at g_next with x + 2 delta u), so that they hold to second order in between.
 bool AccelerationRange(const GridPoint& g, const GridPoint& g_next, const Eigen::VectorXd& a,
-                       const Eigen::VectorXd& jerk_budget, double x, double delta, double next_hi, double* lo,
-                       double* up) {
+                       const Eigen::VectorXd& jerk_budget, double scale_a, double scale_j, double x,
+                       double delta, double next_hi, double* lo, double* up) {
   double l = -x / (2.0 * delta), h = (next_hi - x) / (2.0 * delta);
   auto impose = [&](double c, double b, double limit) {
     if (std::abs(c) > kTiny) {
@@ -250,12 +250,12 @@ bool AccelerationRange(const GridPoint& g, const GridPoint& g_next, const Eigen:
     return std::abs(b) <= limit;
   };
   for (int i = 0; i < a.size(); ++i) {
-    if (!impose(g.dq[i], g.ddq[i] * x, a[i])) return false;
-    if (!impose(g_next.dq[i] + 2.0 * delta * g_next.ddq[i], g_next.ddq[i] * x, a[i])) return false;
+    if (!impose(g.dq[i], g.ddq[i] * x, scale_a * a[i])) return false;
+    if (!impose(g_next.dq[i] + 2.0 * delta * g_next.ddq[i], g_next.ddq[i] * x, scale_a * a[i])) return false;
     // The path's share of the joint jerk, 3 q'' s-dot u + q''' s-dot^3, within its budget.
     if (std::isfinite(jerk_budget[i])) {
       const double sd = std::sqrt(x);
-      if (!impose(3.0 * g.ddq[i] * sd, g.dddq[i] * x * sd, jerk_budget[i])) return false;
+      if (!impose(3.0 * g.ddq[i] * sd, g.dddq[i] * x * sd, scale_j * jerk_budget[i])) return false;
     }
   }
   *lo = l;
@@ -263,9 +263,8 @@ bool AccelerationRange(const GridPoint& g, const GridPoint& g_next, const Eigen:
   return l <= h + 1e-12 * (1.0 + std::abs(l));
 }
 
-PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::VectorXd& a,
-                const Eigen::VectorXd& jerk_budget, const TimeOptimalOptions& options) {
-  // Grid: every piece boundary is a grid point; lines at grid_step, blends with >= grid_per_blend intervals.
+// Grid: every piece boundary is a grid point; lines at grid_step, blends with >= grid_per_blend intervals.
+std::vector<double> TimingGrid(const BlendedPath& path, const TimeOptimalOptions& options) {
   std::vector<double> grid{0.0};
   const auto& starts = path.piece_starts();
   for (size_t i = 0; i + 1 < starts.size(); ++i) {
@@ -275,6 +274,17 @@ PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::
     for (int k = 1; k <= n; ++k) grid.push_back(starts[i] + len * k / n);
   }
   grid.back() = path.length();
+  return grid;
+}
+
+// Per grid point factors on the limits (velocity, acceleration, path-jerk budget), each in (0, 1].
+struct LimitScales {
+  std::vector<double> v, a, j;
+  explicit LimitScales(size_t n) : v(n, 1.0), a(n, 1.0), j(n, 1.0) {}
+};
+
+PathTiming Topp(const BlendedPath& path, const std::vector<double>& grid, const Eigen::VectorXd& v,
+                const Eigen::VectorXd& a, const Eigen::VectorXd& jerk_budget, const LimitScales& scale) {
   const int n = static_cast<int>(grid.size());
   const int dof = path.dof();
   std::vector<GridPoint> g(n);
@@ -288,10 +298,11 @@ PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::
     g[k].dddq = d3b;
     for (int i = 0; i < dof; ++i) {
       const double c = std::abs(g[k].dq[i]);
-      if (c > kTiny) g[k].x_cap = std::min(g[k].x_cap, (v[i] / c) * (v[i] / c));
+      const double vk = scale.v[k] * v[i];
+      if (c > kTiny) g[k].x_cap = std::min(g[k].x_cap, (vk / c) * (vk / c));
       const double d3 = std::max(std::abs(d3a[i]), std::abs(d3b[i]));
       if (d3 > kTiny && std::isfinite(jerk_budget[i]))
-        g[k].x_cap = std::min(g[k].x_cap, std::pow(jerk_budget[i] / d3, 2.0 / 3.0));
+        g[k].x_cap = std::min(g[k].x_cap, std::pow(scale.j[k] * jerk_budget[i] / d3, 2.0 / 3.0));
     }
   }
   // Backward pass: hi[k] = largest s-dot² at k from which the end can still be reached at rest.
@@ -301,15 +312,18 @@ PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::
     double lo, up;
     double x_hi = g[k].x_cap;
     if (!std::isfinite(x_hi)) x_hi = 1e12;
-    if (AccelerationRange(g[k], g[k + 1], a, jerk_budget, x_hi, delta, hi[k + 1], &lo, &up)) {
+    if (AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], x_hi, delta, hi[k + 1], &lo,
+                          &up)) {
       hi[k] = x_hi;
       continue;
     }
     double x_lo = 0.0;  // feasible: rest is always controllable
     for (int it = 0; it < 40 && x_hi - x_lo > 1e-10 * (1.0 + x_lo); ++it) {
       const double mid = 0.5 * (x_lo + x_hi);
-      (AccelerationRange(g[k], g[k + 1], a, jerk_budget, mid, delta, hi[k + 1], &lo, &up) ? x_lo : x_hi) =
-          mid;
+      (AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], mid, delta, hi[k + 1], &lo,
+                         &up)
+           ? x_lo
+           : x_hi) = mid;
     }
     hi[k] = x_lo;
   }
@@ -318,7 +332,8 @@ PathTiming Topp(const BlendedPath& path, const Eigen::VectorXd& v, const Eigen::
   for (int k = 0; k + 1 < n; ++k) {
     const double delta = grid[k + 1] - grid[k];
     double lo = 0.0, up = 0.0;
-    AccelerationRange(g[k], g[k + 1], a, jerk_budget, x[k], delta, hi[k + 1], &lo, &up);
+    AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], x[k], delta, hi[k + 1], &lo,
+                      &up);
     x[k + 1] = std::clamp(x[k] + 2.0 * delta * std::max(up, lo), 0.0, hi[k + 1]);
   }
   x[n - 1] = 0.0;
@@ -465,47 +480,64 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
       sections_.push_back(std::move(line));
       continue;
     }
-    // Refinement: time with scaled limits, filter, check densely; tighten what was exceeded.
-    double beta_v = 1.0, beta_a = 1.0, gamma = 0.5;
-    double filter = options.use_jerk ? (a.array() / j.array()).maxCoeff() : 0.0;
+    // Refinement: time, filter, check densely; where a limit was exceeded, tighten it on the grid points
+    // whose raw timing feeds the offending sample (the filter window [t - T_f, t]); repeat.
+    const std::vector<double> grid = TimingGrid(path, options);
+    const size_t n = grid.size();
+    LimitScales scale(n);
+    const double filter = options.use_jerk ? (a.array() / j.array()).maxCoeff() : 0.0;
+    const Eigen::VectorXd jerk_budget =
+        options.use_jerk ? Eigen::VectorXd(0.5 * j) : Eigen::VectorXd::Constant(dof_, kInf);
     auto best = std::make_unique<Section>();
     double best_duration = kInf;
-    bool retime = true;
-    PathTiming timing;
     for (int it = 0; it <= options.max_refinements; ++it) {
-      if (retime) {
-        const Eigen::VectorXd jerk_budget =
-            options.use_jerk ? Eigen::VectorXd(gamma * j) : Eigen::VectorXd::Constant(dof_, kInf);
-        timing = Topp(path, beta_v * v, beta_a * a, jerk_budget, options);
-        retime = false;
-      }
       Section trial;
       trial.path = &path;
-      trial.timing = timing;
+      trial.timing = Topp(path, grid, v, a, jerk_budget, scale);
       trial.filter = filter;
       const double T = trial.duration();
       Ratios r;
+      LimitScales excess(n);  // per grid point: the largest ratio of the samples it feeds (>= 1)
       const int samples = std::max(2, static_cast<int>(std::ceil(T / options.check_step)));
       // Between samples a value can exceed its sampled neighbours by about its rate times half a step: that
       // first-order margin is added (velocity: from the acceleration; acceleration: from the jerk, when
       // limited; the jerk itself is piecewise constant and checked against kCheckTarget of its limit).
       const double half = 0.5 * T / samples;
       for (int k = 0; k <= samples; ++k) {
+        const double t = T * k / samples;
         double jf = 0.0;
-        trial.Evaluate(T * k / samples, nullptr, &qd, &qdd, options.use_jerk ? &qddd : nullptr, dq, ddq, dddq,
-                       &jf, options.use_jerk ? &jp : nullptr);
+        trial.Evaluate(t, nullptr, &qd, &qdd, options.use_jerk ? &qddd : nullptr, dq, ddq, dddq, &jf,
+                       options.use_jerk ? &jp : nullptr);
+        double rv = 0.0, ra = 0.0, rj = 0.0, rj_filter = 0.0, rj_path = 0.0;
         for (int i = 0; i < dof_; ++i) {
-          r.v = std::max(r.v, (std::abs(qd[i]) + half * std::abs(qdd[i])) / v[i]);
-          r.a =
-              std::max(r.a, (std::abs(qdd[i]) + (options.use_jerk ? half * std::abs(qddd[i]) : 0.0)) / a[i]);
+          rv = std::max(rv, (std::abs(qd[i]) + half * std::abs(qdd[i])) / v[i]);
+          ra = std::max(ra, (std::abs(qdd[i]) + (options.use_jerk ? half * std::abs(qddd[i]) : 0.0)) / a[i]);
           if (options.use_jerk) {
-            const double rj = std::abs(qddd[i]) / (kCheckTarget * j[i]);
-            if (rj > r.j) {
-              r.j = rj;
-              r.j_filter = std::abs(jf * dq[i]) / (kCheckTarget * j[i]);
-              r.j_path = std::abs(jp[i]) / (kCheckTarget * j[i]);
+            const double rji = std::abs(qddd[i]) / (kCheckTarget * j[i]);
+            if (rji > rj) {
+              rj = rji;
+              rj_filter = std::abs(jf * dq[i]) / (kCheckTarget * j[i]);
+              rj_path = std::abs(jp[i]) / (kCheckTarget * j[i]);
             }
           }
+        }
+        r.v = std::max(r.v, rv);
+        r.a = std::max(r.a, ra);
+        r.j = std::max(r.j, rj);
+        if (rv <= 1.0 && ra <= 1.0 && rj <= 1.0) continue;
+        // The grid points under the raw timing's window [t - T_f, t] (plus the interval around it).
+        double s0, s1, unused;
+        trial.timing.Eval(t - filter, &s0, &unused, &unused, &unused);
+        trial.timing.Eval(t, &s1, &unused, &unused, &unused);
+        const size_t k0 = static_cast<size_t>(
+            std::max<std::ptrdiff_t>(0, (std::upper_bound(grid.begin(), grid.end(), s0) - grid.begin()) - 2));
+        const size_t k1 = std::min(
+            n - 1, static_cast<size_t>(std::upper_bound(grid.begin(), grid.end(), s1) - grid.begin()));
+        for (size_t g = k0; g <= k1; ++g) {
+          excess.v[g] = std::max(excess.v[g], rv);
+          // The filter's jerk grows with the jumps of the path acceleration: lower the acceleration.
+          excess.a[g] = std::max({excess.a[g], ra, rj_filter >= rj_path ? rj : 1.0});
+          if (rj_path > rj_filter) excess.j[g] = std::max(excess.j[g], rj * rj);
         }
       }
       trial.stretch = std::max({1.0, r.v, std::sqrt(r.a), std::cbrt(r.j)});
@@ -513,29 +545,11 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
         best_duration = trial.duration();
         *best = std::move(trial);
       }
-      if (r.v <= 1.0 && r.a <= 1.0 && r.j <= 1.0) {
-        // Within every limit. A filter wider than the jerk needs costs time: narrow it once and retry.
-        if (options.use_jerk && r.j < 0.9 && r.j_filter > r.j_path) {
-          filter *= std::max(0.5, r.j);
-          continue;
-        }
-        break;
-      }
-      if (r.v > 1.0) {
-        beta_v /= r.v * 1.001;
-        retime = true;
-      }
-      if (r.a > 1.0) {
-        beta_a /= r.a * 1.001;
-        retime = true;
-      }
-      if (r.j > 1.0) {
-        if (r.j_filter >= r.j_path) {
-          filter *= r.j * 1.001;
-        } else {
-          gamma /= r.j * r.j;
-          retime = true;
-        }
+      if (r.v <= 1.0 && r.a <= 1.0 && r.j <= 1.0) break;
+      for (size_t g = 0; g < n; ++g) {
+        if (excess.v[g] > 1.0) scale.v[g] /= excess.v[g] * 1.001;
+        if (excess.a[g] > 1.0) scale.a[g] /= excess.a[g] * 1.001;
+        if (excess.j[g] > 1.0) scale.j[g] /= excess.j[g] * 1.001;
       }
     }
     filter_width_ = std::max(filter_width_, best->filter);
