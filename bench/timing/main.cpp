@@ -3,10 +3,11 @@
 //
 //   hcm-bench-timing --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S] [--deviation RAD]
 //                    [--json PATH]
+//   hcm-bench-timing --headroom URDF [--json PATH]     (torque headroom at rest, see TorqueHeadroom)
 //
 // For every valid problem: OMPL RRTConnect + PathSimplifier on the planner's checker (the path the
 // MotionPlanner falls back to), then on that path: the polyline's duration, the blended timing accepted by
-// the same rule as the MotionPlanner's fallback (blended path collision-free under the search checker at the
+// the same rule as the MotionPlanner (blended path collision-free under the search checker at the
 // edge resolution, the deviation halved up to 4 times; else the polyline), whether it passes the 1 kHz
 // validation (limits and the validation margin), the blended timing without jerk limits (TOPP only) and the
 // jerk-limited per-joint lower bound. Times are thread CPU time of the timing call (TimeOptimalTrajectory
@@ -19,6 +20,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,7 @@
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
+#include "hcm/robot/dynamics.hpp"
 
 namespace {
 
@@ -34,17 +37,76 @@ namespace pl = hcm::planning;
 using hcm::bench::Percentile;
 using hcm::bench::ThreadCpuSeconds;
 
+// Torque headroom of a robot at rest, for choosing its acceleration limits: over `samples` uniformly random
+// configurations (joint range clamped to ±π), the largest acceleration each joint can do alone, and all
+// joints together at one |a| with the worst signs, within torque_margin × effort after gravity (a_i = min_j
+// (m e_j - |g_j|) / |M_ji|; a_all = min_j (m e_j - |g_j|) / Σ_i |M_ji|), and the jerk all joints can do
+// together within torque_margin × the torque-rate limit (M q''' only, at rest). Prints and returns JSON.
+nlohmann::json TorqueHeadroom(const std::string& urdf, double torque_margin, int samples) {
+  const hcm::robot::RobotModel model = hcm::robot::RobotModel::FromUrdfFile(urdf);
+  hcm::robot::RobotData data(model);
+  const int n = model.dof();
+  const Eigen::VectorXd effort = model.EffortLimits();
+  const Eigen::VectorXd lo = model.PositionMin().cwiseMax(-M_PI), hi = model.PositionMax().cwiseMin(M_PI);
+  std::mt19937 rng(7);
+  std::vector<std::vector<double>> alone(n);
+  std::vector<double> together, together_jerk;  // rad/s², rad/s³ (torque rate M q''' at rest)
+  Eigen::VectorXd q(n);
+  for (int k = 0; k < samples; ++k) {
+    for (int i = 0; i < n; ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
+    const Eigen::VectorXd g = hcm::robot::Gravity(model, data, q);
+    const Eigen::MatrixXd M = hcm::robot::Crba(model, data, q);
+    const Eigen::VectorXd budget = (torque_margin * effort - g.cwiseAbs()).cwiseMax(0.0);
+    for (int i = 0; i < n; ++i) {
+      double a = 1e300;
+      for (int j = 0; j < n; ++j)
+        if (std::abs(M(j, i)) > 1e-12) a = std::min(a, budget[j] / std::abs(M(j, i)));
+      alone[i].push_back(a);
+    }
+    double a = 1e300, jerk = 1e300;
+    for (int j = 0; j < n; ++j) {
+      a = std::min(a, budget[j] / M.row(j).cwiseAbs().sum());
+      const double rate = model.joints()[j].limits.effort_rate;
+      if (std::isfinite(rate)) jerk = std::min(jerk, torque_margin * rate / M.row(j).cwiseAbs().sum());
+    }
+    together.push_back(a);
+    together_jerk.push_back(jerk);
+  }
+  nlohmann::json out = {{"urdf", urdf}, {"torque_margin", torque_margin}, {"samples", samples}};
+  std::printf(
+      "\ntorque headroom at rest (%s, %d configurations, %.0f %% of effort after gravity), rad/s²:\n"
+      "| joint | alone: min | alone: p5 | alone: p50 |\n|---|---|---|---|\n",
+      urdf.c_str(), samples, 100.0 * torque_margin);
+  for (int i = 0; i < n; ++i) {
+    const std::string name = model.joints()[i].name;
+    out["alone"][name] = {
+        {"min", Percentile(alone[i], 0)}, {"p5", Percentile(alone[i], 5)}, {"p50", Percentile(alone[i], 50)}};
+    std::printf("| %s | %.1f | %.1f | %.1f |\n", name.c_str(), Percentile(alone[i], 0),
+                Percentile(alone[i], 5), Percentile(alone[i], 50));
+  }
+  out["all_joints_together"] = {
+      {"min", Percentile(together, 0)}, {"p5", Percentile(together, 5)}, {"p50", Percentile(together, 50)}};
+  std::printf("| all together (worst signs) | %.1f | %.1f | %.1f |\n", Percentile(together, 0),
+              Percentile(together, 5), Percentile(together, 50));
+  out["jerk_all_joints_together_from_torque_rate"] = {{"min", Percentile(together_jerk, 0)},
+                                                      {"p5", Percentile(together_jerk, 5)},
+                                                      {"p50", Percentile(together_jerk, 50)}};
+  std::printf("| jerk, all together, from the torque-rate limit (rad/s³) | %.0f | %.0f | %.0f |\n",
+              Percentile(together_jerk, 0), Percentile(together_jerk, 5), Percentile(together_jerk, 50));
+  return out;
+}
+
 int Usage(const std::string& error) {
   std::cerr << "hcm-bench-timing: " << error
             << "\nusage: hcm-bench-timing --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S] "
-               "[--deviation RAD] [--json PATH]\n";
+               "[--deviation RAD] [--json PATH]\n       hcm-bench-timing --headroom URDF [--json PATH]\n";
   return 2;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string robot_name = "ur5", mbm_root = HCM_DEFAULT_MBM_DIR, json_path;
+  std::string robot_name = "ur5", mbm_root = HCM_DEFAULT_MBM_DIR, json_path, headroom_urdf;
   int limit = 0;
   double time_limit = 2.0;
   pl::TimeOptimalOptions options;
@@ -56,7 +118,8 @@ int main(int argc, char** argv) {
       {"--limit", [&](const std::string& v) { limit = std::stoi(v); }},
       {"--time-limit", [&](const std::string& v) { time_limit = std::stod(v); }},
       {"--deviation", [&](const std::string& v) { options.blend.max_deviation = std::stod(v); }},
-      {"--json", [&](const std::string& v) { json_path = v; }}};
+      {"--json", [&](const std::string& v) { json_path = v; }},
+      {"--headroom", [&](const std::string& v) { headroom_urdf = v; }}};
   for (int i = 1; i < argc; i += 2) {
     const auto it = setters.find(argv[i]);
     if (it == setters.end()) return Usage(std::string("unknown option '") + argv[i] + "'");
@@ -66,6 +129,11 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
       return Usage(std::string("bad value for ") + argv[i] + ": " + e.what());
     }
+  }
+  if (!headroom_urdf.empty()) {
+    const nlohmann::json headroom = TorqueHeadroom(headroom_urdf, 0.8, 5000);
+    if (!json_path.empty()) std::ofstream(json_path) << headroom.dump(1) << "\n";
+    return 0;
   }
   if (robot_name != "panda" && robot_name != "ur5") return Usage("robot must be panda or ur5");
   std::vector<std::string> families;
