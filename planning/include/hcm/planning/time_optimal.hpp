@@ -1,36 +1,42 @@
 // Time-optimal timing of a joint-space waypoint path that does not stop at interior waypoints.
 //
 // Two steps:
-//  1. BlendedPath: the polyline through the waypoints with every interior corner replaced by a quintic
-//     blend (a quintic Hermite curve from w - l*u_in to w + l*u_out with tangent u_in / u_out and zero second
-//     derivative at both ends, so the path q(s) is C² in its parameter s, curvature included). The blend
-//     length l is chosen so that the blend stays within `max_deviation` (joint-space Euclidean distance, rad)
-//     of the polyline, and each blend uses at most half of a segment it shares with another blend (the whole
-//     of an end segment). Corners sharper than `max_turn_angle` are not blended: the path is split there and
-//     the motion comes to rest at that waypoint (as PolylineTrajectory does everywhere).
-//  2. TimeOptimalTrajectory: on each rest-to-rest section of the path, s(t) is the time-optimal timing under
-//     |qd_i| <= v_i and |qdd_i| <= a_i, computed by reachability analysis (TOPP-RA: backward pass of the
-//     largest controllable s-dot², forward pass taking the largest feasible path acceleration, on a grid with
-//     constraints collocated at the grid points; piecewise-constant path acceleration). When jerk limits are
-//     used, s(t) is then passed through a moving-average (FIR) filter of width T_f: this makes s-dot-dot
-//     continuous and the path jerk piecewise constant (|s'''| <= max jump of s-dot-dot / T_f), and it ends at
-//     rest with zero acceleration (the filtered trajectory lasts T_f longer). For a single straight segment a
-//     filter of width a/j turns the optimal trapezoid into exactly the optimal double-S profile (when the
-//     acceleration phase lasts at least a/j).
+//  1. BlendedPath: the polyline through the waypoints with every interior corner replaced by a blend from
+//     w - l*u_in to w + l*u_out whose tangent is the smoothstep m(λ) = 3λ² - 2λ³ between the unit directions
+//     (a quartic; as a quintic Bézier its control points lie on the two legs of the corner, so the blend stays
+//     in the triangle of the corner), with zero second derivative at both ends: the path q(s) is C² in its
+//     parameter s (unit speed on the lines), curvature included, and |dq/ds| >= cos(turn / 2). The blend
+//     half-length l is the largest that keeps the blend within `max_deviation` (joint-space Euclidean
+//     distance, rad) of the polyline, using at most half of a segment it shares with another blend (all of an
+//     end segment). Corners sharper than `max_turn_angle` are not blended: the path is split there and the
+//     motion rests at that waypoint (as PolylineTrajectory does at every one).
+//  2. TimeOptimalTrajectory: on each rest-to-rest section, s(t) is the time-optimal timing under
+//     |qd_i| <= v_i and |qdd_i| <= a_i by reachability analysis (TOPP-RA: backward pass of the largest
+//     controllable s-dot², forward pass with the largest feasible path acceleration; grid at grid_step,
+//     >= grid_per_blend intervals per blend; the acceleration limits imposed at both ends of every grid
+//     interval; piecewise-constant path acceleration). With jerk limits: a velocity cap and an acceleration
+//     bound from the path's own share of the jerk (|3 q'' s-dot s-dot-dot + q''' s-dot³| <= j / 2), then a
+//     moving-average (FIR) filter of s(t) of width T_f = max_i a_i / j_i: s-dot-dot becomes continuous, the
+//     path jerk piecewise constant, and the section ends at rest with zero acceleration T_f later. (For a
+//     straight line that filter turns the optimal trapezoid into the optimal double-S when the acceleration
+//     phase lasts >= T_f; a single straight section is therefore timed by RestToRestProfile directly.) A
+//     dense check follows; where it finds a limit exceeded, the limits are lowered on the grid points under
+//     that sample's filter window and the section is timed again (max_refinements times); what still exceeds
+//     is removed by stretching the section's time uniformly (time_stretch()).
 //
 // What is guaranteed (contract):
 //  * the executed q(t) lies on the BlendedPath (deviation from the polyline <= max_deviation, rad);
-//  * q, qd, qdd are continuous in t; with jerk limits also qdd is continuous and qddd is bounded
-//    (piecewise continuous); without them qdd jumps where the bang-bang timing switches;
-//  * rest (qd = qdd = 0) at t = 0 and t = duration();
-//  * |qd_i| <= v_i, |qdd_i| <= a_i (and |qddd_i| <= j_i with jerk limits) at every sample of a dense check
-//    at `check_step` (default 0.5 ms), after which the timing is stretched uniformly by the factor needed
-//    (constraints collocated on the grid and the filter can otherwise overshoot by a few per cent); between
-//    check samples the values are continuous (qddd piecewise), so any excess is of the order of the change
-//    over half a check step.
-// Not handled here: joint position limits (the waypoints' polyline and the blends stay inside the convex
-// hull of the neighbouring waypoints, so box limits that hold at the waypoints hold on the path), torque
-// limits (the controller's path-speed analysis slows the reference where torque would be exceeded).
+//  * q and qd are continuous in t; with jerk limits qdd is continuous too and qddd bounded (piecewise
+//    continuous); without them qdd jumps where the bang-bang timing switches;
+//  * rest (qd = 0, and qdd = 0 with jerk limits) at t = 0 and t = duration(); q(0) and q(duration()) are the
+//    first and last waypoints;
+//  * at every sample of the check (check_step, 0.5 ms by default): |qd_i| + h |qdd_i| <= v_i,
+//    |qdd_i| + h |qddd_i| <= a_i (h = half a step: a first-order bound on what lies between samples) and
+//    |qddd_i| <= 0.99 j_i. Between samples the jerk of a blend can change faster than that margin covers; the
+//    tests (finite differences at 0.1 ms) saw at most 0.2 % above a limit.
+// Not handled here: joint position limits (box limits that hold at the waypoints hold on the path, which
+// stays in the convex hull of the waypoints), torque limits (the controller's path-speed analysis slows the
+// reference where torque would be exceeded; planning::ValidateTrajectory does not check torque).
 //
 // Units: rad (m for prismatic joints), s; limits per joint, > 0 and finite.
 #pragma once
