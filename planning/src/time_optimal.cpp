@@ -45,6 +45,19 @@ double TurnAngle(const Eigen::VectorXd& u_in, const Eigen::VectorXd& u_out) {
   return std::acos(std::clamp(u_in.dot(u_out), -1.0, 1.0));
 }
 
+// Throws std::invalid_argument ("<who>: waypoint i ...") unless every waypoint is finite and has the size of
+// the first.
+void CheckWaypoints(const std::vector<Eigen::VectorXd>& waypoints, const std::string& who) {
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    if (waypoints[i].size() != waypoints.front().size())
+      throw std::invalid_argument(who + ": waypoint " + std::to_string(i) + " has " +
+                                  std::to_string(waypoints[i].size()) + " entries, waypoint 0 has " +
+                                  std::to_string(waypoints.front().size()));
+    if (!waypoints[i].allFinite())
+      throw std::invalid_argument(who + ": waypoint " + std::to_string(i) + " is not finite");
+  }
+}
+
 std::vector<Eigen::VectorXd> WithoutDuplicates(const std::vector<Eigen::VectorXd>& waypoints) {
   std::vector<Eigen::VectorXd> out;
   for (const Eigen::VectorXd& w : waypoints)
@@ -86,14 +99,7 @@ BlendedPath::BlendedPath(std::vector<Eigen::VectorXd> waypoints, const BlendOpti
   if (!options.IsValid(&why)) throw std::invalid_argument("BlendedPath: " + why);
   if (waypoints.empty()) throw std::invalid_argument("BlendedPath: needs at least two distinct waypoints");
   dof_ = static_cast<int>(waypoints.front().size());
-  for (size_t i = 0; i < waypoints.size(); ++i) {
-    if (waypoints[i].size() != dof_)
-      throw std::invalid_argument("BlendedPath: waypoint " + std::to_string(i) + " has " +
-                                  std::to_string(waypoints[i].size()) + " entries, waypoint 0 has " +
-                                  std::to_string(dof_));
-    if (!waypoints[i].allFinite())
-      throw std::invalid_argument("BlendedPath: waypoint " + std::to_string(i) + " is not finite");
-  }
+  CheckWaypoints(waypoints, "BlendedPath");
   waypoints_ = WithoutDuplicates(waypoints);
   if (waypoints_.size() < 2)
     throw std::invalid_argument("BlendedPath: needs at least two distinct waypoints");
@@ -430,14 +436,7 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
   std::string why;
   if (!limits.IsValid(dof_, &why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
   if (!options.IsValid(&why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
-  for (size_t i = 0; i < waypoints.size(); ++i) {
-    if (waypoints[i].size() != dof_)
-      throw std::invalid_argument("TimeOptimalTrajectory: waypoint " + std::to_string(i) + " has " +
-                                  std::to_string(waypoints[i].size()) + " entries, waypoint 0 has " +
-                                  std::to_string(dof_));
-    if (!waypoints[i].allFinite())
-      throw std::invalid_argument("TimeOptimalTrajectory: waypoint " + std::to_string(i) + " is not finite");
-  }
+  CheckWaypoints(waypoints, "TimeOptimalTrajectory");
   rest_ = waypoints.front();
   const std::vector<Eigen::VectorXd> w = WithoutDuplicates(waypoints);
   // Split into sections at corners that are not blended (too sharp, or no deviation allowed).

@@ -3,9 +3,9 @@
 // Two steps:
 //  1. BlendedPath: the polyline through the waypoints with every interior corner replaced by a blend from
 //     w - l*u_in to w + l*u_out whose tangent is the smoothstep m(λ) = 3λ² - 2λ³ between the unit directions
-//     (a quartic; as a quintic Bézier its control points lie on the two legs of the corner, so the blend stays
-//     in the triangle of the corner), with zero second derivative at both ends: the path q(s) is C² in its
-//     parameter s (unit speed on the lines), curvature included, and |dq/ds| >= cos(turn / 2). The blend
+//     (a quartic; as a quintic Bézier its control points lie on the two legs of the corner, so the blend
+//     stays in the triangle of the corner), with zero second derivative at both ends: the path q(s) is C² in
+//     its parameter s (unit speed on the lines), curvature included, and |dq/ds| >= cos(turn / 2). The blend
 //     half-length l is the largest that keeps the blend within `max_deviation` (joint-space Euclidean
 //     distance, rad) of the polyline, using at most half of a segment it shares with another blend (all of an
 //     end segment). Corners sharper than `max_turn_angle` are not blended: the path is split there and the
@@ -100,7 +100,7 @@ class BlendedPath {
 struct TimeOptimalOptions {
   BlendOptions blend;
   bool use_jerk = true;      // filter the timing for continuous acceleration within the jerk limits
-  double grid_step = 0.01;  // rad of path parameter between TOPP grid points (> 0) ...
+  double grid_step = 0.01;   // rad of path parameter between TOPP grid points (> 0) ...
   int grid_per_blend = 24;   // ... and at least this many grid intervals per blend (>= 1)
   double check_step = 5e-4;  // s between the samples of the limit check (> 0)
   int max_refinements = 6;   // re-timings with tightened limits before the final uniform stretch (>= 0)
