@@ -400,13 +400,14 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
     const auto t0 = Clock::now();
     TimeOptimalOptions timing;
     timing.blend.max_deviation = im.config.blend_deviation;
-    const BlendedTimingResult timed =
-        ChooseBlendedTiming(path, im.limits, timing, [&](const TimeOptimalTrajectory& t) {
-          if (trajectory && t.duration() >= trajectory->duration()) return false;
+    const BlendedTimingResult timed = ChooseBlendedTiming(
+        path, im.limits, timing,
+        [&](const TimeOptimalTrajectory& t) {
           for (const Eigen::VectorXd& q : t.SamplePath(im.config.edge_resolution))
             if (!im.checker.IsValid(q)) return false;
           return true;
-        });
+        },
+        4, trajectory ? trajectory->duration() : std::numeric_limits<double>::infinity());
     out.timings.push_back({"blend", Seconds(t0, Clock::now())});
     if (timed.blended) {
       const auto t1 = Clock::now();

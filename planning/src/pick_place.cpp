@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "hcm/planning/time_optimal.hpp"
+#include "hcm/planning/validation.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 namespace hcm::planning {
@@ -259,7 +260,8 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     }
   }
   // Timed without stopping at the interior waypoints when the blended path that is executed keeps the TCP
-  // within max_line_deviation of the line and is collision-free (else the polyline, resting at each).
+  // within max_line_deviation of the line, is collision-free and passes the 1 kHz validation (limits and
+  // collisions), else the polyline, resting at each.
   TimeOptimalOptions timing;
   timing.blend.max_deviation = 0.01;  // rad, halved while the blended path is rejected
   const BlendedTimingResult timed =
@@ -272,7 +274,9 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
           if ((p - (a + u * ab)).norm() > options_.max_line_deviation || !line_checker_.IsValid(q))
             return false;
         }
-        return true;
+        return ValidateTrajectory(t, line_checker_, free_space_.limits(), model.PositionMin(),
+                                  model.PositionMax())
+            .valid;
       });
   seg.trajectory = timed.trajectory;
   if (timed.blended) seg.method += "+blended";

@@ -502,8 +502,22 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
       // first-order margin is added (velocity: from the acceleration; acceleration: from the jerk, when
       // limited; the jerk itself is piecewise constant and checked against kCheckTarget of its limit).
       const double half = 0.5 * T / samples;
-      for (int k = 0; k <= samples; ++k) {
-        const double t = T * k / samples;
+      // The uniform samples, and both sides of every instant the path crosses a piece boundary (where the
+      // path's third derivative jumps, so the jerk can peak between uniform samples).
+      std::vector<double> times(samples + 1);
+      for (int k = 0; k <= samples; ++k) times[k] = T * k / samples;
+      const std::vector<double>& starts = path.piece_starts();
+      for (size_t b = 1; b + 1 < starts.size(); ++b) {
+        double t_lo = 0.0, t_hi = T, s_b, unused;
+        for (int bisect = 0; bisect < 50; ++bisect) {
+          const double mid = 0.5 * (t_lo + t_hi);
+          trial.PathState(mid, &s_b, &unused, &unused, &unused);
+          (s_b < starts[b] ? t_lo : t_hi) = mid;
+        }
+        times.push_back(std::max(0.0, t_lo - 1e-7));
+        times.push_back(std::min(T, t_hi + 1e-7));
+      }
+      for (const double t : times) {
         double jf = 0.0;
         trial.Evaluate(t, nullptr, &qd, &qdd, options.use_jerk ? &qddd : nullptr, dq, ddq, dddq, &jf,
                        options.use_jerk ? &jp : nullptr);
@@ -599,7 +613,7 @@ double TimeOptimalTrajectory::deviation() const {
 BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
                                         const KinematicLimits& limits, const TimeOptimalOptions& options,
                                         const std::function<bool(const TimeOptimalTrajectory&)>& accept,
-                                        int attempts) {
+                                        int attempts, double must_beat) {
   if (attempts < 1) throw std::invalid_argument("ChooseBlendedTiming: attempts must be >= 1");
   BlendedTimingResult out;
   auto polyline = std::make_shared<PolylineTrajectory>(waypoints, limits);
@@ -608,8 +622,8 @@ BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& wayp
   for (int k = 0; k < attempts; ++k) {
     ++out.attempts;
     auto timed = std::make_shared<TimeOptimalTrajectory>(waypoints, limits, o);
-    if (timed->duration() >= polyline->duration() * (1.0 - 1e-9)) {
-      out.note = "the blended timing is not faster than the polyline";
+    if (timed->duration() >= std::min(polyline->duration() * (1.0 - 1e-9), must_beat)) {
+      out.note = "the blended timing is not faster than the polyline or must_beat";
       return out;
     }
     if (accept && !accept(*timed)) {

@@ -43,6 +43,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -154,11 +155,14 @@ struct BlendedTimingResult {
 
 // The faster of PolylineTrajectory(waypoints) and a TimeOptimalTrajectory whose executed path `accept`s
 // (e.g. collision-free and within a Cartesian deviation): the blend deviation starts at
-// options.blend.max_deviation and is halved after each rejected path, at most `attempts` times (>= 1). The
-// polyline itself is not checked here (the caller has). Throws as the two constructors do.
+// options.blend.max_deviation and is halved after each rejected path, `attempts` tries at most (>= 1). The
+// blended one is taken only when it is also shorter than `must_beat` (s; e.g. another planner's result), and
+// the search stops at the first blended timing that is not (smaller deviations are slower). The polyline
+// itself is not checked here (the caller has). Throws as the two constructors do.
 BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
                                         const KinematicLimits& limits, const TimeOptimalOptions& options,
                                         const std::function<bool(const TimeOptimalTrajectory&)>& accept,
-                                        int attempts = 4);
+                                        int attempts = 4,
+                                        double must_beat = std::numeric_limits<double>::infinity());
 
 }  // namespace hcm::planning
