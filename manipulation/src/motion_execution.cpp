@@ -163,8 +163,10 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
       outcome.status = ExecutionStatus::kCompleted;
       break;
     }
-    if (!stopping && controller.reference().finished && at_rest &&
-        (state.position - q_end).cwiseAbs().maxCoeff() < options.settle_position_tol) {
+    const double end_error = (state.position - q_end).cwiseAbs().maxCoeff();
+    if (!stopping && controller.reference().finished &&
+        (options.settle ? at_rest && end_error < options.settle_position_tol
+                        : end_error < options.handover_tol)) {
       outcome.status = ExecutionStatus::kCompleted;
       break;
     }

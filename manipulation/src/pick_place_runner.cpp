@@ -323,6 +323,9 @@ struct PickPlaceRunner::Impl {
       }
       WatchPath(samples);
       ExecutionOptions options = BaseOptions();
+      // The arm must be still where the gripper acts (grip after the approach, release after the place);
+      // elsewhere the next motion continues from the reference at once.
+      options.settle = segment.name == "approach" || segment.name == "place";
       options.stop_request = [&] {
         if (watch_blocked.load(std::memory_order_acquire)) return true;
         // Where along the segment the reference is (monotonic search forward; no allocation).

@@ -72,6 +72,12 @@ struct ExecutionOptions {
   double safety_wait_timeout_s = 600.0;
   double settle_position_tol = 2e-3;  // rad, |q − q_end| per joint to count as arrived
   double settle_velocity_tol = 2e-2;  // rad/s
+  // false: complete as soon as the reference has reached the end and the arm is within handover_tol of it
+  // (per joint), without waiting for it to settle: for a via point that the next motion continues from
+  // (the controller's feedback carries the remaining tracking error into it). true: wait until settled
+  // (where the gripper acts, or the arm must be still).
+  bool settle = true;
+  double handover_tol = 2e-2;  // rad
   const hi::CancellationToken* cancel = nullptr;
   // The category the loop reports every tick when there is no surrounding subsystem (surrounding == null):
   // the integrator's choice for a cell without area monitoring (the spec makes that subsystem optional).
