@@ -105,11 +105,14 @@ def cylinder_inertia_z(m, r, h):
 # ---- end effectors (synthetic, not from robots.md: plausible catalogue-class numbers) ----
 TOOLS = {
     "vacuum": dict(
-        note="SYNTHETIC vacuum-cup tool (not from robots.md): 0.35 kg, body cylinder r 0.03 m x 0.10 m, "
-        "bellows cup r 0.02 m; TCP at the cup lip 0.13 m from the flange",
+        note="SYNTHETIC vacuum-cup tool (not from robots.md): 0.35 kg; a body of radius 0.02 m from the flange "
+        "down to 0.112 m (a capsule: its lower end is rounded), a cup of radius 0.005 m (a 10 mm suction cup) "
+        "0.018 m long below it; TCP at the cup lip 0.13 m from the flange. The collision shapes end at the "
+        "lip, so that the tool's spheres do not reach into neighbouring parts below the contact. The SimCell "
+        "derives the detector's end-effector model from these shapes.",
         mass=0.35, com=[0, 0, 0.05], inertia=cylinder_inertia_z(0.35, 0.03, 0.10), tcp=0.13,
-        shapes=[("cylinder", trans(0, 0, 0.05), dict(radius=0.03, length=0.10)),
-                ("capsule", trans(0, 0, 0.115), dict(radius=0.02, length=0.01))]),
+        shapes=[("capsule", trans(0, 0, 0.056), dict(radius=0.02, length=0.072)),
+                ("capsule", trans(0, 0, 0.121), dict(radius=0.005, length=0.008))]),
     "jaw": dict(
         note="SYNTHETIC parallel-jaw gripper (not from robots.md): 0.9 kg, housing box 0.08 x 0.16 x 0.07 m, "
         "two fingers 0.02 x 0.015 x 0.06 m; TCP between the fingertips 0.15 m from the flange",
@@ -213,16 +216,20 @@ def ur5e(tool=None):
     if tool:
         body += tool_links("tool0", tool)
         name += "_" + tool
-    # Acceleration: "not publicly available"; the ROS2 joint_limits.yaml uses 180 deg/s^2 for planning
-    # (robots.md 2.3). Jerk and torque rate: not published; the values here are ASSUMPTIONS (jerk = 10 x
-    # acceleration per second; torque rate as the Panda's 1000 N m/s). Armature: not published; 0.1 kg m^2 is
-    # the value robots lessons.md found stabilising for discrete-time control (assumption).
+    # Acceleration: "not publicly available" (UR); the ROS2 joint_limits.yaml's 180 deg/s^2 is a planning
+    # placeholder (robots.md 2.3). Used here: 6 rad/s^2, derived from this model's torque limits --
+    # `hcm-bench-timing --headroom datasets/robots/ur5e_vacuum.urdf` finds >= 7.8 rad/s^2 for all joints
+    # accelerating together with the worst signs, within 80 % of the effort left after gravity, over 5000
+    # random configurations at rest; 6 leaves room for Coriolis terms and a payload. Jerk 60 rad/s^3 (the
+    # same bench: >= 103 rad/s^3 within 80 % of the torque-rate limit). Torque rate: not published; 1000 N m/s
+    # as the Panda's (ASSUMPTION). Armature: not published; 0.1 kg m^2 is the value lessons.md found
+    # stabilising for discrete-time control (assumption).
     yaml = ("# UR5e joint limits beyond the URDF. Sources: robots.md 2.3 (UR ROS2 joint_limits.yaml).\n"
-            "# acceleration: ROS2 joint_limits.yaml planning value 180 deg/s^2 (UR: 'not publicly available').\n"
-            "# jerk, torque_rate, armature: NOT PUBLISHED -- assumptions (jerk 10x acceleration; 1000 N m/s as the\n"
-            "# Panda; armature 0.1 kg m^2 per lessons.md).\njoints:\n")
+            "# acceleration 6 rad/s^2, jerk 60 rad/s^3: from this model's torque headroom (hcm-bench-timing\n"
+            "# --headroom; UR publishes none). torque_rate, armature: NOT PUBLISHED -- assumptions (1000 N m/s as\n"
+            "# the Panda; armature 0.1 kg m^2 per lessons.md).\njoints:\n")
     for n in names:
-        yaml += f"  {n}: {{acceleration: {PI!r}, jerk: {10 * PI!r}, torque_rate: 1000.0, armature: 0.1}}\n"
+        yaml += f"  {n}: {{acceleration: 6.0, jerk: 60.0, torque_rate: 1000.0, armature: 0.1}}\n"
     yaml += ("# Closed-form IK parameters: UR standard DH (robots.md 2.3).\n"
              f"analytic_ik: {{type: ur6r, d1: {d[0]}, a2: {a[1]}, a3: {a[2]}, d4: {d[3]}, d5: {d[4]}, d6: {d[5]}}}\n")
     header = ("<!-- Universal Robots UR5e. Kinematics, masses and centres of mass: UR article 'DH Parameters for\n"

@@ -161,19 +161,19 @@
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 -0.785398163397448"/>
   </joint>
   <link name="vacuum_gripper">
-    <!-- SYNTHETIC vacuum-cup tool (not from robots.md): 0.35 kg, body cylinder r 0.03 m x 0.10 m, bellows cup r 0.02 m; TCP at the cup lip 0.13 m from the flange -->
+    <!-- SYNTHETIC vacuum-cup tool (not from robots.md): 0.35 kg; a body of radius 0.02 m from the flange down to 0.112 m (a capsule: its lower end is rounded), a cup of radius 0.005 m (a 10 mm suction cup) 0.018 m long below it; TCP at the cup lip 0.13 m from the flange. The collision shapes end at the lip, so that the tool's spheres do not reach into neighbouring parts below the contact. The SimCell derives the detector's end-effector model from these shapes. -->
     <inertial>
       <origin xyz="0.0 0.0 0.05" rpy="0 0 0"/>
       <mass value="0.35"/>
       <inertia ixx="0.0003704166666666667" ixy="0" ixz="0" iyy="0.0003704166666666667" iyz="0" izz="0.00015749999999999998"/>
     </inertial>
     <collision>
-      <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
-      <geometry><cylinder radius="0.03" length="0.1"/></geometry>
+      <origin xyz="0.0 0.0 0.056" rpy="0.0 0.0 0.0"/>
+      <geometry><capsule radius="0.02" length="0.072"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.0 0.0 0.115" rpy="0.0 0.0 0.0"/>
-      <geometry><capsule radius="0.02" length="0.01"/></geometry>
+      <origin xyz="0.0 0.0 0.121" rpy="0.0 0.0 0.0"/>
+      <geometry><capsule radius="0.005" length="0.008"/></geometry>
     </collision>
   </link>
   <joint name="vacuum_tcp_joint" type="fixed">

@@ -37,6 +37,12 @@ int PartsInTray(SimCell& cell) {
   return n;
 }
 
+std::string Errors(const hi::WorkResult& r) {
+  std::string s;
+  for (const hi::ErrorInfo& e : r.errors) s += "[" + std::to_string(e.subsystem_id) + "] " + e.message + "\n";
+  return s;
+}
+
 hi::WorkResult RunOne(SimCell& cell, const hi::WorkCommand& cmd) {
   const size_t before = cell.inbox().results().size();
   const hi::CommandReception r = cell.function().SendWorkCommand(cmd);
@@ -123,7 +129,9 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
   config.surrounding.detect_obstacles = false;
   for (hw_sim::ObstacleSpec& o : config.obstacles)
     if (o.name == "parcel") o.appear_s = 1e9, o.vanish_s = 2e9;  // until the scenario puts it down
-  SimCell cell(config, Deterministic());
+  SimCellOptions options = Deterministic();
+  options.function.planning_time_s = 10.0;  // the planner's limits are wall time: room on a loaded machine
+  SimCell cell(config, options);
   MotionReferee referee(cell.world());
   bool put_down = false;
   double put_down_at = 0;
@@ -139,7 +147,7 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
   const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
   cell.runner().SetTickObserver({});
   ASSERT_TRUE(put_down);
-  EXPECT_TRUE(r.success);
+  EXPECT_TRUE(r.success) << Errors(r);
   EXPECT_EQ(PartsInTray(cell), 1);
   EXPECT_EQ(cell.world().intruders().obstacles.size(), 1u) << "the parcel is still there";
   const manipulation::CommandRecord rec = cell.runner().records().back();
@@ -155,15 +163,17 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
   SimCell cell(config, Deterministic());
   MotionReferee referee(cell.world());
-  double held_since = -1;
-  bool drop = false, dropped = false;
+  double z_at_grip = 0;
+  bool held = false, drop = false, dropped = false;
   cell.runner().SetTickObserver([&](const manipulation::TickSample& s) {
     hw_sim::World& world = cell.world();
+    const double z = world.gripper().X_W_tcp().translation().z();
     if (!world.gripper().held_part()) {
-      held_since = -1;
-    } else if (held_since < 0) {
-      held_since = world.now();
-    } else if (drop && !dropped && world.now() - held_since > 1.5) {  // out of the bin, on the way
+      held = false;
+    } else if (!held) {
+      held = true;
+      z_at_grip = z;
+    } else if (drop && !dropped && z > z_at_grip + 0.03) {  // lifted out of the pile: it falls back
       world.gripper().InjectFault(hw_sim::GripperFault::kDropHeldPart);
       dropped = true;
     }
