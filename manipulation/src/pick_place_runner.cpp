@@ -377,7 +377,10 @@ struct PickPlaceRunner::Impl {
             }
           }
         } else {
-          again = pick_place.PlanFree(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why);
+          // Carrying a part (the transfer): the tool must not tip it out of the cup.
+          again = ports.gripper->state().holding
+                      ? pick_place.PlanCarry(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why)
+                      : pick_place.PlanFree(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why);
         }
         record.planning_s += WallSeconds(t0);
         if (auto failure = Charge(t0)) return failure;

@@ -287,6 +287,26 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   return seg;
 }
 
+std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
+                                                       const Eigen::VectorXd& q_to, double time_limit_s,
+                                                       std::string* why) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto remaining = [&] {
+    return time_limit_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
+    std::optional<SegmentPlan> carry = PlanFree(name, q_from, q_to, std::max(1e-3, remaining()), why);
+    if (!carry) return std::nullopt;
+    const double tilt = MaxToolTilt(*carry->trajectory);
+    if (tilt <= options_.max_carry_tilt) return carry;
+    if (why)
+      *why = name + ": the tool tilts " + std::to_string(static_cast<int>(std::lround(tilt * 180.0 / M_PI))) +
+             " deg from down while carrying (limit " +
+             std::to_string(static_cast<int>(std::lround(options_.max_carry_tilt * 180.0 / M_PI))) + " deg)";
+  }
+  return std::nullopt;
+}
+
 double PickPlacePlanner::MaxToolTilt(const Trajectory& trajectory) const {
   const robot::RobotModel& model = ik_.model();
   robot::RobotData data(model);
@@ -390,18 +410,8 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
         note(kFreeSpaceFailed, why);
         break;
       }
-      std::optional<SegmentPlan> transfer;
-      for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
-        transfer = PlanFree("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
-        if (!transfer) break;
-        const double tilt = MaxToolTilt(*transfer->trajectory);
-        if (tilt <= options_.max_carry_tilt) break;
-        why = "transfer: the tool tilts " +
-              std::to_string(static_cast<int>(std::lround(tilt * 180.0 / M_PI))) +
-              " deg from down while carrying (limit " +
-              std::to_string(static_cast<int>(std::lround(options_.max_carry_tilt * 180.0 / M_PI))) + " deg)";
-        transfer.reset();
-      }
+      const std::optional<SegmentPlan> transfer =
+          PlanCarry("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
       if (!transfer) {
         note(kFreeSpaceFailed, why);
         continue;

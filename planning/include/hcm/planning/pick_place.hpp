@@ -124,6 +124,10 @@ class PickPlacePlanner {
   // A free-space motion (MotionPlanner) as a segment; nullopt with *why on failure.
   std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
+  // A free-space motion that carries a part: as PlanFree, planned again (up to carry_attempts in all, within
+  // time_limit_s) while the tool tilts more than max_carry_tilt from down; nullopt with *why otherwise.
+  std::optional<SegmentPlan> PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
+                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
   // The largest angle (rad, sampled every 10 ms) between the TCP z axis and base −z along a trajectory.
   double MaxToolTilt(const Trajectory& trajectory) const;
 
