@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -87,6 +89,8 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
   if (opt.results_in)
     for (const auto& r : ReadResultsCsv(*opt.results_in)) csv[{r.scene_id, r.im_id}].push_back(r);
 
+  // HCM_EVAL_DEBUG: one line per offered grasp (pose TP/FP, clear, transfer error) on stderr.
+  const bool debug = std::getenv("HCM_EVAL_DEBUG") != nullptr;
   std::vector<int> scene_ids = ds.SceneIds(split);
   if (opt.max_scenes >= 0 && static_cast<int>(scene_ids.size()) > opt.max_scenes)
     scene_ids.resize(opt.max_scenes);
@@ -373,6 +377,13 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
           }
           if (best) transfer_mm.push_back(best->position * 1e3);
           grasp_ok[e] = clear && best && best->position <= 0.005 ? 1 : 0;
+          if (debug)
+            std::fprintf(stderr,
+                         "scene %d est %zu obj %d graspability %.3f pose %s grasp %s%d clear %d transfer "
+                         "%.1f mm tilt %.0f deg\n",
+                         scene_id, e, est[e].obj_id, est[e].graspability, est_match[e] >= 0 ? "TP" : "FP",
+                         kind == GraspKind::kVacuum ? "vac" : "jaw", gc.index, clear,
+                         best ? 1e3 * best->position : -1.0, GraspTiltDeg(X_WG, Eigen::Vector3d::UnitZ()));
         }
         bool any_feasible = false;
         for (const auto& list : h["grasps"]) any_feasible = any_feasible || !list.empty();

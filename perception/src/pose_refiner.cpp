@@ -84,6 +84,78 @@ Eigen::Isometry3d FromDelta(const double* d) {
   return X;
 }
 
+// Robust weight ρ'(s) of the loss at squared residual norm s (Ceres' definitions of Tukey and Huber).
+double RobustWeight(PoseRefinerConfig::Loss loss, double scale, double s) {
+  switch (loss) {
+    case PoseRefinerConfig::Loss::kTukey: {
+      const double a2 = scale * scale;
+      if (s >= a2) return 0.0;
+      const double u = 1.0 - s / a2;
+      return u * u;
+    }
+    case PoseRefinerConfig::Loss::kHuber:
+      return s <= scale * scale ? 1.0 : scale / std::sqrt(s);
+    case PoseRefinerConfig::Loss::kSquared:
+      return 1.0;
+  }
+  return 1.0;
+}
+
+// Iteratively reweighted Gauss–Newton on the fixed correspondences of one outer iteration: the same
+// residual as PointToPlaneCost (plane term n·e and point term w_p·e, e = exp(δ) p − m), the increment
+// δ = (ω, v) composed on the left; each step solves (Σ w JᵀJ) ξ = −Σ w Jᵀr with w = ρ'(|r|²) and
+// J = ∂r/∂ξ at the current δ. Writes the total increment (angle-axis, translation) to delta[6].
+void SolveGaussNewton(const std::vector<Correspondence>& corr, int n, PoseRefinerConfig::Loss loss,
+                      double scale, double w_point, int steps, double* delta) {
+  Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+  const double wp2 = w_point * w_point;
+  for (int step = 0; step < steps; ++step) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    int used = 0;
+    for (int i = 0; i < n; ++i) {
+      const Correspondence& c = corr[i];
+      if (c.w == 0.0) continue;
+      const Eigen::Vector3d q = D * c.p;
+      const Eigen::Vector3d e = q - c.m;
+      const double rn = c.n.dot(e);
+      const double w = RobustWeight(loss, scale, rn * rn + wp2 * e.squaredNorm());
+      if (w <= 0.0) continue;
+      ++used;
+      // Plane term: J = [(q × n)ᵀ, nᵀ].
+      Eigen::Matrix<double, 6, 1> jp;
+      jp << q.cross(c.n), c.n;
+      H.noalias() += w * jp * jp.transpose();
+      g.noalias() += w * rn * jp;
+      // Point term: J = w_p [−[q]×, I], r = w_p e.
+      if (wp2 > 0) {
+        Eigen::Matrix3d qx;
+        qx << 0, -q.z(), q.y(), q.z(), 0, -q.x(), -q.y(), q.x(), 0;
+        H.topLeftCorner<3, 3>().noalias() += w * wp2 * (qx.transpose() * qx);
+        H.topRightCorner<3, 3>().noalias() -= w * wp2 * qx.transpose();
+        H.bottomRightCorner<3, 3>().diagonal().array() += w * wp2;
+        g.head<3>().noalias() -= w * wp2 * qx.transpose() * e;
+        g.tail<3>().noalias() += w * wp2 * e;
+      }
+    }
+    if (used < 6) break;
+    H.bottomLeftCorner<3, 3>() = H.topRightCorner<3, 3>().transpose();
+    H.diagonal().array() += 1e-12 + 1e-9 * H.diagonal().array();  // tiny damping: rank-deficient views
+    const Eigen::Matrix<double, 6, 1> xi = -H.ldlt().solve(g);
+    if (!xi.allFinite()) break;
+    Eigen::Isometry3d step_X = Eigen::Isometry3d::Identity();
+    const double angle = xi.head<3>().norm();
+    if (angle > 0) step_X.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix();
+    step_X.translation() = xi.tail<3>();
+    D = step_X * D;
+    if (angle < 1e-9 && xi.tail<3>().norm() < 1e-10) break;
+  }
+  const Eigen::AngleAxisd aa(D.linear());
+  const Eigen::Vector3d w = aa.angle() * aa.axis();
+  delta[0] = w.x(), delta[1] = w.y(), delta[2] = w.z();
+  delta[3] = D.translation().x(), delta[4] = D.translation().y(), delta[5] = D.translation().z();
+}
+
 }  // namespace
 
 struct PoseRefiner::Impl {
@@ -143,8 +215,10 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
   if (scene.empty()) return result;
   Impl& im = *impl_;
   const int cap = config_.max_scene_points;
-  if (!im.problem || im.capacity != cap)
+  const bool use_ceres = config_.solver == PoseRefinerConfig::Solver::kCeres;
+  if (use_ceres && (!im.problem || im.capacity != cap))
     im.BuildProblem(cap, config_.loss, config_.initial_loss_scale, config_.point_to_point_weight);
+  if (!use_ceres && static_cast<int>(im.corr.size()) != cap) im.corr.assign(cap, Correspondence{});
 
   // Deterministic subsample.
   const bool use_normals = scene_normals.size() == scene.size();
@@ -207,16 +281,22 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
       abs_res.push_back(std::sqrt(std::pow(c.n.dot(e), 2) + wp * wp * e.squaredNorm()));
       ++active;
     }
+    double loss_scale = scale;
     if (config_.loss != PoseRefinerConfig::Loss::kSquared && !abs_res.empty()) {
       std::nth_element(abs_res.begin(), abs_res.begin() + abs_res.size() / 2, abs_res.end());
       const double adaptive = 4.685 * 1.4826 * abs_res[abs_res.size() / 2];
-      const double c = std::clamp(adaptive, config_.final_loss_scale, scale);
-      im.loss->Reset(MakeLoss(config_.loss, c), ceres::TAKE_OWNERSHIP);
+      loss_scale = std::clamp(adaptive, config_.final_loss_scale, scale);
+      if (use_ceres) im.loss->Reset(MakeLoss(config_.loss, loss_scale), ceres::TAKE_OWNERSHIP);
     }
     result.iterations = it + 1;
     if (active < 6) break;
-    std::fill(std::begin(im.delta), std::end(im.delta), 0.0);
-    ceres::Solve(opts, im.problem.get(), &summary);
+    if (use_ceres) {
+      std::fill(std::begin(im.delta), std::end(im.delta), 0.0);
+      ceres::Solve(opts, im.problem.get(), &summary);
+    } else {
+      SolveGaussNewton(im.corr, static_cast<int>(pts.size()), config_.loss, loss_scale,
+                       config_.point_to_point_weight, config_.solver_iterations, im.delta);
+    }
     X_MS = FromDelta(im.delta) * X_MS;
     const double rot = Eigen::Vector3d(im.delta[0], im.delta[1], im.delta[2]).norm();
     const double trans = Eigen::Vector3d(im.delta[3], im.delta[4], im.delta[5]).norm();

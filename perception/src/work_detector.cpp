@@ -35,6 +35,8 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (model_samples < 100) return fail("model_samples must be >= 100");
   if (plane_iterations < 1 || max_planes < 0)
     return fail("plane_iterations >= 1 and max_planes >= 0 required");
+  if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
+    return fail("min_plane_fraction must be in [0, 1]");
   if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
   if (hypotheses_per_segment < 1 || max_instances_per_segment < 1)
     return fail("hypotheses_per_segment and max_instances_per_segment must be >= 1");
@@ -343,11 +345,18 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
   std::vector<int> remaining(scene.size());
   for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
-  for (int k = 0; k < config_.max_planes && remaining.size() >= 100; ++k) {
-    auto plane = internal::FitPlaneRansac(scene.points, remaining, config_.plane_threshold,
+  // Planes are searched among the points not yet removed and not part of a rejected plane; a rejected
+  // plane (too small a connected piece: the coplanar tops of parts at one height) stays foreground, and the
+  // search goes on, so a bin wall seen at a grazing angle behind such a plane is still found.
+  std::vector<int> candidates = remaining;
+  int accepted = 0;
+  for (int k = 0; accepted < config_.max_planes && k < config_.max_planes + 3 && candidates.size() >= 100;
+       ++k) {
+    auto plane = internal::FitPlaneRansac(scene.points, candidates, config_.plane_threshold,
                                           config_.plane_iterations, 1234 + k);
     if (!plane) break;
-    if (plane->inliers.size() < 0.1 * remaining.size()) break;
+    if (plane->inliers.size() < std::max<std::size_t>(100, config_.min_plane_fraction * remaining.size()))
+      break;
     // Background only if one connected piece of the plane is large: the coplanar top faces of several
     // parts lying at one height are as large together, but each piece is only one part's face.
     std::vector<Eigen::Vector3d> in_pts;
@@ -356,7 +365,16 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     Eigen::AlignedBox3d box;
     if (!pieces.empty())
       for (int j : pieces.front()) box.extend(in_pts[j]);
-    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) break;
+    std::vector<char> in_plane(scene.size(), 0);
+    for (int i : plane->inliers) in_plane[i] = 1;
+    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) {
+      std::vector<int> rest;
+      for (int i : candidates)
+        if (!in_plane[i]) rest.push_back(i);
+      candidates.swap(rest);
+      continue;
+    }
+    ++accepted;
     if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
     if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) {
       floor = *plane;
@@ -364,14 +382,17 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
       floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
     }
-    std::vector<int> keep;
+    std::vector<int> keep, keep_candidates;
     for (int i : remaining) {
       if (plane->Distance(scene.points[i]) < config_.plane_threshold)
         background[i] = 1;
       else
         keep.push_back(i);
     }
+    for (int i : candidates)
+      if (!background[i]) keep_candidates.push_back(i);
     remaining.swap(keep);
+    candidates.swap(keep_candidates);
   }
   // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
   {

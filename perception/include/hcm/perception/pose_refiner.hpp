@@ -23,9 +23,16 @@ namespace hcm::perception {
 
 struct PoseRefinerConfig {
   enum class Loss { kTukey, kHuber, kSquared };
+  // How the fixed-correspondence problem of one outer iteration is solved: Ceres Levenberg–Marquardt on the
+  // reusable problem (autodiff), or hcm's own iteratively reweighted Gauss–Newton on the 6 × 6 normal
+  // equations with analytic Jacobians (the same residuals and robust weights ρ'(s) of the same loss; no
+  // Ceres call, about an order of magnitude less CPU per step). Both minimise the same cost; the refiner
+  // test checks that they agree.
+  enum class Solver { kCeres, kGaussNewton };
   Loss loss = Loss::kTukey;
+  Solver solver = Solver::kCeres;
   int max_iterations = 30;              // outer iterations (re-matching correspondences)
-  int solver_iterations = 4;            // Levenberg–Marquardt iterations per outer iteration
+  int solver_iterations = 4;            // LM (Ceres) or IRLS Gauss–Newton steps per outer iteration
   int schedule_iterations = 15;         // the distance gate and loss scale shrink over this many iterations
   double initial_max_distance = 0.025;  // m: correspondences farther than this are ignored at first ...
   double final_max_distance = 0.004;    // ... shrinking geometrically to this

@@ -55,7 +55,10 @@ struct WorkDetectorConfig {
   int model_samples = 4000;         // dense model samples for refinement and verification
   double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
   int plane_iterations = 300;
-  int max_planes = 3;
+  int max_planes = 5;  // floor and four walls
+  // A plane is searched for as long as the largest one found holds at least this fraction of the points
+  // not yet removed (and 100 points); bin walls seen at a grazing angle are small.
+  double min_plane_fraction = 0.02;
   double cluster_tolerance = 0.005;  // m: Euclidean clustering distance
   int min_cluster_points = 40;
   int hypotheses_per_segment = 3;  // PPF hypotheses refined per search (after a quick verification)
