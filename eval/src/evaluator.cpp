@@ -392,6 +392,9 @@ EvalSummary Evaluate(const BopDataset& ds, const EvalOptions& opt) {
           for (std::size_t e = 0; e < est.size(); ++e)  // the detector's order: graspability first
             if (est[e].grasp) {
               top1_ok += grasp_ok[e] == 1 ? 1 : 0;
+              if (debug)
+                std::fprintf(stderr, "scene %d top-1: est %zu %s\n", scene_id, e,
+                             grasp_ok[e] == 1 ? "ok" : "failed");
               break;
             }
         }

@@ -367,7 +367,11 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       for (int j : pieces.front()) box.extend(in_pts[j]);
     std::vector<char> in_plane(scene.size(), 0);
     for (int i : plane->inliers) in_plane[i] = 1;
-    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) {
+    // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
+    // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
+    const double up_cos = std::abs(plane->normal.dot(up_S0));
+    const bool is_floor = up_cos > 0.9 && !floor, is_wall = up_cos < 0.5;
+    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
       std::vector<int> rest;
       for (int i : candidates)
         if (!in_plane[i]) rest.push_back(i);
@@ -376,7 +380,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     }
     ++accepted;
     if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
-    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) {
+    if (is_floor) {
       floor = *plane;
       double sum2 = 0;
       for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
@@ -629,6 +633,23 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const Eigen::Vector3d up_S = R_WS.transpose() * config_.world_up;
   const double max_tilt = config_.max_tilt_deg * M_PI / 180.0;
   const EndEffectorGeometry& ee = model->end_effector;
+  // The tool reaches beyond the commanded area (bin walls, the rim, neighbours outside it): its volume is
+  // checked against every valid pixel of the image (every 2nd row and column, ~3 mm apart at 0.6 m), not
+  // only the cropped scene.
+  std::vector<Eigen::Vector3d> obstacles;
+  {
+    const int stride = 2;
+    const Intrinsics& k = capture.intrinsics;
+    obstacles.reserve(raw.points.size() / (stride * stride) + 1);
+    for (int v = 0; v < k.height; v += stride)
+      for (int u = 0; u < k.width; u += stride) {
+        const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
+        if (!(d > 0) || !std::isfinite(d)) continue;
+        obstacles.emplace_back((u - k.cx) / k.fx * d, (v - k.cy) / k.fy * d, d);
+      }
+  }
+  const internal::KdTree obstacle_tree(&obstacles);
+  std::vector<int> near_tool;
   double h_min = std::numeric_limits<double>::infinity(), h_max = -h_min;
   for (const auto& d : rep.detections) {
     const double h = up_S.dot(d.X_SM.translation());
@@ -647,7 +668,13 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       const double m = config_.tool_margin;
       const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
       const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
-      for (const auto& q : scene.points) {
+      const double reach_r =
+          std::max({ee.body_radius, ee.cup_radius, jaw_width / 2 + ee.finger_width}) + m + clearance;
+      const double half = 0.5 * (tool_len + ee.finger_depth);
+      obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * ee.finger_depth) * a, std::hypot(half, reach_r),
+                           &near_tool);
+      for (int qi : near_tool) {
+        const Eigen::Vector3d& q = obstacles[qi];
         const Eigen::Vector3d e = q - o;
         const double h = -e.dot(a);  // height above the contact, toward the tool
         if (h > tool_len || h < -ee.finger_depth) continue;
@@ -668,6 +695,30 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             const double r = std::hypot(x, y);
             if (r < ee.body_radius + m) return;
             clearance = std::min(clearance, r - ee.body_radius - m);
+          }
+        }
+      }
+      // Free space: what the sensor does not see (the far side of a wall, the hidden half of a
+      // neighbour) may be solid, so the tool volume must lie in front of the measured surfaces. Samples
+      // on the tool's axis and its outline (every 5 mm along it, 8 around) more than
+      // `free_space_tolerance` behind the measured depth of their pixel reject the grasp.
+      {
+        const Intrinsics& k = capture.intrinsics;
+        const double start = vacuum ? config_.contact_gap : ee.finger_length;
+        for (double h = start; h <= tool_len; h += 0.005) {
+          const double R = vacuum && h < ee.cup_length       ? ee.cup_radius
+                           : !vacuum && h < ee.finger_length ? 0.0
+                                                             : ee.body_radius;
+          for (int s = 0; s <= 8; ++s) {
+            const double ang = s * M_PI / 4;
+            const Eigen::Vector3d p =
+                o - h * a + (s == 8 ? 0.0 : R) * (std::cos(ang) * cx + std::sin(ang) * cy);
+            if (p.z() <= 0) continue;
+            const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+            const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+            if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+            const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
+            if (d > 0 && std::isfinite(d) && p.z() > d + config_.free_space_tolerance) return;
           }
         }
       }

@@ -82,8 +82,11 @@ struct WorkDetectorConfig {
   double default_noise = 0.0005;  // m
   double max_tilt_deg = 60.0;     // between the grasp approach and world −z
   Eigen::Vector3d world_up = Eigen::Vector3d::UnitZ();
-  double tool_margin = 0.002;     // m added to tool radii in the interference check
-  double contact_gap = 0.003;     // m above the contact plane where the interference check starts
+  double tool_margin = 0.002;  // m added to tool radii in the interference check
+  double contact_gap = 0.003;  // m above the contact plane where the interference check starts
+  // m: a sample of the tool volume this far behind the measured depth of its pixel is in space the sensor
+  // cannot see (possibly solid: a wall's far side, a neighbour's hidden half) and rejects the grasp.
+  double free_space_tolerance = 0.004;
   bool nan_is_no_return = false;  // accept NaN depth pixels as "no return"
   // Worker threads for the per-segment pose search (1 = the calling thread only). Results do not depend on
   // it: segments are searched in parallel, then merged in segment order.
