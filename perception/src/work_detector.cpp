@@ -38,8 +38,9 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
     return fail("min_plane_fraction must be in [0, 1]");
   if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
-  if (hypotheses_per_segment < 1 || max_instances_per_segment < 1)
-    return fail("hypotheses_per_segment and max_instances_per_segment must be >= 1");
+  if (hypotheses_per_segment < 1 || max_instances_per_segment < 1 || max_windows_per_segment < 0)
+    return fail(
+        "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
   if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
@@ -47,6 +48,10 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_rmse_gate > 0) || !(rmse_noise_factor > 0) || !(default_noise > 0))
     return fail("min_rmse_gate, rmse_noise_factor and default_noise must be > 0");
   if (outline_ring_px < 1) return fail("outline_ring_px must be >= 1");
+  if (!(strong_fit_max_outline >= 0 && strong_fit_max_outline <= 1) ||
+      !(strong_fit_support >= 0 && strong_fit_support <= 1) ||
+      !(strong_fit_inliers >= 0 && strong_fit_inliers <= 1))
+    return fail("strong_fit_max_outline, strong_fit_support and strong_fit_inliers must be in [0, 1]");
   if (!(max_outline_continuation >= 0 && max_outline_continuation <= 1))
     return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
@@ -457,13 +462,20 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
     };
     std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
-    for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
+    // When a search over the whole (rest of the) segment verifies nothing, the segment may still hold
+    // parts whose votes were drowned by its other parts': windows of radius 0.6 × diameter around seeds
+    // spread over it (farthest-point order, starting from the point farthest from its centre) are searched
+    // one by one with reference points from the window only.
+    std::vector<int> window;
+    std::vector<Eigen::Vector3d> seeds;
+    int windows_tried = 0;
+    for (int inst = 0; inst < config_.max_instances_per_segment;) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
       if (stop.load()) return;
       auto tp = Clock::now();
       PointCloud segment;
       Eigen::AlignedBox3d seg_box;
-      for (int i : seg) {
+      for (int i : window.empty() ? seg : window) {
         segment.points.push_back(fg[i]), segment.normals.push_back(fg_normals[i]);
         seg_box.extend(fg[i]);
       }
@@ -535,7 +547,9 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         if (ok) {
           outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
                                         config_.outline_ring_px);
-          ok = outline <= config_.max_outline_continuation;
+          ok = outline <= config_.max_outline_continuation ||
+               (outline <= config_.strong_fit_max_outline && v.support_ratio >= config_.strong_fit_support &&
+                r.inlier_fraction >= config_.strong_fit_inliers);
         }
         res.verify_ms += MsSince(tv2);
         if (debug)
@@ -567,7 +581,34 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             r.inlier_fraction >= config_.early_accept_inliers)
           break;
       }
-      if (!best) break;
+      if (!best) {
+        Eigen::AlignedBox3d all;
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (int i : seg) all.extend(fg[i]), centre += fg[i];
+        if (all.diagonal().norm() < 1.2 * diameter) break;  // one part's size: no other place to look
+        if (seeds.empty()) seeds.push_back(centre / static_cast<double>(seg.size()));
+        window.clear();
+        while (windows_tried < config_.max_windows_per_segment &&
+               static_cast<int>(window.size()) < config_.min_cluster_points) {
+          ++windows_tried;
+          int far = -1;
+          double far_d = -1;
+          for (int i : seg) {
+            double d = std::numeric_limits<double>::infinity();
+            for (const auto& q : seeds) d = std::min(d, (fg[i] - q).squaredNorm());
+            if (d > far_d) far_d = d, far = i;
+          }
+          if (far < 0 || far_d < std::pow(0.3 * diameter, 2)) break;  // the segment is covered
+          seeds.push_back(fg[far]);
+          window.clear();
+          for (int i : seg)
+            if ((fg[i] - fg[far]).squaredNorm() < std::pow(0.6 * diameter, 2)) window.push_back(i);
+        }
+        if (static_cast<int>(window.size()) < config_.min_cluster_points) break;
+        continue;
+      }
+      ++inst;
+      window.clear();
       bool duplicate = false;
       for (const auto& d : res.detections)
         if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;

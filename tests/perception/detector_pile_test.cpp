@@ -94,12 +94,9 @@ void ExpectPiles(const std::vector<std::pair<std::uint64_t, int>>& fill,
 // The default cell's bin: 6 boxes and 6 pins, three seeds.
 TEST(DetectorPileTest, DefaultCellMix) { ExpectPiles({{1, 6}, {2, 6}}, {11, 12, 13}); }
 
-// Five classes in one bin (box, pin, hex nut, L-bracket, T-pipe), two seeds.
-// KNOWN GAP, disabled so the suite stays green: measured 20 of 35 found (57 %) and 7 false positives (hex
-// nuts on other parts, L-brackets on box corners), see docs/perception.md.
-TEST(DetectorPileTest, DISABLED_FiveClassMix) {
-  ExpectPiles({{1, 5}, {2, 5}, {4, 4}, {5, 3}, {6, 2}}, {11, 12});
-}
+// Five classes in one bin (box, pin, hex nut, L-bracket, T-pipe), two seeds. Measured 34 of 35 found
+// (97.1 %), 0 false positives (before the window search and the two-tier outline test: 20 of 35, 7 FP).
+TEST(DetectorPileTest, FiveClassMix) { ExpectPiles({{1, 5}, {2, 5}, {4, 4}, {5, 3}, {6, 2}}, {11, 12}); }
 
 }  // namespace
 }  // namespace hcm::perception

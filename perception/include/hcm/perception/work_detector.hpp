@@ -63,16 +63,25 @@ struct WorkDetectorConfig {
   int min_cluster_points = 40;
   int hypotheses_per_segment = 3;  // PPF hypotheses refined per search (after a quick verification)
   int max_instances_per_segment = 12;
+  // Searches in windows of a segment after a search over all of it verified nothing (see the pipeline).
+  int max_windows_per_segment = 6;
   double verify_depth_tolerance = 0.004;  // m
-  double min_support_ratio = 0.85;
-  double min_inlier_fraction = 0.6;
+  double min_support_ratio = 0.90;
+  double min_inlier_fraction = 0.8;
   int min_supported_points = 40;
   // Outline test: pixels in a ring `outline_ring_px` wide just outside the model's projected silhouette
   // must not continue the model's surface (sensor depth within verify_depth_tolerance of the nearest model
   // depth); a pose whose outline lies inside a larger surface (a nut on a box's top, a pin on a tee's run)
   // is rejected when more than `max_outline_continuation` of the ring continues it.
   int outline_ring_px = 4;
-  double max_outline_continuation = 0.15;
+  double max_outline_continuation = 0.07;
+  // ... unless the fit is strong (support ratio and inlier fraction both ≥ these): then up to
+  // strong_fit_max_outline. Neighbours touching a part at its own height continue its outline a little
+  // (measured 0.07–0.10 on true poses, inlier fraction ≥ 0.99); a part of another type fitted onto a
+  // surface continues it as much (0.08–0.15) but fits worse (inlier fraction ≤ 0.87, five-class pile).
+  double strong_fit_max_outline = 0.11;
+  double strong_fit_support = 0.95;
+  double strong_fit_inliers = 0.95;
   // Fit test: the refined pose's point-to-plane RMSE must stay below max(min_rmse_gate, rmse_noise_factor ×
   // σ), σ = the RMS residual of the bin floor's plane fit (the sensor's noise in this image); without a
   // floor plane, rmse_noise_factor × default_noise. Parts of another shape fitted onto a surface leave a
