@@ -22,14 +22,16 @@ Eigen::Isometry3d Perturb(geometry::Rng& rng, double deg, double mm) {
   return X;
 }
 
-// ≥ 85 % of well-conditioned views (over all parts) converge to < 0.5 mm MSSD (measured 32 of 36); every part
-// converges in most.
-TEST(RefinerTest, ConvergesOnPartialNoisyViewsOfEveryPart) {
+// ≥ 85 % of well-conditioned views (over all parts) converge to < 0.5 mm MSSD (measured 32 of 36 with Ceres);
+// every part converges in most. Both solvers, on the same seeded views.
+void ExpectConvergence(PoseRefinerConfig::Solver solver) {
   int total = 0, good = 0;
+  PoseRefinerConfig cfg;
+  cfg.solver = solver;
   const WorkpieceRegistry reg =
       LoadWorkpieceRegistryFile(std::string(HCM_SOURCE_DIR) + "/datasets/workpieces/parts.yaml");
   geometry::Rng rng(7);
-  PoseRefiner refiner;
+  PoseRefiner refiner(cfg);
   for (auto id : reg.Ids()) {
     const WorkpieceModel& m = *reg.Find(id);
     const auto model = m.mesh.SampleSurface(3000, 1);
@@ -83,6 +85,14 @@ TEST(RefinerTest, ConvergesOnPartialNoisyViewsOfEveryPart) {
     EXPECT_GE(per_part_good, 4) << m.name;
   }
   EXPECT_GE(good, 0.85 * total) << good << " of " << total;  // measured 32 of 36
+  std::cout << "converged: " << good << " of " << total << "\n";
+}
+
+TEST(RefinerTest, ConvergesOnPartialNoisyViewsOfEveryPart) {
+  ExpectConvergence(PoseRefinerConfig::Solver::kCeres);
+}
+TEST(RefinerTest, GaussNewtonConvergesOnTheSameViews) {
+  ExpectConvergence(PoseRefinerConfig::Solver::kGaussNewton);
 }
 
 TEST(RefinerTest, RejectsBadUse) {

@@ -102,8 +102,9 @@ struct WorkDetectorConfig {
   int threads = 2;
   // Refinement of a hypothesis: a first pass on the points near it (gate and loss shrink over the
   // schedule), then a second pass on the points near that result.
-  PoseRefinerConfig refiner = DefaultRefiner();  // 400 scene points, 25 iterations (4 LM steps each)
-  PoseRefinerConfig polish = DefaultRefiner();
+  PoseRefinerConfig refiner =
+      DefaultRefiner();  // 400 scene points, 25 iterations (4 IRLS Gauss–Newton steps)
+  PoseRefinerConfig polish = DefaultPolish();
   // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
   // current instance (later hypotheses are not tried); values > 1 switch it off (the default: measured
   // at 0.97 / 0.95 it cost the hex nut and L-bracket 1–4 mm on the isolated-part test).
@@ -114,6 +115,16 @@ struct WorkDetectorConfig {
     c.max_scene_points = 400;
     c.max_iterations = 25;
     c.point_to_point_weight = 0.3;
+    c.solver = PoseRefinerConfig::Solver::kGaussNewton;
+    return c;
+  }
+  // The second pass starts near the first one's result: a short schedule from an 8 mm gate.
+  static PoseRefinerConfig DefaultPolish() {
+    PoseRefinerConfig c = DefaultRefiner();
+    c.max_iterations = 12;
+    c.schedule_iterations = 6;
+    c.initial_max_distance = 0.008;
+    c.initial_loss_scale = 0.006;
     return c;
   }
   bool IsValid(std::string* why = nullptr) const;
