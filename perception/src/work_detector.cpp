@@ -187,6 +187,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
   Eigen::Isometry3d best = X_SM;
   double best_score = score(best);
   for (int round = 0; round < 2; ++round) {
+    const double round_start_score = best_score;
     const Eigen::Vector3d c = best * tm.center;
     const Eigen::Vector3d ray = c.normalized();
     const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
@@ -215,6 +216,9 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
         if (sc > best_score) best_score = sc, best = X;
       }
     }
+    // A round that moved nothing would be repeated exactly by the next one (best only changes on a
+    // strictly higher score).
+    if (best_score == round_start_score) break;
   }
   return best;
 }

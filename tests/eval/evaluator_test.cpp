@@ -79,13 +79,15 @@ TEST(EvaluatorTest, DetectorOnTheSamplePassesItsFloorsAndTheCsvRescoresIdentical
   o.report_scenes = 3;
   const EvalSummary s = Evaluate(d, o);
   const json j = json::parse(s.json);
-  // Floors (regression guards) from this sample with the detector of the pile-recall work: precision 0.696,
-  // recall 1.000, median MSSD 0.451 mm, top-1 0.167, discharge 1.000 (before it: precision 1.000, recall
-  // 0.509, top-1 0.667). The false positives and the top-1 drop are open perception work (issue 7).
-  EXPECT_GE(s.precision, 0.6);
-  EXPECT_GE(s.recall, 0.9);
-  EXPECT_LE(s.median_mssd_mm, 1.0);
-  EXPECT_GE(s.top1_success, 0.1);
+  // Floors (regression guards) from this sample. Measured with the detector of issue 7's session 3:
+  // precision 1.000, recall 0.982 (54 of 55: one washer), median MSSD 0.429 mm, top-1 1.000 (6 of 6),
+  // discharge 1.000. Before (session 2): precision 0.696 (24 hex nuts on the grazing bin walls), recall
+  // 1.000, median MSSD 0.451 mm, top-1 0.167. The floors leave one miss of slack each: recall 53 of 55,
+  // top-1 5 of 6.
+  EXPECT_GE(s.precision, 0.95);
+  EXPECT_GE(s.recall, 0.96);
+  EXPECT_LE(s.median_mssd_mm, 0.6);
+  EXPECT_GE(s.top1_success, 0.8);
   EXPECT_GE(s.discharge_success, 0.75);
   EXPECT_LE(s.discharge_ece, 0.25);
   EXPECT_EQ(j["bin_images"].get<int>(), 8);
@@ -93,6 +95,9 @@ TEST(EvaluatorTest, DetectorOnTheSamplePassesItsFloorsAndTheCsvRescoresIdentical
   EXPECT_EQ(j["detection"]["empty_bins"]["images"].get<int>(), 1);
   EXPECT_EQ(j["detection"]["empty_bins"]["false_detections"].get<int>(), 0);
   EXPECT_EQ(j["detection"]["distractor_bins"]["images"].get<int>(), 1);
+  EXPECT_EQ(j["detection"]["distractor_bins"]["false_positives"].get<int>(), 0);
+  // Offered grasps clear of the true scene: measured 34 of 36 (0.944; session 2: 0.688).
+  EXPECT_GE(j["grasp"]["collision_free_fraction"].get<double>(), 0.85);
   for (const char* key : {"by_class", "by_clutter", "by_visibility"})
     EXPECT_TRUE(j["detection"].contains(key));
   EXPECT_GT(j["runtime_ms"]["p95"].get<double>(), 0.0);
