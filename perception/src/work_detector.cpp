@@ -35,9 +35,12 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (model_samples < 100) return fail("model_samples must be >= 100");
   if (plane_iterations < 1 || max_planes < 0)
     return fail("plane_iterations >= 1 and max_planes >= 0 required");
+  if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
+    return fail("min_plane_fraction must be in [0, 1]");
   if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
-  if (hypotheses_per_segment < 1 || max_instances_per_segment < 1)
-    return fail("hypotheses_per_segment and max_instances_per_segment must be >= 1");
+  if (hypotheses_per_segment < 1 || max_instances_per_segment < 1 || max_windows_per_segment < 0)
+    return fail(
+        "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
   if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
@@ -45,6 +48,10 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_rmse_gate > 0) || !(rmse_noise_factor > 0) || !(default_noise > 0))
     return fail("min_rmse_gate, rmse_noise_factor and default_noise must be > 0");
   if (outline_ring_px < 1) return fail("outline_ring_px must be >= 1");
+  if (!(strong_fit_max_outline >= 0 && strong_fit_max_outline <= 1) ||
+      !(strong_fit_support >= 0 && strong_fit_support <= 1) ||
+      !(strong_fit_inliers >= 0 && strong_fit_inliers <= 1))
+    return fail("strong_fit_max_outline, strong_fit_support and strong_fit_inliers must be in [0, 1]");
   if (!(max_outline_continuation >= 0 && max_outline_continuation <= 1))
     return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
@@ -180,6 +187,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
   Eigen::Isometry3d best = X_SM;
   double best_score = score(best);
   for (int round = 0; round < 2; ++round) {
+    const double round_start_score = best_score;
     const Eigen::Vector3d c = best * tm.center;
     const Eigen::Vector3d ray = c.normalized();
     const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
@@ -208,6 +216,9 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
         if (sc > best_score) best_score = sc, best = X;
       }
     }
+    // A round that moved nothing would be repeated exactly by the next one (best only changes on a
+    // strictly higher score).
+    if (best_score == round_start_score) break;
   }
   return best;
 }
@@ -343,11 +354,18 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
   std::vector<int> remaining(scene.size());
   for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
-  for (int k = 0; k < config_.max_planes && remaining.size() >= 100; ++k) {
-    auto plane = internal::FitPlaneRansac(scene.points, remaining, config_.plane_threshold,
+  // Planes are searched among the points not yet removed and not part of a rejected plane; a rejected
+  // plane (too small a connected piece: the coplanar tops of parts at one height) stays foreground, and the
+  // search goes on, so a bin wall seen at a grazing angle behind such a plane is still found.
+  std::vector<int> candidates = remaining;
+  int accepted = 0;
+  for (int k = 0; accepted < config_.max_planes && k < config_.max_planes + 3 && candidates.size() >= 100;
+       ++k) {
+    auto plane = internal::FitPlaneRansac(scene.points, candidates, config_.plane_threshold,
                                           config_.plane_iterations, 1234 + k);
     if (!plane) break;
-    if (plane->inliers.size() < 0.1 * remaining.size()) break;
+    if (plane->inliers.size() < std::max<std::size_t>(100, config_.min_plane_fraction * remaining.size()))
+      break;
     // Background only if one connected piece of the plane is large: the coplanar top faces of several
     // parts lying at one height are as large together, but each piece is only one part's face.
     std::vector<Eigen::Vector3d> in_pts;
@@ -356,22 +374,38 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     Eigen::AlignedBox3d box;
     if (!pieces.empty())
       for (int j : pieces.front()) box.extend(in_pts[j]);
-    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter) break;
+    std::vector<char> in_plane(scene.size(), 0);
+    for (int i : plane->inliers) in_plane[i] = 1;
+    // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
+    // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
+    const double up_cos = std::abs(plane->normal.dot(up_S0));
+    const bool is_floor = up_cos > 0.9 && !floor, is_wall = up_cos < 0.5;
+    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
+      std::vector<int> rest;
+      for (int i : candidates)
+        if (!in_plane[i]) rest.push_back(i);
+      candidates.swap(rest);
+      continue;
+    }
+    ++accepted;
     if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
-    if (std::abs(plane->normal.dot(up_S0)) > 0.9 && !floor) {
+    if (is_floor) {
       floor = *plane;
       double sum2 = 0;
       for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
       floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
     }
-    std::vector<int> keep;
+    std::vector<int> keep, keep_candidates;
     for (int i : remaining) {
       if (plane->Distance(scene.points[i]) < config_.plane_threshold)
         background[i] = 1;
       else
         keep.push_back(i);
     }
+    for (int i : candidates)
+      if (!background[i]) keep_candidates.push_back(i);
     remaining.swap(keep);
+    candidates.swap(keep_candidates);
   }
   // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
   {
@@ -432,13 +466,20 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
     };
     std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
-    for (int inst = 0; inst < config_.max_instances_per_segment; ++inst) {
+    // When a search over the whole (rest of the) segment verifies nothing, the segment may still hold
+    // parts whose votes were drowned by its other parts': windows of radius 0.6 × diameter around seeds
+    // spread over it (farthest-point order, starting from the point farthest from its centre) are searched
+    // one by one with reference points from the window only.
+    std::vector<int> window;
+    std::vector<Eigen::Vector3d> seeds;
+    int windows_tried = 0;
+    for (int inst = 0; inst < config_.max_instances_per_segment;) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
       if (stop.load()) return;
       auto tp = Clock::now();
       PointCloud segment;
       Eigen::AlignedBox3d seg_box;
-      for (int i : seg) {
+      for (int i : window.empty() ? seg : window) {
         segment.points.push_back(fg[i]), segment.normals.push_back(fg_normals[i]);
         seg_box.extend(fg[i]);
       }
@@ -510,7 +551,9 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         if (ok) {
           outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
                                         config_.outline_ring_px);
-          ok = outline <= config_.max_outline_continuation;
+          ok = outline <= config_.max_outline_continuation ||
+               (outline <= config_.strong_fit_max_outline && v.support_ratio >= config_.strong_fit_support &&
+                r.inlier_fraction >= config_.strong_fit_inliers);
         }
         res.verify_ms += MsSince(tv2);
         if (debug)
@@ -542,7 +585,34 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             r.inlier_fraction >= config_.early_accept_inliers)
           break;
       }
-      if (!best) break;
+      if (!best) {
+        Eigen::AlignedBox3d all;
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (int i : seg) all.extend(fg[i]), centre += fg[i];
+        if (all.diagonal().norm() < 1.2 * diameter) break;  // one part's size: no other place to look
+        if (seeds.empty()) seeds.push_back(centre / static_cast<double>(seg.size()));
+        window.clear();
+        while (windows_tried < config_.max_windows_per_segment &&
+               static_cast<int>(window.size()) < config_.min_cluster_points) {
+          ++windows_tried;
+          int far = -1;
+          double far_d = -1;
+          for (int i : seg) {
+            double d = std::numeric_limits<double>::infinity();
+            for (const auto& q : seeds) d = std::min(d, (fg[i] - q).squaredNorm());
+            if (d > far_d) far_d = d, far = i;
+          }
+          if (far < 0 || far_d < std::pow(0.3 * diameter, 2)) break;  // the segment is covered
+          seeds.push_back(fg[far]);
+          window.clear();
+          for (int i : seg)
+            if ((fg[i] - fg[far]).squaredNorm() < std::pow(0.6 * diameter, 2)) window.push_back(i);
+        }
+        if (static_cast<int>(window.size()) < config_.min_cluster_points) break;
+        continue;
+      }
+      ++inst;
+      window.clear();
       bool duplicate = false;
       for (const auto& d : res.detections)
         if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
@@ -608,6 +678,23 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const Eigen::Vector3d up_S = R_WS.transpose() * config_.world_up;
   const double max_tilt = config_.max_tilt_deg * M_PI / 180.0;
   const EndEffectorGeometry& ee = model->end_effector;
+  // The tool reaches beyond the commanded area (bin walls, the rim, neighbours outside it): its volume is
+  // checked against every valid pixel of the image (every 2nd row and column, ~3 mm apart at 0.6 m), not
+  // only the cropped scene.
+  std::vector<Eigen::Vector3d> obstacles;
+  {
+    const int stride = 2;
+    const Intrinsics& k = capture.intrinsics;
+    obstacles.reserve(raw.points.size() / (stride * stride) + 1);
+    for (int v = 0; v < k.height; v += stride)
+      for (int u = 0; u < k.width; u += stride) {
+        const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
+        if (!(d > 0) || !std::isfinite(d)) continue;
+        obstacles.emplace_back((u - k.cx) / k.fx * d, (v - k.cy) / k.fy * d, d);
+      }
+  }
+  const internal::KdTree obstacle_tree(&obstacles);
+  std::vector<int> near_tool;
   double h_min = std::numeric_limits<double>::infinity(), h_max = -h_min;
   for (const auto& d : rep.detections) {
     const double h = up_S.dot(d.X_SM.translation());
@@ -626,7 +713,13 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       const double m = config_.tool_margin;
       const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
       const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
-      for (const auto& q : scene.points) {
+      const double reach_r =
+          std::max({ee.body_radius, ee.cup_radius, jaw_width / 2 + ee.finger_width}) + m + clearance;
+      const double half = 0.5 * (tool_len + ee.finger_depth);
+      obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * ee.finger_depth) * a, std::hypot(half, reach_r),
+                           &near_tool);
+      for (int qi : near_tool) {
+        const Eigen::Vector3d& q = obstacles[qi];
         const Eigen::Vector3d e = q - o;
         const double h = -e.dot(a);  // height above the contact, toward the tool
         if (h > tool_len || h < -ee.finger_depth) continue;
@@ -647,6 +740,30 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             const double r = std::hypot(x, y);
             if (r < ee.body_radius + m) return;
             clearance = std::min(clearance, r - ee.body_radius - m);
+          }
+        }
+      }
+      // Free space: what the sensor does not see (the far side of a wall, the hidden half of a
+      // neighbour) may be solid, so the tool volume must lie in front of the measured surfaces. Samples
+      // on the tool's axis and its outline (every 5 mm along it, 8 around) more than
+      // `free_space_tolerance` behind the measured depth of their pixel reject the grasp.
+      {
+        const Intrinsics& k = capture.intrinsics;
+        const double start = vacuum ? config_.contact_gap : ee.finger_length;
+        for (double h = start; h <= tool_len; h += 0.005) {
+          const double R = vacuum && h < ee.cup_length       ? ee.cup_radius
+                           : !vacuum && h < ee.finger_length ? 0.0
+                                                             : ee.body_radius;
+          for (int s = 0; s <= 8; ++s) {
+            const double ang = s * M_PI / 4;
+            const Eigen::Vector3d p =
+                o - h * a + (s == 8 ? 0.0 : R) * (std::cos(ang) * cx + std::sin(ang) * cy);
+            if (p.z() <= 0) continue;
+            const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+            const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+            if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+            const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
+            if (d > 0 && std::isfinite(d) && p.z() > d + config_.free_space_tolerance) return;
           }
         }
       }

@@ -55,21 +55,33 @@ struct WorkDetectorConfig {
   int model_samples = 4000;         // dense model samples for refinement and verification
   double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
   int plane_iterations = 300;
-  int max_planes = 3;
+  int max_planes = 5;  // floor and four walls
+  // A plane is searched for as long as the largest one found holds at least this fraction of the points
+  // not yet removed (and 100 points); bin walls seen at a grazing angle are small.
+  double min_plane_fraction = 0.02;
   double cluster_tolerance = 0.005;  // m: Euclidean clustering distance
   int min_cluster_points = 40;
   int hypotheses_per_segment = 3;  // PPF hypotheses refined per search (after a quick verification)
   int max_instances_per_segment = 12;
+  // Searches in windows of a segment after a search over all of it verified nothing (see the pipeline).
+  int max_windows_per_segment = 6;
   double verify_depth_tolerance = 0.004;  // m
-  double min_support_ratio = 0.85;
-  double min_inlier_fraction = 0.6;
+  double min_support_ratio = 0.90;
+  double min_inlier_fraction = 0.8;
   int min_supported_points = 40;
   // Outline test: pixels in a ring `outline_ring_px` wide just outside the model's projected silhouette
   // must not continue the model's surface (sensor depth within verify_depth_tolerance of the nearest model
   // depth); a pose whose outline lies inside a larger surface (a nut on a box's top, a pin on a tee's run)
   // is rejected when more than `max_outline_continuation` of the ring continues it.
   int outline_ring_px = 4;
-  double max_outline_continuation = 0.15;
+  double max_outline_continuation = 0.07;
+  // ... unless the fit is strong (support ratio and inlier fraction both ≥ these): then up to
+  // strong_fit_max_outline. Neighbours touching a part at its own height continue its outline a little
+  // (measured 0.07–0.10 on true poses, inlier fraction ≥ 0.99); a part of another type fitted onto a
+  // surface continues it as much (0.08–0.15) but fits worse (inlier fraction ≤ 0.87, five-class pile).
+  double strong_fit_max_outline = 0.11;
+  double strong_fit_support = 0.95;
+  double strong_fit_inliers = 0.95;
   // Fit test: the refined pose's point-to-plane RMSE must stay below max(min_rmse_gate, rmse_noise_factor ×
   // σ), σ = the RMS residual of the bin floor's plane fit (the sensor's noise in this image); without a
   // floor plane, rmse_noise_factor × default_noise. Parts of another shape fitted onto a surface leave a
@@ -79,16 +91,20 @@ struct WorkDetectorConfig {
   double default_noise = 0.0005;  // m
   double max_tilt_deg = 60.0;     // between the grasp approach and world −z
   Eigen::Vector3d world_up = Eigen::Vector3d::UnitZ();
-  double tool_margin = 0.002;     // m added to tool radii in the interference check
-  double contact_gap = 0.003;     // m above the contact plane where the interference check starts
+  double tool_margin = 0.002;  // m added to tool radii in the interference check
+  double contact_gap = 0.003;  // m above the contact plane where the interference check starts
+  // m: a sample of the tool volume this far behind the measured depth of its pixel is in space the sensor
+  // cannot see (possibly solid: a wall's far side, a neighbour's hidden half) and rejects the grasp.
+  double free_space_tolerance = 0.004;
   bool nan_is_no_return = false;  // accept NaN depth pixels as "no return"
   // Worker threads for the per-segment pose search (1 = the calling thread only). Results do not depend on
   // it: segments are searched in parallel, then merged in segment order.
   int threads = 2;
   // Refinement of a hypothesis: a first pass on the points near it (gate and loss shrink over the
   // schedule), then a second pass on the points near that result.
-  PoseRefinerConfig refiner = DefaultRefiner();  // 400 scene points, 25 iterations (4 LM steps each)
-  PoseRefinerConfig polish = DefaultRefiner();
+  PoseRefinerConfig refiner =
+      DefaultRefiner();  // 400 scene points, 25 iterations (4 IRLS Gauss–Newton steps)
+  PoseRefinerConfig polish = DefaultPolish();
   // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
   // current instance (later hypotheses are not tried); values > 1 switch it off (the default: measured
   // at 0.97 / 0.95 it cost the hex nut and L-bracket 1–4 mm on the isolated-part test).
@@ -99,6 +115,16 @@ struct WorkDetectorConfig {
     c.max_scene_points = 400;
     c.max_iterations = 25;
     c.point_to_point_weight = 0.3;
+    c.solver = PoseRefinerConfig::Solver::kGaussNewton;
+    return c;
+  }
+  // The second pass starts near the first one's result: a short schedule from an 8 mm gate.
+  static PoseRefinerConfig DefaultPolish() {
+    PoseRefinerConfig c = DefaultRefiner();
+    c.max_iterations = 12;
+    c.schedule_iterations = 6;
+    c.initial_max_distance = 0.008;
+    c.initial_loss_scale = 0.006;
     return c;
   }
   bool IsValid(std::string* why = nullptr) const;
