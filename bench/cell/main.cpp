@@ -21,18 +21,12 @@
 #include <string>
 #include <vector>
 
+#include "../bench_stats.hpp"
 #include "hcm/apps/sim_cell.hpp"
 
 namespace {
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double idx = p * (v.size() - 1);
-  const auto lo = static_cast<std::size_t>(idx);
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
-}
+using hcm::bench::Percentile;
 
 int Usage(const char* why) {
   std::fprintf(stderr, "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N]\n",

@@ -25,12 +25,15 @@
 #include <string>
 #include <vector>
 
+#include "../bench_stats.hpp"
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/geometry/random.hpp"
 #include "hcm/hw_sim/depth_camera.hpp"
 #include "stepping.hpp"
 
 namespace {
+
+using hcm::bench::Percentile;
 
 using hcm::geometry::TriangleMesh;
 using hcm::hw_sim::SceneObject;
@@ -41,15 +44,6 @@ double ThreadCpuMs() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double idx = p * (v.size() - 1);
-  const auto lo = static_cast<std::size_t>(idx);
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (idx - lo) * (v[hi] - v[lo]);
 }
 
 std::shared_ptr<const TriangleMesh> Share(TriangleMesh m) {

@@ -5,20 +5,12 @@
 #include <cmath>
 #include <vector>
 
+#include "../bench_stats.hpp"
 #include "hcm/hw_sim/world.hpp"
 #include "hcm/robot/dynamics.hpp"
 
 namespace hcm::bench {
-namespace {
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
-}  // namespace
+namespace {}  // namespace
 
 SteppingResult RunDefaultCellStepping(double seconds) {
   using Clock = std::chrono::steady_clock;

@@ -349,9 +349,10 @@ struct PickPlaceRunner::Impl {
       // Stopped on the path because of an obstacle: replan the rest of this segment.
       while (true) {
         if (record.replans >= cfg.max_replans)
-          return Failure(hi::subsystem::kWsRecognition, segment.name + ": an obstacle blocks the path and " +
-                                                            std::to_string(cfg.max_replans) +
-                                                            " replanning attempts did not get around it");
+          return Failure(hi::subsystem::kWsRecognition,
+                         segment.name + ": an obstacle blocks the path and " +
+                             std::to_string(cfg.max_replans) + " replanning attempts did not get around it" +
+                             (last_replan_failure.empty() ? "" : " (last: " + last_replan_failure + ")"));
         ++record.replans;
         const auto t0 = WallClock::now();
         const planning::CollisionWorld sensed = SensedWorld();
@@ -710,6 +711,7 @@ PickPlaceRunner::~PickPlaceRunner() = default;
 WorkOutcome PickPlaceRunner::Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) {
   impl_->cancel = &cancel;
   impl_->record = CommandRecord{};
+  impl_->last_replan_failure.clear();
   impl_->record.command_id = command.command.command_id;
   WorkOutcome out;
   try {

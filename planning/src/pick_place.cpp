@@ -294,15 +294,49 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
   const auto remaining = [&] {
     return time_limit_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
-  for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
-    std::optional<SegmentPlan> carry = PlanFree(name, q_from, q_to, std::max(1e-3, remaining()), why);
-    if (!carry) return std::nullopt;
-    const double tilt = MaxToolTilt(*carry->trajectory);
-    if (tilt <= options_.max_carry_tilt) return carry;
+  const auto tilt_ok = [&](const SegmentPlan& seg) {
+    const double tilt = MaxToolTilt(*seg.trajectory);
+    if (tilt <= options_.max_carry_tilt) return true;
     if (why)
       *why = name + ": the tool tilts " + std::to_string(static_cast<int>(std::lround(tilt * 180.0 / M_PI))) +
              " deg from down while carrying (limit " +
              std::to_string(static_cast<int>(std::lround(options_.max_carry_tilt * 180.0 / M_PI))) + " deg)";
+    return false;
+  };
+  for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
+    std::optional<SegmentPlan> carry;
+    if (attempt == 0) {
+      carry = PlanFree(name, q_from, q_to, std::max(1e-3, remaining()), why);
+      if (!carry) return std::nullopt;
+      if (tilt_ok(*carry)) return carry;
+      continue;
+    }
+    // Tipping the part: go through a configuration with the tool pointing down, higher above the start
+    // (10 cm more each attempt), on the same IK branch; both halves must keep the tool down.
+    const robot::RobotModel& model = ik_.model();
+    robot::RobotData data(model);
+    robot::ForwardKinematics(model, data, q_from);
+    Eigen::Isometry3d X_via = data.X_base_tcp;
+    const Eigen::Vector3d x = X_via.linear().col(0);
+    const Eigen::Vector3d z_down(0.0, 0.0, -1.0);
+    const Eigen::Vector3d y =
+        z_down.cross(x).norm() > 1e-6 ? z_down.cross(x).normalized() : Eigen::Vector3d::UnitY().eval();
+    X_via.linear() << y.cross(z_down), y, z_down;
+    X_via.translation().z() += 0.1 * attempt;
+    const std::optional<Eigen::VectorXd> q_via = ik_.SolveNear(X_via, q_from);
+    if (!q_via || !model.WithinLimits(*q_via) || !free_space_.checker().IsValid(*q_via)) continue;
+    std::optional<SegmentPlan> up = PlanFree(name, q_from, *q_via, std::max(1e-3, 0.5 * remaining()), why);
+    if (!up || !tilt_ok(*up)) continue;
+    std::optional<SegmentPlan> over = PlanFree(name, *q_via, q_to, std::max(1e-3, remaining()), why);
+    if (!over || !tilt_ok(*over)) continue;
+    SegmentPlan seg = *up;
+    seg.q_end = q_to;
+    seg.trajectory = std::make_shared<SequenceTrajectory>(
+        std::vector<std::shared_ptr<const Trajectory>>{up->trajectory, over->trajectory});
+    seg.method =
+        up->method + " via a tool-down point +" + std::to_string(10 * attempt) + " cm, " + over->method;
+    seg.planning_seconds = up->planning_seconds + over->planning_seconds;
+    return seg;
   }
   return std::nullopt;
 }

@@ -175,6 +175,35 @@ void PolylineTrajectory::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd*
   if (qddd) *qddd = sddd * delta;
 }
 
+SequenceTrajectory::SequenceTrajectory(std::vector<std::shared_ptr<const Trajectory>> pieces)
+    : pieces_(std::move(pieces)) {
+  if (pieces_.empty()) throw std::invalid_argument("SequenceTrajectory: no pieces");
+  start_.push_back(0.0);
+  Eigen::VectorXd end, begin;
+  for (std::size_t i = 0; i < pieces_.size(); ++i) {
+    if (!pieces_[i])
+      throw std::invalid_argument("SequenceTrajectory: piece " + std::to_string(i) + " is null");
+    if (pieces_[i]->dof() != pieces_[0]->dof())
+      throw std::invalid_argument("SequenceTrajectory: piece " + std::to_string(i) + " has another dof");
+    begin.resize(pieces_[i]->dof());
+    pieces_[i]->Evaluate(0.0, &begin, nullptr, nullptr, nullptr);
+    if (i > 0 && (begin - end).cwiseAbs().maxCoeff() > 1e-6)
+      throw std::invalid_argument("SequenceTrajectory: piece " + std::to_string(i) +
+                                  " does not start where the previous one ends");
+    end.resize(pieces_[i]->dof());
+    pieces_[i]->Evaluate(pieces_[i]->duration(), &end, nullptr, nullptr, nullptr);
+    start_.push_back(start_.back() + pieces_[i]->duration());
+  }
+}
+
+void SequenceTrajectory::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                                  Eigen::VectorXd* qddd) const {
+  t = std::clamp(t, 0.0, duration());
+  std::size_t i = 0;
+  while (i + 1 < pieces_.size() && t >= start_[i + 1]) ++i;
+  pieces_[i]->Evaluate(t - start_[i], q, qd, qdd, qddd);
+}
+
 double PathLength(const std::vector<Eigen::VectorXd>& waypoints) {
   double length = 0.0;
   for (size_t i = 0; i + 1 < waypoints.size(); ++i) length += (waypoints[i + 1] - waypoints[i]).norm();

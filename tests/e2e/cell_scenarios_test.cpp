@@ -6,17 +6,12 @@
 #include <cmath>
 #include <limits>
 
+#include "e2e_util.hpp"
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
 namespace hcm::apps {
 namespace {
-
-SimCellOptions Deterministic() {
-  SimCellOptions o;
-  o.function.charge_compute_time = false;  // simulated time independent of this machine's speed
-  return o;
-}
 
 std::string Describe(const std::vector<CollisionEvent>& events) {
   std::string s;
@@ -26,34 +21,10 @@ std::string Describe(const std::vector<CollisionEvent>& events) {
   return s;
 }
 
-int PartsInTray(SimCell& cell) {
-  const geometry::Aabb tray = cell.world().scene().FindContainer("tray")->InteriorInWorld();
-  int n = 0;
-  for (const hw_sim::Part& p : cell.world().scene().parts()) {
-    const Eigen::Vector3d c = p.X_WP.translation();
-    n += !p.held && c.x() > tray.min.x() && c.x() < tray.max.x() && c.y() > tray.min.y() &&
-         c.y() < tray.max.y();
-  }
-  return n;
-}
-
-std::string Errors(const hi::WorkResult& r) {
-  std::string s;
-  for (const hi::ErrorInfo& e : r.errors) s += "[" + std::to_string(e.subsystem_id) + "] " + e.message + "\n";
-  return s;
-}
-
-hi::WorkResult RunOne(SimCell& cell, const hi::WorkCommand& cmd) {
-  const size_t before = cell.inbox().results().size();
-  const hi::CommandReception r = cell.function().SendWorkCommand(cmd);
-  if (r.response != hi::WorkCommandResponse::kReceived) {
-    ADD_FAILURE() << "not received: " << r.message;
-    return {};
-  }
-  EXPECT_TRUE(cell.inbox().WaitFor(before + 1, 600.0));
-  cell.function().WaitIdle();
-  return cell.inbox().results().back();
-}
+using e2e::Deterministic;
+using e2e::Errors;
+using e2e::PartsInTray;
+using e2e::RunOne;
 
 // The acceptance: ≥ 95 % of the parts placed, zero collisions (every 10 ms against the true cell),
 // zero speed-limit violations; the worker walks into every area category and the parcel stands in the

@@ -4,6 +4,7 @@
 
 #include <limits>
 
+#include "e2e_util.hpp"
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
@@ -12,47 +13,18 @@ namespace {
 
 namespace sub = hi::subsystem;
 
-SimCellOptions Deterministic() {
-  SimCellOptions o;
-  o.function.charge_compute_time = false;  // simulated time independent of this machine's speed
-  return o;
-}
-
-hi::WorkResult RunOne(SimCell& cell, const hi::WorkCommand& cmd) {
-  const size_t before = cell.inbox().results().size();
-  const hi::CommandReception r = cell.function().SendWorkCommand(cmd);
-  if (r.response != hi::WorkCommandResponse::kReceived) {
-    ADD_FAILURE() << "not received: " << r.message;
-    return {};
-  }
-  EXPECT_TRUE(cell.inbox().WaitFor(before + 1, 300.0));
-  cell.function().WaitIdle();
-  return cell.inbox().results().back();
-}
-
-std::string Errors(const hi::WorkResult& r) {
-  std::string s;
-  for (const hi::ErrorInfo& e : r.errors) s += "[" + std::to_string(e.subsystem_id) + "] " + e.message + "\n";
-  return s;
-}
+using e2e::Deterministic;
+using e2e::Errors;
+using e2e::PartsInTray;
+using e2e::RunOne;
 
 TEST(EndToEnd, OnePartFromTheBinIntoTheTray) {
   SimCell cell(hw_sim::LoadDefaultCell(), Deterministic());
-  const auto in_tray = [&] {
-    const geometry::Aabb tray = cell.world().scene().FindContainer("tray")->InteriorInWorld();
-    int n = 0;
-    for (const hw_sim::Part& p : cell.world().scene().parts()) {
-      const Eigen::Vector3d c = p.X_WP.translation();
-      n += !p.held && c.x() > tray.min.x() && c.x() < tray.max.x() && c.y() > tray.min.y() &&
-           c.y() < tray.max.y();
-    }
-    return n;
-  };
-  EXPECT_EQ(in_tray(), 0);
+  EXPECT_EQ(PartsInTray(cell), 0);
   const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
   EXPECT_TRUE(r.success) << Errors(r);
   EXPECT_EQ(r.command_id, 1u);
-  EXPECT_EQ(in_tray(), 1);
+  EXPECT_EQ(PartsInTray(cell), 1);
   const auto records = cell.runner().records();
   ASSERT_EQ(records.size(), 1u);
   EXPECT_TRUE(records[0].gripped);

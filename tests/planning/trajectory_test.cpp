@@ -86,6 +86,38 @@ TEST(TrajectoryTest, PolylineStopsAtWaypointsWithinLimits) {
 
 // Both knots are collision-free, the straight motion between them sweeps the arm through a pillar: the dense
 // 1 kHz validation reports the collision and when it happens.
+TEST(TrajectoryTest, SequencePlaysItsPiecesOneAfterTheOther) {
+  KinematicLimits limits;
+  limits.velocity = Eigen::VectorXd::Constant(2, 1.0);
+  limits.acceleration = Eigen::VectorXd::Constant(2, 2.0);
+  limits.jerk = Eigen::VectorXd::Constant(2, 20.0);
+  const Eigen::Vector2d a(0, 0), b(0.5, 0.2), c(0.1, 0.9);
+  auto first = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{a, b}, limits);
+  auto second = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{b, c}, limits);
+  const SequenceTrajectory seq({first, second});
+  EXPECT_DOUBLE_EQ(seq.duration(), first->duration() + second->duration());
+  Eigen::VectorXd q(2), qd(2), expected(2);
+  for (double t :
+       {0.0, 0.3 * first->duration(), first->duration(), first->duration() + 0.4, seq.duration()}) {
+    seq.Evaluate(t, &q, &qd, nullptr, nullptr);
+    if (t < first->duration())
+      first->Evaluate(t, &expected, nullptr, nullptr, nullptr);
+    else
+      second->Evaluate(t - first->duration(), &expected, nullptr, nullptr, nullptr);
+    EXPECT_LT((q - expected).norm(), 1e-12) << "t = " << t;
+  }
+  seq.Evaluate(seq.duration() + 1.0, &q, nullptr, nullptr, nullptr);  // clamped
+  EXPECT_LT((q - c).norm(), 1e-12);
+  auto elsewhere = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{c, a}, limits);
+  try {
+    SequenceTrajectory broken({first, elsewhere});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "SequenceTrajectory: piece 1 does not start where the previous one ends");
+  }
+  EXPECT_THROW(SequenceTrajectory({}), std::invalid_argument);
+}
+
 TEST(TrajectoryTest, ValidationCatchesACollisionBetweenKnots) {
   const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
   SphereChecker checker(robot.model, robot.disabled_pairs);

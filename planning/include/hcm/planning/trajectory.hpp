@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,22 @@ class PolylineTrajectory : public Trajectory {
   std::vector<Eigen::VectorXd> waypoints_;
   std::vector<RestToRestProfile> profiles_;  // profile i on s in [0, 1] from waypoint i to i + 1
   std::vector<double> segment_start_;        // size = segments + 1
+};
+
+// Trajectories played one after the other (each must start where the previous one ends; at rest there, as
+// rest-to-rest pieces are). Throws std::invalid_argument for none, a null one, mismatched dof, or a piece
+// that does not start within 1e-6 rad of the previous one's end.
+class SequenceTrajectory : public Trajectory {
+ public:
+  explicit SequenceTrajectory(std::vector<std::shared_ptr<const Trajectory>> pieces);
+  int dof() const override { return pieces_.front()->dof(); }
+  double duration() const override { return start_.back(); }
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override;
+
+ private:
+  std::vector<std::shared_ptr<const Trajectory>> pieces_;
+  std::vector<double> start_;  // size = pieces + 1
 };
 
 // Path length in joint space (sum of Euclidean segment lengths), rad.
