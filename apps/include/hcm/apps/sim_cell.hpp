@@ -109,7 +109,8 @@ perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
 planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world);
 
 // The arm against the true cell, for tests and the demo (call on the thread that steps the world): static
-// solids, active unknown obstacles and the parts (each as its oriented bounding box shrunk by 1 mm a side),
+// solids, active unknown obstacles (mesh obstacles as their oriented bounding box) and the parts (pins and
+// cylinders as cylinders, other parts as their oriented bounding box, each shrunk by 1 mm a side),
 // except the part held and the part the TCP is touching (within 1 cm of its world box: the cup presses on it
 // by design).
 class TruthCollisionCheck {
