@@ -311,31 +311,47 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
       if (tilt_ok(*carry)) return carry;
       continue;
     }
-    // Tipping the part: go through a configuration with the tool pointing down, higher above the start
-    // (10 cm more each attempt), on the same IK branch; both halves must keep the tool down.
+    // Tipping the part: up in a straight TCP line, across at a height (15 cm more each attempt above the
+    // higher end), down in a straight line onto the goal; the lines keep the tool's orientation.
     const robot::RobotModel& model = ik_.model();
     robot::RobotData data(model);
     robot::ForwardKinematics(model, data, q_from);
-    Eigen::Isometry3d X_via = data.X_base_tcp;
-    const Eigen::Vector3d x = X_via.linear().col(0);
-    const Eigen::Vector3d z_down(0.0, 0.0, -1.0);
-    const Eigen::Vector3d y =
-        z_down.cross(x).norm() > 1e-6 ? z_down.cross(x).normalized() : Eigen::Vector3d::UnitY().eval();
-    X_via.linear() << y.cross(z_down), y, z_down;
-    X_via.translation().z() += 0.1 * attempt;
-    const std::optional<Eigen::VectorXd> q_via = ik_.SolveNear(X_via, q_from);
-    if (!q_via || !model.WithinLimits(*q_via) || !free_space_.checker().IsValid(*q_via)) continue;
-    std::optional<SegmentPlan> up = PlanFree(name, q_from, *q_via, std::max(1e-3, 0.5 * remaining()), why);
-    if (!up || !tilt_ok(*up)) continue;
-    std::optional<SegmentPlan> over = PlanFree(name, *q_via, q_to, std::max(1e-3, remaining()), why);
-    if (!over || !tilt_ok(*over)) continue;
-    SegmentPlan seg = *up;
+    const Eigen::Isometry3d X_from = data.X_base_tcp;
+    robot::ForwardKinematics(model, data, q_to);
+    const Eigen::Isometry3d X_to = data.X_base_tcp;
+    const double height = std::max(X_from.translation().z(), X_to.translation().z()) + 0.15 * attempt;
+    Eigen::Isometry3d X_up = X_from, X_over = X_to;
+    X_up.translation().z() = height;
+    X_over.translation().z() = height;
+    std::optional<SegmentPlan> up = PlanLine(name, q_from, X_from, X_up, why);
+    if (!up) continue;
+    const std::optional<Eigen::VectorXd> q_over = ik_.SolveNear(X_over, q_to);
+    if (!q_over) continue;
+    std::optional<SegmentPlan> down = PlanLine(name, *q_over, X_over, X_to, why);
+    if (!down || (down->q_end - q_to).cwiseAbs().maxCoeff() > 1e-6) continue;
+    std::optional<SegmentPlan> across = PlanFree(name, up->q_end, *q_over, std::max(1e-3, remaining()), why);
+    if (!across || !tilt_ok(*across)) continue;
+    SegmentPlan seg = *across;
+    seg.q_start = q_from;
     seg.q_end = q_to;
     seg.trajectory = std::make_shared<SequenceTrajectory>(
-        std::vector<std::shared_ptr<const Trajectory>>{up->trajectory, over->trajectory});
-    seg.method =
-        up->method + " via a tool-down point +" + std::to_string(10 * attempt) + " cm, " + over->method;
-    seg.planning_seconds = up->planning_seconds + over->planning_seconds;
+        std::vector<std::shared_ptr<const Trajectory>>{up->trajectory, across->trajectory, down->trajectory});
+    // The lines were checked against the static cell only: the whole motion against everything the free-space
+    // planner knows (sensed obstacles included), every 10 ms.
+    bool clear = true;
+    Eigen::VectorXd q(model.dof());
+    for (double t = 0.0; clear && t <= seg.trajectory->duration() + 1e-9; t += 0.01) {
+      seg.trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
+      clear = free_space_.checker().IsValid(q);
+    }
+    if (!clear) {
+      if (why) *why = name + ": the way up, across and down collides with a sensed obstacle";
+      continue;
+    }
+    seg.method = "up " + up->method + ", across " + across->method + " " +
+                 std::to_string(static_cast<int>(std::lround(100 * (height - X_from.translation().z())))) +
+                 " cm up, down " + down->method;
+    seg.planning_seconds = up->planning_seconds + across->planning_seconds + down->planning_seconds;
     return seg;
   }
   return std::nullopt;
