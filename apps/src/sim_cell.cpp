@@ -32,12 +32,9 @@ class SimDepthSource final : public perception::DepthSource {
   hi::CallResult<perception::DepthCapture> Capture(const hi::CallOptions& options) override {
     if (options.cancel.cancelled())
       return hi::CallResult<perception::DepthCapture>::Error(hi::CallStatus::Code::kCancelled, "cancelled");
-    if (world_mutex_) {
-      std::lock_guard lock(*world_mutex_);
-      world_.Capture(camera_, &frame_);
-    } else {
-      world_.Capture(camera_, &frame_);
-    }
+    std::unique_lock<std::mutex> lock;
+    if (world_mutex_) lock = std::unique_lock<std::mutex>(*world_mutex_);
+    world_.Capture(camera_, &frame_);
     perception::DepthCapture out;
     const hw_sim::CameraIntrinsics& k = world_.camera(camera_).intrinsics();
     out.intrinsics.fx = k.fx;

@@ -1,5 +1,6 @@
 #include "hcm/hw_sim/ws_sensor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -72,22 +73,23 @@ interface::WsRecognitionResult WsSensor::Measure(const Intruders& intruders) {
     }
   }
   for (const Solid& s : intruders.obstacles) {
+    if (s.shape == SolidShape::kMesh) {  // cumulative triangle areas, once per obstacle and measurement
+      const auto& v = s.mesh->vertices();
+      cumulative_area_.clear();
+      double total = 0.0;
+      for (const auto& f : s.mesh->faces())
+        cumulative_area_.push_back(total += 0.5 * (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]).norm());
+    }
     for (int k = 0; k < config_.points_per_obstacle; ++k) {
       Eigen::Vector3d p_S;
       if (s.shape == SolidShape::kMesh) {
         // Area-weighted triangle, uniform point in it.
         const auto& faces = s.mesh->faces();
         const auto& v = s.mesh->vertices();
-        double total = 0.0;
-        for (const auto& f : faces) total += 0.5 * (v[f[1]] - v[f[0]]).cross(v[f[2]] - v[f[0]]).norm();
-        double pick = rng_.Uniform() * total;
-        std::size_t i = 0;
-        for (; i + 1 < faces.size(); ++i) {
-          const double a =
-              0.5 * (v[faces[i][1]] - v[faces[i][0]]).cross(v[faces[i][2]] - v[faces[i][0]]).norm();
-          if (pick < a) break;
-          pick -= a;
-        }
+        const double pick = rng_.Uniform() * cumulative_area_.back();
+        const std::size_t i = std::min<std::size_t>(
+            faces.size() - 1, std::upper_bound(cumulative_area_.begin(), cumulative_area_.end(), pick) -
+                                  cumulative_area_.begin());
         double r1 = rng_.Uniform(), r2 = rng_.Uniform();
         if (r1 + r2 > 1.0) r1 = 1.0 - r1, r2 = 1.0 - r2;
         const auto& f = faces[i];

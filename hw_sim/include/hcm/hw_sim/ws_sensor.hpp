@@ -68,6 +68,7 @@ class WsSensor final : public interface::WsRecognition {
   std::int64_t next_index_ = -1;
   std::vector<Pending> pending_;
   std::uint64_t published_ = 0;
+  std::vector<double> cumulative_area_;  // Measure's scratch: a mesh obstacle's cumulative triangle areas
 };
 
 }  // namespace hcm::hw_sim
