@@ -306,7 +306,10 @@ struct SimCell::Impl {
     ports.arm = &world->arm();
     ports.gripper = &world->gripper();
     ports.clock = &world->clock();
-    runner = std::make_unique<manipulation::PickPlaceRunner>(fc, ports, options.function);
+    // The cell's home is where the arm goes to let the cameras see the bin (unless the caller chose one).
+    manipulation::PickPlaceConfig function = options.function;
+    if (function.observe_q.empty()) function.observe_q = cell.robot.initial_q;
+    runner = std::make_unique<manipulation::PickPlaceRunner>(fc, ports, function);
     manipulation::IntakeConfig intake_config;
     intake_config.known_workpiece_types = {types.begin(), types.end()};
     hi::UpperApplication& upper = options.upper ? *options.upper : inbox;

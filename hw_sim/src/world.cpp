@@ -7,6 +7,7 @@
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/hw_sim/settle.hpp"
+#include "hcm/robot/kinematics.hpp"
 
 namespace hcm::hw_sim {
 
@@ -38,6 +39,34 @@ NoiseProfile ParseProfile(const std::string& name) {
   if (name == "N0") return NoiseProfile::kN0Ideal;
   if (name == "N2") return NoiseProfile::kN2KinectLike;
   return NoiseProfile::kN1Industrial;  // "N1" (the cell loader admits only N0/N1/N2)
+}
+
+// The render mesh of one URDF collision shape (in the shape's frame); null for mesh elements.
+std::shared_ptr<const geometry::TriangleMesh> CollisionShapeMesh(const robot::CollisionShape& c) {
+  switch (c.type) {
+    case robot::ShapeType::kSphere:
+      return std::make_shared<const geometry::TriangleMesh>(geometry::MakeSphere(c.radius));
+    case robot::ShapeType::kBox:
+      return std::make_shared<const geometry::TriangleMesh>(geometry::MakeBox(c.box_size));
+    case robot::ShapeType::kCylinder:
+      return std::make_shared<const geometry::TriangleMesh>(geometry::MakeCylinder(c.radius, c.length));
+    case robot::ShapeType::kCapsule:
+      return std::make_shared<const geometry::TriangleMesh>(geometry::MakeCapsule(c.radius, c.length));
+    case robot::ShapeType::kMesh:
+      return nullptr;
+  }
+  return nullptr;
+}
+
+// Pose of a capsule mesh (along z, centred) for the segment a–b.
+Eigen::Isometry3d CapsulePose(const Capsule& c) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = 0.5 * (c.a + c.b);
+  const Eigen::Vector3d d = c.b - c.a;
+  if (d.norm() > 1e-12)
+    X.linear() =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d.normalized()).toRotationMatrix();
+  return X;
 }
 
 std::shared_ptr<const geometry::TriangleMesh> SolidMesh(const Solid& s) {
@@ -93,6 +122,11 @@ World::World(const CellConfig& cell, WorldOptions options)
                    Eigen::VectorXd::Zero(dof));
   }
   arm_->SetCycleDriver([this] { Step(); });
+  arm_render_data_ = std::make_unique<robot::RobotData>(arm_->model());
+  for (std::size_t l = 0; l < arm_->model().links().size(); ++l)
+    for (const robot::CollisionShape& c : arm_->model().links()[l].collision)
+      if (auto mesh = CollisionShapeMesh(c))
+        arm_meshes_.push_back({static_cast<int>(l), c.X_link_shape, mesh});
 
   // Scene.
   if (cell.table) {
@@ -313,6 +347,31 @@ const std::vector<SceneObject>& World::RenderObjects() {
     const PartType* type = scene_.FindPartType(p.type);
     if (type == nullptr || !type->mesh) continue;
     render_objects_.push_back({type->mesh, p.X_WP, static_cast<std::uint16_t>(p.id + 1)});
+  }
+  if (!arm_meshes_.empty()) {
+    const robot::RobotModel& model = arm_->model();
+    robot::ForwardKinematics(model, *arm_render_data_, arm_->q());
+    robot::UpdateLinkPoses(model, *arm_render_data_);
+    for (const ShapeMesh& m : arm_meshes_)
+      render_objects_.push_back(
+          {m.mesh, X_world_base_ * arm_render_data_->X_base_link[m.link] * m.X_link_shape, 0});
+  }
+  std::size_t k = 0;
+  for (const HumanAgent& person : people_) {
+    if (!person.present()) continue;
+    for (const Capsule& c : person.capsules()) {
+      if (!(c.radius > 0.0)) continue;
+      if (k >= person_meshes_.size()) person_meshes_.emplace_back();
+      CapsuleMesh& cm = person_meshes_[k++];
+      const double length = (c.b - c.a).norm();
+      if (std::abs(length - cm.length) > 1e-4 || c.radius != cm.radius) {
+        cm.mesh =
+            std::make_shared<const geometry::TriangleMesh>(geometry::MakeCapsule(c.radius, length));
+        cm.length = length;
+        cm.radius = c.radius;
+      }
+      render_objects_.push_back({cm.mesh, CapsulePose(c), 0});
+    }
   }
   return render_objects_;
 }

@@ -78,6 +78,9 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (!(replan_wait_s >= 0)) return fail("replan_wait_s must be >= 0 s");
   if (!(segment_timeout_s > 0)) return fail("segment_timeout_s must be > 0 s");
   if (!(safety_wait_timeout_s > 0)) return fail("safety_wait_timeout_s must be > 0 s");
+  if (!(view_margin >= 0)) return fail("view_margin must be >= 0 m");
+  for (double q : observe_q)
+    if (!std::isfinite(q)) return fail("observe_q must hold finite joint positions");
   if (!(ws_voxel > 0)) return fail("ws_voxel must be > 0 m");
   if (!(ws_memory_s > 0)) return fail("ws_memory_s must be > 0 s");
   if (!(acceleration_limit > 0) || !(jerk_limit > 0))
@@ -411,6 +414,78 @@ struct PickPlaceRunner::Impl {
     return std::nullopt;
   }
 
+  // Asks the surrounding recognition subsystem to monitor the areas around the volume the motions sweep
+  // (nothing to do without one). A failure says the arm did not move.
+  std::optional<WorkOutcome> SetMonitoringAreasFor(const std::vector<const planning::Trajectory*>& motions) {
+    if (!ports.surrounding) return std::nullopt;
+    SweptBox swept;
+    for (const planning::Trajectory* t : motions) swept = SweptVolume(model, *t, cell.X_W_base, 0.02, swept);
+    const control::ShaperLimits& shaper = cell.controller.follower.shaper;
+    StoppingBehaviour stopping;
+    stopping.stop_time_full = control::TransitionTime(1.0, 0.0, shaper);
+    stopping.stop_time_warning = control::TransitionTime(0.25, 0.0, shaper);
+    stopping.transition_full_to_caution = control::TransitionTime(1.0, 0.5, shaper);
+    stopping.transition_caution_to_warning = control::TransitionTime(0.5, 0.25, shaper);
+    hi::CallResult<hi::SetResult> set;
+    try {
+      const hi::AreaSettingList areas = MonitoringAreas(swept, cfg.separation, stopping, cell.frames, 0);
+      set = ports.surrounding->SetMonitoringAreas(areas, hi::CallOptions{cfg.areas_timeout_s, *cancel});
+    } catch (const std::exception& e) {
+      return Failure(hi::subsystem::kManipulationFunction, std::string("monitoring areas: ") + e.what());
+    }
+    if (!set.ok() || *set.value != hi::SetResult::kSucceeded)
+      return Failure(hi::subsystem::kSurroundingRecognition,
+                     "the surrounding recognition subsystem did not take the monitoring areas (" +
+                         std::string(set.ok() ? "refused" : Text(hi::ToString(set.status.code))) +
+                         (set.status.message.empty() ? "" : ": " + set.status.message) +
+                         "); the arm did not move");
+    return std::nullopt;
+  }
+
+  // True when a collision sphere of the arm at q is inside the column above `area` (world box), widened by
+  // cfg.view_margin: there the arm hides the area from a camera looking down on it.
+  bool ArmOverArea(const Eigen::VectorXd& q, const Eigen::AlignedBox3d& area) {
+    robot::ForwardKinematics(model, data, q);
+    robot::UpdateLinkPoses(model, data);
+    for (size_t i = 0; i < model.links().size(); ++i)
+      for (const robot::Sphere& s : model.links()[i].spheres) {
+        const Eigen::Vector3d c = cell.X_W_base * (data.X_base_link[i] * s.centre_in_link);
+        const double r = s.radius + cfg.view_margin;
+        if (c.x() + r > area.min().x() && c.x() - r < area.max().x() && c.y() + r > area.min().y() &&
+            c.y() - r < area.max().y() && c.z() + r > area.min().z())
+          return true;
+      }
+    return false;
+  }
+
+  // Before recognising: moves the arm out of the work area's view (to cfg.observe_q) when it is over it.
+  std::optional<WorkOutcome> ClearView(const hi::Area3D& work_area) {
+    if (cfg.observe_q.empty()) return std::nullopt;
+    Eigen::AlignedBox3d area;
+    try {
+      area = hi::AreaWorldBox(cell.frames, work_area);
+    } catch (const std::exception&) {
+      return std::nullopt;  // the detection subsystem names a bad area
+    }
+    const Eigen::VectorXd q = CurrentQ();
+    if (!ArmOverArea(q, area)) return std::nullopt;
+    const Eigen::VectorXd q_observe = Eigen::Map<const Eigen::VectorXd>(cfg.observe_q.data(), model.dof());
+    const auto t0 = WallClock::now();
+    planner.SetWorld(PlanningWorld(SensedWorld()));
+    std::string why;
+    std::optional<planning::SegmentPlan> segment =
+        pick_place.PlanFree("to_observe", q, q_observe, cfg.planning_time_s, &why);
+    record.planning_s += WallSeconds(t0);
+    if (auto failure = Charge(t0)) return failure;
+    if (!segment)
+      return Failure(hi::subsystem::kManipulationFunction,
+                     "the arm is over the work area, where it hides the parts from the camera, and no motion "
+                     "to the observe configuration was found: " +
+                         why);
+    if (auto failure = SetMonitoringAreasFor({segment->trajectory.get()})) return failure;
+    return ExecuteSegment(*segment, false);
+  }
+
   WorkOutcome RunCommand(const AcceptedCommand& accepted);
 
   FunctionCell cell;
@@ -469,7 +544,8 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   }
   controller.SetMaxOverride(props.speed);
 
-  // 1. Recognise.
+  // 1. Recognise (with the arm out of the way of the camera).
+  if (auto failure = ClearView(cmd.work_area)) return *failure;
   auto t0 = WallClock::now();
   hi::CallResult<hi::WorkpieceRecognitionResultList> found =
       ports.work_detection->RecognizeWorkpieces(cmd.workpiece_type_id, cmd.work_area, detection_options);
@@ -634,29 +710,13 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   }
 
   // 4. Monitoring areas from the swept volume of the whole plan.
-  if (ports.surrounding) {
-    SweptBox swept;
-    for (const planning::SegmentPlan& s : plan->segments)
-      swept = SweptVolume(model, *s.trajectory, cell.X_W_base, 0.02, swept);
-    const control::ShaperLimits& shaper = cell.controller.follower.shaper;
-    StoppingBehaviour stopping;
-    stopping.stop_time_full = control::TransitionTime(1.0, 0.0, shaper);
-    stopping.stop_time_warning = control::TransitionTime(0.25, 0.0, shaper);
-    stopping.transition_full_to_caution = control::TransitionTime(1.0, 0.5, shaper);
-    stopping.transition_caution_to_warning = control::TransitionTime(0.5, 0.25, shaper);
-    hi::CallResult<hi::SetResult> set;
-    try {
-      const hi::AreaSettingList areas = MonitoringAreas(swept, cfg.separation, stopping, cell.frames, 0);
-      set = ports.surrounding->SetMonitoringAreas(areas, hi::CallOptions{cfg.areas_timeout_s, *cancel});
-    } catch (const std::exception& e) {
-      return Failure(hi::subsystem::kManipulationFunction, std::string("monitoring areas: ") + e.what());
+  {
+    std::vector<const planning::Trajectory*> motions;
+    for (const planning::SegmentPlan& s : plan->segments) motions.push_back(s.trajectory.get());
+    if (auto failure = SetMonitoringAreasFor(motions)) {
+      failure->errors.insert(failure->errors.begin(), notes.begin(), notes.end());
+      return *failure;
     }
-    if (!set.ok() || *set.value != hi::SetResult::kSucceeded)
-      return Failure(hi::subsystem::kSurroundingRecognition,
-                     "the surrounding recognition subsystem did not take the monitoring areas (" +
-                         std::string(set.ok() ? "refused" : Text(hi::ToString(set.status.code))) +
-                         (set.status.message.empty() ? "" : ": " + set.status.message) +
-                         "); the arm did not move");
   }
 
   // 5. Execute.
@@ -703,6 +763,10 @@ PickPlaceRunner::PickPlaceRunner(FunctionCell cell, PickPlacePorts ports, PickPl
   if (!cell.model) throw std::invalid_argument("PickPlaceRunner: FunctionCell::model is required");
   std::string why;
   if (!config_.IsValid(&why)) throw std::invalid_argument("PickPlaceConfig: " + why);
+  if (!config_.observe_q.empty() && static_cast<int>(config_.observe_q.size()) != cell.model->dof())
+    throw std::invalid_argument("PickPlaceConfig: observe_q has " + std::to_string(config_.observe_q.size()) +
+                                " joint positions, the robot has " + std::to_string(cell.model->dof()) +
+                                " joints");
   impl_ = std::make_unique<Impl>(std::move(cell), ports, config_);
 }
 

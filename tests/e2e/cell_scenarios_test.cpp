@@ -171,8 +171,13 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
 
   const hi::WorkResult ok = RunOne(cell, cell.Command(3, 1));
   cell.runner().SetTickObserver({});
-  EXPECT_TRUE(ok.success);
+  EXPECT_TRUE(ok.success) << Errors(ok);
   EXPECT_EQ(PartsInTray(cell), 1);
+  // The lost part left the arm over the bin, in the camera's view: it cleared the view before recognising.
+  const std::vector<manipulation::CommandRecord> records = cell.runner().records();
+  ASSERT_EQ(records.size(), 3u);
+  EXPECT_FALSE(records[2].steps_s.empty());
+  if (!records[2].steps_s.empty()) EXPECT_EQ(records[2].steps_s.front().first, "to_observe");
   EXPECT_EQ(cell.inbox().results().size(), 3u);
   EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
 }

@@ -154,6 +154,30 @@ TEST(EndToEnd, DetectionTimeoutNamesTheSubsystem) {
 
 // 1,000 malformed commands: each is received and answered by one failed result naming the upper
 // application, in order; nothing crashes, nothing is lost, and the function is not left busy.
+// The observe configuration (where the arm goes to clear the camera's view) is checked up front.
+TEST(EndToEnd, ObserveConfigurationIsValidatedUpFront) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  config.people.clear();
+  SimCellOptions options = Deterministic();
+  options.function.observe_q = {0.0, -1.4, 1.6};
+  try {
+    SimCell cell(config, options);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "PickPlaceConfig: observe_q has 3 joint positions, the robot has 6 joints");
+  }
+  options.function.observe_q = {0.0, -1.4, 1.6, -1.77, std::nan(""), 0.0};
+  try {
+    SimCell cell(config, options);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "PickPlaceConfig: observe_q must hold finite joint positions");
+  }
+  options.function.observe_q.clear();
+  options.function.view_margin = -0.01;
+  EXPECT_THROW(SimCell(config, options), std::invalid_argument);
+}
+
 TEST(EndToEnd, AThousandMalformedCommandsAreAllAnswered) {
   hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
   config.fills.clear();

@@ -13,6 +13,8 @@
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/hw_sim/people.hpp"
 #include "hcm/robot/dynamics.hpp"
+#include "hcm/robot/ik.hpp"
+#include "hcm/robot/kinematics.hpp"
 
 namespace hcm::hw_sim {
 namespace {
@@ -326,6 +328,119 @@ TEST(WorldCameras, BinCameraSeesThePartsAndTheFloor) {
   EXPECT_GT(max_diff, 0.0);
   EXPECT_LT(max_diff, 0.01);
   EXPECT_THROW(world.Capture(5, &frame), std::out_of_range);
+}
+
+// Distance from p (shape frame) to the surface of a capsule or cylinder along z (exact, analytic).
+double DistanceToShapeSurface(const robot::CollisionShape& shape, const Eigen::Vector3d& p) {
+  const double h = 0.5 * shape.length;
+  const double radial = std::hypot(p.x(), p.y());
+  if (shape.type == robot::ShapeType::kCapsule) {
+    const Eigen::Vector3d axis(0, 0, std::clamp(p.z(), -h, h));
+    return std::abs((p - axis).norm() - shape.radius);
+  }
+  // Cylinder: outside distance, or depth inside.
+  const double dr = radial - shape.radius, dz = std::abs(p.z()) - h;
+  if (dr <= 0 && dz <= 0) return -std::max(dr, dz);
+  return std::hypot(std::max(dr, 0.0), std::max(dz, 0.0));
+}
+
+// Calls on_point(u, v, p_W) for every second pixel that `after` sees nearer than `before` (by > 1 mm):
+// what appeared between the captures. Returns how many.
+template <class OnPoint>
+int ForPixelsThatCameNearer(const World& world, const DepthFrame& before, const DepthFrame& after,
+                            OnPoint on_point) {
+  const CameraIntrinsics& k = world.camera(0).config().intrinsics;
+  const Eigen::Isometry3d& X_WC = world.camera(0).config().X_WC;
+  int count = 0;
+  for (int v = 0; v < k.height; v += 2)
+    for (int u = 0; u < k.width; u += 2) {
+      const float z = after.truth.depth.at(u, v), z_before = before.truth.depth.at(u, v);
+      if (!(z > 0) || (z_before > 0 && z >= z_before - 1e-3)) continue;
+      ++count;
+      on_point(u, v, X_WC * Eigen::Vector3d((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z));
+    }
+  return count;
+}
+
+// The arm is rendered: moved over the bin (tool down 35 cm above the bin floor), the pixels it now covers
+// lie on its URDF collision shapes at the plant's configuration (checked against the analytic surfaces,
+// to the tessellation's 2 mm), the TCP's pixel sees the tool from above, and the mask there is background.
+TEST(WorldCameras, ArmIsRenderedAtItsTrueConfiguration) {
+  CellConfig cell = FastCell();
+  cell.people.clear();
+  World world(cell);
+  DepthFrame home;
+  world.Capture(0, &home);
+  const robot::RobotModel& model = world.nominal_model();
+  Eigen::Isometry3d X_W_tcp = Eigen::Isometry3d::Identity();
+  X_W_tcp.translation() = Eigen::Vector3d(0.5, 0.05, 0.36);
+  X_W_tcp.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // tool down
+  const robot::IkResult ik = robot::UrAnalyticIk(model).Solve(world.X_world_base().inverse() * X_W_tcp);
+  ASSERT_TRUE(ik.ok()) << ik.message;
+  const Eigen::VectorXd q = *robot::ChooseSolution(
+      model, ik.solutions, Eigen::Map<const Eigen::VectorXd>(cell.robot.initial_q.data(), model.dof()));
+  world.arm().SetState(q, Eigen::VectorXd::Zero(model.dof()));
+  DepthFrame over;
+  world.Capture(0, &over);
+
+  robot::RobotData data(model);
+  robot::ForwardKinematics(model, data, q);
+  robot::UpdateLinkPoses(model, data);
+  int off_surface = 0;
+  const int covered =
+      ForPixelsThatCameNearer(world, home, over, [&](int u, int v, const Eigen::Vector3d& p_W) {
+        double nearest = 1e9;
+        for (std::size_t l = 0; l < model.links().size(); ++l)
+          for (const robot::CollisionShape& c : model.links()[l].collision)
+            nearest = std::min(
+                nearest,
+                DistanceToShapeSurface(
+                    c, (world.X_world_base() * data.X_base_link[l] * c.X_link_shape).inverse() * p_W));
+        off_surface += nearest > 2e-3;
+        EXPECT_EQ(over.truth.instance.at(u, v), 0);
+      });
+  EXPECT_GT(covered, 1000);
+  EXPECT_EQ(off_surface, 0);
+  // The TCP's pixel: the tool seen from above, nearer than the TCP itself.
+  const CameraIntrinsics& k = world.camera(0).config().intrinsics;
+  const Eigen::Isometry3d& X_WC = world.camera(0).config().X_WC;
+  const Eigen::Vector3d tcp_C = X_WC.inverse() * X_W_tcp.translation();
+  const int u = static_cast<int>(std::lround(k.fx * tcp_C.x() / tcp_C.z() + k.cx));
+  const int v = static_cast<int>(std::lround(k.fy * tcp_C.y() / tcp_C.z() + k.cy));
+  EXPECT_GT(over.truth.depth.at(u, v), 0.0f);
+  EXPECT_LT(over.truth.depth.at(u, v), tcp_C.z());
+}
+
+// People are rendered: a worker reaching over the bin occludes it; the pixels they cover lie on their torso
+// and arm capsules (to the tessellation's 2 % of the radius).
+TEST(WorldCameras, PersonReachingOverTheBinIsRendered) {
+  CellConfig cell = FastCell();
+  cell.people.clear();
+  DepthFrame empty;
+  {
+    World world(cell);
+    world.Capture(0, &empty);
+  }
+  HumanConfig person;
+  person.waypoints = {{0.0, Eigen::Vector2d(0.95, 0.0), M_PI, 1.0}};
+  cell.people.push_back(person);
+  World world(cell);
+  world.RunFor(0.01);
+  ASSERT_TRUE(world.people()[0].present());
+  DepthFrame seen;
+  world.Capture(0, &seen);
+  int off_surface = 0;
+  const int covered = ForPixelsThatCameNearer(world, empty, seen, [&](int, int, const Eigen::Vector3d& p) {
+    double nearest = 1e9;
+    for (const Capsule& c : world.people()[0].capsules()) {
+      const Eigen::Vector3d ab = c.b - c.a;
+      const double s = std::clamp((p - c.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      nearest = std::min(nearest, std::abs((p - (c.a + s * ab)).norm() - c.radius) / c.radius);
+    }
+    off_surface += nearest > 0.02;
+  });
+  EXPECT_GT(covered, 1000);
+  EXPECT_EQ(off_surface, 0);
 }
 
 }  // namespace

@@ -10,8 +10,11 @@
 // every part including a held one; the mask's instance id is part id + 1) and applies the noise. A camera
 // with rate_hz > 0 streams instead: the world exposes it every 1/rate_hz s of simulated time within Step()
 // (the first exposure at t = 0), and Capture(i) returns the newest exposure (rendering one at once when
-// there is none yet), as a free-running camera's latest frame. The arm itself is not rendered (documented
-// gap): capture when the arm is out of the camera's view.
+// there is none yet), as a free-running camera's latest frame. The arm is rendered too, as its URDF
+// collision shapes (spheres, boxes, cylinders, capsules; the vacuum tool is the tool link's shapes) at the
+// plant's true configuration, and so are the people (their torso and arm capsules): both occlude and return
+// depth like any solid (mask 0), so a capture taken while the arm is over the bin sees the arm, as a real
+// camera would. URDF mesh collision elements are not rendered (no shipped robot has one).
 //
 // One Step() advances everything by one period dt, in this order: people and timed obstacles move to
 // t + dt; the arm integrates the period under the last command; the clock advances to t + dt; the gripper
@@ -47,6 +50,7 @@
 #include "hcm/hw_sim/surrounding_sensor.hpp"
 #include "hcm/hw_sim/ws_sensor.hpp"
 #include "hcm/interface/frames.hpp"
+#include "hcm/robot/data.hpp"
 
 namespace hcm::hw_sim {
 
@@ -135,6 +139,18 @@ class World {
   std::vector<char> exposed_;                 // per camera: streamed_ holds an exposure
   std::vector<std::shared_ptr<const geometry::TriangleMesh>> solid_meshes_, timed_meshes_;
   std::vector<SceneObject> render_objects_;
+  struct ShapeMesh {  // one rendered collision shape of the arm, in its link frame
+    int link = -1;
+    Eigen::Isometry3d X_link_shape = Eigen::Isometry3d::Identity();
+    std::shared_ptr<const geometry::TriangleMesh> mesh;
+  };
+  std::vector<ShapeMesh> arm_meshes_;
+  std::unique_ptr<robot::RobotData> arm_render_data_;  // FK workspace for rendering the arm
+  struct CapsuleMesh {  // a person's capsule mesh, rebuilt only when the capsule's length or radius changes
+    double length = -1.0, radius = -1.0;
+    std::shared_ptr<const geometry::TriangleMesh> mesh;
+  };
+  std::vector<CapsuleMesh> person_meshes_;
   std::map<int, std::function<void(const World&)>> observers_;
   int next_observer_ = 0;
   std::chrono::steady_clock::time_point wall_start_;

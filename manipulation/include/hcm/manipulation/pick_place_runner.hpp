@@ -81,8 +81,14 @@ struct PickPlaceConfig {
   // Per segment: the longest the area category may hold the arm at a standstill (a person in the danger
   // area) before the command fails (ExecutionOptions::safety_wait_timeout_s).
   double safety_wait_timeout_s = 600;
-  double ws_voxel = 0.05;    // m, WS points are merged into boxes of this edge for planning
-  double ws_memory_s = 0.5;  // WS points older than this (on the clock) no longer count
+  // Before recognising: when the arm is over the work area (one of its collision spheres inside the column
+  // above the area, widened by view_margin on every side), where it would hide the parts from a camera that
+  // looks down on them, it first moves to observe_q (a configuration clear of that view, e.g. the cell's
+  // home; a "to_observe" step under its own monitoring areas). Empty: the arm never moves for the view.
+  std::vector<double> observe_q;
+  double view_margin = 0.05;  // m (≥ 0)
+  double ws_voxel = 0.05;     // m, WS points are merged into boxes of this edge for planning
+  double ws_memory_s = 0.5;   // WS points older than this (on the clock) no longer count
   bool charge_compute_time = true;
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
   SeparationParameters separation;
