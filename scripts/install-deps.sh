@@ -45,6 +45,7 @@ perception opencv-doc          # real-data test: surface_matching's parasaurolop
 perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
 perception libopen3d-dev       # Open3D 0.16: point-to-plane + Tukey and GICP refiner baselines in hcm-bench-perception
 hw_sim libbullet-dev  # settling part piles
+hw_sim libfcl-dev     # FCL: the independent interpenetration check of settled piles (tests/hw_sim)
 transport protobuf-compiler       # protoc: C++ and Python code from transport/proto at build time
 transport protobuf-compiler-grpc  # grpc_cpp_plugin and grpc_python_plugin (service stubs; no grpcio-tools in Debian)
 transport libgrpc++-dev           # gRPC C++ runtime and its CMake config (find_package(gRPC CONFIG))

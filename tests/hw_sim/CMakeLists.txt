@@ -11,4 +11,6 @@ hcm_add_test(ws_sensor_test.cpp DEPS hcm::hw_sim)
 hcm_add_test(cell_config_test.cpp DEPS hcm::hw_sim)
 hcm_add_test(world_test.cpp DEPS hcm::hw_sim)
 hcm_add_test(recorder_test.cpp DEPS hcm::hw_sim)
-hcm_add_test(settle_test.cpp DEPS hcm::hw_sim)
+# FCL: the independent interpenetration check of settled piles.
+find_package(fcl REQUIRED)
+hcm_add_test(settle_test.cpp DEPS hcm::hw_sim fcl)

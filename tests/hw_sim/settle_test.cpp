@@ -1,8 +1,12 @@
 // Physics settling: settled piles stay in the bin, rest on its floor, and interpenetrate by <= 1 mm
 // (checked independently of Bullet: mesh vertices and surface samples of each part against the other
-// convex parts' face planes and the static boxes); deterministic from the seed.
+// convex parts' face planes and the static boxes, and by FCL: contact penetration depth between the parts
+// as convex polytopes and against the static boxes); deterministic from the seed.
 #include "hcm/hw_sim/settle.hpp"
 
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/convex.h>
+#include <fcl/narrowphase/collision.h>
 #include <gtest/gtest.h>
 
 #include "hcm/geometry/primitives.hpp"
@@ -43,6 +47,30 @@ double DepthInBox(const Eigen::Vector3d& p_W, const Solid& s) {
   return (0.5 * s.size - p.cwiseAbs()).minCoeff();
 }
 
+// A part's mesh as an FCL convex polytope (the test's parts are convex) at its pose.
+std::shared_ptr<fcl::Convex<double>> FclConvex(const geometry::TriangleMesh& mesh) {
+  auto vertices =
+      std::make_shared<std::vector<fcl::Vector3d>>(mesh.vertices().begin(), mesh.vertices().end());
+  auto faces = std::make_shared<std::vector<int>>();
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    faces->push_back(3);
+    for (int c = 0; c < 3; ++c) faces->push_back(static_cast<int>(mesh.faces()[f][c]));
+  }
+  return std::make_shared<fcl::Convex<double>>(vertices, static_cast<int>(mesh.num_faces()), faces);
+}
+
+// Deepest contact between two FCL objects (0 when they do not touch), m.
+double FclPenetration(const fcl::CollisionObjectd& a, const fcl::CollisionObjectd& b) {
+  fcl::CollisionRequestd request(8, true);
+  request.gjk_solver_type = fcl::GST_LIBCCD;
+  fcl::CollisionResultd result;
+  fcl::collide(&a, &b, request, result);
+  double deepest = 0.0;
+  for (std::size_t i = 0; i < result.numContacts(); ++i)
+    deepest = std::max(deepest, result.getContact(i).penetration_depth);
+  return deepest;
+}
+
 TEST(Settle, PileIsInsideRestingAndBarelyInterpenetrating) {
   if (!PhysicsSettlingAvailable()) GTEST_SKIP() << "built without Bullet";
   Scene scene = MakeScene();
@@ -76,6 +104,42 @@ TEST(Settle, PileIsInsideRestingAndBarelyInterpenetrating) {
       for (const Eigen::Vector3d& p : samples[i].points) worst = std::max(worst, DepthInBox(p, s));
   }
   EXPECT_LE(worst, 1e-3);
+
+  // The same pile through FCL (an independent narrow phase): every part pair and part–solid pair.
+  std::vector<fcl::CollisionObjectd> parts, solids;
+  for (const Part& p : scene.parts()) {
+    parts.emplace_back(FclConvex(*scene.FindPartType(p.type)->mesh));
+    parts.back().setTransform(p.X_WP);
+  }
+  for (const Solid& s : scene.solids()) {
+    solids.emplace_back(std::make_shared<fcl::Boxd>(s.size));
+    solids.back().setTransform(s.X_WS);
+  }
+  double fcl_worst = 0.0;
+  int touching = 0;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    for (std::size_t j = i + 1; j < parts.size(); ++j) {
+      const double d = FclPenetration(parts[i], parts[j]);
+      touching += d > 0;
+      fcl_worst = std::max(fcl_worst, d);
+    }
+    for (const fcl::CollisionObjectd& s : solids)
+      fcl_worst = std::max(fcl_worst, FclPenetration(parts[i], s));
+  }
+  EXPECT_LE(fcl_worst, 1e-3);
+  // The check sees contact: every part rests on something, so lowered by 3 mm it goes ≈ 3 mm into it.
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    fcl::CollisionObjectd lowered(FclConvex(*scene.FindPartType(scene.parts()[i].type)->mesh));
+    lowered.setTransform(Eigen::Translation3d(0, 0, -0.003) * scene.parts()[i].X_WP);
+    double deepest = 0.0;
+    for (std::size_t j = 0; j < parts.size(); ++j)
+      if (j != i) deepest = std::max(deepest, FclPenetration(lowered, parts[j]));
+    for (const fcl::CollisionObjectd& s : solids) deepest = std::max(deepest, FclPenetration(lowered, s));
+    EXPECT_GT(deepest, 0.002) << "part " << i << " rests on nothing FCL sees";
+    EXPECT_LT(deepest, 0.0045) << "part " << i;
+  }
+  RecordProperty("fcl_worst_penetration_um", static_cast<int>(std::lround(fcl_worst * 1e6)));
+  RecordProperty("touching_part_pairs", touching);
 }
 
 TEST(Settle, DeterministicFromTheSeed) {
