@@ -25,7 +25,8 @@ cell:
   bins:                      # pose: centre of the outer bottom face; size: outer
     - {name: bin, pose: {position: [0.5, 0.0, 0.0]}, size: [0.4, 0.3, 0.15], wall: 0.01, floor: 0.01}
   trays:
-    - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.5, 0.36, 0.05], wall: 0.005, floor: 0.005}
+    - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.5, 0.36, 0.05], wall: 0.005, floor: 0.005,
+       pockets: [4, 3], divider: 0.004}   # a kitting tray: 12 pockets of 12 x 11 cm
   obstacles:                 # known: part of the static cell; unknown: seen by the WS/surrounding sensors
     - {name: post, shape: cylinder, pose: {position: [-0.5, 0.6, 0.5]}, radius: 0.05, length: 1.0, known: true}
     - {name: cart, shape: box, pose: {position: [1.3, -1.0, 0.4]}, size: [0.5, 0.4, 0.8], known: false,

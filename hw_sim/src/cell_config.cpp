@@ -146,7 +146,7 @@ Eigen::Isometry3d Pose(const YAML::Node& node, const std::string& path) {
 
 ContainerSpec Container(const YAML::Node& node, const std::string& path, bool named) {
   if (named) {
-    CheckMap(node, path, {"name", "pose", "size", "wall", "floor"});
+    CheckMap(node, path, {"name", "pose", "size", "wall", "floor", "pockets", "divider"});
   } else {
     CheckMap(node, path, {"pose", "size"});
   }
@@ -160,6 +160,16 @@ ContainerSpec Container(const YAML::Node& node, const std::string& path, bool na
     if (2.0 * c.wall >= c.size.x() || 2.0 * c.wall >= c.size.y())
       Fail(path + ".wall", "expected less than half the outer width and depth");
     if (c.floor >= c.size.z()) Fail(path + ".floor", "expected less than the outer height");
+    if (const YAML::Node pockets = node["pockets"]) {
+      if (!pockets.IsSequence() || pockets.size() != 2)
+        Fail(path + ".pockets", "expected [columns, rows], two integers >= 1");
+      c.pockets_x = Integer(pockets[0], path + ".pockets[0]", 1);
+      c.pockets_y = Integer(pockets[1], path + ".pockets[1]", 1);
+    }
+    c.divider = Positive(node, "divider", path, 0.004);
+    if ((c.pockets_x > 1 || c.pockets_y > 1) && ((c.pockets_x - 1) * c.divider >= c.size.x() - 2.0 * c.wall ||
+                                                 (c.pockets_y - 1) * c.divider >= c.size.y() - 2.0 * c.wall))
+      Fail(path + ".divider", "the dividers leave no room for the pockets");
   }
   return c;
 }

@@ -106,6 +106,21 @@ geometry::Aabb Container::InteriorInContainer() const {
   return box;
 }
 
+std::vector<geometry::Aabb> Container::PocketsInContainer() const {
+  const geometry::Aabb in = InteriorInContainer();
+  const double wx = (in.max.x() - in.min.x() - (pockets_x - 1) * divider) / pockets_x;
+  const double wy = (in.max.y() - in.min.y() - (pockets_y - 1) * divider) / pockets_y;
+  std::vector<geometry::Aabb> pockets;
+  for (int j = 0; j < pockets_y; ++j)
+    for (int i = 0; i < pockets_x; ++i) {
+      geometry::Aabb b;
+      b.min = Eigen::Vector3d(in.min.x() + i * (wx + divider), in.min.y() + j * (wy + divider), in.min.z());
+      b.max = Eigen::Vector3d(b.min.x() + wx, b.min.y() + wy, in.max.z());
+      pockets.push_back(b);
+    }
+  return pockets;
+}
+
 geometry::Aabb Container::InteriorInWorld() const {
   const geometry::Aabb in = InteriorInContainer();
   return TransformedBox(X_WC, in.min, in.max);
@@ -140,6 +155,12 @@ void Scene::AddContainer(Container c) {
       2.0 * c.wall >= s.y() || c.floor >= s.z()) {
     throw std::invalid_argument("container '" + c.name + "': walls and floor leave no interior");
   }
+  const double inner_x = s.x() - 2.0 * c.wall, inner_y = s.y() - 2.0 * c.wall;
+  if (c.pockets_x < 1 || c.pockets_y < 1 ||
+      ((c.pockets_x > 1 || c.pockets_y > 1) &&
+       (!(c.divider > 0.0) || (c.pockets_x - 1) * c.divider >= inner_x ||
+        (c.pockets_y - 1) * c.divider >= inner_y)))
+    throw std::invalid_argument("container '" + c.name + "': the pockets' dividers leave no room");
   const auto add = [&](const std::string& part, const Eigen::Vector3d& centre, const Eigen::Vector3d& size) {
     Eigen::Isometry3d X = c.X_WC * Eigen::Translation3d(centre);
     AddSolid(Solid::Box(c.name + "/" + part, X, size, c.role));
@@ -151,6 +172,16 @@ void Scene::AddContainer(Container c) {
   add("wall_x-", {-0.5 * s.x() + 0.5 * c.wall, 0, zc}, {c.wall, s.y(), h});
   add("wall_y+", {0, 0.5 * s.y() - 0.5 * c.wall, zc}, {s.x() - 2 * c.wall, c.wall, h});
   add("wall_y-", {0, -0.5 * s.y() + 0.5 * c.wall, zc}, {s.x() - 2 * c.wall, c.wall, h});
+  // Dividers between the pockets, from the floor to the rim.
+  const std::vector<geometry::Aabb> pockets = c.PocketsInContainer();
+  for (int i = 1; i < c.pockets_x; ++i) {
+    const double x = pockets[i].min.x() - 0.5 * c.divider;
+    add("divider_x" + std::to_string(i), {x, 0, zc}, {c.divider, inner_y, h});
+  }
+  for (int j = 1; j < c.pockets_y; ++j) {
+    const double y = pockets[j * c.pockets_x].min.y() - 0.5 * c.divider;
+    add("divider_y" + std::to_string(j), {0, y, zc}, {inner_x, c.divider, h});
+  }
   containers_.push_back(std::move(c));
 }
 

@@ -141,6 +141,9 @@ World::World(const CellConfig& cell, WorldOptions options)
     c.outer_size = spec.size;
     c.wall = spec.wall;
     c.floor = spec.floor;
+    c.pockets_x = spec.pockets_x;
+    c.pockets_y = spec.pockets_y;
+    c.divider = spec.divider;
     scene_.AddContainer(c);
   };
   for (const ContainerSpec& b : cell.bins) add_container(b, "bin");
@@ -365,8 +368,7 @@ const std::vector<SceneObject>& World::RenderObjects() {
       CapsuleMesh& cm = person_meshes_[k++];
       const double length = (c.b - c.a).norm();
       if (std::abs(length - cm.length) > 1e-4 || c.radius != cm.radius) {
-        cm.mesh =
-            std::make_shared<const geometry::TriangleMesh>(geometry::MakeCapsule(c.radius, length));
+        cm.mesh = std::make_shared<const geometry::TriangleMesh>(geometry::MakeCapsule(c.radius, length));
         cm.length = length;
         cm.radius = c.radius;
       }

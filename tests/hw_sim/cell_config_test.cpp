@@ -70,6 +70,16 @@ INSTANTIATE_TEST_SUITE_P(
         Bad{ROBOT
             "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, 0.3, 0.1], wall: 0.3}\n",
             "cell.bins[0].wall: expected less than half the outer width and depth"},
+        Bad{ROBOT
+            "  trays:\n    - {name: t, pose: {position: [0, 0, 0]}, size: [0.4, 0.3, 0.1], pockets: [4]}\n",
+            "cell.trays[0].pockets: expected [columns, rows], two integers >= 1"},
+        Bad{ROBOT "  trays:\n    - {name: t, pose: {position: [0, 0, 0]}, size: [0.4, 0.3, 0.1], pockets: "
+                  "[0, 2]}\n",
+            "cell.trays[0].pockets[0]: expected an integer >= 1"},
+        Bad{ROBOT
+            "  trays:\n    - {name: t, pose: {position: [0, 0, 0]}, size: [0.4, 0.3, 0.1], pockets: [3, 2],"
+            " divider: 0.2}\n",
+            "cell.trays[0].divider: the dividers leave no room for the pockets"},
         Bad{ROBOT "  bins:\n    - {name: a, pose: {position: [0, 0, 0]}, size: [1, 1, 1]}\n  trays:\n"
                   "    - {name: a, pose: {position: [0, 0, 0]}, size: [1, 1, 1]}\n",
             "cell.trays[0].name: duplicate container name 'a'"},

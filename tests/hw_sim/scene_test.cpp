@@ -43,6 +43,59 @@ TEST(Scene, ContainerIsFloorAndFourWalls) {
   EXPECT_THROW(scene.AddContainer(bad), std::invalid_argument);
 }
 
+// A kitting tray: 3 × 2 pockets of equal size behind dividers from the floor to the rim; a dropped part
+// rests on the floor of its pocket; bad pocket counts or dividers that fill the tray are refused.
+TEST(Scene, KittingTrayHasEqualPocketsBehindDividers) {
+  Scene scene;
+  Container tray;
+  tray.name = "tray";
+  tray.role = "tray";
+  tray.outer_size = {0.31, 0.21, 0.05};
+  tray.wall = 0.005;
+  tray.floor = 0.005;
+  tray.pockets_x = 3;
+  tray.pockets_y = 2;
+  tray.divider = 0.01;
+  scene.AddContainer(tray);
+  EXPECT_EQ(scene.solids().size(), 5u + 2u + 1u);  // floor, 4 walls, 2 + 1 dividers
+  const std::vector<geometry::Aabb> pockets = scene.FindContainer("tray")->PocketsInContainer();
+  ASSERT_EQ(pockets.size(), 6u);
+  for (const geometry::Aabb& p : pockets) {
+    EXPECT_NEAR(p.max.x() - p.min.x(), (0.30 - 2 * 0.01) / 3, 1e-12);
+    EXPECT_NEAR(p.max.y() - p.min.y(), (0.20 - 0.01) / 2, 1e-12);
+    EXPECT_NEAR(p.min.z(), 0.005, 1e-12);
+  }
+  // Pockets and dividers tile the interior: pocket 1 starts one divider after pocket 0 ends.
+  EXPECT_NEAR(pockets[1].min.x() - pockets[0].max.x(), 0.01, 1e-12);
+  EXPECT_NEAR(pockets[3].min.y() - pockets[0].max.y(), 0.01, 1e-12);
+  EXPECT_NEAR(pockets[2].max.x(), 0.15, 1e-12);
+  // The dividers are solid up to the rim between pockets 0 and 1.
+  const Eigen::Vector3d between(0.5 * (pockets[0].max.x() + pockets[1].min.x()), -0.05, 0.045);
+  bool inside_a_divider = false;
+  for (const Solid& s : scene.solids())
+    inside_a_divider |= s.name.rfind("tray/divider", 0) == 0 &&
+                        (between.array() > s.WorldAabb().min.array()).all() &&
+                        (between.array() < s.WorldAabb().max.array()).all();
+  EXPECT_TRUE(inside_a_divider);
+  scene.AddPartType(PartType::FromMesh(1, "box", geometry::MakeBox({0.04, 0.03, 0.02}), 0.1));
+  const Eigen::Vector3d centre = 0.5 * (pockets[4].min + pockets[4].max);
+  const int id = scene.AddPart(1, Eigen::Isometry3d(Eigen::Translation3d(centre.x(), centre.y(), 0.2)));
+  ASSERT_TRUE(scene.DropPart(id));
+  EXPECT_NEAR(scene.FindPart(id)->X_WP.translation().z(), 0.005 + 0.01, 1e-9);
+  Container bad = tray;
+  bad.name = "bad";
+  bad.pockets_x = 0;
+  EXPECT_THROW(scene.AddContainer(bad), std::invalid_argument);
+  bad.pockets_x = 3;
+  bad.divider = 0.2;
+  try {
+    scene.AddContainer(bad);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "container 'bad': the pockets' dividers leave no room");
+  }
+}
+
 TEST(Scene, DroppedPartRestsOnTheHighestSupport) {
   Scene scene = MakeScene();
   const int a = scene.AddPart(1, Eigen::Isometry3d(Eigen::Translation3d(-0.3, 0.0, 0.5)));

@@ -52,6 +52,8 @@ struct ContainerSpec {
   Eigen::Vector3d size = Eigen::Vector3d::Zero();          // outer
   double wall = 0.01;
   double floor = 0.01;
+  int pockets_x = 1, pockets_y = 1;  // YAML `pockets: [columns, rows]` (a kitting tray); 1 × 1 = none
+  double divider = 0.004;            // m, YAML `divider`: the pockets' divider thickness
 };
 
 struct ObstacleSpec {

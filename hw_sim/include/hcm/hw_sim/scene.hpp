@@ -59,7 +59,8 @@ struct Solid {
 };
 
 // An open-top container (bin/tote or tray): outer size, wall and floor thickness. X_WC is the centre of its
-// outer bottom face (z up).
+// outer bottom face (z up). A kitting tray is divided into pockets: `pockets` = (columns along x, rows along
+// y) of equal interior cells, separated by dividers of thickness `divider` that reach the rim.
 struct Container {
   std::string name;
   std::string role;  // "bin" or "tray"
@@ -67,12 +68,17 @@ struct Container {
   Eigen::Vector3d outer_size = Eigen::Vector3d::Zero();
   double wall = 0.01;
   double floor = 0.01;
+  int pockets_x = 1, pockets_y = 1;  // ≥ 1 each; 1 × 1 = no dividers
+  double divider = 0.004;            // m, divider thickness (used when there are pockets)
 
   // The inside volume as an axis-aligned box in the container frame: [min, max].
   geometry::Aabb InteriorInContainer() const;
   // The same in W (axis-aligned in W; exact when the container is only yawed by multiples of 90°, else
   // its bounding box).
   geometry::Aabb InteriorInWorld() const;
+  // The free volume of each pocket, row-major (x fastest), in the container frame; one box (the interior)
+  // without dividers.
+  std::vector<geometry::Aabb> PocketsInContainer() const;
 };
 
 // A kind of workpiece: its mesh in the part frame P (metres), mass and inertia (about the COM, axes of P).
