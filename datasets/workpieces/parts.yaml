@@ -79,3 +79,18 @@ workpieces:
     # A 40 mm cup: with the standard 20 mm one the tool body (r 25 mm) hits the upright branch (18 mm from
     # the run's grasp points, 36 mm above them).
     end_effector: {cup_radius: 5, cup_length: 40}
+  # A mechanical mesh from Debian's libcgal-demo data (data/meshes/joint.off; CC0 1.0 per
+  # /usr/share/doc/libcgal-dev/copyright), centred on its bounding box and scaled to a 90 mm diameter
+  # (46 x 61 x 58 mm). Grasp points: on its largest flat faces (the nearest surface point to each face's area
+  # centroid, from a one-off analysis of the mesh). No symmetry. (Ids 7 and 8 are the dataset config's extra
+  # parts, datasets/configs/bin-sim-v1.yaml.)
+  - id: 9
+    name: joint
+    mesh: {file: meshes/joint.off, scale_to_diameter: 90}
+    grasps:
+      vacuum:
+        - {point: [-22.9, 0.9, -0.4], normal: [-1, 0, 0]}
+        - {point: [-9.5, 0.0, -29.1], normal: [0, 0, -1]}
+        - {point: [-6.6, -30.5, 0.0], normal: [0, -1, 0]}
+        - {point: [-8.0, 30.5, -3.5], normal: [0, 1, 0]}
+        - {point: [-12.9, -5.0, 29.1], normal: [0, 0, 1]}

@@ -46,7 +46,7 @@ fs::path SmallConfig(const fs::path& dir, const std::string& placement = "physic
 TEST(DatagenTest, WritesAConsistentBopDatasetDeterministically) {
   const fs::path dir = TempDir("consistent");
   const DatagenConfig config = LoadDatagenConfig(SmallConfig(dir));
-  EXPECT_EQ(config.parts->size(), 8u);
+  EXPECT_EQ(config.parts->size(), 9u);  // the registry's 7 and the config's 2 extra parts
   EXPECT_EQ(config.distractors->size(), 2u);
   int calls = 0;
   const DatagenSummary s = GenerateDataset(config, dir / "a", {}, [&](const DatagenProgress& p) {
@@ -57,7 +57,7 @@ TEST(DatagenTest, WritesAConsistentBopDatasetDeterministically) {
   EXPECT_EQ(calls, 6);
 
   const BopDataset d = BopDataset::Open(dir / "a");
-  EXPECT_EQ(d.models_info().size(), 8u);
+  EXPECT_EQ(d.models_info().size(), 9u);
   EXPECT_EQ(d.metric_model(4).discrete.size(), 12u);      // hex nut: D6
   EXPECT_TRUE(d.metric_model(3).continuous.has_value());  // washer
   EXPECT_NEAR(d.models_info().at(1).diameter, std::sqrt(60 * 60 + 40 * 40 + 25 * 25) * 1e-3, 1e-9);

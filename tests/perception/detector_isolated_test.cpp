@@ -53,6 +53,9 @@ TEST(DetectorIsolatedTest, FindsSymmetricClasses) { FindIsolated({1, 2, 3, 4}); 
 // (plate and leg top; run and branch rim), which the foreground-wide PPF pairs and refinement set join.
 TEST(DetectorIsolatedTest, FindsAsymmetricClasses) { FindIsolated({5, 6}); }
 
+// A mechanical mesh from Debian's CGAL data (the joint, no symmetry).
+TEST(DetectorIsolatedTest, FindsAMechanicalMesh) { FindIsolated({9}); }
+
 // Every class again at another yaw and place.
 TEST(DetectorIsolatedTest, FindsEveryClassAtOtherPoses) { FindIsolated({1, 2, 3, 4, 5, 6}, 1); }
 
