@@ -295,6 +295,12 @@ struct SimCell::Impl {
     fc.X_W_base = world->X_world_base();
     fc.static_world_base = KnownStaticWorld(*world);
     fc.frames = frames;
+    // What the function knows of each part it carries: the registry model's bounding box.
+    for (std::uint64_t id : types)
+      if (const perception::WorkpieceModel* m = registry->Find(id)) {
+        const geometry::Aabb b = m->mesh.BoundingBox();
+        fc.workpiece_boxes[id] = Eigen::AlignedBox3d(b.min, b.max);
+      }
     manipulation::PickPlacePorts ports;
     ports.work_detection = options.work_detection ? options.work_detection : work_detection.get();
     ports.discharge_detection =

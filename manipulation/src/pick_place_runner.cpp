@@ -216,6 +216,31 @@ struct PickPlaceRunner::Impl {
     return world;
   }
 
+  // The world of the free-space and the carry planner.
+  void SetPlanningWorld(const planning::CollisionWorld& world) {
+    planner.SetWorld(world);
+    if (carry_planner) carry_planner->SetWorld(world);
+  }
+
+  // The carry planner for a part of `type` held with the TCP at X_M_G (grasp in the part's model frame): the
+  // robot with the spheres of the type's bounding box at the TCP (none without a box: carries plan as free
+  // motions). Its world is set by the next SetPlanningWorld.
+  void PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_M_G) {
+    pick_place.SetCarryPlanner(nullptr);
+    carry_planner.reset();
+    carry_model.reset();
+    const auto it = cell.workpiece_boxes.find(type);
+    if (it == cell.workpiece_boxes.end() || it->second.isEmpty()) return;
+    robot::CollisionShape box;
+    box.type = robot::ShapeType::kBox;
+    box.box_size = it->second.sizes();
+    box.X_link_shape = model.X_tip_tcp() * X_M_G.inverse() * Eigen::Translation3d(it->second.center());
+    carry_model = std::make_unique<robot::RobotModel>(
+        model.WithLinkSpheres(model.tip_link_index(), robot::SpheresCovering(box)));
+    carry_planner = std::make_unique<planning::MotionPlanner>(*carry_model, disabled, limits, cfg.planner);
+    pick_place.SetCarryPlanner(carry_planner.get());
+  }
+
   planning::CollisionWorld PlanningWorld(const planning::CollisionWorld& sensed) const {
     planning::CollisionWorld world = cell.static_world_base;
     for (const planning::Primitive& p : sensed.primitives()) world.Add(p);
@@ -359,7 +384,7 @@ struct PickPlaceRunner::Impl {
         ++record.replans;
         const auto t0 = WallClock::now();
         const planning::CollisionWorld sensed = SensedWorld();
-        planner.SetWorld(PlanningWorld(sensed));
+        SetPlanningWorld(PlanningWorld(sensed));
         std::string why;
         const Eigen::VectorXd q_now = CurrentQ();
         std::optional<planning::SegmentPlan> again;
@@ -471,7 +496,7 @@ struct PickPlaceRunner::Impl {
     if (!ArmOverArea(q, area)) return std::nullopt;
     const Eigen::VectorXd q_observe = Eigen::Map<const Eigen::VectorXd>(cfg.observe_q.data(), model.dof());
     const auto t0 = WallClock::now();
-    planner.SetWorld(PlanningWorld(SensedWorld()));
+    SetPlanningWorld(PlanningWorld(SensedWorld()));
     std::string why;
     std::optional<planning::SegmentPlan> segment =
         pick_place.PlanFree("to_observe", q, q_observe, cfg.planning_time_s, &why);
@@ -496,6 +521,8 @@ struct PickPlaceRunner::Impl {
   std::vector<robot::LinkPair> disabled;
   planning::KinematicLimits limits;
   planning::MotionPlanner planner;
+  std::unique_ptr<robot::RobotModel> carry_model;  // the robot holding the current part (PrepareCarry)
+  std::unique_ptr<planning::MotionPlanner> carry_planner;  // on carry_model
   planning::SphereChecker line_checker;
   planning::SphereChecker obstacle_checker;
   std::mutex watch_mutex;                      // guards watch_samples and watch_checker
@@ -655,14 +682,16 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   // 3. Plan, candidate by candidate.
   t0 = WallClock::now();
   const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
-  const planning::CollisionWorld sensed = SensedWorld();
-  planner.SetWorld(PlanningWorld(sensed));
+  const planning::CollisionWorld planning_world = PlanningWorld(SensedWorld());
+  SetPlanningWorld(planning_world);
   const Eigen::AlignedBox3d area = hi::AreaWorldBox(cell.frames, cmd.work_area);
   const Eigen::VectorXd q_start = CurrentQ();
   std::optional<planning::PickPlacePlan> plan;
   std::vector<std::string> reasons;
   for (const Candidate& c : candidates) {
     if (static_cast<int>(reasons.size()) >= cfg.max_candidates) break;
+    PrepareCarry(cmd.workpiece_type_id, c.X_M_G);
+    SetPlanningWorld(planning_world);
     planning::PickPlaceRequest request;
     request.q_start = q_start;
     const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_M_G;

@@ -306,7 +306,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
   for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
     std::optional<SegmentPlan> carry;
     if (attempt == 0) {
-      carry = PlanFree(name, q_from, q_to, std::max(1e-3, remaining()), why);
+      carry = PlanFreeWith(carry_space(), name, q_from, q_to, std::max(1e-3, remaining()), why);
       if (!carry) return std::nullopt;
       if (tilt_ok(*carry)) return carry;
       continue;
@@ -329,20 +329,21 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
     if (!q_over) continue;
     std::optional<SegmentPlan> down = PlanLine(name, *q_over, X_over, X_to, why);
     if (!down || (down->q_end - q_to).cwiseAbs().maxCoeff() > 1e-6) continue;
-    std::optional<SegmentPlan> across = PlanFree(name, up->q_end, *q_over, std::max(1e-3, remaining()), why);
+    std::optional<SegmentPlan> across =
+        PlanFreeWith(carry_space(), name, up->q_end, *q_over, std::max(1e-3, remaining()), why);
     if (!across || !tilt_ok(*across)) continue;
     SegmentPlan seg = *across;
     seg.q_start = q_from;
     seg.q_end = q_to;
     seg.trajectory = std::make_shared<SequenceTrajectory>(
         std::vector<std::shared_ptr<const Trajectory>>{up->trajectory, across->trajectory, down->trajectory});
-    // The lines were checked against the static cell only: the whole motion against everything the free-space
-    // planner knows (sensed obstacles included), every 10 ms.
+    // The lines were checked against the static cell only: the whole motion against everything the carry
+    // planner knows (sensed obstacles, the held part), every 10 ms.
     bool clear = true;
     Eigen::VectorXd q(model.dof());
     for (double t = 0.0; clear && t <= seg.trajectory->duration() + 1e-9; t += 0.01) {
       seg.trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
-      clear = free_space_.checker().IsValid(q);
+      clear = carry_space().checker().IsValid(q);
     }
     if (!clear) {
       if (why) *why = name + ": the way up, across and down collides with a sensed obstacle";
@@ -374,7 +375,14 @@ double PickPlacePlanner::MaxToolTilt(const Trajectory& trajectory) const {
 std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                                       const Eigen::VectorXd& q_to, double time_limit_s,
                                                       std::string* why) {
-  const PlanOutcome plan = free_space_.Plan(q_from, q_to, options_.method, time_limit_s);
+  return PlanFreeWith(free_space_, name, q_from, q_to, time_limit_s, why);
+}
+
+std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner, const std::string& name,
+                                                          const Eigen::VectorXd& q_from,
+                                                          const Eigen::VectorXd& q_to, double time_limit_s,
+                                                          std::string* why) {
+  const PlanOutcome plan = planner.Plan(q_from, q_to, options_.method, time_limit_s);
   if (!plan.ok()) {
     if (why)
       *why = name + ": " + ToString(plan.status) + (plan.message.empty() ? "" : " (" + plan.message + ")");
@@ -441,10 +449,10 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
     note(kPlaceFailed, "the pre-place configuration collides on every IK branch");
     for (const Eigen::VectorXd& q_pp : pre_place) {
       if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
-      if (!free_space_.checker().IsValid(q_pp)) {
+      if (!carry_space().checker().IsValid(q_pp)) {
         if (failure[kPlaceFailed].find('(') == std::string::npos)
           failure[kPlaceFailed] +=
-              " (nearest branch: " + DescribeCollision(free_space_.checker(), ik_.model(), q_pp) + ")";
+              " (nearest branch: " + DescribeCollision(carry_space().checker(), ik_.model(), q_pp) + ")";
         continue;
       }
       auto place = PlanLine("place", q_pp, X_preplace, request.X_base_release, &why);

@@ -689,4 +689,16 @@ RobotModel RobotModel::WithArmature(const Eigen::VectorXd& armature) const {
   return copy;
 }
 
+RobotModel RobotModel::WithLinkSpheres(int link, const std::vector<Sphere>& spheres) const {
+  if (link < 0 || link >= static_cast<int>(links_.size()))
+    throw std::invalid_argument("WithLinkSpheres: link index " + std::to_string(link) +
+                                " is not one of the " + std::to_string(links_.size()) + " links");
+  for (const Sphere& s : spheres)
+    if (!s.centre_in_link.allFinite() || !(s.radius > 0.0) || !std::isfinite(s.radius))
+      throw std::invalid_argument("WithLinkSpheres: every sphere needs a finite centre and a radius > 0");
+  RobotModel copy = *this;
+  copy.links_[link].spheres.insert(copy.links_[link].spheres.end(), spheres.begin(), spheres.end());
+  return copy;
+}
+
 }  // namespace hcm::robot

@@ -212,5 +212,44 @@ TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
   EXPECT_GE(blended, 1);
 }
 
+// The held part is part of the robot while carried: a 10 cm bar hanging below the cup would hit a wall that
+// the bare tool clears at the lift height. With the carry planner (the bar's spheres at the TCP) the transfer
+// keeps the bar clear of it; the bare robot's transfer does not.
+TEST_F(PickPlaceTest, CarryPlannerKeepsTheHeldPartClear) {
+  world_.Add(Primitive::Box("wall", Eigen::Isometry3d(Eigen::Translation3d(0.5, -0.05, 0.04)),
+                            Eigen::Vector3d(0.4, 0.01, 0.12)));  // top at z = 0.10
+  planner_.SetWorld(world_);
+  line_checker_.SetWorld(world_);
+  std::vector<robot::Sphere> bar;
+  for (double z = 0.02; z <= 0.1001; z += 0.02)  // TCP z points into the part: down while carried
+    bar.push_back({model_.X_tip_tcp() * Eigen::Vector3d(0, 0, z), 0.02});
+  const robot::RobotModel held = model_.WithLinkSpheres(model_.tip_link_index(), bar);
+  MotionPlanner carrying(held, disabled_, limits_);
+  carrying.SetWorld(world_);
+  PickPlaceRequest request;
+  request.q_start = q_start_;
+  request.X_base_grasp = Down(0.5, 0.1, 0.03);
+  request.X_base_release = Down(0.5, -0.2, 0.06);
+  const auto transfer_clear = [&](const PickPlacePlan& plan) {
+    const SegmentPlan* transfer = plan.Find("transfer");
+    if (!transfer) return false;
+    Eigen::VectorXd q(6);
+    for (double t = 0.0; t <= transfer->trajectory->duration(); t += 0.002) {
+      transfer->trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
+      if (!carrying.checker().IsValid(q)) return false;
+    }
+    return true;
+  };
+  PickPlacePlanner bare(planner_, line_checker_, ik_);
+  const PickPlacePlan without = bare.Plan(request, 5.0);
+  ASSERT_TRUE(without.ok()) << without.message;
+  EXPECT_FALSE(transfer_clear(without)) << "the bare transfer already avoids the bar's collision";
+  PickPlacePlanner pp(planner_, line_checker_, ik_);
+  pp.SetCarryPlanner(&carrying);
+  const PickPlacePlan with = pp.Plan(request, 5.0);
+  ASSERT_TRUE(with.ok()) << with.message;
+  EXPECT_TRUE(transfer_clear(with));
+}
+
 }  // namespace
 }  // namespace hcm::planning

@@ -210,5 +210,26 @@ TEST(RobotModel, BadLimitsYamlIsRejected) {
   }
 }
 
+// Extra spheres (a held part) go onto one link after its own; bad input is refused with the reason.
+TEST(RobotModel, WithLinkSpheresAppendsToOneLink) {
+  const RobotModel model =
+      RobotModel::FromUrdfFile(std::string(HCM_SOURCE_DIR) + "/datasets/robots/ur5e_vacuum.urdf");
+  const int tip = model.tip_link_index();
+  const RobotModel held = model.WithLinkSpheres(tip, {{Eigen::Vector3d(0, 0, 0.05), 0.03}});
+  ASSERT_EQ(held.links()[tip].spheres.size(), model.links()[tip].spheres.size() + 1);
+  EXPECT_EQ(held.links()[tip].spheres.back().radius, 0.03);
+  for (size_t l = 0; l < model.links().size(); ++l)
+    if (static_cast<int>(l) != tip)
+      EXPECT_EQ(held.links()[l].spheres.size(), model.links()[l].spheres.size());
+  try {
+    model.WithLinkSpheres(99, {});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("WithLinkSpheres: link index 99 is not one of the", 0), 0u)
+        << e.what();
+  }
+  EXPECT_THROW(model.WithLinkSpheres(tip, {{Eigen::Vector3d::Zero(), 0.0}}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace hcm::robot

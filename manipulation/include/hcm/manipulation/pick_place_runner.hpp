@@ -32,6 +32,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -104,6 +105,10 @@ struct FunctionCell {
   const robot::RobotModel* model = nullptr;  // nominal (the controller's) model; must outlive the runner
   Eigen::Isometry3d X_W_base = Eigen::Isometry3d::Identity();
   planning::CollisionWorld static_world_base;  // known solids, in the base frame
+  // Each workpiece type's bounding box in its model frame M (m): while the function carries a part it plans
+  // the carry (the transfer and its replans, the pre-place check) with that box's spheres at the TCP, placed
+  // by the grasp. A type without a box is carried as if the tool held nothing.
+  std::map<hi::WorkpieceTypeId, Eigen::AlignedBox3d> workpiece_boxes;
   hi::FrameRegistry frames = hi::FrameRegistry::Default();
   control::ControllerConfig controller;
 };

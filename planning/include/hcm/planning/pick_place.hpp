@@ -130,9 +130,19 @@ class PickPlacePlanner {
                                        const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
   // The largest angle (rad, sampled every 10 ms) between the TCP z axis and base −z along a trajectory.
   double MaxToolTilt(const Trajectory& trajectory) const;
+  // The planner for motions that carry the part (the transfer, and PlanCarry): one on the robot model with
+  // the held part's spheres at the TCP (robot::RobotModel::WithLinkSpheres), with the same world; null (the
+  // default) plans carries as free motions of the bare robot. It must outlive its use here.
+  void SetCarryPlanner(MotionPlanner* carrying) { carrying_ = carrying; }
 
  private:
+  std::optional<SegmentPlan> PlanFreeWith(MotionPlanner& planner, const std::string& name,
+                                          const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to,
+                                          double time_limit_s, std::string* why);
+  MotionPlanner& carry_space() { return carrying_ ? *carrying_ : free_space_; }
+
   MotionPlanner& free_space_;
+  MotionPlanner* carrying_ = nullptr;
   const SphereChecker& line_checker_;
   TcpIk& ik_;
   PickPlaceOptions options_;

@@ -211,6 +211,10 @@ class RobotModel {
   RobotModel WithPayload(const Payload& payload) const;
   RobotModel WithToolOffset(const Eigen::Isometry3d& X_tip_tcp) const;
   RobotModel WithArmature(const Eigen::VectorXd& armature) const;
+  // Extra collision spheres on link `link` (index into links(); centres in that link's frame), after its own:
+  // e.g. a held workpiece at the TCP for planning. Throws std::invalid_argument for a bad index or a sphere
+  // that is not finite with radius > 0.
+  RobotModel WithLinkSpheres(int link, const std::vector<Sphere>& spheres) const;
 
  private:
   friend class ModelBuilder;
