@@ -2,6 +2,7 @@
 //
 //   hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S]
 //                      [--json PATH]
+//   hcm-bench-planning --suite bin [--limit N (problems, default 200)] [--time-limit S] [--json PATH]
 //
 // DIR is the MBM root (default: <repo>/../shared/benchmarks/mbm) or one family directory. --limit N takes the
 // first N problems of every family. For every problem: validity of start and goal under our sphere model,
@@ -24,6 +25,9 @@
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/validation.hpp"
 #include "mbm_bench.hpp"
+#ifdef HCM_BENCH_BIN_SUITE
+#include "bin_suite.hpp"
+#endif
 
 namespace {
 
@@ -159,6 +163,7 @@ Stats Summarise(const std::vector<Row>& rows) {
 int Usage(const std::string& error) {
   std::cerr << "hcm-bench-planning: " << error
             << "\nusage: hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] "
+               "[--time-limit S] [--json PATH]\n       hcm-bench-planning --suite bin [--limit N] "
                "[--time-limit S] [--json PATH]\n";
   return 2;
 }
@@ -194,7 +199,24 @@ int main(int argc, char** argv) {
       return Usage(e.what());
     }
   }
-  if (suite != "mbm") return Usage("suite '" + suite + "' is not implemented yet (only 'mbm' is)");
+  if (suite == "bin") {
+#ifdef HCM_BENCH_BIN_SUITE
+    nlohmann::json result;
+    const int rc = hcm::bench::RunBinSuite(limit > 0 ? limit : 200, time_limit, &result);
+    if (rc == 0 && !json_path.empty()) {
+      std::ofstream out(json_path);
+      out << result.dump(1) << "\n";
+      if (!out) {
+        std::cerr << "hcm-bench-planning: cannot write " << json_path << "\n";
+        return 1;
+      }
+    }
+    return rc;
+#else
+    return Usage("--suite bin needs the apps module (configure with it)");
+#endif
+  }
+  if (suite != "mbm") return Usage("suite must be mbm or bin");
   if (robot_name != "panda" && robot_name != "ur5")
     return Usage("robot must be panda or ur5 for the mbm suite");
 
@@ -227,7 +249,9 @@ int main(int argc, char** argv) {
   std::uint64_t check_count = 0;
   std::mt19937 rng(42);
   const Eigen::VectorXd qmin = robot.model.PositionMin(), qmax = robot.model.PositionMax();
+  nlohmann::json family_stats = nlohmann::json::object();
   for (const std::string& family_dir : families) {
+    const size_t family_begin = hcm_rows.size();
     auto files = hcm::planning::ListMbmFamily(family_dir);
     if (limit > 0 && static_cast<int>(files.size()) > limit) files.resize(limit);
     for (const auto& f : files) {
@@ -279,7 +303,30 @@ int main(int argc, char** argv) {
       base_rows.push_back(b);
       problems.push_back(pj);
     }
-    std::fprintf(stderr, "%s done (%d problems so far)\n", family_dir.c_str(), total);
+    {
+      const std::vector<Row> fh(hcm_rows.begin() + family_begin, hcm_rows.end()),
+          fb(base_rows.begin() + family_begin, base_rows.end());
+      const Stats a = Summarise(fh), b = Summarise(fb);
+      family_stats[fs::path(family_dir).filename().string()] = {{"success_rate", a.success_rate},
+                                                                {"p50_ms", a.p50},
+                                                                {"p95_ms", a.p95},
+                                                                {"cpu_p50_ms", a.cpu_p50},
+                                                                {"cpu_p95_ms", a.cpu_p95},
+                                                                {"duration_s_p50", a.dur_p50},
+                                                                {"duration_ratio_p50", a.ratio_p50},
+                                                                {"baseline",
+                                                                 {{"success_rate", b.success_rate},
+                                                                  {"p50_ms", b.p50},
+                                                                  {"p95_ms", b.p95},
+                                                                  {"cpu_p50_ms", b.cpu_p50},
+                                                                  {"duration_s_p50", b.dur_p50}}}};
+      std::fprintf(
+          stderr,
+          "%s: hcm %.1f %% p50 %.1f p95 %.1f ms (CPU %.1f / %.1f), dur %.3f s | baseline %.1f %% p50 "
+          "%.1f p95 %.1f ms, dur %.3f s\n",
+          fs::path(family_dir).filename().c_str(), 100 * a.success_rate, a.p50, a.p95, a.cpu_p50, a.cpu_p95,
+          a.dur_p50, 100 * b.success_rate, b.p50, b.p95, b.dur_p50);
+    }
   }
   const Stats hs = Summarise(hcm_rows), bs = Summarise(base_rows);
   const double checks_per_s = check_count / std::max(check_seconds, 1e-12);
@@ -289,8 +336,9 @@ int main(int argc, char** argv) {
       {"problems", total},
       {"valid", valid},
       {"planner",
-       "hcm: straight line if free, else RRTConnect+PathSimplifier seed; B-spline optimiser (Ipopt); "
-       "polyline fallback; dense 1 kHz validation"},
+       "hcm: straight line (double-S) if free, else RRTConnect+PathSimplifier+time-metric shortcuts, "
+       "blended TOPP-RA; the B-spline optimiser (Ipopt) when the blend fails, polyline last; jerk limits x "
+       "PlannerConfig::jerk_fraction in the timing; dense 1 kHz validation"},
       {"success_rate", hs.success_rate},
       {"fallbacks", hs.fallbacks},
       {"p50_ms", hs.p50},
@@ -318,6 +366,7 @@ int main(int argc, char** argv) {
        "IsValid on 2000 uniformly random states in the joint limits per problem scene, per second of thread "
        "CPU time"},
       {"time_limit_s", time_limit},
+      {"families", family_stats},
       {"baseline",
        {{"name", "ompl-rrtconnect"},
         {"success_rate", bs.success_rate},

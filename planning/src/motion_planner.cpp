@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -73,6 +74,9 @@ bool PlannerConfig::IsValid(std::string* why) const {
   if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
   if (!(blend_deviation >= 0.0) || !std::isfinite(blend_deviation))
     return fail("blend_deviation must be >= 0 and finite");
+  if (!(jerk_fraction > 0.0 && jerk_fraction <= 1.0)) return fail("jerk_fraction must be in (0, 1]");
+  if (shortcut_attempts < 0) return fail("shortcut_attempts must be >= 0");
+  if (!(shortcut_cpu_s >= 0.0)) return fail("shortcut_cpu_s must be >= 0");
   return true;
 }
 
@@ -125,6 +129,73 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
+// The time metric of a straight segment: its cruise time max_i |b_i - a_i| / v_i.
+double SegmentTime(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::VectorXd& inv_velocity) {
+  return (b - a).cwiseAbs().cwiseProduct(inv_velocity).maxCoeff();
+}
+
+// Random shortcuts of a checked path (>= 3 waypoints) in the time metric: two points on different segments,
+// drawn uniformly in the metric (or the two neighbours of a vertex), joined by a straight segment when that
+// is shorter in the metric and collision-free at `resolution` (both new points and the segment checked).
+// Stops after `attempts`, `cpu_budget_s` of thread CPU time or the deadline. Returns the shortcuts taken.
+int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen::VectorXd& inv_velocity,
+                    int attempts, double cpu_budget_s, Clock::time_point deadline, std::mt19937* rng,
+                    std::vector<Eigen::VectorXd>* path) {
+  const double cpu_end = ThreadCpuSeconds() + cpu_budget_s;
+  std::vector<double> cumulative;
+  int taken = 0;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int attempt = 0; attempt < attempts && path->size() > 2; ++attempt) {
+    if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || Clock::now() > deadline)) break;
+    const std::vector<Eigen::VectorXd>& p = *path;
+    const int segments = static_cast<int>(p.size()) - 1;
+    cumulative.assign(1, 0.0);
+    for (int k = 0; k < segments; ++k)
+      cumulative.push_back(cumulative.back() + SegmentTime(p[k], p[k + 1], inv_velocity));
+    const double total = cumulative.back();
+    if (!(total > 0.0)) break;
+    // Segment i holds the first point, segment j the second; fractions along them.
+    int i = 0, j = 0;
+    double fi = 0.0, fj = 1.0;
+    if (attempt % 3 == 0) {
+      // Remove a vertex: its two neighbours joined.
+      const int v = 1 + static_cast<int>(unit(*rng) * (segments - 1)) % (segments - 1);
+      i = v - 1;
+      j = v;
+    } else {
+      double u1 = unit(*rng) * total, u2 = unit(*rng) * total;
+      if (u1 > u2) std::swap(u1, u2);
+      i = static_cast<int>(std::upper_bound(cumulative.begin(), cumulative.end(), u1) - cumulative.begin()) -
+          1;
+      j = static_cast<int>(std::upper_bound(cumulative.begin(), cumulative.end(), u2) - cumulative.begin()) -
+          1;
+      i = std::clamp(i, 0, segments - 1);
+      j = std::clamp(j, 0, segments - 1);
+      if (i == j) continue;
+      const double li = cumulative[i + 1] - cumulative[i], lj = cumulative[j + 1] - cumulative[j];
+      fi = li > 0.0 ? (u1 - cumulative[i]) / li : 0.0;
+      fj = lj > 0.0 ? (u2 - cumulative[j]) / lj : 1.0;
+      // Snap to the vertices when close (no near-duplicate waypoints).
+      if (fi < 0.05) fi = 0.0;
+      if (fj > 0.95) fj = 1.0;
+    }
+    const Eigen::VectorXd a = p[i] + fi * (p[i + 1] - p[i]);
+    const Eigen::VectorXd b = p[j] + fj * (p[j + 1] - p[j]);
+    const double old_cost = (cumulative[j] + fj * (cumulative[j + 1] - cumulative[j])) -
+                            (cumulative[i] + fi * (cumulative[i + 1] - cumulative[i]));
+    if (SegmentTime(a, b, inv_velocity) >= old_cost * (1.0 - 1e-3)) continue;
+    if (fi > 0.0 && !checker.IsValid(a)) continue;
+    if (!SegmentValid(checker, a, b, resolution, fj < 1.0)) continue;
+    std::vector<Eigen::VectorXd> next(p.begin(), p.begin() + i + 1);
+    if (fi > 0.0) next.push_back(a);
+    if (fj < 1.0) next.push_back(b);
+    next.insert(next.end(), p.begin() + j + 1, p.end());
+    *path = std::move(next);
+    ++taken;
+  }
+  return taken;
+}
+
 }  // namespace
 
 struct MotionPlanner::Impl {
@@ -136,6 +207,7 @@ struct MotionPlanner::Impl {
   Eigen::VectorXd qmin, qmax;
   std::shared_ptr<ob::RealVectorStateSpace> space;
   ob::SpaceInformationPtr si;
+  std::mt19937 rng;  // the time-metric shortcuts
 
   Impl(const robot::RobotModel& m, const std::vector<robot::LinkPair>& disabled, const KinematicLimits& l,
        const PlannerConfig& c)
@@ -145,7 +217,8 @@ struct MotionPlanner::Impl {
         checker(m, disabled, CheckerOptions{c.planning_margin, 0.0, true}),
         validation_checker(m, disabled, CheckerOptions{c.validation_margin, 0.0, true}),
         qmin(m.PositionMin()),
-        qmax(m.PositionMax()) {
+        qmax(m.PositionMax()),
+        rng(c.seed) {
     const int n = m.dof();
     static bool seeded = false;
     if (!seeded) {
@@ -353,9 +426,13 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   out.timings.push_back({"check", Seconds(t_check, Clock::now())});
 
   // Seed path.
+  const bool hcm = method == PlanMethod::kHcm;
+  // kHcm times its motions with reduced jerk limits (validation checks the full ones).
+  KinematicLimits timing_limits = im.limits;
+  if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
   std::vector<Eigen::VectorXd> path;
   bool straight = false;
-  if (method == PlanMethod::kHcm) {
+  if (hcm) {
     const auto t0 = Clock::now();
     straight = SegmentValid(im.checker, start, goal, im.config.edge_resolution, true);
     out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
@@ -364,74 +441,88 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   if (!straight && !im.RrtConnect(start, goal, deadline, &path, &out))
     return finish(PlanStatus::kNoSolutionWithinTime,
                   "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
-  out.path = path;
   std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";
+  if (hcm && path.size() > 2 && im.config.shortcut_attempts > 0) {
+    const auto t0 = Clock::now();
+    if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
+                        im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng, &path) > 0)
+      seed_name += "+shortcut";
+    out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
+  }
+  out.path = path;
 
   std::shared_ptr<const Trajectory> trajectory;
   ValidationOptions vopt;
   vopt.compute_min_clearance = im.config.compute_min_clearance;
   ValidationReport report;
-  if (method == PlanMethod::kHcm && path.size() > 2) {
+  auto validate = [&](const Trajectory& t, ValidationReport* r) {
+    const auto t0 = Clock::now();
+    *r = ValidateTrajectory(t, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+    out.timings.push_back({"validate", Seconds(t0, Clock::now())});
+    return r->valid;
+  };
+  const bool curved = hcm && path.size() > 2;
+  const auto policy = im.config.optimiser_policy;
+  auto optimise = [&] {
     const auto t0 = Clock::now();
     OptimiserResult opt =
-        OptimiseSeed(im.model, im.checker, im.limits, im.qmin, im.qmax, path, im.config, deadline);
+        OptimiseSeed(im.model, im.checker, timing_limits, im.qmin, im.qmax, path, im.config, deadline);
     out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
     out.iterations = opt.iterations;
-    if (opt.trajectory) {
-      const auto t1 = Clock::now();
-      report = ValidateTrajectory(*opt.trajectory, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-      out.timings.push_back({"validate", Seconds(t1, Clock::now())});
-      if (report.valid) {
-        trajectory = opt.trajectory;
-        out.method = seed_name + "+bspline-optimiser";
-      } else {
-        out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
-      }
-    } else {
+    if (!opt.trajectory) {
       out.message += "optimiser: " + opt.message + "; ";
+      return;
     }
-    if (!trajectory) out.fallback = true;
-  }
-  if (method == PlanMethod::kHcm && path.size() > 2 && im.config.blend_deviation > 0.0 &&
-      (!trajectory || im.config.blend_when_faster)) {
+    if (validate(*opt.trajectory, &report)) {
+      trajectory = opt.trajectory;
+      out.method = seed_name + "+bspline-optimiser";
+    } else {
+      out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
+    }
+  };
+  if (curved && policy == PlannerConfig::OptimiserPolicy::kAlways) optimise();
+  if (curved && im.config.blend_deviation > 0.0 && (!trajectory || im.config.blend_when_faster)) {
     // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is faster
     // than what there is and the blended path passes the search checker at the edge resolution and the dense
     // validation.
     const auto t0 = Clock::now();
     TimeOptimalOptions timing;
     timing.blend.max_deviation = im.config.blend_deviation;
-    const BlendedTimingResult timed = ChooseBlendedTiming(
-        path, im.limits, timing,
-        [&](const TimeOptimalTrajectory& t) {
-          for (const Eigen::VectorXd& q : t.SamplePath(im.config.edge_resolution))
-            if (!im.checker.IsValid(q)) return false;
-          return true;
-        },
-        4, trajectory ? trajectory->duration() : std::numeric_limits<double>::infinity());
+    timing.check_step = 1e-3;
+    const BlendedTimingResult timed =
+        ChooseBlendedTiming(path, timing_limits, timing, {}, 4,
+                            trajectory ? trajectory->duration() : std::numeric_limits<double>::infinity(),
+                            [&](const std::vector<BlendedPath>& sections) {
+                              for (const BlendedPath& section : sections) {
+                                if (section.blends() == 0)
+                                  continue;  // the seed's own segments, checked already
+                                for (const Eigen::VectorXd& q : section.Sample(im.config.edge_resolution))
+                                  if (!im.checker.IsValid(q)) return false;
+                              }
+                              return true;
+                            });
     out.timings.push_back({"blend", Seconds(t0, Clock::now())});
     if (timed.blended) {
-      const auto t1 = Clock::now();
-      const ValidationReport blended_report =
-          ValidateTrajectory(*timed.trajectory, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-      out.timings.push_back({"validate", Seconds(t1, Clock::now())});
-      if (blended_report.valid) {
+      ValidationReport blended_report;
+      if (validate(*timed.trajectory, &blended_report)) {
         trajectory = timed.trajectory;
         report = blended_report;
         out.method = seed_name + "+blended-topp";
       } else {
         out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
       }
+    } else if (!timed.note.empty()) {
+      out.message += "blended timing: " + timed.note + "; ";
     }
   }
+  if (curved && !trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails) optimise();
   if (!trajectory) {
     const auto t0 = Clock::now();
-    auto poly = std::make_shared<PolylineTrajectory>(path, im.limits);
+    auto poly = std::make_shared<PolylineTrajectory>(path, timing_limits);
     out.timings.push_back({"parameterise", Seconds(t0, Clock::now())});
-    const auto t1 = Clock::now();
-    report = ValidateTrajectory(*poly, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-    out.timings.push_back({"validate", Seconds(t1, Clock::now())});
     out.method = seed_name + (path.size() == 2 ? "+double-S" : "+polyline");
-    if (!report.valid)
+    out.fallback = curved;
+    if (!validate(*poly, &report))
       return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
     trajectory = poly;
   }
@@ -439,6 +530,53 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   out.min_clearance = report.min_clearance;
   out.max_jerk = report.max_jerk;
   return finish(PlanStatus::kSuccess, out.message);
+}
+
+PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                         const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal,
+                                         PlanMethod method, double time_limit_s) {
+  Impl& im = *impl_;
+  const auto t_begin = Clock::now();
+  const int n = im.model.dof();
+  PlanOutcome out;
+  out.min_clearance = std::numeric_limits<double>::quiet_NaN();
+  auto fail = [&](PlanStatus status, const std::string& message) {
+    out.status = status;
+    out.message = message;
+    out.total_seconds = Seconds(t_begin, Clock::now());
+    return out;
+  };
+  if (q.size() != n || qd.size() != n || qdd.size() != n || goal.size() != n || !q.allFinite() ||
+      !qd.allFinite() || !qdd.allFinite() || !goal.allFinite())
+    return fail(PlanStatus::kInvalidRequest,
+                "q, qd, qdd and goal need " + std::to_string(n) + " finite joint values");
+  if (!(time_limit_s > 0.0)) return fail(PlanStatus::kInvalidRequest, "time_limit_s must be > 0");
+  KinematicLimits timing_limits = im.limits;
+  if (method == PlanMethod::kHcm) timing_limits.jerk *= im.config.jerk_fraction;
+  const auto t0 = Clock::now();
+  auto stop = std::make_shared<JerkLimitedStop>(q, qd, qdd, timing_limits);
+  const double stop_s = Seconds(t0, Clock::now());
+  const auto t1 = Clock::now();
+  ValidationOptions vopt;
+  const ValidationReport stop_report =
+      ValidateTrajectory(*stop, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+  const double validate_stop_s = Seconds(t1, Clock::now());
+  if (!stop_report.valid)
+    return fail(PlanStatus::kStartInCollision, "the stop from the moving state (" +
+                                                   std::to_string(stop->duration()) +
+                                                   " s) is not valid: " + stop_report.message);
+  const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
+  if (!(remaining > 0.0)) return fail(PlanStatus::kNoSolutionWithinTime, "no time left after the stop");
+  out = Plan(stop->RestPosition(), goal, method, remaining);
+  out.timings.insert(out.timings.begin(), {{"stop", stop_s}, {"validate_stop", validate_stop_s}});
+  if (out.ok()) {
+    out.trajectory = std::make_shared<SequenceTrajectory>(
+        std::vector<std::shared_ptr<const Trajectory>>{stop, out.trajectory});
+    out.max_jerk = std::max(out.max_jerk, stop_report.max_jerk);
+    out.method = "stop+" + out.method;
+  }
+  out.total_seconds = Seconds(t_begin, Clock::now());
+  return out;
 }
 
 }  // namespace hcm::planning

@@ -298,12 +298,6 @@ void TrajectoryNlp::JacobianValues(const double* x, double* values) const {
 
 namespace {
 
-double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 class IpoptProblem : public Ipopt::TNLP {
  public:
   IpoptProblem(const TrajectoryNlp& nlp, std::vector<double> x0, const Eigen::VectorXd& qmin,

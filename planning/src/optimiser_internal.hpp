@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <chrono>
+#include <ctime>
 #include <memory>
 #include <string>
 #include <vector>
@@ -10,6 +11,13 @@
 #include "hcm/planning/motion_planner.hpp"
 
 namespace hcm::planning {
+
+// s of CPU time used by the calling thread (budgets that a loaded machine does not change).
+inline double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 struct OptimiserResult {
   std::shared_ptr<const Trajectory> trajectory;  // null on failure

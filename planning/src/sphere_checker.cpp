@@ -28,15 +28,14 @@ void TransformSoA(const Mat& R, const Vec& t, const T* __restrict bx, const T* _
 // Pose of body k in W from its parent's (null for the first body) and the joint value: the joint rotates
 // about (or slides along) the body's z axis at q = 0.
 template <typename M, typename V>
-void ChainBody(const M& R0, const V& t0, bool prismatic, typename M::Scalar qk, const M* R_prev,
-               const V* t_prev, M* R, V* t) {
+void ChainBody(const M& R0, const V& t0, bool prismatic, typename M::Scalar qk, typename M::Scalar c,
+               typename M::Scalar s, const M* R_prev, const V* t_prev, M* R, V* t) {
   M R_parent_body;
   V t_parent_body = t0;
   if (prismatic) {
     R_parent_body = R0;
     t_parent_body += qk * R0.col(2);
   } else {
-    const auto c = std::cos(qk), s = std::sin(qk);
     R_parent_body.col(0) = c * R0.col(0) + s * R0.col(1);
     R_parent_body.col(1) = -s * R0.col(0) + c * R0.col(1);
     R_parent_body.col(2) = R0.col(2);
@@ -217,6 +216,8 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   }
   for (const BodyFk& b : bodies_) fbodies_.push_back({b.R0.cast<float>(), b.t0.cast<float>(), b.prismatic});
   Rf_.assign(dof_, Eigen::Matrix3f::Identity());
+  fcos_.assign(dof_, 1.0f);
+  fsin_.assign(dof_, 0.0f);
   tf_.assign(dof_, Eigen::Vector3f::Zero());
   fwx_ = fbx_;  // group 0 (base-fixed) spheres stay where they are
   fwy_ = fby_;
@@ -315,8 +316,8 @@ void SphereChecker::SetWorld(const CollisionWorld& world) {
 
 void SphereChecker::ComputeBody(int k, double qk) const {
   const BodyFk& b = bodies_[k];
-  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &R_[k - 1] : nullptr, k > 0 ? &t_[k - 1] : nullptr, &R_[k],
-            &t_[k]);
+  ChainBody(b.R0, b.t0, b.prismatic, qk, std::cos(qk), std::sin(qk), k > 0 ? &R_[k - 1] : nullptr,
+            k > 0 ? &t_[k - 1] : nullptr, &R_[k], &t_[k]);
 }
 
 void SphereChecker::PlaceBodySpheres(int group) const {
@@ -390,9 +391,9 @@ bool SphereChecker::BodyHitsWorld(int group) const {
   return false;
 }
 
-void SphereChecker::ComputeBodyF(int k, float qk) const {
+void SphereChecker::ComputeBodyF(int k, float qk, float c, float s) const {
   const BodyFkF& b = fbodies_[k];
-  ChainBody(b.R0, b.t0, b.prismatic, qk, k > 0 ? &Rf_[k - 1] : nullptr, k > 0 ? &tf_[k - 1] : nullptr,
+  ChainBody(b.R0, b.t0, b.prismatic, qk, c, s, k > 0 ? &Rf_[k - 1] : nullptr, k > 0 ? &tf_[k - 1] : nullptr,
             &Rf_[k], &tf_[k]);
 }
 
@@ -521,10 +522,25 @@ bool SphereChecker::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool 
   ++checks_;
   if (base_hits_world_) return false;
   const bool self = options_.self_collision;
+  // Single precision: every joint's cosine and sine at once (Eigen's packet sin/cos, a few ulp).
+  constexpr int kLanes = 8;
+  Eigen::Array<float, kLanes, 1> qf = Eigen::Array<float, kLanes, 1>::Zero(), cf, sf;
+  if (single_precision) {
+    for (int base = 0; base < dof_; base += kLanes) {
+      const int m = std::min(kLanes, dof_ - base);
+      qf.head(m) = q.segment(base, m).cast<float>().array();
+      cf = qf.cos();
+      sf = qf.sin();
+      for (int i = 0; i < m; ++i) {
+        fcos_[base + i] = cf[i];
+        fsin_[base + i] = sf[i];
+      }
+    }
+  }
   for (int k = 0; k < dof_; ++k) {
     const int g = k + 1;
     if (single_precision) {
-      ComputeBodyF(k, static_cast<float>(q[k]));
+      ComputeBodyF(k, static_cast<float>(q[k]), fcos_[k], fsin_[k]);
       PlaceBodySpheresF(g);
       if (BodyHitsWorldF(g) || (self && BodyHitsSelfF(g))) return false;
     } else {

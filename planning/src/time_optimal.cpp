@@ -428,6 +428,31 @@ struct Ratios {
 
 TimeOptimalTrajectory::~TimeOptimalTrajectory() = default;
 
+std::vector<BlendedPath> BlendedSections(const std::vector<Eigen::VectorXd>& waypoints,
+                                         const BlendOptions& blend) {
+  std::string why;
+  if (!blend.IsValid(&why)) throw std::invalid_argument("BlendedSections: " + why);
+  if (waypoints.empty()) throw std::invalid_argument("BlendedSections: needs at least one waypoint");
+  CheckWaypoints(waypoints, "BlendedSections");
+  const std::vector<Eigen::VectorXd> w = WithoutDuplicates(waypoints);
+  // Split into sections at corners that are not blended (too sharp, or no deviation allowed).
+  std::vector<std::vector<Eigen::VectorXd>> parts;
+  if (w.size() >= 2) {
+    parts.push_back({w[0], w[1]});
+    for (size_t k = 1; k + 1 < w.size(); ++k) {
+      const Eigen::VectorXd u_in = (w[k] - w[k - 1]).normalized(), u_out = (w[k + 1] - w[k]).normalized();
+      const double theta = TurnAngle(u_in, u_out);
+      const bool blended = blend.max_deviation > 0.0 && theta <= blend.max_turn_angle;
+      if (!blended) parts.push_back({w[k]});
+      parts.back().push_back(w[k + 1]);
+    }
+  }
+  std::vector<BlendedPath> paths;
+  paths.reserve(parts.size());
+  for (auto& part : parts) paths.emplace_back(std::move(part), blend);
+  return paths;
+}
+
 TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoints,
                                              const KinematicLimits& limits,
                                              const TimeOptimalOptions& options) {
@@ -438,22 +463,37 @@ TimeOptimalTrajectory::TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoi
   if (!options.IsValid(&why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
   CheckWaypoints(waypoints, "TimeOptimalTrajectory");
   rest_ = waypoints.front();
-  const std::vector<Eigen::VectorXd> w = WithoutDuplicates(waypoints);
-  // Split into sections at corners that are not blended (too sharp, or no deviation allowed).
-  std::vector<std::vector<Eigen::VectorXd>> parts;
-  if (w.size() >= 2) {
-    parts.push_back({w[0], w[1]});
-    for (size_t k = 1; k + 1 < w.size(); ++k) {
-      const Eigen::VectorXd u_in = (w[k] - w[k - 1]).normalized(), u_out = (w[k + 1] - w[k]).normalized();
-      const double theta = TurnAngle(u_in, u_out);
-      const bool blend = options.blend.max_deviation > 0.0 && theta <= options.blend.max_turn_angle;
-      if (!blend) parts.push_back({w[k]});
-      parts.back().push_back(w[k + 1]);
-    }
-  }
-  paths_.reserve(parts.size());
-  for (auto& part : parts) paths_.emplace_back(std::move(part), options.blend);
+  paths_ = BlendedSections(waypoints, options.blend);
+  Time(limits, options);
+}
 
+std::shared_ptr<TimeOptimalTrajectory> TimeOptimalTrajectory::FromSections(
+    std::vector<BlendedPath> sections, const KinematicLimits& limits, const TimeOptimalOptions& options) {
+  if (sections.empty()) throw std::invalid_argument("TimeOptimalTrajectory: needs at least one section");
+  std::shared_ptr<TimeOptimalTrajectory> t(new TimeOptimalTrajectory());
+  t->InitFromSections(std::move(sections), limits, options);
+  return t;
+}
+
+void TimeOptimalTrajectory::InitFromSections(std::vector<BlendedPath> sections, const KinematicLimits& limits,
+                                             const TimeOptimalOptions& options) {
+  dof_ = sections.front().dof();
+  std::string why;
+  if (!limits.IsValid(dof_, &why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
+  if (!options.IsValid(&why)) throw std::invalid_argument("TimeOptimalTrajectory: " + why);
+  for (size_t k = 0; k < sections.size(); ++k) {
+    if (sections[k].dof() != dof_)
+      throw std::invalid_argument("TimeOptimalTrajectory: sections of different sizes");
+    if (k > 0 && (sections[k].waypoints().front() - sections[k - 1].waypoints().back()).norm() > 1e-9)
+      throw std::invalid_argument("TimeOptimalTrajectory: section " + std::to_string(k) +
+                                  " does not start where the previous one ends");
+  }
+  rest_ = sections.front().waypoints().front();
+  paths_ = std::move(sections);
+  Time(limits, options);
+}
+
+void TimeOptimalTrajectory::Time(const KinematicLimits& limits, const TimeOptimalOptions& options) {
   const Eigen::VectorXd& v = limits.velocity;
   const Eigen::VectorXd& a = limits.acceleration;
   const Eigen::VectorXd& j = limits.jerk;
@@ -610,10 +650,89 @@ double TimeOptimalTrajectory::deviation() const {
   return d;
 }
 
-BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
-                                        const KinematicLimits& limits, const TimeOptimalOptions& options,
-                                        const std::function<bool(const TimeOptimalTrajectory&)>& accept,
-                                        int attempts, double must_beat) {
+JerkLimitedStop::JerkLimitedStop(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                 const Eigen::VectorXd& qdd, const KinematicLimits& limits)
+    : q0_(q) {
+  const int n = static_cast<int>(q.size());
+  std::string why;
+  if (qd.size() != n || qdd.size() != n)
+    throw std::invalid_argument("JerkLimitedStop: q, qd and qdd need the same size");
+  if (!q.allFinite() || !qd.allFinite() || !qdd.allFinite())
+    throw std::invalid_argument("JerkLimitedStop: the state must be finite");
+  if (!limits.IsValid(n, &why)) throw std::invalid_argument("JerkLimitedStop: " + why);
+  phases_.resize(n);
+  rest_q_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double J = limits.jerk[i], A = std::max(limits.acceleration[i], std::abs(qdd[i]));
+    // Braking direction: the sign of the velocity left after the acceleration is ramped to zero at -J.
+    const double released = qd[i] + qdd[i] * std::abs(qdd[i]) / (2.0 * J);
+    const double sigma = released > 0.0 ? 1.0 : released < 0.0 ? -1.0 : (qdd[i] >= 0.0 ? 1.0 : -1.0);
+    const double v = sigma * qd[i], a = sigma * qdd[i];  // v + a|a| / 2J >= 0
+    double peak = std::sqrt(std::max(0.0, J * v + 0.5 * a * a));
+    double cruise = 0.0;
+    if (peak > A) {
+      peak = A;
+      cruise = std::max(0.0, (v + a * a / (2.0 * J) - A * A / J) / A);
+    }
+    const double t1 = std::max(0.0, (a + peak) / J), t3 = peak / J;
+    const double durations[3] = {t1, cruise, t3};
+    const double jerks[3] = {-sigma * J, 0.0, sigma * J};
+    double t = 0.0, x = q[i], xv = qd[i], xa = qdd[i];
+    for (int k = 0; k < 3; ++k) {
+      Phase& ph = phases_[i][k];
+      ph.q = x;
+      ph.v = xv;
+      ph.a = xa;
+      ph.jerk = jerks[k];
+      const double h = durations[k];
+      x += xv * h + xa * h * h / 2.0 + ph.jerk * h * h * h / 6.0;
+      xv += xa * h + ph.jerk * h * h / 2.0;
+      xa += ph.jerk * h;
+      t += h;
+      ph.t_end = t;
+    }
+    rest_q_[i] = x;
+    duration_ = std::max(duration_, t);
+  }
+}
+
+void JerkLimitedStop::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                               Eigen::VectorXd* qddd) const {
+  const int n = dof();
+  if (q) q->resize(n);
+  if (qd) qd->resize(n);
+  if (qdd) qdd->resize(n);
+  if (qddd) qddd->resize(n);
+  t = std::clamp(t, 0.0, duration_);
+  for (int i = 0; i < n; ++i) {
+    double x = rest_q_[i], v = 0.0, a = 0.0, j = 0.0;
+    double begin = 0.0;
+    for (const Phase& ph : phases_[i]) {
+      if (t <= ph.t_end) {
+        const double h = t - begin;
+        x = ph.q + ph.v * h + ph.a * h * h / 2.0 + ph.jerk * h * h * h / 6.0;
+        v = ph.v + ph.a * h + ph.jerk * h * h / 2.0;
+        a = ph.a + ph.jerk * h;
+        j = ph.jerk;
+        break;
+      }
+      begin = ph.t_end;
+    }
+    if (q) (*q)[i] = x;
+    if (qd) (*qd)[i] = v;
+    if (qdd) (*qdd)[i] = a;
+    if (qddd) (*qddd)[i] = j;
+  }
+}
+
+Eigen::VectorXd JerkLimitedStop::RestPosition() const {
+  return Eigen::Map<const Eigen::VectorXd>(rest_q_.data(), static_cast<Eigen::Index>(rest_q_.size()));
+}
+
+BlendedTimingResult ChooseBlendedTiming(
+    const std::vector<Eigen::VectorXd>& waypoints, const KinematicLimits& limits,
+    const TimeOptimalOptions& options, const std::function<bool(const TimeOptimalTrajectory&)>& accept,
+    int attempts, double must_beat, const std::function<bool(const std::vector<BlendedPath>&)>& path_accept) {
   if (attempts < 1) throw std::invalid_argument("ChooseBlendedTiming: attempts must be >= 1");
   BlendedTimingResult out;
   auto polyline = std::make_shared<PolylineTrajectory>(waypoints, limits);
@@ -621,7 +740,15 @@ BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& wayp
   TimeOptimalOptions o = options;
   for (int k = 0; k < attempts; ++k) {
     ++out.attempts;
-    auto timed = std::make_shared<TimeOptimalTrajectory>(waypoints, limits, o);
+    std::vector<BlendedPath> sections = BlendedSections(waypoints, o.blend);
+    if (path_accept && !path_accept(sections)) {
+      out.note =
+          "blended path rejected down to a deviation of " + std::to_string(o.blend.max_deviation) + " rad";
+      o.blend.max_deviation *= 0.5;
+      continue;
+    }
+    std::shared_ptr<TimeOptimalTrajectory> timed =
+        TimeOptimalTrajectory::FromSections(std::move(sections), limits, o);
     if (timed->duration() >= std::min(polyline->duration() * (1.0 - 1e-9), must_beat)) {
       out.note = "the blended timing is not faster than the polyline or must_beat";
       return out;

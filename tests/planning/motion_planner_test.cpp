@@ -118,5 +118,38 @@ TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
   }
 }
 
+// Replanning from a moving state: the trajectory starts exactly at (q, qd, qdd) taken mid-motion, is valid
+// at 1 kHz and ends at the new goal; kHcm keeps the jerk within jerk_fraction of the limits.
+TEST_F(MotionPlannerTest, ReplansFromAMovingState) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  planner_.SetWorld(p.world);
+  const PlanOutcome first = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 30.0);
+  ASSERT_TRUE(first.ok()) << first.message;
+  Eigen::VectorXd q, qd, qdd;
+  first.trajectory->Evaluate(0.5 * first.trajectory->duration(), &q, &qd, &qdd, nullptr);
+  ASSERT_GT(qd.norm(), 0.1);
+  const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, p.start, PlanMethod::kHcm, 30.0);
+  ASSERT_TRUE(re.ok()) << re.message;
+  Eigen::VectorXd x, v, a;
+  re.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
+  EXPECT_LT((x - q).norm(), 1e-9);
+  EXPECT_LT((v - qd).norm(), 1e-9);
+  EXPECT_LT((a - qdd).norm(), 1e-9);
+  re.trajectory->Evaluate(re.trajectory->duration(), &x, &v, nullptr, nullptr);
+  EXPECT_LT((x - p.start).norm(), 1e-9);
+  EXPECT_LT(v.norm(), 1e-9);
+  const ValidationReport r =
+      ValidateTrajectory(*re.trajectory, planner_.validation_checker(), planner_.limits(),
+                         robot_.model.PositionMin(), robot_.model.PositionMax());
+  EXPECT_TRUE(r.valid) << r.message;
+  EXPECT_LE(r.max_jerk_ratio, PlannerConfig{}.jerk_fraction * 1.01);
+  EXPECT_EQ(re.timings.front().stage, "stop");
+  EXPECT_EQ(re.method.rfind("stop+", 0), 0u) << re.method;
+  // Caller mistakes are named.
+  EXPECT_EQ(planner_.PlanFromState(q, qd.head(3), qdd, p.goal, PlanMethod::kHcm, 1.0).status,
+            PlanStatus::kInvalidRequest);
+}
+
 }  // namespace
 }  // namespace hcm::planning

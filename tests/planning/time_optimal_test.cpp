@@ -310,5 +310,56 @@ TEST(TimeOptimalTrajectoryTest, ChooseBlendedTimingHalvesTheDeviation) {
   EXPECT_NEAR(none.trajectory->duration(), PolylineTrajectory(w, l).duration(), 1e-12);
 }
 
+// The stop from a moving state: starts at the state, ends at rest, within jerk (and acceleration) limits,
+// consistent by finite differences, and as fast as the closed-form scalar stop from (v, 0).
+TEST(JerkLimitedStopTest, StopsFromAMovingStateWithinTheLimits) {
+  KinematicLimits limits;
+  limits.velocity = Eigen::VectorXd::Constant(3, 2.0);
+  limits.acceleration = Eigen::VectorXd::Constant(3, 6.0);
+  limits.jerk = Eigen::VectorXd::Constant(3, 60.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector3d q(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d qd = 2.0 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d qdd = 6.0 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const JerkLimitedStop stop(q, qd, qdd, limits);
+    Eigen::VectorXd x, v, a, j;
+    stop.Evaluate(0.0, &x, &v, &a, nullptr);
+    EXPECT_LT((x - q).norm(), 1e-12);
+    EXPECT_LT((v - qd).norm(), 1e-12);
+    EXPECT_LT((a - qdd).norm(), 1e-12);
+    stop.Evaluate(stop.duration(), &x, &v, &a, nullptr);
+    EXPECT_LT(v.norm(), 1e-9) << trial;
+    EXPECT_LT(a.norm(), 1e-9) << trial;
+    EXPECT_LT((x - stop.RestPosition()).norm(), 1e-9);
+    const double h = 1e-4;
+    for (double t = 0.0; t + h <= stop.duration(); t += 0.003) {
+      Eigen::VectorXd x1, v1, a1;
+      stop.Evaluate(t, &x, &v, &a, &j);
+      stop.Evaluate(t + h, &x1, &v1, &a1, nullptr);
+      EXPECT_LE(j.cwiseAbs().maxCoeff(), 60.0 + 1e-9);
+      EXPECT_LE(a.cwiseAbs().maxCoeff(), 6.0 + 1e-9);
+      // Finite differences: v and a are the derivatives of x and v (to second order in h).
+      EXPECT_LT(((x1 - x) / h - v).cwiseAbs().maxCoeff(), 0.5 * h * 6.0 + 1e-6);
+      EXPECT_LT(((v1 - v) / h - a).cwiseAbs().maxCoeff(), 0.5 * h * 60.0 + 1e-6);
+    }
+  }
+  // From (v, 0) without reaching the acceleration limit the stop takes 2 sqrt(v / j); with it, v / a + a / j.
+  const JerkLimitedStop slow(
+      Eigen::VectorXd::Zero(1), Eigen::VectorXd::Constant(1, 0.3), Eigen::VectorXd::Zero(1),
+      KinematicLimits{Eigen::VectorXd::Constant(1, 2.0), Eigen::VectorXd::Constant(1, 6.0),
+                      Eigen::VectorXd::Constant(1, 60.0)});
+  EXPECT_NEAR(slow.duration(), 2.0 * std::sqrt(0.3 / 60.0), 1e-12);
+  const JerkLimitedStop fast(
+      Eigen::VectorXd::Zero(1), Eigen::VectorXd::Constant(1, -1.5), Eigen::VectorXd::Zero(1),
+      KinematicLimits{Eigen::VectorXd::Constant(1, 2.0), Eigen::VectorXd::Constant(1, 6.0),
+                      Eigen::VectorXd::Constant(1, 60.0)});
+  EXPECT_NEAR(fast.duration(), 1.5 / 6.0 + 6.0 / 60.0, 1e-12);
+  EXPECT_THROW(
+      JerkLimitedStop(Eigen::VectorXd::Zero(2), Eigen::VectorXd::Zero(3), Eigen::VectorXd::Zero(2), limits),
+      std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace hcm::planning

@@ -109,6 +109,24 @@ struct PlannerConfig {
   // ... replaces the optimiser's trajectory when it is shorter in time (else only the failed optimiser's
   // polyline fallback is blended).
   bool blend_when_faster = true;
+  // kHcm: when the Ipopt optimiser runs. kWhenBlendFails (default): only when the blended timing of the seed
+  // is not available (its blended path collides down to the smallest deviation, it is not faster than the
+  // polyline, or it fails validation) — the blended timing is faster than the optimiser's uniformly scaled
+  // curve in almost every case and takes a few ms, the optimiser up to optimiser_cpu_time_limit_s;
+  // kAlways: first (the second session's order; the blended timing replaces it when faster, see
+  // blend_when_faster); kNever.
+  enum class OptimiserPolicy { kWhenBlendFails, kAlways, kNever };
+  OptimiserPolicy optimiser_policy = OptimiserPolicy::kWhenBlendFails;
+  // kHcm: every timing (double-S, blended TOPP, polyline, the optimiser's scaling) uses the jerk limits
+  // times this factor, in (0, 1]; validation still checks the full limits. Below 1 the motion's jerk stays
+  // well inside the limits (smoother) at the cost of max_i a_i / j_i × (1 / factor - 1) s per acceleration
+  // change (2–3 ms on the MotionBenchMaker robots, 0.1 s at the UR5e's 6 rad/s² / 60 rad/s³).
+  double jerk_fraction = 0.45;
+  // kHcm, RRTConnect seeds: random shortcuts of the simplified path that shorten its time metric
+  // sum over segments of max_i |Δq_i| / v_i (OMPL's simplifier shortens the Euclidean length), each checked
+  // at edge_resolution; this many attempts (0 = none) within shortcut_cpu_s of thread CPU time.
+  int shortcut_attempts = 150;
+  double shortcut_cpu_s = 0.004;
   bool IsValid(std::string* why) const;
 };
 
@@ -129,6 +147,16 @@ class MotionPlanner {
 
   PlanOutcome Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
                    double time_limit_s);
+
+  // Replanning from a moving state (q, qd, qdd; e.g. mid-trajectory, when the world changed): the fastest
+  // jerk-limited stop of every joint (JerkLimitedStop, with the planner's timing limits), validated at 1 kHz
+  // like every trajectory, then Plan() from where it comes to rest; the trajectory is the two in sequence
+  // and starts exactly at (q, qd, qdd) (continuous in q, qd, qdd with the interrupted motion). The stop is
+  // timed as stage "stop" (and its check "validate_stop"); time_limit_s covers both. Status as Plan(), with
+  // kStartInCollision (message "the stop from the moving state ...") when the stopping motion itself
+  // collides or leaves the limits, and kInvalidRequest for sizes or non-finite values.
+  PlanOutcome PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                            const Eigen::VectorXd& goal, PlanMethod method, double time_limit_s);
 
  private:
   struct Impl;

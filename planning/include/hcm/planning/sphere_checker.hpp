@@ -106,7 +106,7 @@ class SphereChecker {
   double WorldClearancePlaced(Contact* worst) const;  // after PlaceAll
   double SelfClearancePlaced(Contact* worst) const;
   bool BodyHitsWorld(int group) const;
-  void ComputeBodyF(int k, float qk) const;  // single-precision FK into Rf_/tf_
+  void ComputeBodyF(int k, float qk, float c, float s) const;  // single-precision FK into Rf_/tf_
   void PlaceBodySpheresF(int group) const;
   bool BodyHitsWorldF(int group) const;
   bool BodyHitsSelfF(int group) const;
@@ -157,6 +157,7 @@ class SphereChecker {
     bool prismatic = false;
   };
   std::vector<BodyFkF> fbodies_;
+  mutable std::vector<float> fcos_, fsin_;  // per joint, at the state being checked
   mutable std::vector<Eigen::Matrix3f> Rf_;
   mutable std::vector<Eigen::Vector3f> tf_;
   std::vector<float> fbx_, fby_, fbz_, fr_world_;

@@ -42,6 +42,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -98,6 +99,12 @@ class BlendedPath {
   int blends_ = 0;
 };
 
+// The rest-to-rest sections of a waypoint list as TimeOptimalTrajectory makes them: split at corners that
+// turn more than blend.max_turn_angle (or everywhere when blend.max_deviation is 0), each a BlendedPath.
+// Throws std::invalid_argument for no waypoints, mismatched sizes, non-finite values or invalid options.
+std::vector<BlendedPath> BlendedSections(const std::vector<Eigen::VectorXd>& waypoints,
+                                         const BlendOptions& blend);
+
 struct TimeOptimalOptions {
   BlendOptions blend;
   bool use_jerk = true;      // filter the timing for continuous acceleration within the jerk limits
@@ -116,6 +123,11 @@ class TimeOptimalTrajectory : public Trajectory {
   // duration 0 at rest.
   TimeOptimalTrajectory(std::vector<Eigen::VectorXd> waypoints, const KinematicLimits& limits,
                         const TimeOptimalOptions& options = {});
+  // The same timing on sections made by BlendedSections (options.blend is then not used); each section must
+  // start where the previous one ends. Throws std::invalid_argument otherwise.
+  static std::shared_ptr<TimeOptimalTrajectory> FromSections(std::vector<BlendedPath> sections,
+                                                             const KinematicLimits& limits,
+                                                             const TimeOptimalOptions& options = {});
   ~TimeOptimalTrajectory() override;
   int dof() const override { return dof_; }
   double duration() const override;
@@ -135,6 +147,10 @@ class TimeOptimalTrajectory : public Trajectory {
 
  private:
   struct Section;
+  TimeOptimalTrajectory() = default;
+  void InitFromSections(std::vector<BlendedPath> sections, const KinematicLimits& limits,
+                        const TimeOptimalOptions& options);
+  void Time(const KinematicLimits& limits, const TimeOptimalOptions& options);
   int dof_ = 0;
   Eigen::VectorXd rest_;  // the single configuration when there is no motion
   std::vector<BlendedPath> paths_;
@@ -142,6 +158,36 @@ class TimeOptimalTrajectory : public Trajectory {
   std::vector<double> section_start_;  // in stretched time, size sections_ + 1
   double stretch_ = 1.0;
   double filter_width_ = 0.0;
+};
+
+// The fastest jerk-limited stop of every joint from a moving state (q, qd, qdd) to rest: each joint on its
+// own, jerk -J (in the braking direction) until its deceleration peaks (at most a_i), a constant-deceleration
+// phase when the peak reaches a_i, then jerk +J to zero acceleration at zero velocity (the time-optimal
+// scalar stop; when the present acceleration already overshoots, the braking direction is reversed). The
+// joints stop at different times and then hold; duration() is the latest. q, qd, qdd are continuous and equal
+// the given state at t = 0 (C² with the motion it interrupts); |qddd_i| <= j_i, |qdd_i| <= max(a_i,
+// |qdd_i(0)|). The stopping path is not the interrupted path: check it (ValidateTrajectory) before use.
+// Throws std::invalid_argument for mismatched sizes, non-finite values or invalid limits.
+class JerkLimitedStop : public Trajectory {
+ public:
+  JerkLimitedStop(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                  const KinematicLimits& limits);
+  int dof() const override { return static_cast<int>(q0_.size()); }
+  double duration() const override { return duration_; }
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override;
+  // Where the motion comes to rest.
+  Eigen::VectorXd RestPosition() const;
+
+ private:
+  struct Phase {
+    double t_end = 0.0, jerk = 0.0;    // phase ends at t_end (s from the stop's start)
+    double q = 0.0, v = 0.0, a = 0.0;  // state at the phase's start
+  };
+  Eigen::VectorXd q0_;
+  std::vector<std::array<Phase, 3>> phases_;  // per joint
+  std::vector<double> rest_q_;
+  double duration_ = 0.0;
 };
 
 // What ChooseBlendedTiming produced.
@@ -158,11 +204,13 @@ struct BlendedTimingResult {
 // options.blend.max_deviation and is halved after each rejected path, `attempts` tries at most (>= 1). The
 // blended one is taken only when it is also shorter than `must_beat` (s; e.g. another planner's result), and
 // the search stops at the first blended timing that is not (smaller deviations are slower). The polyline
-// itself is not checked here (the caller has). Throws as the two constructors do.
-BlendedTimingResult ChooseBlendedTiming(const std::vector<Eigen::VectorXd>& waypoints,
-                                        const KinematicLimits& limits, const TimeOptimalOptions& options,
-                                        const std::function<bool(const TimeOptimalTrajectory&)>& accept,
-                                        int attempts = 4,
-                                        double must_beat = std::numeric_limits<double>::infinity());
+// itself is not checked here (the caller has). `path_accept` (optional) judges each deviation's sections
+// (BlendedSections) before they are timed — a cheap geometric check that saves the timing of rejected
+// paths; a rejection halves the deviation as `accept`'s does. Throws as the two constructors do.
+BlendedTimingResult ChooseBlendedTiming(
+    const std::vector<Eigen::VectorXd>& waypoints, const KinematicLimits& limits,
+    const TimeOptimalOptions& options, const std::function<bool(const TimeOptimalTrajectory&)>& accept,
+    int attempts = 4, double must_beat = std::numeric_limits<double>::infinity(),
+    const std::function<bool(const std::vector<BlendedPath>&)>& path_accept = {});
 
 }  // namespace hcm::planning

@@ -1,0 +1,218 @@
+// hcm-bench-planning --suite bin: generated pick-and-place problems in the default cell (UR5e, bin, tray,
+// post), planned by PickPlacePlanner on the MotionPlanner exactly as the manipulation runner configures them
+// (PickPlaceConfig's defaults, the known static cell from apps::KnownStaticWorld), plus replanning from a
+// moving state (mid-transfer, to another problem's pre-place configuration) with
+// MotionPlanner::PlanFromState.
+#include "bin_suite.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "hcm/apps/sim_cell.hpp"
+#include "hcm/hw_sim/cell_config.hpp"
+#include "hcm/hw_sim/world.hpp"
+#include "hcm/manipulation/pick_place_runner.hpp"
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/pick_place.hpp"
+#include "hcm/planning/validation.hpp"
+#include "hcm/robot/collision.hpp"
+#include "mbm_bench.hpp"
+
+namespace hcm::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Timed {
+  bool success = false;
+  double wall_ms = 0.0, cpu_ms = 0.0, duration_s = 0.0, max_jerk = 0.0;
+};
+
+nlohmann::json Summary(const std::vector<Timed>& rows) {
+  std::vector<double> wall, cpu, dur, jerk;
+  int ok = 0;
+  for (const Timed& r : rows) {
+    wall.push_back(r.wall_ms);
+    cpu.push_back(r.cpu_ms);
+    if (!r.success) continue;
+    ++ok;
+    dur.push_back(r.duration_s);
+    jerk.push_back(r.max_jerk);
+  }
+  return {{"problems", rows.size()},
+          {"success_rate", rows.empty() ? 0.0 : static_cast<double>(ok) / rows.size()},
+          {"p50_ms", Percentile(wall, 50)},
+          {"p95_ms", Percentile(wall, 95)},
+          {"p98_ms", Percentile(wall, 98)},
+          {"cpu_p50_ms", Percentile(cpu, 50)},
+          {"cpu_p95_ms", Percentile(cpu, 95)},
+          {"duration_s_p50", Percentile(dur, 50)},
+          {"max_jerk_p98", Percentile(jerk, 98)}};
+}
+
+// A pose in the interior of a container (margin m from the walls), TCP z pointing down, random yaw and a
+// tilt of up to max_tilt about a random horizontal axis; `lift` above the floor's top.
+Eigen::Isometry3d InteriorPose(const hw_sim::ContainerSpec& c, double margin, double lift, double max_tilt,
+                               std::mt19937* rng) {
+  auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
+  const double hx = 0.5 * c.size.x() - c.wall - margin, hy = 0.5 * c.size.y() - c.wall - margin;
+  const Eigen::Vector3d local(uniform(-hx, hx), uniform(-hy, hy), c.floor + lift);
+  const double yaw = uniform(-M_PI, M_PI), tilt = uniform(0.0, max_tilt), axis = uniform(-M_PI, M_PI);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = c.pose * local;
+  X.linear() =
+      (c.pose.linear() * Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(axis), std::sin(axis), 0)) *
+       Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
+  return X;
+}
+
+}  // namespace
+
+int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
+  const hw_sim::CellConfig cell = hw_sim::LoadDefaultCell();
+  if (cell.bins.empty() || cell.trays.empty()) {
+    std::fprintf(stderr, "hcm-bench-planning: the default cell has no bin or tray\n");
+    return 1;
+  }
+  hw_sim::World world(cell);
+  const robot::RobotModel& model = world.nominal_model();
+  const Eigen::Isometry3d X_base_W = world.X_world_base().inverse();
+  const manipulation::PickPlaceConfig cfg;  // the runner's defaults
+  const auto disabled = robot::DisabledCollisionPairs(model, {});
+  const planning::KinematicLimits limits =
+      planning::LimitsFromModel(model, Eigen::VectorXd::Constant(model.dof(), cfg.acceleration_limit),
+                                Eigen::VectorXd::Constant(model.dof(), cfg.jerk_limit));
+  planning::MotionPlanner planner(model, disabled, limits, cfg.planner);
+  const planning::CollisionWorld static_world = apps::KnownStaticWorld(world);
+  planner.SetWorld(static_world);
+  planning::SphereChecker line_checker(model, disabled);
+  line_checker.SetWorld(static_world);
+  planning::TcpIk ik(model);
+  planning::PickPlacePlanner pick_place(planner, line_checker, ik, cfg.pick_place);
+
+  Eigen::VectorXd home = Eigen::VectorXd::Zero(model.dof());
+  if (static_cast<int>(cell.robot.initial_q.size()) == model.dof())
+    home = Eigen::Map<const Eigen::VectorXd>(cell.robot.initial_q.data(), model.dof());
+  const hw_sim::ContainerSpec& bin = cell.bins[0];
+  const hw_sim::ContainerSpec& tray = cell.trays[0];
+  const double bin_top = (bin.pose * Eigen::Vector3d(0, 0, bin.size.z())).z();
+
+  std::mt19937 rng(7);
+  std::vector<Timed> calls, free_segments, replans;
+  std::vector<planning::PickPlacePlan> plans;
+  nlohmann::json rows = nlohmann::json::array();
+  Eigen::VectorXd q = home;
+  for (int k = 0; k < problems; ++k) {
+    planning::PickPlaceRequest request;
+    request.q_start = q;
+    const Eigen::Isometry3d X_W_grasp = InteriorPose(
+        bin, 0.04, std::uniform_real_distribution<double>(0.005, 0.05)(rng), 20.0 * M_PI / 180.0, &rng);
+    const Eigen::Isometry3d X_W_release = InteriorPose(tray, 0.05, 0.02 + cfg.release_height, 0.0, &rng);
+    request.X_base_grasp = X_base_W * X_W_grasp;
+    request.X_base_release = X_base_W * X_W_release;
+    request.approach_distance = cfg.approach_distance;
+    request.lift_height =
+        std::max(cfg.lift_height, bin_top + cfg.lift_above_area - X_W_grasp.translation().z());
+    request.place_distance = cfg.place_distance;
+    const auto t0 = Clock::now();
+    const double c0 = ThreadCpuSeconds();
+    planning::PickPlacePlan plan = pick_place.Plan(request, time_limit);
+    Timed call;
+    call.cpu_ms = (ThreadCpuSeconds() - c0) * 1e3;
+    call.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    call.success = plan.ok();
+    nlohmann::json row = {{"id", k},
+                          {"status", planning::ToString(plan.status)},
+                          {"time_ms", call.wall_ms},
+                          {"cpu_ms", call.cpu_ms},
+                          {"branch_combinations", plan.branch_combinations_tried}};
+    if (!plan.ok()) row["message"] = plan.message;
+    if (plan.ok()) {
+      nlohmann::json segs = nlohmann::json::object();
+      for (const planning::SegmentPlan& s : plan.segments) {
+        call.duration_s += s.trajectory->duration();
+        segs[s.name] = {{"method", s.method},
+                        {"planning_ms", s.planning_seconds * 1e3},
+                        {"duration_s", s.trajectory->duration()}};
+        if (s.name == "to_pregrasp" || s.name == "transfer") {
+          Timed f;
+          f.success = true;
+          f.wall_ms = s.planning_seconds * 1e3;
+          f.duration_s = s.trajectory->duration();
+          free_segments.push_back(f);
+        }
+      }
+      row["segments"] = segs;
+      row["motion_s"] = call.duration_s;
+      q = plan.segments.back().q_end;
+    } else {
+      q = home;
+    }
+    calls.push_back(call);
+    rows.push_back(row);
+    plans.push_back(std::move(plan));
+  }
+  // Replanning from a moving state: mid-transfer of plan k, to the pre-place configuration of plan k + 1.
+  nlohmann::json replan_rows = nlohmann::json::array();
+  for (size_t k = 0; k + 1 < plans.size(); ++k) {
+    const planning::SegmentPlan* transfer = plans[k].ok() ? plans[k].Find("transfer") : nullptr;
+    const planning::SegmentPlan* next = plans[k + 1].ok() ? plans[k + 1].Find("transfer") : nullptr;
+    if (!transfer || !next) continue;
+    const double t = std::uniform_real_distribution<double>(0.3, 0.7)(rng) * transfer->trajectory->duration();
+    Eigen::VectorXd qs, qd, qdd;
+    transfer->trajectory->Evaluate(t, &qs, &qd, &qdd, nullptr);
+    const auto t0 = Clock::now();
+    const double c0 = ThreadCpuSeconds();
+    const planning::PlanOutcome o =
+        planner.PlanFromState(qs, qd, qdd, next->q_end, planning::PlanMethod::kHcm, time_limit);
+    Timed r;
+    r.cpu_ms = (ThreadCpuSeconds() - c0) * 1e3;
+    r.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    r.success = o.ok();
+    if (o.ok()) {
+      r.duration_s = o.trajectory->duration();
+      r.max_jerk = o.max_jerk;
+    }
+    replans.push_back(r);
+    nlohmann::json j = {{"from_problem", k},
+                        {"status", planning::ToString(o.status)},
+                        {"time_ms", r.wall_ms},
+                        {"cpu_ms", r.cpu_ms},
+                        {"method", o.method},
+                        {"speed_rad_s", qd.norm()},
+                        {"acceleration_rad_s2", qdd.norm()}};
+    if (!o.ok()) j["message"] = o.message;
+    replan_rows.push_back(j);
+  }
+  nlohmann::json summary = Summary(calls);
+  summary["suite"] = "bin";
+  summary["robot"] = "ur5e (default cell)";
+  summary["valid"] = problems;
+  summary["what"] =
+      "PickPlacePlanner::Plan whole call (pre-grasp, approach, lift, transfer, place, retreat over the IK "
+      "branches), thread on one core; free_space: its to_pregrasp and transfer MotionPlanner calls; "
+      "replan_moving: MotionPlanner::PlanFromState from mid-transfer (q, qd, qdd != 0) to the next problem's "
+      "pre-place configuration";
+  summary["free_space"] = Summary(free_segments);
+  summary["replan_moving"] = Summary(replans);
+  *out = {{"summary", summary}, {"problems", rows}, {"replans", replan_rows}};
+  std::printf(
+      "| suite | calls | success | p50 ms | p95 ms | CPU p50 / p95 ms | motion/duration p50 s | max jerk p98 "
+      "|\n"
+      "|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [name, s] :
+       {std::pair<const char*, const nlohmann::json*>{"bin pick-place call", &summary},
+        {"bin free-space segments", &summary["free_space"]},
+        {"replan from moving state", &summary["replan_moving"]}}) {
+    const nlohmann::json& j = *s;
+    std::printf("| %s | %d | %.2f %% | %.2f | %.2f | %.2f / %.2f | %.3f | %.1f |\n", name,
+                j["problems"].get<int>(), 100.0 * j["success_rate"].get<double>(), j["p50_ms"].get<double>(),
+                j["p95_ms"].get<double>(), j["cpu_p50_ms"].get<double>(), j["cpu_p95_ms"].get<double>(),
+                j["duration_s_p50"].get<double>(), j["max_jerk_p98"].get<double>());
+  }
+  return 0;
+}
+
+}  // namespace hcm::bench
