@@ -163,7 +163,8 @@ Stats Summarise(const std::vector<Row>& rows) {
 int Usage(const std::string& error) {
   std::cerr << "hcm-bench-planning: " << error
             << "\nusage: hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] "
-               "[--time-limit S] [--json PATH]\n       hcm-bench-planning --suite bin [--limit N] "
+               "[--time-limit S] [--set KNOB=VALUE]... [--json PATH]\n       hcm-bench-planning --suite bin "
+               "[--limit N] "
                "[--time-limit S] [--json PATH]\n";
   return 2;
 }
@@ -174,6 +175,7 @@ int main(int argc, char** argv) {
   std::string suite = "mbm", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR, json_path;
   int limit = 0;
   double time_limit = 2.0;
+  std::vector<std::string> knobs;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -193,6 +195,8 @@ int main(int argc, char** argv) {
         time_limit = std::stod(value());
       else if (a == "--json")
         json_path = value();
+      else if (a == "--set")  // a PlannerConfig knob for experiments: NAME=VALUE (see below)
+        knobs.push_back(value());
       else
         return Usage("unknown option '" + a + "'");
     } catch (const std::exception& e) {
@@ -240,6 +244,30 @@ int main(int argc, char** argv) {
   const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
   const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
   hcm::planning::PlannerConfig config;
+  for (const std::string& knob : knobs) {
+    const size_t eq = knob.find('=');
+    const std::string name = knob.substr(0, eq);
+    const double v = eq == std::string::npos ? 0.0 : std::stod(knob.substr(eq + 1));
+    if (name == "planning_margin")
+      config.planning_margin = v;
+    else if (name == "edge_resolution")
+      config.edge_resolution = v;
+    else if (name == "rrt_range")
+      config.rrt_range = v;
+    else if (name == "rrt_restart_s")
+      config.rrt_restart_s = v;
+    else if (name == "jerk_fraction")
+      config.jerk_fraction = v;
+    else if (name == "shortcut_attempts")
+      config.shortcut_attempts = static_cast<int>(v);
+    else if (name == "blend_deviation")
+      config.blend_deviation = v;
+    else if (name == "optimiser_policy")
+      config.optimiser_policy =
+          static_cast<hcm::planning::PlannerConfig::OptimiserPolicy>(static_cast<int>(v));
+    else
+      return Usage("unknown --set knob '" + name + "'");
+  }
   hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
 
   nlohmann::json problems = nlohmann::json::array();
@@ -367,6 +395,7 @@ int main(int argc, char** argv) {
        "CPU time"},
       {"time_limit_s", time_limit},
       {"families", family_stats},
+      {"config_overrides", knobs},
       {"baseline",
        {{"name", "ompl-rrtconnect"},
         {"success_rate", bs.success_rate},

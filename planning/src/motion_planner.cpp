@@ -196,6 +196,51 @@ int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen
   return taken;
 }
 
+// The blended sections of a checked polyline with every blend collision-free at `resolution` under
+// `checker`: a colliding blend is made smaller by inserting two collinear waypoints on its legs, half its
+// half-length l from the corner (its half-length becomes at most l / 4, the other corners keep theirs); up to
+// `rounds` rounds. Lines need no check (they lie on the polyline's segments). False when a blend still
+// collides after the last round; *waypoints is the polyline with the inserted points.
+bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOptions& blend, int rounds,
+                  std::vector<Eigen::VectorXd>* waypoints, std::vector<BlendedPath>* sections) {
+  Eigen::VectorXd q;
+  for (int round = 0;; ++round) {
+    *sections = BlendedSections(*waypoints, blend);
+    std::vector<std::pair<Eigen::VectorXd, double>> colliding;  // corner, blend half-length
+    for (const BlendedPath& section : *sections) {
+      const std::vector<double>& starts = section.piece_starts();
+      int corner = 0;
+      for (size_t p = 0; p + 1 < starts.size(); ++p) {
+        if (!section.piece_is_blend(p)) continue;
+        ++corner;  // the m-th blend rounds the section's waypoint m (1-based)
+        const double a = starts[p], b = starts[p + 1];
+        // |dq/ds| <= 1 on a blend, so s steps of `resolution` move every joint at most that much.
+        const int n = std::max(2, static_cast<int>(std::ceil((b - a) / resolution)));
+        for (int k = 0; k <= n; ++k) {
+          section.Evaluate(a + (b - a) * k / n, &q, nullptr, nullptr, nullptr);
+          if (!checker.IsValid(q)) {
+            colliding.push_back({section.waypoints()[corner], 0.5 * (b - a)});
+            break;
+          }
+        }
+      }
+    }
+    if (colliding.empty()) return true;
+    if (round == rounds) return false;
+    for (const auto& [corner, l] : colliding) {
+      std::vector<Eigen::VectorXd>& w = *waypoints;
+      for (size_t k = 1; k + 1 < w.size(); ++k) {
+        if ((w[k] - corner).norm() > 1e-12) continue;
+        const Eigen::VectorXd in = w[k] - 0.5 * l * (w[k] - w[k - 1]).normalized();
+        const Eigen::VectorXd out = w[k] + 0.5 * l * (w[k + 1] - w[k]).normalized();
+        w.insert(w.begin() + static_cast<std::ptrdiff_t>(k) + 1, out);
+        w.insert(w.begin() + static_cast<std::ptrdiff_t>(k), in);
+        break;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 struct MotionPlanner::Impl {
@@ -430,106 +475,119 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   // kHcm times its motions with reduced jerk limits (validation checks the full ones).
   KinematicLimits timing_limits = im.limits;
   if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
-  std::vector<Eigen::VectorXd> path;
-  bool straight = false;
-  if (hcm) {
-    const auto t0 = Clock::now();
-    straight = SegmentValid(im.checker, start, goal, im.config.edge_resolution, true);
-    out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
-    if (straight) path = {start, goal};
-  }
-  if (!straight && !im.RrtConnect(start, goal, deadline, &path, &out))
-    return finish(PlanStatus::kNoSolutionWithinTime,
-                  "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
-  std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";
-  if (hcm && path.size() > 2 && im.config.shortcut_attempts > 0) {
-    const auto t0 = Clock::now();
-    if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
-                        im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng, &path) > 0)
-      seed_name += "+shortcut";
-    out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
-  }
-  out.path = path;
+  // kHcm plans again from a new seed when even the polyline fails validation (up to kSeedAttempts).
+  constexpr int kSeedAttempts = 3;
+  for (int seed_attempt = 1;; ++seed_attempt) {
+    std::vector<Eigen::VectorXd> path;
+    bool straight = false;
+    if (hcm && seed_attempt == 1) {
+      const auto t0 = Clock::now();
+      straight = SegmentValid(im.checker, start, goal, im.config.edge_resolution, true);
+      out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
+      if (straight) path = {start, goal};
+    }
+    if (!straight && !im.RrtConnect(start, goal, deadline, &path, &out))
+      return finish(PlanStatus::kNoSolutionWithinTime,
+                    "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
+    std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";
+    if (hcm && path.size() > 2 && im.config.shortcut_attempts > 0) {
+      const auto t0 = Clock::now();
+      if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
+                          im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng,
+                          &path) > 0)
+        seed_name += "+shortcut";
+      out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
+    }
+    out.path = path;
 
-  std::shared_ptr<const Trajectory> trajectory;
-  ValidationOptions vopt;
-  vopt.compute_min_clearance = im.config.compute_min_clearance;
-  ValidationReport report;
-  auto validate = [&](const Trajectory& t, ValidationReport* r) {
-    const auto t0 = Clock::now();
-    *r = ValidateTrajectory(t, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-    out.timings.push_back({"validate", Seconds(t0, Clock::now())});
-    return r->valid;
-  };
-  const bool curved = hcm && path.size() > 2;
-  const auto policy = im.config.optimiser_policy;
-  auto optimise = [&] {
-    const auto t0 = Clock::now();
-    OptimiserResult opt =
-        OptimiseSeed(im.model, im.checker, timing_limits, im.qmin, im.qmax, path, im.config, deadline);
-    out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
-    out.iterations = opt.iterations;
-    if (!opt.trajectory) {
-      out.message += "optimiser: " + opt.message + "; ";
-      return;
-    }
-    if (validate(*opt.trajectory, &report)) {
-      trajectory = opt.trajectory;
-      out.method = seed_name + "+bspline-optimiser";
-    } else {
-      out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
-    }
-  };
-  if (curved && policy == PlannerConfig::OptimiserPolicy::kAlways) optimise();
-  if (curved && im.config.blend_deviation > 0.0 && (!trajectory || im.config.blend_when_faster)) {
-    // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is faster
-    // than what there is and the blended path passes the search checker at the edge resolution and the dense
-    // validation.
-    const auto t0 = Clock::now();
-    TimeOptimalOptions timing;
-    timing.blend.max_deviation = im.config.blend_deviation;
-    timing.check_step = 1e-3;
-    const BlendedTimingResult timed =
-        ChooseBlendedTiming(path, timing_limits, timing, {}, 4,
-                            trajectory ? trajectory->duration() : std::numeric_limits<double>::infinity(),
-                            [&](const std::vector<BlendedPath>& sections) {
-                              for (const BlendedPath& section : sections) {
-                                if (section.blends() == 0)
-                                  continue;  // the seed's own segments, checked already
-                                for (const Eigen::VectorXd& q : section.Sample(im.config.edge_resolution))
-                                  if (!im.checker.IsValid(q)) return false;
-                              }
-                              return true;
-                            });
-    out.timings.push_back({"blend", Seconds(t0, Clock::now())});
-    if (timed.blended) {
-      ValidationReport blended_report;
-      if (validate(*timed.trajectory, &blended_report)) {
-        trajectory = timed.trajectory;
-        report = blended_report;
-        out.method = seed_name + "+blended-topp";
-      } else {
-        out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
+    std::shared_ptr<const Trajectory> trajectory;
+    ValidationOptions vopt;
+    vopt.compute_min_clearance = im.config.compute_min_clearance;
+    ValidationReport report;
+    auto validate = [&](const Trajectory& t, ValidationReport* r) {
+      const auto t0 = Clock::now();
+      *r = ValidateTrajectory(t, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+      out.timings.push_back({"validate", Seconds(t0, Clock::now())});
+      return r->valid;
+    };
+    const bool curved = hcm && path.size() > 2;
+    const auto policy = im.config.optimiser_policy;
+    auto optimise = [&] {
+      const auto t0 = Clock::now();
+      OptimiserResult opt =
+          OptimiseSeed(im.model, im.checker, timing_limits, im.qmin, im.qmax, path, im.config, deadline);
+      out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
+      out.iterations = opt.iterations;
+      if (!opt.trajectory) {
+        out.message += "optimiser: " + opt.message + "; ";
+        return;
       }
-    } else if (!timed.note.empty()) {
-      out.message += "blended timing: " + timed.note + "; ";
+      if (validate(*opt.trajectory, &report)) {
+        trajectory = opt.trajectory;
+        out.method = seed_name + "+bspline-optimiser";
+      } else {
+        out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
+      }
+    };
+    if (curved && policy == PlannerConfig::OptimiserPolicy::kAlways) optimise();
+    if (curved && im.config.blend_deviation > 0.0 && (!trajectory || im.config.blend_when_faster)) {
+      // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is
+      // faster than what there is and the blended path passes the search checker at the edge resolution and
+      // the dense validation.
+      const auto t0 = Clock::now();
+      TimeOptimalOptions timing;
+      timing.blend.max_deviation = im.config.blend_deviation;
+      timing.check_step = 1e-3;
+      std::vector<Eigen::VectorXd> blended_waypoints = path;
+      std::vector<BlendedPath> sections;
+      std::shared_ptr<TimeOptimalTrajectory> timed;
+      if (BlendLocally(im.checker, im.config.edge_resolution, timing.blend, 4, &blended_waypoints,
+                       &sections)) {
+        timed = TimeOptimalTrajectory::FromSections(std::move(sections), timing_limits, timing);
+        const double polyline_s = PolylineTrajectory(path, timing_limits).duration();
+        if (timed->duration() >= std::min(polyline_s, trajectory ? trajectory->duration() : polyline_s)) {
+          out.message += "blended timing: not faster than the polyline or the optimiser; ";
+          timed.reset();
+        }
+      } else {
+        out.message += "blended timing: a blend still collides after 4 reductions; ";
+      }
+      out.timings.push_back({"blend", Seconds(t0, Clock::now())});
+      if (timed) {
+        ValidationReport blended_report;
+        if (validate(*timed, &blended_report)) {
+          trajectory = timed;
+          report = blended_report;
+          out.method = seed_name + "+blended-topp";
+        } else {
+          out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
+        }
+      }
     }
+    if (curved && !trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails) optimise();
+    if (!trajectory) {
+      const auto t0 = Clock::now();
+      auto poly = std::make_shared<PolylineTrajectory>(path, timing_limits);
+      out.timings.push_back({"parameterise", Seconds(t0, Clock::now())});
+      out.method = seed_name + (path.size() == 2 ? "+double-S" : "+polyline");
+      out.fallback = curved;
+      if (!validate(*poly, &report)) {
+        // kHcm: another seed while there is time (the polyline's sag between checked states depends on it).
+        if (hcm && seed_attempt < kSeedAttempts && Clock::now() < deadline) {
+          out.message += "polyline: " + report.message + "; seed " + std::to_string(seed_attempt) +
+                         " rejected, planning again; ";
+          out.fallback = false;
+          continue;
+        }
+        return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
+      }
+      trajectory = poly;
+    }
+    out.trajectory = trajectory;
+    out.min_clearance = report.min_clearance;
+    out.max_jerk = report.max_jerk;
+    return finish(PlanStatus::kSuccess, out.message);
   }
-  if (curved && !trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails) optimise();
-  if (!trajectory) {
-    const auto t0 = Clock::now();
-    auto poly = std::make_shared<PolylineTrajectory>(path, timing_limits);
-    out.timings.push_back({"parameterise", Seconds(t0, Clock::now())});
-    out.method = seed_name + (path.size() == 2 ? "+double-S" : "+polyline");
-    out.fallback = curved;
-    if (!validate(*poly, &report))
-      return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
-    trajectory = poly;
-  }
-  out.trajectory = trajectory;
-  out.min_clearance = report.min_clearance;
-  out.max_jerk = report.max_jerk;
-  return finish(PlanStatus::kSuccess, out.message);
 }
 
 PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,

@@ -18,6 +18,7 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
   const double T = trajectory.duration();
   const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
   std::ostringstream msg;
+  bool failed = false;  // msg has a message (msg.str() copies the buffer: not per sample)
   const double slack = 1.0 + options.limit_tolerance;
   for (int k = 0; k <= steps; ++k) {
     const double t = std::min(T, k / options.rate_hz);
@@ -29,9 +30,11 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
       r.max_acceleration_ratio =
           std::max(r.max_acceleration_ratio, std::abs(qdd[i]) / limits.acceleration[i]);
       r.max_jerk_ratio = std::max(r.max_jerk_ratio, std::abs(qddd[i]) / limits.jerk[i]);
-      if (msg.str().empty() && (q[i] < position_min[i] - options.position_tolerance ||
-                                q[i] > position_max[i] + options.position_tolerance))
+      if (!failed && (q[i] < position_min[i] - options.position_tolerance ||
+                      q[i] > position_max[i] + options.position_tolerance)) {
         msg << "joint " << i << " leaves its position limits at t = " << t << " s (q = " << q[i] << ")";
+        failed = true;
+      }
     }
     if (options.compute_min_clearance) {
       r.min_world_clearance = std::min(r.min_world_clearance, checker.WorldClearance(q));
@@ -40,11 +43,12 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
     }
     if (r.first_collision_s < 0.0 && !checker.IsValid(q)) {
       r.first_collision_s = t;
-      if (msg.str().empty()) msg << "collision at t = " << t << " s of " << T << " s";
+      if (!failed) msg << "collision at t = " << t << " s of " << T << " s";
+      failed = true;
       if (!options.compute_min_clearance) break;
     }
   }
-  if (msg.str().empty()) {
+  if (!failed) {
     if (r.max_velocity_ratio > slack)
       msg << "velocity limit exceeded (x" << r.max_velocity_ratio << ")";
     else if (r.max_acceleration_ratio > slack)

@@ -4,14 +4,15 @@
 // Methods:
 //  * kOmplRrtConnect (the baseline): OMPL RRTConnect on the SphereChecker, OMPL's PathSimplifier, then the
 //    PolylineTrajectory parameterisation (jerk-limited, rest at every waypoint).
-//  * kHcm: a straight-line seed when it is collision-free, otherwise RRTConnect + PathSimplifier; then the
-//    trajectory optimiser (optimiser.hpp) turns the seed into a smooth C² cubic B-spline within the
-//    velocity/acceleration/jerk limits with clearance constraints; if the optimiser fails, the seed's
-//    polyline is returned (PlanOutcome::fallback says so). A seed polyline of > 2 waypoints is also timed by
-//    TimeOptimalTrajectory (blended corners, no stop at the waypoints; method "...+blended-topp"), which is
-//    returned instead when it is faster than the polyline (and, with PlannerConfig::blend_when_faster, than
-//    the optimiser's trajectory) and its blended path passes the search checker at edge_resolution and the
-//    validation; otherwise the polyline is timed by PolylineTrajectory.
+//  * kHcm: a straight-line seed when it is collision-free (timed by the jerk-limited double-S, time-optimal
+//    for a rest-to-rest line), otherwise RRTConnect + PathSimplifier + random shortcuts in the time metric
+//    (sum of max_i |dq_i| / v_i). A seed of > 2 waypoints is timed by TimeOptimalTrajectory (corners blended,
+//    a colliding blend made smaller on its own, TOPP-RA, no stop at the waypoints; method
+//    "...+blended-topp"); when that is not available the trajectory optimiser (optimiser.hpp: a smooth C²
+//    cubic B-spline within the limits with clearance constraints; OptimiserPolicy says when it runs); if
+//    both fail, the seed's polyline (PlanOutcome::fallback), and when even that fails validation, a new
+//    seed (up to 3 in all, within the time limit). Every kHcm timing uses the jerk limits times
+//    PlannerConfig::jerk_fraction.
 // Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
 // PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
 //
@@ -64,7 +65,7 @@ struct PlanOutcome {
   PlanStatus status = PlanStatus::kInvalidRequest;
   std::string message;
   std::string method;     // what actually produced the trajectory, e.g. "straight-line+optimiser"
-  bool fallback = false;  // kHcm only: the optimiser failed and the polyline seed was returned
+  bool fallback = false;  // kHcm only: neither blended timing nor optimiser: the polyline seed was returned
   std::vector<StageTiming> timings;
   double total_seconds = 0.0;
   int iterations = 0;                 // optimiser iterations (kHcm), 0 otherwise
@@ -80,7 +81,10 @@ struct PlanOutcome {
 struct PlannerConfig {
   // Margins are robot–world clearances (sphere inflation against obstacles); each is reduced per query to the
   // start's and goal's own clearance when they are nearer (see above).
-  double planning_margin = 0.008;    // m, while searching and in the optimiser's dense checks (>= 0)
+  // m, while searching (RRTConnect, shortcuts, blends) and in the optimiser's dense checks (>= 0). 6 mm (was
+  // 8): half the RRTConnect time in MotionBenchMaker's cage family, the 5 mm validated clearance unchanged
+  // (a polyline that then fails validation gets a new seed, see above).
+  double planning_margin = 0.006;
   double validation_margin = 0.005;  // m, guaranteed by the dense validation (>= 0, <= planning_margin)
   double edge_resolution = 0.02;     // rad, max joint step between checked states on an edge (> 0)
   double rrt_range = 0.0;            // RRTConnect's range (rad); 0 = OMPL's default
@@ -104,7 +108,9 @@ struct PlannerConfig {
   double optimiser_cpu_time_limit_s = 0.1;
   int optimiser_samples_per_segment = 6;  // collision samples per B-spline segment
   // kHcm, seeds with > 2 waypoints: the seed polyline timed by TimeOptimalTrajectory (corners blended within
-  // this joint-space deviation, rad, halved up to 3 times while the blended path collides; 0 = never) ...
+  // this joint-space deviation, rad; a blend that collides under the search checker at edge_resolution is
+  // made smaller on its own — two collinear waypoints inserted on its legs, its half-length quartered — up
+  // to 4 times, the other corners keep theirs; 0 = never) ...
   double blend_deviation = 0.2;
   // ... replaces the optimiser's trajectory when it is shorter in time (else only the failed optimiser's
   // polyline fallback is blended).
