@@ -177,7 +177,9 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
   const std::vector<manipulation::CommandRecord> records = cell.runner().records();
   ASSERT_EQ(records.size(), 3u);
   EXPECT_FALSE(records[2].steps_s.empty());
-  if (!records[2].steps_s.empty()) EXPECT_EQ(records[2].steps_s.front().first, "to_observe");
+  if (!records[2].steps_s.empty()) {
+    EXPECT_EQ(records[2].steps_s.front().first, "to_observe");
+  }
   EXPECT_EQ(cell.inbox().results().size(), 3u);
   EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
 }
