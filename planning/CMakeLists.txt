@@ -1,17 +1,25 @@
 # hcm::planning — collision world and sphere checker, MotionBenchMaker loader, OMPL baseline, time
-# parameterisation, the Ipopt trajectory optimiser. Ipopt/OMPL stay private (never in public headers).
+# parameterisation, the Ipopt trajectory optimiser, FCL exact validation, OctoMap sensed occupancy, the
+# dynamicEDT3D distance field. Ipopt/OMPL/FCL/OctoMap/dynamicEDT3D stay private (never in public headers).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(ompl REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# FCL 0.7 (exact validation) through its CMake target: its pkg-config file adds -std=c++11.
+find_package(fcl REQUIRED)
+# OctoMap 1.9 (sensed occupancy): imported targets `octomap` and `octomath`.
+find_package(octomap REQUIRED)
+# dynamicEDT3D (distance field): imported target `dynamicedt3d`.
+find_package(dynamicEDT3D REQUIRED)
 
 hcm_add_module(planning
   SOURCES src/collision_world.cpp src/sphere_checker.cpp src/mbm_problem.cpp src/trajectory.cpp
           src/validation.cpp src/motion_planner.cpp src/optimiser.cpp src/pick_place.cpp
-          src/time_optimal.cpp
-  PUBLIC_DEPS hcm::robot Eigen3::Eigen
-  PRIVATE_DEPS yaml-cpp ${OMPL_LIBRARIES} PkgConfig::IPOPT)
+          src/time_optimal.cpp src/exact_validator.cpp src/exact_hook.cpp
+          src/sensed_occupancy.cpp src/distance_field.cpp
+  PUBLIC_DEPS hcm::robot hcm::geometry Eigen3::Eigen
+  PRIVATE_DEPS yaml-cpp ${OMPL_LIBRARIES} PkgConfig::IPOPT fcl octomap octomath dynamicedt3d)
 target_include_directories(hcm_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 # The single-precision SoA loops of the sphere checker need GCC's full vectoriser (-O2 in GCC 12 only uses the
 # "very cheap" cost model, which skips loops of unknown trip count). Baseline ISA only: no -march flags.

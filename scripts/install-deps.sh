@@ -37,6 +37,9 @@ robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the 
 robot libtinyxml2-dev       # collision elements (capsules) and SRDF disabled pairs, read beside urdfdom
 planning coinor-libipopt-dev  # Ipopt NLP solver (MUMPS) for the trajectory optimiser
 planning libompl-dev          # OMPL RRTConnect: seeds and the benchmark baseline
+planning libfcl-dev           # FCL: exact-geometry dense validation of every planned trajectory (meshes, capsules)
+planning liboctomap-dev       # OctoMap: sensed WS points with ray clearing and stale-cell expiry (SensedOccupancy)
+planning libdynamicedt3d-dev  # dynamicEDT3D: incremental Euclidean distance field over obstacles and sensed cells
 perception libpcl-dev          # PCL: k-d trees, RANSAC planes, Euclidean clustering, ICP/GICP baselines in the bench
 perception libopenmpi-dev      # MPI C headers so PCL's VTK CMake config resolves MPI::MPI_C on Debian 12
 perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose refiner

@@ -160,6 +160,10 @@ planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world) {
           out.Add(planning::Primitive::Box(s.name + "/" + std::to_string(k++), X_base_W * X, hi_corner - lo));
         }
       }
+    } else if (s.shape == hw_sim::SolidShape::kMesh && s.mesh) {
+      // The mesh for the planner's exact (FCL) validation; its bounding box (the same as MeshBox) for the
+      // sphere model.
+      out.AddMesh({s.name, X_base_W * s.X_WS, s.mesh});
     } else {
       out.Add(SolidPrimitive(s, X_base_W));
     }

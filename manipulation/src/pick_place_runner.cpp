@@ -6,9 +6,9 @@
 #include <cmath>
 #include <map>
 #include <sstream>
-#include <tuple>
 
 #include "hcm/interface/subsystem_ids.hpp"
+#include "hcm/planning/sensed_occupancy.hpp"
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/kinematics.hpp"
 
@@ -122,7 +122,8 @@ struct PickPlaceRunner::Impl {
         watch_checker(model, disabled),
         ik(model),
         pick_place(planner, line_checker, ik, cfg.pick_place),
-        controller(model, cell.controller) {
+        controller(model, cell.controller),
+        occupancy(planning::SensedOccupancyOptions{cfg.ws_voxel, cfg.ws_memory_s}) {
     line_checker.SetWorld(cell.static_world_base);
     planner.SetWorld(cell.static_world_base);
     state.position.setZero(model.dof());
@@ -141,9 +142,10 @@ struct PickPlaceRunner::Impl {
     surrounding_sub.Reset();
   }
 
-  // WS points → world, kept with their stamp (the newest message replaces the older ones).
+  // WS points → world, one scan per sensor frame (its origin is the sensor's position) into the occupancy
+  // octree with this message's stamp (planning::SensedOccupancy: rays clear, cells expire after ws_memory_s).
   void OnWs(const hi::WsRecognitionResult& result, double stamp) {
-    std::vector<Eigen::Vector3d> points;
+    std::map<hi::FrameId, std::vector<Eigen::Vector3d>> scans;
     for (const hi::HumanObstacleInfo& item : result.items) {
       const auto* point = std::get_if<hi::PointInfo>(&item);
       if (!point) continue;
@@ -151,15 +153,15 @@ struct PickPlaceRunner::Impl {
         const hi::FrameId id = cell.frames.Resolve(point->position.frame_id, hi::FrameKind::kSensor);
         const Eigen::Vector3d p =
             cell.frames.WorldFromFrame(id) * cell.frames.ToVector(id, point->position.position);
-        if (p.allFinite()) points.push_back(p);
+        if (p.allFinite()) scans[id].push_back(p);
       } catch (const std::exception&) {
         ++ws_rejected;  // a point in an unknown frame: ignored, counted
       }
     }
     {
       std::lock_guard<std::mutex> lock(ws_mutex);
-      ws_points = std::move(points);
-      ws_stamp = stamp;
+      for (const auto& [id, points] : scans)
+        occupancy.Insert(points, cell.frames.WorldFromFrame(id).translation(), stamp);
     }
     CheckWatchedPath();
   }
@@ -188,29 +190,11 @@ struct PickPlaceRunner::Impl {
     watch_blocked.store(false, std::memory_order_release);
   }
 
-  // The sensed obstacles now: one box per occupied voxel, in the base frame.
+  // The sensed obstacles now: one box per occupied octree cell (edge ws_voxel, or a multiple where
+  // OctoMap merged eight equal cells), in the base frame.
   planning::CollisionWorld SensedWorld() {
-    std::vector<Eigen::Vector3d> points;
-    {
-      std::lock_guard<std::mutex> lock(ws_mutex);
-      if (ports.clock->Now() - ws_stamp <= cfg.ws_memory_s) points = ws_points;
-    }
-    std::map<std::tuple<long, long, long>, int> voxels;
-    planning::CollisionWorld world;
-    const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
-    for (const Eigen::Vector3d& p_W : points) {
-      const auto key = std::make_tuple(std::lround(std::floor(p_W.x() / cfg.ws_voxel)),
-                                       std::lround(std::floor(p_W.y() / cfg.ws_voxel)),
-                                       std::lround(std::floor(p_W.z() / cfg.ws_voxel)));
-      if (!voxels.emplace(key, 0).second) continue;
-      const Eigen::Vector3d centre((std::get<0>(key) + 0.5) * cfg.ws_voxel,
-                                   (std::get<1>(key) + 0.5) * cfg.ws_voxel,
-                                   (std::get<2>(key) + 0.5) * cfg.ws_voxel);
-      world.Add(planning::Primitive::Box("ws" + std::to_string(voxels.size()),
-                                         X_base_W * Eigen::Isometry3d(Eigen::Translation3d(centre)),
-                                         Eigen::Vector3d::Constant(cfg.ws_voxel)));
-    }
-    return world;
+    std::lock_guard<std::mutex> lock(ws_mutex);
+    return occupancy.Obstacles(ports.clock->Now(), cell.X_W_base.inverse());
   }
 
   planning::CollisionWorld PlanningWorld(const planning::CollisionWorld& sensed) const {
@@ -436,8 +420,7 @@ struct PickPlaceRunner::Impl {
   SurroundingLatch latch;
   hi::Subscription surrounding_sub, ws_sub;
   std::mutex ws_mutex;
-  std::vector<Eigen::Vector3d> ws_points;
-  double ws_stamp = -1e300;
+  planning::SensedOccupancy occupancy;  // guarded by ws_mutex
   std::atomic<std::uint64_t> ws_rejected{0};
   TickObserver observer;
   const hi::CancellationToken* cancel = nullptr;

@@ -150,6 +150,52 @@ void CollisionWorld::Add(const Primitive& primitive) {
   std::string why;
   if (!primitive.IsValid(&why)) throw std::invalid_argument("CollisionWorld::Add: " + why);
   primitives_.push_back(primitive);
+  primitives_.back().mesh = -1;
+}
+
+bool MeshObstacle::IsValid(std::string* why) const {
+  std::string msg;
+  if (!mesh || mesh->empty()) {
+    msg = "mesh '" + name + "': the mesh is missing or has no triangles";
+  } else {
+    const Eigen::Matrix3d R = X_WO.linear();
+    if (!X_WO.matrix().allFinite() || !(R.transpose() * R).isIdentity(1e-6))
+      msg = "mesh '" + name + "': X_WO must be a finite rigid transform";
+  }
+  if (msg.empty()) return true;
+  if (why) *why = msg;
+  return false;
+}
+
+int CollisionWorld::AddMesh(MeshObstacle mesh, MeshProxy proxy) {
+  std::string why;
+  if (!mesh.IsValid(&why)) throw std::invalid_argument("CollisionWorld::AddMesh: " + why);
+  const int index = static_cast<int>(meshes_.size());
+  mesh.proxy = -1;
+  if (proxy == MeshProxy::kBoundingBox) {
+    const geometry::Aabb box = mesh.mesh->BoundingBox();
+    // A flat mesh (a single-sided plane) still gets a box of positive size.
+    const Eigen::Vector3d size = box.Size().cwiseMax(1e-6);
+    Primitive p = Primitive::Box(mesh.name, mesh.X_WO * Eigen::Translation3d(box.Center()), size);
+    Add(p);
+    primitives_.back().mesh = index;
+    mesh.proxy = static_cast<int>(primitives_.size()) - 1;
+  }
+  meshes_.push_back(std::move(mesh));
+  return index;
+}
+
+void CollisionWorld::Append(const CollisionWorld& other) {
+  const int primitive_offset = size();
+  const int mesh_offset = static_cast<int>(meshes_.size());
+  for (const Primitive& p : other.primitives_) {
+    primitives_.push_back(p);
+    if (p.mesh >= 0) primitives_.back().mesh = p.mesh + mesh_offset;
+  }
+  for (const MeshObstacle& m : other.meshes_) {
+    meshes_.push_back(m);
+    if (m.proxy >= 0) meshes_.back().proxy = m.proxy + primitive_offset;
+  }
 }
 
 double CollisionWorld::SignedDistance(const Eigen::Vector3d& p_W, Eigen::Vector3d* gradient_W,

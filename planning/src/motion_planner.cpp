@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "edge_check.hpp"
+#include "exact_hook.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "optimiser_internal.hpp"
@@ -45,6 +46,8 @@ const char* ToString(PlanStatus status) {
       return "no_solution_within_time";
     case PlanStatus::kValidationFailed:
       return "validation_failed";
+    case PlanStatus::kExactValidationFailed:
+      return "exact_validation_failed";
   }
   return "unknown";
 }
@@ -133,6 +136,7 @@ struct MotionPlanner::Impl {
   PlannerConfig config;
   SphereChecker checker;
   SphereChecker validation_checker;
+  std::unique_ptr<ExactValidator> exact;  // PlannerConfig::exact_validation
   Eigen::VectorXd qmin, qmax;
   std::shared_ptr<ob::RealVectorStateSpace> space;
   ob::SpaceInformationPtr si;
@@ -146,6 +150,7 @@ struct MotionPlanner::Impl {
         validation_checker(m, disabled, CheckerOptions{c.validation_margin, 0.0, true}),
         qmin(m.PositionMin()),
         qmax(m.PositionMax()) {
+    if (c.exact_validation) exact = std::make_unique<ExactValidator>(m, disabled);
     const int n = m.dof();
     static bool seeded = false;
     if (!seeded) {
@@ -255,9 +260,11 @@ MotionPlanner::~MotionPlanner() = default;
 void MotionPlanner::SetWorld(const CollisionWorld& world) {
   impl_->checker.SetWorld(world);
   impl_->validation_checker.SetWorld(world);
+  if (impl_->exact) impl_->exact->SetWorld(world);
 }
 const SphereChecker& MotionPlanner::checker() const { return impl_->checker; }
 const SphereChecker& MotionPlanner::validation_checker() const { return impl_->validation_checker; }
+const ExactValidator* MotionPlanner::exact_validator() const { return impl_->exact.get(); }
 const KinematicLimits& MotionPlanner::limits() const { return impl_->limits; }
 const PlannerConfig& MotionPlanner::config() const { return impl_->config; }
 
@@ -268,7 +275,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   const auto deadline =
       t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
   PlanOutcome out;
-  out.min_clearance = std::numeric_limits<double>::quiet_NaN();
+  out.min_clearance = out.exact_min_clearance = std::numeric_limits<double>::quiet_NaN();
   auto finish = [&](PlanStatus status, const std::string& message) {
     out.status = status;
     out.message = message;
@@ -435,6 +442,8 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
     trajectory = poly;
   }
+  if (im.exact && !ExactValidateInto(*im.exact, *trajectory, out.clearance_margin, &out))
+    return finish(PlanStatus::kExactValidationFailed, out.message);
   out.trajectory = trajectory;
   out.min_clearance = report.min_clearance;
   out.max_jerk = report.max_jerk;

@@ -7,16 +7,12 @@
 #include <cmath>
 #include <random>
 
+#include "random_pose.hpp"
+
 namespace hcm::planning {
 namespace {
 
-Eigen::Isometry3d RandomPose(std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
-  X.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3;
-  return X;
-}
+using test::RandomPose;
 
 // Dense samples on the surface of a primitive (in W).
 std::vector<Eigen::Vector3d> SurfaceSamples(const Primitive& p) {

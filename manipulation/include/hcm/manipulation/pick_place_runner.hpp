@@ -81,8 +81,12 @@ struct PickPlaceConfig {
   // Per segment: the longest the area category may hold the arm at a standstill (a person in the danger
   // area) before the command fails (ExecutionOptions::safety_wait_timeout_s).
   double safety_wait_timeout_s = 600;
-  double ws_voxel = 0.05;    // m, WS points are merged into boxes of this edge for planning
-  double ws_memory_s = 0.5;  // WS points older than this (on the clock) no longer count
+  // WS points go into an occupancy octree (planning::SensedOccupancy) of cells of this edge, m; the sensed
+  // obstacles for planning and the path watch are its occupied cells as boxes ...
+  double ws_voxel = 0.05;
+  // ... and a cell not hit by a WS point for longer than this (on the clock) no longer counts, s (rays from
+  // the sensor to later points clear cells sooner).
+  double ws_memory_s = 0.5;
   bool charge_compute_time = true;
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
   SeparationParameters separation;

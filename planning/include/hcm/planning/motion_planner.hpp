@@ -13,7 +13,10 @@
 //    the optimiser's trajectory) and its blended path passes the search checker at edge_resolution and the
 //    validation; otherwise the polyline is timed by PolylineTrajectory.
 // Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
-// PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
+// PlannerConfig::validation_margin; otherwise the status is kValidationFailed. With
+// PlannerConfig::exact_validation (default on) it then also passes ExactValidator (exact_validator.hpp: FCL,
+// the robot's collision primitives and the world's primitives and meshes, every 1 kHz sample, robot–world
+// distance >= the enforced clearance_margin, no self contact); otherwise kExactValidationFailed.
 //
 // Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
@@ -33,6 +36,7 @@
 #include <vector>
 
 #include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/exact_validator.hpp"
 #include "hcm/planning/sphere_checker.hpp"
 #include "hcm/planning/trajectory.hpp"
 #include "hcm/robot/collision.hpp"
@@ -49,6 +53,8 @@ enum class PlanStatus {
   kGoalInCollision,       // goal state collides (world or self)
   kNoSolutionWithinTime,  // no collision-free path found before the time limit
   kValidationFailed,      // a trajectory was found but failed dense validation
+  // the sphere model's dense validation passed but the exact-geometry (FCL) validation rejected it
+  kExactValidationFailed,
 };
 const char* ToString(PlanStatus status);
 
@@ -74,6 +80,9 @@ struct PlanOutcome {
   double clearance_margin = 0.0;      // m, robot–world clearance the validation enforced for this query
   std::vector<Eigen::VectorXd> path;  // the geometric seed/path (waypoints)
   std::shared_ptr<const Trajectory> trajectory;  // set on success
+  // m, the exact (FCL) minimum robot–world distance over the trajectory, capped at 5 cm
+  // (PlannerConfig::exact_validation; NaN when it did not run)
+  double exact_min_clearance = 0.0;
   bool ok() const { return status == PlanStatus::kSuccess; }
 };
 
@@ -109,6 +118,8 @@ struct PlannerConfig {
   // ... replaces the optimiser's trajectory when it is shorter in time (else only the failed optimiser's
   // polyline fallback is blended).
   bool blend_when_faster = true;
+  // Validate the returned trajectory against the exact geometry with FCL as well (ExactValidator).
+  bool exact_validation = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -124,6 +135,7 @@ class MotionPlanner {
   void SetWorld(const CollisionWorld& world);
   const SphereChecker& checker() const;  // the planning checker (planning_margin)
   const SphereChecker& validation_checker() const;
+  const ExactValidator* exact_validator() const;  // null without PlannerConfig::exact_validation
   const KinematicLimits& limits() const;
   const PlannerConfig& config() const;
 

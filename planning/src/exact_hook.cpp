@@ -1,0 +1,25 @@
+#include "exact_hook.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+namespace hcm::planning {
+
+bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
+                       PlanOutcome* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ExactValidationOptions options;
+  options.world_margin = margin;
+  options.report_distance = std::max(options.report_distance, 2.0 * margin);
+  const ExactValidationReport report = exact.Validate(trajectory, options);
+  out->timings.push_back(
+      {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
+  out->exact_min_clearance = report.min_world_clearance;
+  if (report.valid()) return true;
+  out->message += "exact-geometry validation (FCL) rejected the " + out->method +
+                  " trajectory that the sphere model accepted: " + std::string(ToString(report.status)) +
+                  " at " + report.message;
+  return false;
+}
+
+}  // namespace hcm::planning

@@ -1,0 +1,16 @@
+// The MotionPlanner's exact-geometry check of its chosen trajectory (kept out of motion_planner.cpp).
+#pragma once
+
+#include "hcm/planning/exact_validator.hpp"
+#include "hcm/planning/motion_planner.hpp"
+
+namespace hcm::planning {
+
+// Validates `trajectory` with `exact` at 1 kHz, requiring robot–world distance >= margin (m) and no self
+// contact. Appends the "exact_validate" stage timing and sets out->exact_min_clearance. On rejection
+// appends to out->message what failed (that the sphere model had accepted it, which trajectory, when,
+// which link and obstacle) and returns false.
+bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
+                       PlanOutcome* out);
+
+}  // namespace hcm::planning

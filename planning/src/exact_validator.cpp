@@ -1,0 +1,462 @@
+// FCL exact-geometry validation (see exact_validator.hpp). This file is the only one that includes FCL; it is
+// compiled without -march flags (Debian's FCL crashed with Eigen alignment changes).
+#include "hcm/planning/exact_validator.hpp"
+
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/cylinder.h>
+#include <fcl/geometry/shape/sphere.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include "hcm/robot/data.hpp"
+#include "hcm/robot/kinematics.hpp"
+
+namespace hcm::planning {
+namespace {
+
+using Object = fcl::CollisionObjectd;
+using Mesh = fcl::BVHModel<fcl::OBBRSSd>;
+
+// Objects carry a tag in their user data: +(i + 1) for robot shape i, -(i + 1) for world object i.
+void* Tag(bool robot, int index) {
+  return reinterpret_cast<void*>(static_cast<std::intptr_t>(robot ? index + 1 : -(index + 1)));
+}
+int TagIndex(const Object* o) {
+  const auto v = reinterpret_cast<std::intptr_t>(o->getUserData());
+  return static_cast<int>(v > 0 ? v - 1 : -v - 1);
+}
+bool TagRobot(const Object* o) { return reinterpret_cast<std::intptr_t>(o->getUserData()) > 0; }
+
+std::string Mm(double metres) {
+  std::ostringstream s;
+  s.precision(2);
+  s << std::fixed << metres * 1e3 << " mm";
+  return s.str();
+}
+
+}  // namespace
+
+bool ExactValidationOptions::IsValid(std::string* why) const {
+  std::string m;
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz))
+    m = "rate_hz must be > 0 and finite";
+  else if (!(world_margin >= 0.0) || !std::isfinite(world_margin))
+    m = "world_margin must be >= 0 and finite";
+  else if (!(report_distance > world_margin) || !std::isfinite(report_distance))
+    m = "report_distance must be finite and > world_margin";
+  if (m.empty()) return true;
+  if (why) *why = "ExactValidationOptions." + m;
+  return false;
+}
+
+const char* ToString(ExactStatus status) {
+  switch (status) {
+    case ExactStatus::kValid:
+      return "valid";
+    case ExactStatus::kWorldContact:
+      return "world_contact";
+    case ExactStatus::kWorldBelowMargin:
+      return "world_below_margin";
+    case ExactStatus::kSelfContact:
+      return "self_contact";
+  }
+  return "unknown";
+}
+
+struct ExactValidator::Impl {
+  struct RobotShape {
+    int link = -1;
+    Eigen::Isometry3d X_link_shape = Eigen::Isometry3d::Identity();
+    std::unique_ptr<Object> object;
+  };
+  struct WorldObject {
+    std::string name;
+    bool mesh = false;
+    std::unique_ptr<Object> object;
+  };
+
+  const robot::RobotModel& model;
+  mutable robot::RobotData data;
+  std::vector<RobotShape> robot;
+  std::vector<std::vector<unsigned char>> self_pair;  // [link][link]: checked pair
+  Eigen::VectorXd reach;
+  mutable fcl::DynamicAABBTreeCollisionManagerd robot_manager;
+  std::vector<WorldObject> world;
+  std::vector<int> primitive_object;  // per primitive of the last world: index into `world`
+  mutable fcl::DynamicAABBTreeCollisionManagerd world_manager;
+  // BVHs per mesh object (the shared_ptr keeps the mesh alive so its address is not reused).
+  std::map<const geometry::TriangleMesh*,
+           std::pair<std::shared_ptr<const geometry::TriangleMesh>, std::shared_ptr<Mesh>>>
+      mesh_cache;
+
+  Impl(const robot::RobotModel& m, const std::vector<robot::LinkPair>& disabled) : model(m), data(m) {
+    const auto& links = m.links();
+    const int num_links = static_cast<int>(links.size());
+    // Bounding sphere of each shape in its body frame, for the motion bound.
+    std::vector<std::pair<int, double>> shape_extent;  // (body, |centre in body| + radius)
+    for (int l = 0; l < num_links; ++l) {
+      const robot::LinkFrame& link = links[l];
+      bool primitive = false;
+      for (const robot::CollisionShape& s : link.collision) primitive |= s.type != robot::ShapeType::kMesh;
+      auto add = [&](std::shared_ptr<fcl::CollisionGeometryd> geometry, const Eigen::Isometry3d& X_link_shape,
+                     double bound_radius) {
+        RobotShape shape;
+        shape.link = l;
+        shape.X_link_shape = X_link_shape;
+        shape.object = std::make_unique<Object>(std::move(geometry));
+        shape.object->setUserData(Tag(true, static_cast<int>(robot.size())));
+        robot.push_back(std::move(shape));
+        const Eigen::Vector3d c_body = link.X_body_link * X_link_shape.translation();
+        shape_extent.emplace_back(link.body, c_body.norm() + bound_radius);
+      };
+      if (primitive) {
+        for (const robot::CollisionShape& s : link.collision) {
+          switch (s.type) {
+            case robot::ShapeType::kSphere:
+              add(std::make_shared<fcl::Sphered>(s.radius), s.X_link_shape, s.radius);
+              break;
+            case robot::ShapeType::kBox:
+              add(std::make_shared<fcl::Boxd>(s.box_size), s.X_link_shape, 0.5 * s.box_size.norm());
+              break;
+            case robot::ShapeType::kCylinder:
+              add(std::make_shared<fcl::Cylinderd>(s.radius, s.length), s.X_link_shape,
+                  std::hypot(s.radius, 0.5 * s.length));
+              break;
+            case robot::ShapeType::kCapsule:
+              add(std::make_shared<fcl::Capsuled>(s.radius, s.length), s.X_link_shape,
+                  s.radius + 0.5 * s.length);
+              break;
+            case robot::ShapeType::kMesh:
+              break;  // robot meshes are not loaded (only the primitives of this link are checked)
+          }
+        }
+      } else {
+        for (const robot::Sphere& s : link.spheres) {
+          Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+          X.translation() = s.centre_in_link;
+          add(std::make_shared<fcl::Sphered>(s.radius), X, s.radius);
+        }
+      }
+    }
+    if (robot.empty())
+      throw std::invalid_argument("ExactValidator: robot model '" + m.name() +
+                                  "' has no collision geometry (no <collision> primitives and no spheres)");
+    self_pair.assign(num_links, std::vector<unsigned char>(num_links, 0));
+    for (const auto& [a, b] : robot::SelfCollisionCheckPairs(m, disabled))
+      self_pair[a][b] = self_pair[b][a] = 1;
+    // Joint reach R_k (see the header): chain offsets from joint k's body origin outwards.
+    const int n = m.dof();
+    reach.setZero(n);
+    std::vector<double> offset(n, 0.0);  // |origin of body j relative to body j-1|, bounded over q
+    for (int j = 0; j < n; ++j) {
+      offset[j] = m.bodies()[j].X_parent_body0.translation().norm();
+      if (!m.joints()[j].IsRotational())
+        offset[j] += std::max(std::abs(m.joints()[j].limits.position_min),
+                              std::abs(m.joints()[j].limits.position_max));
+    }
+    for (int k = 0; k < n; ++k) {
+      if (!m.joints()[k].IsRotational()) {
+        reach[k] = 1.0;
+        continue;
+      }
+      for (const auto& [body, extent] : shape_extent) {
+        if (body < k) continue;
+        double r = extent;
+        for (int j = k + 1; j <= body; ++j) r += offset[j];
+        reach[k] = std::max(reach[k], r);
+      }
+    }
+    std::vector<Object*> objects;
+    for (RobotShape& s : robot) objects.push_back(s.object.get());
+    robot_manager.registerObjects(objects);
+    robot_manager.setup();
+  }
+
+  std::shared_ptr<Mesh> MeshBvh(const std::shared_ptr<const geometry::TriangleMesh>& mesh) {
+    auto it = mesh_cache.find(mesh.get());
+    if (it != mesh_cache.end()) return it->second.second;
+    auto bvh = std::make_shared<Mesh>();
+    std::vector<fcl::Triangle> triangles;
+    triangles.reserve(mesh->num_faces());
+    for (const auto& f : mesh->faces()) triangles.emplace_back(f[0], f[1], f[2]);
+    bvh->beginModel(static_cast<int>(triangles.size()), static_cast<int>(mesh->num_vertices()));
+    bvh->addSubModel(mesh->vertices(), triangles);
+    bvh->endModel();
+    bvh->computeLocalAABB();
+    mesh_cache.emplace(mesh.get(), std::make_pair(mesh, bvh));
+    return bvh;
+  }
+
+  void SetWorld(const CollisionWorld& w) {
+    world_manager.clear();
+    world.clear();
+    primitive_object.assign(w.size(), -1);
+    std::map<const geometry::TriangleMesh*, int> used;
+    std::vector<int> mesh_object(w.meshes().size(), -1);
+    for (size_t i = 0; i < w.meshes().size(); ++i) {
+      const MeshObstacle& mo = w.meshes()[i];
+      WorldObject o;
+      o.name = mo.name;
+      o.mesh = true;
+      o.object = std::make_unique<Object>(MeshBvh(mo.mesh), mo.X_WO);
+      used[mo.mesh.get()] = 1;
+      mesh_object[i] = static_cast<int>(world.size());
+      world.push_back(std::move(o));
+    }
+    for (int i = 0; i < w.size(); ++i) {
+      const Primitive& p = w.primitives()[i];
+      if (p.mesh >= 0 && p.mesh < static_cast<int>(mesh_object.size())) {
+        primitive_object[i] = mesh_object[p.mesh];
+        continue;
+      }
+      std::shared_ptr<fcl::CollisionGeometryd> g;
+      switch (p.type) {
+        case PrimitiveType::kBox:
+          g = std::make_shared<fcl::Boxd>(p.size);
+          break;
+        case PrimitiveType::kCylinder:
+          g = std::make_shared<fcl::Cylinderd>(p.radius, p.length);
+          break;
+        case PrimitiveType::kSphere:
+          g = std::make_shared<fcl::Sphered>(p.radius);
+          break;
+      }
+      WorldObject o;
+      o.name = p.name;
+      o.object = std::make_unique<Object>(g, p.X_WO);
+      primitive_object[i] = static_cast<int>(world.size());
+      world.push_back(std::move(o));
+    }
+    for (auto it = mesh_cache.begin(); it != mesh_cache.end();)
+      it = used.count(it->first) ? std::next(it) : mesh_cache.erase(it);
+    std::vector<Object*> objects;
+    for (size_t i = 0; i < world.size(); ++i) {
+      world[i].object->setUserData(Tag(false, static_cast<int>(i)));
+      world[i].object->computeAABB();
+      objects.push_back(world[i].object.get());
+    }
+    world_manager.registerObjects(objects);
+    world_manager.setup();
+  }
+
+  void Place(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+    robot::ForwardKinematics(model, data, q);
+    robot::UpdateLinkPoses(model, data);
+    for (const RobotShape& s : robot) {
+      s.object->setTransform(data.X_base_link[s.link] * s.X_link_shape);
+      s.object->computeAABB();
+    }
+    robot_manager.update();
+  }
+
+  // Exact distance of a robot–world pair: for meshes a boolean collide first (a penetrating mesh pair gets
+  // no other query), then an unsigned distance (never signed). Returns 0 and *contact on contact.
+  static double PairDistance(const Object* a, const Object* b, bool mesh, bool* contact) {
+    *contact = false;
+    if (mesh) {
+      fcl::CollisionRequestd creq;
+      fcl::CollisionResultd cres;
+      fcl::collide(a, b, creq, cres);
+      if (cres.isCollision()) {
+        *contact = true;
+        return 0.0;
+      }
+    }
+    fcl::DistanceRequestd dreq;
+    fcl::DistanceResultd dres;
+    const double d = fcl::distance(a, b, dreq, dres);
+    if (!(d > 0.0)) {
+      // Primitive pairs: FCL's unsigned GJK distance reports a non-positive value (mostly -1) when they
+      // intersect; touching within GJK's tolerance counts as contact too.
+      *contact = true;
+      return 0.0;
+    }
+    return d;
+  }
+
+  struct WorldQuery {
+    const Impl* im = nullptr;
+    double best = 0.0;  // starts at the report distance
+    bool contact = false;
+    int robot_shape = -1, world_object = -1;
+  };
+
+  static bool WorldCallback(Object* o1, Object* o2, void* cdata, double& dist) {
+    auto* wq = static_cast<WorldQuery*>(cdata);
+    const Object* r = TagRobot(o1) ? o1 : o2;
+    const Object* w = TagRobot(o1) ? o2 : o1;
+    const int wi = TagIndex(w);
+    bool contact = false;
+    const double d = PairDistance(r, w, wq->im->world[wi].mesh, &contact);
+    if (contact || d < wq->best) {
+      wq->best = contact ? 0.0 : d;
+      wq->robot_shape = TagIndex(r);
+      wq->world_object = wi;
+    }
+    dist = wq->best;
+    if (contact) {
+      wq->contact = true;
+      return true;
+    }
+    return false;
+  }
+
+  struct SelfQuery {
+    const Impl* im = nullptr;
+    int a = -1, b = -1;  // links that touch
+  };
+
+  static bool SelfCallback(Object* o1, Object* o2, void* cdata) {
+    auto* sq = static_cast<SelfQuery*>(cdata);
+    const int la = sq->im->robot[TagIndex(o1)].link;
+    const int lb = sq->im->robot[TagIndex(o2)].link;
+    if (la == lb || !sq->im->self_pair[la][lb]) return false;
+    fcl::CollisionRequestd creq;
+    fcl::CollisionResultd cres;
+    fcl::collide(o1, o2, creq, cres);
+    if (!cres.isCollision()) return false;
+    sq->a = la;
+    sq->b = lb;
+    return true;
+  }
+
+  // After Place(): world clearance (capped) into *r.
+  void QueryWorld(double report_distance, ExactStateReport* r) const {
+    WorldQuery wq;
+    wq.im = this;
+    wq.best = report_distance;
+    if (!world.empty()) robot_manager.distance(&world_manager, &wq, &WorldCallback);
+    r->world_clearance = wq.best;
+    if (wq.robot_shape >= 0) {
+      r->link = model.links()[robot[wq.robot_shape].link].name;
+      r->obstacle = world[wq.world_object].name;
+    }
+    if (wq.contact) r->status = ExactStatus::kWorldContact;
+  }
+
+  bool QuerySelf(ExactStateReport* r) const {
+    SelfQuery sq;
+    sq.im = this;
+    robot_manager.collide(&sq, &SelfCallback);
+    if (sq.a < 0) return false;
+    r->status = ExactStatus::kSelfContact;
+    r->link = model.links()[sq.a].name;
+    r->obstacle = model.links()[sq.b].name;
+    return true;
+  }
+};
+
+ExactValidator::ExactValidator(const robot::RobotModel& model, const std::vector<robot::LinkPair>& disabled)
+    : impl_(std::make_unique<Impl>(model, disabled)) {}
+ExactValidator::~ExactValidator() = default;
+
+void ExactValidator::SetWorld(const CollisionWorld& world) { impl_->SetWorld(world); }
+int ExactValidator::num_robot_shapes() const { return static_cast<int>(impl_->robot.size()); }
+int ExactValidator::num_world_objects() const { return static_cast<int>(impl_->world.size()); }
+const Eigen::VectorXd& ExactValidator::joint_reach() const { return impl_->reach; }
+
+ExactStateReport ExactValidator::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, double world_margin,
+                                            bool self_collision, double report_distance) const {
+  if (q.size() != impl_->model.dof())
+    throw std::invalid_argument("ExactValidator::CheckState: q needs " + std::to_string(impl_->model.dof()) +
+                                " values");
+  ExactStateReport r;
+  impl_->Place(q);
+  if (self_collision && impl_->QuerySelf(&r)) return r;
+  impl_->QueryWorld(std::max(report_distance, world_margin), &r);
+  if (r.status == ExactStatus::kValid && r.world_clearance < world_margin)
+    r.status = ExactStatus::kWorldBelowMargin;
+  return r;
+}
+
+ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
+                                               const ExactValidationOptions& options) const {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ExactValidator::Validate: " + why);
+  const Impl& im = *impl_;
+  const int n = im.model.dof();
+  if (trajectory.dof() != n)
+    throw std::invalid_argument("ExactValidator::Validate: the trajectory has " +
+                                std::to_string(trajectory.dof()) + " joints, the model " + std::to_string(n));
+  ExactValidationReport out;
+  out.min_world_clearance = options.report_distance;
+  const double T = trajectory.duration();
+  const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
+  Eigen::VectorXd q(n), q_prev(n);
+  double last = 0.0;   // world clearance at the last computed sample
+  double moved = 0.0;  // bound on the displacement of any robot point since then
+  bool have_last = false;
+  auto fail = [&](ExactStatus status, double t, const ExactStateReport& r) {
+    out.status = status;
+    out.first_violation_s = t;
+    std::ostringstream m;
+    m << "t = " << t << " s of " << T << " s: ";
+    if (status == ExactStatus::kSelfContact)
+      m << "link '" << r.link << "' touches link '" << r.obstacle << "'";
+    else if (status == ExactStatus::kWorldContact)
+      m << "link '" << r.link << "' touches obstacle '" << r.obstacle << "'";
+    else
+      m << "link '" << r.link << "' is " << Mm(r.world_clearance) << " from obstacle '" << r.obstacle
+        << "' (margin " << Mm(options.world_margin) << ")";
+    out.message = m.str();
+    return out;
+  };
+  for (int k = 0; k <= steps; ++k) {
+    const double t = std::min(T, k / options.rate_hz);
+    trajectory.Evaluate(t, &q, nullptr, nullptr, nullptr);
+    if (k > 0) moved += im.reach.dot((q - q_prev).cwiseAbs());
+    q_prev = q;
+    ++out.samples;
+    im.Place(q);
+    ExactStateReport r;
+    if (options.self_collision && im.QuerySelf(&r)) return fail(ExactStatus::kSelfContact, t, r);
+    const bool certified = options.certify_by_motion_bound && have_last && std::isfinite(moved) &&
+                           last - moved >= options.world_margin;
+    if (certified) continue;
+    im.QueryWorld(options.report_distance, &r);
+    ++out.computed_samples;
+    if (r.world_clearance < out.min_world_clearance || (out.nearest_link.empty() && !r.link.empty())) {
+      if (r.world_clearance <= out.min_world_clearance) {
+        out.min_world_clearance = r.world_clearance;
+        out.min_clearance_time_s = t;
+        out.nearest_link = r.link;
+        out.nearest_obstacle = r.obstacle;
+      }
+    }
+    if (r.status == ExactStatus::kWorldContact) return fail(ExactStatus::kWorldContact, t, r);
+    if (r.world_clearance < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
+    last = r.world_clearance;
+    moved = 0.0;
+    have_last = true;
+  }
+  return out;
+}
+
+double ExactValidator::SphereDistance(const Eigen::Vector3d& centre_W, double radius,
+                                      int primitive_index) const {
+  const Impl& im = *impl_;
+  if (primitive_index < 0 || primitive_index >= static_cast<int>(im.primitive_object.size()))
+    throw std::out_of_range("ExactValidator::SphereDistance: no primitive " +
+                            std::to_string(primitive_index));
+  const Impl::WorldObject& w = im.world[im.primitive_object[primitive_index]];
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = centre_W;
+  Object sphere(std::make_shared<fcl::Sphered>(radius), X);
+  bool contact = false;
+  return Impl::PairDistance(&sphere, w.object.get(), w.mesh, &contact);
+}
+
+}  // namespace hcm::planning

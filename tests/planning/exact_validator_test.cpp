@@ -1,0 +1,264 @@
+// ExactValidator: FCL distances against the analytic SignedDistance of the primitives (oracle) and against a
+// box-shaped mesh; a trajectory that the sphere model accepts but that touches a mesh obstacle is rejected
+// (directly and through the MotionPlanner, with its own status); a cut between knots is caught; the motion
+// bound that skips queries never changes the verdict.
+#include "hcm/planning/exact_validator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "hcm/geometry/primitives.hpp"
+#include "hcm/planning/motion_planner.hpp"
+#include "hcm/planning/validation.hpp"
+#include "hcm/robot/data.hpp"
+#include "hcm/robot/kinematics.hpp"
+#include "random_pose.hpp"
+
+namespace hcm::planning {
+namespace {
+
+using test::RandomPose;
+
+class ExactValidatorTest : public testing::Test {
+ protected:
+  ExactValidatorTest()
+      : model_(robot::RobotModel::FromUrdfFile(std::string(HCM_SOURCE_DIR) +
+                                               "/datasets/robots/ur5e_vacuum.urdf")),
+        disabled_(robot::DisabledCollisionPairs(model_, {})),
+        limits_(
+            LimitsFromModel(model_, Eigen::VectorXd::Constant(6, 3.0), Eigen::VectorXd::Constant(6, 30.0))),
+        validator_(model_, disabled_),
+        checker_(model_, disabled_, CheckerOptions{0.005, 0.0, true}) {
+    q0_.resize(6);
+    q1_.resize(6);
+    q0_ << -0.6, -1.9, 1.9, -1.57, -1.57, 0.0;
+    q1_ << 0.6, -1.9, 1.9, -1.57, -1.57, 0.0;
+  }
+  // The TCP at the middle of the straight joint motion q0 -> q1.
+  Eigen::Vector3d MidTcp() const {
+    robot::RobotData d(model_);
+    robot::ForwardKinematics(model_, d, 0.5 * (q0_ + q1_));
+    return d.X_base_tcp.translation();
+  }
+  robot::RobotModel model_;
+  std::vector<robot::LinkPair> disabled_;
+  KinematicLimits limits_;
+  ExactValidator validator_;
+  SphereChecker checker_;
+  Eigen::VectorXd q0_, q1_;
+};
+
+TEST_F(ExactValidatorTest, FclDistancesMatchTheAnalyticSignedDistance) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), s(0.05, 0.3);
+  CollisionWorld world;
+  for (int i = 0; i < 30; ++i) {
+    const Eigen::Isometry3d X = RandomPose(rng);
+    switch (i % 3) {
+      case 0:
+        world.Add(Primitive::Box("box" + std::to_string(i), X, Eigen::Vector3d(s(rng), s(rng), s(rng))));
+        break;
+      case 1:
+        world.Add(Primitive::Cylinder("cyl" + std::to_string(i), X, 0.5 * s(rng), s(rng)));
+        break;
+      default:
+        world.Add(Primitive::Sphere("sph" + std::to_string(i), X.translation(), 0.5 * s(rng)));
+    }
+  }
+  // A box given as a mesh (no proxy): its distance must be the box's.
+  const Eigen::Vector3d mesh_size(0.2, 0.1, 0.3);
+  const Eigen::Isometry3d X_mesh = RandomPose(rng);
+  world.AddMesh({"mesh_box", X_mesh, std::make_shared<geometry::TriangleMesh>(geometry::MakeBox(mesh_size))});
+  validator_.SetWorld(world);
+  EXPECT_EQ(validator_.num_world_objects(), 31);
+  const Primitive analytic_mesh_box = Primitive::Box("ref", X_mesh, mesh_size);
+  int compared = 0;
+  double worst = 0.0;
+  for (int i = 0; i < world.size(); ++i) {
+    const Primitive& p = world.primitives()[i];
+    const Primitive& ref = p.mesh >= 0 ? analytic_mesh_box : p;
+    for (int k = 0; k < 40; ++k) {
+      const Eigen::Vector3d c =
+          p.X_WO.translation() + Eigen::Vector3d(u(rng), u(rng), u(rng)) * (p.BoundingRadius() + 0.2);
+      const double r = 0.002 + 0.03 * (u(rng) + 1.0);
+      const double expected = SignedDistance(ref, c, nullptr) - r;
+      const double fcl = validator_.SphereDistance(c, r, i);
+      if (expected > 1e-4) {
+        EXPECT_NEAR(fcl, expected, 2e-5) << p.name << " sample " << k;
+        worst = std::max(worst, std::abs(fcl - expected));
+        ++compared;
+      } else if (expected < -1e-4) {
+        EXPECT_EQ(fcl, 0.0) << p.name << " penetrating sample " << k;
+      }
+    }
+  }
+  EXPECT_GT(compared, 400);
+  RecordProperty("worst_abs_error_m", std::to_string(worst));
+}
+
+TEST_F(ExactValidatorTest, TrajectoryAcceptedBySpheresButTouchingAMeshIsRejected) {
+  // An L-bracket whose vertical flange stands across the TCP's path; the sphere model only knows the
+  // horizontal flange (an under-approximation a caller might make), so the spheres pass and FCL must not.
+  const double leg = 0.5, width = 0.3, t = 0.01;
+  auto bracket = std::make_shared<geometry::TriangleMesh>(geometry::MakeLBracket(leg, leg, width, t));
+  const Eigen::Vector3d p = MidTcp();
+  const Eigen::Vector3d radial = Eigen::Vector3d(p.x(), p.y(), 0.0).normalized();
+  // Bracket frame: x radially outward (the horizontal flange points away from the robot), z up, the vertical
+  // flange's mid-height at the TCP.
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.linear().col(0) = radial;
+  X_WB.linear().col(2) = Eigen::Vector3d::UnitZ();
+  X_WB.linear().col(1) = Eigen::Vector3d::UnitZ().cross(radial);
+  X_WB.translation() = p - X_WB.linear() * Eigen::Vector3d(0.5 * t, 0.0, 0.5 * leg);
+  // The flange box is pushed a further 0.2 m outward so the arm's spheres never come near it.
+  const Eigen::Isometry3d X_W_flange =
+      X_WB * Eigen::Translation3d(Eigen::Vector3d(0.5 * leg + 0.2, 0.0, 0.5 * t));
+  CollisionWorld world;
+  world.Add(Primitive::Box("bracket flange", X_W_flange, Eigen::Vector3d(leg, width, t)));
+  world.AddMesh({"bracket", X_WB, bracket}, MeshProxy::kNone);
+  ASSERT_EQ(world.size(), 1);  // no proxy: the sphere model sees only the flange box
+  checker_.SetWorld(world);
+  validator_.SetWorld(world);
+  const PolylineTrajectory traj({q0_, q1_}, limits_);
+  const ValidationReport spheres =
+      ValidateTrajectory(traj, checker_, limits_, model_.PositionMin(), model_.PositionMax());
+  ASSERT_TRUE(spheres.valid) << spheres.message;
+  ExactValidationOptions options;
+  options.world_margin = 0.0;  // contact itself (with a margin the first failure is the approach)
+  const ExactValidationReport exact = validator_.Validate(traj, options);
+  EXPECT_FALSE(exact.valid());
+  EXPECT_EQ(exact.status, ExactStatus::kWorldContact);
+  EXPECT_NE(exact.message.find("obstacle 'bracket'"), std::string::npos) << exact.message;
+  EXPECT_GT(exact.first_violation_s, 0.0);
+  EXPECT_LT(exact.first_violation_s, traj.duration());
+
+  // Through the planner: the sphere model finds the straight line free, the exact check refuses it, and the
+  // outcome says so with its own status.
+  MotionPlanner planner(model_, disabled_, limits_);
+  planner.SetWorld(world);
+  const PlanOutcome out = planner.Plan(q0_, q1_, PlanMethod::kHcm, 2.0);
+  EXPECT_EQ(out.status, PlanStatus::kExactValidationFailed) << out.message;
+  EXPECT_NE(out.message.find("exact-geometry validation (FCL) rejected"), std::string::npos) << out.message;
+  EXPECT_NE(out.message.find("'bracket'"), std::string::npos) << out.message;
+  EXPECT_LT(out.exact_min_clearance, out.clearance_margin);
+  EXPECT_FALSE(out.trajectory);
+  EXPECT_STREQ(ToString(out.status), "exact_validation_failed");
+
+  // With the mesh's bounding-box proxy the sphere model sees it and the planner goes around (or fails
+  // honestly): whatever it returns passes the exact check.
+  CollisionWorld proxied;
+  proxied.AddMesh({"bracket", X_WB, bracket});
+  ASSERT_EQ(proxied.size(), 1);
+  EXPECT_EQ(proxied.primitives()[0].mesh, 0);
+  planner.SetWorld(proxied);
+  const PlanOutcome around = planner.Plan(q0_, q1_, PlanMethod::kHcm, 5.0);
+  if (around.ok()) {
+    EXPECT_GE(around.exact_min_clearance, around.clearance_margin);
+    EXPECT_TRUE(validator_.Validate(*around.trajectory, options).valid());
+  } else {
+    EXPECT_NE(around.status, PlanStatus::kExactValidationFailed) << around.message;
+  }
+}
+
+TEST_F(ExactValidatorTest, CutBetweenKnotsIsCaught) {
+  // Both knots are clear; the straight joint motion between them sweeps the tool through a post.
+  const Eigen::Vector3d p = MidTcp();
+  CollisionWorld world;
+  world.Add(Primitive::Cylinder("post", Eigen::Isometry3d(Eigen::Translation3d(p)), 0.02, 0.1));
+  validator_.SetWorld(world);
+  ExactValidationOptions options;
+  for (const Eigen::VectorXd& q : {q0_, q1_}) {
+    const ExactStateReport knot = validator_.CheckState(q, options.world_margin);
+    ASSERT_EQ(knot.status, ExactStatus::kValid);
+    ASSERT_GE(knot.world_clearance, options.world_margin);
+  }
+  const PolylineTrajectory traj({q0_, q1_}, limits_);
+  options.world_margin = 0.0;
+  const ExactValidationReport r = validator_.Validate(traj, options);
+  EXPECT_EQ(r.status, ExactStatus::kWorldContact) << r.message;
+  EXPECT_GT(r.first_violation_s, 0.1 * traj.duration());
+  EXPECT_LT(r.first_violation_s, 0.9 * traj.duration());
+  EXPECT_NE(r.message.find("obstacle 'post'"), std::string::npos) << r.message;
+  // A post just beside the path: no contact but nearer than the margin.
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  CollisionWorld near;
+  near.Add(Primitive::Box("shelf", Eigen::Isometry3d(Eigen::Translation3d(p - up * 0.2)),
+                          Eigen::Vector3d(0.3, 0.3, 0.1)));
+  validator_.SetWorld(near);
+  const ExactStateReport mid = validator_.CheckState(0.5 * (q0_ + q1_), 0.0, true, 1.0);
+  ASSERT_GT(mid.world_clearance, 0.01);
+  options.world_margin = mid.world_clearance + 0.002;
+  options.report_distance = 1.0;
+  const ExactValidationReport below = validator_.Validate(traj, options);
+  EXPECT_EQ(below.status, ExactStatus::kWorldBelowMargin) << below.message;
+  EXPECT_NE(below.message.find("from obstacle 'shelf'"), std::string::npos) << below.message;
+}
+
+TEST_F(ExactValidatorTest, MotionBoundNeverChangesTheVerdict) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Vector3d p = MidTcp();
+  const PolylineTrajectory traj({q0_, q1_}, limits_);
+  int valid = 0, invalid = 0, skipped = 0;
+  for (int trial = 0; trial < 16; ++trial) {
+    CollisionWorld world;
+    world.Add(Primitive::Box(
+        "b", Eigen::Isometry3d(Eigen::Translation3d(p + Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.25)),
+        Eigen::Vector3d(0.1, 0.1, 0.1)));
+    validator_.SetWorld(world);
+    ExactValidationOptions dense;
+    dense.certify_by_motion_bound = false;
+    ExactValidationOptions fast;
+    const ExactValidationReport a = validator_.Validate(traj, dense);
+    const ExactValidationReport b = validator_.Validate(traj, fast);
+    EXPECT_EQ(a.status, b.status) << trial;
+    EXPECT_EQ(a.first_violation_s, b.first_violation_s) << trial;
+    EXPECT_EQ(a.computed_samples, a.samples);
+    EXPECT_LE(b.computed_samples, b.samples);
+    EXPECT_GE(b.min_world_clearance, a.min_world_clearance - 1e-12);
+    a.valid() ? ++valid : ++invalid;
+    skipped += b.samples - b.computed_samples;
+  }
+  EXPECT_GT(valid, 0);
+  EXPECT_GT(invalid, 0);
+  EXPECT_GT(skipped, 0);
+  // Every joint's reach bound is at least the TCP's distance from the base axis for the base joint.
+  const Eigen::Vector3d tcp = p;
+  EXPECT_GE(validator_.joint_reach()[0], std::hypot(tcp.x(), tcp.y()));
+}
+
+TEST_F(ExactValidatorTest, BadOptionsAndSizesAreNamed) {
+  ExactValidationOptions o;
+  o.report_distance = 0.001;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("report_distance"), std::string::npos);
+  const PolylineTrajectory traj({q0_, q1_}, limits_);
+  EXPECT_THROW(validator_.Validate(traj, o), std::invalid_argument);
+  EXPECT_THROW(validator_.CheckState(Eigen::VectorXd::Zero(3), 0.0), std::invalid_argument);
+  EXPECT_THROW(validator_.SphereDistance(Eigen::Vector3d::Zero(), 0.1, 0), std::out_of_range);
+  CollisionWorld w;
+  EXPECT_THROW(w.AddMesh({"empty", Eigen::Isometry3d::Identity(), nullptr}), std::invalid_argument);
+}
+
+TEST_F(ExactValidatorTest, SelfContactsAreFoundAndCoveredBySpheres) {
+  // Random configurations: the exact check finds self contacts, and each is one the sphere model (a cover
+  // of the same shapes) also reports.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-M_PI, M_PI);
+  int contacts = 0;
+  Eigen::VectorXd q(6);
+  for (int k = 0; k < 3000; ++k) {
+    for (int i = 0; i < 6; ++i) q[i] = u(rng);
+    const ExactStateReport r = validator_.CheckState(q, 0.0);
+    if (r.status != ExactStatus::kSelfContact) continue;
+    ++contacts;
+    EXPECT_LT(checker_.SelfClearance(q), 0.0) << r.link << " / " << r.obstacle;
+  }
+  EXPECT_GT(contacts, 0);
+  EXPECT_NE(validator_.CheckState(q0_, 0.0).status, ExactStatus::kSelfContact);
+}
+
+}  // namespace
+}  // namespace hcm::planning
