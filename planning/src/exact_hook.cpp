@@ -1,6 +1,5 @@
 #include "exact_hook.hpp"
 
-#include <algorithm>
 #include <chrono>
 
 namespace hcm::planning {
@@ -8,10 +7,8 @@ namespace hcm::planning {
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
                        PlanOutcome* out) {
   const auto t0 = std::chrono::steady_clock::now();
-  ExactValidationOptions options;
-  options.world_margin = margin;
-  options.report_distance = std::max(options.report_distance, 2.0 * margin);
-  const ExactValidationReport report = exact.Validate(trajectory, options);
+  const ExactValidationReport report =
+      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
   out->timings.push_back(
       {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
   out->exact_min_clearance = report.min_world_clearance;

@@ -6,8 +6,8 @@
 
 namespace hcm::planning {
 
-// Validates `trajectory` with `exact` at 1 kHz, requiring robot–world distance >= margin (m) and no self
-// contact. Appends the "exact_validate" stage timing and sets out->exact_min_clearance. On rejection
+// Validates `trajectory` with `exact` at 1 kHz, ExactValidationOptions::AfterSphereValidation(margin): the
+// robot–world distance >= margin (m). Appends the "exact_validate" stage timing and sets out->exact_min_clearance. On rejection
 // appends to out->message what failed (that the sphere model had accepted it, which trajectory, when,
 // which link and obstacle) and returns false.
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,

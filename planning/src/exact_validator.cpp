@@ -62,6 +62,14 @@ bool ExactValidationOptions::IsValid(std::string* why) const {
   return false;
 }
 
+ExactValidationOptions ExactValidationOptions::AfterSphereValidation(double margin) {
+  ExactValidationOptions o;
+  o.world_margin = margin;
+  o.self_collision = false;
+  o.report_distance = std::max(o.report_distance, 2.0 * margin);
+  return o;
+}
+
 const char* ToString(ExactStatus status) {
   switch (status) {
     case ExactStatus::kValid:
@@ -92,7 +100,8 @@ struct ExactValidator::Impl {
   mutable robot::RobotData data;
   std::vector<RobotShape> robot;
   std::vector<std::vector<unsigned char>> self_pair;  // [link][link]: checked pair
-  Eigen::VectorXd reach;
+  Eigen::VectorXd reach;                              // per joint: max over shapes
+  std::vector<Eigen::VectorXd> shape_reach;           // per shape, per joint (0 for joints not above it)
   mutable fcl::DynamicAABBTreeCollisionManagerd robot_manager;
   std::vector<WorldObject> world;
   std::vector<int> primitive_object;  // per primitive of the last world: index into `world`
@@ -167,17 +176,18 @@ struct ExactValidator::Impl {
         offset[j] += std::max(std::abs(m.joints()[j].limits.position_min),
                               std::abs(m.joints()[j].limits.position_max));
     }
-    for (int k = 0; k < n; ++k) {
-      if (!m.joints()[k].IsRotational()) {
-        reach[k] = 1.0;
-        continue;
+    shape_reach.assign(robot.size(), Eigen::VectorXd::Zero(n));
+    for (size_t i = 0; i < robot.size(); ++i) {
+      const auto& [body, extent] = shape_extent[i];
+      for (int k = 0; k <= body; ++k) {
+        double r = 1.0;  // a prismatic joint translates every outboard point by |dq|
+        if (m.joints()[k].IsRotational()) {
+          r = extent;
+          for (int j = k + 1; j <= body; ++j) r += offset[j];
+        }
+        shape_reach[i][k] = r;
       }
-      for (const auto& [body, extent] : shape_extent) {
-        if (body < k) continue;
-        double r = extent;
-        for (int j = k + 1; j <= body; ++j) r += offset[j];
-        reach[k] = std::max(reach[k], r);
-      }
+      reach = reach.cwiseMax(shape_reach[i]);
     }
     std::vector<Object*> objects;
     for (RobotShape& s : robot) objects.push_back(s.object.get());
@@ -252,13 +262,20 @@ struct ExactValidator::Impl {
     world_manager.setup();
   }
 
-  void Place(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  void Kinematics(const Eigen::Ref<const Eigen::VectorXd>& q) const {
     robot::ForwardKinematics(model, data, q);
     robot::UpdateLinkPoses(model, data);
-    for (const RobotShape& s : robot) {
-      s.object->setTransform(data.X_base_link[s.link] * s.X_link_shape);
-      s.object->computeAABB();
-    }
+  }
+  // After Kinematics(): shape i at its pose.
+  void PlaceShape(size_t i) const {
+    const RobotShape& s = robot[i];
+    s.object->setTransform(data.X_base_link[s.link] * s.X_link_shape);
+    s.object->computeAABB();
+  }
+  // Every shape, and the robot broadphase (for the self queries).
+  void Place(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+    Kinematics(q);
+    for (size_t i = 0; i < robot.size(); ++i) PlaceShape(i);
     robot_manager.update();
   }
 
@@ -333,6 +350,54 @@ struct ExactValidator::Impl {
     return true;
   }
 
+  struct SelfDistanceQuery {
+    const Impl* im = nullptr;
+    double best = 0.0;   // starts at the report distance
+    int a = -1, b = -1;  // links of the nearest (or touching) checked pair
+    bool contact = false;
+  };
+
+  static bool SelfDistanceCallback(Object* o1, Object* o2, void* cdata, double& dist) {
+    auto* sq = static_cast<SelfDistanceQuery*>(cdata);
+    const int la = sq->im->robot[TagIndex(o1)].link;
+    const int lb = sq->im->robot[TagIndex(o2)].link;
+    if (la == lb || !sq->im->self_pair[la][lb]) return false;
+    bool contact = false;
+    const double d = PairDistance(o1, o2, false, &contact);  // robot shapes are primitives
+    if (contact || d < sq->best) {
+      sq->best = contact ? 0.0 : d;
+      sq->a = la;
+      sq->b = lb;
+    }
+    dist = sq->best;
+    sq->contact = sq->contact || contact;
+    return contact;
+  }
+
+  // After Place(): the minimum distance over the checked self pairs, capped at report_distance; true (and
+  // *r filled) on contact.
+  bool QuerySelfDistance(double report_distance, double* distance, ExactStateReport* r) const {
+    SelfDistanceQuery sq;
+    sq.im = this;
+    sq.best = report_distance;
+    robot_manager.distance(&sq, &SelfDistanceCallback);
+    *distance = sq.best;
+    if (!sq.contact) return false;
+    r->status = ExactStatus::kSelfContact;
+    r->link = model.links()[sq.a].name;
+    r->obstacle = model.links()[sq.b].name;
+    return true;
+  }
+
+  // After PlaceShape(i): shape i's world clearance (capped at report_distance; 0 on contact).
+  WorldQuery ShapeWorld(size_t i, double report_distance) const {
+    WorldQuery wq;
+    wq.im = this;
+    wq.best = report_distance;
+    if (!world.empty()) world_manager.distance(robot[i].object.get(), &wq, &WorldCallback);
+    return wq;
+  }
+
   // After Place(): world clearance (capped) into *r.
   void QueryWorld(double report_distance, ExactStateReport* r) const {
     WorldQuery wq;
@@ -396,7 +461,6 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   const double T = trajectory.duration();
   const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
   Eigen::VectorXd q(n), q_prev(n);
-  double last = 0.0;   // world clearance at the last computed sample
   double moved = 0.0;  // bound on the displacement of any robot point since then
   bool have_last = false;
   auto fail = [&](ExactStatus status, double t, const ExactStateReport& r) {
@@ -414,32 +478,59 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
     out.message = m.str();
     return out;
   };
+  // Per robot shape: its world clearance at the sample where it was last computed and a bound on how far
+  // it has moved since (its own joint reaches); for the self pairs the same with the global bound.
+  const size_t shapes = im.robot.size();
+  std::vector<double> shape_last(shapes, 0.0), shape_moved(shapes, 0.0);
+  std::vector<size_t> due;
+  double last_self = 0.0;
+  Eigen::VectorXd dq(n);
   for (int k = 0; k <= steps; ++k) {
     const double t = std::min(T, k / options.rate_hz);
     trajectory.Evaluate(t, &q, nullptr, nullptr, nullptr);
-    if (k > 0) moved += im.reach.dot((q - q_prev).cwiseAbs());
+    if (k > 0) {
+      dq = (q - q_prev).cwiseAbs();
+      moved += im.reach.dot(dq);
+      for (size_t i = 0; i < shapes; ++i) shape_moved[i] += im.shape_reach[i].dot(dq);
+    }
     q_prev = q;
     ++out.samples;
-    im.Place(q);
+    const bool bound = options.certify_by_motion_bound && have_last;
+    due.clear();
+    for (size_t i = 0; i < shapes; ++i)
+      if (!bound || !(shape_last[i] - shape_moved[i] >= options.world_margin)) due.push_back(i);
+    // Two points on different links move at most 2 * moved relative to each other.
+    const bool self_due = options.self_collision && (!bound || !(last_self - 2.0 * moved > 0.0));
+    if (due.empty() && !self_due) continue;
     ExactStateReport r;
-    if (options.self_collision && im.QuerySelf(&r)) return fail(ExactStatus::kSelfContact, t, r);
-    const bool certified = options.certify_by_motion_bound && have_last && std::isfinite(moved) &&
-                           last - moved >= options.world_margin;
-    if (certified) continue;
-    im.QueryWorld(options.report_distance, &r);
+    if (self_due) {
+      im.Place(q);
+      if (im.QuerySelfDistance(options.report_distance, &last_self, &r))
+        return fail(ExactStatus::kSelfContact, t, r);
+      moved = 0.0;
+    } else {
+      im.Kinematics(q);
+    }
     ++out.computed_samples;
-    if (r.world_clearance < out.min_world_clearance || (out.nearest_link.empty() && !r.link.empty())) {
-      if (r.world_clearance <= out.min_world_clearance) {
-        out.min_world_clearance = r.world_clearance;
+    for (size_t i : due) {
+      if (!self_due) im.PlaceShape(i);
+      const Impl::WorldQuery wq = im.ShapeWorld(i, options.report_distance);
+      shape_last[i] = wq.best;
+      shape_moved[i] = 0.0;
+      if (wq.world_object >= 0) {
+        r.link = im.model.links()[im.robot[i].link].name;
+        r.obstacle = im.world[wq.world_object].name;
+      }
+      r.world_clearance = wq.best;
+      if (wq.best < out.min_world_clearance && wq.world_object >= 0) {
+        out.min_world_clearance = wq.best;
         out.min_clearance_time_s = t;
         out.nearest_link = r.link;
         out.nearest_obstacle = r.obstacle;
       }
+      if (wq.contact) return fail(ExactStatus::kWorldContact, t, r);
+      if (wq.best < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
     }
-    if (r.status == ExactStatus::kWorldContact) return fail(ExactStatus::kWorldContact, t, r);
-    if (r.world_clearance < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
-    last = r.world_clearance;
-    moved = 0.0;
     have_last = true;
   }
   return out;

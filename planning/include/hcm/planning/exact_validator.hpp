@@ -20,16 +20,16 @@
 //  * self: the checked link pairs (robot::SelfCollisionCheckPairs with the given disabled pairs) do not touch
 //    (boolean collide; distance >= 0, the same rule as the planner's self pairs).
 //
-// Density: every sample at rate_hz over [0, duration] plus the final instant is covered. Self pairs are
-// tested at every sample. Robot–world distances are computed at a sample unless it is certified by the last
-// computed one: if a computed sample i had world clearance d_i (capped at report_distance), no point of the
-// robot moves farther than sum_k R_k |q_k(t_j) - q_k(t_i)| (summed over the samples in between) where R_k
-// bounds the distance of any robot shape point outboard of joint k from that joint's axis (from the model's
-// constant link offsets, shape bounding spheres and prismatic ranges; configuration independent), so
-// sample j keeps clearance >= d_i - that bound; while this stays >= world_margin the sample is certified
-// without a query. `min_world_clearance` is the minimum over the computed samples (the certified ones are
-// >= margin by construction; near the minimum every sample is computed, since the bound shrinks the step).
-//
+// Density: every sample at rate_hz over [0, duration] plus the final instant is covered, either computed or
+// certified. At a computed sample FCL gives the robot–world clearance d_w and the minimum distance d_s over
+// the checked self pairs (both capped at report_distance). Between computed samples no point of the robot
+// moves farther than m = sum_k R_k |q_k(t_j) - q_k(t_{j-1})| summed over the samples since then, where R_k
+// bounds the distance of any robot shape point outboard of joint k from that joint's axis (from the
+// model's constant link offsets, shape bounding spheres and prismatic ranges; configuration independent;
+// R_k = 1 for a prismatic joint). So a later sample keeps world clearance >= d_w - m and self distance >=
+// d_s - 2 m; while d_w - m >= world_margin and d_s - 2 m > 0 it is certified without a query, otherwise it
+// is computed. `min_world_clearance` is the minimum over the computed samples (certified ones are >= the
+// margin by construction, and near the minimum the samples are computed since the bound runs out).
 // Frames: everything in the robot model's base frame W (the CollisionWorld's frame). Units: m, rad, s.
 // FCL and its headers stay inside the implementation (pimpl). Not thread-safe: one validator per thread.
 #pragma once
@@ -54,6 +54,13 @@ struct ExactValidationOptions {
       0.05;  // m, clearances are computed up to this (> world_margin); beyond: "at least"
   bool certify_by_motion_bound = true;  // false: compute every sample's distances (slower; same verdict)
   bool IsValid(std::string* why) const;
+
+  // What the MotionPlanner runs after its sphere-model validation passed at every 1 kHz sample:
+  // robot–world distance >= margin; self pairs off, because that validation already kept every checked
+  // self pair of spheres apart and the spheres contain the exact shapes (robot::SpheresCovering is a
+  // conservative cover, and a link without primitives is its spheres), so an exact self contact is
+  // impossible there (measured: the exact self-distance queries doubled the cost, hcm-bench-planning_world).
+  static ExactValidationOptions AfterSphereValidation(double margin);
 };
 
 enum class ExactStatus {

@@ -16,7 +16,8 @@
 // PlannerConfig::validation_margin; otherwise the status is kValidationFailed. With
 // PlannerConfig::exact_validation (default on) it then also passes ExactValidator (exact_validator.hpp: FCL,
 // the robot's collision primitives and the world's primitives and meshes, every 1 kHz sample, robot–world
-// distance >= the enforced clearance_margin, no self contact); otherwise kExactValidationFailed.
+// distance >= the enforced clearance_margin; self pairs are left to the sphere validation, whose spheres
+// contain the exact shapes: ExactValidationOptions::AfterSphereValidation); otherwise kExactValidationFailed.
 //
 // Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
