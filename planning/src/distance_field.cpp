@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace hcm::planning {
@@ -179,6 +180,30 @@ double DistanceField::Distance(const Eigen::Vector3d& p_W, Eigen::Vector3d* grad
   const double out = d - 0.5 * res;
   if (gradient_W) *gradient_W = out > 0.0 ? Eigen::Vector3d(grad / res) : Eigen::Vector3d::Zero();
   return std::max(0.0, out);
+}
+
+SphereFieldClearance FieldClearance(const DistanceField& field, const SphereChecker& checker,
+                                    const Eigen::Ref<const Eigen::VectorXd>& q) {
+  checker.PlaceAll(q);
+  SphereFieldClearance out;
+  out.clearance = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_gradient = Eigen::Vector3d::Zero(), g;
+  for (int i = 0; i < checker.num_spheres(); ++i) {
+    const double c = field.Distance(checker.SphereCentre(i), &g) - checker.sphere_radius(i);
+    if (c < out.clearance) {
+      out.clearance = c;
+      out.sphere = i;
+      best_gradient = g;
+    }
+  }
+  out.gradient = Eigen::VectorXd::Zero(checker.dof());
+  if (out.sphere >= 0) {
+    Contact contact;
+    contact.a = out.sphere;
+    contact.normal_W = best_gradient;  // d distance / d centre (not normalised: the interpolant's gradient)
+    checker.ContactGradient(contact, out.gradient);
+  }
+  return out;
 }
 
 }  // namespace hcm::planning

@@ -97,6 +97,51 @@ TEST(DistanceFieldTest, IncrementalSensedUpdatesEqualARebuild) {
   EXPECT_NEAR(incremental.Distance(probe), before, 1e-9);
 }
 
+TEST(DistanceFieldTest, SphereFieldClearanceMatchesTheCheckerAndItsGradientFiniteDifferences) {
+  const robot::RobotModel model =
+      robot::RobotModel::FromUrdfFile(std::string(HCM_SOURCE_DIR) + "/datasets/robots/ur5e_vacuum.urdf");
+  SphereChecker checker(model, robot::DisabledCollisionPairs(model, {}));
+  CollisionWorld w;
+  w.Add(Primitive::Box("wall", Eigen::Isometry3d(Eigen::Translation3d(0.55, 0.0, 0.4)),
+                       Eigen::Vector3d(0.1, 1.2, 0.8)));
+  w.Add(Primitive::Sphere("ball", Eigen::Vector3d(0.1, 0.45, 0.5), 0.1));
+  checker.SetWorld(w);
+  DistanceFieldOptions o;
+  o.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-0.9, -0.9, -0.3), Eigen::Vector3d(0.9, 0.9, 1.2));
+  o.resolution = 0.015;
+  DistanceField field(o);
+  field.SetStatic(w);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::VectorXd home(6);
+  home << 0.0, -1.6, 1.6, -1.57, -1.57, 0.0;
+  int compared = 0, fd_checked = 0, fd_agree = 0;
+  for (int k = 0; k < 200; ++k) {
+    Eigen::VectorXd q = home;
+    for (int i = 0; i < 6; ++i) q[i] += 0.9 * u(rng);
+    const double ref = checker.WorldClearance(q);
+    if (!(ref > 0.0 && ref < o.max_distance - 0.1)) continue;
+    const SphereFieldClearance c = FieldClearance(field, checker, q);
+    EXPECT_NEAR(c.clearance, ref, 1.25 * o.resolution);
+    ++compared;
+    const double h = 1e-6;
+    Eigen::VectorXd fd(6);
+    for (int i = 0; i < 6; ++i) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      fd[i] = (FieldClearance(field, checker, qp).clearance - FieldClearance(field, checker, qm).clearance) /
+              (2 * h);
+    }
+    ++fd_checked;
+    if ((fd - c.gradient).norm() <= 1e-3 * std::max(1.0, fd.norm())) ++fd_agree;
+  }
+  EXPECT_GT(compared, 20);
+  // The interpolant is piecewise smooth: a difference across a cell face or a change of minimising sphere
+  // may disagree; almost all must match.
+  EXPECT_GE(fd_agree, 0.9 * fd_checked) << fd_agree << " of " << fd_checked;
+}
+
 TEST(DistanceFieldTest, InvalidOptionsAreNamed) {
   DistanceFieldOptions o;
   o.max_distance = 0.01;

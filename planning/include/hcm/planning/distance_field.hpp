@@ -24,6 +24,7 @@
 
 #include "hcm/planning/collision_world.hpp"
 #include "hcm/planning/sensed_occupancy.hpp"
+#include "hcm/planning/sphere_checker.hpp"
 
 namespace hcm::planning {
 
@@ -61,5 +62,19 @@ class DistanceField {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The narrow interface to the sphere model (for the optimiser's or a checker's use; nothing else in the
+// planner depends on the field): the field clearance of the checker's robot spheres at q, min over spheres
+// of field.Distance(centre) - radius (m, no margins; the field is unsigned, so a penetrating sphere gives
+// -radius at most), the sphere that achieves it, and d(clearance)/dq through SphereChecker::ContactGradient
+// (exact for the interpolated field, except where the minimising sphere or a cell changes). Calls
+// checker.PlaceAll(q). Frames: the checker's world frame W must be the field's.
+struct SphereFieldClearance {
+  double clearance = 0.0;
+  int sphere = -1;
+  Eigen::VectorXd gradient;  // dof entries (zero when the nearest sphere is outside the field)
+};
+SphereFieldClearance FieldClearance(const DistanceField& field, const SphereChecker& checker,
+                                    const Eigen::Ref<const Eigen::VectorXd>& q);
 
 }  // namespace hcm::planning
