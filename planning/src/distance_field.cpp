@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <stdexcept>
 
@@ -29,6 +30,7 @@ struct DistanceField::Impl {
   Eigen::Vector3i size;
   std::unique_ptr<DynamicEDT3D> edt;
   std::vector<unsigned char> static_occ, sensed_occ;  // per cell
+  std::vector<size_t> sensed_list;                    // the sensed cells' indices, sorted
 
   explicit Impl(const DistanceFieldOptions& o) : options(o) {
     const Eigen::Vector3d extent = (o.bounds.max() - o.bounds.min()) / o.resolution;
@@ -120,7 +122,8 @@ FieldUpdate DistanceField::SetSensed(const std::vector<OccupiedCell>& cells) {
   const auto t0 = std::chrono::steady_clock::now();
   Impl& im = *impl_;
   FieldUpdate u;
-  std::vector<unsigned char> next(im.sensed_occ.size(), 0);
+  // The grid cells of the new sensed set (sorted, unique), then only the difference to the old set changes.
+  std::vector<size_t> next;
   const double half = 0.5 * im.options.resolution;
   for (const OccupiedCell& c : cells) {
     const Eigen::Vector3d e = Eigen::Vector3d::Constant(0.5 * c.size + half);
@@ -130,22 +133,35 @@ FieldUpdate DistanceField::SetSensed(const std::vector<OccupiedCell>& cells) {
       for (int y = lo.y(); y <= hi.y(); ++y)
         for (int z = lo.z(); z <= hi.z(); ++z)
           if (((im.Centre(x, y, z) - c.centre_W).cwiseAbs().array() <= e.array()).all())
-            next[im.Index(x, y, z)] = 1;
+            next.push_back(im.Index(x, y, z));
   }
-  for (int x = 0; x < im.size.x(); ++x)
-    for (int y = 0; y < im.size.y(); ++y)
-      for (int z = 0; z < im.size.z(); ++z) {
-        const size_t i = im.Index(x, y, z);
-        if (next[i] == im.sensed_occ[i] || im.static_occ[i]) continue;
-        if (next[i]) {
-          im.edt->occupyCell(x, y, z);
-          ++u.cells_added;
-        } else {
-          im.edt->clearCell(x, y, z);
-          ++u.cells_removed;
-        }
-      }
-  im.sensed_occ.swap(next);
+  std::sort(next.begin(), next.end());
+  next.erase(std::unique(next.begin(), next.end()), next.end());
+  std::vector<size_t> added, removed;
+  std::set_difference(next.begin(), next.end(), im.sensed_list.begin(), im.sensed_list.end(),
+                      std::back_inserter(added));
+  std::set_difference(im.sensed_list.begin(), im.sensed_list.end(), next.begin(), next.end(),
+                      std::back_inserter(removed));
+  const size_t yz = static_cast<size_t>(im.size.y()) * im.size.z();
+  auto cell = [&](size_t i) {
+    return Eigen::Vector3i(static_cast<int>(i / yz), static_cast<int>((i % yz) / im.size.z()),
+                           static_cast<int>(i % im.size.z()));
+  };
+  for (size_t i : added) {
+    im.sensed_occ[i] = 1;
+    if (im.static_occ[i]) continue;
+    const Eigen::Vector3i c = cell(i);
+    im.edt->occupyCell(c.x(), c.y(), c.z());
+    ++u.cells_added;
+  }
+  for (size_t i : removed) {
+    im.sensed_occ[i] = 0;
+    if (im.static_occ[i]) continue;
+    const Eigen::Vector3i c = cell(i);
+    im.edt->clearCell(c.x(), c.y(), c.z());
+    ++u.cells_removed;
+  }
+  im.sensed_list.swap(next);
   if (u.cells_added || u.cells_removed) im.edt->update(true);
   u.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return u;

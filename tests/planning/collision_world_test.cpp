@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "hcm/geometry/primitives.hpp"
 #include "random_pose.hpp"
 
 namespace hcm::planning {
@@ -127,6 +128,42 @@ TEST(CollisionWorldTest, WorldTakesTheMinimumAndRejectsBadPrimitives) {
     FAIL() << "expected an exception";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("box 'flat': size must be positive"), std::string::npos) << e.what();
+  }
+}
+
+// Meshes: the bounding-box proxy contains the mesh, is linked both ways, survives Append with shifted
+// indices, and Add never creates a proxy link.
+TEST(CollisionWorldTest, MeshProxiesAreLinkedAndAppendKeepsTheLinks) {
+  std::mt19937 rng(21);
+  auto mesh = std::make_shared<geometry::TriangleMesh>(geometry::MakeLBracket(0.2, 0.3, 0.1, 0.01));
+  const Eigen::Isometry3d X = RandomPose(rng);
+  CollisionWorld a;
+  a.Add(Primitive::Sphere("s", Eigen::Vector3d(1, 0, 0), 0.1));
+  EXPECT_EQ(a.AddMesh({"bracket", X, mesh}), 0);
+  ASSERT_EQ(a.size(), 2);
+  const Primitive& proxy = a.primitives()[1];
+  EXPECT_EQ(proxy.mesh, 0);
+  EXPECT_EQ(a.meshes()[0].proxy, 1);
+  EXPECT_EQ(proxy.name, "bracket");
+  for (const Eigen::Vector3d& v : mesh->vertices()) EXPECT_LE(SignedDistance(proxy, X * v, nullptr), 1e-9);
+  CollisionWorld b;
+  b.AddMesh({"bare", X, mesh}, MeshProxy::kNone);
+  b.Add(proxy);  // a copied proxy is a plain box in another world
+  EXPECT_EQ(b.primitives()[0].mesh, -1);
+  EXPECT_EQ(b.meshes()[0].proxy, -1);
+  b.Append(a);
+  ASSERT_EQ(b.size(), 3);
+  ASSERT_EQ(b.meshes().size(), 2u);
+  EXPECT_EQ(b.primitives()[2].mesh, 1);
+  EXPECT_EQ(b.meshes()[1].proxy, 2);
+  b.Clear();
+  EXPECT_TRUE(b.meshes().empty());
+  try {
+    b.AddMesh({"moved", Eigen::Isometry3d(Eigen::Scaling(2.0)), mesh});
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh 'moved': X_WO must be a finite rigid transform"),
+              std::string::npos);
   }
 }
 
