@@ -228,6 +228,26 @@ TEST_F(ExactValidatorTest, MotionBoundNeverChangesTheVerdict) {
   EXPECT_GE(validator_.joint_reach()[0], std::hypot(tcp.x(), tcp.y()));
 }
 
+TEST(ExactValidatorRobots, EveryDatasetRobotHasExactGeometryAndFiniteReaches) {
+  for (const char* name : {"panda", "panda_jaw", "panda_vacuum", "scara", "scara_jaw", "scara_vacuum", "ur5e",
+                           "ur5e_jaw", "ur5e_vacuum"}) {
+    const robot::RobotModel model =
+        robot::RobotModel::FromUrdfFile(std::string(HCM_SOURCE_DIR) + "/datasets/robots/" + name + ".urdf");
+    ExactValidator v(model, robot::DisabledCollisionPairs(model, {}));
+    EXPECT_GT(v.num_robot_shapes(), 0) << name;
+    EXPECT_TRUE(v.joint_reach().allFinite()) << name;
+    EXPECT_GT(v.joint_reach().minCoeff(), 0.0) << name;
+    // A short motion in an empty world (inside the joint limits) is valid.
+    const Eigen::VectorXd lo = model.PositionMin().cwiseMax(-1.0), hi = model.PositionMax().cwiseMin(1.0);
+    const Eigen::VectorXd a = lo + 0.45 * (hi - lo), b = lo + 0.55 * (hi - lo);
+    const PolylineTrajectory t({a, b}, LimitsFromModel(model, Eigen::VectorXd::Constant(model.dof(), 3.0),
+                                                       Eigen::VectorXd::Constant(model.dof(), 30.0)));
+    ExactValidationOptions o;
+    o.self_collision = false;
+    EXPECT_TRUE(v.Validate(t, o).valid()) << name;
+  }
+}
+
 TEST_F(ExactValidatorTest, BadOptionsAndSizesAreNamed) {
   ExactValidationOptions o;
   o.report_distance = 0.001;
