@@ -19,4 +19,17 @@ bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory
   return false;
 }
 
+bool ExactCheckAgainst(const robot::RobotModel& model, const CollisionWorld& world,
+                       const Trajectory& trajectory, double margin, std::string* why) {
+  ExactValidator exact(model, {});  // self pairs are not checked (AfterSphereValidation)
+  exact.SetWorld(world);
+  const ExactValidationReport report =
+      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
+  if (report.valid()) return true;
+  if (why)
+    *why = "exact-geometry validation (FCL) rejected it: " + std::string(ToString(report.status)) + " at " +
+           report.message;
+  return false;
+}
+
 }  // namespace hcm::planning

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 
+#include "exact_hook.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "hcm/robot/kinematics.hpp"
@@ -283,6 +284,14 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
       });
   seg.trajectory = timed.trajectory;
   if (timed.blended) seg.method += "+blended";
+  // The exact geometry (FCL) at 1 kHz against the line checker's world, as the MotionPlanner does.
+  std::string exact_why;
+  if (free_space_.config().exact_validation &&
+      !ExactCheckAgainst(model, line_checker_.world(), *seg.trajectory, line_checker_.options().world_margin,
+                         &exact_why)) {
+    if (why) *why = name + ": the straight line " + exact_why;
+    return std::nullopt;
+  }
   seg.planning_seconds = Seconds(t0);
   return seg;
 }

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "hcm/geometry/primitives.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "hcm/robot/collision.hpp"
@@ -210,6 +211,36 @@ TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
     EXPECT_LT(s.trajectory->duration(), PolylineTrajectory(waypoints, limits_).duration());
   }
   EXPECT_GE(blended, 1);
+}
+
+}  // namespace
+}  // namespace hcm::planning
+
+namespace hcm::planning {
+namespace {
+
+// A straight line that the sphere model accepts but that crosses a mesh the sphere world does not hold (no
+// proxy) is refused by the exact-geometry check, naming the mesh; without the mesh the same line plans.
+TEST_F(PickPlaceTest, LineThroughAMeshTheSpheresDoNotSeeIsRefusedByTheExactCheck) {
+  CollisionWorld lines = world_;
+  lines.AddMesh(
+      {"plate", Eigen::Isometry3d(Eigen::Translation3d(0.5, 0.1, 0.12)),
+       std::make_shared<geometry::TriangleMesh>(geometry::MakeBox(Eigen::Vector3d(0.1, 0.1, 0.005)))},
+      MeshProxy::kNone);
+  SphereChecker checker(model_, disabled_);
+  checker.SetWorld(lines);
+  PickPlacePlanner pp(planner_, checker, ik_);
+  const Eigen::Isometry3d X_a = Down(0.5, 0.1, 0.2), X_b = Down(0.5, 0.1, 0.05);
+  const std::optional<Eigen::VectorXd> q_a = ik_.SolveNear(X_a, q_start_);
+  ASSERT_TRUE(q_a);
+  std::string why;
+  EXPECT_FALSE(pp.PlanLine("approach", *q_a, X_a, X_b, &why));
+  EXPECT_NE(why.find("approach: the straight line exact-geometry validation (FCL) rejected it"),
+            std::string::npos)
+      << why;
+  EXPECT_NE(why.find("obstacle 'plate'"), std::string::npos) << why;
+  PickPlacePlanner plain(planner_, line_checker_, ik_);
+  EXPECT_TRUE(plain.PlanLine("approach", *q_a, X_a, X_b, &why)) << why;
 }
 
 }  // namespace
