@@ -18,6 +18,7 @@
 #include <stdexcept>
 
 #include "edge_check.hpp"
+#include "exact_hook.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "optimiser_internal.hpp"
@@ -46,6 +47,8 @@ const char* ToString(PlanStatus status) {
       return "no_solution_within_time";
     case PlanStatus::kValidationFailed:
       return "validation_failed";
+    case PlanStatus::kExactValidationFailed:
+      return "exact_validation_failed";
   }
   return "unknown";
 }
@@ -249,6 +252,7 @@ struct MotionPlanner::Impl {
   PlannerConfig config;
   SphereChecker checker;
   SphereChecker validation_checker;
+  std::unique_ptr<ExactValidator> exact;  // PlannerConfig::exact_validation
   Eigen::VectorXd qmin, qmax;
   std::shared_ptr<ob::RealVectorStateSpace> space;
   ob::SpaceInformationPtr si;
@@ -264,6 +268,7 @@ struct MotionPlanner::Impl {
         qmin(m.PositionMin()),
         qmax(m.PositionMax()),
         rng(c.seed) {
+    if (c.exact_validation) exact = std::make_unique<ExactValidator>(m, disabled);
     const int n = m.dof();
     static bool seeded = false;
     if (!seeded) {
@@ -373,9 +378,11 @@ MotionPlanner::~MotionPlanner() = default;
 void MotionPlanner::SetWorld(const CollisionWorld& world) {
   impl_->checker.SetWorld(world);
   impl_->validation_checker.SetWorld(world);
+  if (impl_->exact) impl_->exact->SetWorld(world);
 }
 const SphereChecker& MotionPlanner::checker() const { return impl_->checker; }
 const SphereChecker& MotionPlanner::validation_checker() const { return impl_->validation_checker; }
+const ExactValidator* MotionPlanner::exact_validator() const { return impl_->exact.get(); }
 const KinematicLimits& MotionPlanner::limits() const { return impl_->limits; }
 const PlannerConfig& MotionPlanner::config() const { return impl_->config; }
 
@@ -386,7 +393,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   const auto deadline =
       t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
   PlanOutcome out;
-  out.min_clearance = std::numeric_limits<double>::quiet_NaN();
+  out.min_clearance = out.exact_min_clearance = std::numeric_limits<double>::quiet_NaN();
   auto finish = [&](PlanStatus status, const std::string& message) {
     out.status = status;
     out.message = message;
@@ -583,6 +590,8 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       }
       trajectory = poly;
     }
+    if (im.exact && !ExactValidateInto(*im.exact, *trajectory, out.clearance_margin, &out))
+      return finish(PlanStatus::kExactValidationFailed, out.message);
     out.trajectory = trajectory;
     out.min_clearance = report.min_clearance;
     out.max_jerk = report.max_jerk;

@@ -14,7 +14,11 @@
 //    seed (up to 3 in all, within the time limit). Every kHcm timing uses the jerk limits times
 //    PlannerConfig::jerk_fraction.
 // Every returned trajectory has passed ValidateTrajectory at 1 kHz against a checker with
-// PlannerConfig::validation_margin; otherwise the status is kValidationFailed.
+// PlannerConfig::validation_margin; otherwise the status is kValidationFailed. With
+// PlannerConfig::exact_validation (default on) it then also passes ExactValidator (exact_validator.hpp: FCL,
+// the robot's collision primitives and the world's primitives and meshes, every 1 kHz sample, robot–world
+// distance >= the enforced clearance_margin; self pairs are left to the sphere validation, whose spheres
+// contain the exact shapes: ExactValidationOptions::AfterSphereValidation); otherwise kExactValidationFailed.
 //
 // Clearance: every returned trajectory keeps a robot–world clearance of at least validation_margin
 // (default 5 mm) at every 1 kHz sample, and self pairs stay apart (distance >= 0). A query whose start or
@@ -34,6 +38,7 @@
 #include <vector>
 
 #include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/exact_validator.hpp"
 #include "hcm/planning/sphere_checker.hpp"
 #include "hcm/planning/trajectory.hpp"
 #include "hcm/robot/collision.hpp"
@@ -50,6 +55,8 @@ enum class PlanStatus {
   kGoalInCollision,       // goal state collides (world or self)
   kNoSolutionWithinTime,  // no collision-free path found before the time limit
   kValidationFailed,      // a trajectory was found but failed dense validation
+  // the sphere model's dense validation passed but the exact-geometry (FCL) validation rejected it
+  kExactValidationFailed,
 };
 const char* ToString(PlanStatus status);
 
@@ -75,6 +82,9 @@ struct PlanOutcome {
   double clearance_margin = 0.0;      // m, robot–world clearance the validation enforced for this query
   std::vector<Eigen::VectorXd> path;  // the geometric seed/path (waypoints)
   std::shared_ptr<const Trajectory> trajectory;  // set on success
+  // m, the exact (FCL) minimum robot–world distance over the trajectory, capped at 5 cm
+  // (PlannerConfig::exact_validation; NaN when it did not run)
+  double exact_min_clearance = 0.0;
   bool ok() const { return status == PlanStatus::kSuccess; }
 };
 
@@ -133,6 +143,8 @@ struct PlannerConfig {
   // at edge_resolution; this many attempts (0 = none) within shortcut_cpu_s of thread CPU time.
   int shortcut_attempts = 150;
   double shortcut_cpu_s = 0.004;
+  // Validate the returned trajectory against the exact geometry with FCL as well (ExactValidator).
+  bool exact_validation = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -148,6 +160,7 @@ class MotionPlanner {
   void SetWorld(const CollisionWorld& world);
   const SphereChecker& checker() const;  // the planning checker (planning_margin)
   const SphereChecker& validation_checker() const;
+  const ExactValidator* exact_validator() const;  // null without PlannerConfig::exact_validation
   const KinematicLimits& limits() const;
   const PlannerConfig& config() const;
 

@@ -1,0 +1,35 @@
+#include "exact_hook.hpp"
+
+#include <chrono>
+
+namespace hcm::planning {
+
+bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
+                       PlanOutcome* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const ExactValidationReport report =
+      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
+  out->timings.push_back(
+      {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
+  out->exact_min_clearance = report.min_world_clearance;
+  if (report.valid()) return true;
+  out->message += "exact-geometry validation (FCL) rejected the " + out->method +
+                  " trajectory that the sphere model accepted: " + std::string(ToString(report.status)) +
+                  " at " + report.message;
+  return false;
+}
+
+bool ExactCheckAgainst(const robot::RobotModel& model, const CollisionWorld& world,
+                       const Trajectory& trajectory, double margin, std::string* why) {
+  ExactValidator exact(model, {});  // self pairs are not checked (AfterSphereValidation)
+  exact.SetWorld(world);
+  const ExactValidationReport report =
+      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
+  if (report.valid()) return true;
+  if (why)
+    *why = "exact-geometry validation (FCL) rejected it: " + std::string(ToString(report.status)) + " at " +
+           report.message;
+  return false;
+}
+
+}  // namespace hcm::planning
