@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   int trials = 30, scenes = 12, threads = 2;
   bool refine = true, detect = true;
   double ppf_step = 0.0;
+  int only_scene = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc)
@@ -66,6 +67,8 @@ int main(int argc, char** argv) {
       threads = std::max(1, std::atoi(argv[++i]));
     else if (a == "--ppf-step" && i + 1 < argc)
       ppf_step = std::atof(argv[++i]);
+    else if (a == "--scene" && i + 1 < argc)
+      only_scene = std::atoi(argv[++i]);
     else if (a == "--only-detection")
       refine = false;
     else if (a == "--only-refinement")
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: hcm-bench-perception [--json PATH] [--trials N (30)] [--scenes N (12)] [--threads N "
-          "(2)] [--ppf-step FRACTION] [--only-detection | --only-refinement]\n");
+          "(2)] [--ppf-step FRACTION] [--scene K] [--only-detection | --only-refinement]\n");
       return 2;
     }
   }
@@ -83,7 +86,7 @@ int main(int argc, char** argv) {
   // CPU vs 43 ms single-threaded).
   omp_set_num_threads(1);
   const std::string detection_json =
-      detect ? hcm::perception::bench::RunDetectionBench(scenes, threads, ppf_step) : "null";
+      detect ? hcm::perception::bench::RunDetectionBench(scenes, threads, ppf_step, only_scene) : "null";
   if (!refine) trials = 0;
   const std::string ply = "/usr/share/doc/opencv-doc/examples/surface_matching/data/parasaurolophus_6700.ply";
   hcm::geometry::TriangleMesh mesh;

@@ -91,12 +91,15 @@ void KdTree::Radius(const Eigen::Vector3d& q, double radius, std::vector<int>* o
   if (!nodes_.empty()) RadiusRec(0, q, radius * radius, radius, out);
 }
 
-void KdTree::KNearestRec(int node, const Eigen::Vector3d& q, int k, int* idx, double* d2, int* count) const {
+void KdTree::KNearestRec(int node, const Eigen::Vector3d& q, int k, double max_d2, int* idx, double* d2,
+                         int* count) const {
   const Node& n = nodes_[node];
+  // The current pruning bound: the k-th distance once k are found, else the caller's limit.
+  auto bound = [&] { return *count == k ? d2[k - 1] : max_d2; };
   if (n.axis < 0) {
     for (int i = n.begin; i < n.end; ++i) {
       const double dd = ((*points_)[index_[i]] - q).squaredNorm();
-      if (*count == k && dd >= d2[k - 1]) continue;
+      if (dd >= bound()) continue;
       int pos = (*count < k) ? (*count)++ : k - 1;
       while (pos > 0 && d2[pos - 1] > dd) {
         d2[pos] = d2[pos - 1];
@@ -109,11 +112,11 @@ void KdTree::KNearestRec(int node, const Eigen::Vector3d& q, int k, int* idx, do
     return;
   }
   const double diff = q[n.axis] - n.split;
-  KNearestRec(diff < 0 ? n.left : n.right, q, k, idx, d2, count);
-  if (*count < k || diff * diff < d2[k - 1]) KNearestRec(diff < 0 ? n.right : n.left, q, k, idx, d2, count);
+  KNearestRec(diff < 0 ? n.left : n.right, q, k, max_d2, idx, d2, count);
+  if (diff * diff < bound()) KNearestRec(diff < 0 ? n.right : n.left, q, k, max_d2, idx, d2, count);
 }
 
-void KdTree::KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out) const {
+void KdTree::KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out, double max_dist2) const {
   out->clear();
   if (nodes_.empty() || k <= 0) return;
   constexpr int kMax = 64;
@@ -121,7 +124,7 @@ void KdTree::KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out) co
   int idx[kMax];
   double d2[kMax];
   int count = 0;
-  KNearestRec(0, q, k, idx, d2, &count);
+  KNearestRec(0, q, k, max_dist2, idx, d2, &count);
   out->assign(idx, idx + count);
 }
 

@@ -24,8 +24,10 @@ class KdTree {
               double* dist2 = nullptr) const;
   // Appends the indices of every point within `radius` of q (unordered) to *out (cleared first).
   void Radius(const Eigen::Vector3d& q, double radius, std::vector<int>* out) const;
-  // The k nearest points (1 ≤ k ≤ 64), nearest first; fewer if the tree is smaller.
-  void KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out) const;
+  // The k nearest points (1 ≤ k ≤ 64) with squared distance < max_dist2, nearest first; fewer if the tree
+  // is smaller or fewer lie that close.
+  void KNearest(const Eigen::Vector3d& q, int k, std::vector<int>* out,
+                double max_dist2 = std::numeric_limits<double>::infinity()) const;
 
  private:
   struct Node {
@@ -36,7 +38,8 @@ class KdTree {
   };
   int BuildNode(int begin, int end, int depth);
   void NearestRec(int node, const Eigen::Vector3d& q, int* best, double* best_d2) const;
-  void KNearestRec(int node, const Eigen::Vector3d& q, int k, int* idx, double* d2, int* count) const;
+  void KNearestRec(int node, const Eigen::Vector3d& q, int k, double max_d2, int* idx, double* d2,
+                   int* count) const;
   void RadiusRec(int node, const Eigen::Vector3d& q, double r2, double r, std::vector<int>* out) const;
 
   const std::vector<Eigen::Vector3d>* points_ = nullptr;

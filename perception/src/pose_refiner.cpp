@@ -234,16 +234,22 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
   auto match = [&](std::size_t i, const Eigen::Vector3d& p, const Eigen::Isometry3d& X_MS_now,
                    double max_d2) {
     const bool filter = config_.cull_back_faces || use_normals;
-    if (!filter) return im.tree.Nearest(p, max_d2);
-    im.tree.KNearest(p, config_.candidates, &knn);
+    // The nearest model point first (most often admissible; the same answer as the first of the k
+    // nearest), the k nearest within the gate only when it is not.
+    const int nearest = im.tree.Nearest(p, max_d2);
+    if (!filter || nearest < 0) return nearest;
     const Eigen::Vector3d eye = X_MS_now.translation();  // sensor origin in M
-    for (int j : knn) {
-      if ((im.model_points[j] - p).squaredNorm() >= max_d2) break;
+    const Eigen::Vector3d n_scene =
+        use_normals ? Eigen::Vector3d(X_MS_now.linear() * *nrm[i]) : Eigen::Vector3d();
+    auto admissible = [&](int j) {
       const Eigen::Vector3d& nm = im.model_normals[j];
-      if (config_.cull_back_faces && nm.dot(eye - im.model_points[j]) <= 0) continue;
-      if (use_normals && nm.dot(X_MS_now.linear() * *nrm[i]) < config_.normal_compatibility_cos) continue;
-      return j;
-    }
+      if (config_.cull_back_faces && nm.dot(eye - im.model_points[j]) <= 0) return false;
+      return !use_normals || nm.dot(n_scene) >= config_.normal_compatibility_cos;
+    };
+    if (admissible(nearest)) return nearest;
+    im.tree.KNearest(p, config_.candidates, &knn, max_d2);
+    for (int j : knn)
+      if (j != nearest && admissible(j)) return j;
     return -1;
   };
 

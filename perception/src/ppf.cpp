@@ -13,13 +13,29 @@ Eigen::Isometry3d AlignToX(const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
 }
 
 namespace {
-double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b));
+// atan2 to about 1e-5 rad (a minimax polynomial for atan on [0, 1] and octant reduction): α is binned in
+// 12° steps, and libm's atan2 took a fifth of the voting time.
+double FastAtan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double mx = std::max(ax, ay);
+  if (mx == 0.0) return 0.0;
+  const double t = std::min(ax, ay) / mx;
+  const double t2 = t * t;
+  double a =
+      t * (0.99997726 + t2 * (-0.33262347 +
+                              t2 * (0.19354346 + t2 * (-0.11643287 + t2 * (0.05265332 + t2 * -0.01172120)))));
+  if (ay > ax) a = M_PI_2 - a;
+  if (x < 0) a = M_PI - a;
+  return y < 0 ? -a : a;
 }
 // Rotation angle about +x of a point already expressed in the aligned frame.
-double AlphaOf(const Eigen::Vector3d& q) { return std::atan2(q.z(), q.y()); }
+double AlphaOf(const Eigen::Vector3d& q) { return FastAtan2(q.z(), q.y()); }
 // α in [0, 2π).
 float Wrap2Pi(double alpha) { return static_cast<float>(alpha < 0 ? alpha + 2 * M_PI : alpha); }
+// Bin of the angle acos(c) over [0, π] in nb bins (c a cosine of unit vectors).
+int AngleBin(double c, int nb) {
+  return std::min(nb - 1, static_cast<int>(std::acos(std::clamp(c, -1.0, 1.0)) / M_PI * nb));
+}
 }  // namespace
 
 std::uint32_t PpfModel::Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,
@@ -27,14 +43,13 @@ std::uint32_t PpfModel::Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1
   const Eigen::Vector3d d = p2 - p1;
   const double len = d.norm();
   const Eigen::Vector3d dn = d / len;
-  const double a1 = Angle(n1, dn), a2 = Angle(n2, dn), a3 = Angle(n1, n2);
+  const double c1 = n1.dot(dn), c2 = n2.dot(dn), c3 = n1.dot(n2);
   const double s = 1.0 - params_.coplanar_cos;
-  *coplanar = std::abs(n1.dot(n2)) > params_.coplanar_cos && std::abs(n1.dot(dn)) < s * 4 &&
-              std::abs(n2.dot(dn)) < s * 4;
-  const int nb = params_.angle_bins;
-  auto q = [&](double a) { return std::min(nb - 1, static_cast<int>(a / M_PI * nb)); };
+  *coplanar = std::abs(c3) > params_.coplanar_cos && std::abs(c1) < s * 4 && std::abs(c2) < s * 4;
+  const auto nb = static_cast<std::uint32_t>(params_.angle_bins);
   const auto dq = static_cast<std::uint32_t>(std::min(1023.0, len / params_.distance_step));
-  return ((dq * nb + q(a1)) * nb + q(a2)) * nb + q(a3);
+  const int n = params_.angle_bins;
+  return ((dq * nb + AngleBin(c1, n)) * nb + AngleBin(c2, n)) * nb + AngleBin(c3, n);
 }
 
 void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vector<Eigen::Vector3d>& normals,
@@ -43,7 +58,7 @@ void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vect
   diameter_ = diameter;
   points_ = points;
   normals_ = normals;
-  table_.clear();
+  std::unordered_map<std::uint32_t, std::vector<Entry>> table;
   T_mg_.resize(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) T_mg_[i] = AlignToX(points[i], normals[i]);
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -52,13 +67,13 @@ void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vect
       if ((points[j] - points[i]).norm() < 1e-9) continue;
       bool cop = false;
       const std::uint32_t k = Key(points[i], normals[i], points[j], normals[j], &cop);
-      table_[k].push_back({static_cast<int>(i), Wrap2Pi(AlphaOf(T_mg_[i] * points[j])),
-                           static_cast<float>(cop ? params_.coplanar_weight : 1.0)});
+      table[k].push_back({static_cast<int>(i), Wrap2Pi(AlphaOf(T_mg_[i] * points[j])),
+                          static_cast<float>(cop ? params_.coplanar_weight : 1.0)});
     }
   }
   // Cap each bucket (flat and symmetric parts make a few huge ones): keep an evenly strided subset and scale
   // its weights so the bucket's total vote mass is unchanged.
-  for (auto& [key, entries] : table_) {
+  for (auto& [key, entries] : table) {
     const std::size_t cap = static_cast<std::size_t>(params_.max_bucket);
     if (cap == 0 || entries.size() <= cap) continue;
     const double scale = static_cast<double>(entries.size()) / cap;
@@ -71,6 +86,21 @@ void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vect
     }
     entries.swap(kept);
   }
+  std::uint32_t max_key = 0;
+  for (const auto& kv : table) max_key = std::max(max_key, kv.first);
+  offset_.assign(table.empty() ? 1 : max_key + 2, 0);
+  for (const auto& [key, entries] : table) offset_[key + 1] = static_cast<std::uint32_t>(entries.size());
+  for (std::size_t k = 1; k < offset_.size(); ++k) offset_[k] += offset_[k - 1];
+  flat_.assign(offset_.back(), FlatEntry{});
+  const double to_bin = params_.alpha_bins / (2 * M_PI);
+  for (const auto& [key, entries] : table)
+    for (std::size_t j = 0; j < entries.size(); ++j) {
+      const Entry& e = entries[j];
+      flat_[offset_[key] + j] = {
+          e.i * params_.alpha_bins,
+          std::min(static_cast<float>(params_.alpha_bins) - 1e-3f, static_cast<float>(e.alpha * to_bin)),
+          e.weight};
+    }
 }
 
 std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& points,
@@ -91,6 +121,7 @@ std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& 
   const int nab = params_.alpha_bins;
   std::vector<float> acc(static_cast<std::size_t>(nm) * nab);
   std::vector<int> nbr;
+  const float to_bin = static_cast<float>(nab / (2 * M_PI)), fnab = static_cast<float>(nab);
   for (std::size_t r = 0; r < refs.size(); r += std::max(1, ref_stride)) {
     std::fill(acc.begin(), acc.end(), 0.0f);
     const Eigen::Isometry3d T_s = AlignToX(refs[r], ref_normals[r]);
@@ -99,35 +130,54 @@ std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& 
       if ((points[j] - refs[r]).norm() < 1e-9) continue;
       bool cop = false;
       const std::uint32_t k = Key(refs[r], ref_normals[r], points[j], normals[j], &cop);
-      auto it = table_.find(k);
-      if (it == table_.end()) continue;
-      // α_m − α_s wrapped into [0, 2π) without fmod (both in [0, 2π)), then binned.
-      const float as = Wrap2Pi(AlphaOf(T_s * points[j]));
+      if (k + 1 >= offset_.size() || offset_[k] == offset_[k + 1]) continue;
+      // α_m − α_s in bins, wrapped into [0, nab) without fmod (both in [0, nab)).
+      const float as = Wrap2Pi(AlphaOf(T_s * points[j])) * to_bin;
       const float w_s = cop ? static_cast<float>(params_.coplanar_weight) : 1.0f;
-      const float to_bin = static_cast<float>(nab / (2 * M_PI));
-      for (const Entry& e : it->second) {
-        float a = e.alpha - as;
-        if (a < 0) a += static_cast<float>(2 * M_PI);
-        const int b = std::min(nab - 1, static_cast<int>(a * to_bin));
-        acc[static_cast<std::size_t>(e.i) * nab + b] += w_s * e.weight;
+      const FlatEntry* end = flat_.data() + offset_[k + 1];
+      for (const FlatEntry* e = flat_.data() + offset_[k]; e != end; ++e) {
+        float a = e->alpha_bin - as;
+        if (a < 0) a += fnab;
+        const int b = std::min(nab - 1, static_cast<int>(a));
+        acc[static_cast<std::size_t>(e->cell + b)] += w_s * e->weight;
       }
     }
-    // The best few peaks of this reference point become hypotheses.
-    for (int peak = 0; peak < 3; ++peak) {
-      const auto best = std::max_element(acc.begin(), acc.end());
-      if (*best <= 0) break;
-      const auto idx = static_cast<int>(best - acc.begin());
+    // The best few peaks of this reference point become hypotheses: the top candidates in one pass, then
+    // each peak suppresses its α neighbours (the same model point, α ± 1 bin) among the rest.
+    constexpr int kTop = 9, kPeaks = 3;
+    std::pair<float, int> top[kTop];
+    int n_top = 0;
+    for (int idx = 0; idx < static_cast<int>(acc.size()); ++idx) {
+      const float v = acc[static_cast<std::size_t>(idx)];
+      if (v <= 0 || (n_top == kTop && v <= top[kTop - 1].first)) continue;
+      int pos = n_top < kTop ? n_top++ : kTop - 1;
+      while (pos > 0 && top[pos - 1].first < v) top[pos] = top[pos - 1], --pos;
+      top[pos] = {v, idx};
+    }
+    int peaks = 0;
+    for (int t = 0; t < n_top && peaks < kPeaks; ++t) {
+      const int idx = top[t].second;
       const int mi = idx / nab, bi = idx % nab;
+      bool suppressed = false;
+      for (int u = 0; u < t; ++u) {
+        if (top[u].first < 0) continue;  // itself suppressed
+        const int mu = top[u].second / nab, bu = top[u].second % nab;
+        const int db = std::abs(bu - bi);
+        if (mu == mi && (db <= 1 || db == nab - 1)) suppressed = true;
+      }
+      if (suppressed) {
+        top[t].first = -1;
+        continue;
+      }
+      ++peaks;
       const double alpha = (bi + 0.5) * 2 * M_PI / nab;
       PoseHypothesis h;
       // m ≈ T_m⁻¹ R_x(α) T_s s  ⇒  X_MS = T_m⁻¹ R_x(α) T_s.
       Eigen::Isometry3d Rx = Eigen::Isometry3d::Identity();
       Rx.linear() = Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()).toRotationMatrix();
       h.X_SM = (T_mg_[mi].inverse() * Rx * T_s).inverse();
-      h.votes = *best;
+      h.votes = top[t].first;
       raw.push_back(h);
-      // Suppress this peak and its α neighbours.
-      for (int d = -1; d <= 1; ++d) acc[static_cast<std::size_t>(mi) * nab + (bi + d + nab) % nab] = 0;
     }
   }
   // Greedy pose clustering: most-voted first; join a cluster if rotation and translation are close.

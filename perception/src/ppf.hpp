@@ -60,13 +60,22 @@ class PpfModel {
     float alpha;  // its α for this pair, in [0, 2π)
     float weight;
   };
+  // A trained entry as the voting loop reads it.
+  struct FlatEntry {
+    int cell;         // i × alpha_bins: the model point's row of the accumulator
+    float alpha_bin;  // α in units of alpha bins, in [0, alpha_bins)
+    float weight;
+  };
   std::uint32_t Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,
                     const Eigen::Vector3d& n2, bool* coplanar) const;
   PpfParams params_;
   double diameter_ = 0.0;
   std::vector<Eigen::Vector3d> points_, normals_;
   std::vector<Eigen::Isometry3d> T_mg_;  // per model point: maps it to the origin with its normal on +x
-  std::unordered_map<std::uint32_t, std::vector<Entry>> table_;
+  // The hash table flattened: entries of key k are flat_[offset_[k] .. offset_[k + 1]) (every key below
+  // offset_.size() − 1; larger keys have none).
+  std::vector<std::uint32_t> offset_;
+  std::vector<FlatEntry> flat_;
 };
 
 // Rigid transform taking p to the origin and n onto +x.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <thread>
@@ -33,6 +34,7 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || v <= 0) return fail(std::string(name) + " must be finite and > 0");
   if (model_samples < 100) return fail("model_samples must be >= 100");
+  if (ppf_reference_points < 1) return fail("ppf_reference_points must be >= 1");
   if (plane_iterations < 1 || max_planes < 0)
     return fail("plane_iterations >= 1 and max_planes >= 0 required");
   if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
@@ -42,6 +44,8 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
     return fail(
         "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
   if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
+  if (!(coarse_keep_fraction >= 0 && coarse_keep_fraction <= 1))
+    return fail("coarse_keep_fraction must be in [0, 1]");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
   if (world_up.norm() < 1e-9 || !world_up.allFinite()) return fail("world_up must be a non-zero vector");
@@ -67,6 +71,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+// CPU time of the calling thread, ms (the pose search's stage times: wall time would count the time a
+// worker waits for a core on a loaded machine).
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
 struct TypeModel {
@@ -447,7 +458,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   struct SegmentResult {
     std::vector<Detection> detections;
     double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
-    int rejected = 0;
+    int rejected = 0, searches = 0, refined = 0;
   };
   std::vector<SegmentResult> results(clusters.size());
   std::atomic<bool> stop{false};
@@ -476,7 +487,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     for (int inst = 0; inst < config_.max_instances_per_segment;) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
       if (stop.load()) return;
-      auto tp = Clock::now();
+      const double tp = ThreadCpuMs();
       PointCloud segment;
       Eigen::AlignedBox3d seg_box;
       for (int i : window.empty() ? seg : window) {
@@ -484,16 +495,17 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         seg_box.extend(fg[i]);
       }
       const PointCloud thin = VoxelDownsample(segment, ppf_step);
-      const int stride = std::max(1, static_cast<int>(thin.size()) / 40);
+      const int stride = std::max(1, static_cast<int>(thin.size()) / config_.ppf_reference_points);
       PointCloud pairs;
       thin_tree.Radius(seg_box.center(), 0.5 * seg_box.diagonal().norm() + diameter, &nbr);
       for (int j : nbr)
         pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
       auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
                                3 * config_.hypotheses_per_segment);
-      res.ppf_ms += MsSince(tp);
+      res.ppf_ms += ThreadCpuMs() - tp;
+      ++res.searches;
       // Quick verification ranks the hypotheses; the best few are refined.
-      auto tv = Clock::now();
+      const double tv = ThreadCpuMs();
       std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
       // Each hypothesis also in a centroid-corrected variant: shifted so that the centroid of its
       // camera-facing model samples meets the segment's centroid (fixes sliding along flat faces, which
@@ -523,20 +535,41 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       }
       std::stable_sort(ranked.begin(), ranked.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
-      res.verify_ms += MsSince(tv);
+      res.verify_ms += ThreadCpuMs() - tv;
       std::optional<Detection> best;
       double best_score = -1;
       const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
-      for (int h = 0; h < n_refine; ++h) {
-        // Coarse pass on the points near the hypothesis, then a short polish on those near the result
-        // (a tighter gate drops the neighbours' points a coarse pose still picks up).
-        auto tr = Clock::now();
-        support_set(ranked[h].second, gate, &support);
-        RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
-        support_set(r.X_SM, 0.5 * gate, &support);
-        r = wk.polish->Refine(support.points, r.X_SM, support.normals);
-        res.refine_ms += MsSince(tr);
-        auto tv2 = Clock::now();
+      // Coarse pass on the points near each hypothesis, ranked by a quick projection score; hypotheses
+      // that score clearly below the best (< coarse_keep_fraction of it) go no further. (Dropping those
+      // that converged within 1.5 mm / 3° of an earlier one's pose cost the eval sample 0.2 mm of median
+      // MSSD: the polish and the silhouette search end in different places from such close starts.)
+      struct Coarse {
+        Eigen::Isometry3d X_SM;
+        double quick;
+      };
+      std::vector<Coarse> coarse;
+      {
+        const double tr = ThreadCpuMs();
+        for (int h = 0; h < n_refine; ++h) {
+          support_set(ranked[h].second, gate, &support);
+          const RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
+          const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 4);
+          coarse.push_back({r.X_SM, v.supported - 2.0 * v.violated});
+        }
+        std::stable_sort(coarse.begin(), coarse.end(),
+                         [](const Coarse& a, const Coarse& b) { return a.quick > b.quick; });
+        res.refine_ms += ThreadCpuMs() - tr;
+      }
+      for (int h = 0; h < static_cast<int>(coarse.size()); ++h) {
+        if (h > 0 && coarse[h].quick < config_.coarse_keep_fraction * coarse[0].quick) break;
+        // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
+        // a coarse pose still picks up).
+        const double tr = ThreadCpuMs();
+        ++res.refined;
+        support_set(coarse[h].X_SM, 0.5 * gate, &support);
+        RefineResult r = wk.polish->Refine(support.points, coarse[h].X_SM, support.normals);
+        res.refine_ms += ThreadCpuMs() - tr;
+        const double tv2 = ThreadCpuMs();
         r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
         bool ok = v.support_ratio >= config_.min_support_ratio &&
@@ -555,7 +588,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
                (outline <= config_.strong_fit_max_outline && v.support_ratio >= config_.strong_fit_support &&
                 r.inlier_fraction >= config_.strong_fit_inliers);
         }
-        res.verify_ms += MsSince(tv2);
+        res.verify_ms += ThreadCpuMs() - tv2;
         if (debug)
           std::fprintf(stderr,
                        "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
@@ -659,6 +692,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   for (const SegmentResult& res : results) {
     ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
     rep.hypotheses_rejected += res.rejected;
+    rep.searches += res.searches, rep.hypotheses_refined += res.refined;
     for (const Detection& d : res.detections) {
       bool duplicate = false;
       for (const auto& e : rep.detections)
@@ -666,7 +700,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       if (!duplicate) rep.detections.push_back(d);
     }
   }
-  // Stage times of the pose search are summed over the worker threads (CPU-like); "pose" is its wall time.
+  // Stage times of the pose search are the worker threads' CPU time, summed; "pose" is its wall time.
   rep.stage_ms["ppf"] = ppf_ms;
   rep.stage_ms["refine"] = refine_ms;
   rep.stage_ms["verify"] = verify_ms;

@@ -52,6 +52,10 @@ namespace hcm::perception {
 struct WorkDetectorConfig {
   double voxel = 0.002;             // m: scene voxel for segmentation and refinement
   double ppf_step_fraction = 0.05;  // PPF distance step as a fraction of the part diameter
+  // Reference points per PPF search (the segment's thinned points, evenly strided); measured on the bulk
+  // bins, 25 found as many parts as 40 with 35 % less voting time, but missed the isolated T-pipe at one
+  // pose.
+  int ppf_reference_points = 40;
   int model_samples = 4000;         // dense model samples for refinement and verification
   double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
   int plane_iterations = 300;
@@ -62,6 +66,10 @@ struct WorkDetectorConfig {
   double cluster_tolerance = 0.005;  // m: Euclidean clustering distance
   int min_cluster_points = 40;
   int hypotheses_per_segment = 3;  // PPF hypotheses refined per search (after a quick verification)
+  // After the coarse refinement, a hypothesis goes on to the polish, the silhouette search and the full
+  // verification only if its quick projection score is at least this fraction of the best one's (0 =
+  // every one).
+  double coarse_keep_fraction = 0.5;
   int max_instances_per_segment = 12;
   // Searches in windows of a segment after a search over all of it verified nothing (see the pipeline).
   int max_windows_per_segment = 6;
@@ -112,7 +120,7 @@ struct WorkDetectorConfig {
   double early_accept_inliers = 2.0;
   static PoseRefinerConfig DefaultRefiner() {
     PoseRefinerConfig c;
-    c.max_scene_points = 400;
+    c.max_scene_points = 400;  // 200 or 300 cost the isolated box up to 2.7 mm MSSD
     c.max_iterations = 25;
     c.point_to_point_weight = 0.3;
     c.solver = PoseRefinerConfig::Solver::kGaussNewton;
@@ -153,11 +161,15 @@ struct Detection {
 };
 
 struct DetectionReport {
-  std::vector<Detection> detections;       // sorted by decreasing graspability
-  std::map<std::string, double> stage_ms;  // wall time per stage (see above)
-  int scene_points = 0;                    // after crop and downsampling
+  std::vector<Detection> detections;  // sorted by decreasing graspability
+  // Wall time per stage (see above), except "ppf", "refine" and "verify" (parts of "pose"): the CPU time of
+  // the worker threads, summed.
+  std::map<std::string, double> stage_ms;
+  int scene_points = 0;  // after crop and downsampling
   int segments = 0;
   int hypotheses_rejected = 0;
+  int searches = 0;            // PPF searches (whole segments, their rests and windows)
+  int hypotheses_refined = 0;  // hypotheses that went through refinement and the full verification
 };
 
 struct DetectionOutcome {
