@@ -121,8 +121,15 @@ int main(int argc, char** argv) {
   hcm::perception::PoseRefinerConfig cfg;
   cfg.cull_back_faces = false;  // the scene is the whole surface, not one view
   cfg.max_scene_points = 1600;  // of the 3,000–3,600 scene points (PCL and Open3D use all)
+  // "hcm" is the solver the work detector uses (iteratively reweighted Gauss–Newton); "hcm-ceres" the same
+  // cost solved by Ceres on the reusable problem.
+  cfg.solver = hcm::perception::PoseRefinerConfig::Solver::kGaussNewton;
   hcm::perception::PoseRefiner refiner(cfg);
   refiner.SetModel(model.points, model.normals);
+  cfg.solver = hcm::perception::PoseRefinerConfig::Solver::kCeres;
+  hcm::perception::PoseRefiner refiner_ceres(cfg);
+  refiner_ceres.SetModel(model.points, model.normals);
+  cfg.solver = hcm::perception::PoseRefinerConfig::Solver::kGaussNewton;
   cfg.point_to_point_weight = 0.0;  // variant: pure point-to-plane
   hcm::perception::PoseRefiner refiner_p2p(cfg);
   refiner_p2p.SetModel(model.points, model.normals);
@@ -138,7 +145,7 @@ int main(int argc, char** argv) {
   }
   for (const Setting& s : settings) {
     if (!refine) break;
-    std::vector<double> add[6], cpu[6];
+    std::vector<double> add[7], cpu[7];
     hcm::geometry::Rng rng(42);
     for (int t = 0; t < trials; ++t) {
       Eigen::Isometry3d X_true = Perturb(rng, 360 * rng.Uniform(), 0);
@@ -163,6 +170,10 @@ int main(int argc, char** argv) {
       const auto res = refiner.Refine(scene, init, scene_n);
       cpu[0].push_back(CpuMs() - c0);
       add[0].push_back(1e3 * Add(verts, res.X_SM, X_true));
+      c0 = CpuMs();
+      const auto res6 = refiner_ceres.Refine(scene, init, scene_n);
+      cpu[6].push_back(CpuMs() - c0);
+      add[6].push_back(1e3 * Add(verts, res6.X_SM, X_true));
       c0 = CpuMs();
       const auto res3 = refiner_p2p.Refine(scene, init, scene_n);
       cpu[3].push_back(CpuMs() - c0);
@@ -233,14 +244,15 @@ int main(int argc, char** argv) {
         add[2].push_back(1e3 * Add(verts, init * T.inverse(), X_true));
       }
     }
-    const char* names[6] = {
-        "hcm", "pcl-p2plane", "pcl-gicp", "hcm-no-point-term", "open3d-p2plane-tukey", "open3d-gicp"};
-    for (int m = 0; m < 6; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
+    const char* names[7] = {
+        "hcm",         "pcl-p2plane", "pcl-gicp", "hcm-no-point-term", "open3d-p2plane-tukey",
+        "open3d-gicp", "hcm-ceres"};
+    for (int m = 0; m < 7; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
   }
-  std::printf("model %s, %d trials per setting\n%-12s %-26s %14s %12s\n", model_name.c_str(), trials,
+  std::printf("model %s, %d trials per setting\n%-20s %-26s %14s %12s\n", model_name.c_str(), trials,
               "method", "setting", "median ADD mm", "CPU ms p50");
   for (const Row& r : rows)
-    std::printf("%-12s %-26s %14.4f %12.2f\n", r.method.c_str(), r.setting.c_str(), r.add, r.cpu);
+    std::printf("%-20s %-26s %14.4f %12.2f\n", r.method.c_str(), r.setting.c_str(), r.add, r.cpu);
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << "{\"model\": \"" << model_name << "\", \"trials\": " << trials << ", \"refinement\": [";
