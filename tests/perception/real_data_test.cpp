@@ -94,10 +94,21 @@ double BestFraction() {
   for (const auto& p : scene_raw) scene_S.push_back(R_SScan * p);
   internal::KdTree tree(&scene_S);
   double best = 0;
+  const std::vector<Eigen::Vector3d> vertex_normals = mesh.VertexNormals();
   for (const Detection& d : o.report.detections) {
-    int close = 0;
-    for (const auto& v : mesh.vertices())
-      if (tree.Nearest(d.X_SM * v, 0.002 * 0.002) >= 0) ++close;
+    // Also how many vertices face the camera (an upper bound of what a one-sided scan can cover) and
+    // how many of those are close: separates pose error from what the scan does not show.
+    int close = 0, facing = 0, facing_close = 0;
+    for (std::size_t i = 0; i < mesh.num_vertices(); ++i) {
+      const Eigen::Vector3d p = d.X_SM * mesh.vertices()[i];
+      const bool near = tree.Nearest(p, 0.002 * 0.002) >= 0;
+      const bool faces = (d.X_SM.linear() * vertex_normals[i]).dot(-p) > 0;
+      close += near, facing += faces, facing_close += faces && near;
+    }
+    std::cout << "detection: within 2 mm " << static_cast<double>(close) / mesh.num_vertices()
+              << ", facing the camera " << static_cast<double>(facing) / mesh.num_vertices()
+              << ", of those within 2 mm " << static_cast<double>(facing_close) / std::max(1, facing)
+              << ", support " << d.support_ratio << ", inliers " << d.inlier_fraction << "\n";
     best = std::max(best, static_cast<double>(close) / mesh.num_vertices());
   }
   {
@@ -121,7 +132,10 @@ TEST(RealDataTest, FindsTheParasaurolophusInRs1) {
   EXPECT_GE(BestFraction(), 0.33);
 }
 
-// KNOWN GAP: the issue asks for >= 50 % of the model points within 2 mm; hcm reaches 35.7 % here.
+// KNOWN GAP: the issue asks for >= 50 % of the model points within 2 mm; hcm reaches 35.7 % here. At the
+// detected pose only 45.8 % of the model's vertices face the camera (the scan shows one side), and 61 % of
+// those are within 2 mm: the target needs a near-perfect pose and nearly every back-facing vertex next to
+// the silhouette, so it stays disabled (session 4 measurement; see docs/perception.md).
 TEST(RealDataTest, DISABLED_HalfTheModelWithinTwoMillimetres) {
   if (!std::filesystem::exists(kDir + "rs1_normals.ply")) GTEST_SKIP() << "opencv-doc is not installed";
   EXPECT_GE(BestFraction(), 0.5);
