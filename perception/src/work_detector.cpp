@@ -158,11 +158,15 @@ void WorkDetector::Prepare(const std::vector<std::uint64_t>& type_ids) {
 
 namespace {
 
+// Projection test over every `stride`-th dense sample, or over the samples in `subset` when given (its
+// indices must include every sample of the stride that faces the sensor at X_SM, see CanFace).
 VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap, double tol,
-                    int stride) {
+                    int stride, const std::vector<int>* subset = nullptr) {
   VerifyResult v;
   const Intrinsics& k = cap.intrinsics;
-  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+  const std::size_t n_samples = subset ? subset->size() : (tm.dense_points.size() + stride - 1) / stride;
+  for (std::size_t s = 0; s < n_samples; ++s) {
+    const std::size_t i = subset ? static_cast<std::size_t>((*subset)[s]) : s * stride;
     const Eigen::Vector3d p = X_SM * tm.dense_points[i];
     const Eigen::Vector3d n = X_SM.linear() * tm.dense_normals[i];
     if (p.z() <= 0 || n.dot(-p) / p.norm() < 0.1) continue;
@@ -189,10 +193,33 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
 // the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
 // about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
 // projection test (supported − 2 × violated samples); the best pose is kept.
+//
+// The candidates of one block (shifts ≤ `shift`, turns ≤ `turn` about the part's centre) are scored on the
+// samples that can face the sensor at any of them (CanFace): the same scores with fewer projections.
+std::vector<int> CanFace(const TypeModel& tm, const Eigen::Isometry3d& X, int stride, double turn,
+                         double shift) {
+  std::vector<int> out;
+  const double disp = shift + turn * tm.radius;  // how far any sample can move
+  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+    const Eigen::Vector3d p = X * tm.dense_points[i];
+    const double r = p.norm();
+    if (r <= disp + 1e-3) {
+      out.push_back(static_cast<int>(i));
+      continue;
+    }
+    // The normal turns by ≤ turn, the viewing direction by ≤ asin(disp / r) ≤ disp / (r − disp): the
+    // facing cosine changes by at most their sum.
+    const double margin = turn + disp / (r - disp) + 1e-3;
+    if ((X.linear() * tm.dense_normals[i]).dot(-p) / r >= 0.1 - margin) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
 Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
                                     const DepthCapture& cap, double tol) {
+  std::vector<int> subset;
   auto score = [&](const Eigen::Isometry3d& X) {
-    const VerifyResult v = Verify(tm, X, cap, tol, 3);
+    const VerifyResult v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset);
     return v.supported - 2.0 * v.violated;
   };
   Eigen::Isometry3d best = X_SM;
@@ -205,6 +232,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
     for (const double step : {0.002, 0.001}) {
       const int n = step > 0.0015 ? 3 : 1;
       const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, 0.0, std::sqrt(2.0) * n * step);
       for (int i = -n; i <= n; ++i)
         for (int j = -n; j <= n; ++j) {
           if (i == 0 && j == 0) continue;
@@ -217,6 +245,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
     for (const double step_deg : {3.0, 1.0}) {
       const int n = step_deg > 1.5 ? 4 : 1;
       const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, n * step_deg * M_PI / 180.0, 0.0);
       const Eigen::Vector3d pivot = centre * tm.center;
       for (int i = -n; i <= n; ++i) {
         if (i == 0) continue;
