@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <thread>
@@ -33,6 +34,7 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || v <= 0) return fail(std::string(name) + " must be finite and > 0");
   if (model_samples < 100) return fail("model_samples must be >= 100");
+  if (ppf_reference_points < 1) return fail("ppf_reference_points must be >= 1");
   if (plane_iterations < 1 || max_planes < 0)
     return fail("plane_iterations >= 1 and max_planes >= 0 required");
   if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
@@ -42,6 +44,8 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
     return fail(
         "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
   if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
+  if (!(coarse_keep_fraction >= 0 && coarse_keep_fraction <= 1))
+    return fail("coarse_keep_fraction must be in [0, 1]");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     return fail("min_inlier_fraction must be in [0, 1]");
   if (world_up.norm() < 1e-9 || !world_up.allFinite()) return fail("world_up must be a non-zero vector");
@@ -67,6 +71,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+// CPU time of the calling thread, ms (the pose search's stage times: wall time would count the time a
+// worker waits for a core on a loaded machine).
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
 struct TypeModel {
@@ -147,11 +158,15 @@ void WorkDetector::Prepare(const std::vector<std::uint64_t>& type_ids) {
 
 namespace {
 
+// Projection test over every `stride`-th dense sample, or over the samples in `subset` when given (its
+// indices must include every sample of the stride that faces the sensor at X_SM, see CanFace).
 VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap, double tol,
-                    int stride) {
+                    int stride, const std::vector<int>* subset = nullptr) {
   VerifyResult v;
   const Intrinsics& k = cap.intrinsics;
-  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+  const std::size_t n_samples = subset ? subset->size() : (tm.dense_points.size() + stride - 1) / stride;
+  for (std::size_t s = 0; s < n_samples; ++s) {
+    const std::size_t i = subset ? static_cast<std::size_t>((*subset)[s]) : s * stride;
     const Eigen::Vector3d p = X_SM * tm.dense_points[i];
     const Eigen::Vector3d n = X_SM.linear() * tm.dense_normals[i];
     if (p.z() <= 0 || n.dot(-p) / p.norm() < 0.1) continue;
@@ -178,10 +193,33 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
 // the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
 // about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
 // projection test (supported − 2 × violated samples); the best pose is kept.
+//
+// The candidates of one block (shifts ≤ `shift`, turns ≤ `turn` about the part's centre) are scored on the
+// samples that can face the sensor at any of them (CanFace): the same scores with fewer projections.
+std::vector<int> CanFace(const TypeModel& tm, const Eigen::Isometry3d& X, int stride, double turn,
+                         double shift) {
+  std::vector<int> out;
+  const double disp = shift + turn * tm.radius;  // how far any sample can move
+  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+    const Eigen::Vector3d p = X * tm.dense_points[i];
+    const double r = p.norm();
+    if (r <= disp + 1e-3) {
+      out.push_back(static_cast<int>(i));
+      continue;
+    }
+    // The normal turns by ≤ turn, the viewing direction by ≤ asin(disp / r) ≤ disp / (r − disp): the
+    // facing cosine changes by at most their sum.
+    const double margin = turn + disp / (r - disp) + 1e-3;
+    if ((X.linear() * tm.dense_normals[i]).dot(-p) / r >= 0.1 - margin) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
 Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
                                     const DepthCapture& cap, double tol) {
+  std::vector<int> subset;
   auto score = [&](const Eigen::Isometry3d& X) {
-    const VerifyResult v = Verify(tm, X, cap, tol, 3);
+    const VerifyResult v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset);
     return v.supported - 2.0 * v.violated;
   };
   Eigen::Isometry3d best = X_SM;
@@ -194,6 +232,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
     for (const double step : {0.002, 0.001}) {
       const int n = step > 0.0015 ? 3 : 1;
       const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, 0.0, std::sqrt(2.0) * n * step);
       for (int i = -n; i <= n; ++i)
         for (int j = -n; j <= n; ++j) {
           if (i == 0 && j == 0) continue;
@@ -206,6 +245,7 @@ Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d
     for (const double step_deg : {3.0, 1.0}) {
       const int n = step_deg > 1.5 ? 4 : 1;
       const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, n * step_deg * M_PI / 180.0, 0.0);
       const Eigen::Vector3d pivot = centre * tm.center;
       for (int i = -n; i <= n; ++i) {
         if (i == 0) continue;
@@ -447,7 +487,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   struct SegmentResult {
     std::vector<Detection> detections;
     double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
-    int rejected = 0;
+    int rejected = 0, searches = 0, refined = 0;
   };
   std::vector<SegmentResult> results(clusters.size());
   std::atomic<bool> stop{false};
@@ -476,7 +516,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     for (int inst = 0; inst < config_.max_instances_per_segment;) {
       if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
       if (stop.load()) return;
-      auto tp = Clock::now();
+      const double tp = ThreadCpuMs();
       PointCloud segment;
       Eigen::AlignedBox3d seg_box;
       for (int i : window.empty() ? seg : window) {
@@ -484,16 +524,17 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         seg_box.extend(fg[i]);
       }
       const PointCloud thin = VoxelDownsample(segment, ppf_step);
-      const int stride = std::max(1, static_cast<int>(thin.size()) / 40);
+      const int stride = std::max(1, static_cast<int>(thin.size()) / config_.ppf_reference_points);
       PointCloud pairs;
       thin_tree.Radius(seg_box.center(), 0.5 * seg_box.diagonal().norm() + diameter, &nbr);
       for (int j : nbr)
         pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
       auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
                                3 * config_.hypotheses_per_segment);
-      res.ppf_ms += MsSince(tp);
+      res.ppf_ms += ThreadCpuMs() - tp;
+      ++res.searches;
       // Quick verification ranks the hypotheses; the best few are refined.
-      auto tv = Clock::now();
+      const double tv = ThreadCpuMs();
       std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
       // Each hypothesis also in a centroid-corrected variant: shifted so that the centroid of its
       // camera-facing model samples meets the segment's centroid (fixes sliding along flat faces, which
@@ -523,20 +564,41 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       }
       std::stable_sort(ranked.begin(), ranked.end(),
                        [](const auto& a, const auto& b) { return a.first > b.first; });
-      res.verify_ms += MsSince(tv);
+      res.verify_ms += ThreadCpuMs() - tv;
       std::optional<Detection> best;
       double best_score = -1;
       const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
-      for (int h = 0; h < n_refine; ++h) {
-        // Coarse pass on the points near the hypothesis, then a short polish on those near the result
-        // (a tighter gate drops the neighbours' points a coarse pose still picks up).
-        auto tr = Clock::now();
-        support_set(ranked[h].second, gate, &support);
-        RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
-        support_set(r.X_SM, 0.5 * gate, &support);
-        r = wk.polish->Refine(support.points, r.X_SM, support.normals);
-        res.refine_ms += MsSince(tr);
-        auto tv2 = Clock::now();
+      // Coarse pass on the points near each hypothesis, ranked by a quick projection score; hypotheses
+      // that score clearly below the best (< coarse_keep_fraction of it) go no further. (Dropping those
+      // that converged within 1.5 mm / 3° of an earlier one's pose cost the eval sample 0.2 mm of median
+      // MSSD: the polish and the silhouette search end in different places from such close starts.)
+      struct Coarse {
+        Eigen::Isometry3d X_SM;
+        double quick;
+      };
+      std::vector<Coarse> coarse;
+      {
+        const double tr = ThreadCpuMs();
+        for (int h = 0; h < n_refine; ++h) {
+          support_set(ranked[h].second, gate, &support);
+          const RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
+          const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 4);
+          coarse.push_back({r.X_SM, v.supported - 2.0 * v.violated});
+        }
+        std::stable_sort(coarse.begin(), coarse.end(),
+                         [](const Coarse& a, const Coarse& b) { return a.quick > b.quick; });
+        res.refine_ms += ThreadCpuMs() - tr;
+      }
+      for (int h = 0; h < static_cast<int>(coarse.size()); ++h) {
+        if (h > 0 && coarse[h].quick < config_.coarse_keep_fraction * coarse[0].quick) break;
+        // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
+        // a coarse pose still picks up).
+        const double tr = ThreadCpuMs();
+        ++res.refined;
+        support_set(coarse[h].X_SM, 0.5 * gate, &support);
+        RefineResult r = wk.polish->Refine(support.points, coarse[h].X_SM, support.normals);
+        res.refine_ms += ThreadCpuMs() - tr;
+        const double tv2 = ThreadCpuMs();
         r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
         bool ok = v.support_ratio >= config_.min_support_ratio &&
@@ -555,7 +617,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
                (outline <= config_.strong_fit_max_outline && v.support_ratio >= config_.strong_fit_support &&
                 r.inlier_fraction >= config_.strong_fit_inliers);
         }
-        res.verify_ms += MsSince(tv2);
+        res.verify_ms += ThreadCpuMs() - tv2;
         if (debug)
           std::fprintf(stderr,
                        "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
@@ -659,6 +721,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   for (const SegmentResult& res : results) {
     ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
     rep.hypotheses_rejected += res.rejected;
+    rep.searches += res.searches, rep.hypotheses_refined += res.refined;
     for (const Detection& d : res.detections) {
       bool duplicate = false;
       for (const auto& e : rep.detections)
@@ -666,7 +729,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       if (!duplicate) rep.detections.push_back(d);
     }
   }
-  // Stage times of the pose search are summed over the worker threads (CPU-like); "pose" is its wall time.
+  // Stage times of the pose search are the worker threads' CPU time, summed; "pose" is its wall time.
   rep.stage_ms["ppf"] = ppf_ms;
   rep.stage_ms["refine"] = refine_ms;
   rep.stage_ms["verify"] = verify_ms;
