@@ -98,7 +98,13 @@ struct PickPlaceConfig {
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
   SeparationParameters separation;
   planning::PickPlaceOptions pick_place;
-  planning::PlannerConfig planner;
+  // The planner as the cell uses it: the full jerk limits in the timing (PlannerConfig's default of 0.45
+  // trades ~0.1 s per UR5e motion for smoothness; the cycle time matters more here).
+  planning::PlannerConfig planner = [] {
+    planning::PlannerConfig c;
+    c.jerk_fraction = 1.0;
+    return c;
+  }();
   double acceleration_limit = 3.0;  // rad/s², where the model has none
   double jerk_limit = 30.0;         // rad/s³, where the model has none
   bool IsValid(std::string* why) const;
