@@ -219,8 +219,9 @@ TEST(RobotModel, WithLinkSpheresAppendsToOneLink) {
   ASSERT_EQ(held.links()[tip].spheres.size(), model.links()[tip].spheres.size() + 1);
   EXPECT_EQ(held.links()[tip].spheres.back().radius, 0.03);
   for (size_t l = 0; l < model.links().size(); ++l)
-    if (static_cast<int>(l) != tip)
+    if (static_cast<int>(l) != tip) {
       EXPECT_EQ(held.links()[l].spheres.size(), model.links()[l].spheres.size());
+    }
   try {
     model.WithLinkSpheres(99, {});
     FAIL() << "expected std::invalid_argument";
