@@ -156,10 +156,11 @@ void Scene::AddContainer(Container c) {
     throw std::invalid_argument("container '" + c.name + "': walls and floor leave no interior");
   }
   const double inner_x = s.x() - 2.0 * c.wall, inner_y = s.y() - 2.0 * c.wall;
-  if (c.pockets_x < 1 || c.pockets_y < 1 ||
-      ((c.pockets_x > 1 || c.pockets_y > 1) &&
-       (!(c.divider > 0.0) || (c.pockets_x - 1) * c.divider >= inner_x ||
-        (c.pockets_y - 1) * c.divider >= inner_y)))
+  if (c.pockets_x < 1 || c.pockets_y < 1)
+    throw std::invalid_argument("container '" + c.name + "': pockets must be at least 1 along x and along y");
+  if ((c.pockets_x > 1 || c.pockets_y > 1) &&
+      (!(c.divider > 0.0) || (c.pockets_x - 1) * c.divider >= inner_x ||
+       (c.pockets_y - 1) * c.divider >= inner_y))
     throw std::invalid_argument("container '" + c.name + "': the pockets' dividers leave no room");
   const auto add = [&](const std::string& part, const Eigen::Vector3d& centre, const Eigen::Vector3d& size) {
     Eigen::Isometry3d X = c.X_WC * Eigen::Translation3d(centre);

@@ -175,7 +175,12 @@ TEST(EndToEnd, ObserveConfigurationIsValidatedUpFront) {
   }
   options.function.observe_q.clear();
   options.function.view_margin = -0.01;
-  EXPECT_THROW(SimCell(config, options), std::invalid_argument);
+  try {
+    SimCell cell(config, options);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "PickPlaceConfig: view_margin must be >= 0 m");
+  }
 }
 
 TEST(EndToEnd, AThousandMalformedCommandsAreAllAnswered) {

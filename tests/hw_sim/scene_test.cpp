@@ -85,7 +85,12 @@ TEST(Scene, KittingTrayHasEqualPocketsBehindDividers) {
   Container bad = tray;
   bad.name = "bad";
   bad.pockets_x = 0;
-  EXPECT_THROW(scene.AddContainer(bad), std::invalid_argument);
+  try {
+    scene.AddContainer(bad);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "container 'bad': pockets must be at least 1 along x and along y");
+  }
   bad.pockets_x = 3;
   bad.divider = 0.2;
   try {

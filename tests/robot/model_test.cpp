@@ -229,7 +229,12 @@ TEST(RobotModel, WithLinkSpheresAppendsToOneLink) {
     EXPECT_EQ(std::string(e.what()).rfind("WithLinkSpheres: link index 99 is not one of the", 0), 0u)
         << e.what();
   }
-  EXPECT_THROW(model.WithLinkSpheres(tip, {{Eigen::Vector3d::Zero(), 0.0}}), std::invalid_argument);
+  try {
+    model.WithLinkSpheres(tip, {{Eigen::Vector3d::Zero(), 0.0}});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "WithLinkSpheres: every sphere needs a finite centre and a radius > 0");
+  }
 }
 
 }  // namespace
