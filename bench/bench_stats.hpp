@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <ctime>
 #include <vector>
 
 namespace hcm::bench {
@@ -15,6 +16,13 @@ inline double Percentile(std::vector<double> v, double p) {
   const auto lo = static_cast<std::size_t>(idx);
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (idx - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+// CPU time of this thread: the machine is shared, so wall-clock times include time spent waiting for a core.
+inline double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 }  // namespace hcm::bench

@@ -40,16 +40,19 @@ planning::KinematicLimits Limits(const robot::RobotModel& model, double acc, dou
 }
 
 struct ExactRow {
-  std::vector<double> exact_ms, dense_ms, sphere_ms, computed_share, clearance_mm;
+  std::vector<double> exact_ms, exact_cpu_ms, dense_ms, sphere_ms, computed_share, query_share, clearance_mm;
   int trajectories = 0, rejected = 0;
 };
 
 void ValidateOne(const planning::ExactValidator& exact, const planning::SphereChecker& spheres,
                  const robot::RobotModel& model, const planning::KinematicLimits& limits,
                  const planning::Trajectory& t, double margin, ExactRow* row) {
-  planning::ExactValidationOptions o = planning::ExactValidationOptions::AfterSphereValidation(margin);
+  planning::ExactValidationOptions o = planning::ExactValidationOptions::AfterSphereValidation(
+      margin, planning::SpeedBoundAfterValidation(limits));
   auto t0 = Clock::now();
+  const double c0 = bench::ThreadCpuSeconds();
   const planning::ExactValidationReport r = exact.Validate(t, o);
+  row->exact_cpu_ms.push_back((bench::ThreadCpuSeconds() - c0) * 1e3);
   row->exact_ms.push_back(Ms(t0));
   o.certify_by_motion_bound = false;
   t0 = Clock::now();
@@ -59,6 +62,8 @@ void ValidateOne(const planning::ExactValidator& exact, const planning::SphereCh
   planning::ValidateTrajectory(t, spheres, limits, model.PositionMin(), model.PositionMax());
   row->sphere_ms.push_back(Ms(t0));
   row->computed_share.push_back(static_cast<double>(r.computed_samples) / std::max(1, r.samples));
+  row->query_share.push_back(static_cast<double>(r.shape_queries) /
+                             std::max(1, r.samples * exact.num_robot_shapes()));
   row->clearance_mm.push_back(r.min_world_clearance * 1e3);
   ++row->trajectories;
   if (!r.valid()) ++row->rejected;
@@ -71,9 +76,12 @@ nlohmann::json Summary(const std::string& name, const ExactRow& row) {
           {"rejected", row.rejected},
           {"exact_ms_p50", Percentile(row.exact_ms, 0.5)},
           {"exact_ms_p95", Percentile(row.exact_ms, 0.95)},
+          {"exact_cpu_ms_p50", Percentile(row.exact_cpu_ms, 0.5)},
+          {"exact_cpu_ms_p95", Percentile(row.exact_cpu_ms, 0.95)},
           {"exact_every_sample_ms_p50", Percentile(row.dense_ms, 0.5)},
           {"sphere_validation_ms_p50", Percentile(row.sphere_ms, 0.5)},
           {"computed_share_p50", Percentile(row.computed_share, 0.5)},
+          {"shape_query_share_p50", Percentile(row.query_share, 0.5)},
           {"exact_min_clearance_mm_p5", Percentile(row.clearance_mm, 0.05)}};
 }
 
@@ -262,15 +270,19 @@ int main(int argc, char** argv) {
   const nlohmann::json out = {
       {"exact_validation", exact}, {"sensed_occupancy", occupancy}, {"distance_field", field}};
 
-  std::cout << "| exact validation set | trajectories | rejected | FCL ms p50 / p95 | every-sample ms p50 | "
-               "sphere validation ms p50 | samples queried p50 | exact clearance p5 mm "
-               "|\n|---|---|---|---|---|---|---|---|\n";
+  std::cout
+      << "| exact validation set | trajectories | rejected | FCL ms p50 / p95 | FCL CPU ms p50 / p95 | "
+         "every-sample ms p50 | "
+         "sphere validation ms p50 | samples queried p50 | shape queries p50 (of shapes x samples) | exact "
+         "clearance p5 mm |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : exact)
     std::cout << "| " << r["set"].get<std::string>() << " | " << r["trajectories"] << " | " << r["rejected"]
               << " | " << r["exact_ms_p50"].get<double>() << " / " << r["exact_ms_p95"].get<double>() << " | "
+              << r["exact_cpu_ms_p50"].get<double>() << " / " << r["exact_cpu_ms_p95"].get<double>() << " | "
               << r["exact_every_sample_ms_p50"].get<double>() << " | "
               << r["sphere_validation_ms_p50"].get<double>() << " | " << r["computed_share_p50"].get<double>()
-              << " | " << r["exact_min_clearance_mm_p5"].get<double>() << " |\n";
+              << " | " << r["shape_query_share_p50"].get<double>() << " | "
+              << r["exact_min_clearance_mm_p5"].get<double>() << " |\n";
   std::cout
       << "\n| sensed occupancy | insert ms p50 / p95 | obstacles ms p50 | boxes |\n|---|---|---|---|\n| "
       << occupancy["points_per_scan"] << " points, rays on | " << occupancy["insert_ms_p50"].get<double>()

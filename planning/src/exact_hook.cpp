@@ -2,13 +2,15 @@
 
 #include <chrono>
 
+#include "hcm/planning/validation.hpp"
+
 namespace hcm::planning {
 
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       PlanOutcome* out) {
+                       const KinematicLimits& limits, PlanOutcome* out) {
   const auto t0 = std::chrono::steady_clock::now();
-  const ExactValidationReport report =
-      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
+  const ExactValidationReport report = exact.Validate(
+      trajectory, ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits)));
   out->timings.push_back(
       {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
   out->exact_min_clearance = report.min_world_clearance;
@@ -20,11 +22,12 @@ bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory
 }
 
 bool ExactCheckAgainst(const robot::RobotModel& model, const CollisionWorld& world,
-                       const Trajectory& trajectory, double margin, std::string* why) {
+                       const Trajectory& trajectory, double margin, const KinematicLimits& limits,
+                       std::string* why) {
   ExactValidator exact(model, {});  // self pairs are not checked (AfterSphereValidation)
   exact.SetWorld(world);
-  const ExactValidationReport report =
-      exact.Validate(trajectory, ExactValidationOptions::AfterSphereValidation(margin));
+  const ExactValidationReport report = exact.Validate(
+      trajectory, ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits)));
   if (report.valid()) return true;
   if (why)
     *why = "exact-geometry validation (FCL) rejected it: " + std::string(ToString(report.status)) + " at " +

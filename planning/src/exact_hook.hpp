@@ -10,13 +10,16 @@ namespace hcm::planning {
 // robot–world distance >= margin (m). Appends the "exact_validate" stage timing and sets
 // out->exact_min_clearance. On rejection appends to out->message what failed (that the sphere model had
 // accepted it, which trajectory, when, which link and obstacle) and returns false.
+// `limits` are the ones the trajectory was validated against at 1 kHz (ValidateTrajectory's default
+// options): they give the validator its speed bound (SpeedBoundAfterValidation, validation.hpp).
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       PlanOutcome* out);
+                       const KinematicLimits& limits, PlanOutcome* out);
 
 // The same exact check for a trajectory planned against another world than the planner's (PickPlacePlanner's
 // straight lines, checked by the line checker): a validator for `model` on `world` (built per call: a few
 // FCL objects), robot–world distance >= margin at 1 kHz. On rejection *why says what and where.
 bool ExactCheckAgainst(const robot::RobotModel& model, const CollisionWorld& world,
-                       const Trajectory& trajectory, double margin, std::string* why);
+                       const Trajectory& trajectory, double margin, const KinematicLimits& limits,
+                       std::string* why);
 
 }  // namespace hcm::planning

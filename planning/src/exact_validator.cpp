@@ -57,13 +57,17 @@ bool ExactValidationOptions::IsValid(std::string* why) const {
     m = "world_margin must be >= 0 and finite";
   else if (!(report_distance > world_margin) || !std::isfinite(report_distance))
     m = "report_distance must be finite and > world_margin";
+  else if (speed_bound.size() > 0 && !(speed_bound.allFinite() && speed_bound.minCoeff() >= 0.0))
+    m = "speed_bound must be finite and >= 0 for every joint (or empty)";
   if (m.empty()) return true;
   if (why) *why = "ExactValidationOptions." + m;
   return false;
 }
 
-ExactValidationOptions ExactValidationOptions::AfterSphereValidation(double margin) {
+ExactValidationOptions ExactValidationOptions::AfterSphereValidation(double margin,
+                                                                     const Eigen::VectorXd& speed_bound) {
   ExactValidationOptions o;
+  o.speed_bound = speed_bound;
   o.world_margin = margin;
   o.self_collision = false;
   o.report_distance = std::max(o.report_distance, 2.0 * margin);
@@ -87,6 +91,8 @@ const char* ToString(ExactStatus status) {
 struct ExactValidator::Impl {
   struct RobotShape {
     int link = -1;
+    int body = -1;              // the moving body it rides on (-1: fixed to the base)
+    double bound_radius = 0.0;  // m, every point of the shape is within this of X_link_shape's origin
     Eigen::Isometry3d X_link_shape = Eigen::Isometry3d::Identity();
     std::unique_ptr<Object> object;
   };
@@ -124,6 +130,8 @@ struct ExactValidator::Impl {
                      double bound_radius) {
         RobotShape shape;
         shape.link = l;
+        shape.body = link.body;
+        shape.bound_radius = bound_radius;
         shape.X_link_shape = X_link_shape;
         shape.object = std::make_unique<Object>(std::move(geometry));
         shape.object->setUserData(Tag(true, static_cast<int>(robot.size())));
@@ -271,6 +279,23 @@ struct ExactValidator::Impl {
     const RobotShape& s = robot[i];
     s.object->setTransform(data.X_base_link[s.link] * s.X_link_shape);
     s.object->computeAABB();
+  }
+  // After Kinematics(): per joint k, a bound on the distance of any point of shape i from joint k's axis at
+  // this configuration (centre's distance + bounding radius; -1 for a prismatic joint, 0 for joints not
+  // above the shape). The body frame's z axis is the joint axis through its origin.
+  void AxisDistances(size_t i, Eigen::VectorXd* rho) const {
+    const RobotShape& s = robot[i];
+    rho->setZero(model.dof());
+    if (s.body < 0) return;
+    const Eigen::Vector3d c = data.X_base_link[s.link] * s.X_link_shape.translation();
+    for (int k = 0; k <= s.body; ++k) {
+      if (!model.joints()[k].IsRotational()) {
+        (*rho)[k] = -1.0;
+        continue;
+      }
+      const Eigen::Vector3d p = data.X_base_body[k].inverse() * c;
+      (*rho)[k] = std::hypot(p.x(), p.y()) + s.bound_radius;
+    }
   }
   // Every shape, and the robot broadphase (for the self queries).
   void Place(const Eigen::Ref<const Eigen::VectorXd>& q) const {
@@ -456,13 +481,15 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   if (trajectory.dof() != n)
     throw std::invalid_argument("ExactValidator::Validate: the trajectory has " +
                                 std::to_string(trajectory.dof()) + " joints, the model " + std::to_string(n));
+  const bool speed_given = options.speed_bound.size() > 0;
+  if (speed_given && options.speed_bound.size() != n)
+    throw std::invalid_argument("ExactValidator::Validate: speed_bound has " +
+                                std::to_string(options.speed_bound.size()) + " values, the model " +
+                                std::to_string(n) + " joints");
   ExactValidationReport out;
   out.min_world_clearance = options.report_distance;
   const double T = trajectory.duration();
   const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
-  Eigen::VectorXd q(n), q_prev(n);
-  double moved = 0.0;  // bound on the displacement of any robot point since then
-  bool have_last = false;
   auto fail = [&](ExactStatus status, double t, const ExactStateReport& r) {
     out.status = status;
     out.first_violation_s = t;
@@ -478,60 +505,164 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
     out.message = m.str();
     return out;
   };
-  // Per robot shape: its world clearance at the sample where it was last computed and a bound on how far
-  // it has moved since (its own joint reaches); for the self pairs the same with the global bound.
+  // Per robot shape, from the sample where its world clearance was last computed: that clearance, the
+  // configuration, and its joint-axis distances (the header's two displacement bounds); the same
+  // configuration for the self pairs with the constant reaches.
   const size_t shapes = im.robot.size();
   std::vector<double> shape_last(shapes, 0.0), shape_moved(shapes, 0.0);
-  std::vector<size_t> due;
+  std::vector<Eigen::VectorXd> shape_rho(shapes, Eigen::VectorXd::Zero(n));
+  std::vector<Eigen::VectorXd> shape_q(shapes, Eigen::VectorXd::Zero(n));
+  Eigen::VectorXd self_q = Eigen::VectorXd::Zero(n);
   double last_self = 0.0;
-  Eigen::VectorXd dq(n);
-  for (int k = 0; k <= steps; ++k) {
+  std::vector<size_t> due;
+  Eigen::VectorXd q(n), q_eval(n), dq(n);
+  double t_eval = 0.0;
+  int k_eval = -1;  // the last evaluated sample
+  bool jump = options.certify_by_motion_bound && speed_given;
+  // Bound on how far any point of shape i moved from shape_q[i] to q (dq = |q - shape_q[i]|): the smaller
+  // of the constant-reach bound and the Grönwall bound on the axis distances.
+  auto displacement = [&](size_t i) {
+    const int body = im.robot[i].body;
+    double reach = 0.0, a = 0.0, sum = 0.0;
+    for (int j = 0; j <= body; ++j) {
+      const double d = std::abs(q[j] - shape_q[i][j]);
+      reach += im.shape_reach[i][j] * d;
+      if (shape_rho[i][j] < 0.0) {
+        a += d;
+      } else {
+        a += shape_rho[i][j] * d;
+        sum += d;
+      }
+    }
+    return std::min(reach, sum > 1e-12 ? a * std::expm1(sum) / sum : a);
+  };
+  // With speed_bound: the longest time from now over which shape i's bound provably stays within its slack
+  // (every joint moving at most at its bound; uses A / (1 - S) >= the Grönwall bound, and the reach bound).
+  auto time_left = [&](size_t i, double slack) {
+    const int body = im.robot[i].body;
+    double reach0 = 0.0, reach_rate = 0.0, a0 = 0.0, a_rate = 0.0, s0 = 0.0, s_rate = 0.0;
+    for (int j = 0; j <= body; ++j) {
+      const double d = std::abs(q[j] - shape_q[i][j]), v = options.speed_bound[j];
+      reach0 += im.shape_reach[i][j] * d;
+      reach_rate += im.shape_reach[i][j] * v;
+      const double rho = shape_rho[i][j] < 0.0 ? 1.0 : shape_rho[i][j];
+      a0 += rho * d;
+      a_rate += rho * v;
+      if (shape_rho[i][j] >= 0.0) s0 += d, s_rate += v;
+    }
+    const double inf = std::numeric_limits<double>::infinity();
+    const double by_reach = reach_rate > 0.0 ? (slack - reach0) / reach_rate : inf;
+    const double grown_rate = a_rate + slack * s_rate;
+    const double by_axes = grown_rate > 0.0 ? (slack * (1.0 - s0) - a0) / grown_rate : inf;
+    return std::max(by_reach, by_axes);
+  };
+  // With the speed bound each shape (and the self bound) is scheduled: the sample at which its bound could
+  // first run out; shapes not yet due are certified without any arithmetic, and samples before the
+  // earliest scheduled one are not evaluated at all.
+  std::vector<int> check_at(shapes, 0);
+  int self_check_at = 0;
+  constexpr int kGroupSamples = 8;
+  auto samples_within = [&](double tau) {  // samples k + 1 .. k + m lie within tau of sample k
+    const double m = std::floor(tau * options.rate_hz * (1.0 - 1e-9));
+    return m >= 1.0 ? static_cast<int>(std::min<double>(m, steps + 1)) : 0;
+  };
+  int k = 0;
+  while (k <= steps) {
     const double t = std::min(T, k / options.rate_hz);
     trajectory.Evaluate(t, &q, nullptr, nullptr, nullptr);
-    if (k > 0) {
-      dq = (q - q_prev).cwiseAbs();
-      moved += im.reach.dot(dq);
-      for (size_t i = 0; i < shapes; ++i) shape_moved[i] += im.shape_reach[i].dot(dq);
+    ++out.evaluated_samples;
+    if (jump && k_eval >= 0) {
+      // The caller's speed bound must hold: if this sample moved farther than it allows since the last
+      // evaluated one, the samples skipped in between are walked again one by one.
+      const double dt = t - t_eval;
+      bool within = true;
+      for (int j = 0; j < n && within; ++j)
+        within = std::abs(q[j] - q_eval[j]) <= options.speed_bound[j] * dt * (1.0 + 1e-9) + 1e-12;
+      if (!within) {
+        jump = false;
+        out.speed_bound_violated = true;
+        out.samples -= k - k_eval - 1;
+        k = k_eval + 1;
+        std::fill(check_at.begin(), check_at.end(), k);
+        self_check_at = k;
+        continue;
+      }
     }
-    q_prev = q;
+    q_eval = q;
+    t_eval = t;
+    k_eval = k;
     ++out.samples;
-    const bool bound = options.certify_by_motion_bound && have_last;
+    const bool bound = options.certify_by_motion_bound && k > 0;
     due.clear();
-    for (size_t i = 0; i < shapes; ++i)
-      if (!bound || !(shape_last[i] - shape_moved[i] >= options.world_margin)) due.push_back(i);
-    // Two points on different links move at most 2 * moved relative to each other.
-    const bool self_due = options.self_collision && (!bound || !(last_self - 2.0 * moved > 0.0));
-    if (due.empty() && !self_due) continue;
-    ExactStateReport r;
-    if (self_due) {
-      im.Place(q);
-      if (im.QuerySelfDistance(options.report_distance, &last_self, &r))
-        return fail(ExactStatus::kSelfContact, t, r);
-      moved = 0.0;
-    } else {
-      im.Kinematics(q);
+    for (size_t i = 0; i < shapes; ++i) {
+      // Scheduled later: certified. Shapes due within a few samples are checked now with the others, which
+      // keeps their schedules together (fewer samples to evaluate).
+      if (bound && check_at[i] > k + (jump ? kGroupSamples : 0)) continue;
+      const double slack = shape_last[i] - (bound ? displacement(i) : 0.0);
+      if (!bound || !(slack >= options.world_margin))
+        due.push_back(i);
+      else
+        check_at[i] =
+            jump ? k + 1 + samples_within(time_left(i, shape_last[i] - options.world_margin)) : k + 1;
     }
-    ++out.computed_samples;
-    for (size_t i : due) {
-      if (!self_due) im.PlaceShape(i);
-      const Impl::WorldQuery wq = im.ShapeWorld(i, options.report_distance);
-      shape_last[i] = wq.best;
-      shape_moved[i] = 0.0;
-      if (wq.world_object >= 0) {
-        r.link = im.model.links()[im.robot[i].link].name;
-        r.obstacle = im.world[wq.world_object].name;
+    // Two points on different links move at most 2 * (the reach bound) relative to each other.
+    bool self_due = false;
+    if (options.self_collision && !(bound && self_check_at > k)) {
+      const double self_moved = bound ? 2.0 * im.reach.dot((q - self_q).cwiseAbs()) : 0.0;
+      self_due = !bound || !(last_self - self_moved > 0.0);
+      if (!self_due) self_check_at = k + 1;
+      if (!self_due && jump) {
+        const double rate = 2.0 * im.reach.dot(options.speed_bound);
+        self_check_at += rate > 0.0 ? samples_within((last_self - self_moved) / rate) : steps + 1;
       }
-      r.world_clearance = wq.best;
-      if (wq.best < out.min_world_clearance && wq.world_object >= 0) {
-        out.min_world_clearance = wq.best;
-        out.min_clearance_time_s = t;
-        out.nearest_link = r.link;
-        out.nearest_obstacle = r.obstacle;
-      }
-      if (wq.contact) return fail(ExactStatus::kWorldContact, t, r);
-      if (wq.best < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
     }
-    have_last = true;
+    if (!due.empty() || self_due) {
+      ExactStateReport r;
+      if (self_due) {
+        im.Place(q);
+        if (im.QuerySelfDistance(options.report_distance, &last_self, &r))
+          return fail(ExactStatus::kSelfContact, t, r);
+        self_q = q;
+        self_check_at = k + 1;
+        if (jump) {
+          const double rate = 2.0 * im.reach.dot(options.speed_bound);
+          self_check_at += rate > 0.0 ? samples_within(last_self / rate) : steps + 1;
+        }
+      } else {
+        im.Kinematics(q);
+      }
+      ++out.computed_samples;
+      for (size_t i : due) {
+        if (!self_due) im.PlaceShape(i);
+        const Impl::WorldQuery wq = im.ShapeWorld(i, options.report_distance);
+        ++out.shape_queries;
+        shape_last[i] = wq.best;
+        shape_q[i] = q;
+        if (options.certify_by_motion_bound) im.AxisDistances(i, &shape_rho[i]);
+        if (wq.world_object >= 0) {
+          r.link = im.model.links()[im.robot[i].link].name;
+          r.obstacle = im.world[wq.world_object].name;
+        }
+        r.world_clearance = wq.best;
+        if (wq.best < out.min_world_clearance && wq.world_object >= 0) {
+          out.min_world_clearance = wq.best;
+          out.min_clearance_time_s = t;
+          out.nearest_link = r.link;
+          out.nearest_obstacle = r.obstacle;
+        }
+        if (wq.contact) return fail(ExactStatus::kWorldContact, t, r);
+        if (wq.best < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
+        check_at[i] = jump ? k + 1 + samples_within(time_left(i, wq.best - options.world_margin)) : k + 1;
+      }
+    }
+    int next = k + 1;
+    if (jump) {
+      next = options.self_collision ? self_check_at : steps + 1;
+      for (size_t i = 0; i < shapes; ++i) next = std::min(next, check_at[i]);
+      next = std::clamp(next, k + 1, steps + 1);
+      out.samples += next - k - 1;  // certified without evaluation
+    }
+    k = next;
   }
   return out;
 }

@@ -590,7 +590,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       }
       trajectory = poly;
     }
-    if (im.exact && !ExactValidateInto(*im.exact, *trajectory, out.clearance_margin, &out))
+    if (im.exact && !ExactValidateInto(*im.exact, *trajectory, out.clearance_margin, im.limits, &out))
       return finish(PlanStatus::kExactValidationFailed, out.message);
     out.trajectory = trajectory;
     out.min_clearance = report.min_clearance;

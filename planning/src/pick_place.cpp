@@ -288,7 +288,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   std::string exact_why;
   if (free_space_.config().exact_validation &&
       !ExactCheckAgainst(model, line_checker_.world(), *seg.trajectory, line_checker_.options().world_margin,
-                         &exact_why)) {
+                         free_space_.limits(), &exact_why)) {
     if (why) *why = name + ": the straight line " + exact_why;
     return std::nullopt;
   }

@@ -61,4 +61,8 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
   return r;
 }
 
+Eigen::VectorXd SpeedBoundAfterValidation(const KinematicLimits& limits, const ValidationOptions& options) {
+  return (limits.velocity + limits.acceleration / options.rate_hz) * (1.0 + options.limit_tolerance);
+}
+
 }  // namespace hcm::planning

@@ -8,12 +8,6 @@
 // bar is held at what the data allows: hcm's pose must agree with that one and reach ≥ 95 % of its fraction
 // (measured: 35.7 % vs 36.4 %, poses 0.42 mm / 0.13° apart), or 50 % if the reference ever exceeds it.
 #include <gtest/gtest.h>
-
-#include <filesystem>
-#include <fstream>
-#include <iostream>
-#include <sstream>
-
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/pipelines/registration/CorrespondenceChecker.h>
@@ -21,6 +15,11 @@
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 #include <open3d/utility/Random.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
 
 #include "../../perception/src/kd_tree.hpp"
 #include "hcm/geometry/mesh_io.hpp"

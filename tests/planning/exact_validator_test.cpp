@@ -228,6 +228,58 @@ TEST_F(ExactValidatorTest, MotionBoundNeverChangesTheVerdict) {
   EXPECT_GE(validator_.joint_reach()[0], std::hypot(tcp.x(), tcp.y()));
 }
 
+// With a speed bound the validator schedules each shape's next check and skips evaluating samples; the
+// verdict, the first violation and the minimum clearance stay the dense ones. A bound the trajectory breaks
+// (a tenth of its speed) is noticed and the skipped samples are walked again: still the dense verdict.
+TEST_F(ExactValidatorTest, SpeedBoundSkipsSamplesAndKeepsTheDenseVerdict) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Vector3d p = MidTcp();
+  const PolylineTrajectory traj({q0_, q1_}, limits_);
+  ASSERT_TRUE(ValidateTrajectory(traj, checker_, limits_, model_.PositionMin(), model_.PositionMax()).valid);
+  // Self pairs off, as the planner runs it (their constant-reach bound would allow little skipping).
+  ExactValidationOptions dense;
+  dense.certify_by_motion_bound = false;
+  dense.self_collision = false;
+  ExactValidationOptions fast = dense;
+  fast.certify_by_motion_bound = true;
+  fast.speed_bound = SpeedBoundAfterValidation(limits_);
+  ExactValidationOptions wrong;
+  wrong.speed_bound = 0.1 * fast.speed_bound;
+  int valid = 0, invalid = 0, evaluated = 0, samples = 0, violated = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    CollisionWorld world;
+    world.Add(Primitive::Box(
+        "b", Eigen::Isometry3d(Eigen::Translation3d(p + Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3)),
+        Eigen::Vector3d(0.1, 0.1, 0.1)));
+    validator_.SetWorld(world);
+    const ExactValidationReport a = validator_.Validate(traj, dense);
+    for (const ExactValidationOptions* o : {&fast, &wrong}) {
+      const ExactValidationReport b = validator_.Validate(traj, *o);
+      EXPECT_EQ(a.status, b.status) << trial;
+      EXPECT_EQ(a.first_violation_s, b.first_violation_s) << trial;
+      EXPECT_GE(b.min_world_clearance, a.min_world_clearance - 1e-12) << trial;
+      if (a.valid()) {
+        EXPECT_EQ(b.samples, a.samples) << trial;  // every sample covered
+      }
+      if (o == &fast) {
+        EXPECT_FALSE(b.speed_bound_violated) << trial;
+        evaluated += b.evaluated_samples;
+        samples += b.samples;
+      } else {
+        violated += b.speed_bound_violated;
+      }
+    }
+    a.valid() ? ++valid : ++invalid;
+  }
+  EXPECT_GT(valid, 0);
+  EXPECT_GT(invalid, 0);
+  // Samples certified without evaluating the trajectory (measured: 75 % evaluated; the 3.1 rad/s bound of
+  // every joint at once is far above this motion's speed, so the schedules run a few samples ahead).
+  EXPECT_LT(evaluated, 0.9 * samples);
+  EXPECT_GT(violated, 0);
+}
+
 TEST(ExactValidatorRobots, EveryDatasetRobotHasExactGeometryAndFiniteReaches) {
   for (const char* name : {"panda", "panda_jaw", "panda_vacuum", "scara", "scara_jaw", "scara_vacuum", "ur5e",
                            "ur5e_jaw", "ur5e_vacuum"}) {
@@ -248,18 +300,45 @@ TEST(ExactValidatorRobots, EveryDatasetRobotHasExactGeometryAndFiniteReaches) {
   }
 }
 
+// The message of the exception `f` throws (fails the test when it throws nothing or another type).
+template <typename E, typename F>
+std::string Thrown(F f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "nothing thrown";
+  return "";
+}
+
 TEST_F(ExactValidatorTest, BadOptionsAndSizesAreNamed) {
   ExactValidationOptions o;
   o.report_distance = 0.001;
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("report_distance"), std::string::npos);
+  EXPECT_EQ(why, "ExactValidationOptions.report_distance must be finite and > world_margin");
   const PolylineTrajectory traj({q0_, q1_}, limits_);
-  EXPECT_THROW(validator_.Validate(traj, o), std::invalid_argument);
-  EXPECT_THROW(validator_.CheckState(Eigen::VectorXd::Zero(3), 0.0), std::invalid_argument);
-  EXPECT_THROW(validator_.SphereDistance(Eigen::Vector3d::Zero(), 0.1, 0), std::out_of_range);
+  EXPECT_EQ(
+      Thrown<std::invalid_argument>([&] { validator_.Validate(traj, o); }),
+      "ExactValidator::Validate: ExactValidationOptions.report_distance must be finite and > world_margin");
+  o = {};
+  o.speed_bound = Eigen::VectorXd::Constant(6, -1.0);
+  EXPECT_EQ(Thrown<std::invalid_argument>([&] { validator_.Validate(traj, o); }),
+            "ExactValidator::Validate: ExactValidationOptions.speed_bound must be finite and >= 0 for every "
+            "joint (or empty)");
+  o.speed_bound = Eigen::VectorXd::Ones(3);
+  EXPECT_EQ(Thrown<std::invalid_argument>([&] { validator_.Validate(traj, o); }),
+            "ExactValidator::Validate: speed_bound has 3 values, the model 6 joints");
+  EXPECT_EQ(Thrown<std::invalid_argument>([&] { validator_.CheckState(Eigen::VectorXd::Zero(3), 0.0); }),
+            "ExactValidator::CheckState: q needs 6 values");
+  EXPECT_EQ(Thrown<std::out_of_range>([&] { validator_.SphereDistance(Eigen::Vector3d::Zero(), 0.1, 0); }),
+            "ExactValidator::SphereDistance: no primitive 0");
   CollisionWorld w;
-  EXPECT_THROW(w.AddMesh({"empty", Eigen::Isometry3d::Identity(), nullptr}), std::invalid_argument);
+  EXPECT_EQ(Thrown<std::invalid_argument>([&] {
+              w.AddMesh({"empty", Eigen::Isometry3d::Identity(), nullptr});
+            }),
+            "CollisionWorld::AddMesh: mesh 'empty': the mesh is missing or has no triangles");
 }
 
 TEST_F(ExactValidatorTest, SelfContactsAreFoundAndCoveredBySpheres) {

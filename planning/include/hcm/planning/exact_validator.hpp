@@ -21,15 +21,28 @@
 //    (boolean collide; distance >= 0, the same rule as the planner's self pairs).
 //
 // Density: every sample at rate_hz over [0, duration] plus the final instant is covered, either computed or
-// certified. At a computed sample FCL gives the robot–world clearance d_w and the minimum distance d_s over
-// the checked self pairs (both capped at report_distance). Between computed samples no point of the robot
-// moves farther than m = sum_k R_k |q_k(t_j) - q_k(t_{j-1})| summed over the samples since then, where R_k
-// bounds the distance of any robot shape point outboard of joint k from that joint's axis (from the
-// model's constant link offsets, shape bounding spheres and prismatic ranges; configuration independent;
-// R_k = 1 for a prismatic joint). So a later sample keeps world clearance >= d_w - m and self distance >=
-// d_s - 2 m; while d_w - m >= world_margin and d_s - 2 m > 0 it is certified without a query, otherwise it
-// is computed. `min_world_clearance` is the minimum over the computed samples (certified ones are >= the
-// margin by construction, and near the minimum the samples are computed since the bound runs out).
+// certified. At a computed sample FCL gives the robot–world clearance d_w of each robot shape (capped at
+// report_distance) and the minimum distance d_s over the checked self pairs. Motion bounds then certify
+// later samples without a query. For shape i last computed at configuration q0, at configuration q (any q:
+// the bounds use the displacement dq = |q - q0|, not the path between them) no point of the shape is
+// farther from where it was than
+//   m_i = min( sum_k R_ik dq_k ,  A (e^S - 1) / S ),   A = sum_k rho_k dq_k,  S = sum_{k revolute} dq_k,
+// where R_ik bounds the distance of any point of the shape from joint k's axis over all configurations
+// (constant link offsets, the shape's bounding sphere, prismatic ranges; R = 1 for a prismatic joint), and
+// rho_k is that distance at q0 (the shape centre's distance from the axis plus its bounding radius; 1 for a
+// prismatic joint). The second term is Grönwall's bound on moving along the straight joint path q0 -> q:
+// a point's speed is sum_k rho_k(s) dq_k and rho_k can grow only by the point's own displacement. So shape i
+// keeps clearance >= d_w - m_i, and two points on different links keep self distance >= d_s - 2 sum_k R_k
+// dq_k (R_k = max_i R_ik, from the self sample's configuration); while d_w - m_i >= world_margin and the
+// self bound stays > 0 a sample is certified, otherwise it is computed.
+// With speed_bound (rad/s or m/s per joint, a bound on |q̇| at all times, e.g. the validated velocity
+// limits) the validator also skips evaluating the trajectory: from a computed sample it jumps to the first
+// sample whose bounds could run out if every joint moved at its bound (linear in time for the reach bound;
+// A / (1 - S) >= the Grönwall term for the other). Each evaluated sample checks |q - q_prev| <= speed_bound
+// * dt against the previous evaluated one; if the bound was wrong the skipped samples are walked again one
+// by one (speed_bound_violated in the report) and the verdict is still the dense one.
+// `min_world_clearance` is the minimum over the computed samples (certified ones are >= the margin by
+// construction, and near the minimum the samples are computed since the bound runs out).
 // Frames: everything in the robot model's base frame W (the CollisionWorld's frame). Units: m, rad, s.
 // FCL and its headers stay inside the implementation (pimpl). Not thread-safe: one validator per thread.
 #pragma once
@@ -53,6 +66,9 @@ struct ExactValidationOptions {
   double report_distance =
       0.05;  // m, clearances are computed up to this (> world_margin); beyond: "at least"
   bool certify_by_motion_bound = true;  // false: compute every sample's distances (slower; same verdict)
+  // Optional |q̇| bound per joint for skipping samples (see above); empty: every sample is evaluated. Must
+  // have one value >= 0 per joint (Validate throws otherwise).
+  Eigen::VectorXd speed_bound;
   bool IsValid(std::string* why) const;
 
   // What the MotionPlanner runs after its sphere-model validation passed at every 1 kHz sample:
@@ -60,7 +76,10 @@ struct ExactValidationOptions {
   // self pair of spheres apart and the spheres contain the exact shapes (robot::SpheresCovering is a
   // conservative cover, and a link without primitives is its spheres), so an exact self contact is
   // impossible there (measured: the exact self-distance queries doubled the cost, hcm-bench-planning_world).
-  static ExactValidationOptions AfterSphereValidation(double margin);
+  // speed_bound: as above (the planner passes its velocity limits with the validation tolerance plus one
+  // sample period of its acceleration limits, since its validation checked both at every sample).
+  static ExactValidationOptions AfterSphereValidation(double margin,
+                                                      const Eigen::VectorXd& speed_bound = Eigen::VectorXd());
 };
 
 enum class ExactStatus {
@@ -74,10 +93,13 @@ const char* ToString(ExactStatus status);
 struct ExactValidationReport {
   ExactStatus status = ExactStatus::kValid;
   bool valid() const { return status == ExactStatus::kValid; }
-  std::string message;            // empty when valid; else what failed first, when, which link and obstacle
-  int samples = 0;                // samples covered (computed or certified)
-  int computed_samples = 0;       // samples whose robot–world distances were computed with FCL
-  double first_violation_s = -1;  // time of the first failing sample, -1 if none
+  std::string message;        // empty when valid; else what failed first, when, which link and obstacle
+  int samples = 0;            // samples covered (computed or certified)
+  int computed_samples = 0;   // samples whose robot–world distances were computed with FCL
+  int shape_queries = 0;      // robot shape vs world FCL queries made (over the computed samples)
+  int evaluated_samples = 0;  // samples at which the trajectory was evaluated (all without speed_bound)
+  bool speed_bound_violated = false;  // the trajectory moved faster than options.speed_bound somewhere
+  double first_violation_s = -1;      // time of the first failing sample, -1 if none
   // m, minimum exact robot–world distance over the computed samples, capped at report_distance (0 when a
   // contact was found; +report_distance for an empty world).
   double min_world_clearance = 0.0;

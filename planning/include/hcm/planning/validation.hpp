@@ -37,4 +37,11 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
                                     const Eigen::VectorXd& position_max,
                                     const ValidationOptions& options = {});
 
+// A |q̇| bound (per joint) at all times for a trajectory that ValidateTrajectory accepted with `options`
+// against `limits`: the velocity limits with the tolerance, plus one sample period of the acceleration
+// limits (between two samples the speed exceeds the sampled speeds by at most the acceleration times the
+// period). For ExactValidationOptions::speed_bound.
+Eigen::VectorXd SpeedBoundAfterValidation(const KinematicLimits& limits,
+                                          const ValidationOptions& options = {});
+
 }  // namespace hcm::planning
