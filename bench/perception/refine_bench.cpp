@@ -120,8 +120,9 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   hcm::perception::PoseRefinerConfig cfg;
   cfg.cull_back_faces = false;  // the scene is the whole surface, not one view
-  cfg.max_scene_points = 1600;  // of the 3,000–3,600 scene points (PCL and Open3D use all)
-  // "hcm" is the solver the work detector uses (iteratively reweighted Gauss–Newton); "hcm-ceres" the same
+  cfg.max_scene_points = 4000;  // every one of the 3,000–3,600 scene points, as PCL and Open3D get
+  // "hcm" is the solver the work detector uses (iteratively reweighted Gauss–Newton) on every scene point;
+  // "hcm-1600" the same on a 1,600-point subsample (the detector subsamples); "hcm-ceres" the same
   // cost solved by Ceres on the reusable problem.
   cfg.solver = hcm::perception::PoseRefinerConfig::Solver::kGaussNewton;
   hcm::perception::PoseRefiner refiner(cfg);
@@ -133,6 +134,11 @@ int main(int argc, char** argv) {
   cfg.point_to_point_weight = 0.0;  // variant: pure point-to-plane
   hcm::perception::PoseRefiner refiner_p2p(cfg);
   refiner_p2p.SetModel(model.points, model.normals);
+  // The detector's practice: a deterministic subsample of the scene (every k-th point) for speed.
+  cfg.point_to_point_weight = hcm::perception::PoseRefinerConfig{}.point_to_point_weight;
+  cfg.max_scene_points = 1600;
+  hcm::perception::PoseRefiner refiner_sub(cfg);
+  refiner_sub.SetModel(model.points, model.normals);
 
   pcl::PointCloud<pcl::PointNormal>::Ptr tgt_n(new pcl::PointCloud<pcl::PointNormal>);
   pcl::PointCloud<pcl::PointXYZ>::Ptr tgt(new pcl::PointCloud<pcl::PointXYZ>);
@@ -145,7 +151,7 @@ int main(int argc, char** argv) {
   }
   for (const Setting& s : settings) {
     if (!refine) break;
-    std::vector<double> add[7], cpu[7];
+    std::vector<double> add[8], cpu[8];
     hcm::geometry::Rng rng(42);
     for (int t = 0; t < trials; ++t) {
       Eigen::Isometry3d X_true = Perturb(rng, 360 * rng.Uniform(), 0);
@@ -178,6 +184,10 @@ int main(int argc, char** argv) {
       const auto res3 = refiner_p2p.Refine(scene, init, scene_n);
       cpu[3].push_back(CpuMs() - c0);
       add[3].push_back(1e3 * Add(verts, res3.X_SM, X_true));
+      c0 = CpuMs();
+      const auto res7 = refiner_sub.Refine(scene, init, scene_n);
+      cpu[7].push_back(CpuMs() - c0);
+      add[7].push_back(1e3 * Add(verts, res7.X_SM, X_true));
       // PCL clouds: scene expressed in the model frame of the initial guess (source), model = target.
       const Eigen::Isometry3d X_init_inv = init.inverse();
       pcl::PointCloud<pcl::PointNormal>::Ptr src_n(new pcl::PointCloud<pcl::PointNormal>);
@@ -244,10 +254,10 @@ int main(int argc, char** argv) {
         add[2].push_back(1e3 * Add(verts, init * T.inverse(), X_true));
       }
     }
-    const char* names[7] = {
+    const char* names[8] = {
         "hcm",         "pcl-p2plane", "pcl-gicp", "hcm-no-point-term", "open3d-p2plane-tukey",
-        "open3d-gicp", "hcm-ceres"};
-    for (int m = 0; m < 7; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
+        "open3d-gicp", "hcm-ceres",   "hcm-1600"};
+    for (int m = 0; m < 8; ++m) rows.push_back({names[m], s.name, Median(add[m]), Median(cpu[m])});
   }
   std::printf("model %s, %d trials per setting\n%-20s %-26s %14s %12s\n", model_name.c_str(), trials,
               "method", "setting", "median ADD mm", "CPU ms p50");
