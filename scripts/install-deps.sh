@@ -46,7 +46,7 @@ perception libceres-dev        # Ceres: the robust point-to-plane SE(3) pose ref
 perception libopencv-dev       # OpenCV: distance transform for discharge placement (+ contrib surface_matching)
 perception opencv-doc          # real-data test: surface_matching's parasaurolophus model and rs1 scene
 perception libcgal-demo        # mechanical demo meshes (pinion, rotor, ...) used as workpiece models
-perception libopen3d-dev       # Open3D 0.16: point-to-plane + Tukey and GICP refiner baselines in hcm-bench-perception
+perception libopen3d-dev       # Open3D 0.16: refiner baselines in hcm-bench-perception; the real-data test's independent pose
 hw_sim libbullet-dev  # settling part piles
 hw_sim libfcl-dev     # FCL: the independent interpenetration check of settled piles (tests/hw_sim)
 transport protobuf-compiler       # protoc: C++ and Python code from transport/proto at build time
