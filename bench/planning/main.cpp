@@ -260,6 +260,10 @@ int main(int argc, char** argv) {
       config.jerk_fraction = v;
     else if (name == "shortcut_attempts")
       config.shortcut_attempts = static_cast<int>(v);
+    else if (name == "partial_shortcut_attempts")
+      config.partial_shortcut_attempts = static_cast<int>(v);
+    else if (name == "partial_corner_factor")
+      config.partial_corner_factor = v;
     else if (name == "blend_deviation")
       config.blend_deviation = v;
     else if (name == "optimiser_policy")

@@ -22,6 +22,7 @@
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 #include "optimiser_internal.hpp"
+#include "partial_shortcut.hpp"
 
 namespace hcm::planning {
 namespace ob = ompl::base;
@@ -79,6 +80,7 @@ bool PlannerConfig::IsValid(std::string* why) const {
     return fail("blend_deviation must be >= 0 and finite");
   if (!(jerk_fraction > 0.0 && jerk_fraction <= 1.0)) return fail("jerk_fraction must be in (0, 1]");
   if (shortcut_attempts < 0) return fail("shortcut_attempts must be >= 0");
+  if (partial_shortcut_attempts < 0) return fail("partial_shortcut_attempts must be >= 0");
   if (!(shortcut_cpu_s >= 0.0)) return fail("shortcut_cpu_s must be >= 0");
   return true;
 }
@@ -130,11 +132,6 @@ constexpr double kMinimumBuffer = 0.0005;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-// The time metric of a straight segment: its cruise time max_i |b_i - a_i| / v_i.
-double SegmentTime(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::VectorXd& inv_velocity) {
-  return (b - a).cwiseAbs().cwiseProduct(inv_velocity).maxCoeff();
 }
 
 // Random shortcuts of a checked path (>= 3 waypoints) in the time metric: two points on different segments,
@@ -503,6 +500,17 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
                           im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng,
                           &path) > 0)
         seed_name += "+shortcut";
+      // A corner costs about half the time to stop and restart the fastest-stopping joint.
+      const double corner_cost = im.config.partial_corner_factor *
+                                 im.limits.velocity.cwiseQuotient(im.limits.acceleration).maxCoeff();
+      if (im.config.partial_shortcut_attempts > 0 &&
+          PartialShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
+                                 corner_cost, im.config.partial_shortcut_attempts, im.config.shortcut_cpu_s,
+                                 deadline, &im.rng, &path) > 0) {
+        seed_name += "+partial";
+        ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
+                        im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng, &path);
+      }
       out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
     }
     out.path = path;

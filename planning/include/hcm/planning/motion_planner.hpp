@@ -143,6 +143,10 @@ struct PlannerConfig {
   // at edge_resolution; this many attempts (0 = none) within shortcut_cpu_s of thread CPU time.
   int shortcut_attempts = 150;
   double shortcut_cpu_s = 0.004;
+  // Then partial shortcuts (one joint at a time, the others following the path) in the same metric, this
+  // many attempts (0 = none) within another shortcut_cpu_s.
+  int partial_shortcut_attempts = 0;
+  double partial_corner_factor = 0.5;  // a waypoint it adds costs this × max_i v_i / a_i (s)
   // Validate the returned trajectory against the exact geometry with FCL as well (ExactValidator).
   bool exact_validation = true;
   bool IsValid(std::string* why) const;
