@@ -236,6 +236,25 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   flw_x_ = flc_x_;  // base-fixed links; the others are placed in IsValid
   flw_y_ = flc_y_;
   flw_z_ = flc_z_;
+  // Batch buffers; base-fixed spheres and link bounds are the same in every lane.
+  constexpr int L = kBatchLanes;
+  bq_.assign(static_cast<size_t>(dof_) * L, 0.0f);
+  bc_ = bq_;
+  bs_ = bq_;
+  bw_.assign(3 * L * fbx_.size(), 0.0f);
+  for (size_t i = 0; i < fbx_.size(); ++i)
+    for (int l = 0; l < L; ++l) {
+      bw_[(3 * i) * L + l] = fbx_[i];
+      bw_[(3 * i + 1) * L + l] = fby_[i];
+      bw_[(3 * i + 2) * L + l] = fbz_[i];
+    }
+  blw_.assign(3 * L * links.size(), 0.0f);
+  for (size_t i = 0; i < links.size(); ++i)
+    for (int l = 0; l < L; ++l) {
+      blw_[(3 * i) * L + l] = flc_x_[i];
+      blw_[(3 * i + 1) * L + l] = flc_y_[i];
+      blw_[(3 * i + 2) * L + l] = flc_z_[i];
+    }
   UpdateFloatRadii();
 }
 
@@ -555,6 +574,191 @@ bool SphereChecker::CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool 
 }
 
 bool SphereChecker::IsValid(const Eigen::Ref<const Eigen::VectorXd>& q) const { return CheckState(q, true); }
+
+namespace {
+
+constexpr int kL = SphereChecker::kBatchLanes;
+using Lanes = Eigen::Array<float, kL, 1>;  // one value per state (two SSE packets)
+using LaneMap = Eigen::Map<Lanes>;
+using ConstLaneMap = Eigen::Map<const Lanes>;
+
+// A lane pose: rotation row-major (R[3 r + c]) and origin, per lane.
+struct LanePose {
+  Lanes R[9];
+  Lanes t[3];
+};
+
+// y = R b + t per lane for a constant point b, in the scalar path's operation order.
+inline void PlacePoint(const LanePose& X, float bx, float by, float bz, float* y) {
+  for (int r = 0; r < 3; ++r) LaneMap{y + r * kL} = X.R[3 * r] * bx + X.R[3 * r + 1] * by + X.R[3 * r + 2] * bz + X.t[r];
+}
+
+}  // namespace
+
+unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m,
+                                  bool stop_at_first) const {
+  assert(qs.rows() == dof_ && m >= 1 && m <= kL && col + m <= qs.cols());
+  checks_ += static_cast<std::uint64_t>(m);
+  if (base_hits_world_) return 0u;
+  const bool self = options_.self_collision;
+  // Joint values per lane (lanes past m repeat the last state), then every cosine and sine at once.
+  for (int k = 0; k < dof_; ++k) {
+    Lanes v;
+    for (int l = 0; l < kL; ++l) v[l] = static_cast<float>(qs(k, col + std::min(l, m - 1)));
+    LaneMap vq(&bq_[k * kL]), vc(&bc_[k * kL]), vs(&bs_[k * kL]);
+    vq = v;
+    vc = v.cos();
+    vs = v.sin();
+  }
+  bool alive[kL];
+  for (int l = 0; l < kL; ++l) alive[l] = l < m;
+  // Ends the lanes whose minimum (distance^2 - radius^2) is negative; true when the chunk is decided (a
+  // failure with stop_at_first, or no lane left).
+  auto retire = [&](const Lanes& worst) {
+    bool any = false, left = false;
+    for (int l = 0; l < kL; ++l) {
+      const bool h = alive[l] && worst[l] < 0.0f;
+      any |= h;
+      alive[l] = alive[l] && !h;
+      left |= alive[l];
+    }
+    return (stop_at_first && any) || !left;
+  };
+  // A lane is near when its squared distance is below reach2 and it is still alive.
+  auto any_near = [&](const Lanes& d2, float reach2) {
+    for (int l = 0; l < kL; ++l)
+      if (alive[l] && d2[l] < reach2) return true;
+    return false;
+  };
+  LanePose X;
+  const int n_obstacles = static_cast<int>(fo_cx_.size());
+  for (int k = 0; k < dof_; ++k) {
+    const BodyFkF& b = fbodies_[k];
+    const Lanes c = ConstLaneMap(&bc_[k * kL]), s = ConstLaneMap(&bs_[k * kL]);
+    // X_parent_body per lane (see ChainBody), then X_W_body = X_W_parent X_parent_body.
+    LanePose P;
+    for (int r = 0; r < 3; ++r) {
+      const float r0 = b.R0(r, 0), r1 = b.R0(r, 1), r2 = b.R0(r, 2);
+      if (b.prismatic) {
+        P.R[3 * r] = Lanes::Constant(r0);
+        P.R[3 * r + 1] = Lanes::Constant(r1);
+        P.t[r] = b.t0[r] + ConstLaneMap(&bq_[k * kL]) * r2;
+      } else {
+        P.R[3 * r] = c * r0 + s * r1;
+        P.R[3 * r + 1] = -s * r0 + c * r1;
+        P.t[r] = Lanes::Constant(b.t0[r]);
+      }
+      P.R[3 * r + 2] = Lanes::Constant(r2);
+    }
+    if (k == 0) {
+      X = P;
+    } else {
+      LanePose N;
+      for (int r = 0; r < 3; ++r) {
+        for (int cc = 0; cc < 3; ++cc)
+          N.R[3 * r + cc] = X.R[3 * r] * P.R[cc] + X.R[3 * r + 1] * P.R[3 + cc] + X.R[3 * r + 2] * P.R[6 + cc];
+        N.t[r] = X.R[3 * r] * P.t[0] + X.R[3 * r + 1] * P.t[1] + X.R[3 * r + 2] * P.t[2] + X.t[r];
+      }
+      X = N;
+    }
+    const int g = k + 1;
+    const int begin = fgb_[g], end = begin + (group_begin_[g + 1] - group_begin_[g]);
+    if (begin == end) continue;
+    // Place the body's spheres and link bounds in every lane.
+    for (int i = begin; i < end; ++i) PlacePoint(X, fbx_[i], fby_[i], fbz_[i], &bw_[3 * i * kL]);
+    for (int l : group_links_[g]) PlacePoint(X, flc_x_[l], flc_y_[l], flc_z_[l], &blw_[3 * l * kL]);
+    // World: the obstacles near the body's bounding sphere in some live lane, then its spheres against them.
+    alignas(16) float gc[3 * kL];
+    PlacePoint(X, fgc_x_[g], fgc_y_[g], fgc_z_[g], gc);
+    const Lanes gx = ConstLaneMap(gc), gy = ConstLaneMap(gc + kL), gz = ConstLaneMap(gc + 2 * kL);
+    const float gr = fgr_[g];
+    for (int o = 0; o < n_obstacles; ++o) {
+      const float reach = gr + fo_bound_[o];
+      const Lanes d2 = (gx - fo_cx_[o]).square() + (gy - fo_cy_[o]).square() + (gz - fo_cz_[o]).square();
+      if (!any_near(d2, reach * reach)) continue;
+      const float* ot = &fo_t_[3 * o];
+      const float* rt = &fo_rt_[9 * o];
+      const float* p = &fo_p_[3 * o];
+      const int type = ob_type_[o];
+      Lanes worst = Lanes::Constant(std::numeric_limits<float>::infinity());
+      for (int i = begin; i < end; ++i) {
+        const Lanes px = ConstLaneMap(&bw_[3 * i * kL]) - ot[0];
+        const Lanes py = ConstLaneMap(&bw_[(3 * i + 1) * kL]) - ot[1];
+        const Lanes pz = ConstLaneMap(&bw_[(3 * i + 2) * kL]) - ot[2];
+        const float r = fr_world_[i];
+        if (type == static_cast<int>(PrimitiveType::kBox)) {
+          const Lanes ox = ((rt[0] * px + rt[1] * py + rt[2] * pz).abs() - p[0]).max(0.0f);
+          const Lanes oy = ((rt[3] * px + rt[4] * py + rt[5] * pz).abs() - p[1]).max(0.0f);
+          const Lanes oz = ((rt[6] * px + rt[7] * py + rt[8] * pz).abs() - p[2]).max(0.0f);
+          worst = worst.min(ox * ox + oy * oy + oz * oz - r * r);
+        } else if (type == static_cast<int>(PrimitiveType::kCylinder)) {
+          const Lanes lx = rt[0] * px + rt[1] * py + rt[2] * pz;
+          const Lanes ly = rt[3] * px + rt[4] * py + rt[5] * pz;
+          const Lanes lz = rt[6] * px + rt[7] * py + rt[8] * pz;
+          const Lanes dr = ((lx * lx + ly * ly).sqrt() - p[0]).max(0.0f);
+          const Lanes da = (lz.abs() - p[1]).max(0.0f);
+          worst = worst.min(dr * dr + da * da - r * r);
+        } else {
+          const float rs = r + p[0];
+          worst = worst.min(px * px + py * py + pz * pz - rs * rs);
+        }
+      }
+      if (retire(worst)) return 0u;
+    }
+    if (!self) continue;
+    // Self pairs whose link bounds overlap in some live lane; a sphere of link a only against link b's
+    // spheres when it reaches link b's bounding sphere in some live lane.
+    const float margin = static_cast<float>(options_.self_margin);
+    for (int bi = block_begin_[g]; bi < block_begin_[g + 1]; ++bi) {
+      const SelfBlock& block = blocks_[bi];
+      const float* la = &blw_[3 * block.la * kL];
+      const float* lb = &blw_[3 * block.lb * kL];
+      const Lanes lbx = ConstLaneMap(lb), lby = ConstLaneMap(lb + kL), lbz = ConstLaneMap(lb + 2 * kL);
+      const float lbr = flr_[block.lb] + margin;
+      const float reach = flr_[block.la] + lbr;
+      if (!any_near((ConstLaneMap(la) - lbx).square() + (ConstLaneMap(la + kL) - lby).square() +
+                        (ConstLaneMap(la + 2 * kL) - lbz).square(),
+                    reach * reach))
+        continue;
+      Lanes worst = Lanes::Constant(std::numeric_limits<float>::infinity());
+      const int b0 = link_sphere_begin_[block.lb], b1 = link_sphere_end_[block.lb];
+      for (int a = link_sphere_begin_[block.la]; a < link_sphere_end_[block.la]; ++a) {
+        const Lanes ax = ConstLaneMap(&bw_[3 * a * kL]), ay = ConstLaneMap(&bw_[(3 * a + 1) * kL]),
+                    az = ConstLaneMap(&bw_[(3 * a + 2) * kL]);
+        const float ar = fself_r_[a], er = ar + lbr;
+        if (!any_near((ax - lbx).square() + (ay - lby).square() + (az - lbz).square(), er * er)) continue;
+        for (int bb = b0; bb < b1; ++bb) {
+          const float r = ar + fself_r_[bb];
+          const Lanes fx = ax - ConstLaneMap(&bw_[3 * bb * kL]), fy = ay - ConstLaneMap(&bw_[(3 * bb + 1) * kL]),
+                      fz = az - ConstLaneMap(&bw_[(3 * bb + 2) * kL]);
+          worst = worst.min(fx * fx + fy * fy + fz * fz - r * r);
+        }
+      }
+      if (retire(worst)) return 0u;
+    }
+  }
+  unsigned mask = 0u;
+  for (int l = 0; l < m; ++l) mask |= static_cast<unsigned>(alive[l]) << l;
+  return mask;
+}
+
+void SphereChecker::IsValidBatch(const Eigen::Ref<const Eigen::MatrixXd>& qs, bool* valid) const {
+  const int n = static_cast<int>(qs.cols());
+  for (int col = 0; col < n; col += kL) {
+    const int m = std::min(kL, n - col);
+    const unsigned mask = BatchMask(qs, col, m, false);
+    for (int j = 0; j < m; ++j) valid[col + j] = (mask >> j) & 1u;
+  }
+}
+
+bool SphereChecker::AllValid(const Eigen::Ref<const Eigen::MatrixXd>& qs) const {
+  const int n = static_cast<int>(qs.cols());
+  for (int col = 0; col < n; col += kL) {
+    const int m = std::min(kL, n - col);
+    if (BatchMask(qs, col, m, true) != (1u << m) - 1u) return false;
+  }
+  return true;
+}
 
 bool SphereChecker::IsValidReference(const Eigen::Ref<const Eigen::VectorXd>& q) const {
   return CheckState(q, false);

@@ -70,6 +70,17 @@ class SphereChecker {
   // The exact scalar double-precision test (same model, no slack). Counts one check.
   bool IsValidReference(const Eigen::Ref<const Eigen::VectorXd>& q) const;
   static constexpr double kFloatSlack = 2e-5;  // m, added to radii in IsValid's single-precision tests
+
+  // Several states at once, one per SIMD lane (states in lanes: the forward kinematics and every sphere test
+  // run on kBatchLanes states together). The same single-precision test as IsValid (same formulas, radii and
+  // slack), so the answers are IsValid's up to float rounding within kFloatSlack of a margin, and never accept
+  // a state IsValidReference rejects. qs: dof x n, one state per column (any n >= 0).
+  static constexpr int kBatchLanes = 8;
+  // valid[j] = the validity of column j (valid must hold n entries). Counts n checks.
+  void IsValidBatch(const Eigen::Ref<const Eigen::MatrixXd>& qs, bool* valid) const;
+  // True when every column is valid. Stops at the first block of kBatchLanes columns (in column order) that
+  // holds an invalid state, and within it as soon as one lane fails; counts the columns of the blocks it began.
+  bool AllValid(const Eigen::Ref<const Eigen::MatrixXd>& qs) const;
   // Number of IsValid calls since construction (or ResetCount()).
   std::uint64_t checks() const { return checks_; }
   void ResetCount() const { checks_ = 0; }
@@ -112,6 +123,9 @@ class SphereChecker {
   bool BodyHitsSelfF(int group) const;
   bool BodyHitsSelf(int group) const;  // double precision, after link_world_ is updated
   bool CheckState(const Eigen::Ref<const Eigen::VectorXd>& q, bool single_precision) const;
+  // Batch test of columns [col, col + m) of qs (m <= kBatchLanes): bit j of the result = column col + j is
+  // valid. stop_at_first: return 0 as soon as any lane fails.
+  unsigned BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m, bool stop_at_first) const;
   void UpdateFloatRadii();
   void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                      Eigen::Ref<Eigen::VectorXd> g, double sign) const;
@@ -173,6 +187,11 @@ class SphereChecker {
   mutable std::vector<float> fwx_, fwy_, fwz_;           // sphere centres in W
   mutable std::vector<float> flw_x_, flw_y_, flw_z_;     // link bounding centres in W
   mutable std::vector<unsigned char> near_;              // per obstacle: within a body's bounding sphere
+  // Batch buffers (lane-minor: value v of lane l at [v * kBatchLanes + l]).
+  mutable std::vector<float> bq_, bc_, bs_;  // per joint: value, cosine, sine
+  mutable std::vector<float> bw_;            // per padded sphere: x, y, z in W (group 0 fixed)
+  mutable std::vector<float> blw_;           // per link: bounding centre x, y, z in W (group 0 fixed)
+  mutable std::vector<int> near_list_;       // obstacles near a body's bounding sphere in some lane
   // Mutable buffers.
   mutable std::vector<Eigen::Matrix3d> R_;  // body k rotation in W
   mutable std::vector<Eigen::Vector3d> t_;  // body k origin in W
