@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -273,7 +274,7 @@ int main(int argc, char** argv) {
   nlohmann::json problems = nlohmann::json::array();
   std::vector<Row> hcm_rows, base_rows;
   int total = 0, valid = 0;
-  double check_seconds = 0.0;
+  double check_seconds = 0.0, single_check_seconds = 0.0;
   std::uint64_t check_count = 0;
   std::mt19937 rng(42);
   const Eigen::VectorXd qmin = robot.model.PositionMin(), qmax = robot.model.PositionMax();
@@ -301,12 +302,22 @@ int main(int argc, char** argv) {
         for (auto& q : qs)
           for (int j = 0; j < q.size(); ++j)
             q[j] = std::uniform_real_distribution<double>(qmin[j], qmax[j])(rng);
+        // One call per state (IsValid), and the states in SIMD lanes (IsValidBatch, as the edge checks run).
         int sink = 0;
         const double c0 = ThreadCpuSeconds();
         for (const auto& q : qs) sink += checker.IsValid(q);
-        check_seconds += ThreadCpuSeconds() - c0;
+        single_check_seconds += ThreadCpuSeconds() - c0;
+        Eigen::MatrixXd batch(robot.model.dof(), samples);
+        for (int k = 0; k < samples; ++k) batch.col(k) = qs[k];
+        std::unique_ptr<bool[]> batch_valid(new bool[samples]);
+        const double c1 = ThreadCpuSeconds();
+        checker.IsValidBatch(batch, batch_valid.get());
+        check_seconds += ThreadCpuSeconds() - c1;
         check_count += samples;
+        int agree = 0;
+        for (int k = 0; k < samples; ++k) agree += batch_valid[k] == checker.IsValid(qs[k]);
         pj["random_states_valid"] = sink;
+        pj["batch_agrees"] = agree;
       }
       // Endpoint clearances (exact, no margin): a query cannot keep more clearance than its ends have.
       for (const auto& [key, q] : {std::pair<const char*, const Eigen::VectorXd*>{"start", &p.start},
@@ -358,6 +369,7 @@ int main(int argc, char** argv) {
   }
   const Stats hs = Summarise(hcm_rows), bs = Summarise(base_rows);
   const double checks_per_s = check_count / std::max(check_seconds, 1e-12);
+  const double single_checks_per_s = check_count / std::max(single_check_seconds, 1e-12);
   nlohmann::json summary = {
       {"suite", suite},
       {"robot", robot_name},
@@ -390,6 +402,7 @@ int main(int argc, char** argv) {
       {"min_margin_shortfall_mm", hs.min_shortfall},
       {"reduced_margin", hs.reduced_margin},
       {"checks_per_s", checks_per_s},
+      {"checks_per_s_single", single_checks_per_s},
       {"checks_note",
        "IsValid on 2000 uniformly random states in the joint limits per problem scene, per second of thread "
        "CPU time"},
@@ -424,8 +437,10 @@ int main(int argc, char** argv) {
   };
   line("hcm", hs);
   line("ompl-rrtconnect", bs);
-  std::printf("\nchecker: %.2f M states/s (random states); hcm fallbacks to polyline: %d of %d successes\n",
-              checks_per_s / 1e6, hs.fallbacks, hs.successes);
+  std::printf(
+      "\nchecker: %.2f M states/s (random states in SIMD lanes; one call per state: %.2f M/s); hcm fallbacks "
+      "to polyline: %d of %d successes\n",
+      checks_per_s / 1e6, single_checks_per_s / 1e6, hs.fallbacks, hs.successes);
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << nlohmann::json{{"summary", summary}, {"problems", problems}}.dump(1) << "\n";

@@ -10,21 +10,29 @@
 namespace hcm::planning {
 
 // States a + (b - a) k / n for k = 1..n-1 (n = ceil(max |b - a| / resolution)) in bisection order, and b
-// itself when check_end; a is assumed checked.
+// itself first when check_end; a is assumed checked. The states go to the checker in blocks of
+// SphereChecker::kBatchLanes (one state per SIMD lane); the first block holding an invalid state ends the test.
 inline bool SegmentValid(const SphereChecker& checker, const Eigen::Ref<const Eigen::VectorXd>& a,
                          const Eigen::Ref<const Eigen::VectorXd>& b, double resolution, bool check_end) {
-  if (check_end && !checker.IsValid(b)) return false;
+  constexpr int kLanes = SphereChecker::kBatchLanes;
   const int n = std::max(1, static_cast<int>(std::ceil((b - a).cwiseAbs().maxCoeff() / resolution)));
+  Eigen::Matrix<double, Eigen::Dynamic, kLanes> block(a.size(), kLanes);
+  int filled = 0;
+  auto flush = [&]() {
+    const bool ok = filled == 0 || checker.AllValid(block.leftCols(filled));
+    filled = 0;
+    return ok;
+  };
+  if (check_end) block.col(filled++) = b;
   int stride = 1;
   while (stride < n) stride *= 2;
-  Eigen::VectorXd q(a.size());
   for (; stride >= 1; stride /= 2) {
     for (int k = stride; k < n; k += 2 * stride) {
-      q = a + (b - a) * (static_cast<double>(k) / n);
-      if (!checker.IsValid(q)) return false;
+      block.col(filled++) = a + (b - a) * (static_cast<double>(k) / n);
+      if (filled == kLanes && !flush()) return false;
     }
   }
-  return true;
+  return flush();
 }
 
 }  // namespace hcm::planning

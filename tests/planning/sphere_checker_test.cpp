@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <memory>
 #include <random>
 
 #include "hcm/planning/mbm_problem.hpp"
@@ -127,6 +129,81 @@ TEST_P(BooleanTest, AgreesWithExactClearance) {
     EXPECT_GT(valid, 100);
     EXPECT_LT(valid, 2900);
     EXPECT_LE(near_misses, 3);
+  }
+}
+
+// IsValidBatch / AllValid (states in SIMD lanes) against IsValid (one state per call) and IsValidReference on
+// random states and on near-contact states: bisection on IsValid's own answer between a valid and an invalid
+// state puts states within 1e-9 rad of its decision boundary, where float rounding could flip an answer.
+TEST_P(BooleanTest, BatchAgreesWithSingleStateTest) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, GetParam().first);
+  const auto files = ListMbmFamily(kMbm + "/" + GetParam().first + "/" + GetParam().second);
+  const MbmProblem p = LoadMbmProblem(files[5].request_path, files[5].scene_path, robot.model);
+  const int dof = robot.model.dof();
+  for (double margin : {0.0, 0.005}) {
+    for (bool self : {true, false}) {
+      CheckerOptions options;
+      options.world_margin = margin;
+      options.self_margin = 0.2 * margin;
+      options.self_collision = self;
+      SphereChecker checker(robot.model, robot.disabled_pairs, options);
+      checker.SetWorld(p.world);
+      std::mt19937 rng(17);
+      std::normal_distribution<double> noise(0.0, 1.0);
+      std::vector<Eigen::VectorXd> states;
+      for (int trial = 0; trial < 1500; ++trial) {
+        Eigen::VectorXd q = p.start;
+        for (int j = 0; j < dof; ++j) q[j] += noise(rng);
+        states.push_back(q);
+      }
+      int boundary = 0;
+      for (size_t k = 0; k + 1 < 1500 && boundary < 300; ++k) {
+        Eigen::VectorXd lo = states[k], hi = states[k + 1];
+        if (checker.IsValid(lo) == checker.IsValid(hi)) continue;
+        if (!checker.IsValid(lo)) std::swap(lo, hi);
+        for (int it = 0; it < 40 && (hi - lo).cwiseAbs().maxCoeff() > 1e-9; ++it) {
+          const Eigen::VectorXd mid = 0.5 * (lo + hi);
+          (checker.IsValid(mid) ? lo : hi) = mid;
+        }
+        states.push_back(lo);
+        states.push_back(hi);
+        ++boundary;
+      }
+      EXPECT_GT(boundary, 20);
+      const int n = static_cast<int>(states.size());
+      Eigen::MatrixXd qs(dof, n);
+      for (int k = 0; k < n; ++k) qs.col(k) = states[k];
+      checker.ResetCount();
+      std::unique_ptr<bool[]> batch(new bool[n]);
+      checker.IsValidBatch(qs, batch.get());
+      EXPECT_EQ(checker.checks(), static_cast<std::uint64_t>(n));
+      int differ = 0, valid = 0;
+      for (int k = 0; k < n; ++k) {
+        const bool single = checker.IsValid(states[k]);
+        valid += batch[k];
+        if (batch[k]) {
+          EXPECT_TRUE(checker.IsValidReference(states[k])) << "state " << k;
+        }
+        if (batch[k] == single) continue;
+        ++differ;
+        // Only float rounding at the single-precision decision boundary (within the slack of a margin).
+        const double world = checker.WorldClearance(states[k]);
+        const double self_c = self ? checker.SelfClearance(states[k]) : 1.0;
+        EXPECT_TRUE(std::abs(world - margin) < 4 * SphereChecker::kFloatSlack ||
+                    std::abs(self_c - 0.2 * margin) < 4 * SphereChecker::kFloatSlack)
+            << "state " << k << " world " << world << " self " << self_c;
+      }
+      std::printf("%s margin %.3f self %d: %d states (%d boundary pairs), %d valid, %d differ\n",
+                  GetParam().second, margin, self, n, boundary, valid, differ);
+      EXPECT_LE(differ, 4);
+      EXPECT_GT(valid, 100);
+      // AllValid over blocks of every size 1..20 (partial lane blocks) agrees with the per-state answers.
+      for (int begin = 0, size = 1; begin + size <= n; begin += size, size = size % 20 + 1) {
+        bool all = true;
+        for (int k = begin; k < begin + size; ++k) all = all && batch[k];
+        EXPECT_EQ(checker.AllValid(qs.middleCols(begin, size)), all) << begin << " " << size;
+      }
+    }
   }
 }
 
