@@ -11,7 +11,8 @@ namespace hcm::planning {
 
 // States a + (b - a) k / n for k = 1..n-1 (n = ceil(max |b - a| / resolution)) in bisection order, and b
 // itself first when check_end; a is assumed checked. The states go to the checker in blocks of
-// SphereChecker::kBatchLanes (one state per SIMD lane); the first block holding an invalid state ends the test.
+// SphereChecker::kBatchLanes (one state per SIMD lane); the first block holding an invalid state ends the
+// test.
 inline bool SegmentValid(const SphereChecker& checker, const Eigen::Ref<const Eigen::VectorXd>& a,
                          const Eigen::Ref<const Eigen::VectorXd>& b, double resolution, bool check_end) {
   constexpr int kLanes = SphereChecker::kBatchLanes;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 
 namespace hcm::planning {
 namespace {
@@ -248,6 +249,7 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
       bw_[(3 * i + 1) * L + l] = fby_[i];
       bw_[(3 * i + 2) * L + l] = fbz_[i];
     }
+  bgc_.assign(3 * L * static_cast<size_t>(groups), 0.0f);
   blw_.assign(3 * L * links.size(), 0.0f);
   for (size_t i = 0; i < links.size(); ++i)
     for (int l = 0; l < L; ++l) {
@@ -590,7 +592,32 @@ struct LanePose {
 
 // y = R b + t per lane for a constant point b, in the scalar path's operation order.
 inline void PlacePoint(const LanePose& X, float bx, float by, float bz, float* y) {
-  for (int r = 0; r < 3; ++r) LaneMap{y + r * kL} = X.R[3 * r] * bx + X.R[3 * r + 1] * by + X.R[3 * r + 2] * bz + X.t[r];
+  for (int r = 0; r < 3; ++r)
+    LaneMap{y + r* kL} = X.R[3 * r] * bx + X.R[3 * r + 1] * by + X.R[3 * r + 2] * bz + X.t[r];
+}
+
+// Per lane: squared distance minus squared radius of spheres (centres x, y, z, radius r) to a primitive of
+// type T (IsValid's single-precision formulas; negative = contact). ot: origin, rt: R^T row-major, p: sizes.
+template <int T>
+inline Lanes PrimitiveD2(const float* ot, const float* rt, const float* p, const Lanes& x, const Lanes& y,
+                         const Lanes& z, float r) {
+  const Lanes px = x - ot[0], py = y - ot[1], pz = z - ot[2];
+  if constexpr (T == static_cast<int>(PrimitiveType::kBox)) {
+    const Lanes ox = ((rt[0] * px + rt[1] * py + rt[2] * pz).abs() - p[0]).max(0.0f);
+    const Lanes oy = ((rt[3] * px + rt[4] * py + rt[5] * pz).abs() - p[1]).max(0.0f);
+    const Lanes oz = ((rt[6] * px + rt[7] * py + rt[8] * pz).abs() - p[2]).max(0.0f);
+    return ox * ox + oy * oy + oz * oz - r * r;
+  } else if constexpr (T == static_cast<int>(PrimitiveType::kCylinder)) {
+    const Lanes lx = rt[0] * px + rt[1] * py + rt[2] * pz;
+    const Lanes ly = rt[3] * px + rt[4] * py + rt[5] * pz;
+    const Lanes lz = rt[6] * px + rt[7] * py + rt[8] * pz;
+    const Lanes dr = ((lx * lx + ly * ly).sqrt() - p[0]).max(0.0f);
+    const Lanes da = (lz.abs() - p[1]).max(0.0f);
+    return dr * dr + da * da - r * r;
+  } else {
+    const float rs = r + p[0];
+    return px * px + py * py + pz * pz - rs * rs;
+  }
 }
 
 }  // namespace
@@ -610,28 +637,8 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
     vc = v.cos();
     vs = v.sin();
   }
-  bool alive[kL];
-  for (int l = 0; l < kL; ++l) alive[l] = l < m;
-  // Ends the lanes whose minimum (distance^2 - radius^2) is negative; true when the chunk is decided (a
-  // failure with stop_at_first, or no lane left).
-  auto retire = [&](const Lanes& worst) {
-    bool any = false, left = false;
-    for (int l = 0; l < kL; ++l) {
-      const bool h = alive[l] && worst[l] < 0.0f;
-      any |= h;
-      alive[l] = alive[l] && !h;
-      left |= alive[l];
-    }
-    return (stop_at_first && any) || !left;
-  };
-  // A lane is near when its squared distance is below reach2 and it is still alive.
-  auto any_near = [&](const Lanes& d2, float reach2) {
-    for (int l = 0; l < kL; ++l)
-      if (alive[l] && d2[l] < reach2) return true;
-    return false;
-  };
+  // Forward kinematics of every body in every lane: sphere centres, link bounds and body bounds in W.
   LanePose X;
-  const int n_obstacles = static_cast<int>(fo_cx_.size());
   for (int k = 0; k < dof_; ++k) {
     const BodyFkF& b = fbodies_[k];
     const Lanes c = ConstLaneMap(&bc_[k * kL]), s = ConstLaneMap(&bs_[k * kL]);
@@ -656,7 +663,8 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
       LanePose N;
       for (int r = 0; r < 3; ++r) {
         for (int cc = 0; cc < 3; ++cc)
-          N.R[3 * r + cc] = X.R[3 * r] * P.R[cc] + X.R[3 * r + 1] * P.R[3 + cc] + X.R[3 * r + 2] * P.R[6 + cc];
+          N.R[3 * r + cc] =
+              X.R[3 * r] * P.R[cc] + X.R[3 * r + 1] * P.R[3 + cc] + X.R[3 * r + 2] * P.R[6 + cc];
         N.t[r] = X.R[3 * r] * P.t[0] + X.R[3 * r + 1] * P.t[1] + X.R[3 * r + 2] * P.t[2] + X.t[r];
       }
       X = N;
@@ -664,44 +672,71 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
     const int g = k + 1;
     const int begin = fgb_[g], end = begin + (group_begin_[g + 1] - group_begin_[g]);
     if (begin == end) continue;
-    // Place the body's spheres and link bounds in every lane.
     for (int i = begin; i < end; ++i) PlacePoint(X, fbx_[i], fby_[i], fbz_[i], &bw_[3 * i * kL]);
     for (int l : group_links_[g]) PlacePoint(X, flc_x_[l], flc_y_[l], flc_z_[l], &blw_[3 * l * kL]);
+    PlacePoint(X, fgc_x_[g], fgc_y_[g], fgc_z_[g], &bgc_[3 * g * kL]);
+  }
+  // Lanes still in the test: dead[l] = 0, finished lanes +inf (they no longer make a bound "near").
+  Lanes dead = Lanes::Zero();
+  for (int l = m; l < kL; ++l) dead[l] = std::numeric_limits<float>::infinity();
+  // Ends the lanes whose minimum (distance^2 - radius^2) is negative; true when the chunk is decided (a
+  // failure with stop_at_first, or no lane left).
+  auto retire = [&](const Lanes& worst) {
+    const Lanes w = worst + dead;
+    if (!(w.minCoeff() < 0.0f)) return false;
+    if (stop_at_first) return true;
+    dead = (w < 0.0f).select(Lanes::Constant(std::numeric_limits<float>::infinity()), dead);
+    return dead.minCoeff() > 0.0f;
+  };
+  // Some live lane has d2 < reach2.
+  auto any_near = [&](const Lanes& d2, float reach2) { return (d2 + dead).minCoeff() < reach2; };
+  const int n_obstacles = static_cast<int>(fo_cx_.size());
+  // The bodies from the last (the hand: most often in contact) to the first.
+  for (int g = dof_; g >= 1; --g) {
+    const int begin = fgb_[g], end = begin + (group_begin_[g + 1] - group_begin_[g]);
+    if (begin == end) continue;
     // World: the obstacles near the body's bounding sphere in some live lane, then its spheres against them.
-    alignas(16) float gc[3 * kL];
-    PlacePoint(X, fgc_x_[g], fgc_y_[g], fgc_z_[g], gc);
+    const float* gc = &bgc_[3 * g * kL];
     const Lanes gx = ConstLaneMap(gc), gy = ConstLaneMap(gc + kL), gz = ConstLaneMap(gc + 2 * kL);
     const float gr = fgr_[g];
+    const float world_margin = static_cast<float>(options_.world_margin);
     for (int o = 0; o < n_obstacles; ++o) {
       const float reach = gr + fo_bound_[o];
       const Lanes d2 = (gx - fo_cx_[o]).square() + (gy - fo_cy_[o]).square() + (gz - fo_cz_[o]).square();
       if (!any_near(d2, reach * reach)) continue;
+      // Then the exact primitive test of the body's bounding sphere (thin bars are far from most of their
+      // bounding sphere), of each link's bounding sphere, and of the link's spheres.
       const float* ot = &fo_t_[3 * o];
       const float* rt = &fo_rt_[9 * o];
       const float* p = &fo_p_[3 * o];
-      const int type = ob_type_[o];
       Lanes worst = Lanes::Constant(std::numeric_limits<float>::infinity());
-      for (int i = begin; i < end; ++i) {
-        const Lanes px = ConstLaneMap(&bw_[3 * i * kL]) - ot[0];
-        const Lanes py = ConstLaneMap(&bw_[(3 * i + 1) * kL]) - ot[1];
-        const Lanes pz = ConstLaneMap(&bw_[(3 * i + 2) * kL]) - ot[2];
-        const float r = fr_world_[i];
-        if (type == static_cast<int>(PrimitiveType::kBox)) {
-          const Lanes ox = ((rt[0] * px + rt[1] * py + rt[2] * pz).abs() - p[0]).max(0.0f);
-          const Lanes oy = ((rt[3] * px + rt[4] * py + rt[5] * pz).abs() - p[1]).max(0.0f);
-          const Lanes oz = ((rt[6] * px + rt[7] * py + rt[8] * pz).abs() - p[2]).max(0.0f);
-          worst = worst.min(ox * ox + oy * oy + oz * oz - r * r);
-        } else if (type == static_cast<int>(PrimitiveType::kCylinder)) {
-          const Lanes lx = rt[0] * px + rt[1] * py + rt[2] * pz;
-          const Lanes ly = rt[3] * px + rt[4] * py + rt[5] * pz;
-          const Lanes lz = rt[6] * px + rt[7] * py + rt[8] * pz;
-          const Lanes dr = ((lx * lx + ly * ly).sqrt() - p[0]).max(0.0f);
-          const Lanes da = (lz.abs() - p[1]).max(0.0f);
-          worst = worst.min(dr * dr + da * da - r * r);
-        } else {
-          const float rs = r + p[0];
-          worst = worst.min(px * px + py * py + pz * pz - rs * rs);
+      auto test = [&](auto type) {
+        constexpr int T = decltype(type)::value;
+        if (!((PrimitiveD2<T>(ot, rt, p, gx, gy, gz, gr) + dead).minCoeff() < 0.0f)) return;
+        const bool several = group_links_[g].size() > 1;
+        for (int l : group_links_[g]) {
+          const float* lc = &blw_[3 * l * kL];
+          if (several && !((PrimitiveD2<T>(ot, rt, p, ConstLaneMap(lc), ConstLaneMap(lc + kL),
+                                           ConstLaneMap(lc + 2 * kL), flr_[l] + world_margin) +
+                            dead)
+                               .minCoeff() < 0.0f))
+            continue;
+          for (int i = link_sphere_begin_[l]; i < link_sphere_end_[l]; ++i)
+            worst = worst.min(PrimitiveD2<T>(ot, rt, p, ConstLaneMap(&bw_[3 * i * kL]),
+                                             ConstLaneMap(&bw_[(3 * i + 1) * kL]),
+                                             ConstLaneMap(&bw_[(3 * i + 2) * kL]), fr_world_[i]));
         }
+      };
+      switch (ob_type_[o]) {
+        case static_cast<int>(PrimitiveType::kBox):
+          test(std::integral_constant<int, static_cast<int>(PrimitiveType::kBox)>());
+          break;
+        case static_cast<int>(PrimitiveType::kCylinder):
+          test(std::integral_constant<int, static_cast<int>(PrimitiveType::kCylinder)>());
+          break;
+        default:
+          test(std::integral_constant<int, static_cast<int>(PrimitiveType::kSphere)>());
+          break;
       }
       if (retire(worst)) return 0u;
     }
@@ -729,7 +764,8 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
         if (!any_near((ax - lbx).square() + (ay - lby).square() + (az - lbz).square(), er * er)) continue;
         for (int bb = b0; bb < b1; ++bb) {
           const float r = ar + fself_r_[bb];
-          const Lanes fx = ax - ConstLaneMap(&bw_[3 * bb * kL]), fy = ay - ConstLaneMap(&bw_[(3 * bb + 1) * kL]),
+          const Lanes fx = ax - ConstLaneMap(&bw_[3 * bb * kL]),
+                      fy = ay - ConstLaneMap(&bw_[(3 * bb + 1) * kL]),
                       fz = az - ConstLaneMap(&bw_[(3 * bb + 2) * kL]);
           worst = worst.min(fx * fx + fy * fy + fz * fz - r * r);
         }
@@ -738,7 +774,7 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
     }
   }
   unsigned mask = 0u;
-  for (int l = 0; l < m; ++l) mask |= static_cast<unsigned>(alive[l]) << l;
+  for (int l = 0; l < m; ++l) mask |= static_cast<unsigned>(dead[l] == 0.0f) << l;
   return mask;
 }
 

@@ -14,7 +14,11 @@
 // pairs whose bounding spheres overlap. Single precision is made conservative by adding kFloatSlack to every
 // radius: IsValid never accepts a state that the exact test rejects, and may reject states within
 // kFloatSlack of a margin. IsValidReference is the previous scalar double-precision test (exact; the oracle
-// in the tests). No heap allocation in either. The exact queries (Clearance, Contacts) use double precision.
+// in the tests). No heap allocation in either. IsValidBatch / AllValid put one state in each of
+// kBatchLanes float lanes: forward kinematics of every body for all lanes first, then the bodies from the
+// hand back to the base (most contacts are distal), per body and obstacle: bounding spheres, the exact
+// primitive test of the body's and each link's bounding sphere, then the spheres; lanes leave the test when
+// they hit. The exact queries (Clearance, Contacts) use double precision.
 //
 // Frames: q in the model's joint order (rad / m); positions in the model's base frame W (= the world frame
 // of the CollisionWorld). Not thread-safe (internal buffers): use one checker per thread.
@@ -73,13 +77,14 @@ class SphereChecker {
 
   // Several states at once, one per SIMD lane (states in lanes: the forward kinematics and every sphere test
   // run on kBatchLanes states together). The same single-precision test as IsValid (same formulas, radii and
-  // slack), so the answers are IsValid's up to float rounding within kFloatSlack of a margin, and never accept
-  // a state IsValidReference rejects. qs: dof x n, one state per column (any n >= 0).
+  // slack), so the answers are IsValid's up to float rounding within kFloatSlack of a margin, and never
+  // accept a state IsValidReference rejects. qs: dof x n, one state per column (any n >= 0).
   static constexpr int kBatchLanes = 8;
   // valid[j] = the validity of column j (valid must hold n entries). Counts n checks.
   void IsValidBatch(const Eigen::Ref<const Eigen::MatrixXd>& qs, bool* valid) const;
   // True when every column is valid. Stops at the first block of kBatchLanes columns (in column order) that
-  // holds an invalid state, and within it as soon as one lane fails; counts the columns of the blocks it began.
+  // holds an invalid state, and within it as soon as one lane fails; counts the columns of the blocks it
+  // began.
   bool AllValid(const Eigen::Ref<const Eigen::MatrixXd>& qs) const;
   // Number of IsValid calls since construction (or ResetCount()).
   std::uint64_t checks() const { return checks_; }
@@ -191,7 +196,7 @@ class SphereChecker {
   mutable std::vector<float> bq_, bc_, bs_;  // per joint: value, cosine, sine
   mutable std::vector<float> bw_;            // per padded sphere: x, y, z in W (group 0 fixed)
   mutable std::vector<float> blw_;           // per link: bounding centre x, y, z in W (group 0 fixed)
-  mutable std::vector<int> near_list_;       // obstacles near a body's bounding sphere in some lane
+  mutable std::vector<float> bgc_;           // per group: bounding centre x, y, z in W
   // Mutable buffers.
   mutable std::vector<Eigen::Matrix3d> R_;  // body k rotation in W
   mutable std::vector<Eigen::Vector3d> t_;  // body k origin in W
