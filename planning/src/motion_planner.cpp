@@ -207,6 +207,7 @@ int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen
 bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOptions& blend, int rounds,
                   std::vector<Eigen::VectorXd>* waypoints, std::vector<BlendedPath>* sections) {
   Eigen::VectorXd q;
+  Eigen::MatrixXd states;  // one blend's states, checked in SIMD lane blocks
   for (int round = 0;; ++round) {
     *sections = BlendedSections(*waypoints, blend);
     std::vector<std::pair<Eigen::VectorXd, double>> colliding;  // corner, blend half-length
@@ -219,13 +220,12 @@ bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOp
         const double a = starts[p], b = starts[p + 1];
         // |dq/ds| <= 1 on a blend, so s steps of `resolution` move every joint at most that much.
         const int n = std::max(2, static_cast<int>(std::ceil((b - a) / resolution)));
+        states.resize(checker.dof(), n + 1);
         for (int k = 0; k <= n; ++k) {
           section.Evaluate(a + (b - a) * k / n, &q, nullptr, nullptr, nullptr);
-          if (!checker.IsValid(q)) {
-            colliding.push_back({section.waypoints()[corner], 0.5 * (b - a)});
-            break;
-          }
+          states.col(k) = q;
         }
+        if (!checker.AllValid(states)) colliding.push_back({section.waypoints()[corner], 0.5 * (b - a)});
       }
     }
     if (colliding.empty()) return true;
@@ -294,9 +294,10 @@ struct MotionPlanner::Impl {
     si->setup();
   }
 
-  // RRTConnect + PathSimplifier. Returns false on timeout.
+  // RRTConnect + PathSimplifier. range: RRTConnect's range (rad), 0 = OMPL's default. Returns false on
+  // timeout.
   bool RrtConnect(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, Clock::time_point deadline,
-                  std::vector<Eigen::VectorXd>* path, PlanOutcome* out) {
+                  double range, std::vector<Eigen::VectorXd>* path, PlanOutcome* out) {
     const int n = model.dof();
     const auto t0 = Clock::now();
     ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
@@ -304,8 +305,9 @@ struct MotionPlanner::Impl {
       s[i] = start[i];
       g[i] = goal[i];
     }
-    // RRTConnect's run time is heavy-tailed: restart it with fresh trees after a budget that doubles each
-    // attempt (the RNG stream continues, so every attempt differs), until the deadline.
+    // RRTConnect's run time is heavy-tailed: restart it with fresh trees after a budget of thread CPU time
+    // (so that a loaded machine does not change when it restarts) that doubles each attempt (the RNG stream
+    // continues, so every attempt differs), until the wall-clock deadline.
     std::shared_ptr<ob::ProblemDefinition> pdef;
     ob::PlannerStatus status = ob::PlannerStatus::TIMEOUT;
     double budget =
@@ -315,15 +317,12 @@ struct MotionPlanner::Impl {
       pdef = std::make_shared<ob::ProblemDefinition>(si);
       pdef->setStartAndGoalStates(s, g);
       auto planner = std::make_shared<og::RRTConnect>(si);
-      if (config.rrt_range > 0.0) planner->setRange(config.rrt_range);
+      if (range > 0.0) planner->setRange(range);
       planner->setProblemDefinition(pdef);
       planner->setup();
-      const auto attempt_end =
-          std::isfinite(budget)
-              ? std::min(deadline, Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                      std::chrono::duration<double>(budget)))
-              : deadline;
-      const ob::PlannerTerminationCondition ptc([attempt_end] { return Clock::now() > attempt_end; });
+      const double cpu_end = ThreadCpuSeconds() + budget;  // infinite without restarts
+      const ob::PlannerTerminationCondition ptc(
+          [cpu_end, deadline] { return Clock::now() > deadline || ThreadCpuSeconds() > cpu_end; });
       status = planner->solve(ptc);
       budget *= 2.0;
       ++attempts;
@@ -493,7 +492,7 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
       if (straight) path = {start, goal};
     }
-    if (!straight && !im.RrtConnect(start, goal, deadline, &path, &out))
+    if (!straight && !im.RrtConnect(start, goal, deadline, hcm ? im.config.rrt_range : 0.0, &path, &out))
       return finish(PlanStatus::kNoSolutionWithinTime,
                     "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
     std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";

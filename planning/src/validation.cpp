@@ -20,6 +20,23 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
   std::ostringstream msg;
   bool failed = false;  // msg has a message (msg.str() copies the buffer: not per sample)
   const double slack = 1.0 + options.limit_tolerance;
+  constexpr int kLanes = SphereChecker::kBatchLanes;
+  Eigen::Matrix<double, Eigen::Dynamic, kLanes> block(n, kLanes);
+  double block_t[kLanes];
+  bool block_valid[kLanes];
+  int filled = 0;
+  // Checks the filled samples; on a collision sets first_collision_s to the first colliding sample's time.
+  auto check_block = [&]() {
+    checker.IsValidBatch(block.leftCols(filled), block_valid);
+    const int m = filled;
+    filled = 0;
+    for (int j = 0; j < m; ++j)
+      if (!block_valid[j]) {
+        r.first_collision_s = block_t[j];
+        return false;
+      }
+    return true;
+  };
   for (int k = 0; k <= steps; ++k) {
     const double t = std::min(T, k / options.rate_hz);
     trajectory.Evaluate(t, &q, &qd, &qdd, &qddd);
@@ -41,11 +58,15 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
       r.min_self_clearance = std::min(r.min_self_clearance, checker.SelfClearance(q));
       r.min_clearance = std::min(r.min_world_clearance, r.min_self_clearance);
     }
-    if (r.first_collision_s < 0.0 && !checker.IsValid(q)) {
-      r.first_collision_s = t;
-      if (!failed) msg << "collision at t = " << t << " s of " << T << " s";
-      failed = true;
-      if (!options.compute_min_clearance) break;
+    // Collision checks in blocks of SphereChecker::kBatchLanes samples (one per SIMD lane).
+    if (r.first_collision_s < 0.0) {
+      block.col(filled) = q;
+      block_t[filled++] = t;
+      if ((filled == kLanes || k == steps) && !check_block()) {
+        if (!failed) msg << "collision at t = " << r.first_collision_s << " s of " << T << " s";
+        failed = true;
+        if (!options.compute_min_clearance) break;
+      }
     }
   }
   if (!failed) {

@@ -97,9 +97,14 @@ struct PlannerConfig {
   double planning_margin = 0.006;
   double validation_margin = 0.005;  // m, guaranteed by the dense validation (>= 0, <= planning_margin)
   double edge_resolution = 0.02;     // rad, max joint step between checked states on an edge (> 0)
-  double rrt_range = 0.0;            // RRTConnect's range (rad); 0 = OMPL's default
-  // s, RRTConnect restarts with fresh trees after this budget, doubling it each attempt (cuts the heavy tail
-  // of its run time); 0 = one attempt until the deadline. Both methods use it.
+  // rad, kHcm's RRTConnect range (0 = OMPL's default, 0.2 x the joint-space extent: 2.6 rad for the Panda).
+  // 0.7 rad on 15 problems per Panda MotionBenchMaker family: success 100 % (default 96.7 %), CPU p50 / p95
+  // 16.7 / 69.4 ms (default 18.1 / 188.6), cage 30.9 / 89.5 ms (default 107.8 / 350.7); 1.0 and 1.5 were
+  // slower (p95 113 / 128 ms), 0.5 slower on cage.
+  // The kOmplRrtConnect baseline always runs with OMPL's default range.
+  double rrt_range = 0.7;
+  // s of thread CPU time: RRTConnect restarts with fresh trees after this budget, doubling it each attempt
+  // (cuts the heavy tail of its run time); 0 = one attempt until the deadline. Both methods use it.
   double rrt_restart_s = 0.05;
   double simplify_fraction = 0.25;     // share of the remaining time the simplifier may use (0, 1]
   unsigned int seed = 1;               // OMPL's RNG seed (set once per process, at the first planner)
