@@ -404,8 +404,9 @@ int main(int argc, char** argv) {
       {"checks_per_s", checks_per_s},
       {"checks_per_s_single", single_checks_per_s},
       {"checks_note",
-       "IsValid on 2000 uniformly random states in the joint limits per problem scene, per second of thread "
-       "CPU time"},
+       "2000 uniformly random states in the joint limits per problem scene, per second of thread CPU time: "
+       "checks_per_s with IsValidBatch (states in SIMD lanes, as the edge checks run), checks_per_s_single "
+       "with one IsValid call per state"},
       {"time_limit_s", time_limit},
       {"families", family_stats},
       {"config_overrides", knobs},
