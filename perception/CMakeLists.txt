@@ -8,6 +8,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 hcm_add_module(perception
   SOURCES
     src/kd_tree.cpp
+    src/nearest_grid.cpp
     src/point_cloud.cpp
     src/workpiece_registry.cpp
     src/pose_refiner.cpp

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "kd_tree.hpp"
+#include "nearest_grid.hpp"
 
 namespace hcm::perception {
 
@@ -159,8 +160,12 @@ void SolveGaussNewton(const std::vector<Correspondence>& corr, int n, PoseRefine
 }  // namespace
 
 struct PoseRefiner::Impl {
-  std::vector<Eigen::Vector3d> model_points, model_normals;
-  internal::KdTree tree;
+  // The model, immutable once set (shared by refiners through ShareModel).
+  struct Model {
+    std::vector<Eigen::Vector3d> points, normals;
+    internal::NearestGrid grid;  // exact nearest model point by a voxel lookup (its k-d tree for k nearest)
+  };
+  std::shared_ptr<const Model> model;
   // The reusable problem: capacity residual blocks over one 6-vector increment.
   std::vector<Correspondence> corr;
   double delta[6] = {0, 0, 0, 0, 0, 0};
@@ -201,19 +206,28 @@ void PoseRefiner::SetModel(const std::vector<Eigen::Vector3d>& points,
   if (points.size() != normals.size())
     throw std::invalid_argument("PoseRefiner::SetModel: " + std::to_string(points.size()) + " points but " +
                                 std::to_string(normals.size()) + " normals");
-  impl_->model_points = points;
-  impl_->model_normals = normals;
-  impl_->tree.Build(&impl_->model_points);
+  auto m = std::make_shared<Impl::Model>();
+  m->points = points;
+  m->normals = normals;
+  m->grid.Build(&m->points);
+  impl_->model = std::move(m);
+}
+
+void PoseRefiner::ShareModel(const PoseRefiner& other) {
+  if (!other.impl_->model)
+    throw std::invalid_argument("PoseRefiner::ShareModel: the other refiner has no model");
+  impl_->model = other.impl_->model;
 }
 
 RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
                                  const Eigen::Isometry3d& X_SM_init,
                                  const std::vector<Eigen::Vector3d>& scene_normals) {
-  if (impl_->tree.empty()) throw std::logic_error("PoseRefiner::Refine: SetModel was not called");
+  if (!impl_->model) throw std::logic_error("PoseRefiner::Refine: SetModel was not called");
   RefineResult result;
   result.X_SM = X_SM_init;
   if (scene.empty()) return result;
   Impl& im = *impl_;
+  const Impl::Model& model = *im.model;
   const int cap = config_.max_scene_points;
   const bool use_ceres = config_.solver == PoseRefinerConfig::Solver::kCeres;
   if (use_ceres && (!im.problem || im.capacity != cap))
@@ -236,18 +250,18 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
     const bool filter = config_.cull_back_faces || use_normals;
     // The nearest model point first (most often admissible; the same answer as the first of the k
     // nearest), the k nearest within the gate only when it is not.
-    const int nearest = im.tree.Nearest(p, max_d2);
+    const int nearest = model.grid.Nearest(p, max_d2);
     if (!filter || nearest < 0) return nearest;
     const Eigen::Vector3d eye = X_MS_now.translation();  // sensor origin in M
     const Eigen::Vector3d n_scene =
         use_normals ? Eigen::Vector3d(X_MS_now.linear() * *nrm[i]) : Eigen::Vector3d();
     auto admissible = [&](int j) {
-      const Eigen::Vector3d& nm = im.model_normals[j];
-      if (config_.cull_back_faces && nm.dot(eye - im.model_points[j]) <= 0) return false;
+      const Eigen::Vector3d& nm = model.normals[j];
+      if (config_.cull_back_faces && nm.dot(eye - model.points[j]) <= 0) return false;
       return !use_normals || nm.dot(n_scene) >= config_.normal_compatibility_cos;
     };
     if (admissible(nearest)) return nearest;
-    im.tree.KNearest(p, config_.candidates, &knn, max_d2);
+    model.grid.tree().KNearest(p, config_.candidates, &knn, max_d2);
     for (int j : knn)
       if (j != nearest && admissible(j)) return j;
     return -1;
@@ -279,8 +293,8 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
       c.p = X_MS * *pts[i];
       const int j = match(i, c.p, X_MS, max_d2);
       if (j < 0) continue;
-      c.m = im.model_points[j];
-      c.n = im.model_normals[j];
+      c.m = model.points[j];
+      c.n = model.normals[j];
       c.w = 1.0;
       const Eigen::Vector3d e = c.p - c.m;
       const double wp = config_.point_to_point_weight;
@@ -321,7 +335,7 @@ RefineResult PoseRefiner::Refine(const std::vector<Eigen::Vector3d>& scene,
     const int j = match(i, p, X_MS, in2);
     if (j < 0) continue;
     ++inliers;
-    const double r = im.model_normals[j].dot(p - im.model_points[j]);
+    const double r = model.normals[j].dot(p - model.points[j]);
     sum2 += r * r;
   }
   result.inlier_fraction = static_cast<double>(inliers) / static_cast<double>(pts.size());

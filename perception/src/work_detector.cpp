@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "kd_tree.hpp"
+#include "nearest_grid.hpp"
 #include "ppf.hpp"
 #include "segmentation.hpp"
 
@@ -87,15 +88,19 @@ struct TypeModel {
   };
   const WorkpieceModel* model = nullptr;
   std::vector<Eigen::Vector3d> dense_points, dense_normals;
-  internal::KdTree dense_tree;
+  internal::NearestGrid dense_grid;  // nearest dense sample (exact, voxel lookup)
   internal::PpfModel ppf;
   std::vector<std::unique_ptr<Worker>> workers;
+  // The first worker's coarse refiner holds the model (and its nearest-point grid); the others share it.
   std::unique_ptr<Worker> MakeWorker(const WorkDetectorConfig& cfg) const {
     auto w = std::make_unique<Worker>();
     w->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
-    w->refiner->SetModel(dense_points, dense_normals);
+    if (workers.empty())
+      w->refiner->SetModel(dense_points, dense_normals);
+    else
+      w->refiner->ShareModel(*workers.front()->refiner);
     w->polish = std::make_unique<PoseRefiner>(cfg.polish);
-    w->polish->SetModel(dense_points, dense_normals);
+    w->polish->ShareModel(*w->refiner);
     return w;
   }
   std::vector<Eigen::Isometry3d> symmetries;
@@ -122,7 +127,7 @@ struct WorkDetector::Impl {
     const auto dense = m.mesh.SampleSurface(static_cast<std::size_t>(cfg.model_samples), 1);
     t->dense_points = dense.points;
     t->dense_normals = dense.normals;
-    t->dense_tree.Build(&t->dense_points);
+    t->dense_grid.Build(&t->dense_points);
     Eigen::AlignedBox3d box;
     for (const auto& p : t->dense_points) box.extend(p);
     t->center = box.center();
@@ -502,7 +507,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
       const Eigen::Isometry3d X_MS = X_SM.inverse();
       for (int j : nbr)
-        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
+        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], g * g) >= 0)
           set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
     };
     std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
@@ -684,7 +689,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       const double r_explained = std::max(3 * config_.voxel, 0.003);
       fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
       for (int j : nbr)
-        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
           consumed[j] = 1, touched.push_back(j);
       std::vector<int> rest;
       for (int i : seg)

@@ -78,6 +78,9 @@ class PoseRefiner {
   // Model points and unit normals (model frame, metres), copied. Throws std::invalid_argument if empty or
   // sizes differ.
   void SetModel(const std::vector<Eigen::Vector3d>& points, const std::vector<Eigen::Vector3d>& normals);
+  // Uses the model of `other` (shared, not copied: the model and its lookup structures are immutable once
+  // set, so refiners on several threads may share one). Throws std::invalid_argument if `other` has none.
+  void ShareModel(const PoseRefiner& other);
 
   // Refines X_SM from `X_SM_init` using `scene` points (frame S). Throws std::logic_error without a model.
   // An empty scene returns the initial pose with zero inliers.
