@@ -33,10 +33,19 @@ double AlphaOf(const Eigen::Vector3d& q) { return FastAtan2(q.z(), q.y()); }
 // α in [0, 2π).
 float Wrap2Pi(double alpha) { return static_cast<float>(alpha < 0 ? alpha + 2 * M_PI : alpha); }
 // Bin of the angle acos(c) over [0, π] in nb bins (c a cosine of unit vectors).
-int AngleBin(double c, int nb) {
+int AcosBin(double c, int nb) {
   return std::min(nb - 1, static_cast<int>(std::acos(std::clamp(c, -1.0, 1.0)) / M_PI * nb));
 }
 }  // namespace
+
+// AcosBin without acos: the bin decreases with c, so it is the number of k in 1 .. nb − 1 with c ≤ t_k, t_k
+// the largest double whose AcosBin is ≥ k (found by bisection at training: the bins are bit for bit those of
+// AcosBin, whose rounding at the bin edges the detector's results depend on).
+int PpfModel::AngleBin(double c) const {
+  int bin = 0;
+  for (const double t : bin_cos_) bin += c <= t;
+  return bin;
+}
 
 std::uint32_t PpfModel::Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,
                             const Eigen::Vector3d& n2, bool* coplanar) const {
@@ -48,14 +57,23 @@ std::uint32_t PpfModel::Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1
   *coplanar = std::abs(c3) > params_.coplanar_cos && std::abs(c1) < s * 4 && std::abs(c2) < s * 4;
   const auto nb = static_cast<std::uint32_t>(params_.angle_bins);
   const auto dq = static_cast<std::uint32_t>(std::min(1023.0, len / params_.distance_step));
-  const int n = params_.angle_bins;
-  return ((dq * nb + AngleBin(c1, n)) * nb + AngleBin(c2, n)) * nb + AngleBin(c3, n);
+  return ((dq * nb + AngleBin(c1)) * nb + AngleBin(c2)) * nb + AngleBin(c3);
 }
 
 void PpfModel::Train(const std::vector<Eigen::Vector3d>& points, const std::vector<Eigen::Vector3d>& normals,
                      double diameter, const PpfParams& params) {
   params_ = params;
   diameter_ = diameter;
+  bin_cos_.clear();
+  for (int k = 1; k < params_.angle_bins; ++k) {
+    double lo = -1.0, hi = 1.0;  // AcosBin(lo) ≥ k > AcosBin(hi)
+    while (true) {
+      const double mid = 0.5 * (lo + hi);
+      if (mid <= lo || mid >= hi) break;
+      (AcosBin(mid, params_.angle_bins) >= k ? lo : hi) = mid;
+    }
+    bin_cos_.push_back(lo);
+  }
   points_ = points;
   normals_ = normals;
   std::unordered_map<std::uint32_t, std::vector<Entry>> table;

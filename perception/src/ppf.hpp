@@ -68,8 +68,10 @@ class PpfModel {
   };
   std::uint32_t Key(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1, const Eigen::Vector3d& p2,
                     const Eigen::Vector3d& n2, bool* coplanar) const;
+  int AngleBin(double c) const;
   PpfParams params_;
   double diameter_ = 0.0;
+  std::vector<double> bin_cos_;  // cos(kπ / angle_bins), k = 1 .. angle_bins − 1: the angle bins' edges
   std::vector<Eigen::Vector3d> points_, normals_;
   std::vector<Eigen::Isometry3d> T_mg_;  // per model point: maps it to the origin with its normal on +x
   // The hash table flattened: entries of key k are flat_[offset_[k] .. offset_[k + 1]) (every key below

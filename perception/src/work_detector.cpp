@@ -652,6 +652,10 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             r.inlier_fraction >= config_.early_accept_inliers)
           break;
       }
+      if (debug)
+        std::fprintf(stderr, "SEARCH seg %zu inst %d window %d pts %zu diag %.1f found %d\n", ci, inst,
+                     window.empty() ? 0 : windows_tried, window.empty() ? seg.size() : window.size(),
+                     1e3 * seg_box.diagonal().norm(), best ? 1 : 0);
       if (!best) {
         Eigen::AlignedBox3d all;
         Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -731,6 +735,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       bool duplicate = false;
       for (const auto& e : rep.detections)
         if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (debug) std::fprintf(stderr, "MERGE seg %d dup %d\n", d.segment, duplicate ? 1 : 0);
       if (!duplicate) rep.detections.push_back(d);
     }
   }
