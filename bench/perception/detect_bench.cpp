@@ -49,9 +49,9 @@ std::string RunDetectionBench(int scenes, int threads, double ppf_step_fraction,
   std::map<std::string, std::vector<double>> stages;
   int visible = 0, found = 0, false_pos = 0, parts_total = 0;
   std::printf(
-      "\ndetection on bulk bins (N1, %d thread(s))\n%-6s %-10s %6s %9s %9s %8s %4s %5s %5s %7s %7s %7s\n",
-      threads, "scene", "type", "parts", "wall ms", "cpu ms", "found", "FP", "segs", "srch", "ppf", "refine",
-      "verify");
+      "\ndetection on bulk bins (N1, %d thread(s))\n%-6s %-10s %6s %9s %9s %8s %4s %5s %5s %5s %7s %7s %7s\n",
+      threads, "scene", "type", "parts", "wall ms", "cpu ms", "found", "FP", "segs", "skip", "srch", "ppf",
+      "refine", "verify");
   for (int s = 0; s < scenes; ++s) {
     if (only_scene >= 0 && s != only_scene) continue;
     const std::uint64_t type = types[s % 6];
@@ -86,9 +86,9 @@ std::string RunDetectionBench(int scenes, int threads, double ppf_step_fraction,
       const auto it = o.report.stage_ms.find(name);
       return it == o.report.stage_ms.end() ? 0.0 : it->second;
     };
-    std::printf("%-6d %-10s %6d %9.1f %9.1f %5d/%-2d %4d %5d %5d %7.0f %7.0f %7.0f%s\n", s, m.name.c_str(),
-                count, runtime.back(), cpu.back(), fnd, vis, fp, o.report.segments, o.report.searches,
-                stage("ppf"), stage("refine"), stage("verify"),
+    std::printf("%-6d %-10s %6d %9.1f %9.1f %5d/%-2d %4d %5d %5d %5d %7.0f %7.0f %7.0f%s\n", s,
+                m.name.c_str(), count, runtime.back(), cpu.back(), fnd, vis, fp, o.report.segments,
+                o.report.segments_skipped, o.report.searches, stage("ppf"), stage("refine"), stage("verify"),
                 o.status.ok() ? "" : (" " + o.status.message).c_str());
   }
   std::ostringstream js;

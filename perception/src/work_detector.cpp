@@ -41,6 +41,9 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
     return fail("min_plane_fraction must be in [0, 1]");
   if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
+  if (!(small_segment_fraction >= 0) || !std::isfinite(small_segment_fraction) ||
+      !(skip_explained_fraction >= 0))
+    return fail("small_segment_fraction must be finite and >= 0, skip_explained_fraction >= 0");
   if (hypotheses_per_segment < 1 || max_instances_per_segment < 1 || max_windows_per_segment < 0)
     return fail(
         "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
@@ -489,6 +492,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const double gate = std::max(0.008, 0.1 * diameter);
   const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
   const bool debug = std::getenv("HCM_PERCEPTION_DEBUG") != nullptr;
+  // Foreground points within this distance of a detection's model are explained by it.
+  const double r_explained = std::max(3 * config_.voxel, 0.003);
   struct SegmentResult {
     std::vector<Detection> detections;
     double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
@@ -690,7 +695,6 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       if (!duplicate) res.detections.push_back(*best);
       // The points this instance explains are consumed; search the rest of the segment.
       const Eigen::Isometry3d X_MS = best->X_SM.inverse();
-      const double r_explained = std::max(3 * config_.voxel, 0.003);
       fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
       for (int j : nbr)
         if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
@@ -706,24 +710,59 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     const int n_threads = std::max(1, std::min<int>(config_.threads, static_cast<int>(clusters.size())));
     auto& workers = tm.workers;
     while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(config_));
-    std::atomic<std::size_t> next{0};
-    auto run = [&](int w) {
-      std::vector<char> consumed(fg.size(), 0);
-      std::vector<int> touched;
-      for (std::size_t ci = next++; ci < clusters.size(); ci = next++) {
-        if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
-          stop = true;
-          return;
+    // Round 1: the large segments; round 2: the small ones not already explained by round 1 (the rounds
+    // and the skip test do not depend on the number of threads).
+    std::vector<std::size_t> large, small;
+    for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
+      Eigen::AlignedBox3d box;
+      for (int i : clusters[ci]) box.extend(fg[i]);
+      (box.diagonal().norm() >= config_.small_segment_fraction * diameter ? large : small).push_back(ci);
+    }
+    auto run_round = [&](const std::vector<std::size_t>& list) {
+      std::atomic<std::size_t> next{0};
+      auto run = [&](int w) {
+        std::vector<char> consumed(fg.size(), 0);
+        std::vector<int> touched;
+        for (std::size_t k = next++; k < list.size(); k = next++) {
+          if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
+            stop = true;
+            return;
+          }
+          search(list[k], *workers[w], consumed, touched);
+          for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
+          touched.clear();
         }
-        search(ci, *workers[w], consumed, touched);
-        for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
-        touched.clear();
-      }
+      };
+      const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(list.size())));
+      std::vector<std::thread> pool;
+      for (int w = 1; w < n; ++w) pool.emplace_back(run, w);
+      run(0);
+      for (auto& t : pool) t.join();
     };
-    std::vector<std::thread> pool;
-    for (int w = 1; w < n_threads; ++w) pool.emplace_back(run, w);
-    run(0);
-    for (auto& t : pool) t.join();
+    run_round(large);
+    if (config_.skip_explained_fraction <= 1.0 && !small.empty()) {
+      std::vector<char> explained(fg.size(), 0);
+      std::vector<int> nbr;
+      for (std::size_t ci : large)
+        for (const Detection& d : results[ci].detections) {
+          const Eigen::Isometry3d X_MS = d.X_SM.inverse();
+          fg_tree.Radius(d.X_SM * tm.center, tm.radius + r_explained, &nbr);
+          for (int j : nbr)
+            if (!explained[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+              explained[j] = 1;
+        }
+      std::vector<std::size_t> rest;
+      for (std::size_t ci : small) {
+        std::size_t n = 0;
+        for (int i : clusters[ci]) n += explained[i];
+        if (static_cast<double>(n) >= config_.skip_explained_fraction * clusters[ci].size())
+          ++rep.segments_skipped;
+        else
+          rest.push_back(ci);
+      }
+      small.swap(rest);
+    }
+    run_round(small);
   }
   if (auto o = over_time()) return *o;
   double ppf_ms = 0, refine_ms = 0, verify_ms = 0;

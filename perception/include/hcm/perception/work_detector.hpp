@@ -72,7 +72,17 @@ struct WorkDetectorConfig {
   double coarse_keep_fraction = 0.5;
   int max_instances_per_segment = 12;
   // Searches in windows of a segment after a search over all of it verified nothing (see the pipeline).
-  int max_windows_per_segment = 6;
+  // Measured on the 12 bulk bins: windows 1 and 2 found 8 parts in 15 searches, windows 3–6 none in 17
+  // (the eval sample searched no window).
+  int max_windows_per_segment = 2;
+  // Segments are searched in two rounds: first those whose bounding-box diagonal is at least
+  // small_segment_fraction × the part's diameter, then the smaller ones (mostly fragments of parts the first
+  // round found: a tee's branch rim, a bracket's leg top). A small segment with at least
+  // skip_explained_fraction of its points within the consumption distance of a first-round detection's
+  // model is not searched (its search would find that detection again). skip_explained_fraction > 1 turns
+  // this off.
+  double small_segment_fraction = 0.6;
+  double skip_explained_fraction = 0.7;
   double verify_depth_tolerance = 0.004;  // m
   double min_support_ratio = 0.90;
   double min_inlier_fraction = 0.8;
@@ -114,10 +124,13 @@ struct WorkDetectorConfig {
       DefaultRefiner();  // 400 scene points, 25 iterations (4 IRLS Gauss–Newton steps)
   PoseRefinerConfig polish = DefaultPolish();
   // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
-  // current instance (later hypotheses are not tried); values > 1 switch it off (the default: measured
-  // at 0.97 / 0.95 it cost the hex nut and L-bracket 1–4 mm on the isolated-part test).
-  double early_accept_support = 2.0;
-  double early_accept_inliers = 2.0;
+  // current instance (later hypotheses are not tried); values > 1 switch it off. Measured: 0.97 / 0.95
+  // cost the hex nut and L-bracket 1–4 mm on the isolated-part test (session 3, before the staged
+  // refinement); 0.97 / 0.97 raised the eval sample's median MSSD from 0.396 to 0.447 mm; 0.99 / 0.99
+  // leaves it at 0.396 mm and the bulk bins' found / false counts unchanged, with about a third less
+  // verification CPU.
+  double early_accept_support = 0.99;
+  double early_accept_inliers = 0.99;
   static PoseRefinerConfig DefaultRefiner() {
     PoseRefinerConfig c;
     c.max_scene_points = 400;  // 200 or 300 cost the isolated box up to 2.7 mm MSSD
@@ -170,6 +183,7 @@ struct DetectionReport {
   int hypotheses_rejected = 0;
   int searches = 0;            // PPF searches (whole segments, their rests and windows)
   int hypotheses_refined = 0;  // hypotheses that went through refinement and the full verification
+  int segments_skipped = 0;    // small segments already explained by the first round (not searched)
 };
 
 struct DetectionOutcome {
