@@ -1,7 +1,9 @@
 #include "hcm/perception/point_cloud.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <thread>
 #include <unordered_map>
 
 #include "kd_tree.hpp"
@@ -148,11 +150,12 @@ PointCloud VoxelDownsample(const PointCloud& cloud, double voxel) {
   return out;
 }
 
-void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint) {
-  internal::KdTree tree(&cloud->points);
-  cloud->normals.assign(cloud->size(), Eigen::Vector3d::UnitZ());
+namespace {
+void NormalsOf(PointCloud& cloud_ref, const internal::KdTree& tree, int k, const Eigen::Vector3d& viewpoint,
+               std::size_t begin, std::size_t end) {
+  PointCloud* cloud = &cloud_ref;
   std::vector<int> nn;
-  for (std::size_t i = 0; i < cloud->size(); ++i) {
+  for (std::size_t i = begin; i < end; ++i) {
     tree.KNearest(cloud->points[i], k, &nn);
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int j : nn) mean += cloud->points[j];
@@ -167,6 +170,25 @@ void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint)
     if (n.dot(viewpoint - cloud->points[i]) < 0) n = -n;
     cloud->normals[i] = n;
   }
+}
+}  // namespace
+
+void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint, int threads) {
+  internal::KdTree tree(&cloud->points);
+  cloud->normals.assign(cloud->size(), Eigen::Vector3d::UnitZ());
+  const std::size_t n = cloud->size();
+  const std::size_t parts = static_cast<std::size_t>(std::clamp(threads, 1, 64));
+  if (parts > 1 && n >= 2000) {
+    // Contiguous slices, one per thread; each point's normal depends on the tree only.
+    std::vector<std::thread> pool;
+    for (std::size_t t = 1; t < parts; ++t)
+      pool.emplace_back(
+          [&, t] { NormalsOf(*cloud, tree, k, viewpoint, t * n / parts, (t + 1) * n / parts); });
+    NormalsOf(*cloud, tree, k, viewpoint, 0, n / parts);
+    for (auto& th : pool) th.join();
+    return;
+  }
+  NormalsOf(*cloud, tree, k, viewpoint, 0, n);
 }
 
 PointCloud Transformed(const PointCloud& cloud, const Eigen::Isometry3d& X_BA) {

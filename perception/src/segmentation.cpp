@@ -2,6 +2,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
+#include <unordered_map>
 
 #include "hcm/geometry/random.hpp"
 #include "kd_tree.hpp"
@@ -83,6 +85,66 @@ std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
   return out;
+}
+
+Eigen::AlignedBox3d LargestClusterBox(const std::vector<Eigen::Vector3d>& points, double tolerance) {
+  Eigen::AlignedBox3d best_box;
+  if (points.empty()) return best_box;
+  const double inv = 1.0 / tolerance, tol2 = tolerance * tolerance;
+  auto cell_of = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() * inv)),
+                           static_cast<int>(std::floor(p.y() * inv)),
+                           static_cast<int>(std::floor(p.z() * inv)));
+  };
+  auto key = [](const Eigen::Vector3i& c) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.x()) & 0x1fffff) << 42) |
+           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.y()) & 0x1fffff) << 21) |
+           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.z()) & 0x1fffff));
+  };
+  // Points bucketed by cell (CSR over the distinct cells).
+  std::unordered_map<std::uint64_t, int> cell_id;
+  std::vector<int> of(points.size());
+  std::vector<Eigen::Vector3i> cells;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3i c = cell_of(points[i]);
+    const auto [it, fresh] = cell_id.emplace(key(c), static_cast<int>(cells.size()));
+    if (fresh) cells.push_back(c);
+    of[i] = it->second;
+  }
+  std::vector<int> start(cells.size() + 1, 0), members(points.size());
+  for (int c : of) ++start[c + 1];
+  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < points.size(); ++i) members[fill[of[i]]++] = static_cast<int>(i);
+  }
+  // Neighbouring cells (including itself) per cell: a point within tolerance lies in one of the 27.
+  std::vector<char> seen(points.size(), 0);
+  std::vector<int> queue;
+  std::size_t best_size = 0;
+  for (std::size_t s = 0; s < points.size(); ++s) {
+    if (seen[s]) continue;
+    queue.assign(1, static_cast<int>(s));
+    seen[s] = 1;
+    Eigen::AlignedBox3d box;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const Eigen::Vector3d& p = points[queue[q]];
+      box.extend(p);
+      const Eigen::Vector3i c = cells[of[queue[q]]];
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const auto it = cell_id.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+            if (it == cell_id.end()) continue;
+            for (int k = start[it->second]; k < start[it->second + 1]; ++k) {
+              const int j = members[k];
+              if (!seen[j] && (points[j] - p).squaredNorm() <= tol2) seen[j] = 1, queue.push_back(j);
+            }
+          }
+    }
+    if (queue.size() > best_size) best_size = queue.size(), best_box = box;
+  }
+  return best_box;
 }
 
 }  // namespace hcm::perception::internal

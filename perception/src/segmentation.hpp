@@ -25,4 +25,9 @@ std::optional<Plane> FitPlaneRansac(const std::vector<Eigen::Vector3d>& points,
 std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3d>& points, double tolerance,
                                                 int min_points);
 
+// The bounding box of the largest of those components (the same components, found through a hash grid of
+// cell = tolerance instead of k-d tree queries: only its members matter, not their order). Empty box for
+// no points; tolerance must be > 0.
+Eigen::AlignedBox3d LargestClusterBox(const std::vector<Eigen::Vector3d>& points, double tolerance);
+
 }  // namespace hcm::perception::internal

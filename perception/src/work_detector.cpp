@@ -418,17 +418,14 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     // parts lying at one height are as large together, but each piece is only one part's face.
     std::vector<Eigen::Vector3d> in_pts;
     for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
-    const auto pieces = internal::EuclideanClusters(in_pts, 3 * config_.voxel, 1);
-    Eigen::AlignedBox3d box;
-    if (!pieces.empty())
-      for (int j : pieces.front()) box.extend(in_pts[j]);
+    const Eigen::AlignedBox3d box = internal::LargestClusterBox(in_pts, 3 * config_.voxel);
     std::vector<char> in_plane(scene.size(), 0);
     for (int i : plane->inliers) in_plane[i] = 1;
     // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
     // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
     const double up_cos = std::abs(plane->normal.dot(up_S0));
     const bool is_floor = up_cos > 0.9 && !floor, is_wall = up_cos < 0.5;
-    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
+    if (box.isEmpty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
       std::vector<int> rest;
       for (int i : candidates)
         if (!in_plane[i]) rest.push_back(i);
@@ -456,10 +453,11 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     candidates.swap(keep_candidates);
   }
   // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
+  rep.stage_ms["planes"] = MsSince(t0);
   {
     PointCloud fgc;
     for (int i : remaining) fgc.points.push_back(scene.points[i]);
-    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero());
+    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero(), config_.threads);
     scene.normals.assign(scene.size(), Eigen::Vector3d::Zero());
     for (std::size_t j = 0; j < remaining.size(); ++j) scene.normals[remaining[j]] = fgc.normals[j];
   }

@@ -47,8 +47,9 @@ PointCloud BackProject(const DepthCapture& capture, int stride = 1, bool with_no
 // renormalised).
 PointCloud VoxelDownsample(const PointCloud& cloud, double voxel);
 
-// Normals by PCA of the k nearest neighbours, oriented toward `viewpoint`.
-void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint);
+// Normals by PCA of the k nearest neighbours, oriented toward `viewpoint`. `threads` > 1 splits the points
+// over that many threads (the same normals).
+void EstimateNormals(PointCloud* cloud, int k, const Eigen::Vector3d& viewpoint, int threads = 1);
 
 // Applies X_BA to a cloud in A: the result is in B.
 PointCloud Transformed(const PointCloud& cloud, const Eigen::Isometry3d& X_BA);
