@@ -105,6 +105,39 @@ TEST(RefinerTest, RejectsBadUse) {
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("final_max_distance"), std::string::npos);
   EXPECT_THROW(PoseRefiner{bad}, std::invalid_argument);
+  // Sharing the model of a refiner that has none.
+  PoseRefiner other;
+  try {
+    refiner.ShareModel(other);
+    ADD_FAILURE() << "ShareModel of a refiner without a model did not throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("the other refiner has no model"), std::string::npos) << e.what();
+  }
+}
+
+// A refiner sharing another's model (PoseRefiner::ShareModel) refines exactly as one given its own copy.
+TEST(RefinerTest, SharedModelRefinesLikeAnOwnCopy) {
+  const WorkpieceRegistry reg =
+      LoadWorkpieceRegistryFile(std::string(HCM_SOURCE_DIR) + "/datasets/workpieces/parts.yaml");
+  const WorkpieceModel& m = *reg.Find(reg.Ids().front());
+  const auto model = m.mesh.SampleSurface(3000, 1);
+  PoseRefinerConfig cfg;
+  cfg.solver = PoseRefinerConfig::Solver::kGaussNewton;
+  PoseRefiner owner(cfg), sharer(cfg), copy(cfg);
+  owner.SetModel(model.points, model.normals);
+  copy.SetModel(model.points, model.normals);
+  sharer.ShareModel(owner);
+  geometry::Rng rng(5);
+  Eigen::Isometry3d X_SM = Perturb(rng, 40.0, 0.0);
+  X_SM.translation() = Eigen::Vector3d(0.0, 0.01, 0.6);
+  const auto s = m.mesh.SampleSurface(800, 9);
+  std::vector<Eigen::Vector3d> scene;
+  for (const auto& p : s.points) scene.push_back(X_SM * p);
+  const Eigen::Isometry3d init = X_SM * Perturb(rng, 6.0, 6.0);
+  const RefineResult a = sharer.Refine(scene, init), b = copy.Refine(scene, init);
+  EXPECT_TRUE(a.X_SM.isApprox(b.X_SM, 0.0));
+  EXPECT_EQ(a.inlier_fraction, b.inlier_fraction);
+  EXPECT_LT(Mssd(m, a.X_SM, X_SM), 0.0005);
 }
 
 }  // namespace
