@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "kd_tree.hpp"
+#include "nearest_grid.hpp"
 #include "ppf.hpp"
 #include "segmentation.hpp"
 
@@ -40,6 +41,9 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
   if (!(min_plane_fraction >= 0 && min_plane_fraction <= 1))
     return fail("min_plane_fraction must be in [0, 1]");
   if (min_cluster_points < 3) return fail("min_cluster_points must be >= 3");
+  if (!(small_segment_fraction >= 0) || !std::isfinite(small_segment_fraction) ||
+      !(skip_explained_fraction >= 0))
+    return fail("small_segment_fraction must be finite and >= 0, skip_explained_fraction >= 0");
   if (hypotheses_per_segment < 1 || max_instances_per_segment < 1 || max_windows_per_segment < 0)
     return fail(
         "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
@@ -87,15 +91,19 @@ struct TypeModel {
   };
   const WorkpieceModel* model = nullptr;
   std::vector<Eigen::Vector3d> dense_points, dense_normals;
-  internal::KdTree dense_tree;
+  internal::NearestGrid dense_grid;  // nearest dense sample (exact, voxel lookup)
   internal::PpfModel ppf;
   std::vector<std::unique_ptr<Worker>> workers;
+  // The first worker's coarse refiner holds the model (and its nearest-point grid); the others share it.
   std::unique_ptr<Worker> MakeWorker(const WorkDetectorConfig& cfg) const {
     auto w = std::make_unique<Worker>();
     w->refiner = std::make_unique<PoseRefiner>(cfg.refiner);
-    w->refiner->SetModel(dense_points, dense_normals);
+    if (workers.empty())
+      w->refiner->SetModel(dense_points, dense_normals);
+    else
+      w->refiner->ShareModel(*workers.front()->refiner);
     w->polish = std::make_unique<PoseRefiner>(cfg.polish);
-    w->polish->SetModel(dense_points, dense_normals);
+    w->polish->ShareModel(*w->refiner);
     return w;
   }
   std::vector<Eigen::Isometry3d> symmetries;
@@ -122,7 +130,7 @@ struct WorkDetector::Impl {
     const auto dense = m.mesh.SampleSurface(static_cast<std::size_t>(cfg.model_samples), 1);
     t->dense_points = dense.points;
     t->dense_normals = dense.normals;
-    t->dense_tree.Build(&t->dense_points);
+    t->dense_grid.Build(&t->dense_points);
     Eigen::AlignedBox3d box;
     for (const auto& p : t->dense_points) box.extend(p);
     t->center = box.center();
@@ -410,17 +418,14 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     // parts lying at one height are as large together, but each piece is only one part's face.
     std::vector<Eigen::Vector3d> in_pts;
     for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
-    const auto pieces = internal::EuclideanClusters(in_pts, 3 * config_.voxel, 1);
-    Eigen::AlignedBox3d box;
-    if (!pieces.empty())
-      for (int j : pieces.front()) box.extend(in_pts[j]);
+    const Eigen::AlignedBox3d box = internal::LargestClusterBox(in_pts, 3 * config_.voxel);
     std::vector<char> in_plane(scene.size(), 0);
     for (int i : plane->inliers) in_plane[i] = 1;
     // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
     // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
     const double up_cos = std::abs(plane->normal.dot(up_S0));
     const bool is_floor = up_cos > 0.9 && !floor, is_wall = up_cos < 0.5;
-    if (pieces.empty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
+    if (box.isEmpty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
       std::vector<int> rest;
       for (int i : candidates)
         if (!in_plane[i]) rest.push_back(i);
@@ -448,10 +453,11 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     candidates.swap(keep_candidates);
   }
   // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
+  rep.stage_ms["planes"] = MsSince(t0);
   {
     PointCloud fgc;
     for (int i : remaining) fgc.points.push_back(scene.points[i]);
-    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero());
+    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero(), config_.threads);
     scene.normals.assign(scene.size(), Eigen::Vector3d::Zero());
     for (std::size_t j = 0; j < remaining.size(); ++j) scene.normals[remaining[j]] = fgc.normals[j];
   }
@@ -484,6 +490,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const double gate = std::max(0.008, 0.1 * diameter);
   const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
   const bool debug = std::getenv("HCM_PERCEPTION_DEBUG") != nullptr;
+  // Foreground points within this distance of a detection's model are explained by it.
+  const double r_explained = std::max(3 * config_.voxel, 0.003);
   struct SegmentResult {
     std::vector<Detection> detections;
     double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
@@ -502,7 +510,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
       const Eigen::Isometry3d X_MS = X_SM.inverse();
       for (int j : nbr)
-        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], g * g) >= 0)
+        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], g * g) >= 0)
           set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
     };
     std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
@@ -647,6 +655,10 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             r.inlier_fraction >= config_.early_accept_inliers)
           break;
       }
+      if (debug)
+        std::fprintf(stderr, "SEARCH seg %zu inst %d window %d pts %zu diag %.1f found %d\n", ci, inst,
+                     window.empty() ? 0 : windows_tried, window.empty() ? seg.size() : window.size(),
+                     1e3 * seg_box.diagonal().norm(), best ? 1 : 0);
       if (!best) {
         Eigen::AlignedBox3d all;
         Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -681,10 +693,9 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       if (!duplicate) res.detections.push_back(*best);
       // The points this instance explains are consumed; search the rest of the segment.
       const Eigen::Isometry3d X_MS = best->X_SM.inverse();
-      const double r_explained = std::max(3 * config_.voxel, 0.003);
       fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
       for (int j : nbr)
-        if (!consumed[j] && tm.dense_tree.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
           consumed[j] = 1, touched.push_back(j);
       std::vector<int> rest;
       for (int i : seg)
@@ -697,24 +708,59 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     const int n_threads = std::max(1, std::min<int>(config_.threads, static_cast<int>(clusters.size())));
     auto& workers = tm.workers;
     while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(config_));
-    std::atomic<std::size_t> next{0};
-    auto run = [&](int w) {
-      std::vector<char> consumed(fg.size(), 0);
-      std::vector<int> touched;
-      for (std::size_t ci = next++; ci < clusters.size(); ci = next++) {
-        if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
-          stop = true;
-          return;
+    // Round 1: the large segments; round 2: the small ones not already explained by round 1 (the rounds
+    // and the skip test do not depend on the number of threads).
+    std::vector<std::size_t> large, small;
+    for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
+      Eigen::AlignedBox3d box;
+      for (int i : clusters[ci]) box.extend(fg[i]);
+      (box.diagonal().norm() >= config_.small_segment_fraction * diameter ? large : small).push_back(ci);
+    }
+    auto run_round = [&](const std::vector<std::size_t>& list) {
+      std::atomic<std::size_t> next{0};
+      auto run = [&](int w) {
+        std::vector<char> consumed(fg.size(), 0);
+        std::vector<int> touched;
+        for (std::size_t k = next++; k < list.size(); k = next++) {
+          if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
+            stop = true;
+            return;
+          }
+          search(list[k], *workers[w], consumed, touched);
+          for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
+          touched.clear();
         }
-        search(ci, *workers[w], consumed, touched);
-        for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
-        touched.clear();
-      }
+      };
+      const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(list.size())));
+      std::vector<std::thread> pool;
+      for (int w = 1; w < n; ++w) pool.emplace_back(run, w);
+      run(0);
+      for (auto& t : pool) t.join();
     };
-    std::vector<std::thread> pool;
-    for (int w = 1; w < n_threads; ++w) pool.emplace_back(run, w);
-    run(0);
-    for (auto& t : pool) t.join();
+    run_round(large);
+    if (config_.skip_explained_fraction <= 1.0 && !small.empty()) {
+      std::vector<char> explained(fg.size(), 0);
+      std::vector<int> nbr;
+      for (std::size_t ci : large)
+        for (const Detection& d : results[ci].detections) {
+          const Eigen::Isometry3d X_MS = d.X_SM.inverse();
+          fg_tree.Radius(d.X_SM * tm.center, tm.radius + r_explained, &nbr);
+          for (int j : nbr)
+            if (!explained[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
+              explained[j] = 1;
+        }
+      std::vector<std::size_t> rest;
+      for (std::size_t ci : small) {
+        std::size_t n = 0;
+        for (int i : clusters[ci]) n += explained[i];
+        if (static_cast<double>(n) >= config_.skip_explained_fraction * clusters[ci].size())
+          ++rep.segments_skipped;
+        else
+          rest.push_back(ci);
+      }
+      small.swap(rest);
+    }
+    run_round(small);
   }
   if (auto o = over_time()) return *o;
   double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
@@ -726,6 +772,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       bool duplicate = false;
       for (const auto& e : rep.detections)
         if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (debug) std::fprintf(stderr, "MERGE seg %d dup %d\n", d.segment, duplicate ? 1 : 0);
       if (!duplicate) rep.detections.push_back(d);
     }
   }
