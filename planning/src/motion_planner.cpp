@@ -12,7 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -127,6 +129,9 @@ class SphereMotionValidator : public ob::MotionValidator {
   double resolution_;
 };
 
+// Share of the acceleration limits the stop uses when PlanFromState tries to overlap it with the new motion.
+constexpr double kOverlapStopAcceleration = 0.5;
+
 // m, the smallest buffer between the search and the validated margin when the endpoints force a reduction.
 constexpr double kMinimumBuffer = 0.0005;
 
@@ -239,6 +244,216 @@ bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOp
       }
     }
   }
+}
+
+// The first point of the polyline w at or after (segment k0, fraction f0) reached from `start` without
+// reversing a joint that moves along `heading` (|heading_i| > 5 % of its largest entry: (c_i - start_i)
+// heading_i >= 0), as (segment, fraction); nullopt when there is none.
+std::optional<std::pair<size_t, double>> ForwardPoint(const std::vector<Eigen::VectorXd>& w, size_t k0,
+                                                      double f0, const Eigen::VectorXd& start,
+                                                      const Eigen::VectorXd& heading) {
+  const double significant = 0.05 * heading.cwiseAbs().maxCoeff();
+  if (!(significant > 0.0)) return std::nullopt;
+  for (size_t k = k0; k + 1 < w.size(); ++k) {
+    double lo = k == k0 ? f0 : 0.0, hi = 1.0;
+    const Eigen::VectorXd d = w[k + 1] - w[k];
+    for (int i = 0; i < start.size() && lo <= hi; ++i) {
+      if (std::abs(heading[i]) <= significant) continue;
+      const double sign = heading[i] > 0.0 ? 1.0 : -1.0;
+      const double a = (w[k][i] - start[i]) * sign, b = d[i] * sign;  // need a + b f >= 0
+      if (b > 0.0)
+        lo = std::max(lo, -a / b);
+      else if (b < 0.0)
+        hi = std::min(hi, -a / b);
+      else if (a < 0.0)
+        hi = -1.0;
+    }
+    if (lo <= hi) return std::make_pair(k, lo);
+  }
+  return std::nullopt;
+}
+
+// A warm-start seed from the previous path (MotionPlanner::PlanFromState's contract): joined at its point
+// nearest to `start` (or, with a `heading`, at the first point after it that no moving joint has to reverse
+// to, when the straight connection there is free), checked edge by edge, the blocked stretch replaced by a
+// straight line when free, else by `rrt`, and shortcut only inside it. False when the seed could not be made
+// (then the caller seeds cold); *name says what was kept.
+bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const Eigen::VectorXd& inv_velocity,
+              const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+              const std::vector<Eigen::VectorXd>& previous, const Eigen::VectorXd* heading,
+              Clock::time_point deadline, std::mt19937* rng,
+              const std::function<bool(const Eigen::VectorXd&, const Eigen::VectorXd&, Clock::time_point,
+                                       std::vector<Eigen::VectorXd>*)>& rrt,
+              std::vector<Eigen::VectorXd>* path, std::string* name) {
+  const double res = config.edge_resolution;
+  std::vector<Eigen::VectorXd> w = previous;
+  if ((w.back() - goal).norm() > 1e-9) w.push_back(goal);
+  // The join: the point of the polyline nearest to start.
+  size_t join_segment = 0;
+  double join_fraction = 0.0;
+  double best = (start - w.front()).squaredNorm();
+  for (size_t k = 0; k + 1 < w.size(); ++k) {
+    const Eigen::VectorXd d = w[k + 1] - w[k];
+    const double dd = d.squaredNorm();
+    const double f = dd > 0.0 ? std::clamp((start - w[k]).dot(d) / dd, 0.0, 1.0) : 0.0;
+    const double e = (start - (w[k] + f * d)).squaredNorm();
+    if (e < best) {
+      best = e;
+      join_segment = k;
+      join_fraction = f;
+    }
+  }
+  if (heading) {
+    const auto ahead = ForwardPoint(w, join_segment, join_fraction, start, *heading);
+    if (ahead) {
+      const Eigen::VectorXd c = w[ahead->first] + ahead->second * (w[ahead->first + 1] - w[ahead->first]);
+      if (checker.IsValid(c) && SegmentValid(checker, start, c, res, false)) {
+        join_segment = ahead->first;
+        join_fraction = ahead->second;
+      }
+    }
+  }
+  const Eigen::VectorXd join = w[join_segment] + join_fraction * (w[join_segment + 1] - w[join_segment]);
+  std::vector<Eigen::VectorXd> p{start};
+  auto append = [&](const Eigen::VectorXd& x) {
+    if ((x - p.back()).norm() > 1e-9) p.push_back(x);
+  };
+  append(join);
+  for (size_t k = join_segment + 1; k < w.size(); ++k) append(w[k]);
+  if (p.size() < 2) return false;
+  // Blocked edges: an end state or an interior state invalid (start is checked by the caller), in runs of
+  // consecutive edges [first, last].
+  std::vector<std::pair<int, int>> runs;
+  bool from_ok = true;
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    const bool to_ok = checker.IsValid(p[k + 1]);
+    if (!(from_ok && to_ok && SegmentValid(checker, p[k], p[k + 1], res, false))) {
+      const int edge = static_cast<int>(k);
+      if (!runs.empty() && runs.back().second == edge - 1)
+        runs.back().second = edge;
+      else
+        runs.push_back({edge, edge});
+    }
+    from_ok = to_ok;
+  }
+  const int edges = static_cast<int>(p.size()) - 1;
+  if (runs.empty()) {
+    *path = std::move(p);
+    *name = "warm-kept(" + std::to_string(edges) + " edges)";
+    return true;
+  }
+  // Each run from its first waypoint a to the waypoint b after it replaced by a bridge (straight when free,
+  // else RRTConnect), shortcut within itself; the waypoints outside the runs stay.
+  std::vector<Eigen::VectorXd> seed(p.begin(), p.begin() + runs.front().first);
+  std::string what;
+  int searched = 0;
+  for (size_t r = 0; r < runs.size(); ++r) {
+    const auto [first, last] = runs[r];
+    const Eigen::VectorXd& a = p[first];
+    const Eigen::VectorXd& b = p[last + 1];
+    if (!checker.IsValid(b)) return false;
+    std::vector<Eigen::VectorXd> bridge;
+    if (SegmentValid(checker, a, b, res, false)) {
+      bridge = {a, b};
+    } else {
+      const auto now = Clock::now();
+      if (!rrt(a, b, now + (deadline - now) / 2, &bridge) || bridge.size() < 2) return false;
+      ++searched;
+      if (bridge.size() > 2 && config.shortcut_attempts > 0)
+        ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
+                        rng, &bridge);
+    }
+    seed.insert(seed.end(), bridge.begin(), bridge.end() - 1);
+    const int next = r + 1 < runs.size() ? runs[r + 1].first : edges;
+    seed.insert(seed.end(), p.begin() + last + 1, p.begin() + next);
+    what += (r ? ", " : "") + std::to_string(first + 1) +
+            (last > first ? "-" + std::to_string(last + 1) : std::string());
+  }
+  seed.push_back(p.back());
+  *name = "warm-repaired(edges " + what + " of " + std::to_string(edges) + ", " + std::to_string(searched) +
+          " by rrtconnect)";
+  *path = std::move(seed);
+  return true;
+}
+
+// The caller's warm start: >= 2 waypoints of dof finite values; *why names the first problem.
+bool WarmStartValid(const WarmStart& warm, int dof, std::string* why) {
+  if (warm.path.size() < 2) {
+    *why = "warm start: the path has " + std::to_string(warm.path.size()) + " waypoint(s), needs >= 2";
+    return false;
+  }
+  for (size_t k = 0; k < warm.path.size(); ++k) {
+    if (warm.path[k].size() != dof) {
+      *why = "warm start: waypoint " + std::to_string(k) + " has " + std::to_string(warm.path[k].size()) +
+             " values, the robot has " + std::to_string(dof) + " joints";
+      return false;
+    }
+    if (!warm.path[k].allFinite()) {
+      *why = "warm start: waypoint " + std::to_string(k) + " has a non-finite value";
+      return false;
+    }
+  }
+  return true;
+}
+
+// [t0, t1] of a trajectory as a trajectory of its own (to validate part of one).
+class TimeWindow : public Trajectory {
+ public:
+  TimeWindow(const Trajectory& t, double t0, double t1) : t_(t), t0_(t0), t1_(t1) {}
+  int dof() const override { return t_.dof(); }
+  double duration() const override { return t1_ - t0_; }
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override {
+    t_.Evaluate(t0_ + std::clamp(t, 0.0, duration()), q, qd, qdd, qddd);
+  }
+
+ private:
+  const Trajectory& t_;
+  double t0_, t1_;
+};
+
+// The stop overlapped with the motion planned from its rest point (PlanFromState's contract): the smallest
+// offset (1 ms grid, 1/16ths of the stop) whose overlap [offset, stop end] keeps the limits (1 kHz samples,
+// ValidationOptions' tolerance) and passes the sphere validation there and the exact validation over the
+// stop's span. The stop was validated on [0, offset) and the motion after the stop's end on the same 1 kHz
+// grid (the offset is on it), so the whole trajectory has passed. Null when no offset passes.
+std::shared_ptr<const Trajectory> OverlapStop(const std::shared_ptr<const Trajectory>& stop,
+                                              const std::shared_ptr<const Trajectory>& motion,
+                                              const SphereChecker& validation_checker,
+                                              const KinematicLimits& limits, const Eigen::VectorXd& qmin,
+                                              const Eigen::VectorXd& qmax, const ExactValidator* exact,
+                                              double margin, double* max_jerk, PlanOutcome* out) {
+  const double T1 = stop->duration();
+  constexpr int kOffsets = 16;
+  const ValidationOptions vopt;
+  const double slack = 1.0 + vopt.limit_tolerance;
+  const int n = stop->dof();
+  Eigen::VectorXd qd(n), qdd(n), qddd(n);
+  double previous = -1.0;
+  for (int k = 0; k < kOffsets; ++k) {
+    const double offset = std::floor(T1 * k / kOffsets * 1e3) * 1e-3;
+    if (offset <= previous) continue;
+    previous = offset;
+    auto x = std::make_shared<OverlapTrajectory>(stop, motion, offset);
+    bool within = true;
+    const int steps = static_cast<int>(std::ceil((T1 - offset) * 1e3 - 1e-9));
+    for (int i = 0; i <= steps && within; ++i) {
+      x->Evaluate(std::min(T1, offset + i * 1e-3), nullptr, &qd, &qdd, &qddd);
+      within = (qd.cwiseAbs().array() <= limits.velocity.array() * slack).all() &&
+               (qdd.cwiseAbs().array() <= limits.acceleration.array() * slack).all() &&
+               (qddd.cwiseAbs().array() <= limits.jerk.array() * slack).all();
+    }
+    if (!within) continue;
+    const ValidationReport r =
+        ValidateTrajectory(TimeWindow(*x, offset, T1), validation_checker, limits, qmin, qmax, vopt);
+    if (!r.valid) continue;
+    PlanOutcome scratch;
+    if (exact && !ExactValidateInto(*exact, TimeWindow(*x, 0.0, T1), margin, &scratch)) continue;
+    if (exact) out->exact_min_clearance = std::min(out->exact_min_clearance, scratch.exact_min_clearance);
+    *max_jerk = r.max_jerk;
+    return x;
+  }
+  return nullptr;
 }
 
 }  // namespace
@@ -384,6 +599,13 @@ const PlannerConfig& MotionPlanner::config() const { return impl_->config; }
 
 PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
                                 double time_limit_s) {
+  return PlanSeeded(start, goal, method, time_limit_s, nullptr, nullptr);
+}
+
+PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                      PlanMethod method, double time_limit_s,
+                                      const std::vector<Eigen::VectorXd>* warm_path,
+                                      const Eigen::VectorXd* heading) {
   Impl& im = *impl_;
   const auto t_begin = Clock::now();
   const auto deadline =
@@ -489,11 +711,26 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
       out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
       if (straight) path = {start, goal};
     }
-    if (!straight && !im.RrtConnect(start, goal, deadline, hcm ? im.config.rrt_range : 0.0, &path, &out))
+    // kHcm with a warm start: the previous path, its blocked stretch repaired (PlanFromState's contract).
+    std::string warm_name;
+    const auto t_warm = Clock::now();
+    const bool warm = !straight && hcm && warm_path && seed_attempt == 1 &&
+                      WarmSeed(
+                          im.checker, im.config, im.limits.velocity.cwiseInverse(), start, goal, *warm_path,
+                          heading, deadline, &im.rng,
+                          [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, Clock::time_point until,
+                              std::vector<Eigen::VectorXd>* bridge) {
+                            return im.RrtConnect(a, b, until, im.config.rrt_range, bridge, &out);
+                          },
+                          &path, &warm_name);
+    if (!straight && hcm && warm_path && seed_attempt == 1)
+      out.timings.push_back({"warm_seed", Seconds(t_warm, Clock::now())});
+    if (!straight && !warm &&
+        !im.RrtConnect(start, goal, deadline, hcm ? im.config.rrt_range : 0.0, &path, &out))
       return finish(PlanStatus::kNoSolutionWithinTime,
                     "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
-    std::string seed_name = straight ? "straight-line" : "rrtconnect+simplify";
-    if (hcm && path.size() > 2 && im.config.shortcut_attempts > 0) {
+    std::string seed_name = straight ? "straight-line" : warm ? warm_name : "rrtconnect+simplify";
+    if (hcm && !warm && path.size() > 2 && im.config.shortcut_attempts > 0) {
       const auto t0 = Clock::now();
       if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
                           im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng,
@@ -608,7 +845,8 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
 
 PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                          const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal,
-                                         PlanMethod method, double time_limit_s) {
+                                         PlanMethod method, double time_limit_s,
+                                         const WarmStart* warm_start) {
   Impl& im = *impl_;
   const auto t_begin = Clock::now();
   const int n = im.model.dof();
@@ -625,30 +863,83 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
     return fail(PlanStatus::kInvalidRequest,
                 "q, qd, qdd and goal need " + std::to_string(n) + " finite joint values");
   if (!(time_limit_s > 0.0)) return fail(PlanStatus::kInvalidRequest, "time_limit_s must be > 0");
+  std::string why;
+  if (warm_start && !WarmStartValid(*warm_start, n, &why)) return fail(PlanStatus::kInvalidRequest, why);
+  const bool hcm = method == PlanMethod::kHcm;
+  const std::vector<Eigen::VectorXd>* warm_path = warm_start && hcm ? &warm_start->path : nullptr;
+  if (warm_path && qd.isZero(0.0) && qdd.isZero(0.0))
+    return PlanSeeded(q, goal, method, time_limit_s, warm_path, nullptr);
   KinematicLimits timing_limits = im.limits;
-  if (method == PlanMethod::kHcm) timing_limits.jerk *= im.config.jerk_fraction;
-  const auto t0 = Clock::now();
-  auto stop = std::make_shared<JerkLimitedStop>(q, qd, qdd, timing_limits);
-  const double stop_s = Seconds(t0, Clock::now());
-  const auto t1 = Clock::now();
-  ValidationOptions vopt;
-  const ValidationReport stop_report =
-      ValidateTrajectory(*stop, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-  const double validate_stop_s = Seconds(t1, Clock::now());
-  if (!stop_report.valid)
-    return fail(PlanStatus::kStartInCollision, "the stop from the moving state (" +
-                                                   std::to_string(stop->duration()) +
-                                                   " s) is not valid: " + stop_report.message);
-  const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
-  if (!(remaining > 0.0)) return fail(PlanStatus::kNoSolutionWithinTime, "no time left after the stop");
-  out = Plan(stop->RestPosition(), goal, method, remaining);
-  out.timings.insert(out.timings.begin(), {{"stop", stop_s}, {"validate_stop", validate_stop_s}});
-  if (out.ok()) {
-    out.trajectory = std::make_shared<SequenceTrajectory>(
-        std::vector<std::shared_ptr<const Trajectory>>{stop, out.trajectory});
-    out.max_jerk = std::max(out.max_jerk, stop_report.max_jerk);
-    out.method = "stop+" + out.method;
+  if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
+  const bool overlap = warm_path && warm_start->overlap;
+  // The stop with `stop_limits`, validated, then the motion from its rest point (warm-seeded with `seed_path`
+  // when not null), overlapped with it when `try_overlap` and an offset passes, else played after it.
+  // *overlapped says which.
+  auto stop_and_plan = [&](const KinematicLimits& stop_limits, const std::vector<Eigen::VectorXd>* seed_path,
+                           bool try_overlap, bool* overlapped) {
+    const auto t_stop = Clock::now();
+    PlanOutcome o;
+    o.min_clearance = std::numeric_limits<double>::quiet_NaN();
+    auto stop = std::make_shared<JerkLimitedStop>(q, qd, qdd, stop_limits);
+    const double stop_s = Seconds(t_stop, Clock::now());
+    const auto t1 = Clock::now();
+    ValidationOptions vopt;
+    const ValidationReport stop_report =
+        ValidateTrajectory(*stop, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+    const double validate_stop_s = Seconds(t1, Clock::now());
+    if (!stop_report.valid) {
+      o.status = PlanStatus::kStartInCollision;
+      o.message = "the stop from the moving state (" + std::to_string(stop->duration()) +
+                  " s) is not valid: " + stop_report.message;
+      return o;
+    }
+    const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
+    if (!(remaining > 0.0)) {
+      o.status = PlanStatus::kNoSolutionWithinTime;
+      o.message = "no time left after the stop";
+      return o;
+    }
+    // The warm seed joins the previous path where no joint moving now has to turn back (overlap-friendly).
+    o = PlanSeeded(stop->RestPosition(), goal, method, remaining, seed_path, &qd);
+    o.timings.insert(o.timings.begin(), {{"stop", stop_s}, {"validate_stop", validate_stop_s}});
+    if (!o.ok()) return o;
+    const auto t2 = Clock::now();
+    std::shared_ptr<const Trajectory> x;
+    double overlap_jerk = 0.0;
+    if (try_overlap)
+      x = OverlapStop(stop, o.trajectory, im.validation_checker, im.limits, im.qmin, im.qmax, im.exact.get(),
+                      o.clearance_margin, &overlap_jerk, &o);
+    *overlapped = x != nullptr;
+    if (x) {
+      o.trajectory = x;
+      o.max_jerk = std::max(o.max_jerk, overlap_jerk);
+      o.method = "overlap+" + o.method;
+    } else {
+      o.trajectory = std::make_shared<SequenceTrajectory>(
+          std::vector<std::shared_ptr<const Trajectory>>{stop, o.trajectory});
+      o.method = "stop+" + o.method;
+    }
+    if (try_overlap) o.timings.push_back({"overlap", Seconds(t2, Clock::now())});
+    o.max_jerk = std::max(o.max_jerk, stop_report.max_jerk);
+    return o;
+  };
+  bool overlapped = false;
+  if (overlap) {
+    // First a gentler stop (kOverlapStopAcceleration of the acceleration limits): the new motion's own
+    // acceleration fits beside its braking.
+    KinematicLimits gentle = timing_limits;
+    gentle.acceleration *= kOverlapStopAcceleration;
+    out = stop_and_plan(gentle, warm_path, true, &overlapped);
+    if (overlapped) {
+      out.total_seconds = Seconds(t_begin, Clock::now());
+      return out;
+    }
   }
+  // Then the fastest stop, seeded with the first attempt's path when it had one (already repaired).
+  const std::vector<StageTiming> earlier = out.timings;
+  const std::vector<Eigen::VectorXd> repaired = out.ok() ? out.path : std::vector<Eigen::VectorXd>{};
+  out = stop_and_plan(timing_limits, repaired.size() >= 2 ? &repaired : warm_path, overlap, &overlapped);
+  out.timings.insert(out.timings.begin(), earlier.begin(), earlier.end());
   out.total_seconds = Seconds(t_begin, Clock::now());
   return out;
 }

@@ -204,6 +204,45 @@ void SequenceTrajectory::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd*
   pieces_[i]->Evaluate(t - start_[i], q, qd, qdd, qddd);
 }
 
+OverlapTrajectory::OverlapTrajectory(std::shared_ptr<const Trajectory> first,
+                                     std::shared_ptr<const Trajectory> second, double offset)
+    : first_(std::move(first)), second_(std::move(second)), offset_(offset) {
+  if (!first_ || !second_) throw std::invalid_argument("OverlapTrajectory: a piece is null");
+  if (first_->dof() != second_->dof())
+    throw std::invalid_argument("OverlapTrajectory: the pieces' dof differ");
+  if (!(offset_ >= 0.0 && offset_ <= first_->duration()))
+    throw std::invalid_argument("OverlapTrajectory: offset " + std::to_string(offset_) +
+                                " s is outside [0, " + std::to_string(first_->duration()) + "]");
+  join_.resize(first_->dof());
+  first_->Evaluate(first_->duration(), &join_, nullptr, nullptr, nullptr);
+  Eigen::VectorXd begin(second_->dof());
+  second_->Evaluate(0.0, &begin, nullptr, nullptr, nullptr);
+  if ((begin - join_).cwiseAbs().maxCoeff() > 1e-6)
+    throw std::invalid_argument("OverlapTrajectory: the second piece does not start where the first ends");
+}
+
+void OverlapTrajectory::Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                                 Eigen::VectorXd* qddd) const {
+  t = std::clamp(t, 0.0, duration());
+  const int n = dof();
+  const double T1 = first_->duration();
+  if (t <= T1) {
+    first_->Evaluate(t, q, qd, qdd, qddd);
+  } else {
+    if (q) *q = join_;
+    for (Eigen::VectorXd* d : {qd, qdd, qddd})
+      if (d) d->setZero(n);
+  }
+  if (t < offset_) return;
+  Eigen::VectorXd q2(n), qd2(n), qdd2(n), qddd2(n);
+  second_->Evaluate(t - offset_, q ? &q2 : nullptr, qd ? &qd2 : nullptr, qdd ? &qdd2 : nullptr,
+                    qddd ? &qddd2 : nullptr);
+  if (q) *q += q2 - join_;
+  if (qd) *qd += qd2;
+  if (qdd) *qdd += qdd2;
+  if (qddd) *qddd += qddd2;
+}
+
 double PathLength(const std::vector<Eigen::VectorXd>& waypoints) {
   double length = 0.0;
   for (size_t i = 0; i + 1 < waypoints.size(); ++i) length += (waypoints[i + 1] - waypoints[i]).norm();

@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "hcm/planning/mbm_problem.hpp"
+#include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
 
 namespace hcm::planning {
@@ -20,12 +24,17 @@ KinematicLimits PandaLimits(const robot::RobotModel& model) {
 }
 
 class MotionPlannerTest : public testing::Test {
+ public:
+  MotionPlanner& planner() const { return planner_; }
+  const robot::RobotModel& model() const { return robot_.model; }
+  const std::vector<robot::LinkPair>& disabled_pairs() const { return robot_.disabled_pairs; }
+
  protected:
   MotionPlannerTest()
       : robot_(LoadMbmRobot(kMbm, "panda")),
         planner_(robot_.model, robot_.disabled_pairs, PandaLimits(robot_.model)) {}
   MbmRobot robot_;
-  MotionPlanner planner_;
+  mutable MotionPlanner planner_;
 };
 
 TEST_F(MotionPlannerTest, GoalInCollisionIsReportedAsSuch) {
@@ -152,6 +161,252 @@ TEST_F(MotionPlannerTest, ReplansFromAMovingState) {
   // Caller mistakes are named.
   EXPECT_EQ(planner_.PlanFromState(q, qd.head(3), qdd, p.goal, PlanMethod::kHcm, 1.0).status,
             PlanStatus::kInvalidRequest);
+}
+
+// The replanned trajectory starts exactly at the moving state, ends at rest at the goal, passes the 1 kHz
+// validation and has no jump in q, qd, qdd.
+void ExpectValidFrom(const MotionPlannerTest& t, const PlanOutcome& out, const Eigen::VectorXd& q,
+                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal) {
+  ASSERT_TRUE(out.ok()) << out.message;
+  Eigen::VectorXd x, v, a;
+  out.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
+  EXPECT_LT((x - q).norm(), 1e-9);
+  EXPECT_LT((v - qd).norm(), 1e-9);
+  EXPECT_LT((a - qdd).norm(), 1e-9);
+  out.trajectory->Evaluate(out.trajectory->duration(), &x, &v, &a, nullptr);
+  EXPECT_LT((x - goal).norm(), 1e-9);
+  EXPECT_LT(v.norm(), 1e-9);
+  // At the clearance the query enforced (reduced when the stop ends within the margin of an obstacle).
+  SphereChecker checker(t.model(), t.disabled_pairs(), CheckerOptions{out.clearance_margin, 0.0, true});
+  checker.SetWorld(t.planner().validation_checker().world());
+  const ValidationReport r = ValidateTrajectory(*out.trajectory, checker, t.planner().limits(),
+                                                t.model().PositionMin(), t.model().PositionMax());
+  EXPECT_TRUE(r.valid) << r.message;
+  EXPECT_GE(out.clearance_margin, 0.004);
+  // No jump in the acceleration between 0.1 ms samples (q and qd are its integrals): the jerk is bounded.
+  Eigen::VectorXd a0;
+  out.trajectory->Evaluate(0.0, nullptr, nullptr, &a0, nullptr);
+  double worst = 0.0;
+  for (double time = 1e-4; time <= out.trajectory->duration(); time += 1e-4) {
+    out.trajectory->Evaluate(time, nullptr, nullptr, &a, nullptr);
+    worst = std::max(worst, (a - a0).cwiseQuotient(t.planner().limits().jerk).cwiseAbs().maxCoeff() / 1e-4);
+    a0 = a;
+  }
+  EXPECT_LE(worst, 2.05) << "acceleration jumps (in jerk-limit units per sample)";
+}
+
+// Warm start (PlanFromState with the previous path). The set-up: the cage problem's start with the base joint
+// at -1.2 rad and at +1.2 rad (the hand sweeps an arc) in an otherwise free world; obstacle `line` (at the
+// hand halfway) blocks the straight line between them; the previous path bows around it (five waypoints,
+// shoulder and elbow raised in the middle); obstacle `new` then appears at the hand on the previous path's
+// second edge.
+class WarmStartTest : public MotionPlannerTest {
+ protected:
+  WarmStartTest() {
+    const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                        kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+    start_ = p.start;
+    start_[0] = -1.2;
+    goal_ = p.start;
+    goal_[0] = 1.2;
+    goal_[5] = 2.2;
+    Eigen::VectorXd bow = Eigen::VectorXd::Zero(7);
+    bow[1] = 0.3;
+    bow[3] = 0.6;
+    for (double f : {0.0, 0.25, 0.5, 0.75, 1.0})
+      previous_.push_back(start_ + f * (goal_ - start_) + std::sin(M_PI * f) * bow);
+    const SphereChecker& c = planner_.checker();
+    const int hand = c.num_spheres() - 1;
+    c.PlaceAll(0.5 * (start_ + goal_));
+    line_ = Primitive::Sphere("line", c.SphereCentre(hand), 0.06);
+    c.PlaceAll(0.6 * previous_[1] + 0.4 * previous_[2]);
+    new_ = Primitive::Sphere("new", c.SphereCentre(hand), 0.03);
+  }
+  // Every edge of `path` free at the planner's edge resolution under the present world.
+  bool Free(const std::vector<Eigen::VectorXd>& path, size_t from, size_t to) const {
+    for (size_t k = from; k < to; ++k)
+      for (int i = 0; i <= 400; ++i)
+        if (!planner_.checker().IsValid(path[k] + (path[k + 1] - path[k]) * (i / 400.0))) return false;
+    return true;
+  }
+  // The previous motion: the bowed path timed without stops; the moving state at 12 % of it.
+  void MovingState(Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd) const {
+    const TimeOptimalTrajectory previous(previous_, planner_.limits());
+    previous.Evaluate(0.12 * previous.duration(), q, qd, qdd, nullptr);
+  }
+  Eigen::VectorXd start_, goal_;
+  std::vector<Eigen::VectorXd> previous_;
+  Primitive line_, new_;
+};
+
+// An obstacle appears on the previous path: in the cage (MotionBenchMaker's narrow passage), the previous
+// plan's path (whatever RRTConnect found) is interrupted early and a 1.5 cm sphere appears at the hand on its
+// first edge (or a later one), as far along it as leaves the stop, the goal and the other edges free. The
+// warm start replaces only the blocked stretch (the waypoints from two after the last blocked edge on are the
+// previous path's, unchanged: the way into the cage is kept) and the trajectory starts at the moving state,
+// densely valid; the cold start (stop, then RRTConnect through the cage again) on the same problems needs
+// more of the planning checker's calls.
+TEST_F(MotionPlannerTest, WarmStartRepairsOnlyTheBlockedStretch) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  const SphereChecker& c = planner_.checker();
+  KinematicLimits stop_limits = planner_.limits();
+  stop_limits.jerk *= PlannerConfig{}.jerk_fraction;
+  // A previous plan (a new RRTConnect path on each attempt) with a place for the sphere.
+  std::vector<Eigen::VectorXd> previous;
+  Eigen::VectorXd q, qd, qdd;
+  size_t edge = 0, last = 0;
+  bool placed = false;
+  for (int attempt = 0; attempt < 5 && !placed; ++attempt) {
+    planner_.SetWorld(p.world);
+    const PlanOutcome first = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 30.0);
+    ASSERT_TRUE(first.ok()) << first.message;
+    previous = first.path;
+    ASSERT_GE(previous.size(), 3u);
+    first.trajectory->Evaluate(0.03 * first.trajectory->duration(), &q, &qd, &qdd, nullptr);
+    ASSERT_GT(qd.norm(), 0.1);
+    const JerkLimitedStop stop(q, qd, qdd, stop_limits);
+    auto edge_free = [&](size_t k) {
+      for (int i = 0; i <= 400; ++i)
+        if (!c.IsValid(previous[k] + (previous[k + 1] - previous[k]) * (i / 400.0))) return false;
+      return true;
+    };
+    // The blocked edges are one run [blocked, last], short of the goal's edge.
+    auto one_run = [&](size_t blocked) {
+      last = blocked;
+      bool ended = false;
+      for (size_t k = 0; k + 1 < previous.size(); ++k) {
+        const bool free = edge_free(k);
+        if ((k < blocked && !free) || (k == blocked && free) || (k > blocked && !free && ended)) return false;
+        if (k > blocked && !free) last = k;
+        ended = ended || (k > blocked && free);
+      }
+      return last + 2 < previous.size();
+    };
+    // On the first half of the path when there is such a place (outside the cage), else anywhere.
+    for (const size_t end : {previous.size() / 2, previous.size() - 2}) {
+      for (edge = 0; edge < end && !placed; ++edge) {
+        for (double f = 0.9; f > 0.05 && !placed; f -= 0.1) {
+          c.PlaceAll(previous[edge] + f * (previous[edge + 1] - previous[edge]));
+          CollisionWorld world = p.world;
+          world.Add(Primitive::Sphere("new", c.SphereCentre(c.num_spheres() - 1), 0.015));
+          planner_.SetWorld(world);
+          placed = c.IsValid(p.goal) && one_run(edge) &&
+                   ValidateTrajectory(stop, planner_.validation_checker(), planner_.limits(),
+                                      robot_.model.PositionMin(), robot_.model.PositionMax())
+                       .valid;
+        }
+        if (placed) break;
+      }
+      if (placed) break;
+    }
+  }
+  ASSERT_TRUE(placed);
+  WarmStart warm;
+  warm.path = previous;
+  std::uint64_t warm_checks = 0, cold_checks = 0;
+  for (int round = 0; round < 3; ++round) {
+    c.ResetCount();
+    const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, p.goal, PlanMethod::kHcm, 30.0, &warm);
+    warm_checks += c.checks();
+    ExpectValidFrom(*this, re, q, qd, qdd, p.goal);
+    // Repaired, or kept whole when the stop's rest point or the join lies beyond the blocked edges.
+    EXPECT_NE(re.method.find("+warm-"), std::string::npos) << re.method;
+    // The previous waypoints after the blocked stretch (those after the join) end the new path, in order.
+    size_t from = last + 1;
+    while (from < previous.size() &&
+           std::find(re.path.begin(), re.path.end(), previous[from]) == re.path.end())
+      ++from;
+    EXPECT_LE(from, previous.size() - 1);
+    const size_t tail = previous.size() - from;
+    ASSERT_GE(re.path.size(), tail);
+    EXPECT_TRUE(std::equal(previous.begin() + from, previous.end(), re.path.end() - tail))
+        << "the previous path from waypoint " << from << " is kept";
+    c.ResetCount();
+    const PlanOutcome cold = planner_.PlanFromState(q, qd, qdd, p.goal, PlanMethod::kHcm, 30.0);
+    cold_checks += c.checks();
+    ExpectValidFrom(*this, cold, q, qd, qdd, p.goal);
+    EXPECT_EQ(cold.method.rfind("stop+rrtconnect", 0), 0u) << cold.method;
+  }
+  // Not asserted: over 40 runs of this test the warm start's share of the cold start's checks had a median
+  // of 2.5 % but a p90 of 89 % (a bridge into the cage can be as hard a search as the whole problem).
+  std::cerr << "warm start: " << warm_checks << " planning checks, cold start: " << cold_checks << "\n";
+}
+
+// The world changed but not on the previous path (a sphere 4 m away): the warm start keeps the path
+// whole after checking it, where the cold start searches through the cage again: in every round it needs a
+// quarter of the cold start's planning checks or less.
+TEST_F(MotionPlannerTest, WarmStartKeepsAFreePathWithLittleWork) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  planner_.SetWorld(p.world);
+  const PlanOutcome first = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 30.0);
+  ASSERT_TRUE(first.ok()) << first.message;
+  CollisionWorld world = p.world;
+  world.Add(Primitive::Sphere("away", Eigen::Vector3d(3.0, 3.0, 3.0), 0.1));
+  planner_.SetWorld(world);
+  Eigen::VectorXd q, qd, qdd;
+  first.trajectory->Evaluate(0.03 * first.trajectory->duration(), &q, &qd, &qdd, nullptr);
+  WarmStart warm;
+  warm.path = first.path;
+  const SphereChecker& c = planner_.checker();
+  for (int round = 0; round < 3; ++round) {
+    c.ResetCount();
+    const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, p.goal, PlanMethod::kHcm, 30.0, &warm);
+    const std::uint64_t warm_checks = c.checks();
+    ExpectValidFrom(*this, re, q, qd, qdd, p.goal);
+    EXPECT_NE(re.method.find("warm-kept("), std::string::npos) << re.method;
+    EXPECT_EQ(re.path.back(), first.path.back());
+    c.ResetCount();
+    const PlanOutcome cold = planner_.PlanFromState(q, qd, qdd, p.goal, PlanMethod::kHcm, 30.0);
+    ExpectValidFrom(*this, cold, q, qd, qdd, p.goal);
+    EXPECT_LE(4 * warm_checks, c.checks()) << "warm " << warm_checks << " vs cold " << c.checks();
+  }
+}
+
+// The previous path still free (only the straight line blocked): kept whole; from the moving state the new
+// motion overlaps the stop, which is faster than stopping first and satisfies the same contract.
+TEST_F(WarmStartTest, OverlapsTheStopWithTheKeptPath) {
+  CollisionWorld world;
+  world.Add(line_);
+  planner_.SetWorld(world);
+  Eigen::VectorXd q, qd, qdd;
+  MovingState(&q, &qd, &qdd);
+  WarmStart warm;
+  warm.path = previous_;
+  const PlanOutcome overlapped = planner_.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, overlapped, q, qd, qdd, goal_);
+  EXPECT_EQ(overlapped.method.rfind("overlap+warm-kept(", 0), 0u) << overlapped.method;
+  EXPECT_EQ(overlapped.path.back(), previous_.back());
+  warm.overlap = false;
+  const PlanOutcome stopped = planner_.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, stopped, q, qd, qdd, goal_);
+  EXPECT_EQ(stopped.method.rfind("stop+warm-kept(", 0), 0u) << stopped.method;
+  EXPECT_LT(overlapped.trajectory->duration(), stopped.trajectory->duration() - 0.05);
+  // From rest there is no stop: the kept path from q.
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(7);
+  const PlanOutcome rest = planner_.PlanFromState(q, zero, zero, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, rest, q, zero, zero, goal_);
+  EXPECT_EQ(rest.method.rfind("warm-kept(", 0), 0u) << rest.method;
+}
+
+TEST_F(WarmStartTest, BadWarmStartsAreNamed) {
+  Eigen::VectorXd q, qd, qdd;
+  MovingState(&q, &qd, &qdd);
+  auto message = [&](const WarmStart& warm) {
+    const PlanOutcome out = planner_.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 1.0, &warm);
+    EXPECT_EQ(out.status, PlanStatus::kInvalidRequest);
+    return out.message;
+  };
+  WarmStart warm;
+  warm.path = {start_};
+  EXPECT_EQ(message(warm), "warm start: the path has 1 waypoint(s), needs >= 2");
+  warm.path = previous_;
+  warm.path[2] = Eigen::VectorXd::Zero(6);
+  EXPECT_EQ(message(warm), "warm start: waypoint 2 has 6 values, the robot has 7 joints");
+  warm.path = previous_;
+  warm.path[3][4] = std::nan("");
+  EXPECT_EQ(message(warm), "warm start: waypoint 3 has a non-finite value");
 }
 
 }  // namespace

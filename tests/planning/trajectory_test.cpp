@@ -84,6 +84,68 @@ TEST(TrajectoryTest, PolylineStopsAtWaypointsWithinLimits) {
   }
 }
 
+// The overlap adds the two displacements: before the offset it is the first piece, after the first's end the
+// second piece shifted by the offset, in between the sum; q, qd, qdd continuous (finite differences at the
+// offset and the first's end); offset = T1 is the sequence; mistakes are named.
+TEST(TrajectoryTest, OverlapAddsTheTwoMotions) {
+  KinematicLimits limits;
+  limits.velocity = Eigen::VectorXd::Constant(2, 1.0);
+  limits.acceleration = Eigen::VectorXd::Constant(2, 2.0);
+  limits.jerk = Eigen::VectorXd::Constant(2, 20.0);
+  const Eigen::Vector2d a(0, 0), b(0.5, 0.2), c(0.1, 0.9);
+  auto first = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{a, b}, limits);
+  auto second = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{b, c}, limits);
+  const double T1 = first->duration(), offset = 0.6 * T1;
+  const OverlapTrajectory x(first, second, offset);
+  EXPECT_DOUBLE_EQ(x.duration(), offset + second->duration());
+  Eigen::VectorXd q(2), qd(2), qdd(2), e1(2), e2(2), v1(2), v2(2);
+  for (double t : {0.0, 0.5 * offset, offset, 0.5 * (offset + T1), T1, T1 + 0.3, x.duration()}) {
+    x.Evaluate(t, &q, &qd, nullptr, nullptr);
+    first->Evaluate(std::min(t, T1), &e1, &v1, nullptr, nullptr);
+    if (t > T1) v1.setZero();
+    Eigen::VectorXd expected = e1, velocity = v1;
+    if (t >= offset) {
+      second->Evaluate(t - offset, &e2, &v2, nullptr, nullptr);
+      expected += e2 - b;
+      velocity += v2;
+    }
+    EXPECT_LT((q - expected).norm(), 1e-12) << "t = " << t;
+    EXPECT_LT((qd - velocity).norm(), 1e-12) << "t = " << t;
+  }
+  x.Evaluate(x.duration(), &q, &qd, nullptr, nullptr);
+  EXPECT_LT((q - c).norm(), 1e-12);
+  EXPECT_LT(qd.norm(), 1e-12);
+  // Continuity across the offset and the first piece's end: q, qd, qdd change by O(dt).
+  Eigen::VectorXd q0(2), qd0(2), qdd0(2);
+  for (double t : {offset, T1}) {
+    x.Evaluate(t - 1e-7, &q0, &qd0, &qdd0, nullptr);
+    x.Evaluate(t + 1e-7, &q, &qd, &qdd, nullptr);
+    EXPECT_LT((q - q0).norm(), 1e-6) << t;
+    EXPECT_LT((qd - qd0).norm(), 1e-5) << t;
+    EXPECT_LT((qdd - qdd0).norm(), 1e-4) << t;
+  }
+  const OverlapTrajectory sequence(first, second, T1);
+  const SequenceTrajectory seq({first, second});
+  for (double t = 0.0; t <= seq.duration(); t += 0.01) {
+    sequence.Evaluate(t, &q, nullptr, nullptr, nullptr);
+    seq.Evaluate(t, &e1, nullptr, nullptr, nullptr);
+    EXPECT_LT((q - e1).norm(), 1e-12) << t;
+  }
+  try {
+    OverlapTrajectory late(first, second, T1 + 0.1);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("OverlapTrajectory: offset"), std::string::npos) << e.what();
+  }
+  auto elsewhere = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{c, a}, limits);
+  try {
+    OverlapTrajectory broken(first, elsewhere, 0.0);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "OverlapTrajectory: the second piece does not start where the first ends");
+  }
+}
+
 // Both knots are collision-free, the straight motion between them sweeps the arm through a pillar: the dense
 // 1 kHz validation reports the collision and when it happens.
 TEST(TrajectoryTest, SequencePlaysItsPiecesOneAfterTheOther) {

@@ -157,6 +157,18 @@ struct PlannerConfig {
   bool IsValid(std::string* why) const;
 };
 
+// The previous solution of a motion that is being replanned (MotionPlanner::PlanFromState's warm start).
+struct WarmStart {
+  // The previous motion's joint-space waypoint path, from about where it was interrupted on to its goal (e.g.
+  // the interrupted plan's PlanOutcome::path or SegmentPlan::path; waypoints it has passed may stay: the path
+  // is joined at its point nearest to the state planned from and what lies before is dropped). >= 2
+  // waypoints, each with dof() finite values; when the last one is not the goal the goal is appended.
+  std::vector<Eigen::VectorXd> path;
+  // From a moving state: overlap the stop with the new motion (OverlapTrajectory: the new motion starts
+  // while the stop still brakes) when that passes the limits and the validation, instead of stopping first.
+  bool overlap = true;
+};
+
 class MotionPlanner {
  public:
   // Throws std::invalid_argument for invalid config/limits or a model without spheres.
@@ -183,10 +195,38 @@ class MotionPlanner {
   // timed as stage "stop" (and its check "validate_stop"); time_limit_s covers both. Status as Plan(), with
   // kStartInCollision (message "the stop from the moving state ...") when the stopping motion itself
   // collides or leaves the limits, and kInvalidRequest for sizes or non-finite values.
+  //
+  // With a warm start (kHcm; kOmplRrtConnect, the baseline, ignores it):
+  //  * Seed: when the straight line to the goal is not free, the previous path (WarmStart::path) joined at
+  //    its point nearest to the rest point (or at the first point after it that no joint moving now has to
+  //    turn back to, when the straight connection there is free) is checked edge by edge at edge_resolution
+  //    in the present world; when every edge passes it is the seed (method "warm-kept(N edges)..."); else
+  //    each run of blocked edges is replaced, from the waypoint before it to the one after it, by a straight
+  //    line when that is free, else by RRTConnect + simplifier between those two (half the remaining time
+  //    each) and time-metric shortcuts inside the bridge only (method "warm-repaired(edges ...)..."): every
+  //    waypoint outside the blocked runs is the previous path's, unchanged. When a bridge cannot be found,
+  //    the cold seed (RRTConnect from the rest point) follows within the time left. The seed is then timed
+  //    and validated exactly as in Plan().
+  //  * From a moving state with WarmStart::overlap: first a gentler stop (half the acceleration limits)
+  //    whose new motion starts at an offset into it (OverlapTrajectory; offsets on the 1 ms grid in 1/16ths
+  //    of the stop, the smallest whose overlap keeps the velocity, acceleration and jerk limits and passes
+  //    the 1 kHz sphere validation and the exact validation), method "overlap+..." and stage "overlap"; when
+  //    no offset passes, the fastest stop as without a warm start (seeded with the first attempt's repaired
+  //    path), overlapped when an offset passes, else played before the motion ("stop+..."). Either way the
+  //    trajectory starts exactly at (q, qd, qdd), continuous in q, qd, qdd.
+  //  * From rest (qd = qdd = 0): no stop; the trajectory is the warm-seeded motion from q.
+  // A warm start whose path has < 2 waypoints, a waypoint of another size or a non-finite value gives
+  // kInvalidRequest with a message that starts "warm start: " and names the waypoint.
   PlanOutcome PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                            const Eigen::VectorXd& goal, PlanMethod method, double time_limit_s);
+                            const Eigen::VectorXd& goal, PlanMethod method, double time_limit_s,
+                            const WarmStart* warm_start = nullptr);
 
  private:
+  // Plan() with an optional previous path to repair as the seed (PlanFromState's warm start), joined where
+  // no joint moving along `heading` (optional: the velocity of the interrupted motion) turns back.
+  PlanOutcome PlanSeeded(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
+                         double time_limit_s, const std::vector<Eigen::VectorXd>* warm_path,
+                         const Eigen::VectorXd* heading);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -103,6 +103,32 @@ class SequenceTrajectory : public Trajectory {
   std::vector<double> start_;  // size = pieces + 1
 };
 
+// Two motions overlapped in time (motion superposition, as a controller's approximate positioning blends
+// one motion into the next): `first` ends at rest at p and `second` starts at rest at p; `second` starts
+// `offset` s after `first` did (0 <= offset <= first's duration) and the displacements add:
+//   q(t) = first(min(t, T1)) + second(t - offset) - p   for t >= offset,   first(t) before,
+// with first's derivatives taken as zero after T1 and second's before offset. duration() = offset + T2. q,
+// qd and qdd are continuous when both pieces are C² and rest with zero acceleration where they meet p (the
+// jerk may jump at t = offset and t = T1). In the overlap the velocities, accelerations and jerks add, so the
+// caller checks the limits (ValidateTrajectory); offset = T1 is the two in sequence. Throws
+// std::invalid_argument for a null piece, mismatched dof, offset outside [0, T1], or a second piece that does
+// not start within 1e-6 rad of where the first ends.
+class OverlapTrajectory : public Trajectory {
+ public:
+  OverlapTrajectory(std::shared_ptr<const Trajectory> first, std::shared_ptr<const Trajectory> second,
+                    double offset);
+  int dof() const override { return first_->dof(); }
+  double duration() const override { return offset_ + second_->duration(); }
+  void Evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd,
+                Eigen::VectorXd* qddd) const override;
+  double offset() const { return offset_; }
+
+ private:
+  std::shared_ptr<const Trajectory> first_, second_;
+  double offset_;
+  Eigen::VectorXd join_;  // p: where first ends and second starts
+};
+
 // Path length in joint space (sum of Euclidean segment lengths), rad.
 double PathLength(const std::vector<Eigen::VectorXd>& waypoints);
 
