@@ -343,10 +343,16 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
     return true;
   }
   // Each run from its first waypoint a to the waypoint b after it replaced by a bridge (straight when free,
-  // else RRTConnect), shortcut within itself; the waypoints outside the runs stay.
+  // else RRTConnect), shortcut within itself (the first one together with the way to it from start); the
+  // waypoints after the first run's b, outside the later runs, stay.
   std::vector<Eigen::VectorXd> seed(p.begin(), p.begin() + runs.front().first);
   std::string what;
   int searched = 0;
+  auto shortcut = [&](std::vector<Eigen::VectorXd>* waypoints) {
+    if (waypoints->size() > 2 && config.shortcut_attempts > 0)
+      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
+                      rng, waypoints);
+  };
   for (size_t r = 0; r < runs.size(); ++r) {
     const auto [first, last] = runs[r];
     const Eigen::VectorXd& a = p[first];
@@ -359,10 +365,12 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
       const auto now = Clock::now();
       if (!rrt(a, b, now + (deadline - now) / 2, &bridge) || bridge.size() < 2) return false;
       ++searched;
-      if (bridge.size() > 2 && config.shortcut_attempts > 0)
-        ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
-                        rng, &bridge);
     }
+    if (r == 0) {
+      bridge.insert(bridge.begin(), seed.begin(), seed.end());  // start .. a, then the bridge to b
+      seed.clear();
+    }
+    shortcut(&bridge);
     seed.insert(seed.end(), bridge.begin(), bridge.end() - 1);
     const int next = r + 1 < runs.size() ? runs[r + 1].first : edges;
     seed.insert(seed.end(), p.begin() + last + 1, p.begin() + next);
@@ -914,6 +922,10 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
       o.trajectory = x;
       o.max_jerk = std::max(o.max_jerk, overlap_jerk);
       o.method = "overlap+" + o.method;
+      std::ostringstream m;
+      m << "overlap: the motion starts " << static_cast<const OverlapTrajectory&>(*x).offset()
+        << " s into the " << stop->duration() << " s stop; ";
+      o.message += m.str();
     } else {
       o.trajectory = std::make_shared<SequenceTrajectory>(
           std::vector<std::shared_ptr<const Trajectory>>{stop, o.trajectory});

@@ -203,8 +203,9 @@ class MotionPlanner {
   //    in the present world; when every edge passes it is the seed (method "warm-kept(N edges)..."); else
   //    each run of blocked edges is replaced, from the waypoint before it to the one after it, by a straight
   //    line when that is free, else by RRTConnect + simplifier between those two (half the remaining time
-  //    each) and time-metric shortcuts inside the bridge only (method "warm-repaired(edges ...)..."): every
-  //    waypoint outside the blocked runs is the previous path's, unchanged. When a bridge cannot be found,
+  //    each), then time-metric shortcuts inside each bridge (the first one together with the way to it from
+  //    the rest point; method "warm-repaired(edges ...)..."): every waypoint after the first blocked run,
+  //    outside the later runs, is the previous path's, unchanged. When a bridge cannot be found,
   //    the cold seed (RRTConnect from the rest point) follows within the time left. The seed is then timed
   //    and validated exactly as in Plan().
   //  * From a moving state with WarmStart::overlap: first a gentler stop (half the acceleration limits)
