@@ -28,14 +28,16 @@ using Clock = std::chrono::steady_clock;
 struct Timed {
   bool success = false;
   double wall_ms = 0.0, cpu_ms = std::nan(""), duration_s = 0.0, max_jerk = std::nan("");
+  double checks = std::nan("");  // the planning checker's IsValid calls in the call (when counted)
 };
 
 nlohmann::json Summary(const std::vector<Timed>& rows) {
-  std::vector<double> wall, cpu, dur, jerk;
+  std::vector<double> wall, cpu, dur, jerk, checks;
   int ok = 0;
   for (const Timed& r : rows) {
     wall.push_back(r.wall_ms);
     if (!std::isnan(r.cpu_ms)) cpu.push_back(r.cpu_ms);
+    if (!std::isnan(r.checks)) checks.push_back(r.checks);
     if (!r.success) continue;
     ++ok;
     dur.push_back(r.duration_s);
@@ -49,7 +51,9 @@ nlohmann::json Summary(const std::vector<Timed>& rows) {
           {"cpu_p50_ms", Percentile(cpu, 50)},
           {"cpu_p95_ms", Percentile(cpu, 95)},
           {"duration_s_p50", Percentile(dur, 50)},
-          {"max_jerk_p98", Percentile(jerk, 98)}};
+          {"max_jerk_p98", Percentile(jerk, 98)},
+          {"checks_p50", Percentile(checks, 50)},
+          {"checks_p95", Percentile(checks, 95)}};
 }
 
 // A pose in the interior of a container (margin m from the walls), TCP z pointing down, random yaw and a
@@ -196,6 +200,69 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
     if (!o.ok()) j["message"] = o.message;
     replan_rows.push_back(j);
   }
+  // Replanning when an obstacle appears on the path: mid-transfer of plan k, a 5 cm sphere where the last
+  // robot sphere (the tool) would be halfway along the rest of the transfer; the same transfer goal, from
+  // the moving state, cold (stop, then plan from scratch) and warm (the transfer's path as WarmStart: the
+  // blocked stretch repaired, the stop overlapped with the new motion). Problems whose stop or goal collides
+  // with the new sphere are counted, not planned.
+  std::vector<Timed> blocked_cold, blocked_warm;
+  nlohmann::json blocked_rows = nlohmann::json::array();
+  int blocked_skipped = 0;
+  for (size_t k = 0; k < plans.size(); ++k) {
+    const planning::SegmentPlan* transfer = plans[k].ok() ? plans[k].Find("transfer") : nullptr;
+    if (!transfer || transfer->path.size() < 2) continue;
+    const double T = transfer->trajectory->duration();
+    const double t = std::uniform_real_distribution<double>(0.2, 0.5)(rng) * T;
+    Eigen::VectorXd qs, qd, qdd, q_block;
+    transfer->trajectory->Evaluate(t, &qs, &qd, &qdd, nullptr);
+    transfer->trajectory->Evaluate(t + 0.5 * (T - t), &q_block, nullptr, nullptr, nullptr);
+    const planning::SphereChecker& checker = planner.checker();
+    checker.PlaceAll(q_block);
+    planning::CollisionWorld blocked = static_world;
+    blocked.Add(
+        planning::Primitive::Sphere("appeared", checker.SphereCentre(checker.num_spheres() - 1), 0.05));
+    planner.SetWorld(blocked);
+    planning::WarmStart warm;
+    warm.path = transfer->path;
+    nlohmann::json j = {{"from_problem", k}, {"speed_rad_s", qd.norm()}};
+    bool skipped = false;
+    for (const bool use_warm : {false, true}) {
+      checker.ResetCount();
+      const auto t0 = Clock::now();
+      const double c0 = ThreadCpuSeconds();
+      const planning::PlanOutcome o = planner.PlanFromState(
+          qs, qd, qdd, transfer->q_end, planning::PlanMethod::kHcm, time_limit, use_warm ? &warm : nullptr);
+      Timed r;
+      r.cpu_ms = (ThreadCpuSeconds() - c0) * 1e3;
+      r.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      r.checks = static_cast<double>(checker.checks());
+      r.success = o.ok();
+      if (o.ok()) {
+        r.duration_s = o.trajectory->duration();
+        r.max_jerk = o.max_jerk;
+      }
+      if (o.status == planning::PlanStatus::kStartInCollision ||
+          o.status == planning::PlanStatus::kGoalInCollision) {
+        skipped = true;
+        break;
+      }
+      (use_warm ? blocked_warm : blocked_cold).push_back(r);
+      j[use_warm ? "warm" : "cold"] = {{"status", planning::ToString(o.status)},
+                                       {"time_ms", r.wall_ms},
+                                       {"cpu_ms", r.cpu_ms},
+                                       {"checks", r.checks},
+                                       {"duration_s", r.duration_s},
+                                       {"method", o.method}};
+      if (!o.ok() || !o.message.empty()) j[use_warm ? "warm" : "cold"]["message"] = o.message;
+    }
+    planner.SetWorld(static_world);
+    if (skipped) {
+      ++blocked_skipped;
+      if (blocked_cold.size() > blocked_warm.size()) blocked_cold.pop_back();
+      continue;
+    }
+    blocked_rows.push_back(j);
+  }
   nlohmann::json summary = Summary(calls);
   summary["suite"] = "bin";
   summary["robot"] = "ur5e (default cell)";
@@ -209,7 +276,16 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
       "pre-place configuration";
   summary["free_space"] = Summary(free_segments);
   summary["replan_moving"] = Summary(replans);
-  *out = {{"summary", summary}, {"problems", rows}, {"replans", replan_rows}};
+  summary["replan_blocked_cold"] = Summary(blocked_cold);
+  summary["replan_blocked_warm"] = Summary(blocked_warm);
+  summary["replan_blocked_skipped"] = blocked_skipped;
+  summary["replan_blocked_what"] =
+      "PlanFromState from mid-transfer after a 5 cm sphere appeared on the rest of the transfer, to its "
+      "goal: "
+      "cold = stop then plan from scratch, warm = WarmStart with the transfer's path (repair + overlap); "
+      "checks = the planning checker's IsValid calls";
+  *out = {
+      {"summary", summary}, {"problems", rows}, {"replans", replan_rows}, {"replans_blocked", blocked_rows}};
   std::printf("bin suite: %d problems, %d valid (%d with an unreachable grasp or release)\n", problems,
               problems - unreachable_count, unreachable_count);
   std::printf(
@@ -219,7 +295,9 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
   for (const auto& [name, s] :
        {std::pair<const char*, const nlohmann::json*>{"bin pick-place call", &summary},
         {"bin free-space segments", &summary["free_space"]},
-        {"replan from moving state", &summary["replan_moving"]}}) {
+        {"replan from moving state", &summary["replan_moving"]},
+        {"replan, obstacle on path, cold", &summary["replan_blocked_cold"]},
+        {"replan, obstacle on path, warm", &summary["replan_blocked_warm"]}}) {
     const nlohmann::json& j = *s;
     const int calls_counted = s == &summary ? j["valid"].get<int>() : j["problems"].get<int>();
     auto num = [&](const char* key) { return j[key].is_number() ? j[key].get<double>() : std::nan(""); };
@@ -227,6 +305,14 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
                 100.0 * num("success_rate"), num("p50_ms"), num("p95_ms"), num("cpu_p50_ms"),
                 num("cpu_p95_ms"), num("duration_s_p50"), num("max_jerk_p98"));
   }
+  std::printf(
+      "obstacle on path: %d replans (%d skipped: the stop or the goal hits the new sphere); planning "
+      "checker calls p50 / p95: cold %.0f / %.0f, warm %.0f / %.0f\n",
+      summary["replan_blocked_warm"]["problems"].get<int>(), blocked_skipped,
+      summary["replan_blocked_cold"]["checks_p50"].get<double>(),
+      summary["replan_blocked_cold"]["checks_p95"].get<double>(),
+      summary["replan_blocked_warm"]["checks_p50"].get<double>(),
+      summary["replan_blocked_warm"]["checks_p95"].get<double>());
   return 0;
 }
 

@@ -390,10 +390,16 @@ struct PickPlaceRunner::Impl {
             }
           }
         } else {
+          // Warm start: the interrupted motion's path, only its blocked stretch replanned
+          // (MotionPlanner::PlanFromState); none when the segment was not one planner path.
+          planning::WarmStart warm;
+          warm.path = segment.path;
+          const planning::WarmStart* warm_start = warm.path.size() >= 2 ? &warm : nullptr;
           // Carrying a part (the transfer): the tool must not tip it out of the cup.
-          again = ports.gripper->state().holding
-                      ? pick_place.PlanCarry(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why)
-                      : pick_place.PlanFree(segment.name, q_now, segment.q_end, cfg.planning_time_s, &why);
+          again = ports.gripper->state().holding ? pick_place.PlanCarry(segment.name, q_now, segment.q_end,
+                                                                        cfg.planning_time_s, &why, warm_start)
+                                                 : pick_place.PlanFree(segment.name, q_now, segment.q_end,
+                                                                       cfg.planning_time_s, &why, warm_start);
         }
         record.planning_s += WallSeconds(t0);
         if (auto failure = Charge(t0)) return failure;

@@ -298,7 +298,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
 
 std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
                                                        const Eigen::VectorXd& q_to, double time_limit_s,
-                                                       std::string* why) {
+                                                       std::string* why, const WarmStart* warm) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto remaining = [&] {
     return time_limit_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -315,7 +315,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
   for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
     std::optional<SegmentPlan> carry;
     if (attempt == 0) {
-      carry = PlanFreeWith(carry_space(), name, q_from, q_to, std::max(1e-3, remaining()), why);
+      carry = PlanFreeWith(carry_space(), name, q_from, q_to, std::max(1e-3, remaining()), why, warm);
       if (!carry) return std::nullopt;
       if (tilt_ok(*carry)) return carry;
       continue;
@@ -342,6 +342,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
         PlanFreeWith(carry_space(), name, up->q_end, *q_over, std::max(1e-3, remaining()), why);
     if (!across || !tilt_ok(*across)) continue;
     SegmentPlan seg = *across;
+    seg.path.clear();  // three motions, not one planner path
     seg.q_start = q_from;
     seg.q_end = q_to;
     seg.trajectory = std::make_shared<SequenceTrajectory>(
@@ -383,15 +384,18 @@ double PickPlacePlanner::MaxToolTilt(const Trajectory& trajectory) const {
 
 std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                                       const Eigen::VectorXd& q_to, double time_limit_s,
-                                                      std::string* why) {
-  return PlanFreeWith(free_space_, name, q_from, q_to, time_limit_s, why);
+                                                      std::string* why, const WarmStart* warm) {
+  return PlanFreeWith(free_space_, name, q_from, q_to, time_limit_s, why, warm);
 }
 
 std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner, const std::string& name,
                                                           const Eigen::VectorXd& q_from,
                                                           const Eigen::VectorXd& q_to, double time_limit_s,
-                                                          std::string* why) {
-  const PlanOutcome plan = planner.Plan(q_from, q_to, options_.method, time_limit_s);
+                                                          std::string* why, const WarmStart* warm) {
+  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(q_from.size());
+  const PlanOutcome plan =
+      warm ? planner.PlanFromState(q_from, rest, rest, q_to, options_.method, time_limit_s, warm)
+           : planner.Plan(q_from, q_to, options_.method, time_limit_s);
   if (!plan.ok()) {
     if (why)
       *why = name + ": " + ToString(plan.status) + (plan.message.empty() ? "" : " (" + plan.message + ")");
@@ -404,6 +408,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner
   seg.q_end = q_to;
   seg.method = plan.method;
   seg.planning_seconds = plan.total_seconds;
+  seg.path = plan.path;
   return seg;
 }
 

@@ -96,6 +96,9 @@ struct SegmentPlan {
   Eigen::VectorXd q_start, q_end;
   std::string method;  // "joint-line", "ik-waypoints" or the MotionPlanner's method
   double planning_seconds = 0.0;
+  // Free-space segments planned as one MotionPlanner motion: its waypoint path (PlanOutcome::path), e.g. the
+  // warm start when this segment is replanned (WarmStart::path); empty otherwise.
+  std::vector<Eigen::VectorXd> path;
 };
 
 struct PickPlacePlan {
@@ -121,13 +124,19 @@ class PickPlacePlanner {
   std::optional<SegmentPlan> PlanLine(const std::string& name, const Eigen::VectorXd& q_from,
                                       const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to,
                                       std::string* why);
-  // A free-space motion (MotionPlanner) as a segment; nullopt with *why on failure.
+  // A free-space motion (MotionPlanner) as a segment; nullopt with *why on failure. With `warm` (the
+  // previous solution when a segment is replanned, e.g. from where an obstacle stopped it): planned by
+  // MotionPlanner::PlanFromState from rest at q_from with that warm start (its contract), else by Plan().
   std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
-                                      const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
+                                      const Eigen::VectorXd& q_to, double time_limit_s, std::string* why,
+                                      const WarmStart* warm = nullptr);
   // A free-space motion that carries a part: as PlanFree, planned again (up to carry_attempts in all, within
   // time_limit_s) while the tool tilts more than max_carry_tilt from down; nullopt with *why otherwise.
+  // `warm` seeds the first attempt (as in PlanFree); the up-across-down retries plan cold (their path is
+  // empty).
   std::optional<SegmentPlan> PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
-                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why);
+                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why,
+                                       const WarmStart* warm = nullptr);
   // The largest angle (rad, sampled every 10 ms) between the TCP z axis and base −z along a trajectory.
   double MaxToolTilt(const Trajectory& trajectory) const;
   // The planner for motions that carry the part (the transfer, and PlanCarry): one on the robot model with
@@ -138,7 +147,8 @@ class PickPlacePlanner {
  private:
   std::optional<SegmentPlan> PlanFreeWith(MotionPlanner& planner, const std::string& name,
                                           const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to,
-                                          double time_limit_s, std::string* why);
+                                          double time_limit_s, std::string* why,
+                                          const WarmStart* warm = nullptr);
   MotionPlanner& carry_space() { return carrying_ ? *carrying_ : free_space_; }
 
   MotionPlanner& free_space_;
