@@ -1,8 +1,8 @@
 // hcm-bench-planning --suite bin: generated pick-and-place problems in the default cell (UR5e, bin, tray,
-// post), planned by PickPlacePlanner on the MotionPlanner exactly as the manipulation runner configures them
-// (PickPlaceConfig's defaults, the known static cell from apps::KnownStaticWorld), plus replanning from a
-// moving state (mid-transfer, to another problem's pre-place configuration) with
-// MotionPlanner::PlanFromState.
+// post; releases over the tray's pocket centres), planned by PickPlacePlanner on the MotionPlanner exactly as
+// the manipulation runner configures them (PickPlaceConfig's defaults, the known static cell from
+// apps::KnownStaticWorld), plus replanning from a moving state (mid-transfer, to another problem's pre-place
+// configuration) with MotionPlanner::PlanFromState.
 #include "bin_suite.hpp"
 
 #include <chrono>
@@ -12,6 +12,7 @@
 
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/hw_sim/cell_config.hpp"
+#include "hcm/hw_sim/scene.hpp"
 #include "hcm/hw_sim/world.hpp"
 #include "hcm/manipulation/pick_place_runner.hpp"
 #include "hcm/planning/motion_planner.hpp"
@@ -56,13 +57,12 @@ nlohmann::json Summary(const std::vector<Timed>& rows) {
           {"checks_p95", Percentile(checks, 95)}};
 }
 
-// A pose in the interior of a container (margin m from the walls), TCP z pointing down, random yaw and a
-// tilt of up to max_tilt about a random horizontal axis; `lift` above the floor's top.
-Eigen::Isometry3d InteriorPose(const hw_sim::ContainerSpec& c, double margin, double lift, double max_tilt,
-                               std::mt19937* rng) {
+// A TCP pose over the point (x, y) of a container's frame, `lift` above the floor's top, TCP z pointing
+// down, random yaw and a tilt of up to max_tilt about a random horizontal axis.
+Eigen::Isometry3d PoseOver(const hw_sim::ContainerSpec& c, double x, double y, double lift, double max_tilt,
+                           std::mt19937* rng) {
   auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
-  const double hx = 0.5 * c.size.x() - c.wall - margin, hy = 0.5 * c.size.y() - c.wall - margin;
-  const Eigen::Vector3d local(uniform(-hx, hx), uniform(-hy, hy), c.floor + lift);
+  const Eigen::Vector3d local(x, y, c.floor + lift);
   const double yaw = uniform(-M_PI, M_PI), tilt = uniform(0.0, max_tilt), axis = uniform(-M_PI, M_PI);
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.translation() = c.pose * local;
@@ -70,6 +70,24 @@ Eigen::Isometry3d InteriorPose(const hw_sim::ContainerSpec& c, double margin, do
       (c.pose.linear() * Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(axis), std::sin(axis), 0)) *
        Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
   return X;
+}
+
+// A pose over a uniformly drawn point of a container's interior (margin m from the walls).
+Eigen::Isometry3d InteriorPose(const hw_sim::ContainerSpec& c, double margin, double lift, double max_tilt,
+                               std::mt19937* rng) {
+  auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(*rng); };
+  const double hx = 0.5 * c.size.x() - c.wall - margin, hy = 0.5 * c.size.y() - c.wall - margin;
+  const double x = uniform(-hx, hx), y = uniform(-hy, hy);
+  return PoseOver(c, x, y, lift, max_tilt, rng);
+}
+
+// A pose over the centre of a uniformly drawn pocket of a kitting tray (the whole interior without
+// dividers; hw_sim::Container::PocketsInContainer), upright, random yaw.
+Eigen::Isometry3d PocketPose(const hw_sim::ContainerSpec& c, const std::vector<geometry::Aabb>& pockets,
+                             double lift, std::mt19937* rng) {
+  const int k = std::uniform_int_distribution<int>(0, static_cast<int>(pockets.size()) - 1)(*rng);
+  const Eigen::Vector3d centre = 0.5 * (pockets[k].min + pockets[k].max);
+  return PoseOver(c, centre.x(), centre.y(), lift, 0.0, rng);
 }
 
 }  // namespace
@@ -102,6 +120,12 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
   const hw_sim::ContainerSpec& bin = cell.bins[0];
   const hw_sim::ContainerSpec& tray = cell.trays[0];
   const double bin_top = (bin.pose * Eigen::Vector3d(0, 0, bin.size.z())).z();
+  const hw_sim::Container* tray_container = world.scene().FindContainer(tray.name);
+  if (!tray_container) {
+    std::fprintf(stderr, "hcm-bench-planning: the tray '%s' is not in the scene\n", tray.name.c_str());
+    return 1;
+  }
+  const std::vector<geometry::Aabb> pockets = tray_container->PocketsInContainer();
 
   std::mt19937 rng(7);
   std::vector<Timed> calls, free_segments, replans;
@@ -114,7 +138,7 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
     request.q_start = q;
     const Eigen::Isometry3d X_W_grasp = InteriorPose(
         bin, 0.04, std::uniform_real_distribution<double>(0.005, 0.05)(rng), 20.0 * M_PI / 180.0, &rng);
-    const Eigen::Isometry3d X_W_release = InteriorPose(tray, 0.05, 0.02 + cfg.release_height, 0.0, &rng);
+    const Eigen::Isometry3d X_W_release = PocketPose(tray, pockets, 0.02 + cfg.release_height, &rng);
     request.X_base_grasp = X_base_W * X_W_grasp;
     request.X_base_release = X_base_W * X_W_release;
     request.approach_distance = cfg.approach_distance;

@@ -282,5 +282,40 @@ TEST_F(PickPlaceTest, LineThroughAMeshTheSpheresDoNotSeeIsRefusedByTheExactCheck
   EXPECT_TRUE(plain.PlanLine("approach", *q_a, X_a, X_b, &why)) << why;
 }
 
+// A free-space segment keeps the planner's waypoint path; replanning it with that path as the warm start
+// (from rest where it was stopped, a box now on its way) starts there, ends at its goal, passes the dense
+// validation and is seeded from the previous path.
+TEST_F(PickPlaceTest, AFreeSegmentIsReplannedWarmFromItsPath) {
+  PickPlacePlanner pp(planner_, line_checker_, ik_);
+  Eigen::VectorXd goal = q_start_;
+  goal[0] = 1.5;
+  std::string why;
+  const std::optional<SegmentPlan> first = pp.PlanFree("transfer", q_start_, goal, 5.0, &why);
+  ASSERT_TRUE(first) << why;
+  ASSERT_EQ(first->path.size(), 2u) << "a free straight line";
+  EXPECT_EQ(first->path.front(), q_start_);
+  EXPECT_EQ(first->path.back(), goal);
+  Eigen::VectorXd stopped, q_block;
+  first->trajectory->Evaluate(0.2 * first->trajectory->duration(), &stopped, nullptr, nullptr, nullptr);
+  first->trajectory->Evaluate(0.6 * first->trajectory->duration(), &q_block, nullptr, nullptr, nullptr);
+  CollisionWorld world = world_;
+  world.Add(Primitive::Sphere("appeared", Tcp(q_block), 0.05));
+  planner_.SetWorld(world);
+  WarmStart warm;
+  warm.path = first->path;
+  const std::optional<SegmentPlan> again = pp.PlanFree("transfer", stopped, goal, 5.0, &why, &warm);
+  ASSERT_TRUE(again) << why;
+  EXPECT_EQ(again->method.rfind("warm-repaired(", 0), 0u) << again->method;
+  Eigen::VectorXd q;
+  again->trajectory->Evaluate(0.0, &q, nullptr, nullptr, nullptr);
+  EXPECT_LT((q - stopped).norm(), 1e-9);
+  again->trajectory->Evaluate(again->trajectory->duration(), &q, nullptr, nullptr, nullptr);
+  EXPECT_LT((q - goal).norm(), 1e-9);
+  const ValidationReport r = ValidateTrajectory(*again->trajectory, planner_.validation_checker(), limits_,
+                                                model_.PositionMin(), model_.PositionMax());
+  EXPECT_TRUE(r.valid) << r.message;
+  EXPECT_EQ(again->path.back(), goal);
+}
+
 }  // namespace
 }  // namespace hcm::planning
