@@ -338,6 +338,14 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
   }
   const int edges = static_cast<int>(p.size()) - 1;
   if (runs.empty()) {
+    // The way from start past the join shortcut (start, join and the waypoint after it), the rest kept.
+    if (p.size() > 3 && config.shortcut_attempts > 0) {
+      std::vector<Eigen::VectorXd> head(p.begin(), p.begin() + 3);
+      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
+                      rng, &head);
+      head.insert(head.end(), p.begin() + 3, p.end());
+      p = std::move(head);
+    }
     *path = std::move(p);
     *name = "warm-kept(" + std::to_string(edges) + " edges)";
     return true;

@@ -200,7 +200,8 @@ class MotionPlanner {
   //  * Seed: when the straight line to the goal is not free, the previous path (WarmStart::path) joined at
   //    its point nearest to the rest point (or at the first point after it that no joint moving now has to
   //    turn back to, when the straight connection there is free) is checked edge by edge at edge_resolution
-  //    in the present world; when every edge passes it is the seed (method "warm-kept(N edges)..."); else
+  //    in the present world; when every edge passes it is the seed, its first two edges (to and past the
+  //    join) shortcut (method "warm-kept(N edges)..."); else
   //    each run of blocked edges is replaced, from the waypoint before it to the one after it, by a straight
   //    line when that is free, else by RRTConnect + simplifier between those two (half the remaining time
   //    each), then time-metric shortcuts inside each bridge (the first one together with the way to it from
