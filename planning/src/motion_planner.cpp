@@ -464,7 +464,7 @@ std::shared_ptr<const Trajectory> OverlapStop(const std::shared_ptr<const Trajec
         ValidateTrajectory(TimeWindow(*x, offset, T1), validation_checker, limits, qmin, qmax, vopt);
     if (!r.valid) continue;
     PlanOutcome scratch;
-    if (exact && !ExactValidateInto(*exact, TimeWindow(*x, 0.0, T1), margin, &scratch)) continue;
+    if (exact && !ExactValidateInto(*exact, TimeWindow(*x, 0.0, T1), margin, limits, &scratch)) continue;
     if (exact) out->exact_min_clearance = std::min(out->exact_min_clearance, scratch.exact_min_clearance);
     *max_jerk = r.max_jerk;
     return x;
