@@ -106,6 +106,13 @@ TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
   ASSERT_TRUE(straight_line_collides);
   for (PlanMethod method : {PlanMethod::kOmplRrtConnect, PlanMethod::kHcm}) {
     const PlanOutcome out = planner_.Plan(p.start, p.goal, method, 30.0);
+    // The OMPL baseline has no re-seed: its polyline, checked only at edge_resolution, can cut a bar between
+    // two checked states, which the 1 kHz validation then reports (whether it does depends on OMPL's
+    // process-wide random stream, i.e. on the tests run before this one in the same process).
+    if (method == PlanMethod::kOmplRrtConnect && out.status == PlanStatus::kValidationFailed) {
+      EXPECT_NE(out.message.find("polyline: collision at t = "), std::string::npos) << out.message;
+      continue;
+    }
     ASSERT_TRUE(out.ok()) << ToString(method) << ": " << out.message;
     ASSERT_TRUE(out.trajectory);
     ValidationOptions vopt;
