@@ -4,13 +4,15 @@
 #include <algorithm>
 #include <cstddef>
 #include <ctime>
+#include <limits>
 #include <vector>
 
 namespace hcm::bench {
 
-// The p-quantile (p in [0, 1]) of v with linear interpolation between order statistics; 0 for an empty v.
+// The p-quantile (p in [0, 1]) of v with linear interpolation between order statistics; NaN for an empty v
+// (no data: nlohmann::json writes it as null).
 inline double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(v.begin(), v.end());
   const double idx = p * static_cast<double>(v.size() - 1);
   const auto lo = static_cast<std::size_t>(idx);

@@ -46,15 +46,15 @@ nlohmann::json Summary(const std::vector<Timed>& rows) {
   }
   return {{"problems", rows.size()},
           {"success_rate", rows.empty() ? 0.0 : static_cast<double>(ok) / rows.size()},
-          {"p50_ms", Percentile(wall, 50)},
-          {"p95_ms", Percentile(wall, 95)},
-          {"p98_ms", Percentile(wall, 98)},
-          {"cpu_p50_ms", Percentile(cpu, 50)},
-          {"cpu_p95_ms", Percentile(cpu, 95)},
-          {"duration_s_p50", Percentile(dur, 50)},
-          {"max_jerk_p98", Percentile(jerk, 98)},
-          {"checks_p50", Percentile(checks, 50)},
-          {"checks_p95", Percentile(checks, 95)}};
+          {"p50_ms", Percentile(wall, 0.5)},
+          {"p95_ms", Percentile(wall, 0.95)},
+          {"p98_ms", Percentile(wall, 0.98)},
+          {"cpu_p50_ms", Percentile(cpu, 0.5)},
+          {"cpu_p95_ms", Percentile(cpu, 0.95)},
+          {"duration_s_p50", Percentile(dur, 0.5)},
+          {"max_jerk_p98", Percentile(jerk, 0.98)},
+          {"checks_p50", Percentile(checks, 0.5)},
+          {"checks_p95", Percentile(checks, 0.95)}};
 }
 
 // A TCP pose over the point (x, y) of a container's frame, `lift` above the floor's top, TCP z pointing

@@ -1,5 +1,5 @@
-// Shared by the MotionBenchMaker benchmarks (hcm-bench-planning, hcm-bench-timing): limits, percentiles,
-// thread CPU time.
+// Shared by the MotionBenchMaker benchmarks (hcm-bench-planning, hcm-bench-timing): the robots' limits
+// (percentiles and thread CPU time come from bench_stats.hpp).
 #pragma once
 
 #include <algorithm>
@@ -8,17 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "../bench_stats.hpp"
 #include "hcm/planning/trajectory.hpp"
 
 namespace hcm::bench {
-
-inline double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double idx = p / 100.0 * (v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = static_cast<size_t>(std::ceil(idx));
-  return v[lo] + (v[hi] - v[lo]) * (idx - lo);
-}
 
 // Joint acceleration and jerk limits the URDFs lack. Panda: the Franka datasheet. UR5: our assumption
 // (UR publishes none): 15 rad/s², 5000 rad/s³. Velocities come from the URDF.
@@ -32,13 +25,6 @@ inline planning::KinematicLimits MbmRobotLimits(const robot::RobotModel& model, 
     jerk.setConstant(5000.0);
   }
   return planning::LimitsFromModel(model, acc, jerk);
-}
-
-// CPU time of this thread: the machine is shared, so wall-clock times include time spent waiting for a core.
-inline double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 }  // namespace hcm::bench

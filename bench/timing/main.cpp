@@ -79,20 +79,23 @@ nlohmann::json TorqueHeadroom(const std::string& urdf, double torque_margin, int
       urdf.c_str(), samples, 100.0 * torque_margin);
   for (int i = 0; i < n; ++i) {
     const std::string name = model.joints()[i].name;
-    out["alone"][name] = {
-        {"min", Percentile(alone[i], 0)}, {"p5", Percentile(alone[i], 5)}, {"p50", Percentile(alone[i], 50)}};
-    std::printf("| %s | %.1f | %.1f | %.1f |\n", name.c_str(), Percentile(alone[i], 0),
-                Percentile(alone[i], 5), Percentile(alone[i], 50));
+    out["alone"][name] = {{"min", Percentile(alone[i], 0.0)},
+                          {"p5", Percentile(alone[i], 0.05)},
+                          {"p50", Percentile(alone[i], 0.5)}};
+    std::printf("| %s | %.1f | %.1f | %.1f |\n", name.c_str(), Percentile(alone[i], 0.0),
+                Percentile(alone[i], 0.05), Percentile(alone[i], 0.5));
   }
-  out["all_joints_together"] = {
-      {"min", Percentile(together, 0)}, {"p5", Percentile(together, 5)}, {"p50", Percentile(together, 50)}};
-  std::printf("| all together (worst signs) | %.1f | %.1f | %.1f |\n", Percentile(together, 0),
-              Percentile(together, 5), Percentile(together, 50));
-  out["jerk_all_joints_together_from_torque_rate"] = {{"min", Percentile(together_jerk, 0)},
-                                                      {"p5", Percentile(together_jerk, 5)},
-                                                      {"p50", Percentile(together_jerk, 50)}};
+  out["all_joints_together"] = {{"min", Percentile(together, 0.0)},
+                                {"p5", Percentile(together, 0.05)},
+                                {"p50", Percentile(together, 0.5)}};
+  std::printf("| all together (worst signs) | %.1f | %.1f | %.1f |\n", Percentile(together, 0.0),
+              Percentile(together, 0.05), Percentile(together, 0.5));
+  out["jerk_all_joints_together_from_torque_rate"] = {{"min", Percentile(together_jerk, 0.0)},
+                                                      {"p5", Percentile(together_jerk, 0.05)},
+                                                      {"p50", Percentile(together_jerk, 0.5)}};
   std::printf("| jerk, all together, from the torque-rate limit (rad/s³) | %.0f | %.0f | %.0f |\n",
-              Percentile(together_jerk, 0), Percentile(together_jerk, 5), Percentile(together_jerk, 50));
+              Percentile(together_jerk, 0.0), Percentile(together_jerk, 0.05),
+              Percentile(together_jerk, 0.5));
   return out;
 }
 
@@ -225,16 +228,16 @@ int main(int argc, char** argv) {
       {"blended_accepted", blended},
       {"blended_validated", validated},
       {"deviation_rad", options.blend.max_deviation},
-      {"duration_ratio_p50", Percentile(ratio, 50)},
-      {"duration_ratio_p95", Percentile(ratio, 95)},
-      {"duration_ratio_max", Percentile(ratio, 100)},
-      {"topp_no_jerk_ratio_p50", Percentile(ratio_nojerk, 50)},
-      {"polyline_s_p50", Percentile(dur_poly, 50)},
-      {"blended_s_p50", Percentile(dur_blend, 50)},
-      {"polyline_over_bound_p50", Percentile(ratio_bound_poly, 50)},
-      {"blended_over_bound_p50", Percentile(ratio_bound_blend, 50)},
-      {"timing_cpu_ms_p50", Percentile(cpu_ms, 50)},
-      {"timing_cpu_ms_p95", Percentile(cpu_ms, 95)},
+      {"duration_ratio_p50", Percentile(ratio, 0.5)},
+      {"duration_ratio_p95", Percentile(ratio, 0.95)},
+      {"duration_ratio_max", Percentile(ratio, 1.0)},
+      {"topp_no_jerk_ratio_p50", Percentile(ratio_nojerk, 0.5)},
+      {"polyline_s_p50", Percentile(dur_poly, 0.5)},
+      {"blended_s_p50", Percentile(dur_blend, 0.5)},
+      {"polyline_over_bound_p50", Percentile(ratio_bound_poly, 0.5)},
+      {"blended_over_bound_p50", Percentile(ratio_bound_blend, 0.5)},
+      {"timing_cpu_ms_p50", Percentile(cpu_ms, 0.5)},
+      {"timing_cpu_ms_p95", Percentile(cpu_ms, 0.95)},
       {"note",
        "ratios over the RRTConnect+simplify paths with > 2 waypoints; blended = "
        "ChooseBlendedTiming (the faster of polyline and blended, blended path checked)"}};
@@ -245,10 +248,10 @@ int main(int argc, char** argv) {
       "ms "
       "|\n|---|---|---|---|---|---|---|---|\n");
   std::printf("| %s | %d | %d / %d | %.3f → %.3f | %.3f / %.3f / %.3f | %.3f | %.3f → %.3f | %.2f / %.2f |\n",
-              robot_name.c_str(), multi, blended, validated, Percentile(dur_poly, 50),
-              Percentile(dur_blend, 50), Percentile(ratio, 50), Percentile(ratio, 95), Percentile(ratio, 100),
-              Percentile(ratio_nojerk, 50), Percentile(ratio_bound_poly, 50),
-              Percentile(ratio_bound_blend, 50), Percentile(cpu_ms, 50), Percentile(cpu_ms, 95));
+              robot_name.c_str(), multi, blended, validated, Percentile(dur_poly, 0.5),
+              Percentile(dur_blend, 0.5), Percentile(ratio, 0.5), Percentile(ratio, 0.95),
+              Percentile(ratio, 1.0), Percentile(ratio_nojerk, 0.5), Percentile(ratio_bound_poly, 0.5),
+              Percentile(ratio_bound_blend, 0.5), Percentile(cpu_ms, 0.5), Percentile(cpu_ms, 0.95));
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << nlohmann::json{{"summary", summary}, {"problems", problems}}.dump(1) << "\n";

@@ -154,9 +154,7 @@ int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen
     if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || Clock::now() > deadline)) break;
     const std::vector<Eigen::VectorXd>& p = *path;
     const int segments = static_cast<int>(p.size()) - 1;
-    cumulative.assign(1, 0.0);
-    for (int k = 0; k < segments; ++k)
-      cumulative.push_back(cumulative.back() + SegmentTime(p[k], p[k + 1], inv_velocity));
+    CumulativeTime(p, inv_velocity, &cumulative);
     const double total = cumulative.back();
     if (!(total > 0.0)) break;
     // Segment i holds the first point, segment j the second; fractions along them.

@@ -11,6 +11,13 @@ double SegmentTime(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eig
   return (b - a).cwiseAbs().cwiseProduct(inv_velocity).maxCoeff();
 }
 
+void CumulativeTime(const std::vector<Eigen::VectorXd>& path, const Eigen::VectorXd& inv_velocity,
+                    std::vector<double>* cumulative) {
+  cumulative->assign(1, 0.0);
+  for (size_t k = 0; k + 1 < path.size(); ++k)
+    cumulative->push_back(cumulative->back() + SegmentTime(path[k], path[k + 1], inv_velocity));
+}
+
 int PartialShortcutForTime(const SphereChecker& checker, double resolution,
                            const Eigen::VectorXd& inv_velocity, double corner_cost_s, int attempts,
                            double cpu_budget_s, std::chrono::steady_clock::time_point deadline,
@@ -26,9 +33,7 @@ int PartialShortcutForTime(const SphereChecker& checker, double resolution,
       break;
     const std::vector<Eigen::VectorXd>& p = *path;
     const int segments = static_cast<int>(p.size()) - 1;
-    cumulative.assign(1, 0.0);
-    for (int k = 0; k < segments; ++k)
-      cumulative.push_back(cumulative.back() + SegmentTime(p[k], p[k + 1], inv_velocity));
+    CumulativeTime(p, inv_velocity, &cumulative);
     const double total = cumulative.back();
     if (!(total > 0.0)) break;
     double u1 = unit(*rng) * total, u2 = unit(*rng) * total;

@@ -13,6 +13,10 @@ namespace hcm::planning {
 // Time-metric cost of a segment: max_i |b_i - a_i| * inv_velocity_i (s at the velocity limits).
 double SegmentTime(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::VectorXd& inv_velocity);
 
+// *cumulative = the time-metric parameter of each waypoint of `path` (0 at the first; path.size() values).
+void CumulativeTime(const std::vector<Eigen::VectorXd>& path, const Eigen::VectorXd& inv_velocity,
+                    std::vector<double>* cumulative);
+
 // Partial shortcuts (one joint at a time) of a checked path with >= 3 waypoints: two points a, b drawn
 // uniformly in the time metric on different segments and one joint r; between them joint r moves linearly
 // (in the metric's parameter) from a_r to b_r while the other joints keep the path's values at the same

@@ -84,17 +84,31 @@ TEST(TrajectoryTest, PolylineStopsAtWaypointsWithinLimits) {
   }
 }
 
+// Two planar polyline pieces a -> b -> c (2 joints, 1 rad/s, 2 rad/s², 20 rad/s³) for the composite
+// trajectories below.
+struct TwoPieces {
+  KinematicLimits limits = [] {
+    KinematicLimits l;
+    l.velocity = Eigen::VectorXd::Constant(2, 1.0);
+    l.acceleration = Eigen::VectorXd::Constant(2, 2.0);
+    l.jerk = Eigen::VectorXd::Constant(2, 20.0);
+    return l;
+  }();
+  Eigen::Vector2d a{0, 0}, b{0.5, 0.2}, c{0.1, 0.9};
+  std::shared_ptr<PolylineTrajectory> first =
+      std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{a, b}, limits);
+  std::shared_ptr<PolylineTrajectory> second =
+      std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{b, c}, limits);
+};
+
 // The overlap adds the two displacements: before the offset it is the first piece, after the first's end the
 // second piece shifted by the offset, in between the sum; q, qd, qdd continuous (finite differences at the
 // offset and the first's end); offset = T1 is the sequence; mistakes are named.
 TEST(TrajectoryTest, OverlapAddsTheTwoMotions) {
-  KinematicLimits limits;
-  limits.velocity = Eigen::VectorXd::Constant(2, 1.0);
-  limits.acceleration = Eigen::VectorXd::Constant(2, 2.0);
-  limits.jerk = Eigen::VectorXd::Constant(2, 20.0);
-  const Eigen::Vector2d a(0, 0), b(0.5, 0.2), c(0.1, 0.9);
-  auto first = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{a, b}, limits);
-  auto second = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{b, c}, limits);
+  const TwoPieces pieces;
+  const KinematicLimits& limits = pieces.limits;
+  const Eigen::Vector2d &a = pieces.a, &b = pieces.b, &c = pieces.c;
+  const auto &first = pieces.first, &second = pieces.second;
   const double T1 = first->duration(), offset = 0.6 * T1;
   const OverlapTrajectory x(first, second, offset);
   EXPECT_DOUBLE_EQ(x.duration(), offset + second->duration());
@@ -149,13 +163,10 @@ TEST(TrajectoryTest, OverlapAddsTheTwoMotions) {
 // Both knots are collision-free, the straight motion between them sweeps the arm through a pillar: the dense
 // 1 kHz validation reports the collision and when it happens.
 TEST(TrajectoryTest, SequencePlaysItsPiecesOneAfterTheOther) {
-  KinematicLimits limits;
-  limits.velocity = Eigen::VectorXd::Constant(2, 1.0);
-  limits.acceleration = Eigen::VectorXd::Constant(2, 2.0);
-  limits.jerk = Eigen::VectorXd::Constant(2, 20.0);
-  const Eigen::Vector2d a(0, 0), b(0.5, 0.2), c(0.1, 0.9);
-  auto first = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{a, b}, limits);
-  auto second = std::make_shared<PolylineTrajectory>(std::vector<Eigen::VectorXd>{b, c}, limits);
+  const TwoPieces pieces;
+  const KinematicLimits& limits = pieces.limits;
+  const Eigen::Vector2d &a = pieces.a, &c = pieces.c;
+  const auto &first = pieces.first, &second = pieces.second;
   const SequenceTrajectory seq({first, second});
   EXPECT_DOUBLE_EQ(seq.duration(), first->duration() + second->duration());
   Eigen::VectorXd q(2), qd(2), expected(2);
