@@ -107,5 +107,27 @@ TEST(DetectorErrorsTest, PortConvertsAreasAndPosesThroughTheFrameRegistry) {
   EXPECT_NE(bad.status.message.find("999"), std::string::npos) << bad.status.message;
 }
 
+// Configuration mistakes are refused up front, each named.
+TEST(DetectorErrorsTest, InvalidConfigurationsAreNamed) {
+  auto why_of = [](const WorkDetectorConfig& c) {
+    std::string why;
+    EXPECT_FALSE(c.IsValid(&why));
+    return why;
+  };
+  WorkDetectorConfig c;
+  c.voxel = 0.0;
+  EXPECT_EQ(why_of(c), "voxel must be finite and > 0");
+  c = {};
+  c.model_samples = 10;
+  EXPECT_EQ(why_of(c), "model_samples must be >= 100");
+  c = {};
+  c.min_cluster_points = 2;
+  EXPECT_EQ(why_of(c), "min_cluster_points must be >= 3");
+  c = {};
+  c.small_segment_fraction = -0.1;
+  EXPECT_EQ(why_of(c), "small_segment_fraction must be finite and >= 0, skip_explained_fraction >= 0");
+  EXPECT_TRUE(WorkDetectorConfig{}.IsValid());
+}
+
 }  // namespace
 }  // namespace hcm::perception

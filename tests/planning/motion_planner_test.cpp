@@ -68,6 +68,10 @@ TEST_F(MotionPlannerTest, RequestMistakesAreNamed) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("validation_margin"), std::string::npos);
+  bad = {};
+  bad.partial_shortcut_attempts = -1;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("partial_shortcut_attempts must be >= 0"), std::string::npos) << why;
 }
 
 // A goal nearer to an obstacle than the clearance margin is not "in collision": the margin is reduced to what

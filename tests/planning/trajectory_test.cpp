@@ -158,6 +158,21 @@ TEST(TrajectoryTest, OverlapAddsTheTwoMotions) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "OverlapTrajectory: the second piece does not start where the first ends");
   }
+  auto message = [](auto make) {
+    try {
+      make();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("nothing thrown");
+  };
+  EXPECT_EQ(message([&] { OverlapTrajectory(first, nullptr, 0.0); }), "OverlapTrajectory: a piece is null");
+  KinematicLimits limits3;
+  limits3.velocity = limits3.acceleration = limits3.jerk = Eigen::VectorXd::Ones(3);
+  auto three = std::make_shared<PolylineTrajectory>(
+      std::vector<Eigen::VectorXd>{Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0)}, limits3);
+  EXPECT_EQ(message([&] { OverlapTrajectory(first, three, 0.0); }),
+            "OverlapTrajectory: the pieces' dof differ");
 }
 
 // Both knots are collision-free, the straight motion between them sweeps the arm through a pillar: the dense
