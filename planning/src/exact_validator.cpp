@@ -509,7 +509,7 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   // configuration, and its joint-axis distances (the header's two displacement bounds); the same
   // configuration for the self pairs with the constant reaches.
   const size_t shapes = im.robot.size();
-  std::vector<double> shape_last(shapes, 0.0), shape_moved(shapes, 0.0);
+  std::vector<double> shape_last(shapes, 0.0);
   std::vector<Eigen::VectorXd> shape_rho(shapes, Eigen::VectorXd::Zero(n));
   std::vector<Eigen::VectorXd> shape_q(shapes, Eigen::VectorXd::Zero(n));
   Eigen::VectorXd self_q = Eigen::VectorXd::Zero(n);
@@ -519,41 +519,42 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   double t_eval = 0.0;
   int k_eval = -1;  // the last evaluated sample
   bool jump = options.certify_by_motion_bound && speed_given;
-  // Bound on how far any point of shape i moved from shape_q[i] to q (dq = |q - shape_q[i]|): the smaller
-  // of the constant-reach bound and the Grönwall bound on the axis distances.
-  auto displacement = [&](size_t i) {
-    const int body = im.robot[i].body;
-    double reach = 0.0, a = 0.0, sum = 0.0;
-    for (int j = 0; j <= body; ++j) {
-      const double d = std::abs(q[j] - shape_q[i][j]);
-      reach += im.shape_reach[i][j] * d;
-      if (shape_rho[i][j] < 0.0) {
-        a += d;
-      } else {
-        a += shape_rho[i][j] * d;
-        sum += d;
-      }
-    }
-    return std::min(reach, sum > 1e-12 ? a * std::expm1(sum) / sum : a);
+  // One pass over the joints above shape i with dq = |q - shape_q[i]|: the constant-reach bound R·dq, and A
+  // and S of the Grönwall bound (rho = 1 for a prismatic joint, whose dq does not enter S).
+  struct Pass {
+    double reach = 0.0, a = 0.0, s = 0.0;
   };
-  // With speed_bound: the longest time from now over which shape i's bound provably stays within its slack
-  // (every joint moving at most at its bound; uses A / (1 - S) >= the Grönwall bound, and the reach bound).
-  auto time_left = [&](size_t i, double slack) {
+  auto pass = [&](size_t i) {
+    Pass r;
     const int body = im.robot[i].body;
-    double reach0 = 0.0, reach_rate = 0.0, a0 = 0.0, a_rate = 0.0, s0 = 0.0, s_rate = 0.0;
+    const double* R = im.shape_reach[i].data();
+    const double* rho = shape_rho[i].data();
+    const double* q0 = shape_q[i].data();
     for (int j = 0; j <= body; ++j) {
-      const double d = std::abs(q[j] - shape_q[i][j]), v = options.speed_bound[j];
-      reach0 += im.shape_reach[i][j] * d;
-      reach_rate += im.shape_reach[i][j] * v;
-      const double rho = shape_rho[i][j] < 0.0 ? 1.0 : shape_rho[i][j];
-      a0 += rho * d;
-      a_rate += rho * v;
-      if (shape_rho[i][j] >= 0.0) s0 += d, s_rate += v;
+      const double d = std::abs(q[j] - q0[j]);
+      r.reach += R[j] * d;
+      r.a += std::abs(rho[j]) * d;  // rho < 0 marks a prismatic joint (|rho| = 1)
+      r.s += rho[j] < 0.0 ? 0.0 : d;
     }
+    return r;
+  };
+  auto grown = [](const Pass& p) { return p.s > 1e-12 ? p.a * std::expm1(p.s) / p.s : p.a; };
+  // With speed_bound, per shape: d(R·dq)/dt <= R·v (constant), dA/dt <= rho·v (fixed at the shape's last
+  // query), dS/dt <= the revolute speeds above it (constant).
+  std::vector<double> reach_rate(shapes, 0.0), axis_rate(shapes, 0.0), sum_rate(shapes, 0.0);
+  if (speed_given)
+    for (size_t i = 0; i < shapes; ++i)
+      for (int j = 0; j <= im.robot[i].body; ++j) {
+        reach_rate[i] += im.shape_reach[i][j] * options.speed_bound[j];
+        if (im.model.joints()[j].IsRotational()) sum_rate[i] += options.speed_bound[j];
+      }
+  // The longest time from now over which shape i's bound provably stays within `slack` (the reach bound
+  // grows linearly; A / (1 - S) >= the Grönwall term gives the other in closed form).
+  auto time_left = [&](size_t i, const Pass& p, double slack) {
     const double inf = std::numeric_limits<double>::infinity();
-    const double by_reach = reach_rate > 0.0 ? (slack - reach0) / reach_rate : inf;
-    const double grown_rate = a_rate + slack * s_rate;
-    const double by_axes = grown_rate > 0.0 ? (slack * (1.0 - s0) - a0) / grown_rate : inf;
+    const double by_reach = reach_rate[i] > 0.0 ? (slack - p.reach) / reach_rate[i] : inf;
+    const double rate = axis_rate[i] + slack * sum_rate[i];
+    const double by_axes = rate > 0.0 ? (slack * (1.0 - p.s) - p.a) / rate : inf;
     return std::max(by_reach, by_axes);
   };
   // With the speed bound each shape (and the self bound) is scheduled: the sample at which its bound could
@@ -561,7 +562,7 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   // earliest scheduled one are not evaluated at all.
   std::vector<int> check_at(shapes, 0);
   int self_check_at = 0;
-  constexpr int kGroupSamples = 8;
+  constexpr int kGroupSamples = 2;
   auto samples_within = [&](double tau) {  // samples k + 1 .. k + m lie within tau of sample k
     const double m = std::floor(tau * options.rate_hz * (1.0 - 1e-9));
     return m >= 1.0 ? static_cast<int>(std::min<double>(m, steps + 1)) : 0;
@@ -595,15 +596,20 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
     const bool bound = options.certify_by_motion_bound && k > 0;
     due.clear();
     for (size_t i = 0; i < shapes; ++i) {
-      // Scheduled later: certified. Shapes due within a few samples are checked now with the others, which
-      // keeps their schedules together (fewer samples to evaluate).
+      // Scheduled later: certified. Shapes due within a sample or two are checked now with the others,
+      // which keeps their schedules together (fewer samples to evaluate).
       if (bound && check_at[i] > k + (jump ? kGroupSamples : 0)) continue;
-      const double slack = shape_last[i] - (bound ? displacement(i) : 0.0);
-      if (!bound || !(slack >= options.world_margin))
+      if (!bound) {
         due.push_back(i);
-      else
-        check_at[i] =
-            jump ? k + 1 + samples_within(time_left(i, shape_last[i] - options.world_margin)) : k + 1;
+        continue;
+      }
+      const Pass p = pass(i);
+      const double need = shape_last[i] - options.world_margin;  // the slack the bound may use
+      if (!(p.reach <= need) && !(grown(p) <= need)) {
+        due.push_back(i);
+        continue;
+      }
+      check_at[i] = jump ? k + 1 + samples_within(time_left(i, p, need)) : k + 1;
     }
     // Two points on different links move at most 2 * (the reach bound) relative to each other.
     bool self_due = false;
@@ -638,7 +644,14 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
         ++out.shape_queries;
         shape_last[i] = wq.best;
         shape_q[i] = q;
-        if (options.certify_by_motion_bound) im.AxisDistances(i, &shape_rho[i]);
+        if (options.certify_by_motion_bound) {
+          im.AxisDistances(i, &shape_rho[i]);
+          if (speed_given) {
+            axis_rate[i] = 0.0;
+            for (int j = 0; j <= im.robot[i].body; ++j)
+              axis_rate[i] += std::abs(shape_rho[i][j]) * options.speed_bound[j];
+          }
+        }
         if (wq.world_object >= 0) {
           r.link = im.model.links()[im.robot[i].link].name;
           r.obstacle = im.world[wq.world_object].name;
@@ -652,7 +665,8 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
         }
         if (wq.contact) return fail(ExactStatus::kWorldContact, t, r);
         if (wq.best < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
-        check_at[i] = jump ? k + 1 + samples_within(time_left(i, wq.best - options.world_margin)) : k + 1;
+        check_at[i] =
+            jump ? k + 1 + samples_within(time_left(i, Pass{}, wq.best - options.world_margin)) : k + 1;
       }
     }
     int next = k + 1;
