@@ -274,8 +274,8 @@ TEST_F(ExactValidatorTest, SpeedBoundSkipsSamplesAndKeepsTheDenseVerdict) {
   }
   EXPECT_GT(valid, 0);
   EXPECT_GT(invalid, 0);
-  // Samples certified without evaluating the trajectory (measured: 75 % evaluated; the 3.1 rad/s bound of
-  // every joint at once is far above this motion's speed, so the schedules run a few samples ahead).
+  // Samples certified without evaluating the trajectory (the 3.1 rad/s bound of every joint at once is far
+  // above this motion's speed, so the schedules run only a few samples ahead).
   EXPECT_LT(evaluated, 0.9 * samples);
   EXPECT_GT(violated, 0);
 }
