@@ -31,7 +31,9 @@ double BoxDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& e, Eigen::Ve
 
 // Signed distance to a z-axis cylinder (radius r, half length h) centred at the origin.
 double CylinderDistance(const Eigen::Vector3d& p, double r, double h, Eigen::Vector3d* g) {
-  const double rho = std::hypot(p.x(), p.y());
+  // sqrt of the sum of squares, not std::hypot: glibc's overflow-safe hypot was 10 % of a planning
+  // benchmark's CPU (perf), and these are metres.
+  const double rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
   const double dr = rho - r;
   const double dz = std::abs(p.z()) - h;
   // Radial unit direction (any when on the axis).
@@ -41,7 +43,7 @@ double CylinderDistance(const Eigen::Vector3d& p, double r, double h, Eigen::Vec
   if (dr > 0.0 || dz > 0.0) {
     const double a = std::max(dr, 0.0);
     const double b = std::max(dz, 0.0);
-    const double n = std::hypot(a, b);
+    const double n = std::sqrt(a * a + b * b);
     if (g) *g = Eigen::Vector3d(ux * a / n, uy * a / n, sz * b / n);
     return n;
   }
