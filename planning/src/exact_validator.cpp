@@ -515,7 +515,7 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
   Eigen::VectorXd self_q = Eigen::VectorXd::Zero(n);
   double last_self = 0.0;
   std::vector<size_t> due;
-  Eigen::VectorXd q(n), q_eval(n), dq(n);
+  Eigen::VectorXd q(n), q_eval(n);
   double t_eval = 0.0;
   int k_eval = -1;  // the last evaluated sample
   bool jump = options.certify_by_motion_bound && speed_given;

@@ -138,46 +138,11 @@ TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
   }
 }
 
-// Replanning from a moving state: the trajectory starts exactly at (q, qd, qdd) taken while accelerating, is
-// valid at 1 kHz and ends at the new goal; kHcm keeps the jerk within jerk_fraction of the limits. (No
-// obstacles: the stop leaves the interrupted path, and whether it clears a cage bar would depend on the
-// planner's load-dependent seed; the cage itself is the next test's.)
-TEST_F(MotionPlannerTest, ReplansFromAMovingState) {
-  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
-                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
-  planner_.SetWorld(CollisionWorld{});
-  const PlanOutcome first = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 30.0);
-  ASSERT_TRUE(first.ok()) << first.message;
-  Eigen::VectorXd q, qd, qdd;
-  first.trajectory->Evaluate(0.05 * first.trajectory->duration(), &q, &qd, &qdd, nullptr);
-  ASSERT_GT(qd.norm(), 0.1);
-  ASSERT_GT(qdd.norm(), 0.0);
-  const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, p.start, PlanMethod::kHcm, 30.0);
-  ASSERT_TRUE(re.ok()) << re.message;
-  Eigen::VectorXd x, v, a;
-  re.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
-  EXPECT_LT((x - q).norm(), 1e-9);
-  EXPECT_LT((v - qd).norm(), 1e-9);
-  EXPECT_LT((a - qdd).norm(), 1e-9);
-  re.trajectory->Evaluate(re.trajectory->duration(), &x, &v, nullptr, nullptr);
-  EXPECT_LT((x - p.start).norm(), 1e-9);
-  EXPECT_LT(v.norm(), 1e-9);
-  const ValidationReport r =
-      ValidateTrajectory(*re.trajectory, planner_.validation_checker(), planner_.limits(),
-                         robot_.model.PositionMin(), robot_.model.PositionMax());
-  EXPECT_TRUE(r.valid) << r.message;
-  EXPECT_LE(r.max_jerk_ratio, PlannerConfig{}.jerk_fraction * 1.01);
-  EXPECT_EQ(re.timings.front().stage, "stop");
-  EXPECT_EQ(re.method.rfind("stop+", 0), 0u) << re.method;
-  // Caller mistakes are named.
-  EXPECT_EQ(planner_.PlanFromState(q, qd.head(3), qdd, p.goal, PlanMethod::kHcm, 1.0).status,
-            PlanStatus::kInvalidRequest);
-}
-
 // The replanned trajectory starts exactly at the moving state, ends at rest at the goal, passes the 1 kHz
-// validation and has no jump in q, qd, qdd.
+// validation (its report into *report) and has no jump in q, qd, qdd.
 void ExpectValidFrom(const MotionPlannerTest& t, const PlanOutcome& out, const Eigen::VectorXd& q,
-                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal) {
+                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal,
+                     ValidationReport* report = nullptr) {
   ASSERT_TRUE(out.ok()) << out.message;
   Eigen::VectorXd x, v, a;
   out.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
@@ -193,6 +158,7 @@ void ExpectValidFrom(const MotionPlannerTest& t, const PlanOutcome& out, const E
   const ValidationReport r = ValidateTrajectory(*out.trajectory, checker, t.planner().limits(),
                                                 t.model().PositionMin(), t.model().PositionMax());
   EXPECT_TRUE(r.valid) << r.message;
+  if (report) *report = r;
   EXPECT_GE(out.clearance_margin, 0.004);
   // No jump in the acceleration between 0.1 ms samples (q and qd are its integrals): the jerk is bounded.
   Eigen::VectorXd a0;
@@ -204,6 +170,33 @@ void ExpectValidFrom(const MotionPlannerTest& t, const PlanOutcome& out, const E
     a0 = a;
   }
   EXPECT_LE(worst, 2.05) << "acceleration jumps (in jerk-limit units per sample)";
+}
+
+// Replanning from a moving state: the trajectory starts exactly at (q, qd, qdd) taken while accelerating, is
+// valid at 1 kHz and ends at the new goal; kHcm keeps the jerk within jerk_fraction of the limits. (No
+// obstacles: the stop leaves the interrupted path, and whether it clears a cage bar would depend on the
+// planner's load-dependent seed; the cage itself is the next test's.)
+TEST_F(MotionPlannerTest, ReplansFromAMovingState) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  planner_.SetWorld(CollisionWorld{});
+  const PlanOutcome first = planner_.Plan(p.start, p.goal, PlanMethod::kHcm, 30.0);
+  ASSERT_TRUE(first.ok()) << first.message;
+  Eigen::VectorXd q, qd, qdd;
+  first.trajectory->Evaluate(0.05 * first.trajectory->duration(), &q, &qd, &qdd, nullptr);
+  ASSERT_GT(qd.norm(), 0.1);
+  ASSERT_GT(qdd.norm(), 0.0);
+  const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, p.start, PlanMethod::kHcm, 30.0);
+  ValidationReport r;
+  ExpectValidFrom(*this, re, q, qd, qdd, p.start, &r);
+  ASSERT_TRUE(re.ok());
+  EXPECT_DOUBLE_EQ(re.clearance_margin, PlannerConfig{}.validation_margin);  // no obstacles: the full margin
+  EXPECT_LE(r.max_jerk_ratio, PlannerConfig{}.jerk_fraction * 1.01);
+  EXPECT_EQ(re.timings.front().stage, "stop");
+  EXPECT_EQ(re.method.rfind("stop+", 0), 0u) << re.method;
+  // Caller mistakes are named.
+  EXPECT_EQ(planner_.PlanFromState(q, qd.head(3), qdd, p.goal, PlanMethod::kHcm, 1.0).status,
+            PlanStatus::kInvalidRequest);
 }
 
 // Warm start (PlanFromState with the previous path). The set-up: the cage problem's start with the base joint
