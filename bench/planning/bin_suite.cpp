@@ -170,6 +170,12 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
         segs[s.name] = {{"method", s.method},
                         {"planning_ms", s.planning_seconds * 1e3},
                         {"duration_s", s.trajectory->duration()}};
+        if (!s.timings.empty()) {
+          nlohmann::json stages = nlohmann::json::object();  // ms per stage, summed over repeats
+          for (const planning::StageTiming& st : s.timings)
+            stages[st.stage] = stages.value(st.stage, 0.0) + st.seconds * 1e3;
+          segs[s.name]["stages_ms"] = stages;
+        }
         if (s.name == "to_pregrasp" || s.name == "transfer") {
           Timed f;
           f.success = true;

@@ -189,6 +189,13 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
                                                       const Eigen::Isometry3d& X_from,
                                                       const Eigen::Isometry3d& X_to, std::string* why) {
   const auto t0 = Clock::now();
+  auto t_stage = t0;
+  std::vector<StageTiming> timings;
+  auto stage = [&](const char* stage_name) {
+    const auto now = Clock::now();
+    timings.push_back({stage_name, std::chrono::duration<double>(now - t_stage).count()});
+    t_stage = now;
+  };
   const robot::RobotModel& model = ik_.model();
   robot::RobotData data(model);
   const double length = (X_to.translation() - X_from.translation()).norm();
@@ -216,6 +223,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     }
     waypoints.push_back(*q);
   }
+  stage("ik");
   // The fewest waypoints whose joint-space lines keep the TCP on the Cartesian line: from each kept waypoint,
   // the farthest dense waypoint that the plain joint line reaches within max_line_deviation (1 mm checks).
   const Eigen::Vector3d a = X_from.translation(), ab = X_to.translation() - X_from.translation();
@@ -242,6 +250,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     path.push_back(waypoints[j]);
     i = j;
   }
+  stage("reduce");
   SegmentPlan seg;
   seg.name = name;
   seg.q_start = q_from;
@@ -263,6 +272,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
       }
     }
   }
+  stage("check");
   // Timed without stopping at the interior waypoints when the blended path that is executed keeps the TCP
   // within max_line_deviation of the line, is collision-free and passes the 1 kHz validation (limits and
   // collisions), else the polyline, resting at each.
@@ -284,6 +294,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
       });
   seg.trajectory = timed.trajectory;
   if (timed.blended) seg.method += "+blended";
+  stage("timing");
   // The exact geometry (FCL) at 1 kHz against the line checker's world, as the MotionPlanner does.
   std::string exact_why;
   if (free_space_.config().exact_validation &&
@@ -292,6 +303,8 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     if (why) *why = name + ": the straight line " + exact_why;
     return std::nullopt;
   }
+  stage("exact");
+  seg.timings = std::move(timings);
   seg.planning_seconds = Seconds(t0);
   return seg;
 }
@@ -409,6 +422,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner
   seg.method = plan.method;
   seg.planning_seconds = plan.total_seconds;
   seg.path = plan.path;
+  seg.timings = plan.timings;
   return seg;
 }
 

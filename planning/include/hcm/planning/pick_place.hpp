@@ -99,6 +99,8 @@ struct SegmentPlan {
   // Free-space segments planned as one MotionPlanner motion: its waypoint path (PlanOutcome::path), e.g. the
   // warm start when this segment is replanned (WarmStart::path); empty otherwise.
   std::vector<Eigen::VectorXd> path;
+  // Free-space segments: the MotionPlanner's stage timings (PlanOutcome::timings); empty for lines.
+  std::vector<StageTiming> timings;
 };
 
 struct PickPlacePlan {
