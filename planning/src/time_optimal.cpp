@@ -235,7 +235,6 @@ struct PathTiming {
 struct GridPoint {
   double s = 0.0;
   Eigen::VectorXd dq, ddq, dddq;  // dddq on the interval that starts here
-  double x_cap = kInf;            // velocity and path-jerk caps on s-dot²
 };
 
 // Feasible constant path accelerations u on the grid interval from g to g_next (length delta) for s-dot² = x
@@ -289,47 +288,94 @@ struct LimitScales {
   explicit LimitScales(size_t n) : v(n, 1.0), a(n, 1.0), j(n, 1.0) {}
 };
 
-PathTiming Topp(const BlendedPath& path, const std::vector<double>& grid, const Eigen::VectorXd& v,
-                const Eigen::VectorXd& a, const Eigen::VectorXd& jerk_budget, const LimitScales& scale) {
+// The path's derivatives at the grid points, independent of the limits (computed once per section, reused by
+// every refinement).
+struct GridPath {
+  std::vector<GridPoint> points;
+  std::vector<Eigen::VectorXd> d3;  // largest |third derivative| of both sides of each point (it jumps there)
+};
+
+GridPath SampleGrid(const BlendedPath& path, const std::vector<double>& grid) {
   const int n = static_cast<int>(grid.size());
-  const int dof = path.dof();
-  std::vector<GridPoint> g(n);
-  Eigen::VectorXd d3a(dof), d3b(dof);
+  GridPath out;
+  out.points.resize(n);
+  out.d3.resize(n);
+  Eigen::VectorXd d3a(path.dof()), d3b(path.dof());
   for (int k = 0; k < n; ++k) {
-    g[k].s = grid[k];
-    path.Evaluate(grid[k], nullptr, &g[k].dq, &g[k].ddq, nullptr);
-    // |q'''| on both sides of the point (it jumps at piece boundaries).
+    GridPoint& g = out.points[k];
+    g.s = grid[k];
+    path.Evaluate(grid[k], nullptr, &g.dq, &g.ddq, nullptr);
     path.Evaluate(std::max(0.0, grid[k] - 1e-9), nullptr, nullptr, nullptr, &d3a);
     path.Evaluate(std::min(path.length(), grid[k] + 1e-9), nullptr, nullptr, nullptr, &d3b);
-    g[k].dddq = d3b;
+    g.dddq = d3b;
+    out.d3[k] = d3a.cwiseAbs().cwiseMax(d3b.cwiseAbs());
+  }
+  return out;
+}
+
+PathTiming Topp(const BlendedPath& path, const std::vector<double>& grid, const GridPath& gp,
+                const Eigen::VectorXd& v, const Eigen::VectorXd& a, const Eigen::VectorXd& jerk_budget,
+                const LimitScales& scale) {
+  const int n = static_cast<int>(grid.size());
+  const int dof = path.dof();
+  const std::vector<GridPoint>& g = gp.points;
+  std::vector<double> x_cap(n, kInf);  // velocity and path-jerk caps on s-dot²
+  for (int k = 0; k < n; ++k) {
     for (int i = 0; i < dof; ++i) {
       const double c = std::abs(g[k].dq[i]);
       const double vk = scale.v[k] * v[i];
-      if (c > kTiny) g[k].x_cap = std::min(g[k].x_cap, (vk / c) * (vk / c));
-      const double d3 = std::max(std::abs(d3a[i]), std::abs(d3b[i]));
+      if (c > kTiny) x_cap[k] = std::min(x_cap[k], (vk / c) * (vk / c));
+      const double d3 = gp.d3[k][i];
       if (d3 > kTiny && std::isfinite(jerk_budget[i]))
-        g[k].x_cap = std::min(g[k].x_cap, std::pow(scale.j[k] * jerk_budget[i] / d3, 2.0 / 3.0));
+        x_cap[k] = std::min(x_cap[k], std::pow(scale.j[k] * jerk_budget[i] / d3, 2.0 / 3.0));
     }
   }
   // Backward pass: hi[k] = largest s-dot² at k from which the end can still be reached at rest.
   std::vector<double> hi(n, 0.0);
   for (int k = n - 2; k >= 0; --k) {
     const double delta = grid[k + 1] - grid[k];
-    double lo, up;
-    double x_hi = g[k].x_cap;
+    // Feasibility at s-dot² = xx, and the slack up - lo plus the tolerance AccelerationRange accepts (>= 0
+    // where feasible; -inf where a constraint without a u term fails).
+    auto slack = [&](double xx, bool* feasible) {
+      double lo = kInf, up = -kInf;
+      *feasible = AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], xx, delta,
+                                    hi[k + 1], &lo, &up);
+      return std::isfinite(lo) && std::isfinite(up) ? up - lo + 1e-12 * (1.0 + std::abs(lo)) : -kInf;
+    };
+    double x_hi = x_cap[k];
     if (!std::isfinite(x_hi)) x_hi = 1e12;
-    if (AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], x_hi, delta, hi[k + 1], &lo,
-                          &up)) {
+    bool feasible = false;
+    double f_hi = slack(x_hi, &feasible);
+    if (feasible) {
       hi[k] = x_hi;
       continue;
     }
-    double x_lo = 0.0;  // feasible: rest is always controllable
-    for (int it = 0; it < 40 && x_hi - x_lo > 1e-10 * (1.0 + x_lo); ++it) {
-      const double mid = 0.5 * (x_lo + x_hi);
-      (AccelerationRange(g[k], g[k + 1], a, jerk_budget, scale.a[k], scale.j[k], mid, delta, hi[k + 1], &lo,
-                         &up)
-           ? x_lo
-           : x_hi) = mid;
+    // The boundary between x_lo (feasible: rest is always controllable) and x_hi (infeasible), to the width a
+    // bisection stops at, by false position with the Illinois rule (the slack is piecewise smooth in x,
+    // mostly piecewise linear); a bisection step where the slack is not finite or the last two steps did not
+    // halve the bracket.
+    double x_lo = 0.0;
+    double f_lo = std::max(0.0, slack(0.0, &feasible));
+    int kept = 0;  // +1: the last step moved x_lo, -1: it moved x_hi
+    double width_before = kInf;
+    for (int it = 0; it < 80 && x_hi - x_lo > 1e-10 * (1.0 + x_lo); ++it) {
+      const double width = x_hi - x_lo, tolerance = 0.25e-10 * (1.0 + x_lo);
+      double mid = 0.5 * (x_lo + x_hi);
+      if (std::isfinite(f_hi) && f_lo - f_hi > 0.0 && width < 0.5 * width_before)
+        mid = std::clamp(x_lo + width * (f_lo / (f_lo - f_hi)), x_lo + tolerance, x_hi - tolerance);
+      if (it % 2 == 0) width_before = it == 0 ? kInf : width;
+      const double f = slack(mid, &feasible);
+      if (feasible) {
+        x_lo = mid;
+        f_lo = std::max(0.0, f);
+        if (kept > 0) f_hi *= 0.5;
+        kept = 1;
+      } else {
+        x_hi = mid;
+        f_hi = f;
+        if (kept < 0) f_lo *= 0.5;
+        kept = -1;
+      }
     }
     hi[k] = x_lo;
   }
@@ -522,6 +568,7 @@ void TimeOptimalTrajectory::Time(const KinematicLimits& limits, const TimeOptima
     // Refinement: time, filter, check densely; where a limit was exceeded, tighten it on the grid points
     // whose raw timing feeds the offending sample (the filter window [t - T_f, t]); repeat.
     const std::vector<double> grid = TimingGrid(path, options);
+    const GridPath grid_path = SampleGrid(path, grid);
     const size_t n = grid.size();
     LimitScales scale(n);
     const double filter = options.use_jerk ? (a.array() / j.array()).maxCoeff() : 0.0;
@@ -532,7 +579,7 @@ void TimeOptimalTrajectory::Time(const KinematicLimits& limits, const TimeOptima
     for (int it = 0; it <= options.max_refinements; ++it) {
       Section trial;
       trial.path = &path;
-      trial.timing = Topp(path, grid, v, a, jerk_budget, scale);
+      trial.timing = Topp(path, grid, grid_path, v, a, jerk_budget, scale);
       trial.filter = filter;
       const double T = trial.duration();
       Ratios r;
