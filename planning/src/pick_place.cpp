@@ -491,7 +491,13 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
         continue;
       }
       ++out.branch_combinations_tried;
-      auto to_pre = PlanFree("to_pregrasp", request.q_start, q_pre, std::max(1e-3, 0.5 * remaining()), &why);
+      // Up to this branch's lift configuration and down: out of the container and back in (options).
+      WarmStart via;
+      via.path = {request.q_start, lift->q_end, q_pre};
+      auto to_pre = PlanFree("to_pregrasp", request.q_start, q_pre, std::max(1e-3, 0.5 * remaining()), &why,
+                             options_.seed_through_lift ? &via : nullptr);
+      if (to_pre && options_.seed_through_lift && to_pre->method.rfind("straight-line", 0) != 0)
+        to_pre->method = "via lift: " + to_pre->method;
       if (!to_pre) {  // independent of the place branch: try the next pick branch
         note(kFreeSpaceFailed, why);
         break;

@@ -213,6 +213,58 @@ TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
   EXPECT_GE(blended, 1);
 }
 
+// A grasp inside a bin whose walls block the straight joint line to the pre-grasp: the way there is seeded
+// through the pick branch's lift configuration (up out of the bin and down, PickPlaceOptions::
+// seed_through_lift) and is valid at the planner's margin from rest to rest; without that seed RRTConnect
+// plans it, also valid.
+TEST_F(PickPlaceTest, ToPregraspInABinIsSeededThroughTheLift) {
+  const double top = 0.14;  // above the pre-grasp (z = 0.11), below the lift's end (z = 0.15)
+  for (const auto& [name, x, y, sx, sy] :
+       {std::tuple{"bin/x-", 0.38, 0.1, 0.01, 0.26}, std::tuple{"bin/x+", 0.62, 0.1, 0.01, 0.26},
+        std::tuple{"bin/y-", 0.5, -0.03, 0.24, 0.01}, std::tuple{"bin/y+", 0.5, 0.23, 0.24, 0.01}})
+    world_.Add(Primitive::Box(name, Eigen::Isometry3d(Eigen::Translation3d(x, y, 0.5 * top - 0.02)),
+                              Eigen::Vector3d(sx, sy, top + 0.02)));
+  planner_.SetWorld(world_);
+  line_checker_.SetWorld(world_);
+  PickPlaceRequest request;
+  request.q_start = q_start_;
+  request.X_base_grasp = Down(0.5, 0.1, 0.03);
+  request.X_base_release = Down(0.45, -0.3, 0.06);
+  // The walls block the straight joint line from the start to the pre-grasp.
+  {
+    const PickPlacePlan plan = PickPlacePlanner(planner_, line_checker_, ik_).Plan(request, 5.0);
+    ASSERT_TRUE(plan.ok()) << plan.message;
+    const SegmentPlan& s = *plan.Find("to_pregrasp");
+    EXPECT_NE(planner_.Plan(s.q_start, s.q_end, PlanMethod::kHcm, 5.0).method.rfind("straight-line", 0), 0u)
+        << "the bin does not block the straight line; the test needs it blocked";
+  }
+  for (const bool through_lift : {true, false}) {
+    PickPlaceOptions options;
+    options.seed_through_lift = through_lift;
+    const PickPlacePlan plan = PickPlacePlanner(planner_, line_checker_, ik_, options).Plan(request, 5.0);
+    ASSERT_TRUE(plan.ok()) << plan.message;
+    const SegmentPlan& s = *plan.Find("to_pregrasp");
+    SCOPED_TRACE(s.method);
+    if (through_lift) {
+      EXPECT_EQ(s.method.rfind("via lift: warm-", 0), 0u);
+      ASSERT_GE(s.path.size(), 3u);
+      EXPECT_EQ(s.path.front(), request.q_start);
+      EXPECT_EQ(s.path.back(), plan.Find("approach")->q_start);
+    } else {
+      EXPECT_EQ(s.method.rfind("rrtconnect", 0), 0u);
+    }
+    const ValidationReport r = ValidateTrajectory(*s.trajectory, planner_.validation_checker(), limits_,
+                                                  model_.PositionMin(), model_.PositionMax());
+    EXPECT_TRUE(r.valid) << r.message;
+    Eigen::VectorXd q0, qd0, q1, qd1;
+    s.trajectory->Evaluate(0.0, &q0, &qd0, nullptr, nullptr);
+    s.trajectory->Evaluate(s.trajectory->duration(), &q1, &qd1, nullptr, nullptr);
+    EXPECT_LT((q0 - request.q_start).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((q1 - plan.Find("approach")->q_start).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT(qd0.norm() + qd1.norm(), 1e-9);
+  }
+}
+
 // The held part is part of the robot while carried: a 10 cm bar hanging below the cup would hit a wall that
 // the bare tool clears at the lift height. With the carry planner (the bar's spheres at the TCP) the transfer
 // keeps the bar clear of it; the bare robot's transfer does not.

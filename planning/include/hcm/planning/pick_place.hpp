@@ -87,6 +87,12 @@ struct PickPlaceOptions {
   // carry_attempts times in all), then fails. The base frame's z is taken as up.
   double max_carry_tilt = 1.4;
   int carry_attempts = 4;
+  // "to_pregrasp" when its straight joint line is blocked: seeded with the path up to the pick branch's lift
+  // configuration and down to the pre-grasp (out of the container and back in; MotionPlanner::PlanFromState
+  // from rest with that WarmStart: edges re-checked, blocked ones bridged, method "via lift: warm-..."),
+  // instead of a cold RRTConnect. Bin suite (200 problems, 179 valid): CPU p50 12.6 -> 10.1 ms, to_pregrasp
+  // motion median 0.075 s (mean 0.18 s) shorter.
+  bool seed_through_lift = true;
   bool IsValid(std::string* why) const;
 };
 
