@@ -5,9 +5,12 @@
 #include <ctime>
 #include <limits>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 
 #include "hcm/planning/bspline_optimiser.hpp"
+#include "hcm/robot/data.hpp"
+#include "hcm/robot/kinematics.hpp"
 #include "optimiser_internal.hpp"
 
 namespace hcm::planning {
@@ -89,66 +92,204 @@ double BSplineTrajectory::FitTimeScale(const KinematicLimits& limits) const {
 // ---------------------------------------------------------------------------------------------------------
 // TrajectoryNlp
 
+namespace {
+
+constexpr double kDiff1[] = {-1.0, 1.0};
+constexpr double kDiff2[] = {1.0, -2.0, 1.0};
+constexpr double kDiff3[] = {-1.0, 3.0, -3.0, 1.0};
+const double* DiffCoefficients(int order) { return order == 1 ? kDiff1 : order == 2 ? kDiff2 : kDiff3; }
+
+void RequireSize(const Eigen::VectorXd& v, int n, bool allow_empty, const char* what) {
+  if (allow_empty && v.size() == 0) return;
+  if (v.size() != n)
+    throw std::invalid_argument(std::string(what) + " has " + std::to_string(v.size()) +
+                                " entries, expected " + std::to_string(n));
+  if (!v.allFinite()) throw std::invalid_argument(std::string(what) + " has a non-finite entry");
+}
+
+NlpProblem RestToRest(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) {
+  NlpProblem p;
+  p.start.q = start;
+  p.goal = goal;
+  return p;
+}
+
+}  // namespace
+
+bool StartState::moving() const {
+  return (qd.size() > 0 && !qd.isZero(0.0)) || (qdd.size() > 0 && !qdd.isZero(0.0));
+}
+
+bool TcpGoal::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = "TcpGoal." + m;
+    return false;
+  };
+  const Eigen::Matrix3d R = X_base_tcp.linear();
+  if (!X_base_tcp.translation().allFinite() || !R.allFinite())
+    return fail("X_base_tcp has a non-finite entry");
+  const double orthonormality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orthonormality > 1e-9 || R.determinant() < 0.0) {
+    std::ostringstream m;
+    m << "X_base_tcp's rotation is not orthonormal with det +1 (max |RᵀR - I| = " << orthonormality
+      << ", det = " << R.determinant() << "): normalise the quaternion or orthonormalise the rotation";
+    return fail(m.str());
+  }
+  return true;
+}
+
+struct TrajectoryNlp::RobotDataHolder {
+  explicit RobotDataHolder(const robot::RobotModel& model) : data(model) {}
+  robot::RobotData data;
+};
+
+TrajectoryNlp::~TrajectoryNlp() = default;
+
 TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const Eigen::VectorXd& start,
                              const Eigen::VectorXd& goal, int segments, const KinematicLimits& limits,
                              const SmoothnessWeights& weights, double nominal_segment_duration)
-    : checker_(checker), dof_(checker.dof()), segments_(segments), start_(start), goal_(goal) {
+    : TrajectoryNlp(checker, RestToRest(start, goal), segments, limits, weights, nominal_segment_duration) {}
+
+TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const NlpProblem& problem, int segments,
+                             const KinematicLimits& limits, const SmoothnessWeights& weights,
+                             double nominal_segment_duration)
+    : checker_(checker), dof_(checker.dof()), segments_(segments), h_nominal_(nominal_segment_duration) {
   if (segments < 4) throw std::invalid_argument("TrajectoryNlp: needs at least 4 segments");
+  if (!(h_nominal_ > 0.0) || !std::isfinite(h_nominal_))
+    throw std::invalid_argument("TrajectoryNlp: nominal_segment_duration must be > 0 and finite");
+  RequireSize(problem.start.q, dof_, false, "TrajectoryNlp: start.q");
+  RequireSize(problem.start.qd, dof_, true, "TrajectoryNlp: start.qd");
+  RequireSize(problem.start.qdd, dof_, true, "TrajectoryNlp: start.qdd");
+  RequireSize(problem.goal, dof_, false, "TrajectoryNlp: goal");
+  q0_ = problem.start.q;
+  v0_ = problem.start.qd.size() ? problem.start.qd : Eigen::VectorXd::Zero(dof_);
+  a0_ = problem.start.qdd.size() ? problem.start.qdd : Eigen::VectorXd::Zero(dof_);
+  goal_ = problem.goal;
+  moving_ = problem.start.moving();
+  const bool variable = problem.timing == TimingMode::kVariableDuration;
+  if (moving_ && !variable)
+    throw std::invalid_argument("TrajectoryNlp: a moving start needs TimingMode::kVariableDuration");
+  if (problem.tcp_goal) {
+    std::string why;
+    if (!problem.tcp_goal->IsValid(&why)) throw std::invalid_argument("TrajectoryNlp: " + why);
+    if (!problem.model || problem.model->dof() != dof_)
+      throw std::invalid_argument("TrajectoryNlp: a TcpGoal needs the checker's robot model (same dof)");
+    tcp_ = true;
+    tcp_goal_ = *problem.tcp_goal;
+    model_ = problem.model;
+    data_ = std::make_unique<RobotDataHolder>(*model_);
+  }
   const int m = segments + 3;
   nvar_ = (m - 6) * dof_;
-  // Residual rows: for each joint, jerk differences (m - 3 of them) and acceleration differences (m - 2),
-  // each normalised by its limit. Fixed control points go into the constant part e.
-  std::vector<double> e;
-  auto add_row = [&](int joint, int first_cp, const std::vector<double>& coeffs, double scale) {
-    std::vector<std::pair<int, double>> row;
-    double constant = 0.0;
-    for (size_t k = 0; k < coeffs.size(); ++k) {
-      const int cp = first_cp + static_cast<int>(k);
-      const double c = coeffs[k] * scale;
-      if (cp <= 2) {
-        constant += c * start_[joint];
-      } else if (cp >= m - 3) {
-        constant += c * goal_[joint];
-      } else {
-        row.push_back({(cp - 3) * dof_ + joint, c});
-      }
-    }
-    d_rows_.push_back(row);
-    e.push_back(constant);
-  };
-  // The jerk scale is relative to the acceleration one for a typical segment duration of 0.1 s.
-  const double h = nominal_segment_duration;
+  if (tcp_) {
+    goal_var_ = nvar_;
+    nvar_ += dof_;
+  }
+  if (variable) {
+    h_var_ = nvar_;
+    nvar_ += 1;
+    duration_weight_ = problem.duration_weight;
+  }
+  const double h = h_nominal_;
+  const double hk[4] = {1.0, h, h * h, h * h * h};
+  // Objective residual rows: per joint, jerk, acceleration and velocity differences over the whole polygon,
+  // each normalised by its limit at the nominal segment duration.
   for (int j = 0; j < dof_; ++j) {
     for (int i = 0; i + 3 < m; ++i)
-      add_row(j, i, {-1.0, 3.0, -3.0, 1.0}, std::sqrt(weights.jerk) / (limits.jerk[j] * h * h * h));
+      objective_rows_.push_back({j, i, 3, std::sqrt(weights.jerk) / (limits.jerk[j] * hk[3])});
     for (int i = 0; i + 2 < m; ++i)
-      add_row(j, i, {1.0, -2.0, 1.0}, std::sqrt(weights.acceleration) / (limits.acceleration[j] * h * h));
+      objective_rows_.push_back(
+          {j, i, 2, std::sqrt(weights.acceleration) / (limits.acceleration[j] * hk[2])});
     for (int i = 0; i + 1 < m; ++i)
-      add_row(j, i, {-1.0, 1.0}, std::sqrt(weights.velocity) / (limits.velocity[j] * h));
+      objective_rows_.push_back({j, i, 1, std::sqrt(weights.velocity) / (limits.velocity[j] * hk[1])});
   }
-  e_ = Eigen::Map<Eigen::VectorXd>(e.data(), static_cast<Eigen::Index>(e.size()));
-  // Hessian 2 D^T D (constant), lower triangle.
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nvar_, nvar_);
-  for (const auto& row : d_rows_)
-    for (const auto& [a, ca] : row)
-      for (const auto& [b, cb] : row) H(a, b) += 2.0 * ca * cb;
+  // Fixed constraint rows: goal, then limits (see the file comment for the ranges).
+  auto unique_vars = [&](std::vector<int> v) {
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    return v;
+  };
+  if (tcp_) {
+    std::vector<int> g(dof_);
+    for (int j = 0; j < dof_; ++j) g[j] = goal_var_ + j;
+    for (int r = 0; r < 6; ++r) fixed_vars_.push_back(g);
+  }
+  if (variable) {
+    for (int j = 0; j < dof_; ++j) {
+      const double lim[4] = {0.0, limits.velocity[j], limits.acceleration[j], limits.jerk[j]};
+      for (int order = 1; order <= 3; ++order) {
+        const int first = order == 3 ? 0 : 1;
+        for (int i = first; i <= m - 4; ++i)
+          for (double sign : {1.0, -1.0}) {
+            DiffRow r{j, i, order, 1.0 / (lim[order] * hk[order]), lim[order], sign};
+            limit_rows_.push_back(r);
+            std::vector<int> v = {h_var_};
+            for (int k = 0; k <= order; ++k)
+              if (CpVar(i + k, j) >= 0) v.push_back(CpVar(i + k, j));
+            fixed_vars_.push_back(unique_vars(v));
+          }
+      }
+    }
+  }
+  // Hessian structure (lower triangle): the objective rows' variables pairwise, (h, h), the g block.
+  Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic> pattern =
+      Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>::Constant(nvar_, nvar_, false);
+  for (const DiffRow& r : objective_rows_) {
+    std::vector<int> v;
+    for (int k = 0; k <= r.order; ++k)
+      if (CpVar(r.first_cp + k, r.joint) >= 0) v.push_back(CpVar(r.first_cp + k, r.joint));
+    for (int a : v)
+      for (int b : v) pattern(std::max(a, b), std::min(a, b)) = true;
+  }
+  if (h_var_ >= 0) pattern(h_var_, h_var_) = true;
+  if (tcp_)
+    for (int a = 0; a < dof_; ++a)
+      for (int b = 0; b <= a; ++b) pattern(goal_var_ + a, goal_var_ + b) = true;
+  h_slot_ = Eigen::MatrixXi::Constant(nvar_, nvar_, -1);
   for (int c = 0; c < nvar_; ++c)
     for (int r = c; r < nvar_; ++r)
-      if (H(r, c) != 0.0) {
+      if (pattern(r, c)) {
+        h_slot_(r, c) = static_cast<int>(h_rows_.size());
         h_rows_.push_back(r);
         h_cols_.push_back(c);
-        h_vals_.push_back(H(r, c));
       }
+}
+
+int TrajectoryNlp::CpVar(int cp, int joint) const {
+  const int m = segments_ + 3;
+  if (cp <= 2) return moving_ ? h_var_ : -1;
+  if (cp >= m - 3) return tcp_ ? goal_var_ + joint : -1;
+  return (cp - 3) * dof_ + joint;
+}
+
+double TrajectoryNlp::CpD1(double h, int cp, int joint) const {
+  if (cp > 2) return 1.0;
+  const double a = a0_[joint], v = v0_[joint];
+  if (cp == 0) return 2.0 * h * a / 3.0 - v;
+  if (cp == 1) return -h * a / 3.0;
+  return 2.0 * h * a / 3.0 + v;
+}
+
+double TrajectoryNlp::CpD2(int cp, int joint) const {
+  if (cp > 2 || !moving_) return 0.0;
+  return cp == 1 ? -a0_[joint] / 3.0 : 2.0 * a0_[joint] / 3.0;
+}
+
+Eigen::VectorXd TrajectoryNlp::StartPoint(double h, int cp) const {
+  if (!moving_) return q0_;
+  if (cp == 1) return q0_ - (h * h / 6.0) * a0_;
+  return q0_ + (h * h / 3.0) * a0_ + (cp == 0 ? -h : h) * v0_;
 }
 
 Eigen::MatrixXd TrajectoryNlp::ControlPoints(const double* x) const {
   const int m = segments_ + 3;
+  const double h = SegmentDuration(x);
   Eigen::MatrixXd P(dof_, m);
   for (int c = 0; c < m; ++c) {
     if (c <= 2) {
-      P.col(c) = start_;
+      P.col(c) = StartPoint(h, c);
     } else if (c >= m - 3) {
-      P.col(c) = goal_;
+      P.col(c) = tcp_ ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x + goal_var_, dof_)) : goal_;
     } else {
       P.col(c) = Eigen::Map<const Eigen::VectorXd>(x + (c - 3) * dof_, dof_);
     }
@@ -156,22 +297,26 @@ Eigen::MatrixXd TrajectoryNlp::ControlPoints(const double* x) const {
   return P;
 }
 
-void TrajectoryNlp::Pack(const Eigen::MatrixXd& P, double* x) const {
+void TrajectoryNlp::Pack(const Eigen::MatrixXd& P, double h, double* x) const {
   for (int c = 3; c < segments_; ++c)
     for (int j = 0; j < dof_; ++j) x[(c - 3) * dof_ + j] = P(j, c);
+  if (tcp_)
+    for (int j = 0; j < dof_; ++j) x[goal_var_ + j] = P(j, P.cols() - 1);
+  if (h_var_ >= 0) x[h_var_] = h;
 }
 
 Eigen::VectorXd TrajectoryNlp::PointAt(const double* x, int segment, double u) const {
   double b[4];
   CubicBasis(u, b, nullptr, nullptr, nullptr);
   const int m = segments_ + 3;
+  const double h = SegmentDuration(x);
   Eigen::VectorXd q = Eigen::VectorXd::Zero(dof_);
   for (int i = 0; i < 4; ++i) {
     const int c = segment + i;
     if (c <= 2) {
-      q += b[i] * start_;
+      q += b[i] * StartPoint(h, c);
     } else if (c >= m - 3) {
-      q += b[i] * goal_;
+      q += b[i] * (tcp_ ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x + goal_var_, dof_)) : goal_);
     } else {
       q += b[i] * Eigen::Map<const Eigen::VectorXd>(x + (c - 3) * dof_, dof_);
     }
@@ -179,23 +324,92 @@ Eigen::VectorXd TrajectoryNlp::PointAt(const double* x, int segment, double u) c
   return q;
 }
 
+void TrajectoryNlp::VariableBounds(const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax, double* xl,
+                                   double* xu) const {
+  const int joint_vars = h_var_ >= 0 ? nvar_ - 1 : nvar_;
+  for (int i = 0; i < joint_vars; ++i) {
+    xl[i] = std::isfinite(qmin[i % dof_]) ? qmin[i % dof_] : -1e19;
+    xu[i] = std::isfinite(qmax[i % dof_]) ? qmax[i % dof_] : 1e19;
+  }
+  if (h_var_ >= 0) {
+    xl[h_var_] = 1e-3;
+    xu[h_var_] = 1e3;
+  }
+}
+
+void TrajectoryNlp::ConstraintBounds(double* gl, double* gu) const {
+  int k = 0;
+  if (tcp_) {
+    for (int r = 0; r < 6; ++r, ++k) gl[k] = gu[k] = 0.0;
+    if (tcp_goal_.free_about_tool_axis) gu[k - 1] = 2e19;  // z · z_G >= 0
+  }
+  for (const DiffRow& r : limit_rows_) {
+    gl[k] = r.sign > 0 ? -2e19 : 0.0;
+    gu[k] = r.sign > 0 ? 0.0 : 2e19;
+    ++k;
+  }
+  for (const ActivePair& p : pairs_) {
+    gl[k] = p.lower;
+    gu[k] = 2e19;
+    ++k;
+  }
+}
+
+double TrajectoryNlp::RowValue(const Eigen::MatrixXd& P, const DiffRow& r) const {
+  const double* c = DiffCoefficients(r.order);
+  double v = 0.0;
+  for (int k = 0; k <= r.order; ++k) v += c[k] * P(r.joint, r.first_cp + k);
+  return v;
+}
+
+void TrajectoryNlp::AddRowGradient(const DiffRow& r, double h, double factor, double* g) const {
+  const double* c = DiffCoefficients(r.order);
+  for (int k = 0; k <= r.order; ++k) {
+    const int var = CpVar(r.first_cp + k, r.joint);
+    if (var >= 0) g[var] += factor * c[k] * CpD1(h, r.first_cp + k, r.joint);
+  }
+}
+
+double TrajectoryNlp::RowSecondH(const DiffRow& r) const {
+  const double* c = DiffCoefficients(r.order);
+  double v = 0.0;
+  for (int k = 0; k <= r.order; ++k) v += c[k] * CpD2(r.first_cp + k, r.joint);
+  return v;
+}
+
+double TrajectoryNlp::LimitRowValue(const Eigen::MatrixXd& P, double h, const DiffRow& r) const {
+  return r.scale * (RowValue(P, r) - r.sign * r.limit * std::pow(h, r.order));
+}
+
+double TrajectoryNlp::LimitRatio(const double* x) const {
+  const Eigen::MatrixXd P = ControlPoints(x);
+  const double h = SegmentDuration(x);
+  double worst = 0.0;
+  for (const DiffRow& r : limit_rows_)
+    if (r.sign > 0) worst = std::max(worst, std::abs(RowValue(P, r)) / (r.limit * std::pow(h, r.order)));
+  return worst;
+}
+
 double TrajectoryNlp::Objective(const double* x) const {
+  const Eigen::MatrixXd P = ControlPoints(x);
   double f = 0.0;
-  for (size_t r = 0; r < d_rows_.size(); ++r) {
-    double v = e_[static_cast<Eigen::Index>(r)];
-    for (const auto& [a, c] : d_rows_[r]) v += c * x[a];
+  for (const DiffRow& r : objective_rows_) {
+    const double v = r.scale * RowValue(P, r);
     f += v * v;
   }
+  if (h_var_ >= 0) f += duration_weight_ * x[h_var_] / h_nominal_;
   return f;
 }
 
 void TrajectoryNlp::ObjectiveGradient(const double* x, double* g) const {
   std::fill(g, g + nvar_, 0.0);
-  for (size_t r = 0; r < d_rows_.size(); ++r) {
-    double v = e_[static_cast<Eigen::Index>(r)];
-    for (const auto& [a, c] : d_rows_[r]) v += c * x[a];
-    for (const auto& [a, c] : d_rows_[r]) g[a] += 2.0 * c * v;
+  const Eigen::MatrixXd P = ControlPoints(x);
+  const double h = SegmentDuration(x);
+  for (const DiffRow& r : objective_rows_) {
+    const double v = r.scale * RowValue(P, r);
+    AddRowGradient(r, h, 2.0 * v * r.scale, g);
   }
+  if (h_var_ >= 0) g[h_var_] += duration_weight_ / h_nominal_;
 }
 
 void TrajectoryNlp::HessianStructure(int* rows, int* cols) const {
@@ -203,8 +417,124 @@ void TrajectoryNlp::HessianStructure(int* rows, int* cols) const {
   std::copy(h_cols_.begin(), h_cols_.end(), cols);
 }
 
-void TrajectoryNlp::HessianValues(double objective_factor, double* values) const {
-  for (size_t k = 0; k < h_vals_.size(); ++k) values[k] = objective_factor * h_vals_[k];
+void TrajectoryNlp::HessianValues(const double* x, double objective_factor, const double* lambda,
+                                  double* values) const {
+  std::fill(values, values + h_rows_.size(), 0.0);
+  const Eigen::MatrixXd P = ControlPoints(x);
+  const double h = SegmentDuration(x);
+  auto add = [&](int a, int b, double v) { values[h_slot_(std::max(a, b), std::min(a, b))] += v; };
+  // Objective: 2 Σ (∇r ∇rᵀ + r ∇²r); each control point depends on one variable.
+  if (objective_factor != 0.0) {
+    for (const DiffRow& r : objective_rows_) {
+      const double* c = DiffCoefficients(r.order);
+      int vars[4];
+      double grad[4];
+      int n = 0;
+      for (int k = 0; k <= r.order; ++k) {
+        const int var = CpVar(r.first_cp + k, r.joint);
+        if (var < 0) continue;
+        const double d = r.scale * c[k] * CpD1(h, r.first_cp + k, r.joint);
+        int slot = 0;
+        while (slot < n && vars[slot] != var) ++slot;
+        if (slot == n) {
+          vars[n] = var;
+          grad[n++] = 0.0;
+        }
+        grad[slot] += d;
+      }
+      for (int a = 0; a < n; ++a)
+        for (int b = 0; b <= a; ++b) add(vars[a], vars[b], 2.0 * objective_factor * grad[a] * grad[b]);
+      if (h_var_ >= 0 && moving_)
+        add(h_var_, h_var_, 2.0 * objective_factor * r.scale * RowValue(P, r) * r.scale * RowSecondH(r));
+    }
+  }
+  if (!lambda) return;
+  int k = 0;
+  if (tcp_) {
+    const Eigen::MatrixXd G = GoalHessian(Eigen::Map<const Eigen::VectorXd>(x + goal_var_, dof_), lambda);
+    for (int a = 0; a < dof_; ++a)
+      for (int b = 0; b <= a; ++b) add(goal_var_ + a, goal_var_ + b, G(a, b));
+    k = 6;
+  }
+  for (const DiffRow& r : limit_rows_) {
+    const double lim_h2 = r.order == 1 ? 0.0 : r.order == 2 ? 2.0 : 6.0 * h;
+    add(h_var_, h_var_, lambda[k] * r.scale * (RowSecondH(r) - r.sign * r.limit * lim_h2));
+    ++k;
+  }
+}
+
+void TrajectoryNlp::GoalRows(const Eigen::VectorXd& q, double* r, Eigen::MatrixXd* jac) const {
+  robot::RobotData& data = data_->data;
+  robot::ForwardKinematics(*model_, data, q);
+  const Eigen::Isometry3d& T = data.X_base_tcp;
+  const Eigen::Matrix3d R = T.linear(), G = tcp_goal_.X_base_tcp.linear();
+  const Eigen::Vector3d dp = T.translation() - tcp_goal_.X_base_tcp.translation();
+  for (int i = 0; i < 3; ++i) r[i] = dp[i];
+  const Eigen::Vector3d z = R.col(2);
+  if (tcp_goal_.free_about_tool_axis) {
+    r[3] = z.dot(G.col(0));
+    r[4] = z.dot(G.col(1));
+    r[5] = z.dot(G.col(2));
+  } else {
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) e += 0.5 * R.col(k).cross(G.col(k));
+    for (int i = 0; i < 3; ++i) r[3 + i] = e[i];
+  }
+  if (!jac) return;
+  const robot::Matrix6Xd& J = robot::TcpJacobian(*model_, data, robot::JacobianFrame::kWorldAligned);
+  jac->resize(6, dof_);
+  for (int j = 0; j < dof_; ++j) {
+    const Eigen::Vector3d w = J.block<3, 1>(3, j);
+    jac->block<3, 1>(0, j) = J.block<3, 1>(0, j);
+    if (tcp_goal_.free_about_tool_axis) {
+      const Eigen::Vector3d dz = w.cross(z);
+      for (int i = 0; i < 3; ++i) (*jac)(3 + i, j) = dz.dot(G.col(i));
+    } else {
+      Eigen::Vector3d de = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) de += 0.5 * w.cross(R.col(k)).cross(G.col(k));
+      jac->block<3, 1>(3, j) = de;
+    }
+  }
+}
+
+Eigen::MatrixXd TrajectoryNlp::GoalHessian(const Eigen::VectorXd& q, const double* lambda) const {
+  robot::RobotData& data = data_->data;
+  robot::ForwardKinematics(*model_, data, q);
+  const robot::Matrix6Xd& J = robot::TcpJacobian(*model_, data, robot::JacobianFrame::kWorldAligned);
+  const Eigen::Matrix3d R = data.X_base_tcp.linear(), G = tcp_goal_.X_base_tcp.linear();
+  const Eigen::Vector3d lp(lambda[0], lambda[1], lambda[2]);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dof_, dof_);
+  for (int a = 0; a < dof_; ++a)
+    for (int b = 0; b <= a; ++b) {
+      // i = min = b, j = max = a.
+      const Eigen::Vector3d wi = J.block<3, 1>(3, b), wj = J.block<3, 1>(3, a);
+      double v = lp.dot(wi.cross(Eigen::Vector3d(J.block<3, 1>(0, a))));
+      if (tcp_goal_.free_about_tool_axis) {
+        const Eigen::Vector3d d2z = wi.cross(wj.cross(Eigen::Vector3d(R.col(2))));
+        for (int i = 0; i < 3; ++i) v += lambda[3 + i] * d2z.dot(G.col(i));
+      } else {
+        Eigen::Vector3d d2e = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k)
+          d2e += 0.5 * wi.cross(wj.cross(Eigen::Vector3d(R.col(k)))).cross(G.col(k));
+        v += Eigen::Vector3d(lambda[3], lambda[4], lambda[5]).dot(d2e);
+      }
+      H(a, b) = H(b, a) = v;
+    }
+  return H;
+}
+
+void TrajectoryNlp::GoalError(const Eigen::VectorXd& q, double* position_error, double* angle_error) const {
+  if (!tcp_) throw std::logic_error("TrajectoryNlp::GoalError needs a TcpGoal");
+  robot::RobotData& data = data_->data;
+  robot::ForwardKinematics(*model_, data, q);
+  const Eigen::Isometry3d& T = data.X_base_tcp;
+  *position_error = (T.translation() - tcp_goal_.X_base_tcp.translation()).norm();
+  const Eigen::Matrix3d R = T.linear(), G = tcp_goal_.X_base_tcp.linear();
+  if (tcp_goal_.free_about_tool_axis) {
+    *angle_error = std::atan2(R.col(2).cross(G.col(2)).norm(), R.col(2).dot(G.col(2)));
+  } else {
+    *angle_error = Eigen::AngleAxisd(G.transpose() * R).angle();
+  }
 }
 
 double TrajectoryNlp::PairDistance(const ActivePair& p, Eigen::VectorXd* grad_q) const {
@@ -226,70 +556,113 @@ double TrajectoryNlp::PairDistance(const ActivePair& p, Eigen::VectorXd* grad_q)
   return d;
 }
 
-void TrajectoryNlp::SegmentVariables(int segment, int* first_cp, int* count, int* first_local) const {
-  const int m = segments_ + 3;
-  const int lo = std::max(segment, 3), hi = std::min(segment + 3, m - 4);
-  *first_cp = lo;
-  *count = std::max(0, hi - lo + 1);
-  *first_local = lo - segment;
+std::vector<int> TrajectoryNlp::SegmentVars(int segment) const {
+  std::vector<int> v;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < dof_; ++j)
+      if (CpVar(segment + i, j) >= 0) v.push_back(CpVar(segment + i, j));
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  return v;
+}
+
+void TrajectoryNlp::set_active_pairs(std::vector<ActivePair> pairs) {
+  pairs_ = std::move(pairs);
+  pair_vars_.clear();
+  std::map<int, std::vector<int>> by_segment;
+  for (const ActivePair& p : pairs_) {
+    auto it = by_segment.find(p.segment);
+    if (it == by_segment.end()) it = by_segment.emplace(p.segment, SegmentVars(p.segment)).first;
+    pair_vars_.push_back(it->second);
+  }
 }
 
 void TrajectoryNlp::Constraints(const double* x, double* c) const {
+  int k = 0;
+  if (tcp_) {
+    GoalRows(Eigen::Map<const Eigen::VectorXd>(x + goal_var_, dof_), c, nullptr);
+    k = 6;
+  }
+  if (!limit_rows_.empty()) {
+    const Eigen::MatrixXd P = ControlPoints(x);
+    const double h = SegmentDuration(x);
+    for (const DiffRow& r : limit_rows_) c[k++] = LimitRowValue(P, h, r);
+  }
   int last_segment = -1;
   double last_u = -1.0;
-  for (size_t k = 0; k < pairs_.size(); ++k) {
-    const ActivePair& p = pairs_[k];
+  for (const ActivePair& p : pairs_) {
     if (p.segment != last_segment || p.u != last_u) {
       checker_.PlaceAll(PointAt(x, p.segment, p.u));
       last_segment = p.segment;
       last_u = p.u;
     }
-    c[k] = PairDistance(p, nullptr);
+    c[k++] = PairDistance(p, nullptr);
   }
 }
 
 int TrajectoryNlp::jacobian_nonzeros() const {
-  int nnz = 0;
-  for (const ActivePair& p : pairs_) {
-    int first, count, local;
-    SegmentVariables(p.segment, &first, &count, &local);
-    nnz += count * dof_;
-  }
-  return nnz;
+  size_t nnz = 0;
+  for (const auto& v : fixed_vars_) nnz += v.size();
+  for (const auto& v : pair_vars_) nnz += v.size();
+  return static_cast<int>(nnz);
 }
 
 void TrajectoryNlp::JacobianStructure(int* rows, int* cols) const {
-  int k = 0;
-  for (size_t r = 0; r < pairs_.size(); ++r) {
-    int first, count, local;
-    SegmentVariables(pairs_[r].segment, &first, &count, &local);
-    for (int i = 0; i < count; ++i)
-      for (int j = 0; j < dof_; ++j) {
-        rows[k] = static_cast<int>(r);
-        cols[k] = (first + i - 3) * dof_ + j;
-        ++k;
+  int k = 0, row = 0;
+  for (const auto* group : {&fixed_vars_, &pair_vars_})
+    for (const auto& vars : *group) {
+      for (int v : vars) {
+        rows[k] = row;
+        cols[k++] = v;
       }
-  }
+      ++row;
+    }
 }
 
 void TrajectoryNlp::JacobianValues(const double* x, double* values) const {
   int k = 0;
+  std::vector<double> g(nvar_, 0.0);
+  auto gather = [&](const std::vector<int>& vars) {
+    for (int v : vars) {
+      values[k++] = g[v];
+      g[v] = 0.0;
+    }
+  };
+  size_t row = 0;
+  if (tcp_) {
+    double r[6];
+    Eigen::MatrixXd J;
+    GoalRows(Eigen::Map<const Eigen::VectorXd>(x + goal_var_, dof_), r, &J);
+    for (int i = 0; i < 6; ++i, ++row)
+      for (int j = 0; j < dof_; ++j) values[k++] = J(i, j);
+  }
+  const double h = SegmentDuration(x);
+  for (const DiffRow& r : limit_rows_) {
+    AddRowGradient(r, h, r.scale, g.data());
+    g[h_var_] -= r.scale * r.sign * r.limit * r.order * std::pow(h, r.order - 1);
+    gather(fixed_vars_[row++]);
+  }
   int last_segment = -1;
   double last_u = -1.0;
-  Eigen::VectorXd g(dof_);
-  for (const ActivePair& p : pairs_) {
-    if (p.segment != last_segment || p.u != last_u) {
-      checker_.PlaceAll(PointAt(x, p.segment, p.u));
-      last_segment = p.segment;
-      last_u = p.u;
+  Eigen::VectorXd gq(dof_);
+  for (size_t p = 0; p < pairs_.size(); ++p) {
+    const ActivePair& pair = pairs_[p];
+    if (pair.segment != last_segment || pair.u != last_u) {
+      checker_.PlaceAll(PointAt(x, pair.segment, pair.u));
+      last_segment = pair.segment;
+      last_u = pair.u;
     }
-    PairDistance(p, &g);
+    PairDistance(pair, &gq);
     double b[4];
-    CubicBasis(p.u, b, nullptr, nullptr, nullptr);
-    int first, count, local;
-    SegmentVariables(p.segment, &first, &count, &local);
-    for (int i = 0; i < count; ++i)
-      for (int j = 0; j < dof_; ++j) values[k++] = b[local + i] * g[j];
+    CubicBasis(pair.u, b, nullptr, nullptr, nullptr);
+    for (int i = 0; i < 4; ++i) {
+      const int cp = pair.segment + i;
+      for (int j = 0; j < dof_; ++j) {
+        const int var = CpVar(cp, j);
+        if (var >= 0) g[var] += b[i] * gq[j] * CpD1(h, cp, j);
+      }
+    }
+    gather(pair_vars_[p]);
   }
 }
 
@@ -313,17 +686,10 @@ class IpoptProblem : public Ipopt::TNLP {
     style = C_STYLE;
     return true;
   }
-  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index m,
-                       Ipopt::Number* gl, Ipopt::Number* gu) override {
-    const int dof = static_cast<int>(qmin_.size());
-    for (int i = 0; i < n; ++i) {
-      xl[i] = std::isfinite(qmin_[i % dof]) ? qmin_[i % dof] : -1e19;
-      xu[i] = std::isfinite(qmax_[i % dof]) ? qmax_[i % dof] : 1e19;
-    }
-    for (int k = 0; k < m; ++k) {
-      gl[k] = nlp_.active_pairs()[k].lower;
-      gu[k] = 2e19;
-    }
+  bool get_bounds_info(Ipopt::Index, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index, Ipopt::Number* gl,
+                       Ipopt::Number* gu) override {
+    nlp_.VariableBounds(qmin_, qmax_, xl, xu);
+    nlp_.ConstraintBounds(gl, gu);
     return true;
   }
   bool get_starting_point(Ipopt::Index n, bool, Ipopt::Number* x, bool, Ipopt::Number*, Ipopt::Number*,
@@ -352,13 +718,13 @@ class IpoptProblem : public Ipopt::TNLP {
     }
     return true;
   }
-  bool eval_h(Ipopt::Index, const Ipopt::Number*, bool, Ipopt::Number obj_factor, Ipopt::Index,
-              const Ipopt::Number*, bool, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols,
+  bool eval_h(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index,
+              const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols,
               Ipopt::Number* values) override {
     if (!values) {
       nlp_.HessianStructure(rows, cols);
     } else {
-      nlp_.HessianValues(obj_factor, values);
+      nlp_.HessianValues(x, obj_factor, lambda, values);
     }
     return true;
   }
@@ -403,6 +769,24 @@ Eigen::VectorXd PolylineAt(const std::vector<Eigen::VectorXd>& path, const std::
   return path[i] + f * (path[i + 1] - path[i]);
 }
 
+// A few Gauss–Newton steps on the goal rows' equalities (position and orientation / axis) with respect to
+// the goal variable only: Ipopt stops at a loose tolerance; the goal must be met to the goal tolerances.
+void PolishGoal(const TrajectoryNlp& nlp, bool free_about_axis, std::vector<double>* x) {
+  // Position (3) and the orientation equalities (3), or the 2 tool-axis ones (row 5 is z · z_G >= 0).
+  const int m = free_about_axis ? 5 : 6;
+  Eigen::Map<Eigen::VectorXd> g(x->data() + nlp.goal_offset(), nlp.dof());
+  double r[6];
+  Eigen::MatrixXd J;
+  for (int it = 0; it < 5; ++it) {
+    nlp.GoalRows(g, r, &J);
+    const Eigen::Map<const Eigen::VectorXd> res(r, m);
+    if (res.cwiseAbs().maxCoeff() < 1e-13) return;
+    const Eigen::MatrixXd Jm = J.topRows(m);
+    const Eigen::MatrixXd A = Jm * Jm.transpose() + 1e-12 * Eigen::MatrixXd::Identity(m, m);
+    g -= Jm.transpose() * A.ldlt().solve(res);
+  }
+}
+
 }  // namespace
 
 bool OptimiserOptions::IsValid(std::string* why) const {
@@ -420,6 +804,10 @@ bool OptimiserOptions::IsValid(std::string* why) const {
   if (!(cpu_time_limit_s > 0.0)) return fail("cpu_time_limit_s must be > 0");
   if (!(weights.velocity >= 0.0 && weights.acceleration >= 0.0 && weights.jerk > 0.0))
     return fail("weights must be >= 0 (jerk > 0)");
+  if (!(duration_weight > 0.0) || !std::isfinite(duration_weight))
+    return fail("duration_weight must be > 0 and finite");
+  if (!(goal_position_tolerance > 0.0) || !(goal_angle_tolerance > 0.0))
+    return fail("goal tolerances must be > 0");
   return true;
 }
 
@@ -427,18 +815,57 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
                                     const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
                                     Clock::time_point deadline) {
+  return OptimiseTrajectory(checker, limits, qmin, qmax, seed, OptimiserRequest{}, options, deadline);
+}
+
+OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
+                                    const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
+                                    const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
+                                    const OptimiserOptions& options, Clock::time_point deadline) {
   OptimiserOutcome out;
   const double cpu_deadline = ThreadCpuSeconds() + options.cpu_time_limit_s;
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
   if (seed.size() < 2) throw std::invalid_argument("OptimiseTrajectory: the seed needs at least 2 waypoints");
   const int dof = checker.dof();
+  for (size_t i = 0; i < seed.size(); ++i)
+    RequireSize(seed[i], dof, false, ("OptimiseTrajectory: seed waypoint " + std::to_string(i)).c_str());
+  RequireSize(request.start_velocity, dof, true, "OptimiseTrajectory: start_velocity");
+  RequireSize(request.start_acceleration, dof, true, "OptimiseTrajectory: start_acceleration");
+  if (!limits.IsValid(dof, &why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
+  if (request.tcp_goal) {
+    if (!request.tcp_goal->IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
+    if (!request.model || request.model->dof() != dof)
+      throw std::invalid_argument(
+          "OptimiseTrajectory: a tcp_goal needs request.model, the checker's robot model (same dof)");
+  }
+  NlpProblem problem;
+  problem.start = {seed.front(), request.start_velocity, request.start_acceleration};
+  problem.goal = seed.back();
+  problem.timing = request.variable_duration || problem.start.moving() ? TimingMode::kVariableDuration
+                                                                       : TimingMode::kUniformScaling;
+  problem.model = request.model;
+  problem.tcp_goal = request.tcp_goal;
+  problem.duration_weight = options.duration_weight;
+  out.timing = problem.timing;
+  const bool variable = problem.timing == TimingMode::kVariableDuration;
+  // The start state must itself be within the limits (the constraints cannot hold otherwise).
+  for (int j = 0; j < dof; ++j) {
+    const double v = problem.start.qd.size() ? problem.start.qd[j] : 0.0;
+    const double a = problem.start.qdd.size() ? problem.start.qdd[j] : 0.0;
+    if (std::abs(v) > limits.velocity[j] || std::abs(a) > limits.acceleration[j]) {
+      std::ostringstream m;
+      m << "the start state of joint " << j << " (velocity " << v << ", acceleration " << a
+        << ") is outside its limits (" << limits.velocity[j] << ", " << limits.acceleration[j] << ")";
+      out.message = m.str();
+      return out;
+    }
+  }
   const int S = options.segments, M = S + 3;
   // Nominal segment duration: the seed's stop-at-every-waypoint duration spread over the segments, so that
   // the normalised velocity/acceleration/jerk terms are fractions of the limits at about the final timing.
-  const double nominal_h = 0.8 * PolylineTrajectory(seed, limits).duration() / S;
-  TrajectoryNlp nlp(checker, seed.front(), seed.back(), S, limits, options.weights,
-                    std::max(nominal_h, 1e-3));
+  const double nominal_h = std::max(0.8 * PolylineTrajectory(seed, limits).duration() / S, 1e-3);
+  TrajectoryNlp nlp(checker, problem, S, limits, options.weights, nominal_h);
   // Initial control points uniform in arc length along the seed.
   std::vector<double> cumulative = {0.0};
   for (size_t i = 0; i + 1 < seed.size(); ++i)
@@ -448,8 +875,11 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     const double f = std::clamp(static_cast<double>(c - 2) / (M - 5), 0.0, 1.0);
     P.col(c) = PolylineAt(seed, cumulative, f * cumulative.back());
   }
+  // kVariableDuration starts at the rest-to-rest fit's time scale (at least the nominal one).
+  const double h0 =
+      variable ? std::max(nominal_h, BSplineTrajectory(P, 1.0).FitTimeScale(limits)) : nominal_h;
   std::vector<double> x(nlp.num_variables());
-  nlp.Pack(P, x.data());
+  nlp.Pack(P, h0, x.data());
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", 0);
@@ -457,11 +887,14 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   app->Options()->SetStringValue("hessian_approximation", "exact");
   app->Options()->SetStringValue("linear_solver", "mumps");
   app->Options()->SetStringValue("mu_strategy", "adaptive");
-  // A feasible, nearly optimal curve is enough (it is validated densely afterwards): loose tolerances.
+  // A feasible, nearly optimal curve is enough (it is validated densely afterwards): loose optimality
+  // tolerances. The limit and goal rows must hold tightly (they are checked exactly afterwards).
   app->Options()->SetNumericValue("tol", 1e-2);
   app->Options()->SetNumericValue("acceptable_tol", 1e-1);
   app->Options()->SetIntegerValue("acceptable_iter", 2);
-  app->Options()->SetNumericValue("constr_viol_tol", 1e-4);
+  const bool tight = variable || request.tcp_goal.has_value();
+  app->Options()->SetNumericValue("constr_viol_tol", tight ? 1e-9 : 1e-4);
+  if (tight) app->Options()->SetNumericValue("acceptable_constr_viol_tol", 1e-8);
   app->Options()->SetIntegerValue("max_iter", options.max_iterations);
   // The KKT systems are small; MUMPS's default 1000 % workspace over-allocation costs more than the solve.
   app->Options()->SetIntegerValue("mumps_mem_percent", 20);
@@ -510,7 +943,7 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
         const auto key = std::make_tuple(s, std::lround(u * 1e6), c.a, c.self ? -1 - c.b : c.b);
         if (active.count(key)) continue;
         ActivePair p{s, u, c.self, c.a, c.b, c.self ? options.self_margin : options.margin};
-        // Near the fixed ends the curve stays close to start/goal: do not ask for more than they have.
+        // Near the ends the curve stays close to start/goal: do not ask for more than they have.
         // Self pairs: not more than they have at either end, anywhere.
         if (s <= 1 || c.self)
           p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.front(), c.self, c.a, c.b)));
@@ -524,12 +957,14 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     for (const auto& [key, p] : active) pairs.push_back(p);
     nlp.set_active_pairs(pairs);
     out.constraints = static_cast<int>(pairs.size());
-    Ipopt::SmartPtr<IpoptProblem> problem = new IpoptProblem(nlp, x, qmin, qmax, deadline);
-    problem->set_cpu_deadline(cpu_deadline);
-    app->OptimizeTNLP(problem);
-    out.iterations += problem->iterations();
+    Ipopt::SmartPtr<IpoptProblem> ipopt = new IpoptProblem(nlp, x, qmin, qmax, deadline);
+    ipopt->set_cpu_deadline(cpu_deadline);
+    app->OptimizeTNLP(ipopt);
+    out.iterations += ipopt->iterations();
     out.rounds = round + 1;
-    x = problem->x();
+    x = ipopt->x();
+    const std::string status = "Ipopt status " + std::to_string(static_cast<int>(ipopt->status()));
+    if (request.tcp_goal) PolishGoal(nlp, request.tcp_goal->free_about_tool_axis, &x);
     // Dense check of the curve in joint-space steps of at most 0.01 rad.
     const Eigen::MatrixXd Pc = nlp.ControlPoints(x.data());
     // Every segment is checked; the first colliding point of each becomes a sample of the next round.
@@ -547,15 +982,35 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
         }
       }
     }
-    if (valid) {
-      auto traj = std::make_shared<BSplineTrajectory>(Pc, 1.0);
-      out.trajectory = std::make_shared<BSplineTrajectory>(Pc, traj->FitTimeScale(limits));
+    std::string defect;
+    out.goal = Pc.col(M - 1);
+    if (request.tcp_goal) {
+      nlp.GoalError(out.goal, &out.goal_position_error, &out.goal_angle_error);
+      if (out.goal_position_error > options.goal_position_tolerance ||
+          out.goal_angle_error > options.goal_angle_tolerance) {
+        std::ostringstream m;
+        m << "TCP goal missed by " << out.goal_position_error << " m, " << out.goal_angle_error << " rad";
+        defect = m.str();
+      }
+    }
+    if (variable) {
+      out.limit_ratio = nlp.LimitRatio(x.data());
+      if (out.limit_ratio > 1.0 + 1e-9)
+        defect = "the limits are exceeded by a factor " + std::to_string(out.limit_ratio);
+    }
+    if (valid && defect.empty()) {
+      if (variable) {
+        out.trajectory = std::make_shared<BSplineTrajectory>(Pc, nlp.SegmentDuration(x.data()));
+      } else {
+        out.trajectory =
+            std::make_shared<BSplineTrajectory>(Pc, BSplineTrajectory(Pc, 1.0).FitTimeScale(limits));
+      }
       out.success = true;
-      out.message = "Ipopt status " + std::to_string(static_cast<int>(problem->status()));
+      out.message = status;
       return out;
     }
-    out.message = "curve still in collision after round " + std::to_string(round + 1) + " (Ipopt status " +
-                  std::to_string(static_cast<int>(problem->status())) + ")";
+    out.message = (valid ? defect : "curve still in collision") + " after round " +
+                  std::to_string(round + 1) + " (" + status + ")";
   }
   return out;
 }

@@ -109,7 +109,7 @@ TEST(BSplineOptimiserTest, DerivativesMatchFiniteDifferences) {
   std::vector<int> hr(nlp.hessian_nonzeros()), hc(nlp.hessian_nonzeros());
   std::vector<double> hv(nlp.hessian_nonzeros());
   nlp.HessianStructure(hr.data(), hc.data());
-  nlp.HessianValues(1.0, hv.data());
+  nlp.HessianValues(x.data(), 1.0, nullptr, hv.data());
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   for (size_t k = 0; k < hv.size(); ++k) {
     ASSERT_GE(hr[k], hc[k]);  // lower triangle
