@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "hcm/planning/mbm_problem.hpp"
@@ -255,21 +256,45 @@ TEST(BSplineOptimiserTest, MovingStartAndTcpGoalDerivativesMatchFiniteDifference
     }
 }
 
+// 1 kHz validation (positions, limits, clearance against the checker's world at its margin).
+void ExpectValid(const Trajectory& t, const SphereChecker& checker, const KinematicLimits& limits,
+                 const robot::RobotModel& model) {
+  ValidationOptions vopt;
+  vopt.compute_min_clearance = true;
+  const ValidationReport r =
+      ValidateTrajectory(t, checker, limits, model.PositionMin(), model.PositionMax(), vopt);
+  EXPECT_TRUE(r.valid) << r.message;
+  EXPECT_GT(r.min_clearance, 0.0);
+  EXPECT_LE(r.max_jerk_ratio, 1.0 + 1e-6);
+}
+
+// Two Panda configurations 2.4 rad apart on the first joint and a pillar where the hand passes halfway, in a
+// planner (its checkers and limits).
+struct PillarScene {
+  PillarScene() : robot(LoadMbmRobot(kMbm, "panda")), a(7), b(7) {
+    a << -1.2, 0.3, 0, -1.8, 0, 2.0, 0.8;
+    b = a;
+    b[0] = 1.2;
+    planner = std::make_unique<MotionPlanner>(robot.model, robot.disabled_pairs, PandaLimits(robot.model));
+    planner->checker().PlaceAll((a + b) / 2);
+    const Eigen::Vector3d hand = planner->checker().SphereCentre(planner->checker().num_spheres() - 1);
+    CollisionWorld world;
+    world.Add(Primitive::Cylinder(
+        "pillar", Eigen::Isometry3d(Eigen::Translation3d(hand.x(), hand.y(), hand.z())), 0.05, 0.3));
+    planner->SetWorld(world);
+  }
+  // Checks at 1 kHz against the planner's validation checker and limits.
+  void ExpectValid(const Trajectory& t) const {
+    planning::ExpectValid(t, planner->validation_checker(), planner->limits(), robot.model);
+  }
+  MbmRobot robot;
+  Eigen::VectorXd a, b;
+  std::unique_ptr<MotionPlanner> planner;
+};
+
 TEST(BSplineOptimiserTest, SmoothsAnRrtSeedAroundAPillar) {
-  const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
-  Eigen::VectorXd a(7), b(7);
-  a << -1.2, 0.3, 0, -1.8, 0, 2.0, 0.8;
-  b = a;
-  b[0] = 1.2;
-  PlannerConfig config;
-  MotionPlanner planner(robot.model, robot.disabled_pairs, PandaLimits(robot.model), config);
-  planner.checker().PlaceAll((a + b) / 2);
-  const Eigen::Vector3d hand = planner.checker().SphereCentre(planner.checker().num_spheres() - 1);
-  CollisionWorld world;
-  world.Add(Primitive::Cylinder(
-      "pillar", Eigen::Isometry3d(Eigen::Translation3d(hand.x(), hand.y(), hand.z())), 0.05, 0.3));
-  planner.SetWorld(world);
-  const PlanOutcome seed = planner.Plan(a, b, PlanMethod::kOmplRrtConnect, 10.0);
+  PillarScene scene;
+  const PlanOutcome seed = scene.planner->Plan(scene.a, scene.b, PlanMethod::kOmplRrtConnect, 10.0);
   ASSERT_TRUE(seed.ok()) << seed.message;
   ASSERT_GT(seed.path.size(), 2u);
 
@@ -277,19 +302,175 @@ TEST(BSplineOptimiserTest, SmoothsAnRrtSeedAroundAPillar) {
   options.segments = 10;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   const OptimiserOutcome out =
-      OptimiseTrajectory(planner.checker(), planner.limits(), robot.model.PositionMin(),
-                         robot.model.PositionMax(), seed.path, options, deadline);
+      OptimiseTrajectory(scene.planner->checker(), scene.planner->limits(), scene.robot.model.PositionMin(),
+                         scene.robot.model.PositionMax(), seed.path, options, deadline);
   ASSERT_TRUE(out.success) << out.message;
+  EXPECT_EQ(out.timing, TimingMode::kUniformScaling);
   EXPECT_GT(out.iterations, 0);
   EXPECT_GT(out.constraints, 0);
-  ValidationOptions vopt;
-  vopt.compute_min_clearance = true;
-  const ValidationReport r =
-      ValidateTrajectory(*out.trajectory, planner.validation_checker(), planner.limits(),
-                         robot.model.PositionMin(), robot.model.PositionMax(), vopt);
-  EXPECT_TRUE(r.valid) << r.message;
-  EXPECT_GT(r.min_clearance, 0.0);
-  EXPECT_LE(r.max_jerk_ratio, 1.0 + 1e-6);
+  scene.ExpectValid(*out.trajectory);
+}
+
+// From a moving state (heading towards the goal on joint 0, sideways on others, braking and accelerating)
+// around the pillar: the curve starts exactly at (q, qd, qdd), keeps every limit at 1 kHz (the limit
+// rows are sufficient conditions, not samples) and passes the 1 kHz validation.
+TEST(BSplineOptimiserTest, MovingStartAroundAPillarStartsExactlyAtTheStateWithinTheLimits) {
+  PillarScene scene;
+  const PlanOutcome seed = scene.planner->Plan(scene.a, scene.b, PlanMethod::kOmplRrtConnect, 10.0);
+  ASSERT_TRUE(seed.ok()) << seed.message;
+  const KinematicLimits& limits = scene.planner->limits();
+  OptimiserRequest request;
+  request.start_velocity = Eigen::VectorXd(7);
+  request.start_acceleration = Eigen::VectorXd(7);
+  request.start_velocity << 0.6, -0.4, 0.3, 0.5, -0.8, 0.2, 1.0;
+  request.start_velocity = request.start_velocity.cwiseProduct(limits.velocity);
+  request.start_acceleration << -0.5, 0.3, 0.6, -0.2, 0.4, -0.7, 0.1;
+  request.start_acceleration = request.start_acceleration.cwiseProduct(limits.acceleration);
+  request.start_velocity[6] = limits.velocity[6];  // at the velocity limit, braking (a6 < 0 after the sign)
+  request.start_acceleration[6] = -0.3 * limits.acceleration[6];
+  OptimiserOptions options;
+  options.segments = 12;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  const OptimiserOutcome out =
+      OptimiseTrajectory(scene.planner->checker(), limits, scene.robot.model.PositionMin(),
+                         scene.robot.model.PositionMax(), seed.path, request, options, deadline);
+  ASSERT_TRUE(out.success) << out.message;
+  EXPECT_EQ(out.timing, TimingMode::kVariableDuration);
+  EXPECT_LE(out.limit_ratio, 1.0 + 1e-9);
+  EXPECT_GT(out.limit_ratio, 0.9);  // the duration term drives the motion to a limit
+  const Trajectory& t = *out.trajectory;
+  Eigen::VectorXd q, qd, qdd, qddd;
+  t.Evaluate(0.0, &q, &qd, &qdd, nullptr);
+  EXPECT_LT((q - scene.a).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((qd - request.start_velocity).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((qdd - request.start_acceleration).cwiseAbs().maxCoeff(), 1e-9);
+  t.Evaluate(t.duration(), &q, &qd, &qdd, nullptr);
+  EXPECT_LT((q - scene.b).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT(qd.cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT(qdd.cwiseAbs().maxCoeff(), 1e-9);
+  double worst = 0.0;
+  for (int k = 0; k <= static_cast<int>(std::floor(t.duration() * 1000.0)); ++k) {
+    t.Evaluate(k * 1e-3, &q, &qd, &qdd, &qddd);
+    worst = std::max({worst, qd.cwiseQuotient(limits.velocity).cwiseAbs().maxCoeff(),
+                      qdd.cwiseQuotient(limits.acceleration).cwiseAbs().maxCoeff(),
+                      qddd.cwiseQuotient(limits.jerk).cwiseAbs().maxCoeff()});
+  }
+  EXPECT_LE(worst, 1.0 + 1e-9);
+  scene.ExpectValid(t);
+}
+
+// A TCP pose goal: the pose of a goal configuration turned 1.2 rad about its tool axis. With the full
+// orientation the last joint must turn 1.2 rad; free about the tool axis it need not turn at all, so that
+// motion is shorter. Both reach the pose (position < 1e-4 m; orientation / tool axis < 1e-4 rad, checked
+// with the model's forward kinematics).
+TEST(BSplineOptimiserTest, ReachesATcpGoalAndTheFreeToolAxisGivesAShorterMotion) {
+  PillarScene scene;
+  const robot::RobotModel& model = scene.robot.model;
+  Eigen::VectorXd start(7), goal(7);
+  start << -0.3, 0.2, 0.1, -2.0, 0.1, 2.2, 0.3;
+  goal << 0.1, 0.4, 0.0, -1.7, 0.0, 2.1, 0.3;
+  robot::RobotData data(model);
+  robot::ForwardKinematics(model, data, goal);
+  TcpGoal pose;
+  pose.X_base_tcp = data.X_base_tcp * Eigen::AngleAxisd(1.2, Eigen::Vector3d::UnitZ());
+  // The seed ends at an IK solution of the full pose: the last joint turned by the same angle (the Panda
+  // hand's z axis is joint 7's axis).
+  Eigen::VectorXd ik = goal;
+  ik[6] += 1.2;
+  robot::ForwardKinematics(model, data, ik);
+  ASSERT_LT((data.X_base_tcp.linear() - pose.X_base_tcp.linear()).norm(), 1e-9);
+  SphereChecker free_space(model, scene.robot.disabled_pairs);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  double duration[2] = {0, 0}, last_joint_travel[2] = {0, 0};
+  for (const bool free_axis : {false, true}) {
+    SCOPED_TRACE(free_axis ? "free about the tool axis" : "full orientation");
+    OptimiserRequest request;
+    request.model = &model;
+    pose.free_about_tool_axis = free_axis;
+    request.tcp_goal = pose;
+    OptimiserOptions options;
+    options.segments = 8;
+    const OptimiserOutcome out =
+        OptimiseTrajectory(free_space, scene.planner->limits(), model.PositionMin(), model.PositionMax(),
+                           {start, ik}, request, options, deadline);
+    ASSERT_TRUE(out.success) << out.message;
+    EXPECT_LT(out.goal_position_error, 1e-4);
+    EXPECT_LT(out.goal_angle_error, 1e-4);
+    Eigen::VectorXd q;
+    out.trajectory->Evaluate(out.trajectory->duration(), &q, nullptr, nullptr, nullptr);
+    robot::ForwardKinematics(model, data, q);
+    const Eigen::Isometry3d& T = data.X_base_tcp;
+    EXPECT_LT((T.translation() - pose.X_base_tcp.translation()).norm(), 1e-4);
+    const Eigen::Vector3d z = T.linear().col(2), zg = pose.X_base_tcp.linear().col(2);
+    EXPECT_LT(std::atan2(z.cross(zg).norm(), z.dot(zg)), 1e-4);
+    if (!free_axis) {
+      EXPECT_LT(Eigen::AngleAxisd(pose.X_base_tcp.linear().transpose() * T.linear()).angle(), 1e-4);
+    }
+    duration[free_axis] = out.trajectory->duration();
+    last_joint_travel[free_axis] = std::abs(q[6] - start[6]);
+    ExpectValid(*out.trajectory, free_space, scene.planner->limits(), model);
+  }
+  EXPECT_GT(last_joint_travel[0], 1.0);  // about 1.2 (other joints may take a share of the turn)
+  EXPECT_LT(last_joint_travel[1], 0.5 * last_joint_travel[0]);
+  EXPECT_LT(duration[1], 0.9 * duration[0]) << duration[1] << " s free vs " << duration[0] << " s fixed";
+  std::printf("TCP goal: %.3f s with the full orientation, %.3f s free about the tool axis\n", duration[0],
+              duration[1]);
+}
+
+TEST(BSplineOptimiserTest, RejectsBadInputWithClearMessages) {
+  PillarScene scene;
+  const robot::RobotModel& model = scene.robot.model;
+  const SphereChecker& checker = scene.planner->checker();
+  const KinematicLimits& limits = scene.planner->limits();
+  const std::vector<Eigen::VectorXd> seed = {scene.a, scene.b};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  auto message = [&](const OptimiserRequest& request) {
+    try {
+      OptimiseTrajectory(checker, limits, model.PositionMin(), model.PositionMax(), seed, request,
+                         OptimiserOptions{}, deadline);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  OptimiserRequest r;
+  r.start_velocity = Eigen::VectorXd::Zero(7);
+  r.start_velocity[2] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(message(r), "OptimiseTrajectory: start_velocity has a non-finite entry");
+  r.start_velocity = Eigen::VectorXd::Zero(3);
+  EXPECT_EQ(message(r), "OptimiseTrajectory: start_velocity has 3 entries, expected 7");
+  r = {};
+  r.start_acceleration = Eigen::VectorXd::Zero(8);
+  EXPECT_EQ(message(r), "OptimiseTrajectory: start_acceleration has 8 entries, expected 7");
+  r = {};
+  TcpGoal pose;
+  r.tcp_goal = pose;
+  EXPECT_EQ(message(r),
+            "OptimiseTrajectory: a tcp_goal needs request.model, the checker's robot model (same dof)");
+  r.model = &model;
+  // A rotation from a quaternion that was not normalised (Eigen does not normalise it).
+  pose.X_base_tcp.linear() = Eigen::Quaterniond(1.0, 0.2, 0.0, 0.0).toRotationMatrix();
+  r.tcp_goal = pose;
+  EXPECT_NE(
+      message(r).find("OptimiseTrajectory: TcpGoal.X_base_tcp's rotation is not orthonormal with det +1"),
+      std::string::npos)
+      << message(r);
+  pose.X_base_tcp.linear() = -Eigen::Matrix3d::Identity();  // a reflection
+  r.tcp_goal = pose;
+  EXPECT_NE(message(r).find("is not orthonormal with det +1"), std::string::npos) << message(r);
+  // A start state beyond a limit is a failed outcome naming the joint.
+  r = {};
+  r.start_velocity = Eigen::VectorXd::Zero(7);
+  r.start_velocity[3] = 1.5 * limits.velocity[3];
+  const OptimiserOutcome out = OptimiseTrajectory(checker, limits, model.PositionMin(), model.PositionMax(),
+                                                  seed, r, OptimiserOptions{}, deadline);
+  EXPECT_FALSE(out.success);
+  EXPECT_EQ(out.message.rfind("the start state of joint 3 (velocity ", 0), 0u) << out.message;
+  // The seed's waypoints have the checker's size.
+  EXPECT_THROW(OptimiseTrajectory(checker, limits, model.PositionMin(), model.PositionMax(),
+                                  {scene.a, Eigen::VectorXd::Zero(6)}, OptimiserRequest{}, OptimiserOptions{},
+                                  deadline),
+               std::invalid_argument);
 }
 
 }  // namespace
