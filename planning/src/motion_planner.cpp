@@ -202,14 +202,31 @@ int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen
 // The blended sections of a checked polyline with every blend collision-free at `resolution` under
 // `checker`: a colliding blend is made smaller by inserting two collinear waypoints on its legs, half its
 // half-length l from the corner (its half-length becomes at most l / 4, the other corners keep theirs); up to
-// `rounds` rounds. Lines need no check (they lie on the polyline's segments). False when a blend still
-// collides after the last round; *waypoints is the polyline with the inserted points.
-bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOptions& blend, int rounds,
-                  std::vector<Eigen::VectorXd>* waypoints, std::vector<BlendedPath>* sections) {
+// `rounds` rounds; a blend that still collides after the last round is not blended: the motion rests at its
+// corner (the sections split there; *rests counts those corners, and the other blends are checked again).
+// Lines need no check (they lie on the polyline's segments). *waypoints is the polyline with the inserted
+// points.
+void BlendLocally(const SphereChecker& checker, double resolution, const BlendOptions& blend, int rounds,
+                  std::vector<Eigen::VectorXd>* waypoints, std::vector<BlendedPath>* sections, int* rests) {
   Eigen::VectorXd q;
   Eigen::MatrixXd states;  // one blend's states, checked in SIMD lane blocks
+  std::vector<Eigen::VectorXd> rest_corners;
+  auto is_rest = [&](const Eigen::VectorXd& w) {
+    for (const Eigen::VectorXd& r : rest_corners)
+      if ((w - r).norm() <= 1e-12) return true;
+    return false;
+  };
   for (int round = 0;; ++round) {
-    *sections = BlendedSections(*waypoints, blend);
+    // Sections split at the rest corners, each blended as TimeOptimalTrajectory would.
+    sections->clear();
+    std::vector<Eigen::VectorXd> part;
+    for (size_t k = 0; k < waypoints->size(); ++k) {
+      part.push_back((*waypoints)[k]);
+      if (k == 0 || k + 1 == waypoints->size() || !is_rest((*waypoints)[k])) continue;
+      for (BlendedPath& p : BlendedSections(part, blend)) sections->push_back(std::move(p));
+      part = {(*waypoints)[k]};
+    }
+    for (BlendedPath& p : BlendedSections(part, blend)) sections->push_back(std::move(p));
     std::vector<std::pair<Eigen::VectorXd, double>> colliding;  // corner, blend half-length
     for (const BlendedPath& section : *sections) {
       const std::vector<double>& starts = section.piece_starts();
@@ -228,8 +245,14 @@ bool BlendLocally(const SphereChecker& checker, double resolution, const BlendOp
         if (!checker.AllValid(states)) colliding.push_back({section.waypoints()[corner], 0.5 * (b - a)});
       }
     }
-    if (colliding.empty()) return true;
-    if (round == rounds) return false;
+    if (colliding.empty()) {
+      *rests = static_cast<int>(rest_corners.size());
+      return;
+    }
+    if (round >= rounds) {
+      for (const auto& [corner, l] : colliding) rest_corners.push_back(corner);
+      continue;
+    }
     for (const auto& [corner, l] : colliding) {
       std::vector<Eigen::VectorXd>& w = *waypoints;
       for (size_t k = 1; k + 1 < w.size(); ++k) {
@@ -744,12 +767,14 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
       return finish(PlanStatus::kNoSolutionWithinTime,
                     "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
     std::string seed_name = straight ? "straight-line" : warm ? warm_name : "rrtconnect+simplify";
-    if (hcm && !warm && path.size() > 2 && im.config.shortcut_attempts > 0) {
+    // Shortcuts for time (and partial ones when configured); true when the path changed.
+    auto shortcut = [&]() {
+      bool changed = false;
       const auto t0 = Clock::now();
       if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
                           im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng,
                           &path) > 0)
-        seed_name += "+shortcut";
+        seed_name += "+shortcut", changed = true;
       // A corner costs about half the time to stop and restart the fastest-stopping joint.
       const double corner_cost = im.config.partial_corner_factor *
                                  im.limits.velocity.cwiseQuotient(im.limits.acceleration).maxCoeff();
@@ -757,12 +782,14 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
           PartialShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
                                  corner_cost, im.config.partial_shortcut_attempts, im.config.shortcut_cpu_s,
                                  deadline, &im.rng, &path) > 0) {
-        seed_name += "+partial";
+        seed_name += "+partial", changed = true;
         ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
                         im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng, &path);
       }
       out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
-    }
+      return changed;
+    };
+    if (hcm && !warm && path.size() > 2 && im.config.shortcut_attempts > 0) shortcut();
     out.path = path;
 
     std::shared_ptr<const Trajectory> trajectory;
@@ -775,7 +802,7 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
       out.timings.push_back({"validate", Seconds(t0, Clock::now())});
       return r->valid;
     };
-    const bool curved = hcm && path.size() > 2;
+    bool curved = hcm && path.size() > 2;  // false again when a late shortcut leaves a line
     const auto policy = im.config.optimiser_policy;
     auto optimise = [&] {
       const auto t0 = Clock::now();
@@ -795,10 +822,10 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
       }
     };
     if (curved && policy == PlannerConfig::OptimiserPolicy::kAlways) optimise();
-    if (curved && im.config.blend_deviation > 0.0 && (!trajectory || im.config.blend_when_faster)) {
-      // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is
-      // faster than what there is and the blended path passes the search checker at the edge resolution and
-      // the dense validation.
+    // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is
+    // faster than what there is and the blended path passes the search checker at the edge resolution and
+    // the dense validation.
+    auto blend_and_time = [&]() {
       const auto t0 = Clock::now();
       TimeOptimalOptions timing;
       timing.blend.max_deviation = im.config.blend_deviation;
@@ -806,16 +833,17 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
       std::vector<Eigen::VectorXd> blended_waypoints = path;
       std::vector<BlendedPath> sections;
       std::shared_ptr<TimeOptimalTrajectory> timed;
-      if (BlendLocally(im.checker, im.config.edge_resolution, timing.blend, 4, &blended_waypoints,
-                       &sections)) {
-        timed = TimeOptimalTrajectory::FromSections(std::move(sections), timing_limits, timing);
-        const double polyline_s = PolylineTrajectory(path, timing_limits).duration();
-        if (timed->duration() >= std::min(polyline_s, trajectory ? trajectory->duration() : polyline_s)) {
-          out.message += "blended timing: not faster than the polyline or the optimiser; ";
-          timed.reset();
-        }
-      } else {
-        out.message += "blended timing: a blend still collides after 4 reductions; ";
+      int rests = 0;
+      BlendLocally(im.checker, im.config.edge_resolution, timing.blend, 4, &blended_waypoints, &sections,
+                   &rests);
+      timed = TimeOptimalTrajectory::FromSections(std::move(sections), timing_limits, timing);
+      const double polyline_s = PolylineTrajectory(path, timing_limits).duration();
+      if (timed->duration() >= std::min(polyline_s, trajectory ? trajectory->duration() : polyline_s)) {
+        out.message += "blended timing";
+        if (rests > 0)
+          out.message += " (resting at " + std::to_string(rests) + " corners whose blends collide)";
+        out.message += ": not faster than the polyline or the optimiser; ";
+        timed.reset();
       }
       out.timings.push_back({"blend", Seconds(t0, Clock::now())});
       if (timed) {
@@ -823,11 +851,22 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen:
         if (validate(*timed, &blended_report)) {
           trajectory = timed;
           report = blended_report;
-          out.method = seed_name + "+blended-topp";
+          out.method = seed_name + "+blended-topp" +
+                       (rests > 0 ? "(rest at " + std::to_string(rests) + " corners)" : std::string());
         } else {
           out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
         }
       }
+    };
+    const bool blend = curved && im.config.blend_deviation > 0.0;
+    if (blend && (!trajectory || im.config.blend_when_faster)) blend_and_time();
+    // A warm seed is not shortcut (its kept part already was); when its blends fail (a repaired stretch is
+    // a raw RRTConnect bridge whose corners hug the new obstacle), shortcut it and blend again before the
+    // optimiser (bin suite, obstacle on the path: the optimiser took ~100 ms for these).
+    if (blend && !trajectory && warm && im.config.shortcut_attempts > 0 && shortcut()) {
+      out.path = path;
+      curved = path.size() > 2;
+      if (curved) blend_and_time();
     }
     if (curved && !trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails) optimise();
     if (!trajectory) {

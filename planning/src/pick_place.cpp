@@ -227,25 +227,25 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   // The fewest waypoints whose joint-space lines keep the TCP on the Cartesian line: from each kept waypoint,
   // the farthest dense waypoint that the plain joint line reaches within max_line_deviation (1 mm checks).
   const Eigen::Vector3d a = X_from.translation(), ab = X_to.translation() - X_from.translation();
-  auto deviation = [&](const Eigen::VectorXd& qa, const Eigen::VectorXd& qb, double span) {
+  // Whether the joint line from qa to qb keeps the TCP within max_line_deviation (stops at the first sample
+  // that does not).
+  auto within_deviation = [&](const Eigen::VectorXd& qa, const Eigen::VectorXd& qb, double span) {
     const int checks = std::max(2, static_cast<int>(std::ceil(span / 0.001)));
-    double worst = 0.0;
     for (int i = 0; i <= checks; ++i) {
       const double s = static_cast<double>(i) / checks;
       robot::ForwardKinematics(model, data, (1.0 - s) * qa + s * qb);
       const Eigen::Vector3d p = data.X_base_tcp.translation();
       const double u = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-      worst = std::max(worst, (p - (a + u * ab)).norm());
+      if ((p - (a + u * ab)).norm() > options_.max_line_deviation) return false;
     }
-    return worst;
+    return true;
   };
   const Eigen::VectorXd q_end = waypoints.back();
   std::vector<Eigen::VectorXd> path{q_from};
   for (size_t i = 0; i + 1 < waypoints.size();) {
     size_t j = i + 1;
     while (j + 1 < waypoints.size() &&
-           deviation(waypoints[i], waypoints[j + 1], length * static_cast<double>(j + 1 - i) / n) <=
-               options_.max_line_deviation)
+           within_deviation(waypoints[i], waypoints[j + 1], length * static_cast<double>(j + 1 - i) / n))
       ++j;
     path.push_back(waypoints[j]);
     i = j;
@@ -280,14 +280,17 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   timing.blend.max_deviation = 0.01;  // rad, halved while the blended path is rejected
   const BlendedTimingResult timed =
       ChooseBlendedTiming(path, free_space_.limits(), timing, [&](const TimeOptimalTrajectory& t) {
-        for (const Eigen::VectorXd& q : t.SamplePath(std::min(resolution, 0.001))) {
-          robot::ForwardKinematics(model, data, q);
+        const std::vector<Eigen::VectorXd> samples = t.SamplePath(std::min(resolution, 0.001));
+        Eigen::MatrixXd states(model.dof(), static_cast<Eigen::Index>(samples.size()));
+        for (size_t k = 0; k < samples.size(); ++k) {
+          robot::ForwardKinematics(model, data, samples[k]);
           const Eigen::Vector3d p = data.X_base_tcp.translation();
           const double u =
               ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-          if ((p - (a + u * ab)).norm() > options_.max_line_deviation || !line_checker_.IsValid(q))
-            return false;
+          if ((p - (a + u * ab)).norm() > options_.max_line_deviation) return false;
+          states.col(static_cast<Eigen::Index>(k)) = samples[k];
         }
+        if (!line_checker_.AllValid(states)) return false;  // the same verdicts as IsValid, in SIMD lanes
         return ValidateTrajectory(t, line_checker_, free_space_.limits(), model.PositionMin(),
                                   model.PositionMax())
             .valid;
