@@ -234,6 +234,13 @@ void BlendLocally(const SphereChecker& checker, double resolution, const BlendOp
       for (size_t p = 0; p + 1 < starts.size(); ++p) {
         if (!section.piece_is_blend(p)) continue;
         ++corner;  // the m-th blend rounds the section's waypoint m (1-based)
+        // A waypoint inserted on a leg (below) is collinear: its blend lies on the polyline's segment, which
+        // was checked as an edge, so it needs no check (sampled at other points it could catch what the
+        // edge check's sampling let pass, and a rest there would stop the motion on a straight line).
+        const std::vector<Eigen::VectorXd>& w = section.waypoints();
+        if ((w[corner] - w[corner - 1]).normalized().dot((w[corner + 1] - w[corner]).normalized()) >
+            1.0 - 1e-12)
+          continue;
         const double a = starts[p], b = starts[p + 1];
         // |dq/ds| <= 1 on a blend, so s steps of `resolution` move every joint at most that much.
         const int n = std::max(2, static_cast<int>(std::ceil((b - a) / resolution)));
