@@ -99,6 +99,12 @@ constexpr double kDiff2[] = {1.0, -2.0, 1.0};
 constexpr double kDiff3[] = {-1.0, 3.0, -3.0, 1.0};
 const double* DiffCoefficients(int order) { return order == 1 ? kDiff1 : order == 2 ? kDiff2 : kDiff3; }
 
+// Velocity rows of segment 0 (kVariableDuration): its velocity, a quadratic in u, cut into this many pieces
+// whose Bézier control points are bounded (de Casteljau subdivision): the middle point of the first piece
+// is v0 + h a0 / (2 n) instead of the whole segment's v0 + h a0 / 2, so that a state near the velocity limit
+// that still accelerates does not force a short segment (and with it a short motion).
+constexpr int kStartVelocityPieces = 8;
+
 void RequireSize(const Eigen::VectorXd& v, int n, bool allow_empty, const char* what) {
   if (allow_empty && v.size() == 0) return;
   if (v.size() != n)
@@ -194,14 +200,19 @@ TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const NlpProblem& pro
   const double hk[4] = {1.0, h, h * h, h * h * h};
   // Objective residual rows: per joint, jerk, acceleration and velocity differences over the whole polygon,
   // each normalised by its limit at the nominal segment duration.
+  auto diff = [](int joint, int first, int order, double scale) {
+    DiffRow r{joint, first, order, scale, {}, order + 1};
+    std::copy(DiffCoefficients(order), DiffCoefficients(order) + order + 1, r.c.begin());
+    return r;
+  };
   for (int j = 0; j < dof_; ++j) {
     for (int i = 0; i + 3 < m; ++i)
-      objective_rows_.push_back({j, i, 3, std::sqrt(weights.jerk) / (limits.jerk[j] * hk[3])});
+      objective_rows_.push_back(diff(j, i, 3, std::sqrt(weights.jerk) / (limits.jerk[j] * hk[3])));
     for (int i = 0; i + 2 < m; ++i)
       objective_rows_.push_back(
-          {j, i, 2, std::sqrt(weights.acceleration) / (limits.acceleration[j] * hk[2])});
+          diff(j, i, 2, std::sqrt(weights.acceleration) / (limits.acceleration[j] * hk[2])));
     for (int i = 0; i + 1 < m; ++i)
-      objective_rows_.push_back({j, i, 1, std::sqrt(weights.velocity) / (limits.velocity[j] * hk[1])});
+      objective_rows_.push_back(diff(j, i, 1, std::sqrt(weights.velocity) / (limits.velocity[j] * hk[1])));
   }
   // Fixed constraint rows: goal, then limits (see the file comment for the ranges).
   auto unique_vars = [&](std::vector<int> v) {
@@ -215,19 +226,33 @@ TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const NlpProblem& pro
     for (int r = 0; r < 6; ++r) fixed_vars_.push_back(g);
   }
   if (variable) {
+    auto add_limit_row = [&](const DiffRow& r) {
+      limit_rows_.push_back(r);
+      std::vector<int> v = {h_var_};
+      for (int k = 0; k < r.n; ++k)
+        if (CpVar(r.first_cp + k, r.joint) >= 0) v.push_back(CpVar(r.first_cp + k, r.joint));
+      fixed_vars_.push_back(unique_vars(v));
+    };
     for (int j = 0; j < dof_; ++j) {
       const double lim[4] = {0.0, limits.velocity[j], limits.acceleration[j], limits.jerk[j]};
+      // Segment 0's velocity: the Bézier points of kStartVelocityPieces pieces (the middle point of each and
+      // its end; the start is v0), each a combination of P0..P3 over h.
+      const int n = kStartVelocityPieces;
+      for (int piece = 0; piece < n; ++piece) {
+        double b0[4], db0[4], ddb0[4], db1[4];
+        CubicBasis(static_cast<double>(piece) / n, b0, db0, ddb0, nullptr);
+        CubicBasis(static_cast<double>(piece + 1) / n, b0, db1, nullptr, nullptr);
+        DiffRow middle{j, 0, 1, 1.0 / lim[1], {}, 4}, end{j, 0, 1, 1.0 / lim[1], {}, 4};
+        for (int i = 0; i < 4; ++i) {
+          middle.c[i] = db0[i] + ddb0[i] / (2.0 * n);
+          end.c[i] = db1[i];
+        }
+        add_limit_row(middle);
+        add_limit_row(end);
+      }
       for (int order = 1; order <= 3; ++order) {
-        const int first = order == 3 ? 0 : 1;
-        for (int i = first; i <= m - 4; ++i)
-          for (double sign : {1.0, -1.0}) {
-            DiffRow r{j, i, order, 1.0 / (lim[order] * hk[order]), lim[order], sign};
-            limit_rows_.push_back(r);
-            std::vector<int> v = {h_var_};
-            for (int k = 0; k <= order; ++k)
-              if (CpVar(i + k, j) >= 0) v.push_back(CpVar(i + k, j));
-            fixed_vars_.push_back(unique_vars(v));
-          }
+        const int first = order == 3 ? 0 : order == 2 ? 1 : 2;
+        for (int i = first; i <= m - 4; ++i) add_limit_row(diff(j, i, order, 1.0 / lim[order]));
       }
     }
   }
@@ -236,12 +261,14 @@ TrajectoryNlp::TrajectoryNlp(const SphereChecker& checker, const NlpProblem& pro
       Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>::Constant(nvar_, nvar_, false);
   for (const DiffRow& r : objective_rows_) {
     std::vector<int> v;
-    for (int k = 0; k <= r.order; ++k)
+    for (int k = 0; k < r.n; ++k)
       if (CpVar(r.first_cp + k, r.joint) >= 0) v.push_back(CpVar(r.first_cp + k, r.joint));
     for (int a : v)
       for (int b : v) pattern(std::max(a, b), std::min(a, b)) = true;
   }
   if (h_var_ >= 0) pattern(h_var_, h_var_) = true;
+  for (size_t r = num_goal_rows(); r < fixed_vars_.size(); ++r)  // limit rows: the h row
+    for (int v : fixed_vars_[r]) pattern(std::max(v, h_var_), std::min(v, h_var_)) = true;
   if (tcp_)
     for (int a = 0; a < dof_; ++a)
       for (int b = 0; b <= a; ++b) pattern(goal_var_ + a, goal_var_ + b) = true;
@@ -343,10 +370,9 @@ void TrajectoryNlp::ConstraintBounds(double* gl, double* gu) const {
     for (int r = 0; r < 6; ++r, ++k) gl[k] = gu[k] = 0.0;
     if (tcp_goal_.free_about_tool_axis) gu[k - 1] = 2e19;  // z · z_G >= 0
   }
-  for (const DiffRow& r : limit_rows_) {
-    gl[k] = r.sign > 0 ? -2e19 : 0.0;
-    gu[k] = r.sign > 0 ? 0.0 : 2e19;
-    ++k;
+  for (size_t r = 0; r < limit_rows_.size(); ++r, ++k) {
+    gl[k] = -1.0;
+    gu[k] = 1.0;
   }
   for (const ActivePair& p : pairs_) {
     gl[k] = p.lower;
@@ -356,37 +382,36 @@ void TrajectoryNlp::ConstraintBounds(double* gl, double* gu) const {
 }
 
 double TrajectoryNlp::RowValue(const Eigen::MatrixXd& P, const DiffRow& r) const {
-  const double* c = DiffCoefficients(r.order);
+  const double* c = r.c.data();
   double v = 0.0;
-  for (int k = 0; k <= r.order; ++k) v += c[k] * P(r.joint, r.first_cp + k);
+  for (int k = 0; k < r.n; ++k) v += c[k] * P(r.joint, r.first_cp + k);
   return v;
 }
 
 void TrajectoryNlp::AddRowGradient(const DiffRow& r, double h, double factor, double* g) const {
-  const double* c = DiffCoefficients(r.order);
-  for (int k = 0; k <= r.order; ++k) {
+  const double* c = r.c.data();
+  for (int k = 0; k < r.n; ++k) {
     const int var = CpVar(r.first_cp + k, r.joint);
     if (var >= 0) g[var] += factor * c[k] * CpD1(h, r.first_cp + k, r.joint);
   }
 }
 
 double TrajectoryNlp::RowSecondH(const DiffRow& r) const {
-  const double* c = DiffCoefficients(r.order);
+  const double* c = r.c.data();
   double v = 0.0;
-  for (int k = 0; k <= r.order; ++k) v += c[k] * CpD2(r.first_cp + k, r.joint);
+  for (int k = 0; k < r.n; ++k) v += c[k] * CpD2(r.first_cp + k, r.joint);
   return v;
 }
 
 double TrajectoryNlp::LimitRowValue(const Eigen::MatrixXd& P, double h, const DiffRow& r) const {
-  return r.scale * (RowValue(P, r) - r.sign * r.limit * std::pow(h, r.order));
+  return r.scale * RowValue(P, r) / std::pow(h, r.order);
 }
 
 double TrajectoryNlp::LimitRatio(const double* x) const {
   const Eigen::MatrixXd P = ControlPoints(x);
   const double h = SegmentDuration(x);
   double worst = 0.0;
-  for (const DiffRow& r : limit_rows_)
-    if (r.sign > 0) worst = std::max(worst, std::abs(RowValue(P, r)) / (r.limit * std::pow(h, r.order)));
+  for (const DiffRow& r : limit_rows_) worst = std::max(worst, std::abs(LimitRowValue(P, h, r)));
   return worst;
 }
 
@@ -426,11 +451,11 @@ void TrajectoryNlp::HessianValues(const double* x, double objective_factor, cons
   // Objective: 2 Σ (∇r ∇rᵀ + r ∇²r); each control point depends on one variable.
   if (objective_factor != 0.0) {
     for (const DiffRow& r : objective_rows_) {
-      const double* c = DiffCoefficients(r.order);
+      const double* c = r.c.data();
       int vars[4];
       double grad[4];
       int n = 0;
-      for (int k = 0; k <= r.order; ++k) {
+      for (int k = 0; k < r.n; ++k) {
         const int var = CpVar(r.first_cp + k, r.joint);
         if (var < 0) continue;
         const double d = r.scale * c[k] * CpD1(h, r.first_cp + k, r.joint);
@@ -456,10 +481,24 @@ void TrajectoryNlp::HessianValues(const double* x, double objective_factor, cons
       for (int b = 0; b <= a; ++b) add(goal_var_ + a, goal_var_ + b, G(a, b));
     k = 6;
   }
+  // Limit rows c = s D / h^k (D linear in the control points, which are linear in x and, P0..P2, quadratic
+  // in h): ∂²c/∂h² = s (D'' / h^k - 2k D' / h^(k+1) + k(k+1) D / h^(k+2)), ∂²c/∂h∂x = -k s (∂D/∂x) / h^(k+1).
   for (const DiffRow& r : limit_rows_) {
-    const double lim_h2 = r.order == 1 ? 0.0 : r.order == 2 ? 2.0 : 6.0 * h;
-    add(h_var_, h_var_, lambda[k] * r.scale * (RowSecondH(r) - r.sign * r.limit * lim_h2));
-    ++k;
+    const double* c = r.c.data();
+    const int o = r.order;
+    const double w = lambda[k++] * r.scale, hk = std::pow(h, o);
+    double dh = 0.0;  // D'
+    for (int i = 0; i < r.n; ++i) {
+      const int cp = r.first_cp + i, var = CpVar(cp, r.joint);
+      if (var < 0) continue;
+      if (var == h_var_) {
+        dh += c[i] * CpD1(h, cp, r.joint);
+      } else {
+        add(h_var_, var, -w * o * c[i] / (hk * h));
+      }
+    }
+    add(h_var_, h_var_,
+        w * (RowSecondH(r) / hk - 2.0 * o * dh / (hk * h) + o * (o + 1) * RowValue(P, r) / (hk * h * h)));
   }
 }
 
@@ -637,9 +676,11 @@ void TrajectoryNlp::JacobianValues(const double* x, double* values) const {
       for (int j = 0; j < dof_; ++j) values[k++] = J(i, j);
   }
   const double h = SegmentDuration(x);
+  const Eigen::MatrixXd P = limit_rows_.empty() ? Eigen::MatrixXd() : ControlPoints(x);
   for (const DiffRow& r : limit_rows_) {
-    AddRowGradient(r, h, r.scale, g.data());
-    g[h_var_] -= r.scale * r.sign * r.limit * r.order * std::pow(h, r.order - 1);
+    const double hk = std::pow(h, r.order);
+    AddRowGradient(r, h, r.scale / hk, g.data());
+    g[h_var_] -= r.scale * r.order * RowValue(P, r) / (hk * h);
     gather(fixed_vars_[row++]);
   }
   int last_segment = -1;
@@ -1015,20 +1056,25 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   return out;
 }
 
-OptimiserResult OptimiseSeed(const robot::RobotModel&, const SphereChecker& checker,
-                             const KinematicLimits& limits, const Eigen::VectorXd& qmin,
-                             const Eigen::VectorXd& qmax, const std::vector<Eigen::VectorXd>& seed,
-                             const PlannerConfig& config, Clock::time_point deadline) {
+OptimiserOptions OptimiserOptionsFrom(const PlannerConfig& config, int segments, double cpu_time_limit_s) {
   OptimiserOptions options;
-  const int corners = static_cast<int>(seed.size()) - 2;
-  options.segments =
-      config.optimiser_segments > 0 ? config.optimiser_segments : std::clamp(6 + 3 * corners, 6, 24);
+  options.segments = config.optimiser_segments > 0 ? config.optimiser_segments : segments;
   options.margin = config.optimiser_margin;
   options.self_margin = config.optimiser_self_margin;
   options.activation = config.optimiser_activation;
   options.samples_per_segment = config.optimiser_samples_per_segment;
   options.max_iterations = config.optimiser_max_iterations;
-  options.cpu_time_limit_s = config.optimiser_cpu_time_limit_s;
+  options.cpu_time_limit_s = cpu_time_limit_s;
+  return options;
+}
+
+OptimiserResult OptimiseSeed(const robot::RobotModel&, const SphereChecker& checker,
+                             const KinematicLimits& limits, const Eigen::VectorXd& qmin,
+                             const Eigen::VectorXd& qmax, const std::vector<Eigen::VectorXd>& seed,
+                             const PlannerConfig& config, Clock::time_point deadline) {
+  const int corners = static_cast<int>(seed.size()) - 2;
+  const OptimiserOptions options =
+      OptimiserOptionsFrom(config, std::clamp(6 + 3 * corners, 6, 24), config.optimiser_cpu_time_limit_s);
   const OptimiserOutcome o = OptimiseTrajectory(checker, limits, qmin, qmax, seed, options, deadline);
   OptimiserResult r;
   r.trajectory = o.trajectory;

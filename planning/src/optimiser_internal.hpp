@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "hcm/planning/bspline_optimiser.hpp"
 #include "hcm/planning/motion_planner.hpp"
 
 namespace hcm::planning {
@@ -24,6 +25,10 @@ struct OptimiserResult {
   int iterations = 0;
   std::string message;
 };
+
+// The optimiser options PlannerConfig sets (margins, activation, samples, iterations), with `segments`
+// (config.optimiser_segments when that is > 0) and the CPU time limit `cpu_time_limit_s`.
+OptimiserOptions OptimiserOptionsFrom(const PlannerConfig& config, int segments, double cpu_time_limit_s);
 
 OptimiserResult OptimiseSeed(const robot::RobotModel& model, const SphereChecker& checker,
                              const KinematicLimits& limits, const Eigen::VectorXd& qmin,

@@ -128,6 +128,27 @@ void ExpectDerivativesMatchFiniteDifferences(const TrajectoryNlp& nlp, const std
     for (int c = 0; c < n; ++c)
       EXPECT_NEAR(H(r, c), Hfd(r, c), 1e-6 * hscale + 1e-4 * std::abs(Hfd(r, c)))
           << "Hessian " << r << ", " << c;
+  // Each fixed row's own Hessian (multiplier 1 on it alone, no objective) against differences of its
+  // Jacobian row, relative to that row's largest second derivative (the sum above is dominated by the
+  // largest terms).
+  std::vector<Eigen::MatrixXd> J_plus(n), J_minus(n);
+  for (int i = 0; i < n; ++i) {
+    const double d = step(i, 1e-5);
+    J_plus[i] = dense_jacobian(shifted(i, d));
+    J_minus[i] = dense_jacobian(shifted(i, -d));
+  }
+  for (int k = 0; k < nlp.num_fixed_rows(); ++k) {
+    std::vector<double> unit(m, 0.0);
+    unit[k] = 1.0;
+    nlp.HessianValues(x.data(), 0.0, unit.data(), hv.data());
+    Eigen::MatrixXd Hk = Eigen::MatrixXd::Zero(n, n);
+    for (size_t e = 0; e < hv.size(); ++e) Hk(hr[e], hc[e]) = Hk(hc[e], hr[e]) = hv[e];
+    Eigen::MatrixXd Hk_fd(n, n);
+    for (int i = 0; i < n; ++i)
+      Hk_fd.col(i) = (J_plus[i].row(k) - J_minus[i].row(k)).transpose() / (2 * step(i, 1e-5));
+    const double row_scale = std::max(1e-2, Hk_fd.cwiseAbs().maxCoeff());
+    EXPECT_LT((Hk - Hk_fd).cwiseAbs().maxCoeff(), 1e-6 * row_scale) << "Hessian of fixed row " << k;
+  }
   // Constraint Jacobian.
   const Eigen::MatrixXd J = dense_jacobian(x);
   std::vector<double> cp(m), cm(m);

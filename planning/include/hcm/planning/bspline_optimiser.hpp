@@ -17,11 +17,15 @@
 //  * Moving start (kVariableDuration, forced when v0 or a0 is not zero): scaling h afterwards would change
 //    P0..P2 and so the start state, so h is a variable of the NLP (P0..P2 are recomputed from the start
 //    state at every h and the returned curve starts exactly at (q0, v0, a0)), the objective adds a duration
-//    term (OptimiserOptions::duration_weight · h / h_nominal), and the limits are constraints, polynomial in
-//    (P, h), each divided by limit · h_nominal^k:
-//      velocity      |P_{i+1} - P_i|                      <= v h    for i = 1..M-4
-//      acceleration  |P_i - 2 P_{i+1} + P_{i+2}|          <= a h²   for i = 1..M-4
-//      jerk          |P_{i+3} - 3 P_{i+2} + 3 P_{i+1} - P_i| <= j h³ for i = 0..M-4
+//    term (OptimiserOptions::duration_weight · h / h_nominal), and the limits are constraints, one row per
+//    difference with bounds [-1, 1] (smooth in (P, h) for h > 0; one row instead of one per sign halves the
+//    KKT system: 57 instead of 169 ms CPU for the moving-start test problem):
+//      velocity      (P_{i+1} - P_i) / (v h)                        for i = 2..M-4, and for segment 0
+//                    (whose Bézier middle point V_1 = v0 + h a0 / 2 would force a short h when the start is
+//                    near the velocity limit and accelerating) the Bézier points of its velocity cut into
+//                    8 pieces (de Casteljau; each a combination of P0..P3 over h)
+//      acceleration  (P_i - 2 P_{i+1} + P_{i+2}) / (a h²)           for i = 1..M-4
+//      jerk          (P_{i+3} - 3 P_{i+2} + 3 P_{i+1} - P_i) / (j h³) for i = 0..M-4
 //    These are sufficient for the limits at every t: the jerk is exactly the third difference / h³ on
 //    each segment, the acceleration is piecewise linear between the knot values (second difference / h²;
 //    the first is a0, the last 0), and the velocity of a segment is a quadratic whose Bézier control points
@@ -45,8 +49,7 @@
 //      z(g) · z_G >= 0 (the + sign). Exact first derivatives from the geometric Jacobian (kWorldAligned:
 //      ∂p/∂g_j = J_v,j, ∂R e_k/∂g_j = ω_j × R e_k), and exact second derivatives in the Lagrangian Hessian
 //      (∂²p/∂g_i∂g_j = ω_min(i,j) × J_v,max(i,j); ∂²(R e_k)/∂g_i∂g_j = ω_min(i,j) × (ω_max(i,j) × R e_k));
-//    - kVariableDuration: the limit rows above (two per difference, one per sign), with their exact
-//      (h, h) second derivatives;
+//    - kVariableDuration: the limit rows above, with their exact second derivatives (the h row);
 //    - for every active pair (a robot sphere and an obstacle, or two robot spheres) at a sample time inside
 //      a segment (so between knots too), distance(q(t)) >= lower bound. Exact first derivatives (sphere
 //      Jacobians, through P0..P2 also with respect to h); their second derivatives are left out of the
@@ -56,6 +59,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <array>
 #include <chrono>
 #include <memory>
 #include <optional>
@@ -198,9 +202,9 @@ class TrajectoryNlp {
  private:
   struct DiffRow {
     int joint = 0, first_cp = 0, order = 1;
-    double scale = 1.0;  // residual / constraint scale
-    double limit = 0.0;  // limit rows: the joint limit of this order
-    double sign = 0.0;   // limit rows: +1 (value - limit h^k <= 0) or -1 (value + limit h^k >= 0)
+    double scale = 1.0;         // residual scale, or 1 / the joint limit of this order (limit rows)
+    std::array<double, 4> c{};  // coefficients of P(joint, first_cp + k), k < n (the differences' by default)
+    int n = 0;
   };
   // The variable a control point's joint depends on (-1: none) and the first/second derivatives of the
   // control point's value with respect to it.
