@@ -23,6 +23,7 @@
 #include "exact_hook.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
+#include "moving_start.hpp"
 #include "optimiser_internal.hpp"
 #include "partial_shortcut.hpp"
 
@@ -77,6 +78,11 @@ bool PlannerConfig::IsValid(std::string* why) const {
   if (!(optimiser_activation > 0.0)) return fail("optimiser_activation must be > 0");
   if (optimiser_max_iterations < 1) return fail("optimiser_max_iterations must be >= 1");
   if (!(optimiser_cpu_time_limit_s > 0.0)) return fail("optimiser_cpu_time_limit_s must be > 0");
+  if (moving_start_optimiser != MovingStartOptimiser::kNever &&
+      moving_start_optimiser != MovingStartOptimiser::kWhenStopFails &&
+      moving_start_optimiser != MovingStartOptimiser::kFirst)
+    return fail("moving_start_optimiser must be kNever, kWhenStopFails or kFirst");
+  if (!(moving_start_cpu_time_limit_s > 0.0)) return fail("moving_start_cpu_time_limit_s must be > 0");
   if (optimiser_samples_per_segment < 1) return fail("optimiser_samples_per_segment must be >= 1");
   if (!(blend_deviation >= 0.0) || !std::isfinite(blend_deviation))
     return fail("blend_deviation must be >= 0 and finite");
@@ -886,6 +892,35 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
   KinematicLimits timing_limits = im.limits;
   if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
   const bool overlap = warm_path && warm_start->overlap;
+  // The optimiser from the moving state itself, seeded with the path planned from q (moving_start.hpp).
+  using MovingPolicy = PlannerConfig::MovingStartOptimiser;
+  const bool moving_optimiser =
+      hcm && im.config.moving_start_optimiser != MovingPolicy::kNever && !(qd.isZero(0.0) && qdd.isZero(0.0));
+  auto optimise_moving = [&]() {
+    const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
+    PlanOutcome seed =
+        remaining > 0.0 ? PlanSeeded(q, goal, method, remaining, warm_path, &qd) : PlanOutcome{};
+    if (seed.path.size() < 2) {
+      seed.message = "moving-start optimiser: no seed path (" + seed.message + ")";
+      return seed;
+    }
+    const auto deadline =
+        t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
+    PlanOutcome o = PlanMovingStartOptimised({im.model, im.checker, im.validation_checker, im.exact.get(),
+                                              im.limits, timing_limits, im.qmin, im.qmax, im.config},
+                                             qd, qdd, seed.path, deadline);
+    o.timings.insert(o.timings.begin(), seed.timings.begin(), seed.timings.end());
+    o.total_seconds = Seconds(t_begin, Clock::now());
+    return o;
+  };
+  // kFirst: the optimiser's failure is noted in the stop route's message.
+  std::string first_failure;
+  if (moving_optimiser && im.config.moving_start_optimiser == MovingPolicy::kFirst) {
+    out = optimise_moving();
+    if (out.ok()) return out;
+    first_failure = out.message;
+    out = PlanOutcome{};
+  }
   // The stop with `stop_limits`, validated, then the motion from its rest point (warm-seeded with `seed_path`
   // when not null), overlapped with it when `try_overlap` and an offset passes, else played after it.
   // *overlapped says which.
@@ -941,6 +976,12 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
     o.max_jerk = std::max(o.max_jerk, stop_report.max_jerk);
     return o;
   };
+  auto stop_route_done = [&]() {
+    if (!first_failure.empty())
+      out.message = "the moving-start optimiser failed (" + first_failure + "); " + out.message;
+    out.total_seconds = Seconds(t_begin, Clock::now());
+    return out;
+  };
   bool overlapped = false;
   if (overlap) {
     // First a gentler stop (kOverlapStopAcceleration of the acceleration limits): the new motion's own
@@ -948,18 +989,25 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
     KinematicLimits gentle = timing_limits;
     gentle.acceleration *= kOverlapStopAcceleration;
     out = stop_and_plan(gentle, warm_path, true, &overlapped);
-    if (overlapped) {
-      out.total_seconds = Seconds(t_begin, Clock::now());
-      return out;
-    }
+    if (overlapped) return stop_route_done();
   }
   // Then the fastest stop, seeded with the first attempt's path when it had one (already repaired).
   const std::vector<StageTiming> earlier = out.timings;
   const std::vector<Eigen::VectorXd> repaired = out.ok() ? out.path : std::vector<Eigen::VectorXd>{};
   out = stop_and_plan(timing_limits, repaired.size() >= 2 ? &repaired : warm_path, overlap, &overlapped);
   out.timings.insert(out.timings.begin(), earlier.begin(), earlier.end());
-  out.total_seconds = Seconds(t_begin, Clock::now());
-  return out;
+  // Not when the goal is the trouble (the optimiser has the same goal).
+  const bool goal_failed = out.status == PlanStatus::kGoalInCollision || out.status == PlanStatus::kGoalOutOfLimits;
+  if (!out.ok() && !goal_failed && moving_optimiser &&
+      im.config.moving_start_optimiser == MovingPolicy::kWhenStopFails) {
+    PlanOutcome o = optimise_moving();
+    if (o.ok()) {
+      o.message = "the stop route failed (" + out.message + "); " + o.message;
+      return o;
+    }
+    out.message += "; " + o.message;
+  }
+  return stop_route_done();
 }
 
 }  // namespace hcm::planning

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/time_optimal.hpp"
@@ -72,6 +73,14 @@ TEST_F(MotionPlannerTest, RequestMistakesAreNamed) {
   bad.partial_shortcut_attempts = -1;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("partial_shortcut_attempts must be >= 0"), std::string::npos) << why;
+  bad = {};
+  bad.moving_start_cpu_time_limit_s = 0.0;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_EQ(why, "PlannerConfig.moving_start_cpu_time_limit_s must be > 0");
+  bad = {};
+  bad.moving_start_optimiser = static_cast<PlannerConfig::MovingStartOptimiser>(3);
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_EQ(why, "PlannerConfig.moving_start_optimiser must be kNever, kWhenStopFails or kFirst");
 }
 
 // A goal nearer to an obstacle than the clearance margin is not "in collision": the margin is reduced to what
@@ -411,6 +420,123 @@ TEST_F(WarmStartTest, BadWarmStartsAreNamed) {
   warm.path = previous_;
   warm.path[3][4] = std::nan("");
   EXPECT_EQ(message(warm), "warm start: waypoint 3 has a non-finite value");
+}
+
+// An obstacle appears where the moving robot's stop would end (a 3 cm sphere 2 mm beyond the hand's rest
+// point, away from the previous motion; the straight line to the goal is blocked by `line`): the stop route
+// (no overlap) fails, so the moving-start optimiser plans from the moving state itself
+// (PlannerConfig::kWhenStopFails, the default) around both; with kNever the request fails as the stop's
+// collision, and with an optimiser out of CPU time too, its reason appended. With kFirst and no new obstacle
+// the optimiser's motion, which does not stop, is faster than stopping first; when it fails the stop route
+// runs and its message starts with the optimiser's reason.
+TEST_F(WarmStartTest, MovingStartOptimiserAvoidsAnObstacleTheStopWouldHit) {
+  Eigen::VectorXd q, qd, qdd;
+  MovingState(&q, &qd, &qdd);
+  KinematicLimits stop_limits = planner_.limits();
+  stop_limits.jerk *= PlannerConfig{}.jerk_fraction;
+  const JerkLimitedStop stop(q, qd, qdd, stop_limits);
+  // The sphere just beyond the hand's rest point, on the side away from where the previous motion would have
+  // taken the hand (the hand at rest 2 mm from it, within the validation margin; the previous motion's hand
+  // passes it at a few cm).
+  const SphereChecker& c = planner_.checker();
+  const int hand = c.num_spheres() - 1;
+  c.PlaceAll(stop.RestPosition());
+  const Eigen::Vector3d rest = c.SphereCentre(hand);
+  const TimeOptimalTrajectory previous(previous_, planner_.limits());
+  Eigen::Vector3d passing = rest;
+  double passing_distance = std::numeric_limits<double>::infinity();
+  for (double t = 0.12 * previous.duration(); t <= previous.duration(); t += 1e-3) {
+    Eigen::VectorXd x;
+    previous.Evaluate(t, &x, nullptr, nullptr, nullptr);
+    c.PlaceAll(x);
+    if ((c.SphereCentre(hand) - rest).norm() < passing_distance) {
+      passing = c.SphereCentre(hand);
+      passing_distance = (passing - rest).norm();
+    }
+  }
+  const double radius = 0.03;
+  CollisionWorld world;
+  world.Add(line_);
+  world.Add(Primitive::Sphere(
+      "on-the-stop", rest + (rest - passing).normalized() * (radius + c.sphere_radius(hand) + 0.002), radius));
+  planner_.SetWorld(world);
+  ASSERT_TRUE(planner_.checker().IsValid(q));
+  ASSERT_TRUE(planner_.validation_checker().IsValid(goal_));
+  ASSERT_FALSE(ValidateTrajectory(stop, planner_.validation_checker(), planner_.limits(),
+                                  model().PositionMin(), model().PositionMax())
+                   .valid);
+  WarmStart warm;
+  warm.path = previous_;
+  warm.overlap = false;
+  const PlanOutcome re = planner_.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, re, q, qd, qdd, goal_);
+  EXPECT_EQ(re.method, "moving-start-optimiser");
+  EXPECT_EQ(re.message.rfind("the stop route failed (", 0), 0u) << re.message;
+  EXPECT_GT(re.iterations, 0);
+  EXPECT_FALSE(std::isnan(re.exact_min_clearance));  // the exact validation ran
+  for (const char* stage : {"optimise_moving", "validate", "exact_validate"})
+    EXPECT_TRUE(std::any_of(re.timings.begin(), re.timings.end(), [&](const StageTiming& t) {
+      return t.stage == stage;
+    })) << stage;
+
+  PlannerConfig never;
+  never.moving_start_optimiser = PlannerConfig::MovingStartOptimiser::kNever;
+  MotionPlanner without(model(), disabled_pairs(), planner_.limits(), never);
+  without.SetWorld(world);
+  const PlanOutcome stopped = without.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  EXPECT_EQ(stopped.status, PlanStatus::kStartInCollision) << stopped.message;
+  EXPECT_EQ(stopped.message.find("moving-start optimiser"), std::string::npos) << stopped.message;
+  // The optimiser out of CPU time: the stop route's failure, the optimiser's reason appended.
+  PlannerConfig starved;
+  starved.moving_start_cpu_time_limit_s = 1e-9;
+  MotionPlanner hungry(model(), disabled_pairs(), planner_.limits(), starved);
+  hungry.SetWorld(world);
+  const PlanOutcome failed = hungry.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  EXPECT_EQ(failed.status, PlanStatus::kStartInCollision);
+  EXPECT_EQ(failed.message.rfind("the stop from the moving state (", 0), 0u) << failed.message;
+  EXPECT_NE(failed.message.find("; moving-start optimiser: deadline reached after 0 rounds"), std::string::npos)
+      << failed.message;
+
+  // No new obstacle: kFirst's motion, which does not stop, is faster than stopping first.
+  world = CollisionWorld{};
+  world.Add(line_);
+  PlannerConfig first;
+  first.moving_start_optimiser = PlannerConfig::MovingStartOptimiser::kFirst;
+  MotionPlanner optimiser_first(model(), disabled_pairs(), planner_.limits(), first);
+  optimiser_first.SetWorld(world);
+  without.SetWorld(world);
+  planner_.SetWorld(world);  // ExpectValidFrom validates in the fixture planner's world
+  const PlanOutcome a = optimiser_first.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, a, q, qd, qdd, goal_);
+  EXPECT_EQ(a.method, "moving-start-optimiser");
+  const PlanOutcome b = without.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, b, q, qd, qdd, goal_);
+  EXPECT_EQ(b.method.rfind("stop+", 0), 0u) << b.method;
+  EXPECT_LT(a.trajectory->duration(), b.trajectory->duration());
+  // kFirst when the optimiser fails: the stop route, the optimiser's reason in front of its message.
+  PlannerConfig first_starved = first;
+  first_starved.moving_start_cpu_time_limit_s = 1e-9;
+  MotionPlanner first_hungry(model(), disabled_pairs(), planner_.limits(), first_starved);
+  first_hungry.SetWorld(world);
+  const PlanOutcome fallback = first_hungry.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  ExpectValidFrom(*this, fallback, q, qd, qdd, goal_);
+  EXPECT_EQ(fallback.method.rfind("stop+", 0), 0u) << fallback.method;
+  EXPECT_EQ(fallback.message.rfind(
+                "the moving-start optimiser failed (moving-start optimiser: deadline reached after 0 rounds); ", 0),
+            0u)
+      << fallback.message;
+  // ... and when it has no seed path (the goal in collision), the stop route's failure after that.
+  c.PlaceAll(goal_);
+  CollisionWorld goal_blocked = world;
+  goal_blocked.Add(Primitive::Sphere("on-the-goal", c.SphereCentre(hand), 0.05));
+  first_hungry.SetWorld(goal_blocked);
+  const PlanOutcome no_seed = first_hungry.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
+  EXPECT_EQ(no_seed.status, PlanStatus::kGoalInCollision);
+  EXPECT_EQ(no_seed.message.rfind("the moving-start optimiser failed (moving-start optimiser: no seed path "
+                                  "(goal state in collision: ",
+                                  0),
+            0u)
+      << no_seed.message;
 }
 
 }  // namespace

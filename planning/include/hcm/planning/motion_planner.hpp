@@ -154,6 +154,16 @@ struct PlannerConfig {
   double partial_corner_factor = 0.5;  // a waypoint it adds costs this × max_i v_i / a_i (s)
   // Validate the returned trajectory against the exact geometry with FCL as well (ExactValidator).
   bool exact_validation = true;
+  // PlanFromState (kHcm, from a moving state): when the B-spline optimiser plans from the moving state itself
+  // (no stop first: its first control points carry (q, qd, qdd), its duration is a variable, the limits
+  // are constraints; bspline_optimiser.hpp) along the path Plan() finds from q: kWhenStopFails (default)
+  // only when the stop route (overlap, stop then plan) fails, e.g. because the stop runs into a new
+  // obstacle; kFirst before it (the stop route when it fails); kNever.
+  enum class MovingStartOptimiser { kNever, kWhenStopFails, kFirst };
+  MovingStartOptimiser moving_start_optimiser = MovingStartOptimiser::kWhenStopFails;
+  // s of thread CPU time for that optimiser (> 0). Its B-spline has 8..16 segments, more when the moving
+  // state leaves a short first segment (an accelerating joint near its velocity limit).
+  double moving_start_cpu_time_limit_s = 3.0;
   bool IsValid(std::string* why) const;
 };
 
@@ -217,6 +227,14 @@ class MotionPlanner {
   //    path), overlapped when an offset passes, else played before the motion ("stop+..."). Either way the
   //    trajectory starts exactly at (q, qd, qdd), continuous in q, qd, qdd.
   //  * From rest (qd = qdd = 0): no stop; the trajectory is the warm-seeded motion from q.
+  // Moving start optimiser (PlannerConfig::moving_start_optimiser, kHcm, qd or qdd not zero): the path that
+  // Plan() finds from q (as if at rest; warm-seeded when given) seeds the B-spline optimiser from (q, qd,
+  // qdd), whose trajectory is validated like every other (1 kHz, exact); method "moving-start-optimiser",
+  // stages "optimise_moving", "validate", "exact_validate" after the seed's; the message starts "the stop
+  // route failed (<why>); " when it ran after the stop route (kWhenStopFails; not when the goal is in
+  // collision or out of limits). When it fails after the stop route failed, the stop route's outcome is
+  // returned with "; moving-start optimiser: <why>" appended to its message; with kFirst the stop route's
+  // outcome then has a message that starts "the moving-start optimiser failed (<why>); ".
   // A warm start whose path has < 2 waypoints, a waypoint of another size or a non-finite value gives
   // kInvalidRequest with a message that starts "warm start: " and names the waypoint.
   PlanOutcome PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
