@@ -30,17 +30,19 @@ struct Timed {
   bool success = false;
   double wall_ms = 0.0, cpu_ms = std::nan(""), duration_s = 0.0, max_jerk = std::nan("");
   double checks = std::nan("");  // the planning checker's IsValid calls in the call (when counted)
+  std::string dense_defect;      // replans: DenseDefect (below)
 };
 
 nlohmann::json Summary(const std::vector<Timed>& rows) {
   std::vector<double> wall, cpu, dur, jerk, checks;
-  int ok = 0;
+  int ok = 0, dense_invalid = 0;
   for (const Timed& r : rows) {
     wall.push_back(r.wall_ms);
     if (!std::isnan(r.cpu_ms)) cpu.push_back(r.cpu_ms);
     if (!std::isnan(r.checks)) checks.push_back(r.checks);
     if (!r.success) continue;
     ++ok;
+    if (!r.dense_defect.empty()) ++dense_invalid;
     dur.push_back(r.duration_s);
     if (!std::isnan(r.max_jerk)) jerk.push_back(r.max_jerk);
   }
@@ -54,7 +56,32 @@ nlohmann::json Summary(const std::vector<Timed>& rows) {
           {"duration_s_p50", Percentile(dur, 0.5)},
           {"max_jerk_p98", Percentile(jerk, 0.98)},
           {"checks_p50", Percentile(checks, 0.5)},
-          {"checks_p95", Percentile(checks, 0.95)}};
+          {"checks_p95", Percentile(checks, 0.95)},
+          {"dense_invalid", dense_invalid}};
+}
+
+// ms per stage, summed over repeats.
+nlohmann::json StagesMs(const std::vector<planning::StageTiming>& timings) {
+  nlohmann::json stages = nlohmann::json::object();
+  for (const planning::StageTiming& st : timings) stages[st.stage] = stages.value(st.stage, 0.0) + st.seconds * 1e3;
+  return stages;
+}
+
+// A replan's trajectory checked apart from the planner's own validation: 1 kHz against a fresh checker at
+// the outcome's clearance margin in `world`, the full limits, and the start state (q, qd, qdd) to 1e-9.
+// Empty when it passes, else why not.
+std::string DenseDefect(const planning::PlanOutcome& o, const robot::RobotModel& model,
+                        const std::vector<robot::LinkPair>& disabled, const planning::CollisionWorld& world,
+                        const planning::KinematicLimits& limits, const Eigen::VectorXd& q,
+                        const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd) {
+  planning::SphereChecker checker(model, disabled, planning::CheckerOptions{o.clearance_margin, 0.0, true});
+  checker.SetWorld(world);
+  Eigen::VectorXd x, v, a;
+  o.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
+  const double start_error = std::max({(x - q).norm(), (v - qd).norm(), (a - qdd).norm()});
+  if (start_error > 1e-9) return "starts " + std::to_string(start_error) + " from the state";
+  return planning::ValidateTrajectory(*o.trajectory, checker, limits, model.PositionMin(), model.PositionMax())
+      .message;
 }
 
 // A TCP pose over the point (x, y) of a container's frame, `lift` above the floor's top, TCP z pointing
@@ -92,7 +119,9 @@ Eigen::Isometry3d PocketPose(const hw_sim::ContainerSpec& c, const std::vector<g
 
 }  // namespace
 
-int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
+int RunBinSuite(int problems, double time_limit,
+                const std::function<bool(planning::PlannerConfig*, std::string*)>& configure,
+                nlohmann::json* out) {
   const hw_sim::CellConfig cell = hw_sim::LoadDefaultCell();
   if (cell.bins.empty() || cell.trays.empty()) {
     std::fprintf(stderr, "hcm-bench-planning: the default cell has no bin or tray\n");
@@ -106,7 +135,13 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
   const planning::KinematicLimits limits =
       planning::LimitsFromModel(model, Eigen::VectorXd::Constant(model.dof(), cfg.acceleration_limit),
                                 Eigen::VectorXd::Constant(model.dof(), cfg.jerk_limit));
-  planning::MotionPlanner planner(model, disabled, limits, cfg.planner);
+  planning::PlannerConfig planner_config = cfg.planner;
+  std::string why;
+  if (!configure(&planner_config, &why)) {
+    std::fprintf(stderr, "hcm-bench-planning: %s\n", why.c_str());
+    return 2;
+  }
+  planning::MotionPlanner planner(model, disabled, limits, planner_config);
   const planning::CollisionWorld static_world = apps::KnownStaticWorld(world);
   planner.SetWorld(static_world);
   planning::SphereChecker line_checker(model, disabled);
@@ -171,10 +206,7 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
                         {"planning_ms", s.planning_seconds * 1e3},
                         {"duration_s", s.trajectory->duration()}};
         if (!s.timings.empty()) {
-          nlohmann::json stages = nlohmann::json::object();  // ms per stage, summed over repeats
-          for (const planning::StageTiming& st : s.timings)
-            stages[st.stage] = stages.value(st.stage, 0.0) + st.seconds * 1e3;
-          segs[s.name]["stages_ms"] = stages;
+          segs[s.name]["stages_ms"] = StagesMs(s.timings);
         }
         if (s.name == "to_pregrasp" || s.name == "transfer") {
           Timed f;
@@ -218,6 +250,7 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
     if (o.ok()) {
       r.duration_s = o.trajectory->duration();
       r.max_jerk = o.max_jerk;
+      r.dense_defect = DenseDefect(o, model, disabled, static_world, limits, qs, qd, qdd);
     }
     replans.push_back(r);
     nlohmann::json j = {{"from_problem", k},
@@ -225,6 +258,9 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
                         {"time_ms", r.wall_ms},
                         {"cpu_ms", r.cpu_ms},
                         {"method", o.method},
+                        {"duration_s", r.duration_s},
+                        {"dense_defect", r.dense_defect},
+                        {"stages_ms", StagesMs(o.timings)},
                         {"speed_rad_s", qd.norm()},
                         {"acceleration_rad_s2", qdd.norm()}};
     if (!o.ok()) j["message"] = o.message;
@@ -270,6 +306,7 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
       if (o.ok()) {
         r.duration_s = o.trajectory->duration();
         r.max_jerk = o.max_jerk;
+        r.dense_defect = DenseDefect(o, model, disabled, blocked, limits, qs, qd, qdd);
       }
       if (o.status == planning::PlanStatus::kStartInCollision ||
           o.status == planning::PlanStatus::kGoalInCollision) {
@@ -282,6 +319,9 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
                                        {"cpu_ms", r.cpu_ms},
                                        {"checks", r.checks},
                                        {"duration_s", r.duration_s},
+                                       {"dense_defect", r.dense_defect},
+                                       {"stages_ms", StagesMs(o.timings)},
+                                       {"iterations", o.iterations},
                                        {"method", o.method}};
       if (!o.ok() || !o.message.empty()) j[use_warm ? "warm" : "cold"]["message"] = o.message;
     }
@@ -335,6 +375,10 @@ int RunBinSuite(int problems, double time_limit, nlohmann::json* out) {
                 100.0 * num("success_rate"), num("p50_ms"), num("p95_ms"), num("cpu_p50_ms"),
                 num("cpu_p95_ms"), num("duration_s_p50"), num("max_jerk_p98"));
   }
+  std::printf("replans densely invalid (1 kHz, fresh checker, start state): moving %d, blocked cold %d, warm %d\n",
+              summary["replan_moving"]["dense_invalid"].get<int>(),
+              summary["replan_blocked_cold"]["dense_invalid"].get<int>(),
+              summary["replan_blocked_warm"]["dense_invalid"].get<int>());
   std::printf(
       "obstacle on path: %d replans (%d skipped: the stop or the goal hits the new sphere); planning "
       "checker calls p50 / p95: cold %.0f / %.0f, warm %.0f / %.0f\n",

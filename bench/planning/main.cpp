@@ -2,7 +2,8 @@
 //
 //   hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S]
 //                      [--json PATH]
-//   hcm-bench-planning --suite bin [--limit N (problems, default 200)] [--time-limit S] [--json PATH]
+//   hcm-bench-planning --suite bin [--limit N (problems, default 200)] [--time-limit S] [--set KNOB=VALUE]...
+//                      [--json PATH]
 //
 // DIR is the MBM root (default: <repo>/../shared/benchmarks/mbm) or one family directory. --limit N takes the
 // first N problems of every family. For every problem: validity of start and goal under our sphere model,
@@ -161,12 +162,63 @@ Stats Summarise(const std::vector<Row>& rows) {
           reduced};
 }
 
+// --set NAME=VALUE: PlannerConfig knobs for experiments (enums by their number), applied in order.
+bool ApplyKnobs(const std::vector<std::string>& knobs, hcm::planning::PlannerConfig* config,
+                std::string* error) {
+  using hcm::planning::PlannerConfig;
+  for (const std::string& knob : knobs) {
+    const size_t eq = knob.find('=');
+    const std::string name = knob.substr(0, eq);
+    double v = 0.0;
+    try {
+      v = eq == std::string::npos ? 0.0 : std::stod(knob.substr(eq + 1));
+    } catch (const std::exception&) {
+      *error = "--set " + knob + ": the value is not a number";
+      return false;
+    }
+    if (name == "planning_margin")
+      config->planning_margin = v;
+    else if (name == "edge_resolution")
+      config->edge_resolution = v;
+    else if (name == "rrt_range")
+      config->rrt_range = v;
+    else if (name == "rrt_restart_s")
+      config->rrt_restart_s = v;
+    else if (name == "jerk_fraction")
+      config->jerk_fraction = v;
+    else if (name == "shortcut_attempts")
+      config->shortcut_attempts = static_cast<int>(v);
+    else if (name == "partial_shortcut_attempts")
+      config->partial_shortcut_attempts = static_cast<int>(v);
+    else if (name == "partial_corner_factor")
+      config->partial_corner_factor = v;
+    else if (name == "blend_deviation")
+      config->blend_deviation = v;
+    else if (name == "optimiser_policy")
+      config->optimiser_policy = static_cast<PlannerConfig::OptimiserPolicy>(static_cast<int>(v));
+    else if (name == "moving_start_optimiser")  // 0 kNever, 1 kWhenStopFails, 2 kFirst
+      config->moving_start_optimiser = static_cast<PlannerConfig::MovingStartOptimiser>(static_cast<int>(v));
+    else if (name == "moving_start_cpu_time_limit_s")
+      config->moving_start_cpu_time_limit_s = v;
+    else {
+      *error = "unknown --set knob '" + name + "'";
+      return false;
+    }
+  }
+  std::string why;
+  if (!config->IsValid(&why)) {
+    *error = "--set: " + why;
+    return false;
+  }
+  return true;
+}
+
 int Usage(const std::string& error) {
   std::cerr << "hcm-bench-planning: " << error
             << "\nusage: hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] "
                "[--time-limit S] [--set KNOB=VALUE]... [--json PATH]\n       hcm-bench-planning --suite bin "
                "[--limit N] "
-               "[--time-limit S] [--json PATH]\n";
+               "[--time-limit S] [--set KNOB=VALUE]... [--json PATH]\n";
   return 2;
 }
 
@@ -207,7 +259,9 @@ int main(int argc, char** argv) {
   if (suite == "bin") {
 #ifdef HCM_BENCH_BIN_SUITE
     nlohmann::json result;
-    const int rc = hcm::bench::RunBinSuite(limit > 0 ? limit : 200, time_limit, &result);
+    const int rc = hcm::bench::RunBinSuite(
+        limit > 0 ? limit : 200, time_limit,
+        [&](hcm::planning::PlannerConfig* c, std::string* why) { return ApplyKnobs(knobs, c, why); }, &result);
     if (rc == 0 && !json_path.empty()) {
       std::ofstream out(json_path);
       out << result.dump(1) << "\n";
@@ -245,34 +299,8 @@ int main(int argc, char** argv) {
   const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
   const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
   hcm::planning::PlannerConfig config;
-  for (const std::string& knob : knobs) {
-    const size_t eq = knob.find('=');
-    const std::string name = knob.substr(0, eq);
-    const double v = eq == std::string::npos ? 0.0 : std::stod(knob.substr(eq + 1));
-    if (name == "planning_margin")
-      config.planning_margin = v;
-    else if (name == "edge_resolution")
-      config.edge_resolution = v;
-    else if (name == "rrt_range")
-      config.rrt_range = v;
-    else if (name == "rrt_restart_s")
-      config.rrt_restart_s = v;
-    else if (name == "jerk_fraction")
-      config.jerk_fraction = v;
-    else if (name == "shortcut_attempts")
-      config.shortcut_attempts = static_cast<int>(v);
-    else if (name == "partial_shortcut_attempts")
-      config.partial_shortcut_attempts = static_cast<int>(v);
-    else if (name == "partial_corner_factor")
-      config.partial_corner_factor = v;
-    else if (name == "blend_deviation")
-      config.blend_deviation = v;
-    else if (name == "optimiser_policy")
-      config.optimiser_policy =
-          static_cast<hcm::planning::PlannerConfig::OptimiserPolicy>(static_cast<int>(v));
-    else
-      return Usage("unknown --set knob '" + name + "'");
-  }
+  std::string knob_error;
+  if (!ApplyKnobs(knobs, &config, &knob_error)) return Usage(knob_error);
   hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
 
   nlohmann::json problems = nlohmann::json::array();
