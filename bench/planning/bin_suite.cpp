@@ -63,7 +63,8 @@ nlohmann::json Summary(const std::vector<Timed>& rows) {
 // ms per stage, summed over repeats.
 nlohmann::json StagesMs(const std::vector<planning::StageTiming>& timings) {
   nlohmann::json stages = nlohmann::json::object();
-  for (const planning::StageTiming& st : timings) stages[st.stage] = stages.value(st.stage, 0.0) + st.seconds * 1e3;
+  for (const planning::StageTiming& st : timings)
+    stages[st.stage] = stages.value(st.stage, 0.0) + st.seconds * 1e3;
   return stages;
 }
 
@@ -80,7 +81,8 @@ std::string DenseDefect(const planning::PlanOutcome& o, const robot::RobotModel&
   o.trajectory->Evaluate(0.0, &x, &v, &a, nullptr);
   const double start_error = std::max({(x - q).norm(), (v - qd).norm(), (a - qdd).norm()});
   if (start_error > 1e-9) return "starts " + std::to_string(start_error) + " from the state";
-  return planning::ValidateTrajectory(*o.trajectory, checker, limits, model.PositionMin(), model.PositionMax())
+  return planning::ValidateTrajectory(*o.trajectory, checker, limits, model.PositionMin(),
+                                      model.PositionMax())
       .message;
 }
 
@@ -375,10 +377,11 @@ int RunBinSuite(int problems, double time_limit,
                 100.0 * num("success_rate"), num("p50_ms"), num("p95_ms"), num("cpu_p50_ms"),
                 num("cpu_p95_ms"), num("duration_s_p50"), num("max_jerk_p98"));
   }
-  std::printf("replans densely invalid (1 kHz, fresh checker, start state): moving %d, blocked cold %d, warm %d\n",
-              summary["replan_moving"]["dense_invalid"].get<int>(),
-              summary["replan_blocked_cold"]["dense_invalid"].get<int>(),
-              summary["replan_blocked_warm"]["dense_invalid"].get<int>());
+  std::printf(
+      "replans densely invalid (1 kHz, fresh checker, start state): moving %d, blocked cold %d, warm %d\n",
+      summary["replan_moving"]["dense_invalid"].get<int>(),
+      summary["replan_blocked_cold"]["dense_invalid"].get<int>(),
+      summary["replan_blocked_warm"]["dense_invalid"].get<int>());
   std::printf(
       "obstacle on path: %d replans (%d skipped: the stop or the goal hits the new sphere); planning "
       "checker calls p50 / p95: cold %.0f / %.0f, warm %.0f / %.0f\n",

@@ -261,7 +261,8 @@ int main(int argc, char** argv) {
     nlohmann::json result;
     const int rc = hcm::bench::RunBinSuite(
         limit > 0 ? limit : 200, time_limit,
-        [&](hcm::planning::PlannerConfig* c, std::string* why) { return ApplyKnobs(knobs, c, why); }, &result);
+        [&](hcm::planning::PlannerConfig* c, std::string* why) { return ApplyKnobs(knobs, c, why); },
+        &result);
     if (rc == 0 && !json_path.empty()) {
       std::ofstream out(json_path);
       out << result.dump(1) << "\n";

@@ -997,7 +997,8 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
   out = stop_and_plan(timing_limits, repaired.size() >= 2 ? &repaired : warm_path, overlap, &overlapped);
   out.timings.insert(out.timings.begin(), earlier.begin(), earlier.end());
   // Not when the goal is the trouble (the optimiser has the same goal).
-  const bool goal_failed = out.status == PlanStatus::kGoalInCollision || out.status == PlanStatus::kGoalOutOfLimits;
+  const bool goal_failed =
+      out.status == PlanStatus::kGoalInCollision || out.status == PlanStatus::kGoalOutOfLimits;
   if (!out.ok() && !goal_failed && moving_optimiser &&
       im.config.moving_start_optimiser == MovingPolicy::kWhenStopFails) {
     PlanOutcome o = optimise_moving();

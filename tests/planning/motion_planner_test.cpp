@@ -457,8 +457,9 @@ TEST_F(WarmStartTest, MovingStartOptimiserAvoidsAnObstacleTheStopWouldHit) {
   const double radius = 0.03;
   CollisionWorld world;
   world.Add(line_);
-  world.Add(Primitive::Sphere(
-      "on-the-stop", rest + (rest - passing).normalized() * (radius + c.sphere_radius(hand) + 0.002), radius));
+  world.Add(Primitive::Sphere("on-the-stop",
+                              rest + (rest - passing).normalized() * (radius + c.sphere_radius(hand) + 0.002),
+                              radius));
   planner_.SetWorld(world);
   ASSERT_TRUE(planner_.checker().IsValid(q));
   ASSERT_TRUE(planner_.validation_checker().IsValid(goal_));
@@ -494,7 +495,8 @@ TEST_F(WarmStartTest, MovingStartOptimiserAvoidsAnObstacleTheStopWouldHit) {
   const PlanOutcome failed = hungry.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
   EXPECT_EQ(failed.status, PlanStatus::kStartInCollision);
   EXPECT_EQ(failed.message.rfind("the stop from the moving state (", 0), 0u) << failed.message;
-  EXPECT_NE(failed.message.find("; moving-start optimiser: deadline reached after 0 rounds"), std::string::npos)
+  EXPECT_NE(failed.message.find("; moving-start optimiser: deadline reached after 0 rounds"),
+            std::string::npos)
       << failed.message;
 
   // No new obstacle: kFirst's motion, which does not stop, is faster than stopping first.
@@ -521,9 +523,10 @@ TEST_F(WarmStartTest, MovingStartOptimiserAvoidsAnObstacleTheStopWouldHit) {
   const PlanOutcome fallback = first_hungry.PlanFromState(q, qd, qdd, goal_, PlanMethod::kHcm, 30.0, &warm);
   ExpectValidFrom(*this, fallback, q, qd, qdd, goal_);
   EXPECT_EQ(fallback.method.rfind("stop+", 0), 0u) << fallback.method;
-  EXPECT_EQ(fallback.message.rfind(
-                "the moving-start optimiser failed (moving-start optimiser: deadline reached after 0 rounds); ", 0),
-            0u)
+  EXPECT_EQ(
+      fallback.message.rfind(
+          "the moving-start optimiser failed (moving-start optimiser: deadline reached after 0 rounds); ", 0),
+      0u)
       << fallback.message;
   // ... and when it has no seed path (the goal in collision), the stop route's failure after that.
   c.PlaceAll(goal_);
