@@ -275,6 +275,7 @@ int RunBinSuite(int problems, double time_limit,
   // with the new sphere are counted, not planned.
   std::vector<Timed> blocked_cold, blocked_warm;
   nlohmann::json blocked_rows = nlohmann::json::array();
+  nlohmann::json skipped_rows = nlohmann::json::array();  // the first call of each skipped problem
   int blocked_skipped = 0;
   for (size_t k = 0; k < plans.size(); ++k) {
     const planning::SegmentPlan* transfer = plans[k].ok() ? plans[k].Find("transfer") : nullptr;
@@ -313,6 +314,11 @@ int RunBinSuite(int problems, double time_limit,
       if (o.status == planning::PlanStatus::kStartInCollision ||
           o.status == planning::PlanStatus::kGoalInCollision) {
         skipped = true;
+        skipped_rows.push_back({{"from_problem", k},
+                                {"warm", use_warm},
+                                {"status", planning::ToString(o.status)},
+                                {"cpu_ms", r.cpu_ms},
+                                {"message", o.message}});
         break;
       }
       (use_warm ? blocked_warm : blocked_cold).push_back(r);
@@ -357,7 +363,8 @@ int RunBinSuite(int problems, double time_limit,
       "cold = stop then plan from scratch, warm = WarmStart with the transfer's path (repair + overlap); "
       "checks = the planning checker's IsValid calls";
   *out = {
-      {"summary", summary}, {"problems", rows}, {"replans", replan_rows}, {"replans_blocked", blocked_rows}};
+      {"summary", summary}, {"problems", rows}, {"replans", replan_rows}, {"replans_blocked", blocked_rows},
+          {"replans_blocked_skipped", skipped_rows}};
   std::printf("bin suite: %d problems, %d valid (%d with an unreachable grasp or release)\n", problems,
               problems - unreachable_count, unreachable_count);
   std::printf(

@@ -105,6 +105,13 @@ const double* DiffCoefficients(int order) { return order == 1 ? kDiff1 : order =
 // that still accelerates does not force a short segment (and with it a short motion).
 constexpr int kStartVelocityPieces = 8;
 
+// kVariableDuration: a solution whose LimitRatio exceeds 1 by more than this is rejected. Ipopt relaxes the
+// rows' bounds by 1e-8 (bound_relax_factor) and holds them to constr_viol_tol (1e-9); the dense validation
+// after the optimiser allows 1e-3.
+constexpr double kLimitRatioSlack = 1e-6;
+// The start state may exceed its limits by this fraction (rounding in the trajectory it was sampled from).
+constexpr double kStartStateSlack = 1e-9;
+
 void RequireSize(const Eigen::VectorXd& v, int n, bool allow_empty, const char* what) {
   if (allow_empty && v.size() == 0) return;
   if (v.size() != n)
@@ -894,7 +901,8 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   for (int j = 0; j < dof; ++j) {
     const double v = problem.start.qd.size() ? problem.start.qd[j] : 0.0;
     const double a = problem.start.qdd.size() ? problem.start.qdd[j] : 0.0;
-    if (std::abs(v) > limits.velocity[j] || std::abs(a) > limits.acceleration[j]) {
+    if (std::abs(v) > limits.velocity[j] * (1.0 + kStartStateSlack) ||
+        std::abs(a) > limits.acceleration[j] * (1.0 + kStartStateSlack)) {
       std::ostringstream m;
       m << "the start state of joint " << j << " (velocity " << v << ", acceleration " << a
         << ") is outside its limits (" << limits.velocity[j] << ", " << limits.acceleration[j] << ")";
@@ -1036,7 +1044,7 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     }
     if (variable) {
       out.limit_ratio = nlp.LimitRatio(x.data());
-      if (out.limit_ratio > 1.0 + 1e-9)
+      if (out.limit_ratio > 1.0 + kLimitRatioSlack)
         defect = "the limits are exceeded by a factor " + std::to_string(out.limit_ratio);
     }
     if (valid && defect.empty()) {

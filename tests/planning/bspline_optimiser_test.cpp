@@ -357,7 +357,7 @@ TEST(BSplineOptimiserTest, MovingStartAroundAPillarStartsExactlyAtTheStateWithin
                          scene.robot.model.PositionMax(), seed.path, request, options, deadline);
   ASSERT_TRUE(out.success) << out.message;
   EXPECT_EQ(out.timing, TimingMode::kVariableDuration);
-  EXPECT_LE(out.limit_ratio, 1.0 + 1e-9);
+  EXPECT_LE(out.limit_ratio, 1.0 + 1e-6);
   EXPECT_GT(out.limit_ratio, 0.9);  // the duration term drives the motion to a limit
   const Trajectory& t = *out.trajectory;
   Eigen::VectorXd q, qd, qdd, qddd;
@@ -376,7 +376,7 @@ TEST(BSplineOptimiserTest, MovingStartAroundAPillarStartsExactlyAtTheStateWithin
                       qdd.cwiseQuotient(limits.acceleration).cwiseAbs().maxCoeff(),
                       qddd.cwiseQuotient(limits.jerk).cwiseAbs().maxCoeff()});
   }
-  EXPECT_LE(worst, 1.0 + 1e-9);
+  EXPECT_LE(worst, 1.0 + 1e-6);
   scene.ExpectValid(t);
 }
 
@@ -487,6 +487,13 @@ TEST(BSplineOptimiserTest, RejectsBadInputWithClearMessages) {
                                                   seed, r, OptimiserOptions{}, deadline);
   EXPECT_FALSE(out.success);
   EXPECT_EQ(out.message.rfind("the start state of joint 3 (velocity ", 0), 0u) << out.message;
+  // ... but not one at the limit up to rounding (sampled from a trajectory that cruises at it).
+  r.start_velocity[3] = limits.velocity[3] * (1.0 + 1e-12);
+  OptimiserOptions one_iteration;
+  one_iteration.max_iterations = 1;
+  const OptimiserOutcome at_limit = OptimiseTrajectory(checker, limits, model.PositionMin(),
+                                                       model.PositionMax(), seed, r, one_iteration, deadline);
+  EXPECT_EQ(at_limit.message.find("the start state"), std::string::npos) << at_limit.message;
   // The seed's waypoints have the checker's size.
   EXPECT_THROW(OptimiseTrajectory(checker, limits, model.PositionMin(), model.PositionMax(),
                                   {scene.a, Eigen::VectorXd::Zero(6)}, OptimiserRequest{}, OptimiserOptions{},

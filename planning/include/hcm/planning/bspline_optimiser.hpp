@@ -276,7 +276,7 @@ struct OptimiserOutcome {
   // With a TcpGoal: the reached TCP's position error (m) and orientation / tool-axis angle error (rad).
   double goal_position_error = 0.0;
   double goal_angle_error = 0.0;
-  double limit_ratio = 0.0;  // kVariableDuration: LimitRatio of the solution (<= 1)
+  double limit_ratio = 0.0;  // kVariableDuration: LimitRatio of the solution (<= 1 + 1e-6)
 };
 
 // Fits the initial control points to a seed polyline (uniform in arc length), solves, rebuilds the active set
