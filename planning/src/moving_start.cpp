@@ -81,7 +81,9 @@ PlanOutcome PlanMovingStartOptimised(const PlannerParts& parts, const Eigen::Vec
   out.trajectory = o.trajectory;
   out.min_clearance = report.min_clearance;
   out.max_jerk = report.max_jerk;
-  return finish(PlanStatus::kSuccess, "");
+  return finish(PlanStatus::kSuccess, "moving-start optimiser: " + std::to_string(options.segments) +
+                                          " segments, " + std::to_string(o.rounds) + " rounds, " +
+                                          std::to_string(o.constraints) + " active pairs; ");
 }
 
 }  // namespace hcm::planning

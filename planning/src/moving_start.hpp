@@ -26,7 +26,8 @@ struct PlannerParts {
 };
 
 // seed: >= 2 waypoints, seed.front() == q, seed.back() the goal. Status kSuccess with method
-// "moving-start-optimiser", kValidationFailed / kExactValidationFailed when the optimised curve is rejected,
+// "moving-start-optimiser" and the message "moving-start optimiser: <S> segments, <R> rounds, <P> active
+// pairs; ", kValidationFailed / kExactValidationFailed when the optimised curve is rejected,
 // kNoSolutionWithinTime when the optimiser finds none (message says why). Timings "optimise_moving",
 // "validate", "exact_validate".
 PlanOutcome PlanMovingStartOptimised(const PlannerParts& parts, const Eigen::VectorXd& qd,

@@ -473,6 +473,8 @@ TEST_F(WarmStartTest, MovingStartOptimiserAvoidsAnObstacleTheStopWouldHit) {
   ExpectValidFrom(*this, re, q, qd, qdd, goal_);
   EXPECT_EQ(re.method, "moving-start-optimiser");
   EXPECT_EQ(re.message.rfind("the stop route failed (", 0), 0u) << re.message;
+  EXPECT_NE(re.message.find("); moving-start optimiser: "), std::string::npos) << re.message;
+  EXPECT_NE(re.message.find(" rounds, "), std::string::npos) << re.message;
   EXPECT_GT(re.iterations, 0);
   EXPECT_FALSE(std::isnan(re.exact_min_clearance));  // the exact validation ran
   for (const char* stage : {"optimise_moving", "validate", "exact_validate"})
