@@ -274,6 +274,9 @@ int RunBinSuite(int problems, double time_limit,
   // blocked stretch repaired, the stop overlapped with the new motion). Problems whose stop or goal collides
   // with the new sphere are counted, not planned.
   std::vector<Timed> blocked_cold, blocked_warm;
+  // Problems whose stop hits the new sphere, so that a call needs PlanFromState's moving-start optimiser
+  // (the stop route fails): counted apart, since with PlannerConfig::kNever they are kStartInCollision.
+  std::vector<Timed> stop_blocked_cold, stop_blocked_warm;
   nlohmann::json blocked_rows = nlohmann::json::array();
   nlohmann::json skipped_rows = nlohmann::json::array();  // the first call of each skipped problem
   int blocked_skipped = 0;
@@ -294,7 +297,8 @@ int RunBinSuite(int problems, double time_limit,
     planning::WarmStart warm;
     warm.path = transfer->path;
     nlohmann::json j = {{"from_problem", k}, {"speed_rad_s", qd.norm()}};
-    bool skipped = false;
+    bool skipped = false, stop_blocked = false;
+    Timed calls_of_problem[2];
     for (const bool use_warm : {false, true}) {
       checker.ResetCount();
       const auto t0 = Clock::now();
@@ -321,7 +325,8 @@ int RunBinSuite(int problems, double time_limit,
                                 {"message", o.message}});
         break;
       }
-      (use_warm ? blocked_warm : blocked_cold).push_back(r);
+      calls_of_problem[use_warm] = r;
+      stop_blocked = stop_blocked || o.method == "moving-start-optimiser";
       j[use_warm ? "warm" : "cold"] = {{"status", planning::ToString(o.status)},
                                        {"time_ms", r.wall_ms},
                                        {"cpu_ms", r.cpu_ms},
@@ -336,9 +341,11 @@ int RunBinSuite(int problems, double time_limit,
     planner.SetWorld(static_world);
     if (skipped) {
       ++blocked_skipped;
-      if (blocked_cold.size() > blocked_warm.size()) blocked_cold.pop_back();
       continue;
     }
+    (stop_blocked ? stop_blocked_cold : blocked_cold).push_back(calls_of_problem[0]);
+    (stop_blocked ? stop_blocked_warm : blocked_warm).push_back(calls_of_problem[1]);
+    j["stop_blocked"] = stop_blocked;
     blocked_rows.push_back(j);
   }
   nlohmann::json summary = Summary(calls);
@@ -357,13 +364,18 @@ int RunBinSuite(int problems, double time_limit,
   summary["replan_blocked_cold"] = Summary(blocked_cold);
   summary["replan_blocked_warm"] = Summary(blocked_warm);
   summary["replan_blocked_skipped"] = blocked_skipped;
+  summary["replan_stop_blocked_cold"] = Summary(stop_blocked_cold);
+  summary["replan_stop_blocked_warm"] = Summary(stop_blocked_warm);
   summary["replan_blocked_what"] =
       "PlanFromState from mid-transfer after a 5 cm sphere appeared on the rest of the transfer, to its "
       "goal: "
       "cold = stop then plan from scratch, warm = WarmStart with the transfer's path (repair + overlap); "
-      "checks = the planning checker's IsValid calls";
-  *out = {
-      {"summary", summary}, {"problems", rows}, {"replans", replan_rows}, {"replans_blocked", blocked_rows},
+      "checks = the planning checker's IsValid calls; replan_stop_blocked_*: the problems where the stop "
+      "itself hits the sphere (PlanFromState's moving-start optimiser route), apart";
+  *out = {{"summary", summary},
+          {"problems", rows},
+          {"replans", replan_rows},
+          {"replans_blocked", blocked_rows},
           {"replans_blocked_skipped", skipped_rows}};
   std::printf("bin suite: %d problems, %d valid (%d with an unreachable grasp or release)\n", problems,
               problems - unreachable_count, unreachable_count);
@@ -376,7 +388,9 @@ int RunBinSuite(int problems, double time_limit,
         {"bin free-space segments", &summary["free_space"]},
         {"replan from moving state", &summary["replan_moving"]},
         {"replan, obstacle on path, cold", &summary["replan_blocked_cold"]},
-        {"replan, obstacle on path, warm", &summary["replan_blocked_warm"]}}) {
+        {"replan, obstacle on path, warm", &summary["replan_blocked_warm"]},
+        {"replan, the stop hits it, cold", &summary["replan_stop_blocked_cold"]},
+        {"replan, the stop hits it, warm", &summary["replan_stop_blocked_warm"]}}) {
     const nlohmann::json& j = *s;
     const int calls_counted = s == &summary ? j["valid"].get<int>() : j["problems"].get<int>();
     auto num = [&](const char* key) { return j[key].is_number() ? j[key].get<double>() : std::nan(""); };
@@ -390,9 +404,10 @@ int RunBinSuite(int problems, double time_limit,
       summary["replan_blocked_cold"]["dense_invalid"].get<int>(),
       summary["replan_blocked_warm"]["dense_invalid"].get<int>());
   std::printf(
-      "obstacle on path: %d replans (%d skipped: the stop or the goal hits the new sphere); planning "
-      "checker calls p50 / p95: cold %.0f / %.0f, warm %.0f / %.0f\n",
-      summary["replan_blocked_warm"]["problems"].get<int>(), blocked_skipped,
+      "obstacle on path: %d replans, %d more where the stop hits it (%d skipped: the start or the goal "
+      "hits the new sphere); planning checker calls p50 / p95: cold %.0f / %.0f, warm %.0f / %.0f\n",
+      summary["replan_blocked_warm"]["problems"].get<int>(),
+      summary["replan_stop_blocked_warm"]["problems"].get<int>(), blocked_skipped,
       summary["replan_blocked_cold"]["checks_p50"].get<double>(),
       summary["replan_blocked_cold"]["checks_p95"].get<double>(),
       summary["replan_blocked_warm"]["checks_p50"].get<double>(),
