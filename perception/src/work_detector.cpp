@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <thread>
@@ -48,6 +49,8 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
     return fail(
         "hypotheses_per_segment and max_instances_per_segment must be >= 1, max_windows_per_segment >= 0");
   if (!(min_support_ratio >= 0 && min_support_ratio <= 1)) return fail("min_support_ratio must be in [0, 1]");
+  if (!(coarse_accept_support >= 0) || !(coarse_accept_inliers >= 0))
+    return fail("coarse_accept_support and coarse_accept_inliers must be >= 0 (> 1 switches it off)");
   if (!(coarse_keep_fraction >= 0 && coarse_keep_fraction <= 1))
     return fail("coarse_keep_fraction must be in [0, 1]");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
@@ -113,6 +116,7 @@ struct TypeModel {
 
 struct VerifyResult {
   int facing = 0, supported = 0, violated = 0;
+  bool cut = false;  // stopped early: the score cannot exceed `beat` (see Verify)
   double support_ratio = 0.0;
   double visible_fraction = 0.0;
 };
@@ -167,13 +171,20 @@ void WorkDetector::Prepare(const std::vector<std::uint64_t>& type_ids) {
 namespace {
 
 // Projection test over every `stride`-th dense sample, or over the samples in `subset` when given (its
-// indices must include every sample of the stride that faces the sensor at X_SM, see CanFace).
+// indices must include every sample of the stride that faces the sensor at X_SM, see CanFace). With `beat`,
+// the test stops (cut = true, counts partial) as soon as the score supported − 2 × violated can no longer
+// exceed it, even if every sample left were supported.
 VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap, double tol,
-                    int stride, const std::vector<int>* subset = nullptr) {
+                    int stride, const std::vector<int>* subset = nullptr,
+                    double beat = -std::numeric_limits<double>::infinity()) {
   VerifyResult v;
   const Intrinsics& k = cap.intrinsics;
   const std::size_t n_samples = subset ? subset->size() : (tm.dense_points.size() + stride - 1) / stride;
   for (std::size_t s = 0; s < n_samples; ++s) {
+    if (v.supported - 2.0 * v.violated + static_cast<double>(n_samples - s) <= beat) {
+      v.cut = true;
+      return v;
+    }
     const std::size_t i = subset ? static_cast<std::size_t>((*subset)[s]) : s * stride;
     const Eigen::Vector3d p = X_SM * tm.dense_points[i];
     const Eigen::Vector3d n = X_SM.linear() * tm.dense_normals[i];
@@ -226,12 +237,15 @@ std::vector<int> CanFace(const TypeModel& tm, const Eigen::Isometry3d& X, int st
 Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
                                     const DepthCapture& cap, double tol) {
   std::vector<int> subset;
+  // A candidate's score, or −∞ once it is clear that it does not beat the best so far (only strictly
+  // higher scores move the pose, so the cut changes no result).
+  double best_score = -std::numeric_limits<double>::infinity();
   auto score = [&](const Eigen::Isometry3d& X) {
-    const VerifyResult v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset);
-    return v.supported - 2.0 * v.violated;
+    const VerifyResult v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset, best_score);
+    return v.cut ? -std::numeric_limits<double>::infinity() : v.supported - 2.0 * v.violated;
   };
   Eigen::Isometry3d best = X_SM;
-  double best_score = score(best);
+  best_score = score(best);
   for (int round = 0; round < 2; ++round) {
     const double round_start_score = best_score;
     const Eigen::Vector3d c = best * tm.center;
@@ -494,7 +508,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   const double r_explained = std::max(3 * config_.voxel, 0.003);
   struct SegmentResult {
     std::vector<Detection> detections;
-    double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+    double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
     int rejected = 0, searches = 0, refined = 0;
   };
   std::vector<SegmentResult> results(clusters.size());
@@ -589,9 +603,15 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         const double tr = ThreadCpuMs();
         for (int h = 0; h < n_refine; ++h) {
           support_set(ranked[h].second, gate, &support);
+          const double tq = ThreadCpuMs();
           const RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
+          res.coarse_ms += ThreadCpuMs() - tq;
           const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 4);
           coarse.push_back({r.X_SM, v.supported - 2.0 * v.violated});
+          // A clear coarse fit ends the coarse pass (the later, lower-ranked hypotheses are rarely better).
+          if (v.support_ratio >= config_.coarse_accept_support &&
+              r.inlier_fraction >= config_.coarse_accept_inliers)
+            break;
         }
         std::stable_sort(coarse.begin(), coarse.end(),
                          [](const Coarse& a, const Coarse& b) { return a.quick > b.quick; });
@@ -606,12 +626,20 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         support_set(coarse[h].X_SM, 0.5 * gate, &support);
         RefineResult r = wk.polish->Refine(support.points, coarse[h].X_SM, support.normals);
         res.refine_ms += ThreadCpuMs() - tr;
+        // The fit tests read the polish alone (the silhouette search moves the pose, not its fit
+        // statistics): a fit that fails them is rejected without the projection tests.
+        if (r.inlier_fraction < config_.min_inlier_fraction || r.rmse > max_rmse) {
+          if (debug)
+            std::fprintf(stderr, "seg %zu hyp %d: %zu pts inliers %.3f rmse %.2f mm: fit rejected\n", ci, h,
+                         support.size(), r.inlier_fraction, 1e3 * r.rmse);
+          ++res.rejected;
+          continue;
+        }
         const double tv2 = ThreadCpuMs();
         r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
+        res.silhouette_ms += ThreadCpuMs() - tv2;
         const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
-        bool ok = v.support_ratio >= config_.min_support_ratio &&
-                  r.inlier_fraction >= config_.min_inlier_fraction &&
-                  v.supported >= config_.min_supported_points && r.rmse <= max_rmse;
+        bool ok = v.support_ratio >= config_.min_support_ratio && v.supported >= config_.min_supported_points;
         if (ok && floor) {
           // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
           // otherwise neutral in the projection test.
@@ -763,9 +791,10 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     run_round(small);
   }
   if (auto o = over_time()) return *o;
-  double ppf_ms = 0, refine_ms = 0, verify_ms = 0;
+  double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
   for (const SegmentResult& res : results) {
     ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
+    coarse_ms += res.coarse_ms, silhouette_ms += res.silhouette_ms;
     rep.hypotheses_rejected += res.rejected;
     rep.searches += res.searches, rep.hypotheses_refined += res.refined;
     for (const Detection& d : res.detections) {
@@ -780,6 +809,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   rep.stage_ms["ppf"] = ppf_ms;
   rep.stage_ms["refine"] = refine_ms;
   rep.stage_ms["verify"] = verify_ms;
+  rep.stage_ms["refine_coarse"] = coarse_ms;
+  rep.stage_ms["verify_silhouette"] = silhouette_ms;
   rep.stage_ms["pose"] = MsSince(t_pose);
 
   // Grasps and graspability.

@@ -126,6 +126,15 @@ TEST(DetectorErrorsTest, InvalidConfigurationsAreNamed) {
   c = {};
   c.small_segment_fraction = -0.1;
   EXPECT_EQ(why_of(c), "small_segment_fraction must be finite and >= 0, skip_explained_fraction >= 0");
+  c = {};
+  c.coarse_accept_inliers = std::nan("");
+  EXPECT_EQ(why_of(c), "coarse_accept_support and coarse_accept_inliers must be >= 0 (> 1 switches it off)");
+  c = {};
+  c.coarse_accept_support = -0.5;
+  EXPECT_EQ(why_of(c), "coarse_accept_support and coarse_accept_inliers must be >= 0 (> 1 switches it off)");
+  c = {};
+  c.coarse_accept_support = c.coarse_accept_inliers = 2.0;  // switched off
+  EXPECT_TRUE(c.IsValid());
   EXPECT_TRUE(WorkDetectorConfig{}.IsValid());
 }
 

@@ -52,9 +52,11 @@ namespace hcm::perception {
 struct WorkDetectorConfig {
   double voxel = 0.002;             // m: scene voxel for segmentation and refinement
   double ppf_step_fraction = 0.05;  // PPF distance step as a fraction of the part diameter
-  // Reference points per PPF search (the segment's thinned points, evenly strided); measured on the bulk
-  // bins, 25 found as many parts as 40 with 35 % less voting time, but missed the isolated T-pipe at one
-  // pose.
+  // Reference points per PPF search (the segment's thinned points, evenly strided). Measured in session 7
+  // (with its other defaults): 30 and 35 found as many bulk-bin parts with a sixth less voting time, but
+  // moved the eval sample's median MSSD from 0.46 mm (40) to 0.54 and 0.63 mm (38: 0.65) and 30 left the
+  // isolated L-bracket at its second pose at 3.7 mm MSSD; 25 missed the isolated T-pipe at one pose
+  // (session 6).
   int ppf_reference_points = 40;
   int model_samples = 4000;         // dense model samples for refinement and verification
   double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
@@ -121,7 +123,7 @@ struct WorkDetectorConfig {
   // Refinement of a hypothesis: a first pass on the points near it (gate and loss shrink over the
   // schedule), then a second pass on the points near that result.
   PoseRefinerConfig refiner =
-      DefaultRefiner();  // 400 scene points, 25 iterations (4 IRLS Gauss–Newton steps)
+      DefaultRefiner();  // 400 scene points, 25 iterations (2 IRLS Gauss–Newton steps each)
   PoseRefinerConfig polish = DefaultPolish();
   // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
   // current instance (later hypotheses are not tried); values > 1 switch it off. Measured: 0.97 / 0.95
@@ -131,10 +133,20 @@ struct WorkDetectorConfig {
   // verification CPU.
   double early_accept_support = 0.99;
   double early_accept_inliers = 0.99;
+  // The coarse pass refines the ranked hypotheses one by one and stops after one whose quick projection
+  // test (every 4th model sample) has a support ratio ≥ coarse_accept_support and whose coarse refinement
+  // left an inlier fraction ≥ coarse_accept_inliers; values > 1 switch it off (all
+  // hypotheses_per_segment are refined). Measured on the bulk bins: 0.97 / 0.95 cut the refinement CPU by
+  // about 30 % at the same found / false counts on 12 bins; 0.95 / 0.90 lost 5 parts of 518 on 24 bins.
+  double coarse_accept_support = 0.97;
+  double coarse_accept_inliers = 0.95;
   static PoseRefinerConfig DefaultRefiner() {
     PoseRefinerConfig c;
     c.max_scene_points = 400;  // 200 or 300 cost the isolated box up to 2.7 mm MSSD
     c.max_iterations = 25;
+    // The correspondences are re-matched every outer iteration: 2 Gauss–Newton steps per match (4 before
+    // session 7) found the same parts on the bulk bins (449 vs 450 of 518) with a quarter less refinement.
+    c.solver_iterations = 2;
     c.point_to_point_weight = 0.3;
     c.solver = PoseRefinerConfig::Solver::kGaussNewton;
     return c;
@@ -176,7 +188,8 @@ struct Detection {
 struct DetectionReport {
   std::vector<Detection> detections;  // sorted by decreasing graspability
   // Wall time per stage (see above), except "ppf", "refine" and "verify" (parts of "pose"): the CPU time of
-  // the worker threads, summed.
+  // the worker threads, summed. Also CPU, summed: "refine_coarse" (the coarse refinements, part of
+  // "refine") and "verify_silhouette" (the silhouette search, part of "verify").
   std::map<std::string, double> stage_ms;
   int scene_points = 0;  // after crop and downsampling
   int segments = 0;
