@@ -165,12 +165,22 @@ std::vector<PoseHypothesis> PpfModel::Match(const std::vector<Eigen::Vector3d>& 
     constexpr int kTop = 9, kPeaks = 3;
     std::pair<float, int> top[kTop];
     int n_top = 0;
-    for (int idx = 0; idx < static_cast<int>(acc.size()); ++idx) {
-      const float v = acc[static_cast<std::size_t>(idx)];
-      if (v <= 0 || (n_top == kTop && v <= top[kTop - 1].first)) continue;
-      int pos = n_top < kTop ? n_top++ : kTop - 1;
-      while (pos > 0 && top[pos - 1].first < v) top[pos] = top[pos - 1], --pos;
-      top[pos] = {v, idx};
+    // Blocks of cells none of which beats the list's entry bar (0, or the last entry of a full list) are
+    // skipped after a branch-free maximum: the same cells the per-cell test skips, in the same order.
+    constexpr int kBlock = 16;
+    const int n_acc = static_cast<int>(acc.size());
+    for (int b0 = 0; b0 < n_acc; b0 += kBlock) {
+      const int b1 = std::min(n_acc, b0 + kBlock);
+      float block_max = 0.0f;
+      for (int idx = b0; idx < b1; ++idx) block_max = std::max(block_max, acc[static_cast<std::size_t>(idx)]);
+      if (block_max <= (n_top == kTop ? top[kTop - 1].first : 0.0f)) continue;
+      for (int idx = b0; idx < b1; ++idx) {
+        const float v = acc[static_cast<std::size_t>(idx)];
+        if (v <= 0 || (n_top == kTop && v <= top[kTop - 1].first)) continue;
+        int pos = n_top < kTop ? n_top++ : kTop - 1;
+        while (pos > 0 && top[pos - 1].first < v) top[pos] = top[pos - 1], --pos;
+        top[pos] = {v, idx};
+      }
     }
     int peaks = 0;
     for (int t = 0; t < n_top && peaks < kPeaks; ++t) {
