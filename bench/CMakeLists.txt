@@ -1,5 +1,6 @@
 # Each benchmark lives in bench/<name>/ and defines build/bin/hcm-bench-<name> with hcm_add_bench.
 # Every benchmark takes --json PATH and prints a table; `make bench` writes bench/results/<name>.json.
+find_package(CLI11 REQUIRED)
 # name:module pairs; with HCM_MODULES set, a benchmark whose module is not built is skipped.
 foreach(pair dynamics:robot sim:hw_sim planning:planning timing:planning planning_world:planning control:control
              perception:perception transport:transport cell:apps)

@@ -51,16 +51,18 @@ function(hcm_add_test file)
   set(target "${dir}_${unit}")
   add_executable(${target} ${file})
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main hcm_warnings)
-  target_compile_definitions(${target} PRIVATE HCM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                                               HCM_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared")
+  # Tests read only the repository (datasets/, tests/data/), so a clone anywhere passes.
+  target_compile_definitions(${target} PRIVATE HCM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin/tests)
   include(GoogleTest)
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${dir};${ARG_LABELS}")
 endfunction()
 
-# hcm_add_bench(<name> SOURCES ... DEPS ...): an executable build/bin/hcm-bench-<name>.
+# hcm_add_bench(<name> SOURCES ... DEPS ...): an executable build/bin/hcm-bench-<name>, with bench/'s shared
+# headers (bench_cli.hpp: CLI11 options, --help, errors as one line and exit 2; bench_stats.hpp).
 function(hcm_add_bench name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(hcm-bench-${name} ${ARG_SOURCES})
-  target_link_libraries(hcm-bench-${name} PRIVATE ${ARG_DEPS} hcm_warnings)
+  target_include_directories(hcm-bench-${name} PRIVATE ${PROJECT_SOURCE_DIR}/bench)
+  target_link_libraries(hcm-bench-${name} PRIVATE ${ARG_DEPS} CLI11::CLI11 hcm_warnings)
 endfunction()

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.hpp"
 #include "hcm/control/arm_controller.hpp"
 #include "hcm/robot/dynamics.hpp"
 #include "hcm/robot/model.hpp"
@@ -127,21 +128,15 @@ Row Bench(const std::string& name, long ticks) {
 int main(int argc, char** argv) {
   std::string json_path;
   long ticks = 30000;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json" && i + 1 < argc) {
-      json_path = argv[++i];
-    } else if (a == "--ticks" && i + 1 < argc) {
-      ticks = std::atol(argv[++i]);
-    } else {
-      std::cerr << "usage: hcm-bench-control [--json PATH] [--ticks N]\n";
-      return 2;
-    }
-  }
-  if (ticks < 100) {
-    std::cerr << "--ticks must be >= 100\n";
-    return 2;
-  }
+  CLI::App app{
+      "Time of one control tick (arbiter, follower, supervision, computed torque) on the UR5e and the "
+      "Panda.",
+      "hcm-bench-control"};
+  app.add_option("--ticks", ticks, "ticks per robot")
+      ->check(CLI::Range(100L, 100000000L))
+      ->capture_default_str();
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
   std::vector<Row> rows;
   for (const char* name : {"ur5e", "panda"}) rows.push_back(Bench(name, ticks));
   std::printf("%-6s %4s %8s %12s %12s %12s %12s\n", "robot", "dof", "ticks", "p50 [us]", "p99 [us]",

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.hpp"
 #include "hcm/robot/dynamics.hpp"
 #include "hcm/robot/ik.hpp"
 #include "hcm/robot/kinematics.hpp"
@@ -191,16 +192,11 @@ void BenchRobot(const std::string& robot, const std::string& tip, bool quick, st
 int main(int argc, char** argv) {
   std::string json_path;
   bool quick = false;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--json") == 0 && i + 1 < argc) {
-      json_path = argv[++i];
-    } else if (std::strcmp(argv[i], "--quick") == 0) {
-      quick = true;
-    } else {
-      std::fprintf(stderr, "usage: %s [--json PATH] [--quick]\n", argv[0]);
-      return 2;
-    }
-  }
+  CLI::App app{"Dynamics and kinematics per call, hcm beside KDL, on the UR5e, the Panda and the SCARA.",
+               "hcm-bench-dynamics"};
+  app.add_flag("--quick", quick, "fewer repetitions");
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
   std::vector<Row> rows;
   BenchRobot("ur5e", "tool0", quick, rows);
   BenchRobot("panda", "panda_link8", quick, rows);

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.hpp"
 #include "detect_bench.hpp"
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/random.hpp"
@@ -55,32 +56,24 @@ int main(int argc, char** argv) {
   bool refine = true, detect = true;
   double ppf_step = 0.0;
   int only_scene = -1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json" && i + 1 < argc)
-      json_path = argv[++i];
-    else if (a == "--trials" && i + 1 < argc)
-      trials = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--scenes" && i + 1 < argc)
-      scenes = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--threads" && i + 1 < argc)
-      threads = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--ppf-step" && i + 1 < argc)
-      ppf_step = std::atof(argv[++i]);
-    else if (a == "--scene" && i + 1 < argc)
-      only_scene = std::atoi(argv[++i]);
-    else if (a == "--only-detection")
-      refine = false;
-    else if (a == "--only-refinement")
-      detect = false;
-    else {
-      std::fprintf(
-          stderr,
-          "usage: hcm-bench-perception [--json PATH] [--trials N (30)] [--scenes N (12)] [--threads N "
-          "(2)] [--ppf-step FRACTION] [--scene K] [--only-detection | --only-refinement]\n");
-      return 2;
-    }
-  }
+  bool only_detection = false, only_refinement = false;
+  CLI::App app{"Refinement (hcm beside PCL and Open3D) and detection on bulk bins.", "hcm-bench-perception"};
+  app.add_option("--trials", trials, "refinement trials per setting")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--scenes", scenes, "bulk-bin scenes")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--threads", threads, "detector worker threads")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--ppf-step", ppf_step, "PPF distance step as a fraction of the diameter (0 = default)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--scene", only_scene, "run only this scene (index)")->check(CLI::NonNegativeNumber);
+  auto* detection_flag = app.add_flag("--only-detection", only_detection, "skip the refinement rows");
+  app.add_flag("--only-refinement", only_refinement, "skip the detection rows")->excludes(detection_flag);
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
+  refine = !only_detection;
+  detect = !only_refinement;
   // Refiners are compared by the CPU time of the calling thread: Open3D's OpenMP loops run on that thread
   // only (measured: with its default threads, Open3D point-to-plane + Tukey took 219 ms of this thread's
   // CPU vs 43 ms single-threaded).

@@ -1,6 +1,6 @@
 find_package(nlohmann_json REQUIRED)
 hcm_add_bench(planning SOURCES main.cpp DEPS hcm::planning nlohmann_json::nlohmann_json)
-target_compile_definitions(hcm-bench-planning PRIVATE HCM_DEFAULT_MBM_DIR="${CMAKE_SOURCE_DIR}/../shared/benchmarks/mbm")
+target_compile_definitions(hcm-bench-planning PRIVATE HCM_DEFAULT_MBM_DIR="${PROJECT_SOURCE_DIR}/datasets/benchmarks/mbm")
 # --suite bin needs the default cell (hw_sim) and its known static world (apps).
 if(TARGET hcm::sim_cell)
   target_sources(hcm-bench-planning PRIVATE bin_suite.cpp)

@@ -5,7 +5,7 @@
 //   hcm-bench-planning --suite bin [--limit N (problems, default 200)] [--time-limit S] [--set KNOB=VALUE]...
 //                      [--json PATH]
 //
-// DIR is the MBM root (default: <repo>/../shared/benchmarks/mbm) or one family directory. --limit N takes the
+// DIR is the MBM root (default: datasets/benchmarks/mbm) or one family directory. --limit N takes the
 // first N problems of every family. For every problem: validity of start and goal under our sphere model,
 // then the "hcm" planner and the OMPL baseline (RRTConnect + PathSimplifier + the same jerk-limited
 // parameterisation) on the same checker, each timed as the whole call on one thread; every returned
@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_cli.hpp"
 #include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/validation.hpp"
@@ -213,49 +214,9 @@ bool ApplyKnobs(const std::vector<std::string>& knobs, hcm::planning::PlannerCon
   return true;
 }
 
-int Usage(const std::string& error) {
-  std::cerr << "hcm-bench-planning: " << error
-            << "\nusage: hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] "
-               "[--time-limit S] [--set KNOB=VALUE]... [--json PATH]\n       hcm-bench-planning --suite bin "
-               "[--limit N] "
-               "[--time-limit S] [--set KNOB=VALUE]... [--json PATH]\n";
-  return 2;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string suite = "mbm", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR, json_path;
-  int limit = 0;
-  double time_limit = 2.0;
-  std::vector<std::string> knobs;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
-      return argv[++i];
-    };
-    try {
-      if (a == "--suite")
-        suite = value();
-      else if (a == "--robot")
-        robot_name = value();
-      else if (a == "--problems")
-        problems_dir = value();
-      else if (a == "--limit")
-        limit = std::stoi(value());
-      else if (a == "--time-limit")
-        time_limit = std::stod(value());
-      else if (a == "--json")
-        json_path = value();
-      else if (a == "--set")  // a PlannerConfig knob for experiments: NAME=VALUE (see below)
-        knobs.push_back(value());
-      else
-        return Usage("unknown option '" + a + "'");
-    } catch (const std::exception& e) {
-      return Usage(e.what());
-    }
-  }
+int RunBenchmark(const std::string& suite, const std::string& robot_name, const std::string& problems_dir,
+                 const std::string& json_path, int limit, double time_limit,
+                 const std::vector<std::string>& knobs) {
   if (suite == "bin") {
 #ifdef HCM_BENCH_BIN_SUITE
     nlohmann::json result;
@@ -273,12 +234,9 @@ int main(int argc, char** argv) {
     }
     return rc;
 #else
-    return Usage("--suite bin needs the apps module (configure with it)");
+    throw std::runtime_error("--suite bin needs the apps module (configure with it)");
 #endif
   }
-  if (suite != "mbm") return Usage("suite must be mbm or bin");
-  if (robot_name != "panda" && robot_name != "ur5")
-    return Usage("robot must be panda or ur5 for the mbm suite");
 
   namespace fs = std::filesystem;
   std::string mbm_root = problems_dir;
@@ -294,14 +252,14 @@ int main(int argc, char** argv) {
       families = hcm::planning::ListMbmFamilies(mbm_root, robot_name);
     }
   } catch (const std::exception& e) {
-    return Usage(std::string("cannot read problems: ") + e.what());
+    throw std::runtime_error(std::string("cannot read problems: ") + e.what());
   }
 
   const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
   const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
   hcm::planning::PlannerConfig config;
   std::string knob_error;
-  if (!ApplyKnobs(knobs, &config, &knob_error)) return Usage(knob_error);
+  if (!ApplyKnobs(knobs, &config, &knob_error)) throw std::runtime_error(knob_error);
   hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
 
   nlohmann::json problems = nlohmann::json::array();
@@ -458,9 +416,9 @@ int main(int argc, char** argv) {
         {"min_clearance_mm", bs.min_clear},
         {"min_clearance_mm_full_margin", bs.min_clear_full_margin}}}};
   std::printf(
-      "| planner | problems | valid | success | p50 ms | p95 ms | p98 ms | CPU p50 / p95 ms | duration p50 s "
-      "| "
-      "÷ bound p50 | max jerk p98 | min clearance mm (all / full margin) | fallbacks |\n"
+      "| planner | problems | valid | success | wall p50 ms | wall p95 ms | wall p98 ms | CPU p50 / p95 ms | "
+      "duration p50 s | duration ÷ bound p50 | max jerk p98 rad/s³ | min clearance mm (all / full margin) | "
+      "polyline fallbacks |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   auto line = [&](const char* name, const Stats& s) {
     std::printf(
@@ -471,6 +429,14 @@ int main(int argc, char** argv) {
   };
   line("hcm", hs);
   line("ompl-rrtconnect", bs);
+  std::printf(
+      "\nwall / CPU: the whole planning call, wall clock / this thread's CPU time. duration ÷ bound: the "
+      "motion's "
+      "duration over the jerk-limited per-joint minimum time (max over joints; 1 = no rest-to-rest motion "
+      "is faster). max jerk: the largest joint jerk at 1 kHz, 98th percentile over problems. min clearance: "
+      "exact robot-world distance over every 1 kHz sample of every success (full margin: problems whose "
+      "start and goal allow the 5 mm margin). polyline fallbacks: hcm successes timed as a polyline that "
+      "rests at every waypoint because neither the blended timing nor the optimiser passed.\n");
   std::printf(
       "\nchecker: %.2f M states/s (random states in SIMD lanes; one call per state: %.2f M/s); hcm fallbacks "
       "to polyline: %d of %d successes\n",
@@ -484,4 +450,33 @@ int main(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string suite = "mbm", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR, json_path;
+  int limit = 0;
+  double time_limit = 2.0;
+  std::vector<std::string> knobs;
+  CLI::App app{
+      "The planning benchmark: MotionBenchMaker problems (--suite mbm) or pick-and-place problems "
+      "in the default cell (--suite bin).",
+      "hcm-bench-planning"};
+  app.add_option("--suite", suite, "mbm or bin")->check(CLI::IsMember({"mbm", "bin"}))->capture_default_str();
+  app.add_option("--robot", robot_name, "panda or ur5 (mbm suite)")
+      ->check(CLI::IsMember({"panda", "ur5"}))
+      ->capture_default_str();
+  app.add_option("--problems", problems_dir, "MBM root or one family directory")->capture_default_str();
+  app.add_option("--limit", limit, "first N problems of every family (mbm; 0 = all) or N problems (bin; 200)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--time-limit", time_limit, "seconds per planning call")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--set", knobs, "PlannerConfig knob NAME=VALUE for experiments (repeatable)");
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
+  return hcm::bench::RunReportingErrors("hcm-bench-planning", [&] {
+    return RunBenchmark(suite, robot_name, problems_dir, json_path, limit, time_limit, knobs);
+  });
 }

@@ -19,6 +19,7 @@
 #include <random>
 
 #include "../bench_stats.hpp"
+#include "bench_cli.hpp"
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/planning/distance_field.hpp"
 #include "hcm/planning/exact_validator.hpp"
@@ -239,28 +240,7 @@ nlohmann::json Field(double resolution) {
           {"checksum", sink}};
 }
 
-int Usage(const std::string& why) {
-  std::cerr << why << "\nusage: hcm-bench-planning_world [--mbm DIR] [--limit N] [--json PATH]\n";
-  return 2;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string mbm = HCM_DEFAULT_MBM_DIR, json_path;
-  int limit = 10;
-  for (int i = 1; i < argc; i += 2) {
-    const std::string a = argv[i];
-    if (i + 1 >= argc) return Usage("missing value after " + a);
-    if (a == "--mbm")
-      mbm = argv[i + 1];
-    else if (a == "--limit")
-      limit = std::stoi(argv[i + 1]);
-    else if (a == "--json")
-      json_path = argv[i + 1];
-    else
-      return Usage("unknown option '" + a + "'");
-  }
+int RunBenchmark(const std::string& mbm, int limit, const std::string& json_path) {
   nlohmann::json exact = nlohmann::json::array();
   exact.push_back(Summary("mbm-panda", MbmExact(mbm, "panda", limit)));
   exact.push_back(Summary("mbm-ur5", MbmExact(mbm, "ur5", limit)));
@@ -297,4 +277,23 @@ int main(int argc, char** argv) {
               << " |\n";
   if (!json_path.empty()) std::ofstream(json_path) << out.dump(1) << "\n";
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string mbm = HCM_DEFAULT_MBM_DIR, json_path;
+  int limit = 10;
+  CLI::App app{
+      "The planning world's exact and sensed parts: FCL validation, OctoMap occupancy, the distance "
+      "field.",
+      "hcm-bench-planning_world"};
+  app.add_option("--mbm", mbm, "MBM root")->capture_default_str();
+  app.add_option("--limit", limit, "first N problems of every family")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
+  return hcm::bench::RunReportingErrors("hcm-bench-planning_world",
+                                        [&] { return RunBenchmark(mbm, limit, json_path); });
 }

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "../bench_stats.hpp"
+#include "bench_cli.hpp"
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/geometry/random.hpp"
 #include "hcm/hw_sim/depth_camera.hpp"
@@ -92,14 +93,6 @@ Bench MakeScene(std::uint64_t seed) {
   return b;
 }
 
-int Usage(const char* argv0, int code) {
-  std::fprintf(code ? stderr : stdout,
-               "usage: %s [--json PATH] [--iterations N (default 200)] [--seed S (default 1)] [--dump DIR "
-               "(last frame per profile as 16-bit PGM)] [--seconds S (default 20, stepping)]\n",
-               argv0);
-  return code;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -107,36 +100,17 @@ int main(int argc, char** argv) {
   int iterations = 200;
   double seconds = 20.0;
   std::uint64_t seed = 1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") return Usage(argv[0], 0);
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "hcm-bench-sim: option '%s' needs a value or is unknown\n", a.c_str());
-      return Usage(argv[0], 2);
-    }
-    if (a == "--json") {
-      json_path = argv[++i];
-    } else if (a == "--iterations") {
-      iterations = std::atoi(argv[++i]);
-      if (iterations < 1) {
-        std::fprintf(stderr, "hcm-bench-sim: --iterations must be >= 1\n");
-        return 2;
-      }
-    } else if (a == "--dump") {
-      dump_dir = argv[++i];
-    } else if (a == "--seconds") {
-      seconds = std::atof(argv[++i]);
-      if (!(seconds > 0)) {
-        std::fprintf(stderr, "hcm-bench-sim: --seconds must be > 0\n");
-        return 2;
-      }
-    } else if (a == "--seed") {
-      seed = std::strtoull(argv[++i], nullptr, 10);
-    } else {
-      std::fprintf(stderr, "hcm-bench-sim: unknown option '%s'\n", a.c_str());
-      return Usage(argv[0], 2);
-    }
-  }
+  CLI::App app{"The simulated cell: depth rendering per noise profile and world stepping.", "hcm-bench-sim"};
+  app.add_option("--iterations", iterations, "renders per profile")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--seed", seed, "scene seed")->capture_default_str();
+  app.add_option("--dump", dump_dir, "write the last frame per profile as 16-bit PGM into DIR");
+  app.add_option("--seconds", seconds, "simulated seconds of stepping")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
 
   const Bench bench = MakeScene(seed);
   std::size_t total_triangles = 0;

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "../planning/mbm_bench.hpp"
+#include "bench_cli.hpp"
 #include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/time_optimal.hpp"
@@ -99,51 +100,19 @@ nlohmann::json TorqueHeadroom(const std::string& urdf, double torque_margin, int
   return out;
 }
 
-int Usage(const std::string& error) {
-  std::cerr << "hcm-bench-timing: " << error
-            << "\nusage: hcm-bench-timing --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S] "
-               "[--deviation RAD] [--json PATH]\n       hcm-bench-timing --headroom URDF [--json PATH]\n";
-  return 2;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string robot_name = "ur5", mbm_root = HCM_DEFAULT_MBM_DIR, json_path, headroom_urdf;
-  int limit = 0;
-  double time_limit = 2.0;
-  pl::TimeOptimalOptions options;
-  options.blend.max_deviation = pl::PlannerConfig{}.blend_deviation;
-  // Option name -> what its value sets.
-  const std::map<std::string, std::function<void(const std::string&)>> setters = {
-      {"--robot", [&](const std::string& v) { robot_name = v; }},
-      {"--problems", [&](const std::string& v) { mbm_root = v; }},
-      {"--limit", [&](const std::string& v) { limit = std::stoi(v); }},
-      {"--time-limit", [&](const std::string& v) { time_limit = std::stod(v); }},
-      {"--deviation", [&](const std::string& v) { options.blend.max_deviation = std::stod(v); }},
-      {"--json", [&](const std::string& v) { json_path = v; }},
-      {"--headroom", [&](const std::string& v) { headroom_urdf = v; }}};
-  for (int i = 1; i < argc; i += 2) {
-    const auto it = setters.find(argv[i]);
-    if (it == setters.end()) return Usage(std::string("unknown option '") + argv[i] + "'");
-    if (i + 1 >= argc) return Usage(std::string("missing value after ") + argv[i]);
-    try {
-      it->second(argv[i + 1]);
-    } catch (const std::exception& e) {
-      return Usage(std::string("bad value for ") + argv[i] + ": " + e.what());
-    }
-  }
+int RunBenchmark(const std::string& robot_name, const std::string& mbm_root, const std::string& json_path,
+                 const std::string& headroom_urdf, int limit, double time_limit,
+                 const pl::TimeOptimalOptions& options) {
   if (!headroom_urdf.empty()) {
     const nlohmann::json headroom = TorqueHeadroom(headroom_urdf, 0.8, 5000);
     if (!json_path.empty()) std::ofstream(json_path) << headroom.dump(1) << "\n";
     return 0;
   }
-  if (robot_name != "panda" && robot_name != "ur5") return Usage("robot must be panda or ur5");
   std::vector<std::string> families;
   try {
     families = pl::ListMbmFamilies(mbm_root, robot_name);
   } catch (const std::exception& e) {
-    return Usage(std::string("cannot read problems: ") + e.what());
+    throw std::runtime_error(std::string("cannot read problems: ") + e.what());
   }
   const pl::MbmRobot robot = pl::LoadMbmRobot(mbm_root, robot_name);
   const pl::KinematicLimits limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
@@ -261,4 +230,36 @@ int main(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string robot_name = "ur5", mbm_root = HCM_DEFAULT_MBM_DIR, json_path, headroom_urdf;
+  int limit = 0;
+  double time_limit = 2.0;
+  pl::TimeOptimalOptions options;
+  options.blend.max_deviation = pl::PlannerConfig{}.blend_deviation;
+  CLI::App app{
+      "Durations of the same planned paths timed as a polyline and by the blended time-optimal "
+      "timing, on MotionBenchMaker problems; or (--headroom) the torque headroom of a URDF.",
+      "hcm-bench-timing"};
+  app.add_option("--robot", robot_name, "panda or ur5")
+      ->check(CLI::IsMember({"panda", "ur5"}))
+      ->capture_default_str();
+  app.add_option("--problems", mbm_root, "MBM root")->capture_default_str();
+  app.add_option("--limit", limit, "first N problems of every family (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--time-limit", time_limit, "seconds per planning call")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--deviation", options.blend.max_deviation, "blend deviation (rad)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--headroom", headroom_urdf, "print the torque headroom of this URDF instead");
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
+  return hcm::bench::RunReportingErrors("hcm-bench-timing", [&] {
+    return RunBenchmark(robot_name, mbm_root, json_path, headroom_urdf, limit, time_limit, options);
+  });
 }

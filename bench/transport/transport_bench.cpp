@@ -39,6 +39,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_cli.hpp"
 #include "hcm/transport/function_client.hpp"
 #include "hcm/transport/function_server.hpp"
 #include "hcm/transport/remote_subsystems.hpp"
@@ -380,27 +381,23 @@ int main(int argc, char** argv) {
   double stream_seconds = 5.0;
   double rate_hz = 1000.0;
   std::string hcm = SiblingHcm();
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json" && i + 1 < argc)
-      json_path = argv[++i];
-    else if (a == "--commands" && i + 1 < argc)
-      commands = std::stoi(argv[++i]);
-    else if (a == "--stream-seconds" && i + 1 < argc)
-      stream_seconds = std::stod(argv[++i]);
-    else if (a == "--rate-hz" && i + 1 < argc)
-      rate_hz = std::stod(argv[++i]);
-    else if (a == "--hcm" && i + 1 < argc)
-      hcm = argv[++i];
-    else if (a == "--no-cell")
-      hcm.clear();
-    else {
-      std::cerr
-          << "usage: hcm-bench-transport [--json PATH] [--commands N] [--stream-seconds S] [--rate-hz R] "
-             "[--hcm PATH | --no-cell]\n";
-      return 2;
-    }
-  }
+  bool no_cell = false;
+  CLI::App app{"The gRPC interface: command round trips, streams, and the served cell.",
+               "hcm-bench-transport"};
+  app.add_option("--commands", commands, "work commands to send")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--stream-seconds", stream_seconds, "seconds of streaming")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--rate-hz", rate_hz, "stream rate")
+      ->check(CLI::Range(1.0, 100000.0))
+      ->capture_default_str();
+  auto* hcm_option = app.add_option("--hcm", hcm, "the hcm executable for the served-cell rows");
+  app.add_flag("--no-cell", no_cell, "skip the served-cell rows")->excludes(hcm_option);
+  app.add_option("--json", json_path, "write the results as JSON");
+  if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
+  if (no_cell) hcm.clear();
   const std::string journal = (std::filesystem::temp_directory_path() /
                                ("hcm-bench-transport-" + std::to_string(::getpid()) + ".journal"))
                                   .string();

@@ -16,7 +16,7 @@
 namespace hcm::planning {
 namespace {
 
-const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm";
 
 KinematicLimits PandaLimits(const robot::RobotModel& model) {
   Eigen::VectorXd acc(7), jerk(7);

@@ -9,7 +9,7 @@
 namespace hcm::planning {
 namespace {
 
-const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm";
 
 TEST(MbmProblemTest, LoadsPandaBoxProblemOne) {
   const MbmRobot robot = LoadMbmRobot(kMbm, "panda");

@@ -14,7 +14,7 @@
 namespace hcm::planning {
 namespace {
 
-const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm";
 
 Eigen::VectorXd RandomQ(const robot::RobotModel& model, std::mt19937& rng) {
   Eigen::VectorXd q(model.dof());

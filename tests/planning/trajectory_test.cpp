@@ -10,7 +10,7 @@
 namespace hcm::planning {
 namespace {
 
-const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm";
+const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm";
 
 // Integrates the profile numerically and checks bounds, continuity and the end state.
 void CheckProfile(double d, double v, double a, double j) {

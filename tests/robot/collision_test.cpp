@@ -13,7 +13,7 @@
 namespace hcm::robot {
 namespace {
 
-const std::string kMbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm/";
+const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm/";
 const std::string kRobots = std::string(HCM_SOURCE_DIR) + "/datasets/robots/";
 
 RobotModel LoadMbm(const std::string& file) {

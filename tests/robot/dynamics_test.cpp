@@ -1,4 +1,3 @@
-#include "test_robots.hpp"
 #include "hcm/robot/dynamics.hpp"
 
 #include <gtest/gtest.h>
@@ -16,6 +15,7 @@
 #include "hcm/robot/kinematics.hpp"
 #include "hcm/robot/model.hpp"
 #include "kdl_from_urdf.hpp"
+#include "test_robots.hpp"
 
 // Counting global allocator: proves the dynamics allocate nothing after RobotData is built. (GCC flags the
 // malloc/free pairing of a replaced operator new/delete once inlined; the pairing is correct here.)

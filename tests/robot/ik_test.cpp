@@ -1,4 +1,3 @@
-#include "test_robots.hpp"
 #include "hcm/robot/ik.hpp"
 
 #include <gtest/gtest.h>
@@ -6,6 +5,7 @@
 #include <random>
 
 #include "hcm/robot/kinematics.hpp"
+#include "test_robots.hpp"
 
 namespace hcm::robot {
 namespace {

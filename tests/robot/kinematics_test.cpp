@@ -1,4 +1,3 @@
-#include "test_robots.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 #include <gtest/gtest.h>
@@ -8,6 +7,7 @@
 
 #include "hcm/robot/data.hpp"
 #include "hcm/robot/model.hpp"
+#include "test_robots.hpp"
 
 namespace hcm::robot {
 namespace {
@@ -159,7 +159,7 @@ TEST(Kinematics, JacobianDotTimesQdotMatchesFiniteDifferences) {
 }
 
 TEST(Kinematics, MbmSpherizedUrdfsLoadAndRun) {
-  const std::string mbm = std::string(HCM_SHARED_DIR) + "/benchmarks/mbm/";
+  const std::string mbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm/";
   LoadOptions options;
   options.allow_zero_mass_links = true;  // MBM's panda_link8 / panda_grasptarget declare mass 0
   const RobotModel panda = RobotModel::FromUrdfFile(mbm + "panda/panda_spherized.urdf", options);

@@ -16,7 +16,7 @@
 //    Each candidate pair from the broadphase is first tested with FCL's boolean collide (a contact fails at
 //    once and its distance counts as 0); only pairs that do not touch get an unsigned fcl::distance (GJK,
 //    libccd). No signed-distance query is ever made: Debian's FCL 0.7 is built with assertions and aborted
-//    the process on penetrating mesh–primitive signed-distance queries (shared/reference/lessons.md).
+//    the process on penetrating mesh–primitive signed-distance queries.
 //  * self: the checked link pairs (robot::SelfCollisionCheckPairs with the given disabled pairs) do not touch
 //    (boolean collide; distance >= 0, the same rule as the planner's self pairs).
 //

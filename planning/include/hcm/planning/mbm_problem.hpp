@@ -1,6 +1,6 @@
 // MotionBenchMaker (MBM) problems: MoveIt YAML `requestNNNN.yaml` (start joint state + joint-space goal
 // constraints) and `sceneNNNN.yaml` (collision objects as box / cylinder / sphere primitives), as shipped in
-// ../shared/benchmarks/mbm/<robot>/<family>_<robot>/.
+// datasets/benchmarks/mbm/<robot>/<family>_<robot>/.
 //
 // Conventions of the files (docs/planning.md): quaternions [x, y, z, w]; box dimensions are full sides;
 // cylinder dimensions are [height, radius]; sphere [radius]; poses in the planning frame "world", which is
