@@ -7,4 +7,4 @@ find_package(yaml-cpp REQUIRED)
 hcm_add_module(robot
   SOURCES src/model.cpp src/data.cpp src/kinematics.cpp src/dynamics.cpp src/collision.cpp src/ik.cpp
   PUBLIC_DEPS Eigen3::Eigen
-  PRIVATE_DEPS urdfdom::urdfdom_model tinyxml2::tinyxml2 yaml-cpp)
+  PRIVATE_DEPS hcm::common urdfdom::urdfdom_model tinyxml2::tinyxml2 yaml-cpp)

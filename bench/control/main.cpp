@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
       "Panda.",
       "hcm-bench-control"};
   app.add_option("--ticks", ticks, "ticks per robot")
-      ->check(CLI::Range(100L, 100000000L))
+      ->check(hcm::bench::Number(100, 1e8))
       ->capture_default_str();
   app.add_option("--json", json_path, "write the results as JSON");
   if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;

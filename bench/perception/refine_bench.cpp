@@ -59,15 +59,15 @@ int main(int argc, char** argv) {
   bool only_detection = false, only_refinement = false;
   CLI::App app{"Refinement (hcm beside PCL and Open3D) and detection on bulk bins.", "hcm-bench-perception"};
   app.add_option("--trials", trials, "refinement trials per setting")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
-  app.add_option("--scenes", scenes, "bulk-bin scenes")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--scenes", scenes, "bulk-bin scenes")->check(hcm::bench::Positive())->capture_default_str();
   app.add_option("--threads", threads, "detector worker threads")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--ppf-step", ppf_step, "PPF distance step as a fraction of the diameter (0 = default)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--scene", only_scene, "run only this scene (index)")->check(CLI::NonNegativeNumber);
+      ->check(hcm::bench::NonNegative());
+  app.add_option("--scene", only_scene, "run only this scene (index)")->check(hcm::bench::NonNegative());
   auto* detection_flag = app.add_flag("--only-detection", only_detection, "skip the refinement rows");
   app.add_flag("--only-refinement", only_refinement, "skip the detection rows")->excludes(detection_flag);
   app.add_option("--json", json_path, "write the results as JSON");

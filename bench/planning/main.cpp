@@ -469,9 +469,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--problems", problems_dir, "MBM root or one family directory")->capture_default_str();
   app.add_option("--limit", limit, "first N problems of every family (mbm; 0 = all) or N problems (bin; 200)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(hcm::bench::NonNegative());
   app.add_option("--time-limit", time_limit, "seconds per planning call")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--set", knobs, "PlannerConfig knob NAME=VALUE for experiments (repeatable)");
   app.add_option("--json", json_path, "write the results as JSON");

@@ -290,7 +290,7 @@ int main(int argc, char** argv) {
       "hcm-bench-planning_world"};
   app.add_option("--mbm", mbm, "MBM root")->capture_default_str();
   app.add_option("--limit", limit, "first N problems of every family")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--json", json_path, "write the results as JSON");
   if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;

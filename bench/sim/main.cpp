@@ -102,12 +102,12 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   CLI::App app{"The simulated cell: depth rendering per noise profile and world stepping.", "hcm-bench-sim"};
   app.add_option("--iterations", iterations, "renders per profile")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--seed", seed, "scene seed")->capture_default_str();
   app.add_option("--dump", dump_dir, "write the last frame per profile as 16-bit PGM into DIR");
   app.add_option("--seconds", seconds, "simulated seconds of stepping")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--json", json_path, "write the results as JSON");
   if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;

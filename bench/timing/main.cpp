@@ -249,12 +249,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--problems", mbm_root, "MBM root")->capture_default_str();
   app.add_option("--limit", limit, "first N problems of every family (0 = all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(hcm::bench::NonNegative());
   app.add_option("--time-limit", time_limit, "seconds per planning call")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--deviation", options.blend.max_deviation, "blend deviation (rad)")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--headroom", headroom_urdf, "print the torque headroom of this URDF instead");
   app.add_option("--json", json_path, "write the results as JSON");

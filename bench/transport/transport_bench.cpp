@@ -385,13 +385,13 @@ int main(int argc, char** argv) {
   CLI::App app{"The gRPC interface: command round trips, streams, and the served cell.",
                "hcm-bench-transport"};
   app.add_option("--commands", commands, "work commands to send")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--stream-seconds", stream_seconds, "seconds of streaming")
-      ->check(CLI::PositiveNumber)
+      ->check(hcm::bench::Positive())
       ->capture_default_str();
   app.add_option("--rate-hz", rate_hz, "stream rate")
-      ->check(CLI::Range(1.0, 100000.0))
+      ->check(hcm::bench::Number(1, 1e5))
       ->capture_default_str();
   auto* hcm_option = app.add_option("--hcm", hcm, "the hcm executable for the served-cell rows");
   app.add_flag("--no-cell", no_cell, "skip the served-cell rows")->excludes(hcm_option);

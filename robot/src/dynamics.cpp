@@ -1,7 +1,5 @@
 #include "hcm/robot/dynamics.hpp"
 
-#include <cassert>
-
 #include "internal.hpp"
 
 namespace hcm::robot {
@@ -19,7 +17,8 @@ template <bool kWithVelocity, bool kWithAcceleration>
 void RneaImpl(const RobotModel& model, RobotData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>* qd, const Eigen::Ref<const Eigen::VectorXd>* qdd) {
   const int n = model.dof();
-  assert(q.size() == n && data.tau.size() == n);
+  internal::CheckJointVector(model, q, "q");
+  internal::CheckData(model, data);
   Eigen::Vector3d w_p = Eigen::Vector3d::Zero();
   Eigen::Vector3d dw_p = Eigen::Vector3d::Zero();
   Eigen::Vector3d dv_p = -model.gravity();
@@ -83,7 +82,8 @@ const Eigen::VectorXd& Rnea(const RobotModel& model, RobotData& data,
                             const Eigen::Ref<const Eigen::VectorXd>& q,
                             const Eigen::Ref<const Eigen::VectorXd>& qd,
                             const Eigen::Ref<const Eigen::VectorXd>& qdd) {
-  assert(qd.size() == model.dof() && qdd.size() == model.dof());
+  internal::CheckJointVector(model, qd, "qd");
+  internal::CheckJointVector(model, qdd, "qdd");
   RneaImpl<true, true>(model, data, q, &qd, &qdd);
   return data.tau;
 }
@@ -91,7 +91,7 @@ const Eigen::VectorXd& Rnea(const RobotModel& model, RobotData& data,
 const Eigen::VectorXd& NonlinearEffects(const RobotModel& model, RobotData& data,
                                         const Eigen::Ref<const Eigen::VectorXd>& q,
                                         const Eigen::Ref<const Eigen::VectorXd>& qd) {
-  assert(qd.size() == model.dof());
+  internal::CheckJointVector(model, qd, "qd");
   RneaImpl<true, false>(model, data, q, &qd, nullptr);
   return data.tau;
 }
@@ -105,7 +105,8 @@ const Eigen::VectorXd& Gravity(const RobotModel& model, RobotData& data,
 const Eigen::MatrixXd& Crba(const RobotModel& model, RobotData& data,
                             const Eigen::Ref<const Eigen::VectorXd>& q) {
   const int n = model.dof();
-  assert(q.size() == n);
+  internal::CheckJointVector(model, q, "q");
+  internal::CheckData(model, data);
   for (int i = 0; i < n; ++i) {
     RobotData::BodyState& s = data.body[i];
     UpdateJointTransform(model.bodies()[i], model.joints()[i].IsRotational(), q(i), s);
@@ -159,7 +160,10 @@ const Eigen::VectorXd& Aba(const RobotModel& model, RobotData& data,
                            const Eigen::Ref<const Eigen::VectorXd>& qd,
                            const Eigen::Ref<const Eigen::VectorXd>& tau) {
   const int n = model.dof();
-  assert(q.size() == n && qd.size() == n && tau.size() == n);
+  internal::CheckJointVector(model, q, "q");
+  internal::CheckJointVector(model, qd, "qd");
+  internal::CheckJointVector(model, tau, "tau");
+  internal::CheckData(model, data);
   // Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
   Eigen::Vector3d w_p = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_p = Eigen::Vector3d::Zero();

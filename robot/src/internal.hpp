@@ -3,10 +3,26 @@
 
 #include <cmath>
 
+#include "hcm/common/throw.hpp"
 #include "hcm/robot/data.hpp"
 #include "hcm/robot/model.hpp"
 
 namespace hcm::robot::internal {
+
+// A joint-space vector passed in must have one entry per DOF (caller's mistake otherwise: throws).
+inline void CheckJointVector(const RobotModel& model, const Eigen::Ref<const Eigen::VectorXd>& v,
+                             const char* name) {
+  HCM_THROW_UNLESS(v.size() == model.dof(), name << " has " << v.size() << " entries; robot '" << model.name()
+                                                 << "' has " << model.dof() << " DOF");
+}
+
+// The RobotData must have been made for this model (RobotData(model)).
+inline void CheckData(const RobotModel& model, const RobotData& data) {
+  HCM_THROW_UNLESS(
+      static_cast<int>(data.body.size()) == model.dof() && data.X_base_link.size() == model.links().size(),
+      "the RobotData was made for another model than robot '" << model.name() << "' (" << data.body.size()
+                                                              << " bodies, not " << model.dof() << ")");
+}
 
 // z × v for the unit z axis.
 inline Eigen::Vector3d CrossZ(const Eigen::Vector3d& v) { return Eigen::Vector3d(-v.y(), v.x(), 0.0); }

@@ -1,7 +1,5 @@
 #include "hcm/robot/kinematics.hpp"
 
-#include <cassert>
-
 #include "internal.hpp"
 
 namespace hcm::robot {
@@ -10,7 +8,8 @@ using internal::UpdateJointTransform;
 
 void ForwardKinematics(const RobotModel& model, RobotData& data, const Eigen::Ref<const Eigen::VectorXd>& q) {
   const int n = model.dof();
-  assert(q.size() == n && static_cast<int>(data.body.size()) == n);
+  internal::CheckJointVector(model, q, "q");
+  internal::CheckData(model, data);
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
   for (int i = 0; i < n; ++i) {
@@ -26,7 +25,7 @@ void ForwardKinematics(const RobotModel& model, RobotData& data, const Eigen::Re
 
 void UpdateLinkPoses(const RobotModel& model, RobotData& data) {
   const auto& links = model.links();
-  assert(data.X_base_link.size() == links.size());
+  internal::CheckData(model, data);
   for (size_t k = 0; k < links.size(); ++k) {
     const LinkFrame& link = links[k];
     data.X_base_link[k] = link.body < 0 ? link.X_body_link : data.X_base_body[link.body] * link.X_body_link;
@@ -70,7 +69,9 @@ const Matrix6Xd& TcpJacobian(const RobotModel& model, RobotData& data, JacobianF
 
 const Matrix6Xd& FrameJacobian(const RobotModel& model, RobotData& data, int link_index,
                                const Eigen::Isometry3d& X_link_frame, JacobianFrame frame) {
-  assert(link_index >= 0 && link_index < static_cast<int>(model.links().size()));
+  HCM_THROW_UNLESS(link_index >= 0 && link_index < static_cast<int>(model.links().size()),
+                   "link index " << link_index << " is not one of robot '" << model.name() << "'s "
+                                 << model.links().size() << " links");
   const LinkFrame& link = model.links()[link_index];
   const Eigen::Isometry3d X_base_frame =
       (link.body < 0 ? link.X_body_link : data.X_base_body[link.body] * link.X_body_link) * X_link_frame;

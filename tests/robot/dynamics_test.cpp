@@ -1,5 +1,6 @@
 #include "hcm/robot/dynamics.hpp"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -144,6 +145,24 @@ TEST(Dynamics, ArmatureAddsToDiagonalAndTorque) {
   const Eigen::MatrixXd M = Crba(model, data, q);
   const Eigen::MatrixXd M_bare = Crba(bare, bare_data, q);
   EXPECT_LT((M - M_bare - Eigen::MatrixXd(model.Armature().asDiagonal())).norm(), 1e-12);
+}
+
+TEST(Dynamics, WrongSizesThrowInEveryBuild) {
+  using ::testing::HasSubstr;
+  using ::testing::ThrowsMessage;
+  const RobotModel panda = RobotModel::FromUrdfFile(kRobots + "panda.urdf");
+  const RobotModel ur5e = RobotModel::FromUrdfFile(kRobots + "ur5e.urdf");
+  RobotData data(panda), ur5e_data(ur5e);
+  const Eigen::VectorXd q7 = Eigen::VectorXd::Zero(7), q6 = Eigen::VectorXd::Zero(6);
+  EXPECT_THAT([&] { Rnea(panda, data, q7, q6, q7); },
+              ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("qd has 6 entries; robot '" + panda.name() + "' has 7 DOF")));
+  EXPECT_THAT([&] { Gravity(panda, data, q6); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("q has 6 entries")));
+  EXPECT_THAT([&] { Crba(panda, ur5e_data, q7); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("the RobotData was made for another model")));
+  EXPECT_THAT([&] { ForwardKinematics(panda, data, q6); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("q has 6 entries")));
 }
 
 TEST(Dynamics, PayloadAttachDetachAtRunTime) {

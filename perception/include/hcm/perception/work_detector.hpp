@@ -52,11 +52,10 @@ namespace hcm::perception {
 struct WorkDetectorConfig {
   double voxel = 0.002;             // m: scene voxel for segmentation and refinement
   double ppf_step_fraction = 0.05;  // PPF distance step as a fraction of the part diameter
-  // Reference points per PPF search (the segment's thinned points, evenly strided). Measured in session 7
-  // (with its other defaults): 30 and 35 found as many bulk-bin parts with a sixth less voting time, but
-  // moved the eval sample's median MSSD from 0.46 mm (40) to 0.54 and 0.63 mm (38: 0.65) and 30 left the
-  // isolated L-bracket at its second pose at 3.7 mm MSSD; 25 missed the isolated T-pipe at one pose
-  // (session 6).
+  // Reference points per PPF search (the segment's thinned points, evenly strided). Fewer find as many
+  // bulk-bin parts with less voting, but 30–38 raise the eval sample's median MSSD from 0.46 mm to
+  // 0.54–0.65 mm, 30 leaves the isolated L-bracket at 3.7 mm MSSD at one pose, and 25 misses the isolated
+  // T-pipe at one pose.
   int ppf_reference_points = 40;
   int model_samples = 4000;         // dense model samples for refinement and verification
   double plane_threshold = 0.0025;  // m: RANSAC inlier distance for the bin floor / walls
@@ -126,11 +125,10 @@ struct WorkDetectorConfig {
       DefaultRefiner();  // 400 scene points, 25 iterations (2 IRLS Gauss–Newton steps each)
   PoseRefinerConfig polish = DefaultPolish();
   // A refined hypothesis with support ratio and inlier fraction both ≥ these ends the search for the
-  // current instance (later hypotheses are not tried); values > 1 switch it off. Measured: 0.97 / 0.95
-  // cost the hex nut and L-bracket 1–4 mm on the isolated-part test (session 3, before the staged
-  // refinement); 0.97 / 0.97 raised the eval sample's median MSSD from 0.396 to 0.447 mm; 0.99 / 0.99
-  // leaves it at 0.396 mm and the bulk bins' found / false counts unchanged, with about a third less
-  // verification CPU.
+  // current instance (later hypotheses are not tried); values > 1 switch it off. 0.99 / 0.99 leaves the
+  // eval sample's median MSSD and the bulk bins' found / false counts as without it, with about a third
+  // less verification CPU; 0.97 / 0.97 raises the median MSSD by 0.05 mm and 0.97 / 0.95 cost the hex nut
+  // and L-bracket 1–4 mm on the isolated-part test.
   double early_accept_support = 0.99;
   double early_accept_inliers = 0.99;
   // The coarse pass refines the ranked hypotheses one by one and stops after one whose quick projection
@@ -144,8 +142,8 @@ struct WorkDetectorConfig {
     PoseRefinerConfig c;
     c.max_scene_points = 400;  // 200 or 300 cost the isolated box up to 2.7 mm MSSD
     c.max_iterations = 25;
-    // The correspondences are re-matched every outer iteration: 2 Gauss–Newton steps per match (4 before
-    // session 7) found the same parts on the bulk bins (449 vs 450 of 518) with a quarter less refinement.
+    // The correspondences are re-matched every outer iteration: 2 Gauss–Newton steps per match find the
+    // same parts on the bulk bins as 4 (449 vs 450 of 518) with a quarter less refinement.
     c.solver_iterations = 2;
     c.point_to_point_weight = 0.3;
     c.solver = PoseRefinerConfig::Solver::kGaussNewton;

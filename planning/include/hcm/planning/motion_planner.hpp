@@ -91,9 +91,9 @@ struct PlanOutcome {
 struct PlannerConfig {
   // Margins are robot–world clearances (sphere inflation against obstacles); each is reduced per query to the
   // start's and goal's own clearance when they are nearer (see above).
-  // m, while searching (RRTConnect, shortcuts, blends) and in the optimiser's dense checks (>= 0). 6 mm (was
-  // 8): half the RRTConnect time in MotionBenchMaker's cage family, the 5 mm validated clearance unchanged
-  // (a polyline that then fails validation gets a new seed, see above).
+  // m, while searching (RRTConnect, shortcuts, blends) and in the optimiser's dense checks (>= 0). 6 mm costs
+  // half the RRTConnect time of 8 mm in MotionBenchMaker's cage family and keeps the 5 mm validated
+  // clearance (a polyline that then fails validation gets a new seed, see above).
   double planning_margin = 0.006;
   double validation_margin = 0.005;  // m, guaranteed by the dense validation (>= 0, <= planning_margin)
   double edge_resolution = 0.02;     // rad, max joint step between checked states on an edge (> 0)
@@ -134,8 +134,7 @@ struct PlannerConfig {
   // is not available (its blended path collides down to the smallest deviation, it is not faster than the
   // polyline, or it fails validation) — the blended timing is faster than the optimiser's uniformly scaled
   // curve in almost every case and takes a few ms, the optimiser up to optimiser_cpu_time_limit_s;
-  // kAlways: first (the second session's order; the blended timing replaces it when faster, see
-  // blend_when_faster); kNever.
+  // kAlways: on every seed (the blended timing replaces it when faster, see blend_when_faster); kNever.
   enum class OptimiserPolicy { kWhenBlendFails, kAlways, kNever };
   OptimiserPolicy optimiser_policy = OptimiserPolicy::kWhenBlendFails;
   // kHcm: every timing (double-S, blended TOPP, polyline, the optimiser's scaling) uses the jerk limits

@@ -90,8 +90,8 @@ struct PickPlaceOptions {
   // "to_pregrasp" when its straight joint line is blocked: seeded with the path up to the pick branch's lift
   // configuration and down to the pre-grasp (out of the container and back in; MotionPlanner::PlanFromState
   // from rest with that WarmStart: edges re-checked, blocked ones bridged, method "via lift: warm-..."),
-  // instead of a cold RRTConnect. Bin suite (200 problems, 179 valid): CPU p50 12.6 -> 10.1 ms, to_pregrasp
-  // motion median 0.075 s (mean 0.18 s) shorter.
+  // instead of a cold RRTConnect: on the bin suite (hcm-bench-planning --suite bin) about a fifth less CPU
+  // per pick-place call and a shorter to_pregrasp motion than the cold search.
   bool seed_through_lift = true;
   bool IsValid(std::string* why) const;
 };

@@ -2,7 +2,9 @@
 //     M(q) q̈ + h(q, q̇) = τ,    h = C(q, q̇) q̇ + g(q)
 // with M including the armature on its diagonal (so τ also contains armature·q̈), gravity from
 // model.gravity(), and the run-time payload of the RobotData if one is attached. Friction is not part of
-// these (see JointFriction). Vectors have model.dof() entries (assert). No heap allocation.
+// these (see JointFriction). Vectors must have model.dof() entries and the RobotData must be made for the
+// model: otherwise std::invalid_argument naming the vector and the sizes (in every build). No heap
+// allocation.
 #pragma once
 
 #include <Eigen/Core>

@@ -3,7 +3,8 @@
 //  * kWorldAligned: the velocity of the frame origin and the angular velocity, both in base axes
 //    (Pinocchio's LOCAL_WORLD_ALIGNED; what KDL's ChainJntToJacSolver returns for the tip).
 //  * kLocal: the same two vectors in the frame's own axes (the "body" Jacobian of that frame).
-// Vectors q, qd must have model.dof() entries (assert). No heap allocation.
+// Vectors q, qd must have model.dof() entries and the RobotData must be made for the model, or
+// std::invalid_argument names the mistake (in every build). No heap allocation.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,0 +1,1 @@
+hcm_add_test(throw_test.cpp DEPS hcm::common GTest::gmock)
