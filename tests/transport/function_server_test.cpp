@@ -7,6 +7,7 @@
 
 #include <barrier>
 #include <cmath>
+#include <filesystem>
 #include <map>
 
 #include "hcm/manipulation/command_intake.hpp"
@@ -320,6 +321,137 @@ TEST(TransportFunctionServer, UnreachableFunctionIsUnavailableAndThePortSaysFata
   const hi::CommandReception reception = client.SendWorkCommand(Command(1));
   EXPECT_EQ(reception.response, hi::WorkCommandResponse::kFatalError);
   EXPECT_NE(reception.message.find("unavailable"), std::string::npos);
+}
+
+// Issue: `received`, then kill -9 two seconds later: after the restart the command's result never came.
+TEST(TransportFunctionServer, CommandReceivedBeforeACrashGetsOneFailedResultAfterTheRestart) {
+  TempDir dir;
+  const std::string journal = dir.file("journal");
+  const std::string at_crash = dir.file("journal-at-crash");
+  {
+    Cell cell(journal);
+    cell.runner.Hold();
+    FunctionClient client(cell.endpoint());
+    ASSERT_EQ(client.Send(Command(201), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+    ASSERT_TRUE(cell.runner.WaitRunning());
+    // What the disk holds when the process is killed now.
+    std::filesystem::copy_file(journal, at_crash);
+  }
+  Cell restarted(at_crash);
+  ASSERT_TRUE(restarted.started);
+  FunctionClient client(restarted.endpoint());
+  Inbox inbox;
+  hi::Subscription watch = client.WatchResults([&](const hi::WorkResult& r) { return inbox.Add(r); });
+  ASSERT_TRUE(Eventually([&] { return inbox.size() == 1; }));
+  const hi::WorkResult& r = inbox.results[0];
+  EXPECT_EQ(r.command_id, 201u);
+  EXPECT_FALSE(r.success);
+  ASSERT_EQ(r.errors.size(), 1u);
+  EXPECT_EQ(r.errors[0].subsystem_id, hi::subsystem::kManipulationFunction);
+  EXPECT_EQ(r.errors[0].message,
+            "the function was restarted before command 201 finished (its process ended); the work was not "
+            "resumed: check the cell before sending it again");
+  EXPECT_GE(r.cycle_time, 0.0);
+  // Busy answers promise nothing: withdrawn, so no restart result for them.
+  restarted.runner.Hold();
+  ASSERT_EQ(client.Send(Command(202), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+  ASSERT_TRUE(restarted.runner.WaitRunning());
+  EXPECT_EQ(client.Send(Command(203), Timeout(5)).value->response, hi::WorkCommandResponse::kBusy);
+  restarted.runner.Release();
+  ASSERT_TRUE(Eventually([&] { return inbox.size() == 2; }));
+  watch.Reset();
+  restarted.server.Stop();
+  ResultJournal reread;
+  ASSERT_TRUE(reread.Open(at_crash, nullptr));
+  EXPECT_TRUE(reread.interrupted().empty());
+  EXPECT_EQ(inbox.ids(), (std::vector<hi::CommandId>{201, 202}));
+}
+
+// Issue: 200,000 duplicate properties made a 25.7 MB result that no client could receive (RESOURCE_EXHAUSTED)
+// and the next results never arrived.
+TEST(TransportFunctionServer, AHugeFailedResultIsBoundedAndTheNextResultsStillArrive) {
+  TempDir dir;
+  Cell cell(dir.file("journal"));
+  FunctionClient client(cell.endpoint());
+  Inbox inbox;
+  hi::Subscription watch = client.WatchResults([&](const hi::WorkResult& r) { return inbox.Add(r); });
+  hi::WorkCommand hostile = Command(301);
+  hostile.properties.assign(200000, {"grasp", "vacuum"});
+  ASSERT_EQ(client.Send(hostile, Timeout(30)).value->response, hi::WorkCommandResponse::kReceived);
+  cell.intake.WaitIdle();
+  for (hi::CommandId id = 302; id <= 304; ++id) {
+    ASSERT_EQ(client.Send(Command(id), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+    cell.intake.WaitIdle();
+  }
+  ASSERT_TRUE(Eventually([&] { return inbox.size() == 4; }));
+  EXPECT_EQ(inbox.ids(), (std::vector<hi::CommandId>{301, 302, 303, 304}));
+  const hi::WorkResult& r = inbox.results[0];
+  EXPECT_FALSE(r.success);
+  ASSERT_FALSE(r.errors.empty());
+  EXPECT_LE(r.errors.size(), ResultLimits{}.max_errors);
+  for (const hi::ErrorInfo& e : r.errors) EXPECT_LE(e.message.size(), ResultLimits{}.max_message_bytes);
+}
+
+// Issue: with the journal on a full disk, results silently went to memory only, acknowledgements were lost
+// and the journal was left torn.
+TEST(TransportFunctionServer, AFullDiskRefusesNewCommandsUntilTheJournalHasRoomAgain) {
+  TempDir dir;
+  const std::string journal = dir.file("journal");
+  std::vector<std::string> log;
+  std::mutex log_mutex;
+  FunctionServerConfig config = Cell::Config(journal, "127.0.0.1:0");
+  config.log = [&](const std::string& line) {
+    std::lock_guard lock(log_mutex);
+    log.push_back(line);
+  };
+  FunctionServer server(config);
+  hi::FrameRegistry frames = hi::FrameRegistry::Default();
+  hi::SteadyClock clock;
+  TestRunner runner;
+  hm::CommandIntake intake(hm::IntakeConfig{}, frames, runner, server, clock);
+  std::string why;
+  ASSERT_TRUE(server.Start(intake, &why)) << why;
+  Endpoint endpoint;
+  endpoint.address = server.bound_address();
+  FunctionClient client(endpoint);
+  runner.Hold();
+  ASSERT_EQ(client.Send(Command(1), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+  ASSERT_TRUE(runner.WaitRunning());
+  Inbox inbox;
+  {
+    FileSizeLimit full(std::filesystem::file_size(journal) + 10);
+    runner.Release();  // its result does not fit
+    ASSERT_TRUE(Eventually([&] { return server.journal_failures() == 1u; }));
+    const auto refused = client.Send(Command(2), Timeout(5));
+    ASSERT_TRUE(refused.ok()) << refused.status.message;
+    EXPECT_EQ(refused.value->response, hi::WorkCommandResponse::kFatalError);
+    EXPECT_EQ(refused.value->message,
+              "not accepted: the result journal cannot be written (cannot write journal '" + journal +
+                  "': File too large); work commands are refused until it can be, so "
+                  "that no result is lost");
+    // The result is still delivered (from memory) and its acknowledgement kept.
+    hi::Subscription watch = client.WatchResults([&](const hi::WorkResult& r) { return inbox.Add(r); });
+    ASSERT_TRUE(Eventually([&] { return inbox.size() == 1; }));
+  }  // room again
+  ASSERT_EQ(client.Send(Command(3), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+  intake.WaitIdle();
+  server.Stop();
+  {
+    std::lock_guard lock(log_mutex);
+    ASSERT_EQ(log.size(), 2u);
+    EXPECT_EQ(log[0],
+              "cannot write journal '" + journal +
+                  "': File too large; 1 record(s) kept in memory, work commands refused until the journal "
+                  "can be written");
+    EXPECT_EQ(log[1], "result journal '" + journal + "' is writable again; accepting work commands");
+  }
+  ResultJournal reread;
+  ASSERT_TRUE(reread.Open(journal, &why)) << why;
+  const auto pending = reread.Unacknowledged();
+  ASSERT_EQ(pending.size(), 1u) << "1 was acknowledged (durably, once there was room); 3 was not";
+  EXPECT_EQ(pending[0].result.command_id, 3u);
+  EXPECT_TRUE(reread.interrupted().empty());
+  EXPECT_EQ(inbox.ids(), (std::vector<hi::CommandId>{1}));
 }
 
 TEST(TransportFunctionServer, StartWithoutJournalIsRefused) {

@@ -3,11 +3,13 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <csignal>
 #include <filesystem>
 #include <functional>
 #include <mutex>
@@ -46,6 +48,33 @@ class TempDir {
  private:
   static inline std::atomic<int> counter_{0};
   std::filesystem::path path_;
+};
+
+// A full disk, for this process: while alive, no file may grow beyond `bytes` (RLIMIT_FSIZE), so a write
+// that would is cut short or fails with EFBIG (SIGXFSZ is ignored meanwhile), just as on a full file system.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    ::getrlimit(RLIMIT_FSIZE, &saved_);
+    previous_signal_ = std::signal(SIGXFSZ, SIG_IGN);
+    rlimit limit = saved_;
+    limit.rlim_cur = bytes;
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+  }
+  ~FileSizeLimit() { Lift(); }
+  void Lift() {
+    if (lifted_) return;
+    lifted_ = true;
+    ::setrlimit(RLIMIT_FSIZE, &saved_);
+    std::signal(SIGXFSZ, previous_signal_);
+  }
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+
+ private:
+  rlimit saved_{};
+  void (*previous_signal_)(int) = SIG_DFL;
+  bool lifted_ = false;
 };
 
 inline hi::Area3D Box() { return {{0, {0.3, -0.2, 0.0}}, {0, {0.7, 0.2, 0.3}}}; }

@@ -1,17 +1,25 @@
 #include "hcm/transport/function_server.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
+#include <iostream>
 #include <mutex>
 
 #include "convert.hpp"
 #include "grpc_common.hpp"
+#include "hcm/interface/subsystem_ids.hpp"
 #include "hcm/transport/result_journal.hpp"
 #include "hcm/v1/function.grpc.pb.h"
 
 namespace hcm::transport {
 
 namespace pb = ::hcm::v1;
+
+void FunctionServerConfig::DefaultLog(const std::string& line) {
+  std::cerr << "hcm function server: " << line << std::endl;
+}
 
 bool FunctionServerConfig::IsValid(std::string* why) const {
   if (journal_path.empty()) {
@@ -35,8 +43,58 @@ struct FunctionServer::Impl final : public pb::ManipulationFunction::Service {
     if (!report.ok()) return detail::InvalidArgument(report);
     hi::ManipulationFunctionPort* port = function.load();
     if (port == nullptr) return {grpc::StatusCode::UNAVAILABLE, "the function is not started"};
-    convert::ToProto(port->SendWorkCommand(command), response);
+    convert::ToProto(Receive(*port, command), response);
     return grpc::Status::OK;
+  }
+
+  // The reception is journaled before the function sees the command, so that a `received` answer survives
+  // a crash (the restarted server then gives the command its one result); a journal that cannot be written
+  // refuses the command rather than promise a result it could lose.
+  hi::CommandReception Receive(hi::ManipulationFunctionPort& port, const hi::WorkCommand& command) {
+    std::string why;
+    if (!journal.RecordReception(command.command_id, &why)) {
+      NoteJournalHealth();
+      return {hi::WorkCommandResponse::kFatalError,
+              "not accepted: the result journal cannot be written (" + why +
+                  "); work commands are refused until it can be, so that no result is lost"};
+    }
+    NoteJournalHealth();
+    hi::CommandReception reception = port.SendWorkCommand(command);
+    if (reception.response != hi::WorkCommandResponse::kReceived)
+      journal.WithdrawReception(command.command_id);
+    return reception;
+  }
+
+  // Every command an earlier process received and did not finish gets its one result: failed, naming the
+  // restart (the work is not resumed: the cell may have changed meanwhile).
+  void ResultsForInterruptedCommands() {
+    const double now =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    for (const InterruptedCommand& c : journal.interrupted()) {
+      hi::WorkResult result;
+      result.command_id = c.command_id;
+      result.success = false;
+      result.cycle_time = std::max(0.0, now - c.received_unix_s);
+      result.errors.push_back(
+          {hi::subsystem::kManipulationFunction,
+           "the function was restarted before command " + std::to_string(c.command_id) +
+               " finished (its process ended); the work was not resumed: check the cell before sending it "
+               "again"});
+      Publish(result);
+    }
+  }
+
+  // Logs when the journal stops or starts taking records again.
+  void NoteJournalHealth() {
+    const JournalHealth health = journal.health();
+    if (health.writable == journal_writable.exchange(health.writable)) return;
+    if (!config.log) return;
+    if (health.writable) {
+      config.log("result journal '" + config.journal_path + "' is writable again; accepting work commands");
+    } else {
+      config.log(health.failure + "; " + std::to_string(health.unwritten) +
+                 " record(s) kept in memory, work commands refused until the journal can be written");
+    }
   }
 
   grpc::Status WatchWorkResults(grpc::ServerContext* context, const pb::WatchWorkResultsRequest*,
@@ -72,23 +130,19 @@ struct FunctionServer::Impl final : public pb::ManipulationFunction::Service {
                                      const pb::AcknowledgeWorkResultRequest* request,
                                      pb::AcknowledgeWorkResultResponse* response) override {
     if (grpc::Status auth = detail::CheckAuth(*context, config.listen.bearer_token); !auth.ok()) return auth;
-    std::string why;
-    const bool acknowledged = journal.Acknowledge(request->command_id(), &why);
-    if (!acknowledged && journal.is_open() && why.starts_with("cannot")) {
-      return {grpc::StatusCode::INTERNAL, why};
-    }
-    response->set_acknowledged(acknowledged);
+    response->set_acknowledged(journal.Acknowledge(request->command_id()));
+    NoteJournalHealth();
     return grpc::Status::OK;
   }
 
   void Publish(const hi::WorkResult& result) {
-    std::string why;
-    if (journal.is_open() && journal.Append(result, &why)) {
+    journal.Append(result);
+    if (journal.health().writable) {
       ++journaled;
     } else {
-      journal.AppendInMemory(result);
       ++failures;
     }
+    NoteJournalHealth();
     {
       std::lock_guard lock(mutex);
       ++version;
@@ -107,6 +161,7 @@ struct FunctionServer::Impl final : public pb::ManipulationFunction::Service {
   bool stopping = false;
   std::atomic<std::uint64_t> journaled{0};
   std::atomic<std::uint64_t> failures{0};
+  std::atomic<bool> journal_writable{true};
 };
 
 FunctionServer::FunctionServer(FunctionServerConfig config)
@@ -120,7 +175,10 @@ bool FunctionServer::Start(hi::ManipulationFunctionPort& function, std::string* 
     return false;
   }
   if (!impl_->config.IsValid(why)) return false;
-  if (!impl_->journal.is_open() && !impl_->journal.Open(impl_->config.journal_path, why)) return false;
+  if (!impl_->journal.is_open()) {
+    if (!impl_->journal.Open(impl_->config.journal_path, why)) return false;
+    impl_->ResultsForInterruptedCommands();
+  }
   {
     std::lock_guard lock(impl_->mutex);
     impl_->stopping = false;

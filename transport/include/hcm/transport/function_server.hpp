@@ -8,6 +8,14 @@
 // restarted on the same journal, delivers every result; with FunctionClient's deduplication, each exactly
 // once.
 //
+// Receptions are journaled too, before the function sees the command: a command answered `received` owes one
+// result even if the process dies (kill -9, power loss) before its work ends — Start() on the same journal
+// then sends that command a failed result naming the restart (the work is not resumed). Results are bounded
+// (BoundResult in result_journal.hpp) so that every one can be delivered. While the journal cannot be written
+// (a full disk) SendWorkCommand answers fatalError ("not accepted: the result journal cannot be written
+// (…)"), results and acknowledgements are kept in memory in order, and the first command after the disk
+// has room again writes them out and is accepted: nothing is accepted that could lose its result.
+//
 // Wiring (the intake needs the UpperApplication at construction, the server needs the port to start):
 //   FunctionServer server(config);
 //   CommandIntake intake(intake_config, frames, runner, server, clock);
@@ -20,6 +28,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -34,6 +43,11 @@ struct FunctionServerConfig {
   ListenConfig listen;
   // The result journal. Required: without it results would not survive a restart.
   std::string journal_path;
+  // Where the server reports that its journal stopped (or started again) taking records; one line each,
+  // without newline. Default: standard error, prefixed "hcm function server: ". Empty: silent.
+  std::function<void(const std::string& line)> log = DefaultLog;
+
+  static void DefaultLog(const std::string& line);
 
   bool IsValid(std::string* why) const;
 };
@@ -57,11 +71,11 @@ class FunctionServer final : public hi::UpperApplication {
   std::string bound_address() const;
 
   // UpperApplication: journals (fsync) and streams. If the journal cannot be written the result is still
-  // streamed from memory and the failure counted in journal_failures().
+  // streamed, kept in memory until the journal takes it, and counted in journal_failures().
   void SendWorkResult(const hi::WorkResult& result) override;
 
   std::uint64_t results_journaled() const;
-  std::uint64_t journal_failures() const;
+  std::uint64_t journal_failures() const;  // results that could not be written at once
 
   struct Impl;
 
