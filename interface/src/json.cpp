@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <utility>
 
 namespace hcm::interface {
 namespace {
@@ -37,7 +41,9 @@ json Encode(WorkCommandResponse r) { return std::string(ToString(r)); }
 json Encode(SetResult r) { return std::string(ToString(r)); }
 
 json Encode(const WorkCommand& c) {
-  json j = {{"commandId", c.command_id}, {"workpieceTypeId", c.workpiece_type_id}, {"workArea", Encode(c.work_area)}};
+  json j = {{"commandId", c.command_id},
+            {"workpieceTypeId", c.workpiece_type_id},
+            {"workArea", Encode(c.work_area)}};
   if (c.discharge_candidate_area) j["dischargeCandidateArea"] = Encode(*c.discharge_candidate_area);
   if (c.discharge_pose) j["dischargePose"] = Encode(*c.discharge_pose);
   if (!c.properties.empty()) {
@@ -84,7 +90,8 @@ json Encode(const AreaSettingList& l) {
 }
 
 json Encode(const HumanObstacleInfo& item) {
-  if (const auto* p = std::get_if<PointInfo>(&item)) return {{"type", "point"}, {"position", Encode(p->position)}};
+  if (const auto* p = std::get_if<PointInfo>(&item))
+    return {{"type", "point"}, {"position", Encode(p->position)}};
   const auto& presence = std::get<PresenceInfo>(item);
   return {{"type", "presence"}, {"area", Encode(presence.area)}, {"present", presence.present}};
 }
@@ -114,15 +121,23 @@ std::string Join(const std::string& path, std::string_view field) { return path 
 
 std::string TypeName(const json& j) {
   switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::string: return "a string";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
-    case json::value_t::number_float: return "a number with a fraction";
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return "a boolean";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::object:
+      return "an object";
+    case json::value_t::number_float:
+      return "a number with a fraction";
     case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return "an integer";
-    default: return "an unsupported value";
+    case json::value_t::number_unsigned:
+      return "an integer";
+    default:
+      return "an unsupported value";
   }
 }
 
@@ -300,10 +315,10 @@ bool Decode(const json& j, const std::string& path, ErrorInfo& e, Reader& r) {
 }
 
 bool Decode(const json& j, const std::string& path, WorkCommand& c, Reader& r) {
-  bool ok = r.Object(j, path,
-                     {"commandId", "workpieceTypeId", "workArea", "dischargeCandidateArea", "dischargePose",
-                      "properties"},
-                     {"commandId", "workpieceTypeId", "workArea"});
+  bool ok = r.Object(
+      j, path,
+      {"commandId", "workpieceTypeId", "workArea", "dischargeCandidateArea", "dischargePose", "properties"},
+      {"commandId", "workpieceTypeId", "workArea"});
   if (!j.is_object()) return false;
   if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), c.command_id);
   if (j.contains("workpieceTypeId")) {
@@ -312,7 +327,8 @@ bool Decode(const json& j, const std::string& path, WorkCommand& c, Reader& r) {
   if (j.contains("workArea")) ok &= Decode(j["workArea"], Join(path, "workArea"), c.work_area, r);
   if (j.contains("dischargeCandidateArea")) {
     c.discharge_candidate_area.emplace();
-    ok &= Decode(j["dischargeCandidateArea"], Join(path, "dischargeCandidateArea"), *c.discharge_candidate_area, r);
+    ok &= Decode(j["dischargeCandidateArea"], Join(path, "dischargeCandidateArea"),
+                 *c.discharge_candidate_area, r);
   }
   if (j.contains("dischargePose")) {
     c.discharge_pose.emplace();
@@ -327,7 +343,8 @@ bool Decode(const json& j, const std::string& path, WorkCommand& c, Reader& r) {
 }
 
 bool Decode(const json& j, const std::string& path, WorkResult& w, Reader& r) {
-  bool ok = r.Object(j, path, {"commandId", "success", "cycleTime", "errors"}, {"commandId", "success", "cycleTime"});
+  bool ok = r.Object(j, path, {"commandId", "success", "cycleTime", "errors"},
+                     {"commandId", "success", "cycleTime"});
   if (!j.is_object()) return false;
   if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), w.command_id);
   if (j.contains("success")) ok &= r.Bool(j["success"], Join(path, "success"), w.success);
@@ -341,13 +358,15 @@ bool Decode(const json& j, const std::string& path, WorkResult& w, Reader& r) {
 }
 
 bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResult& w, Reader& r) {
-  bool ok = r.Object(j, path, {"workpieceTypeId", "pose", "graspPose", "graspability"}, {"workpieceTypeId", "pose"});
+  bool ok = r.Object(j, path, {"workpieceTypeId", "pose", "graspPose", "graspability"},
+                     {"workpieceTypeId", "pose"});
   if (!j.is_object()) return false;
   if (j.contains("workpieceTypeId")) {
     ok &= r.Natural(j["workpieceTypeId"], Join(path, "workpieceTypeId"), w.workpiece_type_id);
   }
   if (j.contains("pose")) ok &= Decode(j["pose"], Join(path, "pose"), w.pose, r);
-  if (j.contains("graspPose")) ok &= Decode(j["graspPose"], Join(path, "graspPose"), w.grasp_pose.emplace(), r);
+  if (j.contains("graspPose"))
+    ok &= Decode(j["graspPose"], Join(path, "graspPose"), w.grasp_pose.emplace(), r);
   if (j.contains("graspability")) {
     ok &= r.Number(j["graspability"], Join(path, "graspability"), w.graspability.emplace());
   }
@@ -368,8 +387,10 @@ bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResultLi
 bool Decode(const json& j, const std::string& path, DischargePositionResult& d, Reader& r) {
   bool ok = r.Object(j, path, {"dischargePose", "confidence"}, {"dischargePose"});
   if (!j.is_object()) return false;
-  if (j.contains("dischargePose")) ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), d.discharge_pose, r);
-  if (j.contains("confidence")) ok &= r.Number(j["confidence"], Join(path, "confidence"), d.confidence.emplace());
+  if (j.contains("dischargePose"))
+    ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), d.discharge_pose, r);
+  if (j.contains("confidence"))
+    ok &= r.Number(j["confidence"], Join(path, "confidence"), d.confidence.emplace());
   return ok;
 }
 
@@ -488,10 +509,93 @@ bool Decode(const json& j, const std::string& path, SurroundingRecognitionResult
   return ok;
 }
 
+// Finds the first key that repeats within one object, while nlohmann parses (its objects keep the last).
+class DuplicateKeyFinder {
+ public:
+  bool operator()(int /*depth*/, json::parse_event_t event, const json& parsed) {
+    using E = json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+        frames_.emplace_back();
+        break;
+      case E::array_start:
+        frames_.emplace_back().array = true;
+        break;
+      case E::key: {
+        Frame& top = frames_.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys) top.keys = std::make_unique<std::set<std::string>>();
+        if (!top.keys->insert(top.key).second && !found_) {
+          found_ = {
+              Pointer(frames_.size() - 1),
+              "duplicate key '" + top.key +
+                  "' (a JSON object must not repeat a name: which value counts would be up to the reader)"};
+        }
+        break;
+      }
+      case E::object_end:
+      case E::array_end:
+        frames_.pop_back();
+        [[fallthrough]];
+      case E::value:
+        if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+        break;
+    }
+    return true;
+  }
+  // The first duplicate: the JSON pointer of its object and the reason.
+  const std::optional<std::pair<std::string, std::string>>& found() const { return found_; }
+
+ private:
+  struct Frame {
+    bool array = false;
+    std::size_t index = 0;                        // of the element being parsed, in an array
+    std::string key;                              // of the member being parsed, in an object
+    std::unique_ptr<std::set<std::string>> keys;  // seen so far, in an object (made at its first key)
+  };
+  std::string Pointer(std::size_t object) const {
+    std::string path;
+    for (std::size_t i = 0; i < object; ++i) {
+      path += '/';
+      if (frames_[i].array) {
+        path += std::to_string(frames_[i].index);
+        continue;
+      }
+      for (char c : frames_[i].key) path += c == '~' ? "~0" : (c == '/' ? "~1" : std::string(1, c));
+    }
+    return path;
+  }
+  std::vector<Frame> frames_;
+  std::optional<std::pair<std::string, std::string>> found_;
+};
+
+// What nlohmann accepts but a strict JSON reader (RFC 8259 as protobuf's json_format reads it) does not: a
+// byte order mark, and a NUL byte, which nlohmann takes for the end of the text (so that "{…}\0garbage"
+// would pass). Empty when there is none.
+std::string StrictnessProblem(std::string_view text) {
+  if (text.starts_with("\xEF\xBB\xBF"))
+    return "not valid JSON: the text starts with a UTF-8 byte order mark (EF BB BF); send JSON without one";
+  if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos)
+    return "not valid JSON: a NUL byte at offset " + std::to_string(nul) +
+           " (JSON text cannot contain one; nothing may follow the value)";
+  return {};
+}
+
 // Parses JSON text, reporting a syntax error with its byte offset and a hint for the usual culprits.
+// Stricter than nlohmann's defaults (see StrictnessProblem and DuplicateKeyFinder).
 std::optional<json> Parse(std::string_view text, ValidationReport& out) {
+  if (std::string problem = StrictnessProblem(text); !problem.empty()) {
+    out.Add("", problem);
+    return std::nullopt;
+  }
   try {
-    return json::parse(text.begin(), text.end());
+    DuplicateKeyFinder duplicates;
+    json parsed = json::parse(text.begin(), text.end(), std::ref(duplicates));
+    if (duplicates.found()) {
+      out.Add(duplicates.found()->first, duplicates.found()->second);
+      return std::nullopt;
+    }
+    return parsed;
   } catch (const json::exception& e) {  // parse_error, or out_of_range for numbers beyond a double
     std::string reason = "not valid JSON: " + std::string(e.what());
     for (const char* token : {"NaN", "Infinity"}) {
@@ -602,7 +706,8 @@ std::optional<MessageType> InferMessageType(std::string_view text, std::string* 
   if (has("intrusions")) return MessageType::kSurroundingRecognitionResult;
   if (has("subsystemId")) return MessageType::kErrorInfo;
   if (has("start") && has("end")) return MessageType::kArea3D;
-  return fail("cannot tell the message type from its fields; give --type (one of " + MessageTypeNames() + ")");
+  return fail("cannot tell the message type from its fields; give --type (one of " + MessageTypeNames() +
+              ")");
 }
 
 namespace {
@@ -614,27 +719,39 @@ ValidationReport ValidateAs(std::string_view text, const ValidationContext& cont
 
 ValidationReport ValidateJson(std::string_view text, MessageType type, const ValidationContext& context) {
   switch (type) {
-    case MessageType::kWorkCommand: return ValidateAs<WorkCommand>(text, context);
-    case MessageType::kWorkCommandResponse: return FromJson<WorkCommandResponse>(text).report;
-    case MessageType::kWorkResult: return ValidateAs<WorkResult>(text, context);
-    case MessageType::kErrorInfo: return ValidateAs<ErrorInfo>(text, context);
-    case MessageType::kWorkpieceRecognitionResult: return ValidateAs<WorkpieceRecognitionResult>(text, context);
+    case MessageType::kWorkCommand:
+      return ValidateAs<WorkCommand>(text, context);
+    case MessageType::kWorkCommandResponse:
+      return FromJson<WorkCommandResponse>(text).report;
+    case MessageType::kWorkResult:
+      return ValidateAs<WorkResult>(text, context);
+    case MessageType::kErrorInfo:
+      return ValidateAs<ErrorInfo>(text, context);
+    case MessageType::kWorkpieceRecognitionResult:
+      return ValidateAs<WorkpieceRecognitionResult>(text, context);
     case MessageType::kWorkpieceRecognitionResultList:
       return ValidateAs<WorkpieceRecognitionResultList>(text, context);
-    case MessageType::kDischargePositionResult: return ValidateAs<DischargePositionResult>(text, context);
-    case MessageType::kAreaSetting: return ValidateAs<AreaSetting>(text, context);
-    case MessageType::kAreaSettingList: return ValidateAs<AreaSettingList>(text, context);
-    case MessageType::kSetResult: return FromJson<SetResult>(text).report;
-    case MessageType::kWsRecognitionResult: return ValidateAs<WsRecognitionResult>(text, context);
-    case MessageType::kSurroundingRecognitionResult: return ValidateAs<SurroundingRecognitionResult>(text, context);
-    case MessageType::kArea3D: return ValidateAs<Area3D>(text, context);
+    case MessageType::kDischargePositionResult:
+      return ValidateAs<DischargePositionResult>(text, context);
+    case MessageType::kAreaSetting:
+      return ValidateAs<AreaSetting>(text, context);
+    case MessageType::kAreaSettingList:
+      return ValidateAs<AreaSettingList>(text, context);
+    case MessageType::kSetResult:
+      return FromJson<SetResult>(text).report;
+    case MessageType::kWsRecognitionResult:
+      return ValidateAs<WsRecognitionResult>(text, context);
+    case MessageType::kSurroundingRecognitionResult:
+      return ValidateAs<SurroundingRecognitionResult>(text, context);
+    case MessageType::kArea3D:
+      return ValidateAs<Area3D>(text, context);
   }
   return {};
 }
 
 // Every type the codec handles.
-#define HCM_JSON_INSTANTIATE(T)                                \
-  template std::string ToJson<T>(const T&, int);               \
+#define HCM_JSON_INSTANTIATE(T)                  \
+  template std::string ToJson<T>(const T&, int); \
   template Decoded<T> FromJson<T>(std::string_view);
 #define HCM_JSON_INSTANTIATE_VALIDATED(T) \
   HCM_JSON_INSTANTIATE(T)                 \
