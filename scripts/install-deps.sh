@@ -57,6 +57,7 @@ transport python3-grpcio          # the Python upper-application example and its
 transport python3-protobuf        # protobuf runtime for the generated Python messages
 transport python3-yaml            # the cell-pick test (tests/transport) writes a variant of the default cell
 transport openssl                 # self-signed certificates in the TLS tests
+transport libssl-dev              # a server's TLS key and certificate checked before gRPC (which only says "cannot listen")
 LIST
 )
 

@@ -2,6 +2,7 @@
 # The C++ and Python code of transport/proto is generated at build time with protoc + the gRPC plugins.
 find_package(gRPC CONFIG REQUIRED)  # also finds Protobuf (protobuf::libprotobuf, protobuf::protoc)
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: checks TLS keys and certificates before handing them to gRPC
 find_program(HCM_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 find_program(HCM_GRPC_PYTHON_PLUGIN grpc_python_plugin REQUIRED)
 
@@ -49,4 +50,4 @@ hcm_add_module(transport
   SOURCES src/convert.cpp src/endpoint.cpp src/grpc_common.cpp src/result_journal.cpp src/function_server.cpp
           src/function_client.cpp src/subsystem_server.cpp src/remote_subsystems.cpp
   PUBLIC_DEPS hcm::interface Threads::Threads
-  PRIVATE_DEPS hcm_transport_proto gRPC::grpc++ protobuf::libprotobuf)
+  PRIVATE_DEPS hcm_transport_proto gRPC::grpc++ protobuf::libprotobuf OpenSSL::Crypto)

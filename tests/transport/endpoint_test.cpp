@@ -46,6 +46,35 @@ TEST(TransportEndpoint, NonLoopbackListenWithoutTlsAndTokenIsInvalid) {
   EXPECT_NE(why.find("a bearer token needs TLS"), std::string::npos);
 }
 
+// Issue: `--listen 127.0.0.1:99999` listened on 34463 (the port wrapped around).
+TEST(TransportEndpoint, PortsOutsideTheirRangeAreInvalid) {
+  ListenConfig listen;
+  Endpoint endpoint;
+  std::string why;
+  for (const char* a :
+       {"127.0.0.1:99999", "127.0.0.1:65536", "127.0.0.1:-1", "127.0.0.1:5x", "[::1]:123456", "localhost:"}) {
+    listen.address = a;
+    EXPECT_FALSE(listen.IsValid(&why)) << a;
+    endpoint.address = a;
+    EXPECT_FALSE(endpoint.IsValid(&why)) << a;
+  }
+  listen.address = "127.0.0.1:99999";
+  EXPECT_FALSE(listen.IsValid(&why));
+  EXPECT_EQ(why, "'127.0.0.1:99999': the port must be a number from 0 to 65535, got '99999'");
+  endpoint.address = "127.0.0.1:0";
+  EXPECT_FALSE(endpoint.IsValid(&why));
+  EXPECT_EQ(why, "'127.0.0.1:0': the port must be a number from 1 to 65535, got '0'");
+  for (const char* a : {"127.0.0.1:0", "127.0.0.1:65535", "[::1]:1", "localhost:50051"}) {
+    listen.address = a;
+    EXPECT_TRUE(listen.IsValid(&why)) << a << ": " << why;
+  }
+  for (const char* a :
+       {"127.0.0.1:1", "127.0.0.1:65535", "[::1]:50051", "dns:///localhost:50051", "unix:/tmp/s"}) {
+    endpoint.address = a;
+    EXPECT_TRUE(endpoint.IsValid(&why)) << a << ": " << why;
+  }
+}
+
 TEST(TransportEndpoint, ServerRefusesToStartOnANonLoopbackAddressWithoutTls) {
   testing::FakeWorkDetection local;
   SubsystemServerConfig config;

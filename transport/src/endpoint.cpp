@@ -22,6 +22,27 @@ bool Fail(std::string* why, std::string text) {
   return false;
 }
 
+// Checks the port of "host:port" / "[v6]:port" against [lowest, 65535]. An address in gRPC's URI form
+// ("dns:///…", "unix:…") or without a port is left to gRPC.
+bool CheckPort(std::string_view address, int lowest, std::string* why) {
+  if (address.find("://") != std::string_view::npos || address.starts_with("unix:")) return true;
+  if (address.starts_with("ipv4:") || address.starts_with("ipv6:")) address.remove_prefix(5);
+  const size_t colon = address.rfind(':');
+  const bool bracketed = !address.empty() && address.front() == '[';
+  if (colon == std::string_view::npos || (bracketed && address.find(']') > colon) ||
+      (!bracketed && address.find(':') != colon)) {
+    return true;  // no port
+  }
+  const std::string_view port = address.substr(colon + 1);
+  long value = port.empty() || port.size() > 5 ? -1 : 0;
+  for (char c : port) value = (c >= '0' && c <= '9' && value >= 0) ? value * 10 + (c - '0') : -1;
+  if (value < lowest || value > 65535) {
+    return Fail(why, "'" + std::string(address) + "': the port must be a number from " +
+                         std::to_string(lowest) + " to 65535, got '" + std::string(port) + "'");
+  }
+  return true;
+}
+
 }  // namespace
 
 bool IsLoopbackAddress(std::string_view address) {
@@ -45,6 +66,7 @@ bool IsLoopbackAddress(std::string_view address) {
 bool ListenConfig::IsValid(std::string* why) const {
   if (address.empty())
     return Fail(why, "the listen address is empty (expected host:port, e.g. 127.0.0.1:50051)");
+  if (!CheckPort(address, 0, why)) return false;  // 0: any free port
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return Fail(why, "TLS needs both a certificate file and a key file (got only the " +
                          std::string(tls_cert_file.empty() ? "key" : "certificate") + ")");
@@ -66,6 +88,7 @@ bool ListenConfig::IsValid(std::string* why) const {
 bool Endpoint::IsValid(std::string* why) const {
   if (address.empty())
     return Fail(why, "the server address is empty (expected host:port, e.g. 127.0.0.1:50051)");
+  if (!CheckPort(address, 1, why)) return false;
   if (!std::isfinite(initial_backoff_s) || !std::isfinite(max_backoff_s) || initial_backoff_s <= 0 ||
       max_backoff_s < initial_backoff_s) {
     return Fail(why, "backoff must satisfy 0 < initial_backoff_s <= max_backoff_s");

@@ -55,11 +55,19 @@ namespace {
 struct Watch {
   std::shared_ptr<FunctionClient::Impl> client;
   WorkResultCallback callback;
+  WatchRefusedCallback on_refused;
   std::mutex mutex;
   std::condition_variable cv;
   bool stop = false;
   grpc::ClientContext* context = nullptr;  // the open stream's, for cancellation
   std::thread thread;
+
+  // Refusals that retrying cannot change (a wrong or missing token, not a function server).
+  static bool Refused(const grpc::Status& status) {
+    const grpc::StatusCode code = status.error_code();
+    return code == grpc::StatusCode::UNAUTHENTICATED || code == grpc::StatusCode::PERMISSION_DENIED ||
+           code == grpc::StatusCode::UNIMPLEMENTED;
+  }
 
   void Run() {
     double backoff = client->endpoint.initial_backoff_s;
@@ -92,7 +100,11 @@ struct Watch {
         client->Acknowledge(result.command_id);
         backoff = client->endpoint.initial_backoff_s;
       }
-      (void)reader->Finish();
+      const grpc::Status status = reader->Finish();
+      if (Refused(status)) {
+        if (on_refused) on_refused(detail::FromGrpc(status, client->who, 0.0, false));
+        return;
+      }
       std::unique_lock lock(mutex);
       this->context = nullptr;
       if (stop) return;
@@ -160,10 +172,11 @@ hi::CommandReception FunctionClient::SendWorkCommand(const hi::WorkCommand& comm
           std::string(hi::ToString(result.status.code)) + ": " + result.status.message};
 }
 
-hi::Subscription FunctionClient::WatchResults(WorkResultCallback callback) {
+hi::Subscription FunctionClient::WatchResults(WorkResultCallback callback, WatchRefusedCallback on_refused) {
   auto watch = std::make_shared<Watch>();
   watch->client = impl_;
   watch->callback = std::move(callback);
+  watch->on_refused = std::move(on_refused);
   watch->thread = std::thread([raw = watch.get()] { raw->Run(); });
   return hi::Subscription([watch] { watch->Cancel(); });
 }

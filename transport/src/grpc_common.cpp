@@ -1,5 +1,10 @@
 #include "grpc_common.hpp"
 
+#include <openssl/bio.h>
+#include <openssl/err.h>
+#include <openssl/pem.h>
+#include <openssl/x509.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,6 +30,36 @@ bool ReadFile(const std::string& path, std::string* out, std::string* why) {
   return true;
 }
 
+// gRPC reads a bad key or certificate only when the server starts and then just fails to listen; OpenSSL
+// says which file is wrong.
+bool CheckServerKeyPair(const ListenConfig& listen, const std::string& key_pem, const std::string& cert_pem,
+                        std::string* why) {
+  const auto fail = [&](std::string text) {
+    ERR_clear_error();
+    if (why) *why = std::move(text);
+    return false;
+  };
+  using Bio = std::unique_ptr<BIO, decltype(&BIO_free)>;
+  // No passphrase prompt: an encrypted key cannot be used by an unattended server.
+  pem_password_cb* no_passphrase = [](char*, int, int, void*) { return 0; };
+  Bio key_bio(BIO_new_mem_buf(key_pem.data(), static_cast<int>(key_pem.size())), &BIO_free);
+  std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(
+      PEM_read_bio_PrivateKey(key_bio.get(), nullptr, no_passphrase, nullptr), &EVP_PKEY_free);
+  if (!key) {
+    return fail("the TLS key file '" + listen.tls_key_file +
+                "' holds no usable PEM private key (not PEM, damaged, or encrypted)");
+  }
+  Bio cert_bio(BIO_new_mem_buf(cert_pem.data(), static_cast<int>(cert_pem.size())), &BIO_free);
+  std::unique_ptr<X509, decltype(&X509_free)> cert(
+      PEM_read_bio_X509(cert_bio.get(), nullptr, nullptr, nullptr), &X509_free);
+  if (!cert) return fail("the TLS certificate file '" + listen.tls_cert_file + "' holds no PEM certificate");
+  if (X509_check_private_key(cert.get(), key.get()) != 1) {
+    return fail("the TLS key '" + listen.tls_key_file + "' does not belong to the certificate '" +
+                listen.tls_cert_file + "'");
+  }
+  return true;
+}
+
 int Millis(double seconds) { return static_cast<int>(std::lround(seconds * 1000.0)); }
 
 // Constant-time comparison so that the token cannot be guessed byte by byte from response times.
@@ -39,8 +74,12 @@ bool SameSecret(std::string_view a, std::string_view b) {
 
 std::shared_ptr<grpc::Channel> MakeChannel(const Endpoint& endpoint, std::string* why) {
   grpc::ChannelArguments args;
+  // Only the backoff between attempts is ours. GRPC_ARG_MIN_RECONNECT_BACKOFF_MS is left at gRPC's default
+  // (20 s) because gRPC core also uses it as the minimum time a connection attempt may take: at 100 ms, a
+  // TCP + HTTP/2 handshake on a loaded machine (50 clients connecting at once) timed out before the server's
+  // SETTINGS frame and the call failed UNAVAILABLE. An attempt that fails at once (connection refused) is
+  // still retried after the initial backoff.
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, Millis(endpoint.initial_backoff_s));
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, Millis(endpoint.initial_backoff_s));
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, Millis(endpoint.max_backoff_s));
   std::shared_ptr<grpc::ChannelCredentials> credentials;
   if (endpoint.tls()) {
@@ -63,6 +102,7 @@ std::unique_ptr<grpc::Server> StartServer(const ListenConfig& listen,
     grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
     if (!ReadFile(listen.tls_key_file, &pair.private_key, why)) return nullptr;
     if (!ReadFile(listen.tls_cert_file, &pair.cert_chain, why)) return nullptr;
+    if (!CheckServerKeyPair(listen, pair.private_key, pair.cert_chain, why)) return nullptr;
     grpc::SslServerCredentialsOptions options;
     options.pem_key_cert_pairs.push_back(std::move(pair));
     credentials = grpc::SslServerCredentials(options);

@@ -28,9 +28,9 @@ struct ListenConfig {
   std::string bearer_token;
 
   bool tls() const { return !tls_cert_file.empty(); }
-  // False with the reason when the address is empty, when only one TLS file is given, when a token is set
-  // without TLS, or when the address is not loopback and TLS or the token is missing ("refusing to listen on
-  // 0.0.0.0:50051 without TLS and a bearer token: ...").
+  // False with the reason when the address is empty or its port is not 0-65535, when only one TLS file is
+  // given, when a token is set without TLS, or when the address is not loopback and TLS or the token is
+  // missing ("refusing to listen on 0.0.0.0:50051 without TLS and a bearer token: ...").
   bool IsValid(std::string* why) const;
 };
 
@@ -48,6 +48,8 @@ struct Endpoint {
   double max_backoff_s = 2.0;
 
   bool tls() const { return !tls_root_cert_file.empty(); }
+  // False with the reason when the address is empty or its port is not 1-65535, the backoff is not
+  // 0 < initial <= max, or a token would be sent in plaintext beyond loopback.
   bool IsValid(std::string* why) const;
 };
 

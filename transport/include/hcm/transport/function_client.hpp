@@ -27,6 +27,10 @@ namespace hi = hcm::interface;
 // Returns true when the result was taken: it is then acknowledged and never handed over again. False leaves
 // it unacknowledged for a later stream or another client (e.g. a watcher that has printed all it wanted).
 using WorkResultCallback = std::function<bool(const hi::WorkResult& result)>;
+// Called once, on the subscription's thread, when the server refuses the stream in a way retrying cannot
+// change: UNAUTHENTICATED / PERMISSION_DENIED (a wrong or missing token) or UNIMPLEMENTED (not a function
+// server). The subscription then ends instead of reconnecting.
+using WatchRefusedCallback = std::function<void(const hi::CallStatus& status)>;
 
 class FunctionClient final : public hi::ManipulationFunctionPort {
  public:
@@ -42,7 +46,7 @@ class FunctionClient final : public hi::ManipulationFunctionPort {
 
   // One subscription at a time per FunctionClient is typical; several are allowed and share the
   // deduplication. Destroying the Subscription stops the stream and waits for a running callback.
-  hi::Subscription WatchResults(WorkResultCallback callback);
+  hi::Subscription WatchResults(WorkResultCallback callback, WatchRefusedCallback on_refused = {});
 
   // Statistics of the result stream(s): how often a stream (re)connected, and results dropped as duplicates.
   std::uint64_t stream_connects() const;
