@@ -8,7 +8,8 @@
 //   reason on stderr); 2: the file cannot be read or is not a work command (one line per problem).
 // - watch-results: prints every work result as one JSON line (interface codec) and acknowledges it, so each
 //   result is printed once; exits 0 after N results (--count; 0 = until SIGINT/SIGTERM). Reconnects by
-//   itself when the server goes away.
+//   itself when the server goes away; exits 1 (the reason on stderr) when the server refuses the stream for
+//   good (a wrong or missing token).
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -17,6 +18,7 @@
 #include <iostream>
 #include <iterator>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -55,8 +57,8 @@ std::optional<transport::Endpoint> Resolve(const ClientOptions& options) {
 
 int RunSendCommand(const ClientOptions& options) {
   std::string text;
-  if (!ReadAll(options.command_file, text)) {
-    std::cerr << "hcm client: cannot read '" << options.command_file << "'\n";
+  if (std::string why; !ReadAll(options.command_file, text, &why)) {
+    std::cerr << "hcm client: cannot read '" << options.command_file << "': " << why << "\n";
     return 2;
   }
   // Shape only: the function itself judges FrameIds, areas and properties (and answers with a failed result).
@@ -90,20 +92,32 @@ int RunWatchResults(const ClientOptions& options) {
   std::mutex mutex;
   std::condition_variable cv;
   int printed = 0;
-  hi::Subscription watch = client.WatchResults([&](const hi::WorkResult& result) {
-    std::lock_guard lock(mutex);
-    if (options.count > 0 && printed >= options.count) return false;  // beyond N: left for the next watcher
-    std::cout << hi::ToJson(result) << std::endl;
-    ++printed;
-    cv.notify_all();
-    return true;
-  });
+  std::optional<std::string> refused;  // the server refused the stream for good (a wrong token)
+  hi::Subscription watch = client.WatchResults(
+      [&](const hi::WorkResult& result) {
+        std::lock_guard lock(mutex);
+        if (options.count > 0 && printed >= options.count)
+          return false;  // beyond N: left for the next watcher
+        std::cout << hi::ToJson(result) << std::endl;
+        ++printed;
+        cv.notify_all();
+        return true;
+      },
+      [&](const hi::CallStatus& status) {
+        std::lock_guard lock(mutex);
+        refused = std::string(hi::ToString(status.code)) + ": " + status.message;
+        cv.notify_all();
+      });
   std::unique_lock lock(mutex);
-  while (!g_client_stop.load() && (options.count <= 0 || printed < options.count)) {
+  while (!g_client_stop.load() && !refused && (options.count <= 0 || printed < options.count)) {
     cv.wait_for(lock, std::chrono::milliseconds(100));
   }
   lock.unlock();
   watch.Reset();
+  if (refused) {
+    std::cerr << "hcm client: " << *refused << "\n";
+    return 1;
+  }
   return 0;
 }
 

@@ -10,8 +10,9 @@ namespace hcm::apps {
 
 using CommandRunner = std::function<int()>;
 
-// Reads a whole file ("-" = standard input) into `text`. False when it cannot be read.
-bool ReadAll(const std::string& file, std::string& text);
+// Reads a whole file ("-" = standard input) into `text`. False when it cannot be read (a missing file, a
+// directory, a read error), with the system's reason in *why ("Is a directory").
+bool ReadAll(const std::string& file, std::string& text, std::string* why = nullptr);
 
 void AddValidateCommand(CLI::App& app, CommandRunner& run);
 void AddDemoCommand(CLI::App& app, CommandRunner& run);

@@ -205,7 +205,17 @@ class LockedPacedArm final : public hi::ArmHardware {
 hw_sim::CellConfig LoadCell(const ServeOptions& options) {
   hw_sim::CellConfig cell =
       options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
-  if (options.surrounding_rate_hz > 0) cell.surrounding.rate_hz = options.surrounding_rate_hz;
+  if (options.surrounding_rate_hz > 0) {
+    // The sensor measures at the world's steps; a faster rate cannot be kept.
+    if (options.surrounding_rate_hz > cell.rate_hz) {
+      std::ostringstream why;
+      why << "--surrounding-rate " << options.surrounding_rate_hz
+          << " Hz: the surrounding sensor measures at most "
+          << "once per world step, " << cell.rate_hz << " Hz in this cell";
+      throw std::invalid_argument(why.str());
+    }
+    cell.surrounding.rate_hz = options.surrounding_rate_hz;
+  }
   return cell;
 }
 

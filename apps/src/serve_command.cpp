@@ -86,6 +86,8 @@ int RunServe(const ServeOptions& options, const ServeBackends& backends, std::os
   g_stop = false;
   std::signal(SIGINT, OnStopSignal);
   std::signal(SIGTERM, OnStopSignal);
+  // A file size limit (ulimit -f) is then a failed write the journal reports, not the end of the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   const std::string missing = "hcm serve: no " + options.role + " implementation in this build\n";
 
   if (options.role == "function") {

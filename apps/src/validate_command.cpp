@@ -24,8 +24,8 @@ struct ValidateOptions {
 int RunValidate(const ValidateOptions& options) {
   using namespace hcm::interface;
   std::string text;
-  if (!ReadAll(options.file, text)) {
-    std::cerr << "hcm validate: cannot read '" << options.file << "'\n";
+  if (std::string why; !ReadAll(options.file, text, &why)) {
+    std::cerr << "hcm validate: cannot read '" << options.file << "': " << why << "\n";
     return 2;
   }
   std::optional<FrameRegistry> frames;

@@ -449,6 +449,17 @@ CellConfig Parse(const YAML::Node& root) {
   if (node["surrounding_sensor"])
     ParseSurrounding(node["surrounding_sensor"], path + ".surrounding_sensor", cell);
   if (node["ws_sensor"]) ParseWs(node["ws_sensor"], path + ".ws_sensor", cell.ws);
+  // The sensors measure at the world's steps: a faster rate cannot be kept (it would only pile up work).
+  const auto within_world = [&](double rate_hz, const std::string& at) {
+    if (rate_hz <= cell.rate_hz) return;
+    std::ostringstream why;
+    why << "at most the world's step rate " << cell.rate_hz << " Hz, got " << rate_hz;
+    Fail(at, why.str());
+  };
+  within_world(cell.surrounding.rate_hz, path + ".surrounding_sensor.rate_hz");
+  within_world(cell.ws.rate_hz, path + ".ws_sensor.rate_hz");
+  for (std::size_t i = 0; i < cell.cameras.size(); ++i)
+    within_world(cell.cameras[i].rate_hz, path + ".cameras[" + std::to_string(i) + "].rate_hz");
   return cell;
 }
 

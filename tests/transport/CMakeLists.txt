@@ -50,6 +50,16 @@ if(HCM_SYSTEM_PYTHON)
             ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
   set_tests_properties(transport_cell_pick_over_grpc PROPERTIES LABELS transport TIMEOUT 600
                        PASS_REGULAR_EXPRESSION "PASSED")
+  # Fault injection (issue 24): kill -9 mid-command, hostile sizes, a full disk, 50 clients at once, the CLI.
+  # Each asserts exactly one result per received command; together well under 2 minutes on 2 cores.
+  foreach(scenario kill9 oversized disk-full concurrent cli)
+    add_test(NAME transport_faults_${scenario}
+      COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection.py ${scenario}
+              --server $<TARGET_FILE:transport_test_server> --hcm $<TARGET_FILE:hcm>
+              --pythonpath ${HCM_TRANSPORT_PYTHON_DIR} --command ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
+    set_tests_properties(transport_faults_${scenario} PROPERTIES LABELS "transport;faults" TIMEOUT 120
+                         PASS_REGULAR_EXPRESSION "PASSED")
+  endforeach()
   # A work detection behind TLS + token, used by the function through --subsystem-tls-*.
   add_test(NAME transport_cell_remote_subsystem_tls
     COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py

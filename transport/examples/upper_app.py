@@ -5,7 +5,9 @@ It sends one work command, prints the WorkCommandResponse, then waits on the res
 WorkResult, acknowledges it (so the server does not send it again) and prints it as one JSON line.
 
 The work command is read in hcm's interface JSON (docs/interface.md): its field names are the proto3 JSON names
-of hcm.v1.WorkCommand, so google.protobuf.json_format reads it as it is.
+of hcm.v1.WorkCommand, so google.protobuf.json_format reads it as it is. json_format is as strict as hcm's codec:
+a name repeated in one object, bytes after the value (a NUL included) and a byte order mark are refused by
+both (docs/interface.md, "Decoding and validation"); this program then prints the reason and exits 2.
 
 Uses Debian's python3-grpcio and python3-protobuf; the stubs (hcm/v1/*_pb2.py, *_pb2_grpc.py) are generated at
 build time into <build>/transport/python, which must be on PYTHONPATH.
@@ -15,7 +17,8 @@ build time into <build>/transport/python, which must be on PYTHONPATH.
   (beyond loopback add --tls-ca CERT.pem [--tls-server-name NAME] --token-file TOKEN)
 
 Exit status: 0 when the command was received and its result arrived (whatever the result says), 1 when the
-command was refused (busy / fatalError) or no result came within --timeout seconds, 2 on a transport error.
+command was refused (busy / fatalError) or no result came within --timeout seconds, 2 on a transport error or
+an unreadable command file.
 """
 import argparse
 import json
@@ -51,8 +54,12 @@ def main():
     parser.add_argument("--token-file", help="file whose first line is the bearer token")
     args = parser.parse_args()
 
-    with open(args.command, encoding="utf-8") as f:
-        command = json_format.Parse(f.read(), types_pb2.WorkCommand())
+    try:
+        with open(args.command, encoding="utf-8") as f:
+            command = json_format.Parse(f.read(), types_pb2.WorkCommand())
+    except (OSError, UnicodeDecodeError, json_format.ParseError) as error:
+        print(f"upper_app: {args.command}: {error}", file=sys.stderr)
+        return 2
 
     metadata = []
     if args.token_file:
