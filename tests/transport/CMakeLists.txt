@@ -52,13 +52,13 @@ if(HCM_SYSTEM_PYTHON)
                        PASS_REGULAR_EXPRESSION "PASSED")
   # Fault injection (issue 24): kill -9 mid-command, hostile sizes, a full disk, 50 clients at once, the CLI.
   # Each asserts exactly one result per received command; together well under 2 minutes on 2 cores.
-  foreach(scenario kill9 oversized disk-full concurrent cli)
+  foreach(scenario kill9 oversized disk-full disk-full-tmpfs concurrent cli)
     add_test(NAME transport_faults_${scenario}
       COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection.py ${scenario}
               --server $<TARGET_FILE:transport_test_server> --hcm $<TARGET_FILE:hcm>
               --pythonpath ${HCM_TRANSPORT_PYTHON_DIR} --command ${CMAKE_SOURCE_DIR}/datasets/interface/work_command.json)
     set_tests_properties(transport_faults_${scenario} PROPERTIES LABELS "transport;faults" TIMEOUT 120
-                         PASS_REGULAR_EXPRESSION "PASSED")
+                         PASS_REGULAR_EXPRESSION "PASSED" SKIP_REGULAR_EXPRESSION "SKIPPED")
   endforeach()
   # A work detection behind TLS + token, used by the function through --subsystem-tls-*.
   add_test(NAME transport_cell_remote_subsystem_tls

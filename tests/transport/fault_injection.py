@@ -11,6 +11,8 @@ a fixed seed (printed) makes a failing run repeatable.
     oversized    200,000 duplicate properties: a bounded failed result, the next results still arrive (2)
     disk-full    the journal's file may not grow (prlimit RLIMIT_FSIZE on the running server): commands
                  refused with the reason, results still delivered, no torn record, restart works (3)
+    disk-full-tmpfs  the same on a 16 KB tmpfs that fills up (ENOSPC), as in the issue; needs root (else
+                 SKIPPED)
     concurrent   50 `hcm client send-command` processes at once on a loaded machine: 1 received, 49 busy (4)
     cli          one-line errors with exit 2, option validation, SIGTERM within 1 s, wrong token (6)
 """
@@ -327,6 +329,64 @@ def disk_full(args, tmp):
     print("PASSED")
 
 
+def disk_full_tmpfs(args, tmp):
+    """The issue's own setting: the journal on a 16 KB tmpfs that fills up (ENOSPC). Needs mount rights
+    (root); prints SKIPPED otherwise."""
+    disk = os.path.join(tmp, "disk")
+    os.makedirs(disk)
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16k", "tmpfs", disk], capture_output=True).returncode:
+        print("SKIPPED: cannot mount a tmpfs here (needs root)")
+        return
+    grpc, function_pb2, function_pb2_grpc, types_pb2 = load_stubs(args.pythonpath)
+    journal = os.path.join(disk, "journal")
+    server = Server(args.server, journal, free_port(), 0)
+    watcher = None
+    answers = {}
+    try:
+        server.start()
+        watcher = Watcher((grpc, function_pb2, function_pb2_grpc), server.address)
+        template = open(args.command, encoding="utf-8").read()
+        filler = os.path.join(disk, "filler")
+        fd = os.open(filler, os.O_WRONLY | os.O_CREAT)  # everything but the journal's page
+        try:
+            while True:
+                os.write(fd, b"\0" * 512)
+        except OSError:
+            pass
+        os.close(fd)
+        with grpc.insecure_channel(server.address) as channel:
+            stub = function_pb2_grpc.ManipulationFunctionStub(channel)
+            command_id = 0
+            while command_id < 200:
+                command_id += 1
+                answers[command_id] = send(stub, types_pb2, make_command(types_pb2, template, command_id))
+                if answers[command_id] != "received":
+                    break
+                check(watcher.wait_for(lambda: watcher.results(command_id), 10), f"result {command_id}")
+            print(f"command {command_id} on the full tmpfs: {answers[command_id]}")
+            check("No space left on device" in answers[command_id], "refused naming the full disk")
+            check(watcher.wait_for(lambda: all(watcher.results(c) for c, a in answers.items() if a == "received"),
+                                   10), "every received command's result is delivered, also from memory")
+            journal_records(journal)
+            os.remove(filler)  # room again
+            command_id += 1
+            answers[command_id] = send(stub, types_pb2, make_command(types_pb2, template, command_id))
+            check(answers[command_id] == "received", "accepted again once the disk has room")
+            check(watcher.wait_for(lambda: watcher.results(command_id), 10), f"result {command_id}")
+        server.kill()
+        records = journal_records(journal)
+        print(f"{command_id} commands, journal after the kill: {len(records)} whole records")
+        server.start()
+        time.sleep(0.5)
+        check_exactly_one(watcher, answers)
+    finally:
+        if watcher:
+            watcher.close()
+        server.stop()
+        subprocess.run(["umount", disk], capture_output=True)
+    print("PASSED")
+
+
 def concurrent(args, tmp):
     port = free_port()
     server = Server(args.server, os.path.join(tmp, "journal"), port, 8000)
@@ -436,14 +496,14 @@ def cli(args, tmp):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", choices=["kill9", "oversized", "disk-full", "concurrent", "cli"])
+    parser.add_argument("scenario", choices=["kill9", "oversized", "disk-full", "disk-full-tmpfs", "concurrent", "cli"])
     parser.add_argument("--server", required=True)
     parser.add_argument("--hcm", required=True)
     parser.add_argument("--pythonpath", required=True)
     parser.add_argument("--command", required=True)
     args = parser.parse_args()
-    scenarios = {"kill9": kill9, "oversized": oversized, "disk-full": disk_full, "concurrent": concurrent,
-                 "cli": cli}
+    scenarios = {"kill9": kill9, "oversized": oversized, "disk-full": disk_full, "disk-full-tmpfs": disk_full_tmpfs,
+                 "concurrent": concurrent, "cli": cli}
     with tempfile.TemporaryDirectory(prefix="hcm-faults-") as tmp:
         scenarios[args.scenario](args, tmp)
 
