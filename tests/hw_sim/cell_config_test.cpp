@@ -138,7 +138,12 @@ INSTANTIATE_TEST_SUITE_P(
         Bad{ROBOT "  obstacles:\n    - {name: o, shape: cone, pose: {position: [0, 0, 0]}}\n",
             "cell.obstacles[0].shape: expected box, cylinder or mesh, got 'cone'"},
         Bad{ROBOT "  ws_sensor:\n    presence_areas:\n      - {start: [0, 0, 0]}\n",
-            "cell.ws_sensor.presence_areas[0].end: missing"}));
+            "cell.ws_sensor.presence_areas[0].end: missing"},
+        // A sensor cannot measure more often than the world steps (issue: 1e9 Hz hung the server).
+        Bad{ROBOT "  surrounding_sensor:\n    rate_hz: 1.0e9\n",
+            "cell.surrounding_sensor.rate_hz: at most the world's step rate 1000 Hz, got 1e+09"},
+        Bad{ROBOT "  rate_hz: 500\n  ws_sensor:\n    rate_hz: 600\n",
+            "cell.ws_sensor.rate_hz: at most the world's step rate 500 Hz, got 600"}));
 
 TEST(CellConfig, SyntaxErrorsNameTheLine) {
   try {
