@@ -100,10 +100,10 @@ bool ResultJournal::Open(const std::string& path, std::string* why, std::size_t 
   if (fd_ >= 0) return Fail(why, "the journal is already open on '" + path_ + "'");
   if (last_sequence_ > 0 || !open_.empty())
     return Fail(why, "the journal already holds records: open it first");
-  std::size_t acknowledged = 0;
+  std::size_t dropped = 0;  // records a compaction would drop (acknowledgements, withdrawals)
   off_t complete_bytes = 0;
   id_.clear();
-  if (!Replay(path, &acknowledged, &complete_bytes, why)) {
+  if (!Replay(path, &dropped, &complete_bytes, why)) {
     pending_.clear();
     open_.clear();
     last_sequence_ = 0;
@@ -125,11 +125,11 @@ bool ResultJournal::Open(const std::string& path, std::string* why, std::size_t 
     unwritten_.push_front("H " + id_);
   }
   for (const Reception& r : open_) interrupted_.push_back({r.command_id, r.received_unix_s});
-  if (FlushLocked() && compact_after > 0 && acknowledged >= compact_after) (void)Compact(nullptr);
+  if (FlushLocked() && compact_after > 0 && dropped >= compact_after) (void)Compact(nullptr);
   return true;
 }
 
-bool ResultJournal::Replay(const std::string& path, std::size_t* acknowledged, off_t* complete_bytes,
+bool ResultJournal::Replay(const std::string& path, std::size_t* dropped, off_t* complete_bytes,
                            std::string* why) {
   std::ifstream in(path);
   std::string line;
@@ -149,12 +149,12 @@ bool ResultJournal::Replay(const std::string& path, std::size_t* acknowledged, o
       id_ = id;
       continue;
     }
-    if (!ReplayRecord(line, where, acknowledged, why)) return false;
+    if (!ReplayRecord(line, where, dropped, why)) return false;
   }
   return true;
 }
 
-bool ResultJournal::ReplayRecord(const std::string& line, const std::string& where, std::size_t* acknowledged,
+bool ResultJournal::ReplayRecord(const std::string& line, const std::string& where, std::size_t* dropped,
                                  std::string* why) {
   std::istringstream fields(line);
   char kind = 0;
@@ -170,6 +170,7 @@ bool ResultJournal::ReplayRecord(const std::string& line, const std::string& whe
     const auto newest = std::find_if(open_.rbegin(), open_.rend(),
                                      [&](const Reception& r) { return r.command_id == number; });
     if (newest != open_.rend()) open_.erase(std::next(newest).base());
+    ++*dropped;  // the C and W records go at the next compaction
     return true;
   }
   if (number == 0) return Fail(why, where + "malformed record");
@@ -185,7 +186,7 @@ bool ResultJournal::ReplayRecord(const std::string& line, const std::string& whe
     last_sequence_ = number;
   } else if (kind == 'A') {
     std::erase_if(pending_, [&](const JournalEntry& e) { return e.sequence == number; });
-    ++*acknowledged;
+    ++*dropped;
   } else if (kind == 'N') {
     last_sequence_ = std::max(last_sequence_, number);
   } else {

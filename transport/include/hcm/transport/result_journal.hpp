@@ -23,7 +23,8 @@
 //
 // Opening replays the file: receptions with no result and not withdrawn are interrupted() — their commands
 // were received by a process that ended before their results were written; the owner gives each one result.
-// Opening with at least `compact_after` acknowledgements compacts the file: the live state goes to
+// Opening with at least `compact_after` acknowledgements and withdrawn receptions compacts the file: the live
+// state goes to
 // "<path>.compact", is synced and renamed over the journal (atomic), keeping the id and sequences. A torn
 // last line (a crash mid-write) is cut off; any other malformed line makes Open() fail naming the line.
 // Results are bounded (BoundResult) when appended and when replayed, so that no record is too large to
@@ -82,9 +83,9 @@ class ResultJournal {
   ResultJournal& operator=(const ResultJournal&) = delete;
 
   // Opens (creating if needed) and replays the journal at `path`, compacting it when it holds at least
-  // `compact_after` acknowledgements (0 = never; a compaction that fails leaves the journal as it was). False
-  // with the reason when the file cannot be opened or is damaged; a file that can be opened but not written
-  // (a full disk) opens, with health() not writable.
+  // `compact_after` acknowledgements and withdrawals (0 = never; a compaction that fails leaves the journal
+  // as it was). False with the reason when the file cannot be opened or is damaged; a file that can be opened
+  // but not written (a full disk) opens, with health() not writable.
   bool Open(const std::string& path, std::string* why, std::size_t compact_after = 1024);
   bool is_open() const;
   const std::string& path() const { return path_; }
@@ -119,8 +120,8 @@ class ResultJournal {
     hi::CommandId command_id = 0;
     double received_unix_s = 0.0;
   };
-  bool Replay(const std::string& path, std::size_t* acknowledged, off_t* complete_bytes, std::string* why);
-  bool ReplayRecord(const std::string& line, const std::string& where, std::size_t* acknowledged,
+  bool Replay(const std::string& path, std::size_t* dropped, off_t* complete_bytes, std::string* why);
+  bool ReplayRecord(const std::string& line, const std::string& where, std::size_t* dropped,
                     std::string* why);
   void SettleReception(hi::CommandId command_id);
   bool Compact(std::string* why);
