@@ -389,7 +389,7 @@ def disk_full_tmpfs(args, tmp):
 
 def concurrent(args, tmp):
     port = free_port()
-    server = Server(args.server, os.path.join(tmp, "journal"), port, 8000)
+    server = Server(args.server, os.path.join(tmp, "journal"), port, 120000)  # outlasts every client
     server.start()
     load = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 2)]
     try:
