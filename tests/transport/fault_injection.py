@@ -475,7 +475,7 @@ def cli(args, tmp):
         server.terminate()
         server.wait(timeout=10)
     # Every process stops on SIGTERM within 1 s: the served roles, a function with a command running, a watcher.
-    for role in ("surrounding", "ws", "function"):
+    for role in ("work-detection", "discharge-detection", "surrounding", "ws", "function"):
         stops_on_sigterm([hcm, "serve", "--role", role, "--listen", "127.0.0.1:0", "--journal",
                           os.path.join(tmp, "journal-" + role)], f"hcm serve --role {role}")
     busy = subprocess.Popen([args.server, "--listen", "127.0.0.1:0", "--journal", os.path.join(tmp, "busy-journal"),
