@@ -32,6 +32,7 @@ bench libbenchmark-dev      # micro-benchmarks
 fuzz  clang                 # libFuzzer targets (make fuzz only)
 fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
 report libpng-dev           # PNG pictures in reports (demo timeline, eval)
+geometry libassimp-dev      # Assimp: STL/OBJ/DAE meshes (vendors' URDF collision meshes, CAD part models)
 robot liburdfdom-dev        # URDF parsing
 robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the dynamics benchmark
 robot libtinyxml2-dev       # collision elements (capsules) and SRDF disabled pairs, read beside urdfdom

@@ -513,7 +513,8 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, double unit_scale) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   if (ext == ".ply") return ReadPly(path, unit_scale);
   if (ext == ".off") return ReadOff(path, unit_scale);
-  Fail(path, "unknown mesh file extension '" + ext + "' (supported: .ply, .off)");
+  if (ext == ".stl" || ext == ".obj" || ext == ".dae") return ReadMeshWithAssimp(path, unit_scale);
+  Fail(path, "unknown mesh file extension '" + ext + "' (supported: .ply, .off, .stl, .obj, .dae)");
 }
 
 namespace {

@@ -127,10 +127,92 @@ TEST(MeshIoTest, MissingFileNamesThePath) {
 }
 
 TEST(MeshIoTest, UnknownExtensionAndBadScale) {
-  EXPECT_EQ(ErrorOf([] { ReadMesh("part.stl"); }),
-            "part.stl: unknown mesh file extension '.stl' (supported: .ply, .off)");
+  EXPECT_EQ(ErrorOf([] { ReadMesh("part.step"); }),
+            "part.step: unknown mesh file extension '.step' (supported: .ply, .off, .stl, .obj, .dae)");
+  EXPECT_EQ(ErrorOf([] { ReadMesh(DataDir() / "box_quads.obj", -1.0); }),
+            (DataDir() / "box_quads.obj").string() + ": unit_scale must be finite and > 0, got -1.000000");
   EXPECT_EQ(ErrorOf([] { ReadPly(DataDir() / "quad.off", 0.0); }),
             (DataDir() / "quad.off").string() + ": unit_scale must be finite and > 0, got 0.000000");
+}
+
+// The 10 x 20 x 30 mm box of the STL files, read in metres: 8 welded vertices, 12 outward triangles.
+void ExpectMillimetreBox(const TriangleMesh& m) {
+  EXPECT_EQ(m.num_vertices(), 8u);
+  ASSERT_EQ(m.num_faces(), 12u);
+  EXPECT_NEAR(m.Volume(), 0.010 * 0.020 * 0.030, 1e-15);
+  EXPECT_NEAR(m.SurfaceArea(), 2.0 * (0.010 * 0.020 + 0.010 * 0.030 + 0.020 * 0.030), 1e-14);
+  EXPECT_TRUE(m.BoundingBox().min.isZero(0.0));
+  EXPECT_NEAR((m.BoundingBox().max - Eigen::Vector3d(0.010, 0.020, 0.030)).norm(), 0.0, 1e-12);
+}
+
+TEST(MeshIoTest, AsciiStlIsWeldedAndScaled) {
+  ExpectMillimetreBox(ReadMesh(DataDir() / "box_mm_ascii.stl", 1e-3));
+}
+
+TEST(MeshIoTest, BinaryStlWhoseHeaderStartsWithSolid) {
+  // Some CAD exporters begin the 80-byte header of a binary STL with "solid", the ASCII keyword.
+  ExpectMillimetreBox(ReadMesh(DataDir() / "box_mm_binary.stl", 1e-3));
+}
+
+TEST(MeshIoTest, ObjQuadsAreTriangulatedAndLinesSkipped) {
+  const TriangleMesh m = ReadMesh(DataDir() / "box_quads.obj");
+  EXPECT_EQ(m.num_vertices(), 8u);
+  EXPECT_EQ(m.num_faces(), 12u);
+  EXPECT_NEAR(m.Volume(), 1.0, 1e-12);  // outward winding kept
+  EXPECT_NEAR(m.Centroid().x(), 0.5, 1e-12);
+}
+
+TEST(MeshIoTest, DaeAppliesItsUnitAndNodeTransformButNotItsUpAxis) {
+  const TriangleMesh m = ReadMesh(DataDir() / "tetra_mm_zup.dae");
+  ASSERT_EQ(m.num_faces(), 4u);
+  EXPECT_EQ(m.num_vertices(), 4u);
+  const Aabb box = m.BoundingBox();
+  EXPECT_NEAR((box.min - Eigen::Vector3d(0.100, 0.0, 0.0)).norm(), 0.0, 1e-7);  // float32 coordinates
+  EXPECT_NEAR((box.max - Eigen::Vector3d(0.110, 0.010, 0.010)).norm(), 0.0, 1e-7);
+  EXPECT_NEAR(m.Volume(), 1e-6 / 6.0, 1e-12);
+  // unit_scale multiplies on top of the file's own unit.
+  EXPECT_NEAR(ReadMesh(DataDir() / "tetra_mm_zup.dae", 10.0).BoundingBox().max.x(), 1.1, 1e-6);
+}
+
+TEST(MeshIoTest, AssimpReadsPlyAndOffLikeTheOwnReaders) {
+  // Cross-check of the two readers on the same files: the same triangles (as corner triples).
+  for (const char* name : {"quad_mm_extras.ply", "quad.off"}) {
+    const TriangleMesh own = ReadMesh(DataDir() / name, 1e-3);
+    const TriangleMesh assimp = ReadMeshWithAssimp(DataDir() / name, 1e-3);
+    ASSERT_EQ(own.num_faces(), assimp.num_faces()) << name;
+    EXPECT_NEAR(own.SurfaceArea(), assimp.SurfaceArea(), 1e-12) << name;
+    EXPECT_EQ(own.FaceNormal(0), assimp.FaceNormal(0)) << name;
+  }
+  const TriangleMesh nut = MakeHexNut(0.013, 0.0065, 0.004, 5);
+  const fs::path p = TempPath("nut_for_assimp.ply");
+  WritePly(p, nut, PlyFormat::kAscii);
+  const TriangleMesh read = ReadMeshWithAssimp(p);
+  ASSERT_EQ(read.num_faces(), nut.num_faces());
+  EXPECT_NEAR(read.Volume(), nut.Volume(), 1e-6 * nut.Volume());  // float32 coordinates
+  EXPECT_NEAR(read.SurfaceArea(), nut.SurfaceArea(), 1e-6 * nut.SurfaceArea());
+}
+
+TEST(MeshIoTest, AssimpErrorsNameTheFileAndTheReason) {
+  EXPECT_EQ(ErrorOf([] { ReadMesh("/nonexistent/link1.stl"); }),
+            "/nonexistent/link1.stl: cannot open file (does it exist and is it readable?)");
+  EXPECT_EQ(
+      ErrorOf([] { ReadMesh(DataDir()); }),
+      DataDir().string() + ": unknown mesh file extension '' (supported: .ply, .off, .stl, .obj, .dae)");
+  const fs::path no_triangles = DataDir() / "no_triangles.obj";
+  EXPECT_EQ(ErrorOf([&] { ReadMesh(no_triangles); }),
+            no_triangles.string() + ": the file contains no triangles (only points, lines or nothing)");
+  for (const char* name : {"truncated_binary.stl", "bad_index.obj", "not_a_mesh.dae"}) {
+    const fs::path p = DataDir() / name;
+    const std::string msg = ErrorOf([&] { ReadMesh(p); });
+    EXPECT_EQ(msg.rfind(p.string() + ": Assimp could not read it: ", 0), 0u) << msg;
+    EXPECT_GT(msg.size(), p.string().size() + 30) << "no reason given: " << msg;
+  }
+  const fs::path truncated = DataDir() / "truncated_binary.stl";
+  EXPECT_NE(
+      ErrorOf([&] { ReadMesh(truncated); })
+          .find("(as binary STL: its header declares 12 triangles, 684 bytes, but the file has 359 bytes: "
+                "truncated?)"),
+      std::string::npos);
 }
 
 struct BadFile {
