@@ -186,8 +186,21 @@ geometry::Aabb Box(const YAML::Node& node, const std::string& path) {
 }
 
 void ParseRobot(const YAML::Node& node, const std::string& path, RobotSpec& r) {
-  CheckMap(node, path, {"urdf", "base", "end_effector", "initial_q", "plant"});
+  CheckMap(node, path,
+           {"urdf", "base", "end_effector", "initial_q", "plant", "package_path", "allow_zero_mass_links",
+            "tool_offset", "mesh_cover_excess"});
   r.urdf = String(node, "urdf", path, true);
+  if (const YAML::Node dirs = node["package_path"]) {
+    if (!dirs.IsSequence()) Fail(path + ".package_path", "expected a list of directories");
+    for (std::size_t i = 0; i < dirs.size(); ++i) {
+      const std::string at = path + ".package_path[" + std::to_string(i) + "]";
+      if (!dirs[i].IsScalar() || dirs[i].Scalar().empty()) Fail(at, "expected a non-empty string");
+      r.package_path.push_back(dirs[i].Scalar());
+    }
+  }
+  r.allow_zero_mass_links = Bool(node, "allow_zero_mass_links", path, false);
+  if (node["tool_offset"]) r.tool_offset = Pose(node["tool_offset"], path + ".tool_offset");
+  r.mesh_cover_excess = Positive(node, "mesh_cover_excess", path, 0.01);
   if (node["base"]) r.X_world_base = Pose(node["base"], path + ".base");
   const std::string ee = String(node, "end_effector", path, false, "vacuum");
   if (ee == "vacuum") {

@@ -35,13 +35,35 @@ geometry::TriangleMesh MakeMesh(const WorkpieceTypeSpec& t, const std::string& d
   }
 }
 
+// The nominal robot from the cell's robot section (its loading options checked first, paths named by key).
+robot::RobotModel LoadNominalRobot(const RobotSpec& r, const std::string& datasets_dir) {
+  robot::LoadOptions options;
+  options.allow_zero_mass_links = r.allow_zero_mass_links;
+  if (r.tool_offset) {
+    options.has_tool_offset = true;
+    options.X_tip_tcp = *r.tool_offset;
+  }
+  for (std::size_t i = 0; i < r.package_path.size(); ++i) {
+    const std::string dir = Resolve(datasets_dir, r.package_path[i]);
+    if (!std::filesystem::is_directory(dir)) {
+      throw CellConfigError("cell.robot.package_path[" + std::to_string(i) + "]: '" + dir +
+                            "' is not a directory");
+    }
+    options.package_path.push_back(dir);
+  }
+  options.sphere_cover.max_excess = r.mesh_cover_excess;
+  std::string why;
+  if (!options.IsValid(&why)) throw CellConfigError("cell.robot: " + why);
+  return robot::RobotModel::FromUrdfFile(Resolve(datasets_dir, r.urdf), options);
+}
+
 NoiseProfile ParseProfile(const std::string& name) {
   if (name == "N0") return NoiseProfile::kN0Ideal;
   if (name == "N2") return NoiseProfile::kN2KinectLike;
   return NoiseProfile::kN1Industrial;  // "N1" (the cell loader admits only N0/N1/N2)
 }
 
-// The render mesh of one URDF collision shape (in the shape's frame); null for mesh elements.
+// The render mesh of one URDF collision shape (in the shape's frame).
 std::shared_ptr<const geometry::TriangleMesh> CollisionShapeMesh(const robot::CollisionShape& c) {
   switch (c.type) {
     case robot::ShapeType::kSphere:
@@ -53,7 +75,7 @@ std::shared_ptr<const geometry::TriangleMesh> CollisionShapeMesh(const robot::Co
     case robot::ShapeType::kCapsule:
       return std::make_shared<const geometry::TriangleMesh>(geometry::MakeCapsule(c.radius, c.length));
     case robot::ShapeType::kMesh:
-      return nullptr;
+      return c.mesh;  // read by the robot model loader
   }
   return nullptr;
 }
@@ -102,8 +124,8 @@ World::World(const CellConfig& cell, WorldOptions options)
       options_(std::move(options)),
       dt_(1.0 / cell.rate_hz),
       dt_ns_(SimClock::ToNs(1.0 / cell.rate_hz)),
-      nominal_(robot::RobotModel::FromUrdfFile(Resolve(
-          options_.datasets_dir.empty() ? DefaultDatasetsDir() : options_.datasets_dir, cell.robot.urdf))),
+      nominal_(LoadNominalRobot(
+          cell.robot, options_.datasets_dir.empty() ? DefaultDatasetsDir() : options_.datasets_dir)),
       X_world_base_(cell.robot.X_world_base),
       frames_(interface::FrameRegistry::Default()) {
   if (options_.datasets_dir.empty()) options_.datasets_dir = DefaultDatasetsDir();

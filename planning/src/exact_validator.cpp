@@ -94,6 +94,7 @@ struct ExactValidator::Impl {
     int body = -1;              // the moving body it rides on (-1: fixed to the base)
     double bound_radius = 0.0;  // m, every point of the shape is within this of X_link_shape's origin
     Eigen::Isometry3d X_link_shape = Eigen::Isometry3d::Identity();
+    bool mesh = false;  // a triangle mesh (BVH): pairs with it get a boolean collide first
     std::unique_ptr<Object> object;
   };
   struct WorldObject {
@@ -124,22 +125,21 @@ struct ExactValidator::Impl {
     std::vector<std::pair<int, double>> shape_extent;  // (body, |centre in body| + radius)
     for (int l = 0; l < num_links; ++l) {
       const robot::LinkFrame& link = links[l];
-      bool primitive = false;
-      for (const robot::CollisionShape& s : link.collision) primitive |= s.type != robot::ShapeType::kMesh;
       auto add = [&](std::shared_ptr<fcl::CollisionGeometryd> geometry, const Eigen::Isometry3d& X_link_shape,
-                     double bound_radius) {
+                     double bound_radius, bool mesh = false) {
         RobotShape shape;
         shape.link = l;
         shape.body = link.body;
         shape.bound_radius = bound_radius;
         shape.X_link_shape = X_link_shape;
+        shape.mesh = mesh;
         shape.object = std::make_unique<Object>(std::move(geometry));
         shape.object->setUserData(Tag(true, static_cast<int>(robot.size())));
         robot.push_back(std::move(shape));
         const Eigen::Vector3d c_body = link.X_body_link * X_link_shape.translation();
         shape_extent.emplace_back(link.body, c_body.norm() + bound_radius);
       };
-      if (primitive) {
+      if (!link.collision.empty()) {
         for (const robot::CollisionShape& s : link.collision) {
           switch (s.type) {
             case robot::ShapeType::kSphere:
@@ -156,8 +156,15 @@ struct ExactValidator::Impl {
               add(std::make_shared<fcl::Capsuled>(s.radius, s.length), s.X_link_shape,
                   s.radius + 0.5 * s.length);
               break;
-            case robot::ShapeType::kMesh:
-              break;  // robot meshes are not loaded (only the primitives of this link are checked)
+            case robot::ShapeType::kMesh: {
+              if (!s.mesh || s.mesh->empty())
+                throw std::invalid_argument("ExactValidator: link '" + link.name + "': collision mesh '" +
+                                            s.mesh_filename + "' has not been loaded");
+              double bound = 0.0;
+              for (const Eigen::Vector3d& v : s.mesh->vertices()) bound = std::max(bound, v.norm());
+              add(MeshBvh(s.mesh), s.X_link_shape, bound, true);
+              break;
+            }
           }
         }
       } else {
@@ -342,7 +349,7 @@ struct ExactValidator::Impl {
     const Object* w = TagRobot(o1) ? o2 : o1;
     const int wi = TagIndex(w);
     bool contact = false;
-    const double d = PairDistance(r, w, wq->im->world[wi].mesh, &contact);
+    const double d = PairDistance(r, w, wq->im->world[wi].mesh || wq->im->robot[TagIndex(r)].mesh, &contact);
     if (contact || d < wq->best) {
       wq->best = contact ? 0.0 : d;
       wq->robot_shape = TagIndex(r);
@@ -388,7 +395,8 @@ struct ExactValidator::Impl {
     const int lb = sq->im->robot[TagIndex(o2)].link;
     if (la == lb || !sq->im->self_pair[la][lb]) return false;
     bool contact = false;
-    const double d = PairDistance(o1, o2, false, &contact);  // robot shapes are primitives
+    const double d =
+        PairDistance(o1, o2, sq->im->robot[TagIndex(o1)].mesh || sq->im->robot[TagIndex(o2)].mesh, &contact);
     if (contact || d < sq->best) {
       sq->best = contact ? 0.0 : d;
       sq->a = la;

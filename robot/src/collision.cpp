@@ -11,7 +11,7 @@
 
 namespace hcm::robot {
 
-std::vector<Sphere> SpheresCovering(const CollisionShape& shape) {
+std::vector<Sphere> SpheresCovering(const CollisionShape& shape, const SphereCoverOptions& mesh_options) {
   std::vector<Sphere> out;
   const Eigen::Isometry3d& X = shape.X_link_shape;
   switch (shape.type) {
@@ -52,8 +52,15 @@ std::vector<Sphere> SpheresCovering(const CollisionShape& shape) {
       }
       break;
     }
-    case ShapeType::kMesh:
+    case ShapeType::kMesh: {
+      if (!shape.mesh) {
+        throw std::invalid_argument("SpheresCovering: mesh '" + shape.mesh_filename +
+                                    "' has not been loaded");
+      }
+      for (const Sphere& s : CoverMeshWithSpheres(*shape.mesh, mesh_options).spheres)
+        out.push_back({X * s.centre_in_link, s.radius});
       break;
+    }
   }
   return out;
 }

@@ -7,12 +7,16 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
 #include <sstream>
+
+#include "hcm/geometry/mesh_io.hpp"
+#include "hcm/robot/resource.hpp"
 
 namespace hcm::robot {
 namespace {
@@ -73,6 +77,7 @@ struct XmlJoint {
 struct XmlScan {
   std::vector<std::string> links;  // document order
   std::map<std::string, std::vector<CollisionShape>> collision;
+  std::map<std::string, std::vector<Sphere>> mesh_spheres;  // per link: the covers of its meshes (link frame)
   std::vector<XmlJoint> joints;
   std::string stripped_xml;  // the document without <collision> elements (urdfdom knows no capsules)
 };
@@ -105,7 +110,17 @@ CollisionShape ParseShape(const tinyxml2::XMLElement* collision, const std::stri
   } else if (kind == "mesh") {
     shape.type = ShapeType::kMesh;
     shape.mesh_filename = g->Attribute("filename") ? g->Attribute("filename") : "";
-    shape.mesh_scale = ParseTriple(g->Attribute("scale"), Eigen::Vector3d::Ones());
+    if (shape.mesh_filename.empty()) {
+      Fail(ModelErrorCode::kMeshError, source, "link '" + link + "': collision <mesh> without a filename");
+    }
+    shape.mesh_scale = ParseTriple(g->Attribute("scale"), Eigen::Vector3d::Constant(NAN));
+    if (g->Attribute("scale") == nullptr) shape.mesh_scale = Eigen::Vector3d::Ones();
+    if (!shape.mesh_scale.allFinite() || (shape.mesh_scale.array() == 0.0).any()) {
+      Fail(ModelErrorCode::kMeshError, source,
+           "link '" + link + "': collision mesh '" + shape.mesh_filename + "': scale '" +
+               (g->Attribute("scale") ? g->Attribute("scale") : "") +
+               "' must be three finite non-zero numbers");
+    }
     return shape;
   } else {
     Fail(ModelErrorCode::kParseError, source,
@@ -195,6 +210,56 @@ XmlScan ScanXml(const std::string& xml, const std::string& source) {
   doc.Print(&printer);
   scan.stripped_xml = printer.CStr();
   return scan;
+}
+
+// A mesh file read and scaled once per (file, scale), with its sphere cover.
+struct LoadedMesh {
+  std::shared_ptr<const geometry::TriangleMesh> mesh;
+  SphereCover cover;
+};
+
+LoadedMesh ReadScaledMesh(const std::string& path, const Eigen::Vector3d& scale,
+                          const SphereCoverOptions& cover) {
+  geometry::TriangleMesh mesh = geometry::ReadMesh(path);
+  std::vector<Eigen::Vector3d> vertices = mesh.vertices();
+  for (Eigen::Vector3d& v : vertices) v = v.cwiseProduct(scale);
+  geometry::TriangleMesh scaled(std::move(vertices), mesh.faces());
+  if (scale.prod() < 0.0) scaled.FlipFaces();  // a mirroring scale turns the faces inside out
+  LoadedMesh out;
+  out.cover = CoverMeshWithSpheres(scaled, cover);
+  out.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(scaled));
+  return out;
+}
+
+// Resolves, reads and covers every collision mesh of the scan (kMeshError names the link and the file).
+void LoadCollisionMeshes(XmlScan& scan, const std::string& source, const ResourceSearch& search,
+                         const SphereCoverOptions& cover) {
+  std::map<std::pair<std::string, std::array<double, 3>>, LoadedMesh> loaded;
+  for (auto& [link, shapes] : scan.collision) {
+    for (CollisionShape& shape : shapes) {
+      if (shape.type != ShapeType::kMesh) continue;
+      const std::string where = "link '" + link + "': collision mesh '" + shape.mesh_filename + "': ";
+      try {
+        shape.mesh_path = ResolveResource(shape.mesh_filename, search);
+        const auto key = std::make_pair(
+            shape.mesh_path,
+            std::array<double, 3>{shape.mesh_scale.x(), shape.mesh_scale.y(), shape.mesh_scale.z()});
+        auto it = loaded.find(key);
+        if (it == loaded.end())
+          it = loaded.emplace(key, ReadScaledMesh(shape.mesh_path, shape.mesh_scale, cover)).first;
+        shape.mesh = it->second.mesh;
+        shape.mesh_cover = it->second.cover.stats;
+        for (const Sphere& s : it->second.cover.spheres)
+          scan.mesh_spheres[link].push_back({shape.X_link_shape * s.centre_in_link, s.radius});
+      } catch (const ResourceError& e) {  // its message starts with the quoted reference
+        Fail(ModelErrorCode::kMeshError, source, "link '" + link + "': collision mesh " + e.what());
+      } catch (const geometry::MeshIoError& e) {
+        Fail(ModelErrorCode::kMeshError, source, where + "cannot be read: " + e.what());
+      } catch (const std::invalid_argument& e) {
+        Fail(ModelErrorCode::kMeshError, source, where + e.what());
+      }
+    }
+  }
 }
 
 Inertia FromUrdfInertial(const urdf::Inertial& inertial) {
@@ -316,8 +381,11 @@ bool Payload::IsValid(std::string* why) const {
 class ModelBuilder {
  public:
   static RobotModel Build(const std::string& xml, const std::string& source, const std::string& yaml_path,
-                          const LoadOptions& options) {
-    const XmlScan scan = ScanXml(xml, source);
+                          const LoadOptions& options, const std::string& base_directory) {
+    XmlScan scan = ScanXml(xml, source);
+    LoadCollisionMeshes(scan, source,
+                        {base_directory, options.package_path, options.use_package_path_environment},
+                        options.sphere_cover);
     urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDF(scan.stripped_xml);
     if (!urdf)
       Fail(ModelErrorCode::kParseError, source, "urdfdom could not parse the URDF (see its log above)");
@@ -384,7 +452,12 @@ class ModelBuilder {
       frame.collision =
           scan.collision.count(link->name) ? scan.collision.at(link->name) : std::vector<CollisionShape>{};
       for (const CollisionShape& shape : frame.collision) {
+        if (shape.type == ShapeType::kMesh) continue;  // covered once per file in LoadCollisionMeshes
         for (const Sphere& s : SpheresCovering(shape)) frame.spheres.push_back(s);
+      }
+      if (scan.mesh_spheres.count(link->name)) {
+        const std::vector<Sphere>& cover = scan.mesh_spheres.at(link->name);
+        frame.spheres.insert(frame.spheres.end(), cover.begin(), cover.end());
       }
       link_index[link->name] = static_cast<int>(model.links_.size());
       model.links_.push_back(frame);
@@ -556,7 +629,41 @@ class ModelBuilder {
   }
 };
 
+bool LoadOptions::IsValid(std::string* why) const {
+  std::string m;
+  const Eigen::Matrix3d R = X_tip_tcp.linear();
+  if (!gravity.allFinite()) {
+    m = "gravity must be finite";
+  } else if (has_tool_offset &&
+             (!X_tip_tcp.matrix().allFinite() ||
+              !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-9) || R.determinant() < 0.0)) {
+    m = "X_tip_tcp must be a finite rigid transform (a rotation and a translation)";
+  } else if (!sphere_cover.IsValid(&m)) {
+    m = "sphere_cover: " + m;
+  } else if (!base_directory.empty() && !fs::is_directory(base_directory)) {
+    m = "base_directory '" + base_directory + "' is not a directory";
+  } else {
+    for (const std::string& d : package_path) {
+      if (d.empty() || !fs::is_directory(d)) {
+        m = "package_path entry '" + d + "' is not a directory";
+        break;
+      }
+    }
+  }
+  if (m.empty()) return true;
+  if (why) *why = "LoadOptions." + m;
+  return false;
+}
+
+namespace {
+void CheckOptions(const LoadOptions& options, const std::string& source) {
+  std::string why;
+  if (!options.IsValid(&why)) Fail(ModelErrorCode::kInvalidOptions, source, why);
+}
+}  // namespace
+
 RobotModel RobotModel::FromUrdfFile(const std::string& path, const LoadOptions& options) {
+  CheckOptions(options, path);
   std::ifstream in(path);
   if (!fs::is_regular_file(path) || !in) {
     throw RobotModelError(ModelErrorCode::kFileNotFound, "robot model: URDF file '" + path + "' not found");
@@ -571,15 +678,18 @@ RobotModel RobotModel::FromUrdfFile(const std::string& path, const LoadOptions& 
   } else if (!fs::exists(yaml)) {
     throw RobotModelError(ModelErrorCode::kFileNotFound, "robot model: limits YAML '" + yaml + "' not found");
   }
-  return ModelBuilder::Build(buffer.str(), path, yaml, options);
+  const std::string base =
+      options.base_directory.empty() ? fs::absolute(path).parent_path().string() : options.base_directory;
+  return ModelBuilder::Build(buffer.str(), path, yaml, options, base);
 }
 
 RobotModel RobotModel::FromUrdfString(const std::string& urdf_xml, const LoadOptions& options) {
+  CheckOptions(options, "<string>");
   if (!options.limits_yaml.empty() && !fs::exists(options.limits_yaml)) {
     throw RobotModelError(ModelErrorCode::kFileNotFound,
                           "robot model: limits YAML '" + options.limits_yaml + "' not found");
   }
-  return ModelBuilder::Build(urdf_xml, "<string>", options.limits_yaml, options);
+  return ModelBuilder::Build(urdf_xml, "<string>", options.limits_yaml, options, options.base_directory);
 }
 
 int RobotModel::FindLink(std::string_view link_name) const {

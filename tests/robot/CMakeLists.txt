@@ -6,3 +6,5 @@ hcm_add_test(dynamics_test.cpp DEPS hcm::robot ${orocos_kdl_LIBRARIES} urdfdom::
 target_include_directories(robot_dynamics_test SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 hcm_add_test(ik_test.cpp DEPS hcm::robot)
 hcm_add_test(collision_test.cpp DEPS hcm::robot)
+hcm_add_test(sphere_cover_test.cpp DEPS hcm::robot hcm::geometry)
+hcm_add_test(mesh_collision_test.cpp DEPS hcm::robot)

@@ -115,9 +115,10 @@ TEST(Collision, GeneratedSpheresCoverPrimitives) {
       EXPECT_TRUE(covered) << p.transpose();
     }
   }
-  CollisionShape mesh;
+  CollisionShape mesh;  // a mesh element whose file was never read: no silent empty cover
   mesh.type = ShapeType::kMesh;
-  EXPECT_TRUE(SpheresCovering(mesh).empty());
+  mesh.mesh_filename = "a.stl";
+  EXPECT_THROW(SpheresCovering(mesh), std::invalid_argument);
 }
 
 TEST(Collision, AllLinkSpheresInWorldAfterFk) {

@@ -146,7 +146,10 @@ TEST(RobotModel, AllShippedDescriptionsLoadWithPhysicalBodies) {
 }
 
 TEST(RobotModel, PrimitivesAndCapsulesAreRead) {
-  const RobotModel model = RobotModel::FromUrdfFile(kData + "primitives.urdf");
+  LoadOptions options;
+  options.package_path = {kData};  // package://x/ is tests/data/robot/x/
+  options.use_package_path_environment = false;
+  const RobotModel model = RobotModel::FromUrdfFile(kData + "primitives.urdf", options);
   ASSERT_EQ(model.dof(), 1);
   EXPECT_EQ(model.joints()[0].type, JointType::kContinuous);
   EXPECT_EQ(model.joints()[0].limits.position_min, -kNoLimit);
@@ -159,6 +162,10 @@ TEST(RobotModel, PrimitivesAndCapsulesAreRead) {
   EXPECT_EQ(a.collision[3].type, ShapeType::kMesh);
   EXPECT_EQ(a.collision[3].mesh_filename, "package://x/meshes/a.stl");
   EXPECT_DOUBLE_EQ(a.collision[3].mesh_scale.x(), 0.001);
+  EXPECT_EQ(a.collision[3].mesh_path, kData + "x/meshes/a.stl");
+  ASSERT_TRUE(a.collision[3].mesh);
+  EXPECT_NEAR(a.collision[3].mesh->Volume(), 0.010 * 0.020 * 0.030, 1e-12);  // a 10 x 20 x 30 mm box
+  EXPECT_GT(a.collision[3].mesh_cover.spheres, 0);
   const LinkFrame& base = model.links()[model.FindLink("base")];
   EXPECT_EQ(base.body, -1);
   EXPECT_EQ(base.collision[0].type, ShapeType::kBox);

@@ -44,6 +44,14 @@ struct RobotSpec {
   double encoder_noise = 0.0;
   double velocity_noise = 0.0;
   bool command_delay = false;
+  // Loading the URDF (robot::LoadOptions; checked when the world is built, before the URDF is read).
+  // package:// lookup directories, relative to the datasets directory (or absolute), searched before
+  // $HCM_PACKAGE_PATH (YAML `package_path: [dir, ...]`).
+  std::vector<std::string> package_path;
+  bool allow_zero_mass_links = false;  // mass="0" links are massless frames (e.g. MotionBenchMaker URDFs)
+  // X_tip_tcp, overriding the limits YAML's tool section (YAML `tool_offset: {position: [...], rpy: [...]}`).
+  std::optional<Eigen::Isometry3d> tool_offset;
+  double mesh_cover_excess = 0.01;  // m, how far mesh links' sphere covers may reach beyond the mesh (> 0)
 };
 
 struct ContainerSpec {

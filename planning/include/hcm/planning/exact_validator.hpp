@@ -6,9 +6,10 @@
 //    dimensions, except the bounding-box proxies of mesh obstacles (Primitive::mesh >= 0), which are replaced
 //    by the mesh itself (an FCL BVH of OBBRSS over its triangles). All in one DynamicAABBTree broadphase.
 //  * Robot: each link's URDF <collision> elements (robot::LinkFrame::collision: spheres, boxes, cylinders,
-//    capsules) placed by forward kinematics; a link without primitive collision elements (a spherized URDF
-//    whose collision elements the model turned into spheres, or a mesh collision element) contributes its
-//    collision spheres instead (robot::LinkFrame::spheres), as the only geometry the model knows.
+//    capsules, and meshes as an FCL BVH of OBBRSS over their triangles) placed by forward kinematics; a link
+//    without collision elements (spheres added with RobotModel::WithLinkSpheres only) contributes its
+//    collision spheres instead (robot::LinkFrame::spheres), as the only geometry the model knows. Pairs
+//    with a mesh on either side get a boolean collide before the unsigned distance (as world meshes do).
 //    Robot shapes sit in their own DynamicAABBTree broadphase, refitted at every sample.
 //
 // What "valid" means at a sample:
@@ -74,8 +75,9 @@ struct ExactValidationOptions {
   // What the MotionPlanner runs after its sphere-model validation passed at every 1 kHz sample:
   // robot–world distance >= margin; self pairs off, because that validation already kept every checked
   // self pair of spheres apart and the spheres contain the exact shapes (robot::SpheresCovering is a
-  // conservative cover, and a link without primitives is its spheres), so an exact self contact is
-  // impossible there (measured: the exact self-distance queries doubled the cost, hcm-bench-planning_world).
+  // conservative cover of primitives and meshes, and a link without collision elements is its spheres), so
+  // an exact self contact is impossible there (measured: the exact self-distance queries doubled the cost,
+  // hcm-bench-planning_world).
   // speed_bound: as above (the planner passes its velocity limits with the validation tolerance plus one
   // sample period of its acceleration limits, since its validation checked both at every sample).
   static ExactValidationOptions AfterSphereValidation(double margin,

@@ -17,6 +17,11 @@
 // an optional tool offset, and analytic-IK parameters are read from "<urdf stem>.limits.yaml" beside the
 // URDF when it exists (format: docs/robot.md).
 //
+// Collision meshes (<collision><geometry><mesh filename=... scale=.../>) are resolved (resource.hpp: relative
+// to the URDF, package:// through LoadOptions::package_path and $HCM_PACKAGE_PATH, file://), read
+// (geometry::ReadMesh: STL, OBJ, DAE, PLY, OFF), scaled and covered by spheres (CoverMeshWithSpheres) at load
+// time; a mesh that cannot be resolved or read is an error naming the link and the file (kMeshError).
+//
 // Errors: loading throws RobotModelError whose message names the file and the offending link or joint.
 #pragma once
 
@@ -40,8 +45,10 @@ enum class ModelErrorCode {
   kUnknownJointType,  // planar, floating or an unknown type string on the chain
   kMissingInertial,   // a moving body without mass
   kNonPhysicalInertial,
-  kUnknownLink,    // a requested tip link that does not exist
-  kInvalidLimits,  // bad limits YAML or inconsistent URDF limits
+  kUnknownLink,     // a requested tip link that does not exist
+  kInvalidLimits,   // bad limits YAML or inconsistent URDF limits
+  kMeshError,       // a collision mesh that cannot be resolved or read, or a bad scale attribute
+  kInvalidOptions,  // LoadOptions::IsValid failed
 };
 
 class RobotModelError : public std::runtime_error {
@@ -156,6 +163,18 @@ struct LoadOptions {
   // false (default): an <inertial> with mass 0 is an error. true: such a link is a massless frame and its
   // (meaningless) inertia tensor is ignored; needed for e.g. the MotionBenchMaker URDFs.
   bool allow_zero_mass_links = false;
+  // Collision meshes (resource.hpp): package:// is looked up in these directories first, then in
+  // $HCM_PACKAGE_PATH when use_package_path_environment. Each must be an existing directory.
+  std::vector<std::string> package_path;
+  bool use_package_path_environment = true;
+  // Relative mesh paths resolve against this directory (must exist when set). Empty: FromUrdfFile uses the
+  // URDF's own directory; for FromUrdfString a relative mesh path is then an error.
+  std::string base_directory;
+  SphereCoverOptions sphere_cover;  // how mesh collision shapes are covered by spheres
+  // Checked by FromUrdfFile/FromUrdfString before anything is read (kInvalidOptions): finite gravity, a
+  // finite rigid X_tip_tcp when has_tool_offset, existing package_path and base_directory directories,
+  // valid sphere_cover.
+  bool IsValid(std::string* why) const;
 };
 
 // Parameters for the closed-form solvers (ik.hpp), from the limits YAML's "analytic_ik" section.
