@@ -2,7 +2,7 @@
 # Every benchmark takes --json PATH and prints a table; `make bench` writes bench/results/<name>.json.
 # name:module pairs; with HCM_MODULES set, a benchmark whose module is not built is skipped.
 foreach(pair dynamics:robot sim:hw_sim planning:planning timing:planning planning_world:planning control:control
-             perception:perception transport:transport cell:apps)
+             perception:perception transport:transport cell:apps mesh_arm:planning)
   string(REPLACE ":" ";" pair_list ${pair})
   list(GET pair_list 0 name)
   list(GET pair_list 1 module)

@@ -235,8 +235,8 @@ LoadedMesh ReadScaledMesh(const std::string& path, const Eigen::Vector3d& scale,
 void LoadCollisionMeshes(XmlScan& scan, const std::string& source, const ResourceSearch& search,
                          const SphereCoverOptions& cover) {
   std::map<std::pair<std::string, std::array<double, 3>>, LoadedMesh> loaded;
-  for (auto& [link, shapes] : scan.collision) {
-    for (CollisionShape& shape : shapes) {
+  for (const std::string& link : scan.links) {  // document order: the first bad mesh in the file is named
+    for (CollisionShape& shape : scan.collision[link]) {
       if (shape.type != ShapeType::kMesh) continue;
       const std::string where = "link '" + link + "': collision mesh '" + shape.mesh_filename + "': ";
       try {

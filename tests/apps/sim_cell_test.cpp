@@ -6,6 +6,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "hcm/hw_sim/cell_config.hpp"
+#include "hcm/hw_sim/world.hpp"
+#include "hcm/robot/ik.hpp"
 #include "hcm/robot/model.hpp"
 
 namespace hcm::apps {
@@ -73,6 +76,27 @@ TEST(ToolEndEffector, ModelWithoutToolSpheresIsRefusedSayingSo) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(TruthCollisionCheck, SeesTheLinksOfAMeshOnlyArm) {
+  // The demo's referee on the mesh arm (tests/data/robot/hcm_mesh_arm: every collision element a mesh):
+  // the vacuum tool pushed into the bin's +x wall is a collision, named by link; the start is free.
+  hw_sim::CellConfig cell = hw_sim::LoadDefaultCell();
+  cell.robot.urdf = HCM_SOURCE_DIR "/tests/data/robot/hcm_mesh_arm/mesh_arm.urdf";
+  cell.robot.package_path = {HCM_SOURCE_DIR "/tests/data/robot"};
+  hw_sim::World world(cell);
+  TruthCollisionCheck truth(world);
+  const Eigen::VectorXd start = Eigen::Map<const Eigen::VectorXd>(cell.robot.initial_q.data(), 6);
+  EXPECT_FALSE(truth.Collides(start)) << truth.Describe(start);
+  Eigen::Isometry3d X_base_tcp = Eigen::Isometry3d::Identity();
+  X_base_tcp.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X_base_tcp.translation() = Eigen::Vector3d(0.695, 0.0, 0.10);  // the wall spans x 0.69..0.70, z 0..0.15
+  const robot::IkResult ik = robot::UrAnalyticIk(world.nominal_model()).Solve(X_base_tcp);
+  ASSERT_TRUE(ik.ok()) << ik.message;
+  const auto q = robot::ChooseSolution(world.nominal_model(), ik.solutions, start);
+  ASSERT_TRUE(q.has_value());
+  EXPECT_TRUE(truth.Collides(*q));
+  EXPECT_NE(truth.Describe(*q).find("vacuum_gripper"), std::string::npos) << truth.Describe(*q);
 }
 
 }  // namespace

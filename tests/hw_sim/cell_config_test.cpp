@@ -61,6 +61,14 @@ TEST_P(MalformedCell, IsRejectedWithItsMessage) {
 INSTANTIATE_TEST_SUITE_P(
     Messages, MalformedCell,
     ::testing::Values(
+        Bad{"cell:\n  robot: {urdf: r.urdf, package_path: robots}\n",
+            "cell.robot.package_path: expected a list of directories"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, package_path: [\"\"]}\n",
+            "cell.robot.package_path[0]: expected a non-empty string"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, mesh_cover_excess: 0}\n",
+            "cell.robot.mesh_cover_excess: expected a number > 0"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, tool_offset: {xyz: [0, 0, 0.1]}}\n",
+            "cell.robot.tool_offset.xyz: unknown key"},
         Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, -0.3, 0.1]}\n",
             "cell.bins[0].size: expected 3 positive numbers"},
         Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, 0.3]}\n",
@@ -158,6 +166,69 @@ TEST(CellConfig, WorldRejectsAnInitialQOfTheWrongSize) {
     FAIL();
   } catch (const CellConfigError& e) {
     EXPECT_STREQ(e.what(), "cell.robot.initial_q: expected 6 numbers (the robot has 6 joints)");
+  }
+}
+
+TEST(CellConfig, RobotLoadingOptionsReachTheModel) {
+  CellConfig cell = LoadCellYamlString(
+      "cell:\n  robot:\n    urdf: robots/ur5e_vacuum.urdf\n    package_path: [robots, /tmp]\n"
+      "    allow_zero_mass_links: true\n    tool_offset: {position: [0, 0, 0.2], rpy: [0, 0, "
+      "1.5707963267948966]}\n"
+      "    mesh_cover_excess: 0.02\n");
+  EXPECT_EQ(cell.robot.package_path, (std::vector<std::string>{"robots", "/tmp"}));
+  EXPECT_TRUE(cell.robot.allow_zero_mass_links);
+  ASSERT_TRUE(cell.robot.tool_offset.has_value());
+  EXPECT_NEAR(cell.robot.tool_offset->translation().z(), 0.2, 1e-12);
+  EXPECT_EQ(cell.robot.mesh_cover_excess, 0.02);
+
+  // The tool offset replaces the limits YAML's tool section.
+  CellConfig offset = LoadDefaultCell();
+  offset.robot.tool_offset = Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.2));
+  EXPECT_NEAR(World(offset).nominal_model().X_tip_tcp().translation().z(), 0.2, 1e-12);
+
+  // A package directory that does not exist is refused before the URDF is read.
+  CellConfig missing = LoadDefaultCell();
+  missing.robot.package_path = {"no_such_dir"};
+  try {
+    World world(missing);
+    FAIL();
+  } catch (const CellConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "cell.robot.package_path[0]: '" + DefaultDatasetsDir() + "/no_such_dir' is not a directory");
+  }
+
+  // A URDF with a mass="0" frame loads only with allow_zero_mass_links.
+  CellConfig zero = LoadDefaultCell();
+  zero.robot.urdf = HCM_SOURCE_DIR "/tests/data/robot/zero_mass_frame.urdf";
+  zero.robot.initial_q.clear();
+  EXPECT_THROW(World world(zero), robot::RobotModelError);
+  zero.robot.allow_zero_mass_links = true;
+  EXPECT_EQ(World(zero).nominal_model().dof(), 1);
+}
+
+TEST(CellConfig, MeshArmLoadsItsMeshesThroughThePackagePath) {
+  CellConfig cell = LoadDefaultCell();
+  cell.robot.urdf = HCM_SOURCE_DIR "/tests/data/robot/hcm_mesh_arm/mesh_arm.urdf";
+  cell.robot.package_path = {HCM_SOURCE_DIR "/tests/data/robot"};
+  const World world(cell);
+  int meshes = 0;
+  for (const robot::LinkFrame& link : world.nominal_model().links())
+    for (const robot::CollisionShape& shape : link.collision) meshes += shape.mesh != nullptr;
+  EXPECT_EQ(meshes, 9);
+  // Without the package path the package:// meshes are not found, and the error says which link and file.
+  cell.robot.package_path.clear();
+  ::unsetenv("HCM_PACKAGE_PATH");
+  try {
+    World bad(cell);
+    FAIL();
+  } catch (const robot::RobotModelError& e) {
+    EXPECT_EQ(e.code(), robot::ModelErrorCode::kMeshError);
+    EXPECT_NE(
+        std::string(e.what()).find("link 'shoulder_link': collision mesh "
+                                   "'package://hcm_mesh_arm/meshes/shoulder.obj': package 'hcm_mesh_arm' "
+                                   "is in none of the package path directories"),
+        std::string::npos)
+        << e.what();
   }
 }
 
