@@ -24,6 +24,8 @@ set(HW_SIM_CELL_SOURCES
 
 set(HW_SIM_SOURCES ${HW_SIM_CAMERA_SOURCES} ${HW_SIM_CELL_SOURCES})
 set(HW_SIM_PUBLIC_DEPS hcm::geometry Eigen3::Eigen hcm::robot hcm::interface)
+# The parts of a cell come from the workpiece registry (one definition for the simulator and the detector).
+set(HW_SIM_REGISTRY_DEPS hcm::perception)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 set(HW_SIM_PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
@@ -31,7 +33,7 @@ set(HW_SIM_PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
 hcm_add_module(hw_sim
   SOURCES ${HW_SIM_SOURCES}
   PUBLIC_DEPS ${HW_SIM_PUBLIC_DEPS}
-  PRIVATE_DEPS ${HW_SIM_PRIVATE_DEPS})
+  PRIVATE_DEPS ${HW_SIM_PRIVATE_DEPS} ${HW_SIM_REGISTRY_DEPS})
 
 # The default cell compiled into the library (LoadDefaultCell), re-generated when the YAML changes; URDFs and
 # meshes are found through HCM_DATASETS_DIR (overridable by the environment variable of that name).

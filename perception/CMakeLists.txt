@@ -11,6 +11,7 @@ hcm_add_module(perception
     src/nearest_grid.cpp
     src/point_cloud.cpp
     src/workpiece_registry.cpp
+    src/part_analysis.cpp
     src/pose_refiner.cpp
     src/ppf.cpp
     src/segmentation.cpp

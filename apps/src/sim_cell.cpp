@@ -1,6 +1,7 @@
 #include "hcm/apps/sim_cell.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -262,8 +263,11 @@ struct SimCell::Impl {
         options.world.datasets_dir.empty() ? hw_sim::DefaultDatasetsDir() : options.world.datasets_dir;
     // The registry's end-effector models describe tools per part for offline datasets; this cell has one
     // tool, the robot's, and every grasp is checked with it.
-    const perception::WorkpieceRegistry loaded =
-        perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml");
+    const std::filesystem::path registry_path =
+        std::filesystem::path(cell.workpiece_registry).is_absolute()
+            ? std::filesystem::path(cell.workpiece_registry)
+            : std::filesystem::path(datasets) / cell.workpiece_registry;
+    const perception::WorkpieceRegistry loaded = perception::LoadWorkpieceRegistryFile(registry_path);
     auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
     for (std::uint64_t id : loaded.Ids()) {
       perception::WorkpieceModel m = *loaded.Find(id);
@@ -275,7 +279,7 @@ struct SimCell::Impl {
     if (cell.cameras.empty())
       throw std::invalid_argument("SimCell: the cell has no camera for the work detection");
     std::vector<std::uint64_t> types;
-    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) types.push_back(t.id);
+    for (const hw_sim::WorkpieceTypeRef& t : cell.workpiece_types) types.push_back(t.id);
     // The first camera looks at the work; the second (if any) at the destination.
     // The arm reaches into this bin comfortably up to ~40° off vertical (steeper grasps put the tool body
     // into the bin walls, which the detector removes as background before its interference check).

@@ -1,6 +1,7 @@
 # The default simulated cell, compiled into hcm::hw_sim (LoadDefaultCell()); see hw_sim/include/hcm/hw_sim/cell_config.hpp.
 # Units: m, rad, s, kg. Poses: {position: [x, y, z], rpy: [roll, pitch, yaw]} in the world frame (FrameId 0,
-# the work-area origin); rpy may be omitted (no rotation). Paths are relative to datasets/.
+# the work-area origin); rpy may be omitted (no rotation). Paths are relative to the datasets directory
+# (--datasets DIR or HCM_DATASETS_DIR; by default the source tree's datasets/).
 # Seeds: the scene uses `seed`, the plant seed+1, the surrounding sensor seed+2, the WS sensor seed+3.
 cell:
   name: default
@@ -43,10 +44,10 @@ cell:
     # drop: flat, non-overlapping drops, as a dozen parts lie in a real bin; physics: Bullet settling, whose
     # leaning piles (earlier parts are kept static) are steeper than that (the dataset generator uses it).
     placement: drop
-    types:                   # shape: box [x,y,z] | cylinder, pin [radius, length] | washer [outer, inner, t]
-                             # | hex_nut [across_flats, t, hole_radius] | mesh (mesh: path, mesh_scale)
-      - {id: 1, name: box, shape: box, dimensions: [0.06, 0.04, 0.025], mass: 0.10}
-      - {id: 2, name: pin, shape: pin, dimensions: [0.008, 0.07], mass: 0.03}
+    # Parts are defined once, in the workpiece registry (mesh, units, mass, symmetries, grasps); the cell
+    # names them by id. `types` lists ids the cell may be asked for without filling them; every filled type
+    # is known anyway.
+    registry: workpieces/parts.yaml
     fill:
       - {container: bin, type: 1, count: 6}
       - {container: bin, type: 2, count: 6}

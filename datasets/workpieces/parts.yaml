@@ -1,6 +1,9 @@
 # hcm workpiece registry: the procedural parts of the simulated cell plus two mechanical meshes from Debian's
 # libcgal-demo data (copied here; CC0 per that package's copyright file). See docs/perception.md.
-# Lengths in mm; TCP z points into the part (vacuum cup axis / jaw approach).
+# Lengths in mm (mesh files too, unless an entry gives unit_scale), masses in kg (else density x volume);
+# TCP z points into the part (vacuum cup axis / jaw approach). Symmetries and grasps that are not listed are
+# found from the mesh (perception/include/hcm/perception/part_analysis.hpp); `symmetries: none` says there
+# are none.
 units: mm
 end_effector: {cup_radius: 8, cup_length: 20, body_radius: 25, body_length: 100,
                finger_width: 8, finger_depth: 12, finger_length: 40}
@@ -8,6 +11,7 @@ workpieces:
   - id: 1
     name: box
     shape: {type: box, size: [60, 40, 25]}
+    mass: 0.10
     symmetries:
       discrete: [{axis: [1, 0, 0], order: 2}, {axis: [0, 1, 0], order: 2}, {axis: [0, 0, 1], order: 2}]
     grasps:
@@ -21,6 +25,7 @@ workpieces:
   - id: 2
     name: pin
     shape: {type: pin, radius: 8, length: 70, chamfer: 1}
+    mass: 0.03
     symmetries:
       discrete: [{axis: [1, 0, 0], order: 2}]
       continuous: [{axis: [0, 0, 1], offset: [0, 0, 0]}]
@@ -58,6 +63,7 @@ workpieces:
   - id: 5
     name: l_bracket
     shape: {type: l_bracket, leg_x: 70, leg_z: 50, width: 40, thickness: 6}
+    symmetries: none
     grasps:
       vacuum:
         - {point: [38, 0, 6], normal: [0, 0, 1]}
@@ -87,6 +93,7 @@ workpieces:
   - id: 9
     name: joint
     mesh: {file: meshes/joint.off, scale_to_diameter: 90}
+    symmetries: none
     grasps:
       vacuum:
         - {point: [-22.9, 0.9, -0.4], normal: [-1, 0, 0]}

@@ -10,10 +10,23 @@
 #include <sstream>
 
 #include "hcm/hw_sim/default_cell_yaml.hpp"
+#include "hcm/perception/workpiece_registry.hpp"
 
 namespace hcm::hw_sim {
 
+CellConfigError::CellConfigError(std::vector<std::string> problems)
+    : std::runtime_error([&] {
+        std::string all;
+        for (const auto& p : problems) all += (all.empty() ? "" : "\n") + p;
+        return all;
+      }()),
+      problems_(std::move(problems)) {}
+
 namespace {
+
+// Problems of the list entries parsed so far (ForEach records one per entry and goes on, so a file's
+// every broken entry is reported at once); set for the duration of one LoadCellYamlString call.
+thread_local std::vector<std::string>* t_problems = nullptr;
 
 [[noreturn]] void Fail(const std::string& path, const std::string& what) {
   throw CellConfigError(path + ": " + what);
@@ -127,7 +140,14 @@ void ForEach(const YAML::Node& map, const char* key, const std::string& path, F&
   const YAML::Node n = map[key];
   if (!n) return;
   if (!n.IsSequence()) Fail(path + "." + key, "expected a list");
-  for (std::size_t i = 0; i < n.size(); ++i) f(n[i], path + "." + key + "[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    try {
+      f(n[i], path + "." + key + "[" + std::to_string(i) + "]");
+    } catch (const CellConfigError& e) {
+      if (!t_problems) throw;
+      t_problems->push_back(e.what());
+    }
+  }
 }
 
 Eigen::Isometry3d Pose(const YAML::Node& node, const std::string& path) {
@@ -271,25 +291,20 @@ CameraSpec Camera(const YAML::Node& node, const std::string& path) {
   return c;
 }
 
-WorkpieceTypeSpec WorkpieceType(const YAML::Node& node, const std::string& path) {
-  CheckMap(node, path, {"id", "name", "shape", "dimensions", "mesh", "mesh_scale", "mass"});
-  WorkpieceTypeSpec t;
-  t.id = static_cast<interface::WorkpieceTypeId>(Integer(Required(node, "id", path), path + ".id", 0));
-  t.name = String(node, "name", path, true);
-  t.shape = String(node, "shape", path, true);
-  t.mass = Positive(node, "mass", path, 0.1);
-  std::size_t dims = 0;
-  if (t.shape == "box" || t.shape == "washer" || t.shape == "hex_nut") {
-    dims = 3;
-  } else if (t.shape == "cylinder" || t.shape == "pin") {
-    dims = 2;
-  } else if (t.shape == "mesh") {
-    t.mesh = String(node, "mesh", path, true);
-    t.mesh_scale = Positive(node, "mesh_scale", path, 1.0);
-  } else {
-    Fail(path + ".shape", "expected box, cylinder, pin, washer, hex_nut or mesh, got '" + t.shape + "'");
+// A `types` entry names a registry part: `3` or `{id: 3, name: washer}` (the name, when given, must match
+// the registry's; checked where the registry is loaded).
+WorkpieceTypeRef WorkpieceType(const YAML::Node& node, const std::string& path) {
+  WorkpieceTypeRef t;
+  if (node.IsScalar()) {
+    t.id = static_cast<interface::WorkpieceTypeId>(Integer(node, path, 0));
+    return t;
   }
-  if (dims > 0) t.dimensions = Numbers(Required(node, "dimensions", path), path + ".dimensions", dims, true);
+  if (node.IsMap() && (node["shape"] || node["dimensions"] || node["mesh"] || node["mesh_scale"] || node["mass"]))
+    Fail(path, "parts are defined once, in the workpiece registry (workpieces.registry, default "
+               "workpieces/parts.yaml): list the type's id here, e.g. '- 1' or '- {id: 1, name: box}'");
+  CheckMap(node, path, {"id", "name"});
+  t.id = static_cast<interface::WorkpieceTypeId>(Integer(Required(node, "id", path), path + ".id", 0));
+  t.name = String(node, "name", path, false);
   return t;
 }
 
@@ -421,7 +436,8 @@ CellConfig Parse(const YAML::Node& root) {
           [&](const YAML::Node& n, const std::string& p) { cell.cameras.push_back(Camera(n, p)); });
   if (const YAML::Node w = node["workpieces"]) {
     const std::string wp = path + ".workpieces";
-    CheckMap(w, wp, {"types", "fill", "placement"});
+    CheckMap(w, wp, {"registry", "types", "fill", "placement"});
+    cell.workpiece_registry = String(w, "registry", wp, false, cell.workpiece_registry);
     const std::string placement = String(w, "placement", wp, false, "drop");
     if (placement != "drop" && placement != "physics")
       Fail(wp + ".placement", "expected drop or physics, got '" + placement + "'");
@@ -429,7 +445,7 @@ CellConfig Parse(const YAML::Node& root) {
     std::set<interface::WorkpieceTypeId> ids;
     ForEach(w, "types", wp, [&](const YAML::Node& n, const std::string& p) {
       cell.workpiece_types.push_back(WorkpieceType(n, p));
-      if (!ids.insert(cell.workpiece_types.back().id).second) Fail(p + ".id", "duplicate workpiece type id");
+      if (!ids.insert(cell.workpiece_types.back().id).second) Fail(p, "duplicate workpiece type id");
     });
     ForEach(w, "fill", wp, [&](const YAML::Node& n, const std::string& p) {
       CheckMap(n, p, {"container", "type", "count"});
@@ -438,7 +454,7 @@ CellConfig Parse(const YAML::Node& root) {
       f.type = static_cast<interface::WorkpieceTypeId>(Integer(Required(n, "type", p), p + ".type", 0));
       f.count = Integer(Required(n, "count", p), p + ".count", 0);
       if (!names.count(f.container)) Fail(p + ".container", "no bin or tray named '" + f.container + "'");
-      if (!ids.count(f.type)) Fail(p + ".type", "no workpiece type " + std::to_string(f.type));
+      if (ids.insert(f.type).second) cell.workpiece_types.push_back({f.type, ""});
       cell.fills.push_back(f);
     });
   }
@@ -454,18 +470,35 @@ CellConfig Parse(const YAML::Node& root) {
 
 }  // namespace
 
-CellConfig LoadCellYamlString(std::string_view text) {
+CellConfig LoadCellYamlString(std::string_view text, const std::string& name) {
+  const std::string yaml(text);
   YAML::Node root;
   try {
-    root = YAML::Load(std::string(text));
+    root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    throw CellConfigError("(yaml): line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    throw CellConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
+  std::vector<std::string> problems;
+  struct Scope {
+    explicit Scope(std::vector<std::string>* p) { t_problems = p; }
+    ~Scope() { t_problems = nullptr; }
+  } scope(&problems);
+  CellConfig cell;
   try {
-    return Parse(root);
+    cell = Parse(root);
+  } catch (const CellConfigError& e) {
+    problems.push_back(e.what());
   } catch (const YAML::Exception& e) {
-    throw CellConfigError("(yaml): " + std::string(e.what()));
+    problems.push_back(std::string(e.what()));
   }
+  if (problems.empty()) return cell;
+  // "key: what" → "name:LINE: key: what".
+  for (std::string& p : problems) {
+    const std::string key = p.substr(0, p.find(": "));
+    const int line = perception::YamlLineOfKey(yaml, key);
+    p = name + ":" + (line > 0 ? std::to_string(line) + ":" : "") + " " + p;
+  }
+  throw CellConfigError(problems);
 }
 
 CellConfig LoadCellYamlFile(const std::string& path) {
@@ -473,12 +506,12 @@ CellConfig LoadCellYamlFile(const std::string& path) {
   if (!in) throw CellConfigError(path + ": cannot open");
   std::stringstream text;
   text << in.rdbuf();
-  return LoadCellYamlString(text.str());
+  return LoadCellYamlString(text.str(), path);
 }
 
 std::string_view DefaultCellYaml() { return embedded::kDefaultCellYaml; }
 
-CellConfig LoadDefaultCell() { return LoadCellYamlString(DefaultCellYaml()); }
+CellConfig LoadDefaultCell() { return LoadCellYamlString(DefaultCellYaml(), "cells/default.yaml"); }
 
 std::string DefaultDatasetsDir() {
   if (const char* env = std::getenv("HCM_DATASETS_DIR"); env && *env) return env;

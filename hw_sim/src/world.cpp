@@ -7,6 +7,7 @@
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/primitives.hpp"
 #include "hcm/hw_sim/settle.hpp"
+#include "hcm/perception/workpiece_registry.hpp"
 #include "hcm/robot/kinematics.hpp"
 
 namespace hcm::hw_sim {
@@ -18,21 +19,16 @@ std::string Resolve(const std::string& datasets_dir, const std::string& path) {
   return (std::filesystem::path(datasets_dir) / path).string();
 }
 
-geometry::TriangleMesh MakeMesh(const WorkpieceTypeSpec& t, const std::string& datasets_dir,
-                                const std::string& at) {
-  const std::vector<double>& d = t.dimensions;
-  try {
-    if (t.shape == "box") return geometry::MakeBox({d[0], d[1], d[2]});
-    if (t.shape == "cylinder") return geometry::MakeCylinder(d[0], d[1]);
-    if (t.shape == "pin") return geometry::MakePin(d[0], d[1], std::min(0.001, 0.25 * d[0]));
-    if (t.shape == "washer") return geometry::MakeWasher(d[0], d[1], d[2]);
-    if (t.shape == "hex_nut") return geometry::MakeHexNut(d[0], d[1], d[2]);
-    geometry::TriangleMesh mesh = geometry::ReadMesh(Resolve(datasets_dir, t.mesh));
-    mesh.Scale(t.mesh_scale);
-    return mesh;
-  } catch (const std::exception& e) {
-    throw CellConfigError(at + ": " + e.what());
+// The radius of a solid of revolution about the model's z axis through its origin (a continuous symmetry
+// there), else 0 (PartType::revolution_radius).
+double RevolutionRadius(const perception::WorkpieceModel& m) {
+  for (const perception::ContinuousSymmetry& c : m.symmetries_continuous) {
+    if (std::abs(std::abs(c.axis.z()) - 1.0) > 1e-6 || c.offset.head<2>().norm() > 1e-6) continue;
+    double r = 0;
+    for (const Eigen::Vector3d& v : m.mesh.vertices()) r = std::max(r, v.head<2>().norm());
+    return r;
   }
+  return 0.0;
 }
 
 NoiseProfile ParseProfile(const std::string& name) {
@@ -171,12 +167,27 @@ World::World(const CellConfig& cell, WorldOptions options)
     }
   }
   timed_active_.assign(timed_.size(), 0);
-  for (std::size_t i = 0; i < cell.workpiece_types.size(); ++i) {
-    const WorkpieceTypeSpec& t = cell.workpiece_types[i];
-    const std::string at = "cell.workpieces.types[" + std::to_string(i) + "]";
-    PartType type = PartType::FromMesh(t.id, t.name, MakeMesh(t, options_.datasets_dir, at), t.mass);
-    if (t.shape == "cylinder" || t.shape == "pin") type.revolution_radius = t.dimensions[0];
-    scene_.AddPartType(std::move(type));
+  if (!cell.workpiece_types.empty()) {
+    const std::string registry_path = Resolve(options_.datasets_dir, cell.workpiece_registry);
+    perception::WorkpieceRegistry registry;
+    try {
+      registry = perception::LoadWorkpieceRegistryFile(registry_path);
+    } catch (const perception::RegistryError& e) {
+      throw CellConfigError(e.problems());
+    }
+    for (std::size_t i = 0; i < cell.workpiece_types.size(); ++i) {
+      const WorkpieceTypeRef& t = cell.workpiece_types[i];
+      const perception::WorkpieceModel* m = registry.Find(t.id);
+      if (!m)
+        throw CellConfigError("cell.workpieces: no workpiece type " + std::to_string(t.id) + " in " +
+                              registry_path + " (it has " + registry.Describe() + ")");
+      if (!t.name.empty() && t.name != m->name)
+        throw CellConfigError("cell.workpieces.types: type " + std::to_string(t.id) + " is '" + m->name +
+                              "' in " + registry_path + ", not '" + t.name + "'");
+      PartType type = PartType::FromMesh(t.id, m->name, m->mesh, m->mass);
+      type.revolution_radius = RevolutionRadius(*m);
+      scene_.AddPartType(std::move(type));
+    }
   }
   for (std::size_t i = 0; i < cell.fills.size(); ++i) {
     const FillSpec& f = cell.fills[i];

@@ -9,6 +9,7 @@
 
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/geometry/primitives.hpp"
+#include "hcm/perception/part_analysis.hpp"
 
 namespace hcm::perception {
 
@@ -16,7 +17,7 @@ bool EndEffectorGeometry::IsValid(std::string* why) const {
   const std::pair<const char*, double> fields[] = {
       {"cup_radius", cup_radius},      {"cup_length", cup_length},     {"body_radius", body_radius},
       {"body_length", body_length},    {"finger_width", finger_width}, {"finger_depth", finger_depth},
-      {"finger_length", finger_length}};
+      {"finger_length", finger_length}, {"max_opening", max_opening}, {"opening_margin", opening_margin}};
   for (const auto& [name, v] : fields) {
     if (!std::isfinite(v) || v <= 0) {
       if (why) *why = std::string(name) + " must be a finite length > 0";
@@ -133,7 +134,7 @@ EndEffectorGeometry ReadEndEffector(const Ctx& c, const YAML::Node& n, const std
                                     EndEffectorGeometry e) {
   CheckKeys(c, n, key,
             {"cup_radius", "cup_length", "body_radius", "body_length", "finger_width", "finger_depth",
-             "finger_length"});
+             "finger_length", "max_opening", "opening_margin"});
   auto opt = [&](const char* f, double* v) {
     if (n[f]) *v = Length(c, n, f, key);
   };
@@ -144,6 +145,8 @@ EndEffectorGeometry ReadEndEffector(const Ctx& c, const YAML::Node& n, const std
   opt("finger_width", &e.finger_width);
   opt("finger_depth", &e.finger_depth);
   opt("finger_length", &e.finger_length);
+  opt("max_opening", &e.max_opening);
+  opt("opening_margin", &e.opening_margin);
   return e;
 }
 
@@ -213,7 +216,8 @@ geometry::TriangleMesh ReadMeshEntry(const Ctx& c, const YAML::Node& n, const st
   std::filesystem::path file = n["file"].as<std::string>();
   if (file.is_relative()) file = c.base_dir / file;
   *source = file.string();
-  const double unit_scale = n["unit_scale"] ? Number(c, n["unit_scale"], key + ".unit_scale") : 1.0;
+  // A mesh file's numbers are in the registry's `units` unless unit_scale (file units → metres) says else.
+  const double unit_scale = n["unit_scale"] ? Number(c, n["unit_scale"], key + ".unit_scale") : c.unit;
   if (unit_scale <= 0) c.Fail(key + ".unit_scale", "must be > 0");
   geometry::TriangleMesh mesh;
   try {
@@ -267,9 +271,101 @@ Eigen::Isometry3d ReadDiscrete(const Ctx& c, const YAML::Node& n, const std::str
   return X;
 }
 
+void ReadSymmetries(const Ctx& c, const YAML::Node& s, const std::string& key, WorkpieceModel& m) {
+  if (s.IsScalar() && s.Scalar() == "none") return;
+  CheckKeys(c, s, key, {"discrete", "continuous"});
+  if (const YAML::Node d = s["discrete"]) {
+    if (!d.IsSequence()) c.Fail(key + ".discrete", "expected a list");
+    for (std::size_t i = 0; i < d.size(); ++i)
+      m.symmetries_discrete.push_back(ReadDiscrete(c, d[i], key + ".discrete[" + std::to_string(i) + "]"));
+  }
+  if (const YAML::Node d = s["continuous"]) {
+    if (!d.IsSequence()) c.Fail(key + ".continuous", "expected a list");
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const std::string k = key + ".continuous[" + std::to_string(i) + "]";
+      CheckKeys(c, d[i], k, {"axis", "offset"});
+      ContinuousSymmetry cs;
+      cs.axis = UnitVec3(c, d[i]["axis"], k + ".axis");
+      if (d[i]["offset"]) cs.offset = Vec3(c, d[i]["offset"], k + ".offset", c.unit);
+      m.symmetries_continuous.push_back(cs);
+    }
+  }
+}
+
+// Discrete symmetries are closed into their group (so generators suffice; full BOP lists stay as they are).
+void CloseSymmetryGroup(const Ctx& c, const std::string& key, WorkpieceModel& m) {
+  std::vector<Eigen::Isometry3d> group{Eigen::Isometry3d::Identity()};
+  auto contains = [&](const Eigen::Isometry3d& X) {
+    for (const auto& g : group)
+      if ((g.matrix() - X.matrix()).cwiseAbs().maxCoeff() < 1e-6) return true;
+    return false;
+  };
+  for (const auto& s : m.symmetries_discrete)
+    if (!contains(s)) group.push_back(s);
+  for (std::size_t i = 0; i < group.size() && group.size() < 256; ++i)
+    for (std::size_t j = 0; j < group.size() && group.size() < 256; ++j) {
+      const Eigen::Isometry3d X = group[i] * group[j];
+      if (!contains(X)) group.push_back(X);
+    }
+  if (group.size() >= 256) c.Fail(key, "the symmetries do not form a finite group");
+  m.symmetries_discrete.assign(group.begin() + 1, group.end());
+}
+
+// Hand-written grasps, each checked against the part (part_analysis.hpp) like a generated one.
+void ReadGrasps(const Ctx& c, const YAML::Node& g, const std::string& key, const PartSurface& surface,
+                WorkpieceModel& m) {
+  CheckKeys(c, g, key, {"vacuum", "parallel_jaw"});
+  std::string why;
+  if (const YAML::Node v = g["vacuum"]) {
+    if (!v.IsSequence()) c.Fail(key + ".vacuum", "expected a list");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string k = key + ".vacuum[" + std::to_string(i) + "]";
+      CheckKeys(c, v[i], k, {"point", "normal"});
+      const VacuumGrasp grasp{Vec3(c, v[i]["point"], k + ".point", c.unit),
+                              UnitVec3(c, v[i]["normal"], k + ".normal")};
+      if (!CheckVacuumGrasp(surface, m.end_effector, grasp, &why)) c.Fail(k, why);
+      m.vacuum_grasps.push_back(grasp);
+    }
+  }
+  if (const YAML::Node v = g["parallel_jaw"]) {
+    if (!v.IsSequence()) c.Fail(key + ".parallel_jaw", "expected a list");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string k = key + ".parallel_jaw[" + std::to_string(i) + "]";
+      CheckKeys(c, v[i], k, {"center", "closing_axis", "approach", "width"});
+      ParallelJawGrasp j;
+      j.center = Vec3(c, v[i]["center"], k + ".center", c.unit);
+      j.closing_axis = UnitVec3(c, v[i]["closing_axis"], k + ".closing_axis");
+      j.approach = UnitVec3(c, v[i]["approach"], k + ".approach");
+      if (std::abs(j.closing_axis.dot(j.approach)) > 1e-3)
+        c.Fail(k, "closing_axis must be perpendicular to approach");
+      j.width = Length(c, v[i], "width", k);
+      if (!CheckJawGrasp(surface, m.end_effector, j, &why)) c.Fail(k, why);
+      m.jaw_grasps.push_back(j);
+    }
+  }
+}
+
+// kg: `mass`, else `density` (kg/m³, default 2700: aluminium) × the closed mesh's volume.
+double ReadMass(const Ctx& c, const YAML::Node& n, const std::string& key, const geometry::TriangleMesh& mesh) {
+  if (n["mass"] && n["density"]) c.Fail(key, "give either 'mass' or 'density', not both");
+  if (n["mass"]) {
+    const double mass = Number(c, n["mass"], key + ".mass");
+    if (mass <= 0) c.Fail(key + ".mass", "must be > 0 (kg)");
+    return mass;
+  }
+  const double density = n["density"] ? Number(c, n["density"], key + ".density") : 2700.0;
+  if (density <= 0) c.Fail(key + ".density", "must be > 0 (kg/m^3)");
+  const double volume = mesh.Volume();
+  if (!(volume > 1e-12))
+    c.Fail(key + ".mass", "missing, and the mesh encloses no volume to compute it from (not closed, or "
+                          "faces wound inward): give mass in kg");
+  return density * volume;
+}
+
 WorkpieceModel ReadWorkpiece(const Ctx& c, const YAML::Node& n, const std::string& key,
                              const EndEffectorGeometry& default_ee) {
-  CheckKeys(c, n, key, {"id", "name", "shape", "mesh", "symmetries", "grasps", "end_effector"});
+  CheckKeys(c, n, key,
+            {"id", "name", "shape", "mesh", "mass", "density", "symmetries", "grasps", "end_effector"});
   WorkpieceModel m;
   if (!n["id"]) c.Fail(key + ".id", "missing");
   const double id = Number(c, n["id"], key + ".id");
@@ -285,81 +381,98 @@ WorkpieceModel ReadWorkpiece(const Ctx& c, const YAML::Node& n, const std::strin
     c.Fail(key, "needs a 'shape' or a 'mesh'");
   }
   m.diameter = Diameter(m.mesh);
-  if (const YAML::Node s = n["symmetries"]) {
-    CheckKeys(c, s, key + ".symmetries", {"discrete", "continuous"});
-    if (const YAML::Node d = s["discrete"]) {
-      if (!d.IsSequence()) c.Fail(key + ".symmetries.discrete", "expected a list");
-      for (std::size_t i = 0; i < d.size(); ++i)
-        m.symmetries_discrete.push_back(
-            ReadDiscrete(c, d[i], key + ".symmetries.discrete[" + std::to_string(i) + "]"));
-    }
-    if (const YAML::Node d = s["continuous"]) {
-      if (!d.IsSequence()) c.Fail(key + ".symmetries.continuous", "expected a list");
-      for (std::size_t i = 0; i < d.size(); ++i) {
-        const std::string k = key + ".symmetries.continuous[" + std::to_string(i) + "]";
-        CheckKeys(c, d[i], k, {"axis", "offset"});
-        ContinuousSymmetry cs;
-        cs.axis = UnitVec3(c, d[i]["axis"], k + ".axis");
-        if (d[i]["offset"]) cs.offset = Vec3(c, d[i]["offset"], k + ".offset", c.unit);
-        m.symmetries_continuous.push_back(cs);
-      }
-    }
-  }
-  // Discrete symmetries are closed into their group (so generators suffice; full BOP lists stay as they are).
-  {
-    std::vector<Eigen::Isometry3d> group{Eigen::Isometry3d::Identity()};
-    auto contains = [&](const Eigen::Isometry3d& X) {
-      for (const auto& g : group)
-        if ((g.matrix() - X.matrix()).cwiseAbs().maxCoeff() < 1e-6) return true;
-      return false;
-    };
-    for (const auto& s : m.symmetries_discrete)
-      if (!contains(s)) group.push_back(s);
-    for (std::size_t i = 0; i < group.size() && group.size() < 256; ++i)
-      for (std::size_t j = 0; j < group.size() && group.size() < 256; ++j) {
-        const Eigen::Isometry3d X = group[i] * group[j];
-        if (!contains(X)) group.push_back(X);
-      }
-    if (group.size() >= 256)
-      c.Fail(key + ".symmetries.discrete", "the symmetries do not form a finite group");
-    m.symmetries_discrete.assign(group.begin() + 1, group.end());
-  }
-  if (const YAML::Node g = n["grasps"]) {
-    CheckKeys(c, g, key + ".grasps", {"vacuum", "parallel_jaw"});
-    if (const YAML::Node v = g["vacuum"]) {
-      if (!v.IsSequence()) c.Fail(key + ".grasps.vacuum", "expected a list");
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const std::string k = key + ".grasps.vacuum[" + std::to_string(i) + "]";
-        CheckKeys(c, v[i], k, {"point", "normal"});
-        m.vacuum_grasps.push_back(
-            {Vec3(c, v[i]["point"], k + ".point", c.unit), UnitVec3(c, v[i]["normal"], k + ".normal")});
-      }
-    }
-    if (const YAML::Node v = g["parallel_jaw"]) {
-      if (!v.IsSequence()) c.Fail(key + ".grasps.parallel_jaw", "expected a list");
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const std::string k = key + ".grasps.parallel_jaw[" + std::to_string(i) + "]";
-        CheckKeys(c, v[i], k, {"center", "closing_axis", "approach", "width"});
-        ParallelJawGrasp j;
-        j.center = Vec3(c, v[i]["center"], k + ".center", c.unit);
-        j.closing_axis = UnitVec3(c, v[i]["closing_axis"], k + ".closing_axis");
-        j.approach = UnitVec3(c, v[i]["approach"], k + ".approach");
-        if (std::abs(j.closing_axis.dot(j.approach)) > 1e-3)
-          c.Fail(k, "closing_axis must be perpendicular to approach");
-        j.width = Length(c, v[i], "width", k);
-        m.jaw_grasps.push_back(j);
-      }
-    }
-  }
-  if (m.vacuum_grasps.empty() && m.jaw_grasps.empty())
-    c.Fail(key + ".grasps", "at least one grasp is required");
+  const std::string size_key = key + (n["mesh"] ? ".mesh" : ".shape");
+  if (m.diameter < 0.001)
+    c.Fail(size_key, "the part is " + std::to_string(m.diameter * 1e3) +
+                         " mm across: implausibly small (units: " + (c.unit == 1.0 ? "m" : "mm") +
+                         "; a mesh in other units needs unit_scale)");
+  if (m.diameter > 1.0)
+    c.Fail(size_key, "the part is " + std::to_string(m.diameter) + " m across: implausibly large (units: " +
+                         (c.unit == 1.0 ? "m" : "mm") + "; a mesh in other units needs unit_scale)");
+  m.mass = ReadMass(c, n, key, m.mesh);
   m.end_effector = n["end_effector"]
                        ? ReadEndEffector(c, n["end_effector"], key + ".end_effector", default_ee)
                        : default_ee;
+  const PartSurface surface(m.mesh);
+  if (const YAML::Node s = n["symmetries"]) {
+    ReadSymmetries(c, s, key + ".symmetries", m);
+  } else {
+    FoundSymmetries found = FindSymmetries(surface, m.diameter);
+    m.symmetries_discrete = std::move(found.discrete);
+    m.symmetries_continuous = std::move(found.continuous);
+    m.symmetries_found = true;
+  }
+  CloseSymmetryGroup(c, key + ".symmetries.discrete", m);
+  if (const YAML::Node g = n["grasps"]) {
+    ReadGrasps(c, g, key + ".grasps", surface, m);
+  } else {
+    m.vacuum_grasps = GenerateVacuumGrasps(surface, m.end_effector);
+    m.jaw_grasps = GenerateJawGrasps(surface, m.end_effector);
+    m.grasps_generated = true;
+  }
+  if (m.vacuum_grasps.empty() && m.jaw_grasps.empty())
+    c.Fail(key + ".grasps", m.grasps_generated ? "none given and none could be generated (no flat patch fits "
+                                                 "the cup, no antipodal pair fits the jaw)"
+                                               : "at least one grasp is required");
   return m;
 }
 
 }  // namespace
+
+namespace {
+
+std::string JoinLines(const std::vector<std::string>& lines) {
+  std::string out;
+  for (const auto& l : lines) out += (out.empty() ? "" : "\n") + l;
+  return out;
+}
+
+// "name: key: what" → "name:LINE: key: what" (the line of the deepest node of `key` that exists).
+std::string WithLine(const std::string& yaml, const std::string& name, const std::string& message) {
+  const std::string prefix = name + ": ";
+  if (message.rfind(prefix, 0) != 0) return message;
+  const std::string rest = message.substr(prefix.size());
+  const std::size_t colon = rest.find(": ");
+  const int line = YamlLineOfKey(yaml, rest.substr(0, colon));
+  return line > 0 ? name + ":" + std::to_string(line) + ": " + rest : message;
+}
+
+}  // namespace
+
+RegistryError::RegistryError(std::vector<std::string> problems)
+    : std::runtime_error(JoinLines(problems)), problems_(std::move(problems)) {}
+
+int YamlLineOfKey(const std::string& yaml_text, const std::string& key_path) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(yaml_text);
+  } catch (const YAML::Exception&) {
+    return 0;
+  }
+  int line = 1;
+  std::size_t i = 0;
+  while (i < key_path.size() && node) {
+    if (node.Mark().line >= 0) line = node.Mark().line + 1;
+    const YAML::Node current = node;  // const: lookups must not insert
+    if (key_path[i] == '.') ++i;
+    if (i < key_path.size() && key_path[i] == '[') {
+      const std::size_t close = key_path.find(']', i);
+      if (close == std::string::npos || !current.IsSequence()) break;
+      const std::size_t index = std::stoul(key_path.substr(i + 1, close - i - 1));
+      if (index >= current.size()) break;
+      node.reset(current[index]);
+      i = close + 1;
+    } else {
+      const std::size_t stop = key_path.find_first_of(".[", i);
+      const std::string key = key_path.substr(i, stop == std::string::npos ? std::string::npos : stop - i);
+      i = stop == std::string::npos ? key_path.size() : stop;
+      if (!current.IsMap() || !current[key]) break;
+      node.reset(current[key]);
+    }
+  }
+  if (i >= key_path.size() && node && node.Mark().line >= 0) line = node.Mark().line + 1;
+  return line;
+}
 
 WorkpieceRegistry LoadWorkpieceRegistryString(const std::string& yaml, const std::filesystem::path& base_dir,
                                               const std::string& name) {
@@ -370,29 +483,44 @@ WorkpieceRegistry LoadWorkpieceRegistryString(const std::string& yaml, const std
   } catch (const YAML::Exception& e) {
     throw RegistryError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
-  if (!root || !root.IsMap()) c.Fail("<root>", "expected a mapping with 'workpieces'");
-  CheckKeys(c, root, "<root>", {"units", "end_effector", "workpieces"});
-  if (root["units"]) {
-    const std::string u = root["units"].as<std::string>();
-    if (u == "m")
-      c.unit = 1.0;
-    else if (u == "mm")
-      c.unit = 1e-3;
-    else
-      c.Fail("units", "expected 'm' or 'mm', got '" + u + "'");
-  }
+  std::vector<std::string> problems;
+  auto record = [&](const std::exception& e) { problems.push_back(WithLine(yaml, name, e.what())); };
   EndEffectorGeometry ee;
-  if (root["end_effector"]) ee = ReadEndEffector(c, root["end_effector"], "end_effector", ee);
+  try {
+    if (!root || !root.IsMap()) c.Fail("<root>", "expected a mapping with 'workpieces'");
+    CheckKeys(c, root, "<root>", {"units", "end_effector", "workpieces"});
+    if (root["units"]) {
+      const std::string u = root["units"].as<std::string>();
+      if (u == "m")
+        c.unit = 1.0;
+      else if (u == "mm")
+        c.unit = 1e-3;
+      else
+        c.Fail("units", "expected 'm' or 'mm', got '" + u + "'");
+    }
+    if (root["end_effector"]) ee = ReadEndEffector(c, root["end_effector"], "end_effector", ee);
+    if (!root["workpieces"]) c.Fail("workpieces", "missing");
+    if (!root["workpieces"].IsSequence() || root["workpieces"].size() == 0)
+      c.Fail("workpieces", "expected a non-empty list");
+  } catch (const RegistryError& e) {
+    record(e);
+    throw RegistryError(problems);
+  }
   const YAML::Node list = root["workpieces"];
-  if (!list) c.Fail("workpieces", "missing");
-  if (!list.IsSequence() || list.size() == 0) c.Fail("workpieces", "expected a non-empty list");
   WorkpieceRegistry reg;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string key = "workpieces[" + std::to_string(i) + "]";
-    WorkpieceModel m = ReadWorkpiece(c, list[i], key, ee);
-    if (reg.Find(m.id)) c.Fail(key + ".id", "duplicate workpiece id " + std::to_string(m.id));
-    reg.Add(std::move(m));
+    try {
+      WorkpieceModel m = ReadWorkpiece(c, list[i], key, ee);
+      if (reg.Find(m.id)) c.Fail(key + ".id", "duplicate workpiece id " + std::to_string(m.id));
+      reg.Add(std::move(m));
+    } catch (const RegistryError& e) {
+      record(e);
+    } catch (const YAML::Exception& e) {
+      problems.push_back(name + ":" + std::to_string(e.mark.line + 1) + ": " + key + ": " + e.msg);
+    }
   }
+  if (!problems.empty()) throw RegistryError(problems);
   return reg;
 }
 

@@ -52,7 +52,12 @@ TEST_P(MalformedCell, IsRejectedWithItsMessage) {
     LoadCellYamlString(GetParam().yaml);
     FAIL() << "accepted: " << GetParam().yaml;
   } catch (const CellConfigError& e) {
-    EXPECT_EQ(std::string(e.what()), GetParam().message);
+    // "(yaml):LINE: <message>"
+    const std::string what = e.what();
+    const std::string expected = GetParam().message;
+    EXPECT_EQ(what.rfind("(yaml):", 0), 0u) << what;
+    ASSERT_GE(what.size(), expected.size()) << what;
+    EXPECT_EQ(what.substr(what.size() - expected.size()), expected) << what;
   }
 }
 
@@ -115,15 +120,14 @@ INSTANTIATE_TEST_SUITE_P(
             "cell.surrounding_sensor.faults.dropout_probability: expected a number in [0, 1]"},
         Bad{ROBOT "  surrounding_sensor:\n    faults: {dropout_windows: [[2, 1]]}\n",
             "cell.surrounding_sensor.faults.dropout_windows[0]: expected [start, end] with start < end"},
-        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: sphere, dimensions: [1]}\n",
-            "cell.workpieces.types[0].shape: expected box, cylinder, pin, washer, hex_nut or mesh, got "
-            "'sphere'"},
-        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1]}\n",
-            "cell.workpieces.types[0].dimensions: expected 3 positive numbers"},
-        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n"
-                  "      - {id: 1, name: c, shape: box, dimensions: [1, 1, 1]}\n",
-            "cell.workpieces.types[1].id: duplicate workpiece type id"},
-        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n"
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n",
+            "cell.workpieces.types[0]: parts are defined once, in the workpiece registry (workpieces.registry, "
+            "default workpieces/parts.yaml): list the type's id here, e.g. '- 1' or '- {id: 1, name: box}'"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, colour: red}\n",
+            "cell.workpieces.types[0].colour: unknown key"},
+        Bad{ROBOT "  workpieces:\n    types:\n      - 1\n      - {id: 1, name: c}\n",
+            "cell.workpieces.types[1]: duplicate workpiece type id"},
+        Bad{ROBOT "  workpieces:\n    types: [1]\n"
                   "    fill:\n      - {container: box9, type: 1, count: 3}\n",
             "cell.workpieces.fill[0].container: no bin or tray named 'box9'"},
         Bad{ROBOT "  workpieces:\n    placement: magic\n",
@@ -145,9 +149,37 @@ TEST(CellConfig, SyntaxErrorsNameTheLine) {
     LoadCellYamlString("cell:\n  robot: {urdf: [\n");
     FAIL();
   } catch (const CellConfigError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("(yaml): line ", 0), 0u) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("(yaml):3: YAML syntax error: ", 0), 0u) << e.what();
   }
   EXPECT_THROW(LoadCellYamlFile("/nonexistent/cell.yaml"), CellConfigError);
+}
+
+TEST(CellConfig, EveryBrokenEntryIsReportedWithItsLine) {
+  try {
+    LoadCellYamlString(ROBOT "  bins:\n    - {name: a, pose: {position: [0, 0, 0]}, size: [1, -1, 1]}\n"
+                             "    - {name: b, pose: {position: [0, 0, 0]}, sise: [1, 1, 1]}\n"
+                             "  cameras:\n    - {name: c, frame_id: 10, pose: {position: [0, 0, 1]}, width: 0}\n",
+                       "cell.yaml");
+    FAIL();
+  } catch (const CellConfigError& e) {
+    ASSERT_EQ(e.problems().size(), 3u) << e.what();
+    EXPECT_EQ(e.problems()[0], "cell.yaml:4: cell.bins[0].size: expected 3 positive numbers");
+    EXPECT_EQ(e.problems()[1], "cell.yaml:5: cell.bins[1].sise: unknown key");
+    EXPECT_EQ(e.problems()[2], "cell.yaml:7: cell.cameras[0].width: expected an integer >= 1");
+  }
+}
+
+TEST(CellConfig, WorldRejectsATypeTheRegistryDoesNotHave) {
+  CellConfig cell = LoadDefaultCell();
+  cell.workpiece_types.push_back({42, ""});
+  try {
+    World world(cell);
+    FAIL();
+  } catch (const CellConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("cell.workpieces: no workpiece type 42 in "), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("(it has 1 (box), 2 (pin), "), std::string::npos) << e.what();
+  }
 }
 
 TEST(CellConfig, WorldRejectsAnInitialQOfTheWrongSize) {

@@ -1,5 +1,6 @@
 find_package(Open3D REQUIRED)  # libopen3d-dev: the independent pose in the real-data test
 hcm_add_test(registry_test.cpp DEPS hcm::perception)
+hcm_add_test(part_analysis_test.cpp DEPS hcm::perception)
 hcm_add_test(refiner_test.cpp DEPS hcm::perception)
 hcm_add_test(nearest_grid_test.cpp DEPS hcm::perception)
 hcm_add_test(segmentation_test.cpp DEPS hcm::perception)

@@ -26,7 +26,13 @@ namespace hcm::hw_sim {
 
 class CellConfigError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit CellConfigError(const std::string& message) : std::runtime_error(message), problems_{message} {}
+  explicit CellConfigError(std::vector<std::string> problems);
+  // One line per problem ("file:line: key: reason"); what() joins them with newlines.
+  const std::vector<std::string>& problems() const { return problems_; }
+
+ private:
+  std::vector<std::string> problems_;
 };
 
 enum class EndEffectorKind { kVacuum, kParallelJaw };
@@ -79,16 +85,11 @@ struct CameraSpec {
   std::string noise_profile;  // empty: the cell's
 };
 
-// A part shape: a procedural primitive (box/cylinder/pin/washer/hex_nut) or a mesh file.
-struct WorkpieceTypeSpec {
+// A part type of the cell: an id of the workpiece registry (CellConfig::workpiece_registry), where the part
+// is defined (mesh, units, mass, symmetries, grasps; perception/workpiece_registry.hpp).
+struct WorkpieceTypeRef {
   interface::WorkpieceTypeId id = 0;
-  std::string name;
-  std::string shape;               // "box", "cylinder", "pin", "washer", "hex_nut", "mesh"
-  std::vector<double> dimensions;  // box: [x, y, z]; cylinder/pin: [radius, length]; washer: [outer, inner,
-                                   // thickness]; hex_nut: [across_flats, thickness, hole_radius]
-  std::string mesh;                // shape "mesh": PLY/OFF path relative to the datasets directory
-  double mesh_scale = 1.0;         // shape "mesh": multiplies the file's coordinates into metres
-  double mass = 0.1;
+  std::string name;  // optional; when given, must be the registry's name for the id
 };
 
 struct FillSpec {
@@ -108,7 +109,9 @@ struct CellConfig {
   std::vector<ContainerSpec> trays;
   std::vector<ObstacleSpec> obstacles;
   std::vector<CameraSpec> cameras;
-  std::vector<WorkpieceTypeSpec> workpiece_types;
+  // Relative to the datasets directory (or absolute): the one definition of every part.
+  std::string workpiece_registry = "workpieces/parts.yaml";
+  std::vector<WorkpieceTypeRef> workpiece_types;  // `types` and every type a fill names
   std::vector<FillSpec> fills;
   bool settle_with_physics =
       false;  // workpieces.placement: "physics" (Bullet, settle.hpp) or "drop" (default)
@@ -118,15 +121,18 @@ struct CellConfig {
   WsSensorConfig ws;
 };
 
-// Parse + validate. Throw CellConfigError (message: "<key path>: <what was expected>").
-CellConfig LoadCellYamlString(std::string_view text);
+// Parse + validate. Throw CellConfigError listing every problem found ("<name>:<line>: <key path>: <what was
+// expected>"; a list entry with a problem is skipped and the next one parsed, so all of them show).
+// Part types are checked against the registry where it is loaded (World, `hcm cell check`).
+CellConfig LoadCellYamlString(std::string_view text, const std::string& name = "(yaml)");
 CellConfig LoadCellYamlFile(const std::string& path);  // "<path>: cannot open" when unreadable
 
 // The embedded default cell (datasets/cells/default.yaml compiled into the library).
 std::string_view DefaultCellYaml();
 CellConfig LoadDefaultCell();
 
-// Where URDFs and meshes are looked up: $HCM_DATASETS_DIR when set, else the source tree's datasets/.
+// Where URDFs, meshes and the registry are looked up: $HCM_DATASETS_DIR when set, else the source tree's
+// datasets/ (the `hcm` commands' --datasets DIR sets the variable).
 std::string DefaultDatasetsDir();
 
 }  // namespace hcm::hw_sim

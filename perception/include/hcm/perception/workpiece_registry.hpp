@@ -8,17 +8,21 @@
 // YAML (lengths in `units`, "m" or "mm", default "m"; angles in degrees):
 //   units: mm
 //   end_effector: {cup_radius: 8, cup_length: 20, body_radius: 30, body_length: 100,
-//                  finger_width: 10, finger_depth: 10, finger_length: 40}       # defaults for every part
+//                  finger_width: 10, finger_depth: 10, finger_length: 40,
+//                  max_opening: 80, opening_margin: 10}                         # defaults for every part
 //   workpieces:
 //     - id: 1
 //       name: box
 //       shape: {type: box, size: [60, 40, 20]}           # or cylinder/pin/washer/hex_nut/l_bracket/t_pipe
-//       # mesh: {file: pinion.off, unit_scale: 0.001, scale_to_diameter: 80, center: true}  (path relative
-//       #        to the YAML file; scale_to_diameter rescales the mesh so its diameter is that length)
-//       symmetries:
+//       # mesh: {file: pinion.stl, unit_scale: 0.001, scale_to_diameter: 80, center: true}  (path relative
+//       #        to the YAML file; the file's numbers are in `units` unless unit_scale (file unit → m)
+//       #        says otherwise; scale_to_diameter rescales the mesh so its diameter is that length;
+//       #        center (default true) moves the bounding box's centre to the origin)
+//       mass: 0.1                      # kg; or density: 2700 (kg/m³, the default) × the mesh's volume
+//       symmetries:                    # absent: found from the mesh (part_analysis.hpp); `none`: none
 //         discrete: [{axis: [0, 0, 1], order: 2}, [16 numbers: row-major 4×4, translation in units]]
 //         continuous: [{axis: [0, 0, 1], offset: [0, 0, 0]}]            # BOP models_info.json style
-//       grasps:
+//       grasps:                        # absent: generated from the mesh (part_analysis.hpp)
 //         vacuum: [{point: [0, 0, 10], normal: [0, 0, 1]}]   # outward surface normal at the contact
 //         parallel_jaw: [{center: [0, 0, 0], closing_axis: [1, 0, 0], approach: [0, 0, -1], width: 40}]
 //       end_effector: {...}                                  # optional per-part override
@@ -26,8 +30,12 @@
 // washer outer_radius, inner_radius, thickness; hex_nut across_flats, thickness, hole_radius; l_bracket
 // leg_x, leg_z, width, thickness; t_pipe outer_radius, inner_radius, run_length, branch_length.
 //
-// Errors: LoadWorkpieceRegistry* throw RegistryError whose message names the file and the YAML key path
-// (e.g. "parts.yaml: workpieces[2].grasps.vacuum[0].normal: expected 3 numbers").
+// Every grasp, written or generated, passes CheckVacuumGrasp / CheckJawGrasp (contact on the surface, tool
+// clear of the part). A part must measure between 1 mm and 1 m across (a units mistake otherwise).
+//
+// Errors: LoadWorkpieceRegistry* throw RegistryError listing every problem (one per workpiece entry, and
+// the file-level ones), each naming the file, the line and the YAML key path (e.g.
+// "parts.yaml:23: workpieces[2].grasps.vacuum[0].normal: expected 3 numbers"); problems() has them apart.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -44,8 +52,18 @@ namespace hcm::perception {
 
 class RegistryError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit RegistryError(const std::string& message) : std::runtime_error(message), problems_{message} {}
+  explicit RegistryError(std::vector<std::string> problems);
+  // One line per problem ("file:line: key: reason").
+  const std::vector<std::string>& problems() const { return problems_; }
+
+ private:
+  std::vector<std::string> problems_;
 };
+
+// The 1-based line of the node at `key_path` ("workpieces[2].grasps.vacuum[0]", "cell.bins[0].size") in the
+// YAML text, or of its deepest existing ancestor; 0 when the text does not parse.
+int YamlLineOfKey(const std::string& yaml_text, const std::string& key_path);
 
 struct ContinuousSymmetry {
   Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();   // unit
@@ -81,6 +99,8 @@ struct EndEffectorGeometry {
   double finger_width = 0.010;
   double finger_depth = 0.012;
   double finger_length = 0.040;
+  double max_opening = 0.080;     // the jaw's stroke: widest opening between the fingers
+  double opening_margin = 0.010;  // the jaws open this much wider than the part before closing
   bool IsValid(std::string* why = nullptr) const;
 };
 
@@ -92,8 +112,11 @@ struct WorkpieceModel {
   double diameter = 0.0;                               // largest distance between two vertices, m
   std::vector<Eigen::Isometry3d> symmetries_discrete;  // each maps the model onto itself (identity excluded)
   std::vector<ContinuousSymmetry> symmetries_continuous;
+  bool symmetries_found = false;  // found from the mesh (FindSymmetries), not given in the YAML
+  double mass = 0.1;              // kg
   std::vector<VacuumGrasp> vacuum_grasps;
   std::vector<ParallelJawGrasp> jaw_grasps;
+  bool grasps_generated = false;  // generated from the mesh (GenerateVacuumGrasps / GenerateJawGrasps)
   EndEffectorGeometry end_effector;
 
   // Every symmetry transform, identity first, with continuous symmetries discretised into `steps` rotations
