@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <ostream>
 #include <string>
 
 namespace hcm::apps {
@@ -19,5 +20,14 @@ void AddServeCommand(CLI::App& app, CommandRunner& run);
 void AddClientCommand(CLI::App& app, CommandRunner& run);
 void AddDatagenCommand(CLI::App& app, CommandRunner& run);
 void AddEvalCommand(CLI::App& app, CommandRunner& run);
+void AddCellCommand(CLI::App& app, CommandRunner& run);
+void AddDetectCommand(CLI::App& app, CommandRunner& run);
+
+// `--datasets DIR` on a command; UseDatasetsDir makes it the process's HCM_DATASETS_DIR (no-op when empty).
+void AddDatasetsOption(CLI::App* cmd, std::string* dir);
+void UseDatasetsDir(const std::string& dir);
+// `hcm cell check` on the cell a command is about to run (empty: the embedded default cell); prints every
+// problem to `err` prefixed by `command`. True when there is none.
+bool CheckCellBeforeStart(const std::string& cell_file, const std::string& command, std::ostream& err);
 
 }  // namespace hcm::apps

@@ -1,4 +1,4 @@
-// `hcm demo [--cell FILE] [--report DIR] [--realtime] [--max-commands N]`: the main job.
+// `hcm demo [--cell FILE] [--datasets DIR] [--report DIR] [--realtime] [--max-commands N]`: the main job.
 //
 // The simulated cell (default: the embedded default cell) with the whole function in the loop, wired as an
 // integrator would (SimCell): an upper application sends work commands through the function's port, one
@@ -10,7 +10,7 @@
 // Printed: one line per work result and a summary. Written (--report DIR): results.json, timeline.png (area
 // category, override, TCP speed), topview_*.png (the cell from above at key moments).
 // Exit code: 0 when every part was placed with no collision and no speed-limit violation, 1 otherwise, 2
-// for a bad cell file.
+// for a bad cell file (every problem `hcm cell check` finds is printed before anything starts).
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -36,6 +36,7 @@ using Json = nlohmann::json;
 
 struct DemoOptions {
   std::string cell_file;
+  std::string datasets;
   std::string report_dir;
   bool realtime = false;
   int max_commands = 0;  // 0: 3 × the parts in the cell
@@ -91,6 +92,8 @@ void DrawTopView(const hw_sim::World& world, const std::vector<Eigen::Vector2d>&
 
 int RunDemo(const DemoOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
+  UseDatasetsDir(options.datasets);
+  if (!CheckCellBeforeStart(options.cell_file, "hcm demo", std::cerr)) return 2;
   hw_sim::CellConfig cell_config;
   try {
     cell_config =
@@ -250,6 +253,7 @@ void AddDemoCommand(CLI::App& app, CommandRunner& run) {
   cmd->add_option("--cell", options->cell_file, "cell description YAML (default: the embedded default cell)");
   cmd->add_option("--report", options->report_dir, "write results.json, timeline.png and topview_*.png here");
   cmd->add_flag("--realtime", options->realtime, "pace the simulation to the wall clock");
+  AddDatasetsOption(cmd, &options->datasets);
   cmd->add_option("--max-commands", options->max_commands,
                   "stop after this many work commands (default: 3 x parts)")
       ->check(CLI::Range(1, 100000));

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   hcm::apps::AddClientCommand(app, run);
   hcm::apps::AddDatagenCommand(app, run);
   hcm::apps::AddEvalCommand(app, run);
+  hcm::apps::AddCellCommand(app, run);
+  hcm::apps::AddDetectCommand(app, run);
 
   try {
     app.parse(argc, argv);

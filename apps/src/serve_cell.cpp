@@ -202,7 +202,11 @@ class LockedPacedArm final : public hi::ArmHardware {
 };
 
 // The cell of --cell (else the embedded default) with the command line's overrides.
+// Every problem `hcm cell check` finds stops the start, all of them listed.
 hw_sim::CellConfig LoadCell(const ServeOptions& options) {
+  std::ostringstream problems;
+  if (!CheckCellBeforeStart(options.cell_file, "hcm serve", problems))
+    throw std::runtime_error(problems.str());
   hw_sim::CellConfig cell =
       options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
   if (options.surrounding_rate_hz > 0) cell.surrounding.rate_hz = options.surrounding_rate_hz;
@@ -382,6 +386,7 @@ void AddServeCommand(CLI::App& app, CommandRunner& run) {
       ->check(CLI::IsMember({"work-detection", "discharge-detection", "surrounding", "ws", "function"}));
   serve->add_option("--cell", options->cell_file,
                     "cell description YAML (default: the embedded default cell)");
+  AddDatasetsOption(serve, &options->datasets);
   serve
       ->add_option("--surrounding-rate", options->surrounding_rate_hz,
                    "Hz of the cell's surrounding sensor (default: the cell's)")
@@ -411,7 +416,10 @@ void AddServeCommand(CLI::App& app, CommandRunner& run) {
   serve->add_option("--subsystem-token-file", options->subsystem_token_file,
                     "File whose first line is the bearer token for the remote subsystems");
   serve->callback([&run, options] {
-    run = [options] { return RunServe(*options, DefaultServeBackends(*options), std::cout, std::cerr); };
+    run = [options] {
+      UseDatasetsDir(options->datasets);
+      return RunServe(*options, DefaultServeBackends(*options), std::cout, std::cerr);
+    };
   });
 }
 

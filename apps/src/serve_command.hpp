@@ -29,6 +29,7 @@ struct ServeOptions {
 
   // The simulated cell (DefaultServeBackends): its YAML file; empty = the embedded default cell.
   std::string cell_file;
+  std::string datasets;  // --datasets DIR (empty: $HCM_DATASETS_DIR, else the source tree's datasets/)
   double surrounding_rate_hz = 0;  // > 0: the surrounding sensor's rate instead of the cell's
   // --role function: the subsystems to use by address instead of the cell's own ("host:port"; empty =
   // the cell's own on its cameras / safety sensors). The TLS root, server name and token apply to all.

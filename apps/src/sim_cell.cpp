@@ -1,10 +1,10 @@
 #include "hcm/apps/sim_cell.hpp"
 
 #include <algorithm>
-#include <filesystem>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <set>
 #include <stdexcept>
@@ -475,7 +475,9 @@ ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
         } else {
           ++consecutive_failures;
           if (!r.errors.empty() && r.errors.front().subsystem_id == hi::subsystem::kWorkDetection) {
-            if (r.errors.front().message.find("found no graspable") != std::string::npos &&
+            const std::string& m = r.errors.front().message;
+            if ((m.find("found no workpiece") != std::string::npos ||
+                 m.find("none graspable") != std::string::npos) &&
                 consecutive_failures == 1 && !progress)
               exhausted.insert(type);
             break;  // nothing of this type now: the next type

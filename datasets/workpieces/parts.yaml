@@ -68,7 +68,7 @@ workpieces:
       vacuum:
         - {point: [38, 0, 6], normal: [0, 0, 1]}
         - {point: [38, 0, 0], normal: [0, 0, -1]}
-        - {point: [6, 0, 28], normal: [1, 0, 0]}
+        - {point: [6, 0, 40], normal: [1, 0, 0]}    # high enough that the tool body clears the other flange
         - {point: [0, 0, 25], normal: [-1, 0, 0]}
   - id: 6
     name: t_pipe
@@ -81,7 +81,7 @@ workpieces:
         - {point: [-32, 0, 14], normal: [0, 0, 1]}
         - {point: [32, 0, -14], normal: [0, 0, -1]}
       parallel_jaw:
-        - {center: [32, 0, 0], closing_axis: [0, 1, 0], approach: [0, 0, -1], width: 28}
+        - {center: [44, 0, 0], closing_axis: [0, 1, 0], approach: [0, 0, -1], width: 28}  # body clears the branch
     # A 40 mm cup: with the standard 20 mm one the tool body (r 25 mm) hits the upright branch (18 mm from
     # the run's grasp points, 36 mm above them).
     end_effector: {cup_radius: 5, cup_length: 40}

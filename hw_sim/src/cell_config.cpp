@@ -299,9 +299,11 @@ WorkpieceTypeRef WorkpieceType(const YAML::Node& node, const std::string& path) 
     t.id = static_cast<interface::WorkpieceTypeId>(Integer(node, path, 0));
     return t;
   }
-  if (node.IsMap() && (node["shape"] || node["dimensions"] || node["mesh"] || node["mesh_scale"] || node["mass"]))
-    Fail(path, "parts are defined once, in the workpiece registry (workpieces.registry, default "
-               "workpieces/parts.yaml): list the type's id here, e.g. '- 1' or '- {id: 1, name: box}'");
+  if (node.IsMap() &&
+      (node["shape"] || node["dimensions"] || node["mesh"] || node["mesh_scale"] || node["mass"]))
+    Fail(path,
+         "parts are defined once, in the workpiece registry (workpieces.registry, default "
+         "workpieces/parts.yaml): list the type's id here, e.g. '- 1' or '- {id: 1, name: box}'");
   CheckMap(node, path, {"id", "name"});
   t.id = static_cast<interface::WorkpieceTypeId>(Integer(Required(node, "id", path), path + ".id", 0));
   t.name = String(node, "name", path, false);

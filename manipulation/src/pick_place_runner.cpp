@@ -604,13 +604,17 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const Candidate& a, const Candidate& b) { return a.graspability > b.graspability; });
   if (candidates.empty()) {
-    std::string message = "work detection found no graspable workpiece of type " +
-                          std::to_string(cmd.workpiece_type_id) + " in the work area";
-    if (!rejected.empty()) {
-      message += " (";
-      for (size_t i = 0; i < rejected.size(); ++i) message += (i ? "; " : "") + rejected[i];
-      message += ")";
-    }
+    // Two different situations for the upper application: nothing of this type is there (the bin is
+    // cleared of it), or parts are there and none can be picked (someone must look); each result's reason.
+    const std::string type = std::to_string(cmd.workpiece_type_id);
+    if (found.value->workpieces.empty())
+      return Failure(hi::subsystem::kWorkDetection,
+                     "work detection found no workpiece of type " + type + " in the work area");
+    std::string message = "work detection found " + std::to_string(found.value->workpieces.size()) +
+                          " workpiece(s) of type " + type + " in the work area, none graspable (";
+    for (size_t i = 0; i < rejected.size(); ++i) message += (i ? "; " : "") + rejected[i];
+    message += ")";
+    if (!found.status.message.empty()) message += ": " + found.status.message;
     return Failure(hi::subsystem::kWorkDetection, message);
   }
 

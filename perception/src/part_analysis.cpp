@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -14,7 +15,8 @@ struct PartSurface::Index {
   internal::KdTree tree;
 };
 
-PartSurface::PartSurface(const geometry::TriangleMesh& mesh, int samples) : index_(std::make_unique<Index>()) {
+PartSurface::PartSurface(const geometry::TriangleMesh& mesh, int samples)
+    : index_(std::make_unique<Index>()) {
   if (mesh.empty()) throw std::invalid_argument("PartSurface: the mesh has no faces");
   const double area = mesh.SurfaceArea();
   if (!(area > 0)) throw std::invalid_argument("PartSurface: the mesh has zero area");
@@ -62,22 +64,30 @@ bool MapsOntoItself(const PartSurface& s, const Eigen::Isometry3d& X, double tol
   const auto& n = s.normals();
   const std::size_t stride = std::max<std::size_t>(1, p.size() / 2000);
   const std::size_t tested = (p.size() + stride - 1) / stride;
-  const std::size_t allowed = tested / 50;  // 2 %: samples next to edges meet the neighbouring face
-  const double max_pp = 2.5 * s.spacing() + tolerance;
+  const std::size_t allowed = tested / 50;  // 2 %: thin walls, sampling gaps
+  // A rotated sample matches when some sample near it (an edge's nearest one may lie on the other face)
+  // has its normal and a tangent plane through it.
+  const double reach = 2.5 * s.spacing() + tolerance;
   const double cos_normal = std::cos(25.0 * M_PI / 180.0);
   std::size_t failed = 0;
+  std::vector<int> near;
   for (std::size_t i = 0; i < p.size(); i += stride) {
-    const Eigen::Vector3d q = X * p[i];
-    double d = 0;
-    const int j = s.Nearest(q, &d);
-    const bool ok = d <= max_pp && std::abs(s.normals()[j].dot(q - s.points()[j])) <= tolerance &&
-                    s.normals()[j].dot(X.linear() * n[i]) >= cos_normal;
+    const Eigen::Vector3d q = X * p[i], nq = X.linear() * n[i];
+    s.Within(q, reach, &near);
+    bool ok = false;
+    for (int j : near)
+      if (s.normals()[j].dot(nq) >= cos_normal &&
+          std::abs(s.normals()[j].dot(q - s.points()[j])) <= tolerance) {
+        ok = true;
+        break;
+      }
     if (!ok && ++failed > allowed) return false;
   }
   return true;
 }
 
-// Principal axes of the sampled surface and the normals of its largest flat regions, deduplicated.
+// The normals of the surface's largest flat regions (each the mean of its samples' normals: exact for a CAD
+// part's faces), then its principal axes (a sampled estimate, off by a fraction of a degree), deduplicated.
 std::vector<Eigen::Vector3d> CandidateAxes(const PartSurface& s) {
   std::vector<Eigen::Vector3d> axes;
   auto add = [&](const Eigen::Vector3d& a) {
@@ -85,30 +95,65 @@ std::vector<Eigen::Vector3d> CandidateAxes(const PartSurface& s) {
       if (std::abs(a.dot(b)) > std::cos(3.0 * M_PI / 180.0)) return;
     axes.push_back(a.normalized());
   };
+  // Normal clusters (greedy, 5° from the cluster's first normal), the ones holding ≥ 2 % of the samples.
+  struct Cluster {
+    Eigen::Vector3d first, sum;
+    int count;
+  };
+  std::vector<Cluster> clusters;
+  const double cos5 = std::cos(5.0 * M_PI / 180.0);
+  for (const auto& n : s.normals()) {
+    bool joined = false;
+    for (auto& c : clusters)
+      if (c.first.dot(n) > cos5) {
+        c.sum += n;
+        ++c.count;
+        joined = true;
+        break;
+      }
+    if (!joined && clusters.size() < 400) clusters.push_back({n, n, 1});
+  }
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const Cluster& a, const Cluster& b) { return a.count > b.count; });
+  for (const Cluster& c : clusters) {
+    if (c.count < static_cast<int>(s.points().size() / 50) || axes.size() >= 16) break;
+    add(c.sum.normalized());
+  }
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   for (const auto& p : s.points()) C += (p - s.centroid()) * (p - s.centroid()).transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
   for (int k = 2; k >= 0; --k) add(eig.eigenvectors().col(k));
-  // Normal clusters (greedy, 5°), the ones holding ≥ 2 % of the samples, largest first.
-  std::vector<std::pair<Eigen::Vector3d, int>> clusters;
-  const double cos5 = std::cos(5.0 * M_PI / 180.0);
-  for (const auto& n : s.normals()) {
-    bool joined = false;
-    for (auto& [c, count] : clusters)
-      if (c.dot(n) > cos5) {
-        ++count;
-        joined = true;
-        break;
-      }
-    if (!joined && clusters.size() < 400) clusters.push_back({n, 1});
-  }
-  std::stable_sort(clusters.begin(), clusters.end(),
-                   [](const auto& a, const auto& b) { return a.second > b.second; });
-  for (const auto& [c, count] : clusters) {
-    if (count < static_cast<int>(s.points().size() / 50) || axes.size() >= 16) break;
-    add(c);
-  }
   return axes;
+}
+
+}  // namespace
+
+namespace {
+
+bool SameTransform(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  const double angle = Eigen::AngleAxisd(A.linear() * B.linear().transpose()).angle();
+  return angle < 2.0 * M_PI / 180.0 && (A.translation() - B.translation()).norm() < 0.001;
+}
+
+// The group generated by `group` and g, closed with a tolerance (the axes found are exact to a fraction of
+// a degree only); nullopt when it exceeds `max_size` elements (g was a near miss, not a symmetry).
+std::optional<std::vector<Eigen::Isometry3d>> CloseWith(std::vector<Eigen::Isometry3d> group,
+                                                        const Eigen::Isometry3d& g, std::size_t max_size) {
+  auto contains = [&](const Eigen::Isometry3d& X) {
+    for (const auto& Y : group)
+      if (SameTransform(X, Y)) return true;
+    return false;
+  };
+  if (contains(g)) return group;
+  group.push_back(g);
+  for (std::size_t i = 0; i < group.size(); ++i)
+    for (std::size_t j = 0; j <= i; ++j)
+      for (const Eigen::Isometry3d& X : {group[i] * group[j], group[j] * group[i]}) {
+        if (contains(X)) continue;
+        if (group.size() >= max_size) return std::nullopt;
+        group.push_back(X);
+      }
+  return group;
 }
 
 }  // namespace
@@ -117,33 +162,38 @@ FoundSymmetries FindSymmetries(const PartSurface& surface, double diameter, doub
   if (tolerance <= 0) tolerance = std::max(0.0005, 0.01 * diameter);
   FoundSymmetries out;
   const Eigen::Vector3d c = surface.centroid();
-  const std::vector<Eigen::Vector3d> axes = CandidateAxes(surface);
-  for (const Eigen::Vector3d& a : axes) {
+  std::vector<Eigen::Isometry3d> group{Eigen::Isometry3d::Identity()};
+  for (const Eigen::Vector3d& a : CandidateAxes(surface)) {
+    if (!out.continuous.empty()) {
+      // Around a continuous axis the discrete part is one flip about a perpendicular axis (more would
+      // generate an infinite group); rotations about the continuous axis itself are already covered.
+      if (group.size() > 1 || std::abs(a.dot(out.continuous.front().axis)) > 0.05) continue;
+      if (MapsOntoItself(surface, RotationAbout(a, c, M_PI), tolerance))
+        group.push_back(RotationAbout(a, c, M_PI));
+      continue;
+    }
     const bool continuous = MapsOntoItself(surface, RotationAbout(a, c, 0.71), tolerance) &&
                             MapsOntoItself(surface, RotationAbout(a, c, 1.93), tolerance) &&
                             MapsOntoItself(surface, RotationAbout(a, c, 2.87), tolerance);
-    if (continuous && out.continuous.empty()) {
+    if (continuous) {
       out.continuous.push_back({a, c});
+      // Discrete rotations found so far about other axes must be flips perpendicular to this one.
+      std::vector<Eigen::Isometry3d> kept{Eigen::Isometry3d::Identity()};
+      for (std::size_t i = 1; i < group.size() && kept.size() < 2; ++i) {
+        const Eigen::AngleAxisd aa(group[i].linear());
+        if (std::abs(aa.axis().dot(a)) < 0.05 && std::abs(aa.angle() - M_PI) < 0.01) kept.push_back(group[i]);
+      }
+      group = kept;
       continue;
     }
     for (int order = 12; order >= 2; --order) {
-      if (MapsOntoItself(surface, RotationAbout(a, c, 2 * M_PI / order), tolerance)) {
-        out.discrete.push_back(RotationAbout(a, c, 2 * M_PI / order));
-        break;
-      }
+      const Eigen::Isometry3d g = RotationAbout(a, c, 2 * M_PI / order);
+      if (!MapsOntoItself(surface, g, tolerance)) continue;
+      if (auto closed = CloseWith(group, g, 120)) group = std::move(*closed);
+      break;
     }
   }
-  if (!out.continuous.empty()) {
-    // Around a continuous axis the discrete part is one flip about a perpendicular axis (more would generate
-    // an infinite group); rotations about the continuous axis itself are already covered.
-    const Eigen::Vector3d ca = out.continuous.front().axis;
-    std::vector<Eigen::Isometry3d> kept;
-    for (const auto& X : out.discrete) {
-      const Eigen::AngleAxisd aa(X.linear());
-      if (std::abs(aa.axis().dot(ca)) < 0.05 && kept.empty()) kept.push_back(X);
-    }
-    out.discrete = kept;
-  }
+  out.discrete.assign(group.begin() + 1, group.end());
   return out;
 }
 
@@ -176,7 +226,8 @@ bool ToolClearOfPart(const PartSurface& s, const EndEffectorGeometry& ee, const 
     const double x = e.dot(cx), y = e.dot(cy);
     if (h < ee.finger_length) {
       const double inner = 0.5 * (jaw_width + ee.opening_margin);
-      if (std::abs(y) <= ee.finger_depth / 2 && std::abs(x) >= inner && std::abs(x) <= inner + ee.finger_width) {
+      if (std::abs(y) <= ee.finger_depth / 2 && std::abs(x) >= inner &&
+          std::abs(x) <= inner + ee.finger_width) {
         if (why) *why = "a finger intersects the part (" + Mm(h) + " above the centre)";
         return false;
       }
@@ -188,15 +239,8 @@ bool ToolClearOfPart(const PartSurface& s, const EndEffectorGeometry& ee, const 
   return true;
 }
 
-// The mean normal of the samples near q (zero when none lie within `radius`).
-Eigen::Vector3d SurfaceNormalNear(const PartSurface& s, const Eigen::Vector3d& q, double radius) {
-  std::vector<int> near;
-  s.Within(q, radius, &near);
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (int i : near) sum += s.normals()[i];
-  return sum.norm() > 1e-9 ? Eigen::Vector3d(sum.normalized()) : Eigen::Vector3d::Zero();
-}
-
+// On the surface: a sample within reach of the contact whose normal agrees with the grasp's within 30°
+// (the mean of the neighbours would blur an edge next to the contact into a false normal).
 bool ContactOnSurface(const PartSurface& s, const Eigen::Vector3d& p, const Eigen::Vector3d& normal,
                       const char* what, std::string* why) {
   double d = 0;
@@ -206,12 +250,15 @@ bool ContactOnSurface(const PartSurface& s, const Eigen::Vector3d& p, const Eige
     if (why) *why = std::string("the ") + what + " is " + Mm(d) + " from the part's surface";
     return false;
   }
-  const Eigen::Vector3d n = SurfaceNormalNear(s, p, tol);
-  if (n.dot(normal) < std::cos(30.0 * M_PI / 180.0)) {
+  std::vector<int> near;
+  s.Within(p, tol, &near);
+  double best = -1;
+  for (int i : near) best = std::max(best, s.normals()[i].dot(normal));
+  if (best < std::cos(30.0 * M_PI / 180.0)) {
     if (why)
       *why = std::string("the ") + what + "'s normal is " +
-             std::to_string(static_cast<int>(std::lround(std::acos(std::clamp(n.dot(normal), -1.0, 1.0)) *
-                                                         180.0 / M_PI))) +
+             std::to_string(
+                 static_cast<int>(std::lround(std::acos(std::clamp(best, -1.0, 1.0)) * 180.0 / M_PI))) +
              "° off the surface normal there";
     return false;
   }

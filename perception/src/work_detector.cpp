@@ -9,6 +9,7 @@
 #include <ctime>
 #include <limits>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -844,12 +845,16 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   for (auto& det : rep.detections) {
     std::optional<GraspChoice> best;
     double best_score = -1;
+    // Why grasps were turned down, for a detection left without one (Detection::no_grasp_reason).
+    int tried = 0, too_tilted = 0, contact_hidden = 0, tool_hits = 0, unseen_space = 0;
     auto consider = [&](GraspChoice g, const Eigen::Isometry3d& X_SG, bool vacuum, double jaw_width) {
+      ++tried;
       const Eigen::Vector3d a = X_SG.linear().col(2);  // approach, into the part
       g.tilt_rad = std::acos(std::clamp(a.dot(-up_S), -1.0, 1.0));
-      if (g.tilt_rad > max_tilt) return;
+      if (g.tilt_rad > max_tilt) return void(++too_tilted);
       const Eigen::Vector3d o = X_SG.translation();
-      if (vacuum && !ContactVisible(o, capture, config_.verify_depth_tolerance)) return;
+      if (vacuum && !ContactVisible(o, capture, config_.verify_depth_tolerance))
+        return void(++contact_hidden);
       double clearance = 0.02;
       const double m = config_.tool_margin;
       const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
@@ -868,18 +873,18 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
           if (h < config_.contact_gap) continue;
           const double r = (e + h * a).norm();
           const double R = (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + m;
-          if (r < R) return;  // interference
+          if (r < R) return void(++tool_hits);  // interference
           clearance = std::min(clearance, r - R);
         } else {
           const double x = e.dot(cx), y = e.dot(cy);
           if (h < ee.finger_length) {
             if (std::abs(y) > ee.finger_depth / 2 + m) continue;
             const double inner = jaw_width / 2, outer = jaw_width / 2 + ee.finger_width + m;
-            if (std::abs(x) >= inner && std::abs(x) <= outer) return;
+            if (std::abs(x) >= inner && std::abs(x) <= outer) return void(++tool_hits);
             if (std::abs(x) > outer) clearance = std::min(clearance, std::abs(x) - outer);
           } else {
             const double r = std::hypot(x, y);
-            if (r < ee.body_radius + m) return;
+            if (r < ee.body_radius + m) return void(++tool_hits);
             clearance = std::min(clearance, r - ee.body_radius - m);
           }
         }
@@ -904,7 +909,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
             const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
             if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
             const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
-            if (d > 0 && std::isfinite(d) && p.z() > d + config_.free_space_tolerance) return;
+            if (d > 0 && std::isfinite(d) && p.z() > d + config_.free_space_tolerance)
+              return void(++unseen_space);
           }
         }
       }
@@ -935,6 +941,12 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     det.grasp = best;
     if (!best) {
       det.graspability = 0.0;
+      std::ostringstream why;
+      why << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: " << too_tilted
+          << " tilt more than " << config_.max_tilt_deg << " deg from vertical, " << contact_hidden
+          << " have their contact hidden, " << tool_hits << " put the tool into the scene, " << unseen_space
+          << " put it into space the camera cannot see";
+      det.no_grasp_reason = why.str();
       continue;
     }
     const double v = std::min(1.0, det.visible_fraction / 0.6);
@@ -1012,7 +1024,13 @@ interface::CallResult<interface::WorkpieceRecognitionResultList> WorkDetectionSe
       r.graspability = d.graspability;
       list.workpieces.push_back(std::move(r));
     }
-    return Result::Ok(std::move(list));
+    // The list carries no reasons; the status message says why each result has no grasp pose.
+    Result result = Result::Ok(std::move(list));
+    for (std::size_t i = 0; i < o.report.detections.size(); ++i)
+      if (!o.report.detections[i].grasp)
+        result.status.message += (result.status.message.empty() ? "" : "; ") + std::string("result ") +
+                                 std::to_string(i) + ": " + o.report.detections[i].no_grasp_reason;
+    return result;
   } catch (const std::exception& e) {
     return Result::Error(Code::kInternal, std::string("work detection broke: ") + e.what());
   }

@@ -15,9 +15,9 @@ namespace hcm::perception {
 
 bool EndEffectorGeometry::IsValid(std::string* why) const {
   const std::pair<const char*, double> fields[] = {
-      {"cup_radius", cup_radius},      {"cup_length", cup_length},     {"body_radius", body_radius},
-      {"body_length", body_length},    {"finger_width", finger_width}, {"finger_depth", finger_depth},
-      {"finger_length", finger_length}, {"max_opening", max_opening}, {"opening_margin", opening_margin}};
+      {"cup_radius", cup_radius},       {"cup_length", cup_length},     {"body_radius", body_radius},
+      {"body_length", body_length},     {"finger_width", finger_width}, {"finger_depth", finger_depth},
+      {"finger_length", finger_length}, {"max_opening", max_opening},   {"opening_margin", opening_margin}};
   for (const auto& [name, v] : fields) {
     if (!std::isfinite(v) || v <= 0) {
       if (why) *why = std::string(name) + " must be a finite length > 0";
@@ -346,7 +346,8 @@ void ReadGrasps(const Ctx& c, const YAML::Node& g, const std::string& key, const
 }
 
 // kg: `mass`, else `density` (kg/m³, default 2700: aluminium) × the closed mesh's volume.
-double ReadMass(const Ctx& c, const YAML::Node& n, const std::string& key, const geometry::TriangleMesh& mesh) {
+double ReadMass(const Ctx& c, const YAML::Node& n, const std::string& key,
+                const geometry::TriangleMesh& mesh) {
   if (n["mass"] && n["density"]) c.Fail(key, "give either 'mass' or 'density', not both");
   if (n["mass"]) {
     const double mass = Number(c, n["mass"], key + ".mass");
@@ -357,8 +358,9 @@ double ReadMass(const Ctx& c, const YAML::Node& n, const std::string& key, const
   if (density <= 0) c.Fail(key + ".density", "must be > 0 (kg/m^3)");
   const double volume = mesh.Volume();
   if (!(volume > 1e-12))
-    c.Fail(key + ".mass", "missing, and the mesh encloses no volume to compute it from (not closed, or "
-                          "faces wound inward): give mass in kg");
+    c.Fail(key + ".mass",
+           "missing, and the mesh encloses no volume to compute it from (not closed, or "
+           "faces wound inward): give mass in kg");
   return density * volume;
 }
 
@@ -382,13 +384,15 @@ WorkpieceModel ReadWorkpiece(const Ctx& c, const YAML::Node& n, const std::strin
   }
   m.diameter = Diameter(m.mesh);
   const std::string size_key = key + (n["mesh"] ? ".mesh" : ".shape");
-  if (m.diameter < 0.001)
-    c.Fail(size_key, "the part is " + std::to_string(m.diameter * 1e3) +
-                         " mm across: implausibly small (units: " + (c.unit == 1.0 ? "m" : "mm") +
-                         "; a mesh in other units needs unit_scale)");
-  if (m.diameter > 1.0)
-    c.Fail(size_key, "the part is " + std::to_string(m.diameter) + " m across: implausibly large (units: " +
-                         (c.unit == 1.0 ? "m" : "mm") + "; a mesh in other units needs unit_scale)");
+  // 1 mm .. 1 m: outside, the units are wrong (a mesh in mm read as metres is 1000 times too large).
+  if (m.diameter < 0.001 || m.diameter > 1.0) {
+    std::ostringstream what;
+    what.precision(3);
+    what << "the part is " << (m.diameter < 0.001 ? m.diameter * 1e3 : m.diameter)
+         << (m.diameter < 0.001 ? " mm across: implausibly small" : " m across: implausibly large")
+         << " (units: " << (c.unit == 1.0 ? "m" : "mm") << "; a mesh in other units needs unit_scale)";
+    c.Fail(size_key, what.str());
+  }
   m.mass = ReadMass(c, n, key, m.mesh);
   m.end_effector = n["end_effector"]
                        ? ReadEndEffector(c, n["end_effector"], key + ".end_effector", default_ee)
@@ -402,7 +406,7 @@ WorkpieceModel ReadWorkpiece(const Ctx& c, const YAML::Node& n, const std::strin
     m.symmetries_continuous = std::move(found.continuous);
     m.symmetries_found = true;
   }
-  CloseSymmetryGroup(c, key + ".symmetries.discrete", m);
+  if (!m.symmetries_found) CloseSymmetryGroup(c, key + ".symmetries.discrete", m);  // found: a group already
   if (const YAML::Node g = n["grasps"]) {
     ReadGrasps(c, g, key + ".grasps", surface, m);
   } else {

@@ -1,5 +1,6 @@
 # The `hcm` command, run as a user would: exit codes and the lines it prints.
 hcm_add_test(sim_cell_test.cpp DEPS hcm::sim_cell)
+hcm_add_test(cell_check_test.cpp DEPS hcm::sim_cell)
 set(HCM $<TARGET_FILE:hcm>)
 set(DATA ${CMAKE_SOURCE_DIR}/tests/data/interface)
 
@@ -59,3 +60,14 @@ add_test(NAME apps_hcm_demo COMMAND ${CMAKE_COMMAND} -DHCM=${HCM}
   "-DARGS=demo;--max-commands;2;--report;${CMAKE_CURRENT_BINARY_DIR}/demo-report" -DEXPECT_EXIT=1
   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 set_tests_properties(apps_hcm_demo PROPERTIES PASS_REGULAR_EXPRESSION "summary: [0-9]+/12 parts placed, [0-9]+/2 commands succeeded")
+
+# `hcm cell check`: exit 1 listing the problems of a broken cell, exit 0 for the default cell.
+add_test(NAME apps_hcm_cell_check_rejects_a_broken_cell
+  COMMAND ${CMAKE_COMMAND} -DHCM=${HCM}
+          "-DARGS=cell;check;--datasets;${CMAKE_SOURCE_DIR}/datasets;${CMAKE_SOURCE_DIR}/tests/data/cells/bad/unknown_type.yaml"
+          -DEXPECT_EXIT=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(apps_hcm_cell_check_rejects_a_broken_cell PROPERTIES
+  PASS_REGULAR_EXPRESSION "unknown_type.yaml:20: cell.workpieces.fill\\[0\\].type: unknown workpiece type 42")
+add_test(NAME apps_hcm_cell_check_accepts_the_default_cell
+  COMMAND ${HCM} cell check ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
+set_tests_properties(apps_hcm_cell_check_accepts_the_default_cell PROPERTIES PASS_REGULAR_EXPRESSION "default.yaml: ok")

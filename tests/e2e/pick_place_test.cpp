@@ -42,9 +42,35 @@ TEST(EndToEnd, EmptyBinFailsNamingTheWorkDetectionWithoutMotion) {
   EXPECT_FALSE(r.success);
   ASSERT_EQ(r.errors.size(), 1u) << Errors(r);
   EXPECT_EQ(r.errors[0].subsystem_id, sub::kWorkDetection);
-  EXPECT_EQ(r.errors[0].message, "work detection found no graspable workpiece of type 1 in the work area");
+  EXPECT_EQ(r.errors[0].message, "work detection found no workpiece of type 1 in the work area");
   EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_EQ(cell.runner().records().back().motion_s, 0.0);
+}
+
+// Boxes whose only grasps are on their end faces, lying flat: found, none graspable, each with its reason
+// (a different result from the empty bin's), and the arm does not move.
+TEST(EndToEnd, PartsNoneGraspableFailWithTheReasonPerCandidate) {
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  config.workpiece_registry = HCM_SOURCE_DIR "/tests/data/e2e/end_grasp_parts.yaml";
+  config.fills = {{"bin", 1, 3}};
+  config.workpiece_types = {{1, "end_grasp_box"}};
+  SimCell cell(config, Deterministic());
+  const Eigen::VectorXd q0 = cell.world().arm().q();
+  const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
+  EXPECT_FALSE(r.success);
+  ASSERT_EQ(r.errors.size(), 1u) << Errors(r);
+  EXPECT_EQ(r.errors[0].subsystem_id, sub::kWorkDetection);
+  const std::string& m = r.errors[0].message;
+  EXPECT_EQ(
+      m.rfind("work detection found 3 workpiece(s) of type 1 in the work area, none graspable (result 0 "
+              "has no grasp pose; result 1 has no grasp pose; result 2 has no grasp pose): result 0: none "
+              "of its ",
+              0),
+      0u)
+      << m;
+  EXPECT_NE(m.find("tilt more than 40 deg from vertical"), std::string::npos) << m;
+  EXPECT_NE(m.find("; result 2: none of its "), std::string::npos) << m;
+  EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 // The robot stands 1.3 m from the bin: every candidate is out of reach; the function says so, no motion.

@@ -121,7 +121,8 @@ INSTANTIATE_TEST_SUITE_P(
         Bad{ROBOT "  surrounding_sensor:\n    faults: {dropout_windows: [[2, 1]]}\n",
             "cell.surrounding_sensor.faults.dropout_windows[0]: expected [start, end] with start < end"},
         Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, name: b, shape: box, dimensions: [1, 1, 1]}\n",
-            "cell.workpieces.types[0]: parts are defined once, in the workpiece registry (workpieces.registry, "
+            "cell.workpieces.types[0]: parts are defined once, in the workpiece registry "
+            "(workpieces.registry, "
             "default workpieces/parts.yaml): list the type's id here, e.g. '- 1' or '- {id: 1, name: box}'"},
         Bad{ROBOT "  workpieces:\n    types:\n      - {id: 1, colour: red}\n",
             "cell.workpieces.types[0].colour: unknown key"},
@@ -156,9 +157,10 @@ TEST(CellConfig, SyntaxErrorsNameTheLine) {
 
 TEST(CellConfig, EveryBrokenEntryIsReportedWithItsLine) {
   try {
-    LoadCellYamlString(ROBOT "  bins:\n    - {name: a, pose: {position: [0, 0, 0]}, size: [1, -1, 1]}\n"
-                             "    - {name: b, pose: {position: [0, 0, 0]}, sise: [1, 1, 1]}\n"
-                             "  cameras:\n    - {name: c, frame_id: 10, pose: {position: [0, 0, 1]}, width: 0}\n",
+    LoadCellYamlString(ROBOT
+                       "  bins:\n    - {name: a, pose: {position: [0, 0, 0]}, size: [1, -1, 1]}\n"
+                       "    - {name: b, pose: {position: [0, 0, 0]}, sise: [1, 1, 1]}\n"
+                       "  cameras:\n    - {name: c, frame_id: 10, pose: {position: [0, 0, 1]}, width: 0}\n",
                        "cell.yaml");
     FAIL();
   } catch (const CellConfigError& e) {

@@ -13,7 +13,8 @@ namespace {
 const char* kParts = HCM_SOURCE_DIR "/datasets/workpieces/parts.yaml";
 
 // Largest vertex displacement between the model under X and its nearest transform of `set`.
-double Distance(const WorkpieceModel& m, const Eigen::Isometry3d& X, const std::vector<Eigen::Isometry3d>& set) {
+double Distance(const WorkpieceModel& m, const Eigen::Isometry3d& X,
+                const std::vector<Eigen::Isometry3d>& set) {
   double best = std::numeric_limits<double>::infinity();
   for (const auto& Y : set) {
     double worst = 0;
@@ -32,20 +33,17 @@ TEST(PartAnalysis, FindsTheShippedPartsSymmetries) {
     WorkpieceModel m = given;
     m.symmetries_discrete = found.discrete;
     m.symmetries_continuous = found.continuous;
-    // Close the found generators the way the registry does: through a registry round trip is overkill,
-    // so compare the found transforms against the given group and vice versa with generators expanded.
-    std::vector<Eigen::Isometry3d> found_set{Eigen::Isometry3d::Identity()};
-    for (std::size_t i = 0; i < found_set.size() && found_set.size() < 200; ++i)
-      for (const auto& g : found.discrete) {
-        const Eigen::Isometry3d X = g * found_set[i];
-        if (Distance(m, X, found_set) > 1e-6) found_set.push_back(X);
-      }
-    m.symmetries_discrete.assign(found_set.begin() + 1, found_set.end());
+    // Continuous axes in 1° steps on the side compared against (a flip about another perpendicular axis is
+    // the same set of transforms, at other angles).
     const std::vector<Eigen::Isometry3d> a = given.SymmetryTransforms(12), b = m.SymmetryTransforms(12);
+    const std::vector<Eigen::Isometry3d> a_fine = given.SymmetryTransforms(360),
+                                         b_fine = m.SymmetryTransforms(360);
     EXPECT_EQ(given.symmetries_continuous.size(), found.continuous.size()) << given.name;
     EXPECT_EQ(a.size(), b.size()) << given.name;
-    for (const auto& X : a) EXPECT_LT(Distance(given, X, b), 0.002) << given.name << " lacks a given symmetry";
-    for (const auto& X : b) EXPECT_LT(Distance(given, X, a), 0.002) << given.name << " found a false symmetry";
+    for (const auto& X : a)
+      EXPECT_LT(Distance(given, X, b_fine), 0.002) << given.name << " lacks a given symmetry";
+    for (const auto& X : b)
+      EXPECT_LT(Distance(given, X, a_fine), 0.002) << given.name << " found a false symmetry";
   }
 }
 

@@ -55,11 +55,12 @@ TEST(RegistryTest, SymmetriesMapTheMeshOntoItself) {
 
 TEST(RegistryTest, EveryBrokenEntryIsReportedWithItsLine) {
   try {
-    LoadWorkpieceRegistryString("units: mm\nworkpieces:\n"
-                                "  - {id: 1, shape: {type: box, size: [10, 10, 10]}, mass: -1}\n"
-                                "  - {id: 2, shape: {type: box, size: [10, 10, 10]}}\n"
-                                "  - {id: 3, shape: {type: cube, size: [10, 10, 10]}}\n",
-                                ".", "parts.yaml");
+    LoadWorkpieceRegistryString(
+        "units: mm\nworkpieces:\n"
+        "  - {id: 1, shape: {type: box, size: [10, 10, 10]}, mass: -1}\n"
+        "  - {id: 2, shape: {type: box, size: [10, 10, 10]}}\n"
+        "  - {id: 3, shape: {type: cube, size: [10, 10, 10]}}\n",
+        ".", "parts.yaml");
     FAIL();
   } catch (const RegistryError& e) {
     ASSERT_EQ(e.problems().size(), 2u) << e.what();
@@ -83,12 +84,14 @@ TEST(RegistryTest, AMeshIsReadInTheRegistrysUnits) {
   EXPECT_DOUBLE_EQ(cm.Find(1)->mass, 0.2);
   // The same file under `units: m` is 20 m across: rejected as implausible, naming the fix.
   try {
-    LoadWorkpieceRegistryString("units: m\nworkpieces:\n  - {id: 1, mesh: {file: cube_20mm.off}}\n", dir, "m.yaml");
+    LoadWorkpieceRegistryString("units: m\nworkpieces:\n  - {id: 1, mesh: {file: cube_20mm.off}}\n", dir,
+                                "m.yaml");
     FAIL();
   } catch (const RegistryError& e) {
-    EXPECT_NE(std::string(e.what()).find("m.yaml:3: workpieces[0].mesh: the part is 34.6 m across: implausibly "
-                                         "large (units: m; a mesh in other units needs unit_scale)"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("m.yaml:3: workpieces[0].mesh: the part is 34.6 m across: implausibly "
+                                   "large (units: m; a mesh in other units needs unit_scale)"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -9,16 +9,18 @@
 // map the surface onto itself, else the largest order n ∈ [2, 12] whose 2π/n rotation does. "Maps onto
 // itself": every rotated sample lies within `tolerance` of the surface (point-to-plane to the nearest
 // sample, whose normal must agree within 25°) and within 3 sample spacings of a sample (point-to-point).
-// The result lists generators (the registry closes them into the group), as BOP's models_info.json lists
-// symmetries: continuous {axis, offset}, discrete as rigid transforms.
+// The result lists the whole discrete group (closed with a 2° / 1 mm tolerance: the axes are exact to a
+// fraction of a degree only; a candidate that would make the group exceed 120 elements is a near miss and
+// dropped), as BOP's models_info.json lists symmetries: continuous {axis, offset}, discrete as rigid
+// transforms; with a continuous axis, at most one flip about a perpendicular axis.
 //
 // Vacuum grasps: surface points whose disc of the cup's radius is flat (every sample within the disc lies
 // within `flatness` of the tangent plane, normals within 10°) and fully covered (no edge or hole under the
 // cup), ranked by the distance of the contact to the centroid's projection (near the centre of mass holds
 // best), at least a cup diameter apart. Jaw grasps: antipodal pairs — a sample and the first surface behind
 // it along its inward normal, whose normal is opposed within 15° — with a width between the jaw's
-// min_opening and the end effector's max_opening less its opening_margin, approached from the directions perpendicular to the closing axis whose
-// fingers and tool body stay clear of the part.
+// min_opening and the end effector's max_opening less its opening_margin, approached from the directions
+// perpendicular to the closing axis whose fingers and tool body stay clear of the part.
 //
 // CheckVacuumGrasp / CheckJawGrasp: the contact lies on the surface with the surface's normal (within 30°),
 // and the tool (cup or fingers, then body; EndEffectorGeometry) does not intersect the part itself.
@@ -61,7 +63,7 @@ class PartSurface {
 };
 
 struct FoundSymmetries {
-  std::vector<Eigen::Isometry3d> discrete;  // generators, X_MM
+  std::vector<Eigen::Isometry3d> discrete;  // the group's elements except the identity, X_MM
   std::vector<ContinuousSymmetry> continuous;
 };
 

@@ -183,6 +183,8 @@ struct Detection {
   double rmse = 0.0;                  // m
   int segment = -1;                   // which cluster it came from
   double outline_continuation = 0.0;  // fraction of the silhouette ring that continues the surface
+  // Without a grasp: how many grasp poses were tried and why each group was turned down.
+  std::string no_grasp_reason;
 };
 
 struct DetectionReport {
@@ -239,6 +241,8 @@ class DepthSource {
 
 // The interface::WorkDetection port over a WorkDetector and a DepthSource. Areas arrive in world positions
 // (any world FrameId of `frames`); results leave in `sensor_frame` (its representation, e.g. mm + Euler).
+// An OK status's message lists, for each result without a grasp pose, why ("result 2: none of its 12 grasp
+// poses ... is feasible: ..."); it is empty when every result has one.
 class WorkDetectionService : public interface::WorkDetection {
  public:
   WorkDetectionService(std::shared_ptr<WorkDetector> detector, std::shared_ptr<DepthSource> source,
