@@ -94,6 +94,23 @@ perception::DepthCapture ReadDepthCapture(const std::string& depth_png, const st
   return capture;
 }
 
+perception::WorkDetectorConfig DetectorPreset(const std::string& name) {
+  perception::WorkDetectorConfig c;
+  if (name == "scan") {
+    c.refiner.max_scene_points = 1500;
+    c.refiner.final_max_distance = 0.003;
+    c.min_support_ratio = 0.6;
+    c.min_inlier_fraction = 0.2;
+    c.max_outline_continuation = 1.0;
+    c.max_tilt_deg = 180;
+  } else if (name == "bin") {
+    c.max_tilt_deg = 40.0;  // as the simulated cell's detector
+  } else {
+    throw std::invalid_argument("detector preset '" + name + "': expected bin or scan");
+  }
+  return c;
+}
+
 CloudCapture ReadCloudCapture(const std::string& cloud_ply, double unit_scale) {
   if (!std::filesystem::exists(cloud_ply)) Fail(cloud_ply, "cannot open");
   pcl::PointCloud<pcl::PointNormal> raw;
@@ -132,9 +149,9 @@ CloudCapture ReadCloudCapture(const std::string& cloud_ply, double unit_scale) {
     max_ty = std::max(max_ty, std::abs(s.y() / s.z()));
   }
   if (in_S.size() < 100) Fail(cloud_ply, "too few points in front of the virtual camera");
-  // About two points per pixel over the cloud's angular extent (fewer holes in the splat than one).
+  // About one point per pixel over the cloud's angular extent.
   const double angular_area = 4 * std::max(max_tx, 1e-3) * std::max(max_ty, 1e-3);
-  double f = std::sqrt(static_cast<double>(in_S.size()) / angular_area) * 0.7;
+  double f = std::sqrt(static_cast<double>(in_S.size()) / angular_area);
   f = std::min(f, 1000.0 / std::max(max_tx, max_ty));  // at most 2048 px a side
   perception::Intrinsics& k = out.capture.intrinsics;
   k.width = std::max(64, static_cast<int>(std::ceil(2 * f * max_tx)) + 8);

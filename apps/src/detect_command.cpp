@@ -51,21 +51,6 @@ class FixedSource : public perception::DepthSource {
   perception::DepthCapture capture_;
 };
 
-perception::WorkDetectorConfig Preset(const std::string& name) {
-  perception::WorkDetectorConfig c;
-  if (name == "scan") {
-    c.refiner.max_scene_points = 1500;
-    c.refiner.final_max_distance = 0.003;
-    c.min_support_ratio = 0.6;
-    c.min_inlier_fraction = 0.2;
-    c.max_outline_continuation = 1.0;
-    c.max_tilt_deg = 180;
-  } else {
-    c.max_tilt_deg = 40.0;  // as the simulated cell's detector
-  }
-  return c;
-}
-
 // Everything the capture sees, as a world box (1 cm margin).
 Eigen::AlignedBox3d SeenBox(const perception::DepthCapture& capture) {
   Eigen::AlignedBox3d box;
@@ -158,7 +143,7 @@ int RunDetect(const DetectOptions& options) {
   }
   const std::string preset =
       options.preset.empty() ? (options.cloud.empty() ? "bin" : "scan") : options.preset;
-  auto detector = std::make_shared<perception::WorkDetector>(registry, Preset(preset));
+  auto detector = std::make_shared<perception::WorkDetector>(registry, DetectorPreset(preset));
   hi::FrameRegistry frames = hi::FrameRegistry::Default();
   hi::FrameDefinition sensor;
   sensor.id = kSensorFrame;
@@ -195,8 +180,8 @@ int RunDetect(const DetectOptions& options) {
     return 2;
   }
   const perception::DetectionReport& report = service.last_report();
-  std::cout << "hcm detect: type " << options.type << " (" << model->name << "): " << report.detections.size()
-            << " found";
+  std::cout << std::fixed << "hcm detect: type " << options.type << " (" << model->name
+            << "): " << report.detections.size() << " found";
   if (report.detections.empty()) std::cout << " (no workpiece of this type in the area)";
   std::cout << "\n";
   for (std::size_t i = 0; i < report.detections.size(); ++i) {

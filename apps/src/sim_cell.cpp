@@ -13,6 +13,7 @@
 #include "hcm/control/speed_override.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 #include "hcm/perception/discharge_detector.hpp"
+#include "hcm/perception/part_analysis.hpp"
 #include "hcm/perception/work_detector.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 #include "hcm/planning/pick_place.hpp"
@@ -271,8 +272,11 @@ struct SimCell::Impl {
     auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
     for (std::uint64_t id : loaded.Ids()) {
       perception::WorkpieceModel m = *loaded.Find(id);
-      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum)
+      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum) {
         m.end_effector = ToolEndEffector(world->nominal_model(), m.end_effector);
+        // Grasps the registry generated were for its tool; this cell's cup decides which patches fit.
+        if (m.grasps_generated) perception::GenerateGrasps(&m);
+      }
       cell_registry->Add(std::move(m));
     }
     registry = cell_registry;

@@ -406,4 +406,11 @@ std::vector<ParallelJawGrasp> GenerateJawGrasps(const PartSurface& s, const EndE
   return out;
 }
 
+void GenerateGrasps(WorkpieceModel* model, const GraspGenerationOptions& options) {
+  const PartSurface surface(model->mesh);
+  model->vacuum_grasps = GenerateVacuumGrasps(surface, model->end_effector, options);
+  model->jaw_grasps = GenerateJawGrasps(surface, model->end_effector, options);
+  model->grasps_generated = true;
+}
+
 }  // namespace hcm::perception

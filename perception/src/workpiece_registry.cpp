@@ -410,9 +410,7 @@ WorkpieceModel ReadWorkpiece(const Ctx& c, const YAML::Node& n, const std::strin
   if (const YAML::Node g = n["grasps"]) {
     ReadGrasps(c, g, key + ".grasps", surface, m);
   } else {
-    m.vacuum_grasps = GenerateVacuumGrasps(surface, m.end_effector);
-    m.jaw_grasps = GenerateJawGrasps(surface, m.end_effector);
-    m.grasps_generated = true;
+    GenerateGrasps(&m);
   }
   if (m.vacuum_grasps.empty() && m.jaw_grasps.empty())
     c.Fail(key + ".grasps", m.grasps_generated ? "none given and none could be generated (no flat patch fits "

@@ -1,6 +1,8 @@
 # The `hcm` command, run as a user would: exit codes and the lines it prints.
 hcm_add_test(sim_cell_test.cpp DEPS hcm::sim_cell)
 hcm_add_test(cell_check_test.cpp DEPS hcm::sim_cell)
+find_package(nlohmann_json 3 REQUIRED)
+hcm_add_test(detect_test.cpp DEPS hcm::capture_input nlohmann_json::nlohmann_json)
 set(HCM $<TARGET_FILE:hcm>)
 set(DATA ${CMAKE_SOURCE_DIR}/tests/data/interface)
 
@@ -71,3 +73,11 @@ set_tests_properties(apps_hcm_cell_check_rejects_a_broken_cell PROPERTIES
 add_test(NAME apps_hcm_cell_check_accepts_the_default_cell
   COMMAND ${HCM} cell check ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
 set_tests_properties(apps_hcm_cell_check_accepts_the_default_cell PROPERTIES PASS_REGULAR_EXPRESSION "default.yaml: ok")
+
+# `hcm detect` on a datagen depth PNG: the JSON result list and the overlay are written.
+set(CI_SCENE ${CMAKE_SOURCE_DIR}/datasets/bin-sim-v1-ci/ci/000001)
+add_test(NAME apps_hcm_detect_on_a_depth_png
+  COMMAND ${HCM} detect --type 2 --depth ${CI_SCENE}/depth/000000.png --camera ${CI_SCENE}/scene_camera.json
+          --area -0.19 -0.14 0.01 0.19 0.14 0.15 --json ${CMAKE_CURRENT_BINARY_DIR}/detect_pins.json
+          --overlay ${CMAKE_CURRENT_BINARY_DIR}/detect_pins.png)
+set_tests_properties(apps_hcm_detect_on_a_depth_png PROPERTIES PASS_REGULAR_EXPRESSION "type 2 \\(pin\\): 3 found")

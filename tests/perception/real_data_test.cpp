@@ -22,6 +22,7 @@
 #include <sstream>
 
 #include "../../perception/src/kd_tree.hpp"
+#include "hcm/apps/capture_input.hpp"
 #include "hcm/geometry/mesh_io.hpp"
 #include "hcm/perception/work_detector.hpp"
 
@@ -180,12 +181,22 @@ TEST(RealDataTest, FindsTheParasaurolophusInRs1) {
   EXPECT_GE(best, 0.33);
 }
 
+// Open3D's pose, computed once for the tests below.
+const Eigen::Isometry3d& Open3dReference() {
+  static const Eigen::Isometry3d X = [] {
+    const RealScene& r = Scene();
+    internal::KdTree tree(&r.scene_S);
+    return Open3dPose(r, tree, 3);
+  }();
+  return X;
+}
+
 TEST(RealDataTest, AgreesWithOpen3dGlobalRegistration) {
   if (!std::filesystem::exists(kDir + "rs1_normals.ply")) GTEST_SKIP() << "opencv-doc is not installed";
   const RealScene& r = Scene();
   ASSERT_FALSE(r.detections.empty());
   internal::KdTree tree(&r.scene_S);
-  const Eigen::Isometry3d X_ref = Open3dPose(r, tree, 3);
+  const Eigen::Isometry3d X_ref = Open3dReference();
   const double ref_fraction = FractionWithin2mm(r, tree, X_ref);
   const Detection& d = r.detections.front();
   const double hcm_fraction = FractionWithin2mm(r, tree, d.X_SM);
@@ -196,6 +207,36 @@ TEST(RealDataTest, AgreesWithOpen3dGlobalRegistration) {
   EXPECT_LT(dt, 0.002);
   EXPECT_LT(dr, 1.0 * M_PI / 180);
   EXPECT_GE(hcm_fraction, std::min(0.5, 0.95 * ref_fraction));
+}
+
+// `hcm detect --cloud rs1_normals.ply` with the part registered from parasaurolophus_6700.ply (mm, nothing
+// else given): its capture (the PLY read by PCL, splatted into its own virtual camera) and its `scan`
+// preset find the pose above.
+TEST(RealDataTest, TheDetectCommandsPathFindsTheSamePose) {
+  if (!std::filesystem::exists(kDir + "rs1_normals.ply")) GTEST_SKIP() << "opencv-doc is not installed";
+  const apps::CloudCapture cloud = apps::ReadCloudCapture(kDir + "rs1_normals.ply", 1e-3);
+  EXPECT_FALSE(cloud.organised);
+  auto registry = std::make_shared<WorkpieceRegistry>(LoadWorkpieceRegistryString(
+      "units: mm\nworkpieces:\n  - {id: 1, name: parasaurolophus, mesh: {file: parasaurolophus_6700.ply}}\n",
+      kDir, "parasaurolophus.yaml"));
+  WorkDetector detector(registry, apps::DetectorPreset("scan"));
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& p : cloud.cloud_W.points) box.extend(p);
+  interface::CallOptions relaxed;
+  relaxed.timeout_s = 600.0;
+  const DetectionOutcome o = detector.Detect(cloud.capture, 1, box, relaxed);
+  ASSERT_TRUE(o.status.ok()) << o.status.message;
+  ASSERT_FALSE(o.report.detections.empty());
+  // The capture's camera is the test's virtual camera S (the scan's frame turned 180° about x).
+  const Eigen::Isometry3d X_S_scan(Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal()));
+  const Eigen::Isometry3d X_SM = X_S_scan * cloud.capture.X_WS * o.report.detections.front().X_SM;
+  const Eigen::Isometry3d& X_ref = Open3dReference();
+  const double dt = (X_SM.translation() - X_ref.translation()).norm();
+  const double dr = Eigen::AngleAxisd(X_SM.linear() * X_ref.linear().transpose()).angle();
+  std::cout << "hcm detect's path: " << o.report.detections.size() << " detections, the first " << dt * 1e3
+            << " mm, " << dr * 180 / M_PI << " deg from Open3D's pose\n";
+  EXPECT_LT(dt, 0.002);
+  EXPECT_LT(dr, 1.0 * M_PI / 180);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 // Organised clouds (obj_info width/height, misses as NaN) and unorganised ones are both accepted: the
 // non-finite points are dropped and the rest splatted into a virtual camera at the cloud's origin, looking
 // along +z when most points lie at z > 0 and along −z otherwise (a scanner's frame); its focal length puts
-// about two points per pixel over the cloud's angular extent, its image covers the cloud (at most 2048 px a
+// about one point per pixel over the cloud's angular extent, its image covers the cloud (at most 2048 px a
 // side).
 // The cloud's frame is the world.
 //
@@ -24,6 +24,7 @@
 #include <string>
 
 #include "hcm/perception/point_cloud.hpp"
+#include "hcm/perception/work_detector.hpp"
 
 namespace hcm::apps {
 
@@ -36,5 +37,11 @@ struct CloudCapture {
   int organised_width = 0, organised_height = 0;
 };
 CloudCapture ReadCloudCapture(const std::string& cloud_ply, double unit_scale);
+
+// Detector settings for a kind of capture: "bin" (the simulated cell's: grasps within 40° of vertical) or
+// "scan" (a whole scene from a scanner, as the real-data test: holes from the splatting and neighbours
+// touching the part, so support ≥ 0.6, inliers ≥ 0.2, no outline test, 1500 refinement points, grasps at
+// any tilt). Throws std::invalid_argument for another name.
+perception::WorkDetectorConfig DetectorPreset(const std::string& name);
 
 }  // namespace hcm::apps

@@ -82,6 +82,11 @@ std::vector<VacuumGrasp> GenerateVacuumGrasps(const PartSurface& surface, const 
 std::vector<ParallelJawGrasp> GenerateJawGrasps(const PartSurface& surface, const EndEffectorGeometry& ee,
                                                 const GraspGenerationOptions& options = {});
 
+// Replaces model->vacuum_grasps and jaw_grasps by ones generated from its mesh for its end_effector (the
+// registry does this for a part whose grasps are not listed; a cell whose tool differs from the registry's
+// does it again with its own). Sets grasps_generated.
+void GenerateGrasps(WorkpieceModel* model, const GraspGenerationOptions& options = {});
+
 // True when the grasp passes; otherwise *why says what fails (with mm values).
 bool CheckVacuumGrasp(const PartSurface& surface, const EndEffectorGeometry& ee, const VacuumGrasp& grasp,
                       std::string* why = nullptr);
