@@ -38,7 +38,7 @@ distractors:                            # parts the detector does not know (not 
   - id: 102
     name: angle
     shape: {type: l_bracket, leg_x: 45, leg_z: 45, width: 25, thickness: 4}
-    grasps: {vacuum: [{point: [25, 0, 4], normal: [0, 0, 1]}]}
+    grasps: {vacuum: [{point: [35, 0, 4], normal: [0, 0, 1]}]}   # the tool body clears the upright leg
 camera: {height: 0.7, width: 640, height_px: 480, fx: 525, fy: 525}   # above the container floor, looking down
 bin: {size: [0.4, 0.3, 0.15], wall: 0.01, floor: 0.01}
 tray: {size: [0.3, 0.22, 0.04], wall: 0.008, floor: 0.008, max_parts: 10}
