@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <set>
 #include <stdexcept>
@@ -12,6 +13,7 @@
 #include "hcm/control/speed_override.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 #include "hcm/perception/discharge_detector.hpp"
+#include "hcm/perception/part_analysis.hpp"
 #include "hcm/perception/work_detector.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 #include "hcm/planning/pick_place.hpp"
@@ -262,20 +264,26 @@ struct SimCell::Impl {
         options.world.datasets_dir.empty() ? hw_sim::DefaultDatasetsDir() : options.world.datasets_dir;
     // The registry's end-effector models describe tools per part for offline datasets; this cell has one
     // tool, the robot's, and every grasp is checked with it.
-    const perception::WorkpieceRegistry loaded =
-        perception::LoadWorkpieceRegistryFile(datasets + "/workpieces/parts.yaml");
+    const std::filesystem::path registry_path =
+        std::filesystem::path(cell.workpiece_registry).is_absolute()
+            ? std::filesystem::path(cell.workpiece_registry)
+            : std::filesystem::path(datasets) / cell.workpiece_registry;
+    const perception::WorkpieceRegistry loaded = perception::LoadWorkpieceRegistryFile(registry_path);
     auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
     for (std::uint64_t id : loaded.Ids()) {
       perception::WorkpieceModel m = *loaded.Find(id);
-      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum)
+      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum) {
         m.end_effector = ToolEndEffector(world->nominal_model(), m.end_effector);
+        // Grasps the registry generated were for its tool; this cell's cup decides which patches fit.
+        if (m.grasps_generated) perception::GenerateGrasps(&m);
+      }
       cell_registry->Add(std::move(m));
     }
     registry = cell_registry;
     if (cell.cameras.empty())
       throw std::invalid_argument("SimCell: the cell has no camera for the work detection");
     std::vector<std::uint64_t> types;
-    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) types.push_back(t.id);
+    for (const hw_sim::WorkpieceTypeRef& t : cell.workpiece_types) types.push_back(t.id);
     // The first camera looks at the work; the second (if any) at the destination.
     // The arm reaches into this bin comfortably up to ~40° off vertical (steeper grasps put the tool body
     // into the bin walls, which the detector removes as background before its interference check).
@@ -471,7 +479,9 @@ ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
         } else {
           ++consecutive_failures;
           if (!r.errors.empty() && r.errors.front().subsystem_id == hi::subsystem::kWorkDetection) {
-            if (r.errors.front().message.find("found no graspable") != std::string::npos &&
+            const std::string& m = r.errors.front().message;
+            if ((m.find("found no workpiece") != std::string::npos ||
+                 m.find("none graspable") != std::string::npos) &&
                 consecutive_failures == 1 && !progress)
               exhausted.insert(type);
             break;  // nothing of this type now: the next type
