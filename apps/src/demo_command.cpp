@@ -1,4 +1,4 @@
-// `hcm demo [--cell FILE] [--report DIR] [--realtime] [--max-commands N]`: the main job.
+// `hcm demo [--cell FILE] [--seed N] [--report DIR] [--realtime] [--max-commands N]`: the main job.
 //
 // The simulated cell (default: the embedded default cell) with the whole function in the loop, wired as an
 // integrator would (SimCell): an upper application sends work commands through the function's port, one
@@ -21,6 +21,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -38,7 +39,8 @@ struct DemoOptions {
   std::string cell_file;
   std::string report_dir;
   bool realtime = false;
-  int max_commands = 0;  // 0: 3 × the parts in the cell
+  int max_commands = 0;               // 0: 3 × the parts in the cell
+  std::optional<std::uint64_t> seed;  // replaces the cell's seed (scene, plant and sensors) when given
 };
 
 std::string Fixed(double v, int digits = 2) {
@@ -99,6 +101,7 @@ int RunDemo(const DemoOptions& options) {
     std::cerr << "hcm demo: " << e.what() << "\n";
     return 2;
   }
+  if (options.seed) cell_config.seed = *options.seed;
   SimCellOptions sim_options;
   sim_options.realtime = options.realtime;
   std::unique_ptr<SimCell> cell_ptr;
@@ -112,7 +115,7 @@ int RunDemo(const DemoOptions& options) {
   hw_sim::World& world = cell.world();
   const int parts_total = static_cast<int>(world.scene().parts().size());
   std::cout
-      << "hcm demo: cell '" << cell_config.name << "', " << parts_total
+      << "hcm demo: cell '" << cell_config.name << "' (seed " << cell_config.seed << "), " << parts_total
       << " parts in the bin; the function clears it command by command\n"
       << "  (work detection on the bin camera, discharge detection on the tray camera, pick-and-place "
          "planning,\n"
@@ -195,6 +198,7 @@ int RunDemo(const DemoOptions& options) {
                                 {"worst", e.worst}});
   Json summary = {
       {"cell", cell_config.name},
+      {"seed", cell_config.seed},
       {"commands", outcome.commands},
       {"succeeded", outcome.succeeded},
       {"parts_total", outcome.parts_total},
@@ -204,6 +208,7 @@ int RunDemo(const DemoOptions& options) {
       {"collisions", outcome.collision_samples},
       {"collision_events", collision_events},
       {"speed_limit_violations", outcome.speed_limit_violations()},
+      {"control_faults", outcome.control_faults},
       {"warning_overspeed_s", outcome.warning_overspeed_s},
       {"danger_motion_samples", outcome.danger_motion_samples},
       {"sim_time_s", sim_s},
@@ -215,8 +220,8 @@ int RunDemo(const DemoOptions& options) {
   std::cout << "\nsummary: " << outcome.parts_placed << "/" << outcome.parts_total << " parts placed, "
             << outcome.succeeded << "/" << outcome.commands << " commands succeeded, cycle time p50 "
             << Fixed(p50) << " s, " << outcome.collision_samples << " collision samples, "
-            << outcome.speed_limit_violations() << " speed-limit violations, " << Fixed(sim_s, 1)
-            << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
+            << outcome.speed_limit_violations() << " speed-limit violations, " << outcome.control_faults
+            << " control faults, " << Fixed(sim_s, 1) << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
             << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
 
   if (!report_dir.empty()) {
@@ -249,6 +254,8 @@ void AddDemoCommand(CLI::App& app, CommandRunner& run) {
   CLI::App* cmd = app.add_subcommand("demo", "Run the main job: the simulated cell cleared by the function");
   cmd->add_option("--cell", options->cell_file, "cell description YAML (default: the embedded default cell)");
   cmd->add_option("--report", options->report_dir, "write results.json, timeline.png and topview_*.png here");
+  cmd->add_option("--seed", options->seed,
+                  "the cell's seed (scene, plant, sensors; default: the one in the cell file)");
   cmd->add_flag("--realtime", options->realtime, "pace the simulation to the wall clock");
   cmd->add_option("--max-commands", options->max_commands,
                   "stop after this many work commands (default: 3 x parts)")

@@ -282,6 +282,12 @@ struct SimCell::Impl {
     if (!options.work_detection) {
       perception::WorkDetectorConfig detector_config;
       detector_config.max_tilt_deg = 40.0;
+      // Only the grasps of this cell's tool; an arm that turns its tool about the vertical only (a SCARA)
+      // gets grasps within the function's tolerance of vertical, which it turns onto the vertical.
+      detector_config.vacuum_grasps = cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+      detector_config.jaw_grasps = !detector_config.vacuum_grasps;
+      if (planning::FixedToolAxis(world->nominal_model()))
+        detector_config.max_tilt_deg = options.function.fixed_axis_tolerance * 180.0 / M_PI;
       auto detector = std::make_shared<perception::WorkDetector>(registry, detector_config);
       detector->Prepare(types);
       work_detection = std::make_unique<perception::WorkDetectionService>(
@@ -298,6 +304,7 @@ struct SimCell::Impl {
     fc.model = &world->nominal_model();
     fc.X_W_base = world->X_world_base();
     fc.static_world_base = KnownStaticWorld(*world);
+    fc.controller = control::ControllerConfigForRobot(world->nominal_model());
     fc.frames = frames;
     // What the function knows of each part it carries: the registry model's bounding box.
     for (std::uint64_t id : types)
@@ -305,6 +312,7 @@ struct SimCell::Impl {
         const geometry::Aabb b = m->mesh.BoundingBox();
         fc.workpiece_boxes[id] = Eigen::AlignedBox3d(b.min, b.max);
       }
+    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) fc.workpiece_masses[t.id] = t.mass;
     manipulation::PickPlacePorts ports;
     ports.work_detection = options.work_detection ? options.work_detection : work_detection.get();
     ports.discharge_detection =
@@ -408,7 +416,7 @@ long ClearBinOutcome::speed_limit_violations() const {
 
 bool ClearBinOutcome::accepted() const {
   return parts_total > 0 && parts_placed == parts_total && collision_samples == 0 &&
-         speed_limit_violations() == 0;
+         speed_limit_violations() == 0 && control_faults == 0;
 }
 
 ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
@@ -462,6 +470,7 @@ ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
         out.records.push_back(rec);
         out.types.push_back(type);
         out.warning_overspeed_s += rec.warning_overspeed_s;
+        out.control_faults += rec.control_fault ? 1 : 0;
         if (on_result) on_result(r, rec, type);
         if (r.success) {
           ++out.succeeded;

@@ -90,6 +90,10 @@ int main(int argc, char** argv) {
     motion_cycles.push_back(out.results[i].cycle_time - compute);
   }
   const double p50 = Percentile(cycles, 0.5);
+  // The aim per part for each shipped cell (the default UR5e + vacuum: 4 s).
+  const std::map<std::string, double> aims = {
+      {"default", 4.0}, {"panda_vacuum", 6.0}, {"scara_vacuum", 3.0}, {"ur5e_jaw", 6.0}};
+  const double aim = aims.count(config.name) ? aims.at(config.name) : 4.0;
   nlohmann::json steps_p50 = nlohmann::json::object();
   for (const auto& [name, v] : steps) steps_p50[name] = Percentile(v, 0.5);
   const nlohmann::json j = {
@@ -107,22 +111,26 @@ int main(int argc, char** argv) {
       {"steps_s_p50", steps_p50},
       {"collisions", out.collision_samples},
       {"speed_limit_violations", out.speed_limit_violations()},
+      {"control_faults", out.control_faults},
       {"sim_time_s", sim_s},
       {"wall_time_s", wall_s},
       {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
-      {"target_cycle_time_s", 4.0},
+      {"target_cycle_time_s", aim},
       {"target_real_time_factor", 10.0},
   };
   std::printf("%-28s %10s\n", "metric", "value");
+  std::printf("%-28s %10s\n", "cell", config.name.c_str());
   std::printf("%-28s %10d\n", "cores", pinned);
   std::printf("%-28s %7d/%d\n", "parts placed", out.parts_placed, out.parts_total);
   std::printf("%-28s %7d/%d\n", "commands succeeded", out.succeeded, out.commands);
-  std::printf("%-28s %10.2f   (target <= 4.0)\n", "cycle time p50 (sim s)", p50);
+  std::printf("%-28s %10.2f   (target <= %.1f)\n", "cycle time p50 (sim s)", p50, aim);
   std::printf("%-28s %10.2f\n", "cycle time p90 (sim s)", Percentile(cycles, 0.9));
+  std::printf("%-28s %10.0f\n", "picks per hour (p50)", p50 > 0 ? 3600.0 / p50 : 0.0);
   std::printf("%-28s %10.2f\n", "motion-only cycle p50 (s)", Percentile(motion_cycles, 0.5));
   for (const auto& [name, v] : steps) std::printf("  step %-23s %10.2f\n", name.c_str(), Percentile(v, 0.5));
   std::printf("%-28s %10ld\n", "collision samples", out.collision_samples);
   std::printf("%-28s %10ld\n", "speed-limit violations", out.speed_limit_violations());
+  std::printf("%-28s %10d\n", "control faults", out.control_faults);
   std::printf("%-28s %10.1f   (target >= 10)\n", "real-time factor", wall_s > 0 ? sim_s / wall_s : 0.0);
   if (!json_path.empty()) std::ofstream(json_path) << j.dump(2) << "\n";
   return 0;

@@ -2,10 +2,53 @@
 
 #include <cassert>
 #include <cmath>
+#include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
+#include "hcm/robot/dynamics.hpp"
+
 namespace hcm::control {
+
+ControllerConfig ControllerConfigForRobot(const robot::RobotModel& model, ControllerConfig base,
+                                          double unmodelled_torque_fraction) {
+  const int n = model.dof();
+  if (n < 1) throw std::invalid_argument("ControllerConfigForRobot: the model has no joints");
+  if (!(unmodelled_torque_fraction >= 0.0 && unmodelled_torque_fraction < 1.0))
+    throw std::invalid_argument("ControllerConfigForRobot: unmodelled_torque_fraction must be in [0, 1)");
+  // The lightest each joint gets (the smallest diagonal of M over configurations in the limits).
+  robot::RobotData data(model);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Eigen::VectorXd lightest = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  Eigen::VectorXd q(n);
+  for (int s = 0; s < 100; ++s) {
+    for (int j = 0; j < n; ++j) {
+      const robot::JointLimits& l = model.joints()[j].limits;
+      const double lo = std::isfinite(l.position_min) ? l.position_min : -M_PI;
+      const double hi = std::isfinite(l.position_max) ? l.position_max : M_PI;
+      q[j] = lo + unit(rng) * (hi - lo);
+    }
+    lightest = lightest.cwiseMin(robot::Crba(model, data, q).diagonal());
+  }
+  const double kp = base.torque.omega_n * base.torque.omega_n;
+  SupervisionConfig& s = base.supervision;
+  s.position_error_limits.resize(n);
+  s.velocity_error_limits.resize(n);
+  for (int j = 0; j < n; ++j) {
+    const robot::Joint& joint = model.joints()[j];
+    double position = s.position_error_limit * (joint.IsRotational() ? 1.0 : 0.2);
+    if (std::isfinite(joint.limits.effort) && lightest[j] > 0.0)
+      position =
+          std::max(position, 3.0 * unmodelled_torque_fraction * joint.limits.effort / (lightest[j] * kp));
+    s.position_error_limits[j] = position;
+    const double v = joint.limits.velocity;
+    s.velocity_error_limits[j] =
+        std::isfinite(v) && v > 0.0 ? s.velocity_error_limit * v / M_PI : s.velocity_error_limit;
+  }
+  return base;
+}
 
 const ControllerConfig& ArmController::Validated(const ControllerConfig& config) {
   std::string why;

@@ -61,7 +61,7 @@ PathSpeedAnalysis AnalyzePathSpeed(const robot::RobotModel& model, robot::RobotD
   out.profile.k_max.resize(n);
   out.profile.tcp_speed_per_k.resize(n);
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(dof);
-  Eigen::VectorXd g(dof), a(dof), b(dof), budget(dof), vel(dof);
+  Eigen::VectorXd g(dof), a(dof), b(dof), budget(dof), vel(dof), acc(dof), jerk(dof), dddq(dof);
   for (int j = 0; j < dof; ++j) {
     const robot::Joint& joint = model.joints()[j];
     // Friction compensation can take up to phi1 + viscous·v_max of the budget.
@@ -73,6 +73,8 @@ PathSpeedAnalysis AnalyzePathSpeed(const robot::RobotModel& model, robot::RobotD
     }
     budget[j] = config.torque_margin * joint.limits.effort - friction;
     vel[j] = joint.limits.velocity;
+    acc[j] = joint.limits.acceleration;
+    jerk[j] = joint.limits.jerk;
   }
   for (int i = 0; i < n; ++i) {
     const auto q = traj.positions.col(i);
@@ -81,9 +83,22 @@ PathSpeedAnalysis AnalyzePathSpeed(const robot::RobotModel& model, robot::RobotD
     g = robot::Gravity(model, data, q);
     a = robot::Rnea(model, data, q, dq, ddq) - g;
     b = robot::Rnea(model, data, q, zero, dq) - g;
+    // q''' by central differences of the samples' q'' (one-sided at the ends).
+    const int i0 = std::max(0, i - 1), i1 = std::min(n - 1, i + 1);
+    if (i1 > i0) {
+      dddq = (traj.accelerations.col(i1) - traj.accelerations.col(i0)) / ((i1 - i0) * traj.dt);
+    } else {
+      dddq.setZero();
+    }
     double k = std::numeric_limits<double>::infinity();
     for (int j = 0; j < dof; ++j) {
       if (std::isfinite(vel[j]) && std::abs(dq[j]) > 0.0) k = std::min(k, vel[j] / std::abs(dq[j]));
+      // Acceleration and jerk at a steady override: q'' k² and q''' k³ (the shaper bounds what its own
+      // changes of k add: q' k̇ and 3 q'' k k̇ + q' k̈).
+      if (std::isfinite(acc[j]) && std::abs(ddq[j]) > 0.0)
+        k = std::min(k, std::sqrt(acc[j] / std::abs(ddq[j])));
+      if (std::isfinite(jerk[j]) && std::abs(dddq[j]) > 0.0)
+        k = std::min(k, std::cbrt(jerk[j] / std::abs(dddq[j])));
       if (!std::isfinite(budget[j])) continue;
       // Need -L <= a k² + g ± |b| k̇max <= L.
       const double L = budget[j];

@@ -35,6 +35,12 @@ bool SupervisionConfig::IsValid(std::string* why) const {
              std::to_string(velocity_error_limit);
     return false;
   }
+  for (const Eigen::VectorXd* v : {&position_error_limits, &velocity_error_limits}) {
+    if (v->size() > 0 && !(v->array() > 0.0).all()) {
+      if (why) *why = "supervision: per-joint tracking-error limits must all be > 0";
+      return false;
+    }
+  }
   if (!(saturation_fault_time >= 0.0 && std::isfinite(saturation_fault_time))) {
     if (why)
       *why = "supervision.saturation_fault_time must be >= 0 s and finite, got " +
@@ -101,17 +107,17 @@ const Fault& TrackingSupervisor::Check(const Eigen::VectorXd& q_desired, const E
                                        const Eigen::VectorXd& q, const Eigen::VectorXd& qd, double now) {
   assert(q_desired.size() == q.size() && qd_desired.size() == qd.size() && q.size() == qd.size());
   if (fault_.active()) return fault_;
+  const bool per_joint_q = config_.position_error_limits.size() == q.size();
+  const bool per_joint_v = config_.velocity_error_limits.size() == qd.size();
   for (Eigen::Index j = 0; j < q.size(); ++j) {
     const double e = std::abs(q_desired[j] - q[j]);
-    if (!(e <= config_.position_error_limit)) {
-      return Raise(FaultCode::kPositionTracking, static_cast<int>(j), e, config_.position_error_limit, now);
-    }
+    const double limit = per_joint_q ? config_.position_error_limits[j] : config_.position_error_limit;
+    if (!(e <= limit)) return Raise(FaultCode::kPositionTracking, static_cast<int>(j), e, limit, now);
   }
   for (Eigen::Index j = 0; j < qd.size(); ++j) {
     const double e = std::abs(qd_desired[j] - qd[j]);
-    if (!(e <= config_.velocity_error_limit)) {
-      return Raise(FaultCode::kVelocityTracking, static_cast<int>(j), e, config_.velocity_error_limit, now);
-    }
+    const double limit = per_joint_v ? config_.velocity_error_limits[j] : config_.velocity_error_limit;
+    if (!(e <= limit)) return Raise(FaultCode::kVelocityTracking, static_cast<int>(j), e, limit, now);
   }
   return fault_;
 }

@@ -269,7 +269,10 @@ def panda(tool=None):
                 (0.56489, 10.336, 0.0035526)]
     # Collision primitives (assumed, sized like the MBM sphere model's link envelopes), per MDH link frame.
     shapes = [
-        [("cylinder", trans(0, 0, -0.15), dict(radius=0.07, length=0.2))],
+        # link 1: the column below the shoulder, ending 9 cm under the joint-2 axis (link 2 covers the
+        # shoulder housing): the upper arm (link 3) clears it over all of joint 2's range (+5 mm at +-1.76 rad),
+        # as it does on the real arm (ending 5 cm under the axis, Franka's ready pose was in self-collision).
+        [("cylinder", trans(0, 0, -0.17), dict(radius=0.07, length=0.16))],
         [("cylinder", trans(0, 0, 0), dict(radius=0.07, length=0.14))],
         [("cylinder", trans(0, 0, -0.12), dict(radius=0.065, length=0.18))],
         [("cylinder", trans(0, 0, 0), dict(radius=0.065, length=0.13))],

@@ -70,6 +70,8 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (!(place_distance > 0)) return fail("place_distance must be > 0 m");
   if (!(release_height >= 0)) return fail("release_height must be >= 0 m");
   if (max_candidates < 1) return fail("max_candidates must be >= 1");
+  if (!(fixed_axis_tolerance >= 0 && fixed_axis_tolerance < M_PI / 2))
+    return fail("fixed_axis_tolerance must be in [0, pi/2) rad");
   if (!(planning_time_s > 0)) return fail("planning_time_s must be > 0 s");
   if (!(detection_timeout_s > 0) || !(discharge_timeout_s > 0) || !(areas_timeout_s > 0))
     return fail("the subsystem timeouts must be > 0 s");
@@ -86,6 +88,7 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (!(acceleration_limit > 0) || !(jerk_limit > 0))
     return fail("acceleration_limit and jerk_limit must be > 0");
   std::string inner;
+  if (!torque_budget.IsValid(&inner)) return fail("torque_budget: " + inner);
   if (!pick_place.IsValid(&inner)) return fail("pick_place: " + inner);
   if (!planner.IsValid(&inner)) return fail("planner: " + inner);
   return true;
@@ -108,6 +111,17 @@ SweptBox SweptVolume(const robot::RobotModel& model, const planning::Trajectory&
   return box;
 }
 
+namespace {
+
+// The heaviest workpiece type as a point mass at the TCP (for the planner's limits).
+robot::Payload HeaviestPart(const FunctionCell& cell) {
+  robot::Payload p;
+  for (const auto& [type, mass] : cell.workpiece_masses) p.mass = std::max(p.mass, mass);
+  return p;
+}
+
+}  // namespace
+
 struct PickPlaceRunner::Impl {
   Impl(FunctionCell c, PickPlacePorts p, const PickPlaceConfig& config)
       : cell(std::move(c)),
@@ -116,14 +130,17 @@ struct PickPlaceRunner::Impl {
         model(*cell.model),
         data(model),
         disabled(robot::DisabledCollisionPairs(model, {})),
-        limits(planning::LimitsFromModel(model,
-                                         Eigen::VectorXd::Constant(model.dof(), cfg.acceleration_limit),
-                                         Eigen::VectorXd::Constant(model.dof(), cfg.jerk_limit))),
+        limits(planning::DynamicKinematicLimits(
+            model, HeaviestPart(cell),
+            planning::LimitsFromModel(model, Eigen::VectorXd::Constant(model.dof(), cfg.acceleration_limit),
+                                      Eigen::VectorXd::Constant(model.dof(), cfg.jerk_limit)),
+            cfg.torque_budget)),
         planner(model, disabled, limits, cfg.planner),
         line_checker(model, disabled),
         obstacle_checker(model, disabled),
         watch_checker(model, disabled),
         ik(model),
+        fixed_tool_axis(planning::FixedToolAxis(model)),
         pick_place(planner, line_checker, ik, cfg.pick_place),
         controller(model, cell.controller),
         occupancy(planning::SensedOccupancyOptions{cfg.ws_voxel, cfg.ws_memory_s}) {
@@ -213,8 +230,22 @@ struct PickPlaceRunner::Impl {
     pick_place.SetCarryPlanner(nullptr);
     carry_planner.reset();
     carry_model.reset();
+    carry_payload = robot::Payload{};
     const auto it = cell.workpiece_boxes.find(type);
     if (it == cell.workpiece_boxes.end() || it->second.isEmpty()) return;
+    if (const auto m = cell.workpiece_masses.find(type); m != cell.workpiece_masses.end() && m->second > 0) {
+      // A uniform box of the part's bounding box, its centre where the grasp puts it.
+      const Eigen::Isometry3d X_tcp_M = X_M_G.inverse();
+      const Eigen::Vector3d e = it->second.sizes();
+      const Eigen::Vector3d diagonal =
+          m->second / 12.0 *
+          Eigen::Vector3d(e.y() * e.y() + e.z() * e.z(), e.x() * e.x() + e.z() * e.z(),
+                          e.x() * e.x() + e.y() * e.y());
+      carry_payload.mass = m->second;
+      carry_payload.com_in_tcp = X_tcp_M * it->second.center();
+      carry_payload.inertia_about_com =
+          X_tcp_M.linear() * diagonal.asDiagonal() * X_tcp_M.linear().transpose();
+    }
     robot::CollisionShape box;
     box.type = robot::ShapeType::kBox;
     box.box_size = it->second.sizes();
@@ -299,6 +330,7 @@ struct PickPlaceRunner::Impl {
         return Failure(hi::subsystem::kArm,
                        what + ": " + out.message + "; the function needs a recovery call", true);
       case ExecutionStatus::kControlFault:
+        record.control_fault = true;
         return Failure(
             hi::subsystem::kManipulationFunction,
             what + ": " + out.message + "; the arm was stopped; the function needs a recovery call", true);
@@ -322,6 +354,13 @@ struct PickPlaceRunner::Impl {
       return d.X_base_tcp;
     }();
     while (true) {
+      // The timing within the torque budget, with the part when one is held.
+      const planning::TorqueTiming timing = planning::TorqueFeasibleTiming(
+          model, ports.gripper->state().holding ? carry_payload : robot::Payload{}, segment.trajectory,
+          cfg.torque_budget);
+      if (timing.status == planning::TorqueTimingStatus::kInfeasible)
+        return Failure(hi::subsystem::kManipulationFunction, segment.name + ": " + timing.message);
+      segment.trajectory = timing.trajectory;
       // Samples of the segment for the obstacle check, every 20 ms.
       std::vector<Eigen::VectorXd> samples;
       {
@@ -421,11 +460,14 @@ struct PickPlaceRunner::Impl {
     if (s.status != hi::HardwareStatus::kOk)
       return Failure(hi::subsystem::kEndEffector,
                      std::string(what) + ": the end-effector reported " + Text(hi::ToString(s.status)), true);
-    if (s.holding != want_holding)
-      return Failure(hi::subsystem::kEndEffector, want_holding ? "grip: no part held after " +
-                                                                     std::to_string(cfg.grip_timeout_s) +
-                                                                     " s (the vacuum did not seal)"
-                                                               : "release: the part is still held");
+    if (s.holding != want_holding) {
+      const bool vacuum = ports.gripper->kind() == hi::GripperKind::kVacuum;
+      std::ostringstream os;
+      os << "grip: no part held after " << cfg.grip_timeout_s << " s ("
+         << (vacuum ? "the vacuum cup did not seal" : "the parallel jaw closed on nothing") << ")";
+      return Failure(hi::subsystem::kEndEffector,
+                     want_holding ? os.str() : "release: the part is still held");
+    }
     return std::nullopt;
   }
 
@@ -501,6 +543,27 @@ struct PickPlaceRunner::Impl {
     return ExecuteSegment(*segment, false);
   }
 
+  // The candidate's grasp as this arm can take it: for an arm with a fixed tool axis, turned onto that axis
+  // (yaw kept) when within cfg.fixed_axis_tolerance; otherwise why not, in words.
+  std::optional<std::string> FitToArm(Candidate& c) const {
+    if (!fixed_tool_axis) return std::nullopt;
+    const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
+    double tilt = 0.0;
+    const std::optional<Eigen::Isometry3d> aligned = planning::AlignToolAxis(
+        X_base_W * c.X_W_M * c.X_M_G, *fixed_tool_axis, cfg.fixed_axis_tolerance, &tilt);
+    if (!aligned) {
+      std::ostringstream os;
+      os.precision(0);
+      os << std::fixed << "its grasp's tool axis is " << tilt * 180.0 / M_PI
+         << " deg from vertical, outside what this arm can do (it turns its tool about the vertical only; "
+            "tolerance "
+         << cfg.fixed_axis_tolerance * 180.0 / M_PI << " deg)";
+      return os.str();
+    }
+    c.X_M_G = c.X_W_M.inverse() * cell.X_W_base * *aligned;
+    return std::nullopt;
+  }
+
   WorkOutcome RunCommand(const AcceptedCommand& accepted);
 
   FunctionCell cell;
@@ -513,6 +576,7 @@ struct PickPlaceRunner::Impl {
   planning::MotionPlanner planner;
   std::unique_ptr<robot::RobotModel> carry_model;  // the robot holding the current part (PrepareCarry)
   std::unique_ptr<planning::MotionPlanner> carry_planner;  // on carry_model
+  robot::Payload carry_payload;  // the current part as the dynamics see it (PrepareCarry)
   planning::SphereChecker line_checker;
   planning::SphereChecker obstacle_checker;
   std::mutex watch_mutex;                      // guards watch_samples and watch_checker
@@ -521,6 +585,7 @@ struct PickPlaceRunner::Impl {
   std::atomic<bool> watch_blocked{false};      // new WS data blocks the rest of the watched segment
   planning::SphereChecker watch_checker;
   planning::TcpIk ik;
+  std::optional<Eigen::Vector3d> fixed_tool_axis;  // base frame; set for an arm like a SCARA
   planning::PickPlacePlanner pick_place;
   control::ArmController controller;
   bool has_reference = false;
@@ -559,6 +624,7 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
                                                              name(ports.gripper->kind()));
   }
   controller.SetMaxOverride(props.speed);
+  if (!ports.gripper->state().holding) controller.DetachPayload();  // e.g. after a part was lost
 
   // 1. Recognise (with the arm out of the way of the camera).
   if (auto failure = ClearView(cmd.work_area)) return *failure;
@@ -677,8 +743,12 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   const Eigen::VectorXd q_start = CurrentQ();
   std::optional<planning::PickPlacePlan> plan;
   std::vector<std::string> reasons;
-  for (const Candidate& c : candidates) {
+  for (Candidate c : candidates) {
     if (static_cast<int>(reasons.size()) >= cfg.max_candidates) break;
+    if (std::optional<std::string> refused = FitToArm(c)) {
+      reasons.push_back("candidate " + std::to_string(c.index) + ": " + *refused);
+      continue;
+    }
     PrepareCarry(cmd.workpiece_type_id, c.X_M_G);
     SetPlanningWorld(planning_world);
     planning::PickPlaceRequest request;
@@ -756,8 +826,10 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
         return *failure;
       }
       record.gripped = true;
+      if (carry_payload.mass > 0) controller.AttachPayload(carry_payload);
     } else if (segment.name == "place") {
       const hi::HardwareStatus s = ports.gripper->Release();
+      controller.DetachPayload();
       if (s != hi::HardwareStatus::kOk)
         return Failure(hi::subsystem::kEndEffector,
                        std::string("release: the end-effector reported ") + Text(hi::ToString(s)), true);

@@ -67,6 +67,7 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
     return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
   if (threads < 1) return fail("threads must be >= 1");
+  if (!vacuum_grasps && !jaw_grasps) return fail("at least one of vacuum_grasps and jaw_grasps must be on");
   std::string r;
   if (!refiner.IsValid(&r)) return fail("refiner: " + r);
   if (!polish.IsValid(&r)) return fail("polish: " + r);
@@ -375,6 +376,14 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   if (!model)
     return fail(Code::kNotFound, "unknown workpiece type ID " + std::to_string(type_id) +
                                      " (known: " + registry_->Describe() + ")");
+  if (!(config_.vacuum_grasps && !model->vacuum_grasps.empty()) &&
+      !(config_.jaw_grasps && !model->jaw_grasps.empty()))
+    return fail(Code::kFailed, "workpiece type " + std::to_string(type_id) + " ('" + model->name +
+                                   "') has no grasp for this cell's " +
+                                   (config_.vacuum_grasps && config_.jaw_grasps ? "tools"
+                                    : config_.vacuum_grasps                     ? "vacuum cup"
+                                                                                : "parallel jaw") +
+                                   ": it cannot be picked here");
   std::string why;
   if (!capture.IsValid(&why, config_.nan_is_no_return))
     return fail(Code::kInvalidArgument, "bad depth capture: " + why);
@@ -913,7 +922,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       if (score > best_score) best_score = score, best = g;
     };
     for (const auto& S : tm.symmetries) {
-      for (std::size_t gi = 0; gi < model->vacuum_grasps.size(); ++gi) {
+      for (std::size_t gi = 0; config_.vacuum_grasps && gi < model->vacuum_grasps.size(); ++gi) {
         const VacuumGrasp& vg = model->vacuum_grasps[gi];
         const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
         GraspChoice g;
@@ -922,7 +931,7 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         g.X_MG = X_MG;
         consider(g, det.X_SM * X_MG, true, 0);
       }
-      for (std::size_t gi = 0; gi < model->jaw_grasps.size(); ++gi) {
+      for (std::size_t gi = 0; config_.jaw_grasps && gi < model->jaw_grasps.size(); ++gi) {
         const ParallelJawGrasp& jg = model->jaw_grasps[gi];
         const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(jg.center, jg.approach, jg.closing_axis);
         GraspChoice g;

@@ -84,12 +84,34 @@ struct TcpIk::Impl {
   std::optional<robot::ScaraAnalyticIk> scara;
   std::optional<robot::NumericIk> numeric;
   const char* name = "";
+  std::string last_failure;
 };
 
 TcpIk::TcpIk(const robot::RobotModel& model) : impl_(std::make_unique<Impl>(model)) {}
 TcpIk::~TcpIk() = default;
 const char* TcpIk::method() const { return impl_->name; }
 const robot::RobotModel& TcpIk::model() const { return impl_->model; }
+const std::string& TcpIk::last_failure() const { return impl_->last_failure; }
+
+std::optional<Eigen::Vector3d> FixedToolAxis(const robot::RobotModel& model) {
+  if (model.analytic_ik().type != "scara") return std::nullopt;
+  robot::RobotData data(model);
+  robot::ForwardKinematics(model, data, Eigen::VectorXd::Zero(model.dof()));
+  return data.X_base_tcp.linear().col(2);
+}
+
+std::optional<Eigen::Isometry3d> AlignToolAxis(const Eigen::Isometry3d& X, const Eigen::Vector3d& axis,
+                                               double tolerance, double* tilt) {
+  const Eigen::Vector3d z = X.linear().col(2);
+  const double angle = std::acos(std::clamp(z.dot(axis), -1.0, 1.0));
+  if (tilt) *tilt = angle;
+  if (!(angle <= tolerance)) return std::nullopt;
+  Eigen::Isometry3d out = X;
+  out.linear() = (Eigen::Quaterniond::FromTwoVectors(z, axis) * Eigen::Quaterniond(X.linear()))
+                     .normalized()
+                     .toRotationMatrix();
+  return out;
+}
 
 std::vector<Eigen::VectorXd> TcpIk::Solve(const Eigen::Isometry3d& X_base_tcp,
                                           const Eigen::VectorXd& q_reference) {
@@ -100,6 +122,13 @@ std::vector<Eigen::VectorXd> TcpIk::Solve(const Eigen::Isometry3d& X_base_tcp,
     r = impl_->scara->Solve(X_base_tcp);
   } else {
     r = impl_->numeric->Solve(X_base_tcp, q_reference);
+  }
+  if (r.solutions.empty()) {
+    impl_->last_failure = "outside what the arm can reach (" + std::string(impl_->name) +
+                          " IK: " + (r.message.empty() ? std::string(robot::ToString(r.status)) : r.message) +
+                          ")";
+  } else {
+    impl_->last_failure.clear();
   }
   // Each branch shifted by 2π where the range allows, towards the reference, then sorted by distance.
   std::vector<std::pair<double, Eigen::VectorXd>> ranked;
@@ -213,8 +242,9 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
     const auto q = ik_.SolveNear(on_line(static_cast<double>(i) / n), waypoints.back());
     if (!q) {
       if (why)
-        *why = name + ": no IK solution " +
-               std::to_string(static_cast<int>(std::lround(1e3 * length * i / n))) + " mm along the line";
+        *why = name + ": the line leaves what the arm can reach " +
+               std::to_string(static_cast<int>(std::lround(1e3 * length * i / n))) + " mm along it (" +
+               ik_.last_failure() + ")";
       return std::nullopt;
     }
     if ((*q - waypoints.back()).cwiseAbs().maxCoeff() > options_.max_joint_jump) {
@@ -458,7 +488,8 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
   };
 
   const std::vector<Eigen::VectorXd> pre = ik_.Solve(X_pregrasp, request.q_start);
-  if (pre.empty()) return finish(PickPlaceStatus::kGraspUnreachable, "no IK solution for the pre-grasp pose");
+  if (pre.empty())
+    return finish(PickPlaceStatus::kGraspUnreachable, "the pre-grasp pose is " + ik_.last_failure());
   for (const Eigen::VectorXd& q_pre : pre) {
     if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
     if (!free_space_.checker().IsValid(q_pre)) {
@@ -476,7 +507,7 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
     }
     const std::vector<Eigen::VectorXd> pre_place = ik_.Solve(X_preplace, lift->q_end);
     if (pre_place.empty())
-      return finish(PickPlaceStatus::kPlaceUnreachable, "no IK solution for the pre-place pose");
+      return finish(PickPlaceStatus::kPlaceUnreachable, "the pre-place pose is " + ik_.last_failure());
     note(kPlaceFailed, "the pre-place configuration collides on every IK branch");
     for (const Eigen::VectorXd& q_pp : pre_place) {
       if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");

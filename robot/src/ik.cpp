@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -331,7 +332,12 @@ IkResult ScaraAnalyticIk::Solve(const Eigen::Isometry3d& X_base_tcp_target) cons
   const Eigen::Isometry3d M = X_base_tcp_target * K_inverse_;
   if (std::abs(M(2, 2) - 1.0) > 1e-9) {
     result.status = IkStatus::kUnreachable;
-    result.message = "a SCARA can only reach tool orientations about the vertical axis";
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "the tool axis is %.1f deg from the SCARA's vertical; a 4-axis SCARA turns its tool about "
+                  "the vertical only",
+                  std::acos(std::clamp(M(2, 2), -1.0, 1.0)) * 180.0 / M_PI);
+    result.message = text;
     return result;
   }
   const double x = M(0, 3), y = M(1, 3);

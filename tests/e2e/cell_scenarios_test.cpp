@@ -1,6 +1,7 @@
-// End to end, whole scenarios on the simulated cell: the default cell cleared (the main job's acceptance),
-// a person in the danger area, an obstacle put down on the path. The referee (MotionReferee) checks the
-// executed motion against the true cell every 10 ms.
+// End to end, whole scenarios on the simulated cell: the default cell cleared (the main job's acceptance);
+// on every shipped cell (datasets/cells/: UR5e + vacuum, Panda + vacuum, SCARA + vacuum, UR5e + parallel
+// jaw) a person in the danger area, an obstacle put down on the path, gripper faults and the command's
+// properties. The referee (MotionReferee) checks the executed motion against the true cell every 10 ms.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,6 +21,17 @@ std::string Describe(const std::vector<CollisionEvent>& events) {
          std::to_string(e.t_end_s) + ": " + e.worst + "\n";
   return s;
 }
+
+// The shipped cells the scenarios run on ("default" is the embedded one).
+hw_sim::CellConfig LoadCell(const std::string& name) {
+  if (name == "default") return hw_sim::LoadDefaultCell();
+  return hw_sim::LoadCellYamlFile(hw_sim::DefaultDatasetsDir() + "/cells/" + name + ".yaml");
+}
+
+// The first workpiece type of the cell (the one its first command asks for).
+hi::WorkpieceTypeId FirstType(const hw_sim::CellConfig& config) { return config.workpiece_types.at(0).id; }
+
+class EveryCell : public ::testing::TestWithParam<std::string> {};
 
 using e2e::Deterministic;
 using e2e::Errors;
@@ -47,8 +59,8 @@ TEST(CellScenarios, DefaultCellIsClearedWithoutCollisionsOrSpeedLimitViolations)
 
 // The worker reaches into the danger area during the first command: the arm is at a standstill once the
 // controller's stopping time has passed in every danger spell, and moves on after the worker has left.
-TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) {
-  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+TEST_P(EveryCell, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) {
+  hw_sim::CellConfig config = LoadCell(GetParam());
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
   SimCell cell(config, Deterministic());
   MotionReferee referee(cell.world());
@@ -63,9 +75,9 @@ TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) 
     referee.Observe(s, 1);
     samples.push_back({s.t, s.tcp_speed, s.category == hi::AreaCategory::kDanger});
   });
-  const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
+  const hi::WorkResult r = RunOne(cell, cell.Command(1, FirstType(config)));
   cell.runner().SetTickObserver({});
-  EXPECT_TRUE(r.success);
+  EXPECT_TRUE(r.success) << Errors(r);
   EXPECT_EQ(PartsInTray(cell), 1);
   const manipulation::CommandRecord rec = cell.runner().records().back();
   EXPECT_GT(rec.time_per_category[3], 1.0) << "the worker was expected in the danger area for a while";
@@ -94,8 +106,8 @@ TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) 
 // A parcel is put down on the path while the arm carries the part (the surrounding sensor here sees people
 // only, so only the WS recognition reports it): the arm stops on its path, the rest is replanned around the
 // parcel and the command completes, without touching it.
-TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
-  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+TEST_P(EveryCell, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
+  hw_sim::CellConfig config = LoadCell(GetParam());
   config.people.clear();
   config.surrounding.detect_obstacles = false;
   for (hw_sim::ObstacleSpec& o : config.obstacles)
@@ -115,7 +127,7 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
     }
     referee.Observe(s, 1);
   });
-  const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
+  const hi::WorkResult r = RunOne(cell, cell.Command(1, FirstType(config)));
   cell.runner().SetTickObserver({});
   ASSERT_TRUE(put_down);
   EXPECT_TRUE(r.success) << Errors(r);
@@ -128,8 +140,9 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
 
 // Gripper faults: a grip that finds nothing (a blocked vacuum line) and a part lost on the way (a torn cup)
 // each fail their command naming the end-effector, and the function carries on with the next command.
-TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCommandWorks) {
-  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+TEST_P(EveryCell, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCommandWorks) {
+  hw_sim::CellConfig config = LoadCell(GetParam());
+  const hi::WorkpieceTypeId type = FirstType(config);
   config.people.clear();
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
   SimCell cell(config, Deterministic());
@@ -152,14 +165,20 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
   });
 
   cell.world().gripper().InjectFault(hw_sim::GripperFault::kNextGripFails);
-  const hi::WorkResult no_seal = RunOne(cell, cell.Command(1, 1));
+  const hi::WorkResult no_seal = RunOne(cell, cell.Command(1, type));
   EXPECT_FALSE(no_seal.success);
   ASSERT_FALSE(no_seal.errors.empty());
   EXPECT_EQ(no_seal.errors[0].subsystem_id, hi::subsystem::kEndEffector);
   EXPECT_EQ(no_seal.errors[0].message.rfind("grip: no part held", 0), 0u) << no_seal.errors[0].message;
+  // The message names the cell's own tool.
+  const bool vacuum = config.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+  EXPECT_NE(no_seal.errors[0].message.find(vacuum ? "the vacuum cup did not seal"
+                                                  : "the parallel jaw closed on nothing"),
+            std::string::npos)
+      << no_seal.errors[0].message;
 
   drop = true;
-  const hi::WorkResult lost = RunOne(cell, cell.Command(2, 1));
+  const hi::WorkResult lost = RunOne(cell, cell.Command(2, type));
   ASSERT_TRUE(dropped);
   EXPECT_FALSE(lost.success);
   ASSERT_FALSE(lost.errors.empty());
@@ -169,7 +188,7 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
       << lost.errors[0].message;
   EXPECT_EQ(PartsInTray(cell), 0);
 
-  const hi::WorkResult ok = RunOne(cell, cell.Command(3, 1));
+  const hi::WorkResult ok = RunOne(cell, cell.Command(3, type));
   cell.runner().SetTickObserver({});
   EXPECT_TRUE(ok.success) << Errors(ok);
   EXPECT_EQ(PartsInTray(cell), 1);
@@ -186,32 +205,67 @@ TEST(CellScenarios, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextC
 
 // The command's properties act: "speed" caps the override of the whole motion; a "grasp" the cell's
 // end-effector cannot do fails the command at once, without motion.
-TEST(CellScenarios, SpeedPropertyCapsTheOverrideAndAnImpossibleGraspIsRefused) {
-  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+TEST_P(EveryCell, SpeedPropertyCapsTheOverrideAndAnImpossibleGraspIsRefused) {
+  hw_sim::CellConfig config = LoadCell(GetParam());
+  const hi::WorkpieceTypeId type = FirstType(config);
+  const bool vacuum = config.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
   config.people.clear();
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
   SimCell cell(config, Deterministic());
   double k_max = 0.0;
   cell.runner().SetTickObserver([&](const manipulation::TickSample& s) { k_max = std::max(k_max, s.k); });
-  hi::WorkCommand slow = cell.Command(1, 1);
+  hi::WorkCommand slow = cell.Command(1, type);
   slow.properties.push_back({"speed", "0.5"});
   const hi::WorkResult r = RunOne(cell, slow);
-  EXPECT_TRUE(r.success);
+  EXPECT_TRUE(r.success) << Errors(r);
   EXPECT_GT(k_max, 0.45);
   EXPECT_LE(k_max, 0.5 + 1e-12);
 
   const Eigen::VectorXd q0 = cell.world().arm().q();
-  hi::WorkCommand jaw = cell.Command(2, 1);
-  jaw.properties.push_back({"grasp", "jaw"});
-  const hi::WorkResult refused = RunOne(cell, jaw);
+  hi::WorkCommand other_tool = cell.Command(2, type);
+  other_tool.properties.push_back({"grasp", vacuum ? "jaw" : "vacuum"});
+  const hi::WorkResult refused = RunOne(cell, other_tool);
   cell.runner().SetTickObserver({});
   EXPECT_FALSE(refused.success);
   ASSERT_EQ(refused.errors.size(), 1u);
   EXPECT_EQ(refused.errors[0].subsystem_id, hi::subsystem::kManipulationFunction);
   EXPECT_EQ(refused.errors[0].message,
-            "the command asks for a parallel jaw grasp, but this cell's end-effector is a vacuum cup");
+            vacuum
+                ? "the command asks for a parallel jaw grasp, but this cell's end-effector is a vacuum cup"
+                : "the command asks for a vacuum cup grasp, but this cell's end-effector is a parallel jaw");
   EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
 }
+
+// The parallel-jaw cell with a box among the pins: the box has no jaw grasp, so its command is refused by the
+// work detection, naming the tool, before any motion; the pins are picked as usual.
+TEST(CellScenarios, APartWithoutAJawGraspIsRefusedBeforeAnyMotionInTheJawCell) {
+  hw_sim::CellConfig config = LoadCell("ur5e_jaw");
+  config.people.clear();
+  std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
+  hw_sim::WorkpieceTypeSpec box;
+  box.id = 1;
+  box.name = "box";
+  box.shape = "box";
+  box.dimensions = {0.06, 0.04, 0.025};
+  config.workpiece_types.push_back(box);
+  config.fills.push_back({"bin", 1, 1});
+  SimCell cell(config, Deterministic());
+  const Eigen::VectorXd q0 = cell.world().arm().q();
+  const hi::WorkResult refused = RunOne(cell, cell.Command(1, 1));
+  EXPECT_FALSE(refused.success);
+  ASSERT_FALSE(refused.errors.empty());
+  EXPECT_EQ(refused.errors.back().subsystem_id, hi::subsystem::kWorkDetection) << Errors(refused);
+  EXPECT_NE(
+      refused.errors.back().message.find(
+          "workpiece type 1 ('box') has no grasp for this cell's parallel jaw: it cannot be picked here"),
+      std::string::npos)
+      << Errors(refused);
+  EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+INSTANTIATE_TEST_SUITE_P(ShippedCells, EveryCell,
+                         ::testing::Values("default", "panda_vacuum", "scara_vacuum", "ur5e_jaw"),
+                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
 
 }  // namespace
 }  // namespace hcm::apps

@@ -61,7 +61,8 @@ TEST(EndToEnd, UnreachablePartsFailNamingTheFunctionWithoutMotion) {
   EXPECT_EQ(r.errors.back().subsystem_id, sub::kManipulationFunction) << Errors(r);
   EXPECT_NE(r.errors.back().message.find("best candidates can be picked and placed"), std::string::npos)
       << Errors(r);
-  EXPECT_NE(r.errors.back().message.find("no IK solution for the pre-grasp pose"), std::string::npos)
+  EXPECT_NE(r.errors.back().message.find("the pre-grasp pose is outside what the arm can reach"),
+            std::string::npos)
       << Errors(r);
   EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
 }

@@ -105,14 +105,18 @@ TEST_F(PickPlaceTest, UnreachableAndBlockedAreNamed) {
   request.X_base_release = Down(0.5, -0.2, 0.06);
   PickPlacePlan plan = pp.Plan(request, 2.0);
   EXPECT_EQ(plan.status, PickPlaceStatus::kGraspUnreachable);
-  EXPECT_EQ(plan.message, "no IK solution for the pre-grasp pose");
+  EXPECT_EQ(
+      plan.message,
+      "the pre-grasp pose is outside what the arm can reach (ur-analytic IK: pose outside the UR workspace)");
   EXPECT_TRUE(plan.segments.empty());
 
   request.X_base_grasp = Down(0.5, 0.1, 0.03);
   request.X_base_release = Down(0.5, -2.0, 0.06);
   plan = pp.Plan(request, 2.0);
   EXPECT_EQ(plan.status, PickPlaceStatus::kPlaceUnreachable);
-  EXPECT_EQ(plan.message, "no IK solution for the pre-place pose");
+  EXPECT_EQ(
+      plan.message,
+      "the pre-place pose is outside what the arm can reach (ur-analytic IK: pose outside the UR workspace)");
 
   // A grasp whose approach line goes through the table.
   request.X_base_release = Down(0.5, -0.2, 0.06);

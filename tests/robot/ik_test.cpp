@@ -1,4 +1,3 @@
-#include "test_robots.hpp"
 #include "hcm/robot/ik.hpp"
 
 #include <gtest/gtest.h>
@@ -6,6 +5,7 @@
 #include <random>
 
 #include "hcm/robot/kinematics.hpp"
+#include "test_robots.hpp"
 
 namespace hcm::robot {
 namespace {
@@ -86,7 +86,9 @@ TEST(Ik, ScaraAnalyticRoundTrip10000Poses) {
   Eigen::Isometry3d tilted = data.X_base_tcp * Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX());
   const IkResult bad = ik.Solve(tilted);
   EXPECT_EQ(bad.status, IkStatus::kUnreachable);
-  EXPECT_EQ(bad.message, "a SCARA can only reach tool orientations about the vertical axis");
+  EXPECT_EQ(bad.message,
+            "the tool axis is 5.7 deg from the SCARA's vertical; a 4-axis SCARA turns its tool about the "
+            "vertical only");
 }
 
 TEST(Ik, NumericPandaRoundTrip10000Poses) {

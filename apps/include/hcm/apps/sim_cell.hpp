@@ -183,11 +183,12 @@ struct ClearBinOutcome {
   double cycle_time_s_p50 = 0.0;                     // of the successful commands, simulated s
   double warning_overspeed_s = 0.0;                  // summed over the commands (manipulation::CommandRecord)
   long collision_samples = 0, danger_motion_samples = 0;
+  int control_faults = 0;  // commands whose motion the controller stopped with a fault (tracking, torque)
   std::vector<CollisionEvent> collision_events;
   bool fatal = false;  // the function ended in the fatal state
   // Speed-limit violations in 10 ms samples: danger motion plus warning overspeed.
   long speed_limit_violations() const;
-  // Every part placed, no collision, no speed-limit violation.
+  // Every part placed, no collision, no speed-limit violation, no control fault.
   bool accepted() const;
 };
 

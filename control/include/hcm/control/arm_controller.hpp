@@ -37,6 +37,20 @@ struct TickOutput {
   long saturation_run = 0;    // consecutive saturated ticks (a fault after saturation_fault_time)
 };
 
+// `base` with what follows from the robot's own model and limits (computed-torque gains are in acceleration
+// units, so the same omega_n gives the same error dynamics on every arm; the fault thresholds are not):
+//  * velocity_error_limits_j = velocity_error_limit · v_max_j / π: the scalar default (0.5 rad/s) is the
+//    share of a 180 deg/s joint (the UR5e's) it was set for, scaled to each joint's own velocity limit;
+//  * position_error_limits_j = position_error_limit for rotational joints, × 0.2 m for prismatic ones (the
+//    same error at a 0.2 m lever), raised to 3 × the error that an unmodelled torque (friction, a payload
+//    the model lacks) of unmodelled_torque_fraction × effort_j leaves on the joint at its lightest:
+//    τ_u / (min_q M_jj(q) · ωn²) (a light tool-yaw joint of a SCARA, 5 g m², against 0.3 N·m of unknown
+//    friction: 63 mrad).
+// Joints without a finite velocity limit keep the scalar. Throws std::invalid_argument for a model without
+// joints or a fraction outside [0, 1).
+ControllerConfig ControllerConfigForRobot(const robot::RobotModel& model, ControllerConfig base = {},
+                                          double unmodelled_torque_fraction = 0.025);
+
 class ArmController {
  public:
   // `nominal` is the controller's model (it must outlive the controller). Throws std::invalid_argument if the

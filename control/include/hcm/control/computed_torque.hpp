@@ -77,11 +77,13 @@ struct PathSpeedAnalysis {
   double usable_torque = 0.0;      // N·m, torque_margin·effort of that joint
 };
 
-// For every sample of `trajectory`, the largest override k that keeps the reference within the joint velocity
-// limits and the torque budget torque_margin·effort (minus the friction amplitude), for any |k̇| <=
-// kdot_max: with τ(k, k̇) = a k² + b k̇ + g, where g = g(q), b = M(q) q', a = M(q) q'' + C(q, q') q'
-// (exactly the RNEA split), and the TCP speed per unit k, ‖J_v(q) q'‖ (base frame). Uses (and overwrites)
-// `data`, so its attached payload counts. Allocates the profile (not for the loop).
+// For every sample of `trajectory`, the largest override k that keeps the reference within the joint
+// velocity, acceleration and jerk limits (at a steady k: |q'| k, |q''| k², |q'''| k³, q''' from the samples
+// by finite differences; joints without a finite limit are not limited) and the torque budget
+// torque_margin·effort (minus the friction amplitude), for any |k̇| <= kdot_max: with τ(k, k̇) = a k² + b k̇ +
+// g, where g = g(q), b = M(q) q', a = M(q) q'' + C(q, q') q' (exactly the RNEA split), and the TCP speed per
+// unit k, ‖J_v(q) q'‖ (base frame). Uses (and overwrites) `data`, so its attached payload counts. Allocates
+// the profile (not for the loop).
 PathSpeedAnalysis AnalyzePathSpeed(const robot::RobotModel& model, robot::RobotData& data,
                                    const JointTrajectory& trajectory, const ComputedTorqueConfig& config,
                                    double kdot_max);

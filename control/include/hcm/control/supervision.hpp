@@ -36,6 +36,10 @@ struct SupervisionConfig {
   // expected error with a 20 % model error (≈ 10 mrad at ωn = 30 rad/s), well below a collision-size error.
   double position_error_limit = 0.05;
   double velocity_error_limit = 0.5;
+  // Per-joint limits (rad or m, rad/s or m/s; size dof, each > 0) that replace the two scalars when not
+  // empty: ControllerConfigForRobot (arm_controller.hpp) derives them from the robot's own joint limits.
+  Eigen::VectorXd position_error_limits;
+  Eigen::VectorXd velocity_error_limits;
   // The command beyond an effort limit (limited to it by the controller) for this long (s) is a fault: the
   // reference is kept feasible, so persistent saturation means the model or the plant is badly off.
   double saturation_fault_time = 0.02;

@@ -32,6 +32,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -46,6 +47,7 @@
 #include "hcm/manipulation/monitoring_areas.hpp"
 #include "hcm/manipulation/motion_execution.hpp"
 #include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/dynamic_limits.hpp"
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/pick_place.hpp"
 #include "hcm/robot/model.hpp"
@@ -105,6 +107,15 @@ struct PickPlaceConfig {
     c.jerk_fraction = 1.0;
     return c;
   }();
+  // An arm whose tool turns about the vertical only (a 4-axis SCARA, planning::FixedToolAxis) takes a grasp
+  // whose tool axis is within this angle (rad) of its own, turned onto it (yaw kept); a grasp beyond it is
+  // refused in those words. The cell's work detection should propose grasps within it (SimCell sets its
+  // max_tilt_deg so), and the gripper must accept the misalignment (the vacuum cup seals within 20 deg).
+  double fixed_axis_tolerance = 10.0 * M_PI / 180.0;
+  // The planned timing keeps every joint's torque and torque rate within this share of its limits, on the
+  // robot's own dynamics with the payload carried (planning::DynamicKinematicLimits for the planner's limits
+  // with the heaviest part, planning::TorqueFeasibleTiming on every segment before it runs).
+  planning::TorqueBudget torque_budget;
   double acceleration_limit = 3.0;  // rad/s², where the model has none
   double jerk_limit = 30.0;         // rad/s³, where the model has none
   bool IsValid(std::string* why) const;
@@ -119,6 +130,10 @@ struct FunctionCell {
   // the carry (the transfer and its replans, the pre-place check) with that box's spheres at the TCP, placed
   // by the grasp. A type without a box is carried as if the tool held nothing.
   std::map<hi::WorkpieceTypeId, Eigen::AlignedBox3d> workpiece_boxes;
+  // Each type's mass (kg): while carrying a part the function times its motions for the robot with that
+  // payload (a uniform box of workpiece_boxes' size at its place in the grasp) and tells the controller.
+  // A type without a mass is carried as if it weighed nothing.
+  std::map<hi::WorkpieceTypeId, double> workpiece_masses;
   hi::FrameRegistry frames = hi::FrameRegistry::Default();
   control::ControllerConfig controller;
 };
@@ -140,6 +155,7 @@ struct CommandRecord {
   double max_tcp_speed = 0.0;
   int replans = 0;
   bool gripped = false, released = false;
+  bool control_fault = false;  // the controller latched a fault (tracking, torque saturation) and stopped
   // Clock seconds per executed step, in order: the six segments ("to_pregrasp", ...) and the holds
   // ("hold:compute", "hold:grip", "hold:release", "hold:replan").
   std::vector<std::pair<std::string, double>> steps_s;

@@ -110,6 +110,10 @@ struct WorkDetectorConfig {
   double rmse_noise_factor = 2.0;
   double default_noise = 0.0005;  // m
   double max_tilt_deg = 60.0;     // between the grasp approach and world −z
+  // The grasps of the cell's tool: only these kinds are considered. A type with none of them is refused
+  // (kFailed, naming the type and the tool) before anything is captured or searched.
+  bool vacuum_grasps = true;
+  bool jaw_grasps = true;
   Eigen::Vector3d world_up = Eigen::Vector3d::UnitZ();
   double tool_margin = 0.002;  // m added to tool radii in the interference check
   double contact_gap = 0.003;  // m above the contact plane where the interference check starts

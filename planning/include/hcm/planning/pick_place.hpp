@@ -23,6 +23,7 @@
 
 #include <Eigen/Geometry>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,11 +46,25 @@ class TcpIk {
                                            const Eigen::VectorXd& q_near);
   const char* method() const;  // "ur-analytic", "scara-analytic" or "numeric"
   const robot::RobotModel& model() const;
+  // Why the last Solve() found nothing, in words that say the pose is outside what the arm can do (e.g.
+  // "outside what the arm can reach: target outside the SCARA's reach"); empty after a Solve() that found
+  // a solution.
+  const std::string& last_failure() const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The TCP z axis (base frame) that an arm whose tool turns about the vertical only always has: a 4-axis SCARA
+// (analytic_ik type "scara"). nullopt for arms that reach tilted tool axes (6- and 7-axis arms).
+std::optional<Eigen::Vector3d> FixedToolAxis(const robot::RobotModel& model);
+
+// X with its z axis turned onto `axis` (unit, same frame) by the smallest rotation, its origin kept: the yaw
+// about the axis is kept. nullopt when X's z axis is more than `tolerance` (rad) from `axis`. *tilt
+// (optional) is that angle, rad.
+std::optional<Eigen::Isometry3d> AlignToolAxis(const Eigen::Isometry3d& X, const Eigen::Vector3d& axis,
+                                               double tolerance, double* tilt = nullptr);
 
 // The worst pair of configuration q in words: "link 'wrist_3_link' 4 mm into obstacle 'bin/wall_x+'" or
 // "link 'a' 1 mm into link 'b'"; empty when the checker has no pair.

@@ -1,0 +1,85 @@
+# The default cell's UR5e with a parallel jaw instead of the vacuum cup, and parts that have jaw grasps (pins,
+# datasets/workpieces/parts.yaml). Every other key as in default.yaml, which documents them
+# (hw_sim/include/hcm/hw_sim/cell_config.hpp). Run: hcm demo --cell <this file>.
+# Units: m, rad, s, kg. Poses: {position: [x, y, z], rpy: [roll, pitch, yaw]} in the world frame (FrameId 0,
+# the work-area origin); rpy may be omitted (no rotation). Paths are relative to datasets/.
+# Seeds: the scene uses `seed`, the plant seed+1, the surrounding sensor seed+2, the WS sensor seed+3.
+cell:
+  name: ur5e_jaw
+  seed: 42
+  noise_profile: N1          # depth camera profile (N0 ideal, N1 industrial, N2 Kinect-like)
+  rate_hz: 1000              # world step rate
+  robot:
+    urdf: robots/ur5e_jaw.urdf
+    base: {position: [0.0, 0.0, 0.0]}
+    end_effector: parallel_jaw
+    initial_q: [0.0, -1.4, 1.6, -1.77, -1.5708, 0.0]
+    plant:                   # the "true" arm, unknown in detail to the controller
+      mass_scale: 1.05
+      unknown_payload_mass: 0.0
+      viscous: 0.5           # N m s/rad, every joint
+      coulomb: 0.3           # N m, every joint (smoothed)
+      encoder_resolution: 1.0e-5
+      encoder_noise: 0.0
+      velocity_noise: 0.0
+      command_delay: false
+  table: {pose: {position: [0.3, 0.2, 0.0]}, size: [1.6, 1.4, 0.05]}   # pose: centre of the top face
+  bins:                      # pose: centre of the outer bottom face; size: outer
+    - {name: bin, pose: {position: [0.5, 0.0, 0.0]}, size: [0.4, 0.3, 0.15], wall: 0.01, floor: 0.01}
+  trays:
+    - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.5, 0.36, 0.05], wall: 0.005, floor: 0.005,
+       pockets: [4, 3], divider: 0.004}   # a kitting tray: 12 pockets of 12 x 11 cm
+  obstacles:                 # known: part of the static cell; unknown: seen by the WS/surrounding sensors
+    - {name: post, shape: cylinder, pose: {position: [-0.5, 0.6, 0.5]}, radius: 0.05, length: 1.0, known: true}
+    - {name: cart, shape: box, pose: {position: [1.3, -1.0, 0.4]}, size: [0.5, 0.4, 0.8], known: false,
+       appear: 22.0, vanish: 30.0}
+    # Someone puts a box down between the bin and the tray for a while: it stands on a planned path.
+    - {name: parcel, shape: box, pose: {position: [0.32, 0.30, 0.30]}, size: [0.14, 0.14, 0.14], known: false,
+       appear: 14.0, vanish: 26.0}
+  cameras:                   # parsed and stored; the depth cameras use them
+    - {name: bin_camera, frame_id: 10, pose: {position: [0.5, 0.0, 1.2], rpy: [3.141592653589793, 0.0, 0.0]},
+       width: 640, height: 480, fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, rate_hz: 0}
+    - {name: tray_camera, frame_id: 11, pose: {position: [0.0, 0.5, 1.0], rpy: [3.141592653589793, 0.0, 0.0]},
+       width: 640, height: 480, fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, rate_hz: 0}
+  workpieces:
+    # drop: flat, non-overlapping drops, as a dozen parts lie in a real bin; physics: Bullet settling, whose
+    # leaning piles (earlier parts are kept static) are steeper than that (the dataset generator uses it).
+    placement: drop
+    types:                   # shape: box [x,y,z] | cylinder, pin [radius, length] | washer [outer, inner, t]
+                             # | hex_nut [across_flats, t, hole_radius] | mesh (mesh: path, mesh_scale)
+      - {id: 2, name: pin, shape: pin, dimensions: [0.008, 0.07], mass: 0.03}
+    fill:
+      - {container: bin, type: 2, count: 10}
+  people:
+    - name: worker
+      appear: 2.0
+      vanish: 20.0
+      waypoints:             # position: torso axis on the floor; heading about +z; reach 0 (arm down) .. 1
+        - {t: 2.0, position: [2.5, -1.5], heading: 2.356, reach: 0.0}
+        - {t: 8.0, position: [1.3, 0.0], heading: 3.1416, reach: 0.0}
+        - {t: 9.0, position: [1.3, 0.0], heading: 3.1416, reach: 1.0}
+        - {t: 11.0, position: [1.3, 0.0], heading: 3.1416, reach: 1.0}
+        - {t: 12.0, position: [1.3, 0.0], heading: 0.785, reach: 0.0}
+        - {t: 18.0, position: [2.5, 1.5], heading: 0.785, reach: 0.0}
+  surrounding_sensor:
+    rate_hz: 30
+    max_areas: 16
+    latency: 0.0
+    detect_obstacles: true
+    areas:                   # set at start; the function replaces them with SetMonitoringAreas
+      - {category: caution, start: [-2.0, -2.0, 0.0], end: [2.0, 2.0, 2.2]}
+      - {category: warning, start: [-1.5, -1.5, 0.0], end: [1.5, 1.5, 2.2]}
+      - {category: danger, start: [-1.0, -1.0, 0.0], end: [1.0, 1.0, 2.2]}
+    faults: {dropout_probability: 0.0, stale_probability: 0.0, late_probability: 0.0, late_delay: 0.2,
+             dropout_windows: []}
+  ws_sensor:
+    frame_id: 20
+    pose: {position: [0.3, 0.0, 2.5], rpy: [3.141592653589793, 0.0, 0.0]}
+    rate_hz: 30
+    latency: 0.0
+    points_per_capsule: 32
+    points_per_obstacle: 300
+    point_noise: 0.005
+    max_range: 6.0
+    presence_areas:
+      - {start: [0.3, -0.15, 0.0], end: [0.7, 0.15, 0.5]}   # above the bin
