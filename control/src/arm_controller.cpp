@@ -43,6 +43,11 @@ ControllerConfig ControllerConfigForRobot(const robot::RobotModel& model, Contro
       position =
           std::max(position, 3.0 * unmodelled_torque_fraction * joint.limits.effort / (lightest[j] * kp));
     s.position_error_limits[j] = position;
+    // The integral must be able to hold that unmodelled torque on the lightest joint (anti-windup bound).
+    if (std::isfinite(joint.limits.effort) && lightest[j] > 0.0)
+      base.torque.integral_accel_limit =
+          std::max(base.torque.integral_accel_limit,
+                   2.0 * unmodelled_torque_fraction * joint.limits.effort / lightest[j]);
     const double v = joint.limits.velocity;
     s.velocity_error_limits[j] =
         std::isfinite(v) && v > 0.0 ? s.velocity_error_limit * v / M_PI : s.velocity_error_limit;

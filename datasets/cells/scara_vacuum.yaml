@@ -18,15 +18,15 @@ cell:
     plant:                   # the "true" arm, unknown in detail to the controller
       mass_scale: 1.05
       unknown_payload_mass: 0.0
-      viscous: 0.5           # N m s/rad, every joint
-      coulomb: 0.3           # N m, every joint (smoothed)
+      viscous: 0.05          # N m s/rad, every joint (the tool-yaw joint turns at up to 40 rad/s)
+      coulomb: 0.02          # N m, every joint (smoothed; the tool-yaw joint has 5 g m² of inertia)
       encoder_resolution: 1.0e-5
       encoder_noise: 0.0
       velocity_noise: 0.0
       command_delay: false
   table: {pose: {position: [0.3, 0.2, 0.0]}, size: [1.6, 1.4, 0.05]}   # pose: centre of the top face
   bins:                      # pose: centre of the outer bottom face; size: outer
-    - {name: bin, pose: {position: [0.4, 0.0, 0.0]}, size: [0.3, 0.25, 0.08], wall: 0.01, floor: 0.01}
+    - {name: bin, pose: {position: [0.4, 0.0, 0.0]}, size: [0.32, 0.26, 0.08], wall: 0.01, floor: 0.01}
   trays:
     - {name: tray, pose: {position: [-0.05, 0.4, 0.0]}, size: [0.44, 0.22, 0.05], wall: 0.005, floor: 0.005,
        pockets: [4, 2], divider: 0.004}   # a kitting tray: 8 pockets of 11 x 10 cm
@@ -51,8 +51,8 @@ cell:
       - {id: 1, name: box, shape: box, dimensions: [0.06, 0.04, 0.025], mass: 0.10}
       - {id: 2, name: pin, shape: pin, dimensions: [0.008, 0.07], mass: 0.03}
     fill:
-      - {container: bin, type: 1, count: 4}
-      - {container: bin, type: 2, count: 4}
+      - {container: bin, type: 1, count: 3}
+      - {container: bin, type: 2, count: 3}
   people:
     - name: worker
       appear: 2.0
@@ -85,4 +85,4 @@ cell:
     point_noise: 0.005
     max_range: 6.0
     presence_areas:
-      - {start: [0.25, -0.125, 0.0], end: [0.55, 0.125, 0.4]}   # above the bin
+      - {start: [0.24, -0.13, 0.0], end: [0.56, 0.13, 0.4]}   # above the bin

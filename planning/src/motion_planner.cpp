@@ -652,11 +652,18 @@ PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::Vecto
   return PlanSeeded(start, goal, method, time_limit_s, nullptr, nullptr);
 }
 
-PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const Eigen::VectorXd& goal,
                                       PlanMethod method, double time_limit_s,
                                       const std::vector<Eigen::VectorXd>* warm_path,
                                       const Eigen::VectorXd* heading) {
   Impl& im = *impl_;
+  // A start at a joint limit may come back from the timing of the motion that ended there a rounding error
+  // outside it (-1e-17): within 1e-9 it counts as at the limit.
+  Eigen::VectorXd start = start_given;
+  if (start.size() == im.qmin.size())
+    for (Eigen::Index i = 0; i < start.size(); ++i)
+      if (std::abs(start[i] - std::clamp(start[i], im.qmin[i], im.qmax[i])) <= 1e-9)
+        start[i] = std::clamp(start[i], im.qmin[i], im.qmax[i]);
   const auto t_begin = Clock::now();
   const auto deadline =
       t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));

@@ -45,7 +45,9 @@ struct TickOutput {
 //    same error at a 0.2 m lever), raised to 3 × the error that an unmodelled torque (friction, a payload
 //    the model lacks) of unmodelled_torque_fraction × effort_j leaves on the joint at its lightest:
 //    τ_u / (min_q M_jj(q) · ωn²) (a light tool-yaw joint of a SCARA, 5 g m², against 0.3 N·m of unknown
-//    friction: 63 mrad).
+//    friction: 63 mrad);
+//  * torque.integral_accel_limit raised to 2 × that unmodelled torque over the lightest joint's inertia, so
+//    that the integral action can hold it (the SCARA's tool-yaw joint: 113 rad/s², the UR5e keeps 20).
 // Joints without a finite velocity limit keep the scalar. Throws std::invalid_argument for a model without
 // joints or a fraction outside [0, 1).
 ControllerConfig ControllerConfigForRobot(const robot::RobotModel& model, ControllerConfig base = {},
