@@ -749,25 +749,35 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
       reasons.push_back("candidate " + std::to_string(c.index) + ": " + *refused);
       continue;
     }
-    PrepareCarry(cmd.workpiece_type_id, c.X_M_G);
-    SetPlanningWorld(planning_world);
-    planning::PickPlaceRequest request;
-    request.q_start = q_start;
-    const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_M_G;
-    request.X_base_grasp = X_base_W * X_W_grasp;
-    // The part keeps its orientation; its origin goes release_height above the destination.
-    Eigen::Isometry3d X_W_release_part = c.X_W_M;
-    X_W_release_part.translation() = X_W_place->translation() + Eigen::Vector3d(0, 0, cfg.release_height);
-    request.X_base_release = X_base_W * (X_W_release_part * c.X_M_G);
-    request.approach_distance = cfg.approach_distance;
-    request.lift_height =
-        std::max(cfg.lift_height, area.max().z() + cfg.lift_above_area - X_W_grasp.translation().z());
-    request.place_distance = cfg.place_distance;
-    // A steep grasp next to a wall may need a shorter straight approach: 100 %, 60 %, 35 % of the distance.
+    // A vacuum cup is round: the grasp turned about the cup axis holds the part as well, and the wrist may
+    // clear a wall one way and not another (quarter turns, while the approach is blocked or unreachable).
+    const int turns = ports.gripper->kind() == hi::GripperKind::kVacuum ? 4 : 1;
+    const Eigen::Isometry3d X_M_G_detected = c.X_M_G;
+    Eigen::Isometry3d X_W_grasp;
     planning::PickPlacePlan attempt;
-    for (const double share : {1.0, 0.6, 0.35}) {
-      request.approach_distance = share * cfg.approach_distance;
-      attempt = pick_place.Plan(request, cfg.planning_time_s);
+    for (int turn = 0; turn < turns; ++turn) {
+      c.X_M_G = X_M_G_detected * Eigen::AngleAxisd(turn * M_PI / 2, Eigen::Vector3d::UnitZ());
+      PrepareCarry(cmd.workpiece_type_id, c.X_M_G);
+      SetPlanningWorld(planning_world);
+      planning::PickPlaceRequest request;
+      request.q_start = q_start;
+      X_W_grasp = c.X_W_M * c.X_M_G;
+      request.X_base_grasp = X_base_W * X_W_grasp;
+      // The part keeps its orientation; its origin goes release_height above the destination.
+      Eigen::Isometry3d X_W_release_part = c.X_W_M;
+      X_W_release_part.translation() = X_W_place->translation() + Eigen::Vector3d(0, 0, cfg.release_height);
+      request.X_base_release = X_base_W * (X_W_release_part * c.X_M_G);
+      request.lift_height =
+          std::max(cfg.lift_height, area.max().z() + cfg.lift_above_area - X_W_grasp.translation().z());
+      request.place_distance = cfg.place_distance;
+      // A steep grasp next to a wall may need a shorter straight approach: 100 %, 60 %, 35 % of the distance.
+      for (const double share : {1.0, 0.6, 0.35}) {
+        request.approach_distance = share * cfg.approach_distance;
+        attempt = pick_place.Plan(request, cfg.planning_time_s);
+        if (attempt.status != planning::PickPlaceStatus::kGraspUnreachable &&
+            attempt.status != planning::PickPlaceStatus::kApproachBlocked)
+          break;
+      }
       if (attempt.status != planning::PickPlaceStatus::kGraspUnreachable &&
           attempt.status != planning::PickPlaceStatus::kApproachBlocked)
         break;

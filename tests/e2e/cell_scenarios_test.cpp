@@ -32,6 +32,7 @@ hw_sim::CellConfig LoadCell(const std::string& name) {
 hi::WorkpieceTypeId FirstType(const hw_sim::CellConfig& config) { return config.workpiece_types.at(0).id; }
 
 class EveryCell : public ::testing::TestWithParam<std::string> {};
+std::string CellName(const ::testing::TestParamInfo<std::string>& cell) { return cell.param; }
 
 using e2e::Deterministic;
 using e2e::Errors;
@@ -264,8 +265,7 @@ TEST(CellScenarios, APartWithoutAJawGraspIsRefusedBeforeAnyMotionInTheJawCell) {
 }
 
 INSTANTIATE_TEST_SUITE_P(ShippedCells, EveryCell,
-                         ::testing::Values("default", "panda_vacuum", "scara_vacuum", "ur5e_jaw"),
-                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
+                         ::testing::Values("default", "panda_vacuum", "scara_vacuum", "ur5e_jaw"), CellName);
 
 }  // namespace
 }  // namespace hcm::apps
