@@ -10,3 +10,4 @@ hcm_add_test(exact_validator_test.cpp DEPS hcm::planning hcm::robot hcm::geometr
 hcm_add_test(sensed_occupancy_test.cpp DEPS hcm::planning)
 hcm_add_test(distance_field_test.cpp DEPS hcm::planning hcm::robot)
 hcm_add_test(mesh_robot_test.cpp DEPS hcm::planning hcm::robot)
+hcm_add_test(dynamic_limits_test.cpp DEPS hcm::planning hcm::robot)
