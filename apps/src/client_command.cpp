@@ -1,5 +1,5 @@
 // `hcm client [--server ADDR] [--tls-ca FILE] [--tls-server-name NAME] [--token-file FILE] [--timeout S]
-//             send-command FILE.json | watch-results [--count N]`
+//             send-command FILE.json | watch-results [--count N] | recover`
 //
 // The upper application's side of the function's gRPC service (transport::FunctionClient).
 // - send-command: reads a work command in the interface's JSON (docs/interface.md; "-" = stdin), sends it and
@@ -9,6 +9,10 @@
 // - watch-results: prints every work result as one JSON line (interface codec) and acknowledges it, so each
 //   result is printed once; exits 0 after N results (--count; 0 = until SIGINT/SIGTERM). Reconnects by
 //   itself when the server goes away.
+// - recover: asks the function to leave the fatal state (function.proto Recover); prints "recovered" and
+//   exits 0, or prints why not on stderr and exits 1 (also when the call fails).
+// A send-command whose deadline passed after the function may have received it says so on stderr ("may have
+// received command N"); one that was not sent says "was not sent" / "was not received".
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -107,6 +111,25 @@ int RunWatchResults(const ClientOptions& options) {
   return 0;
 }
 
+int RunRecover(const ClientOptions& options) {
+  auto endpoint = Resolve(options);
+  if (!endpoint) return 2;
+  transport::FunctionClient client(*endpoint);
+  hi::CallOptions call;
+  call.timeout_s = options.timeout_s;
+  const auto result = client.Recover(call);
+  if (!result.ok()) {
+    std::cerr << "hcm client: " << hi::ToString(result.status.code) << ": " << result.status.message << "\n";
+    return 1;
+  }
+  if (!result.value->recovered) {
+    std::cerr << "hcm client: not recovered: " << result.value->message << "\n";
+    return 1;
+  }
+  std::cout << "recovered" << std::endl;
+  return 0;
+}
+
 }  // namespace
 
 void AddClientCommand(CLI::App& app, CommandRunner& run) {
@@ -130,6 +153,10 @@ void AddClientCommand(CLI::App& app, CommandRunner& run) {
   watch->add_option("--count", options->count, "Exit after N results (0: until interrupted)")
       ->check(CLI::NonNegativeNumber);
   watch->callback([&run, options] { run = [options] { return RunWatchResults(*options); }; });
+
+  CLI::App* recover =
+      client->add_subcommand("recover", "Ask the function to leave the fatal state (e.g. after an e-stop)");
+  recover->callback([&run, options] { run = [options] { return RunRecover(*options); }; });
 }
 
 }  // namespace hcm::apps

@@ -213,9 +213,10 @@ hw_sim::CellConfig LoadCell(const ServeOptions& options) {
 // called from gRPC's threads one at a time.
 class SubsystemCell {
  public:
-  SubsystemCell(const hw_sim::CellConfig& cell, bool with_discharge) {
+  SubsystemCell(const hw_sim::CellConfig& cell, bool with_discharge, double clock_start_s) {
     SimCellOptions options;
     options.with_discharge_detection = with_discharge;
+    options.world.clock_start_s = clock_start_s;
     options.capture_mutex = &world_mutex_;
     cell_ = std::make_unique<SimCell>(cell, options);
     hw_sim::World& world = cell_->world();
@@ -242,7 +243,8 @@ class CellPort : public Port {
   const hi::FrameRegistry& frames() { return cell_.cell().frames(); }
 
  protected:
-  CellPort(const hw_sim::CellConfig& cell, bool with_discharge) : cell_(cell, with_discharge) {}
+  CellPort(const ServeOptions& options, bool with_discharge)
+      : cell_(LoadCell(options), with_discharge, options.clock_offset_s) {}
   SimCell& cell() { return cell_.cell(); }
   std::unique_lock<std::mutex> OneCall() { return std::unique_lock(cell_.call_mutex()); }
 
@@ -252,7 +254,7 @@ class CellPort : public Port {
 
 class CellWorkDetection final : public CellPort<hi::WorkDetection> {
  public:
-  explicit CellWorkDetection(const hw_sim::CellConfig& config) : CellPort(config, false) {}
+  explicit CellWorkDetection(const ServeOptions& options) : CellPort(options, false) {}
   hi::CallResult<hi::WorkpieceRecognitionResultList> RecognizeWorkpieces(
       hi::WorkpieceTypeId type, const hi::Area3D& area, const hi::CallOptions& options) override {
     auto lock = OneCall();
@@ -262,7 +264,7 @@ class CellWorkDetection final : public CellPort<hi::WorkDetection> {
 
 class CellDischargeDetection final : public CellPort<hi::DischargeDetection> {
  public:
-  explicit CellDischargeDetection(const hw_sim::CellConfig& config) : CellPort(config, true) {
+  explicit CellDischargeDetection(const ServeOptions& options) : CellPort(options, true) {
     if (!cell().own_discharge_detection())
       throw std::invalid_argument("the cell has no second camera for the discharge detection");
   }
@@ -276,7 +278,7 @@ class CellDischargeDetection final : public CellPort<hi::DischargeDetection> {
 
 class CellSurrounding final : public CellPort<hi::SurroundingMonitor> {
  public:
-  explicit CellSurrounding(const hw_sim::CellConfig& config) : CellPort(config, false) {}
+  explicit CellSurrounding(const ServeOptions& options) : CellPort(options, false) {}
   hi::CallResult<hi::SetResult> SetMonitoringAreas(const hi::AreaSettingList& areas,
                                                    const hi::CallOptions& options) override {
     return cell().world().surrounding().SetMonitoringAreas(areas, options);
@@ -288,7 +290,7 @@ class CellSurrounding final : public CellPort<hi::SurroundingMonitor> {
 
 class CellWs final : public CellPort<hi::WsRecognition> {
  public:
-  explicit CellWs(const hw_sim::CellConfig& config) : CellPort(config, false) {}
+  explicit CellWs(const ServeOptions& options) : CellPort(options, false) {}
   hi::Subscription Subscribe(hi::WsCallback callback) override {
     return cell().world().ws().Subscribe(std::move(callback));
   }
@@ -323,6 +325,7 @@ class CellFunction final : public hi::ManipulationFunctionPort {
     remote_ = transport::ConnectRemoteSubsystems(remote_config);  // throws std::invalid_argument saying why
     SimCellOptions cell_options;
     cell_options.realtime = true;
+    cell_options.world.clock_start_s = options.clock_offset_s;
     cell_options.upper = &upper;
     cell_options.work_detection = remote_.work_detection.get();
     cell_options.discharge_detection = remote_.discharge_detection.get();
@@ -341,6 +344,9 @@ class CellFunction final : public hi::ManipulationFunctionPort {
   hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override {
     return stepper_->Exclusive([&] { return cell_->function().SendWorkCommand(command); });
   }
+  hi::RecoveryOutcome RequestRecovery() override {
+    return stepper_->Exclusive([&] { return cell_->function().RequestRecovery(); });
+  }
 
  private:
   transport::RemoteSubsystems remote_;
@@ -352,7 +358,7 @@ class CellFunction final : public hi::ManipulationFunctionPort {
 template <class T>
 auto MakeCellPort(const ServeOptions& options, std::shared_ptr<std::optional<hi::FrameRegistry>> frames) {
   return [options, frames] {
-    auto port = std::make_unique<T>(LoadCell(options));
+    auto port = std::make_unique<T>(options);
     *frames = port->frames();
     return port;
   };
@@ -393,6 +399,11 @@ void AddServeCommand(CLI::App& app, CommandRunner& run) {
   serve->add_option("--token-file", options->token_file, "File whose first line is the bearer token");
   serve->add_option("--journal", options->journal, "Result journal of --role function");
   serve->add_option("--frames", options->frames, "FrameRegistry YAML for request validation");
+  serve
+      ->add_option("--clock-offset", options->clock_offset_s,
+                   "s: the simulated cell's clock starts here instead of 0 (processes whose clocks disagree; "
+                   "people and obstacle schedules are on that clock)")
+      ->check(CLI::NonNegativeNumber);
   serve->add_option("--run-for", options->run_for_s,
                     "Stop after this many seconds (0: until SIGINT/SIGTERM)");
   const std::tuple<const char*, std::string*, const char*> remotes[] = {

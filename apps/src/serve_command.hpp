@@ -30,6 +30,7 @@ struct ServeOptions {
   // The simulated cell (DefaultServeBackends): its YAML file; empty = the embedded default cell.
   std::string cell_file;
   double surrounding_rate_hz = 0;  // > 0: the surrounding sensor's rate instead of the cell's
+  double clock_offset_s = 0;       // ≥ 0: the cell's simulated clock starts at this time (s) instead of 0
   // --role function: the subsystems to use by address instead of the cell's own ("host:port"; empty =
   // the cell's own on its cameras / safety sensors). The TLS root, server name and token apply to all.
   std::string work_detection_address;

@@ -246,6 +246,37 @@ bool ResultInbox::WaitFor(size_t n, double timeout_s) const {
   return cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return results_.size() >= n; });
 }
 
+// A work detection without end-effector data: the poses (and graspability) of `inner`, no grasp poses.
+class PosesOnlyDetection final : public hi::WorkDetection {
+ public:
+  explicit PosesOnlyDetection(std::unique_ptr<hi::WorkDetection> inner) : inner_(std::move(inner)) {}
+  hi::CallResult<hi::WorkpieceRecognitionResultList> RecognizeWorkpieces(
+      hi::WorkpieceTypeId type, const hi::Area3D& area, const hi::CallOptions& options) override {
+    hi::CallResult<hi::WorkpieceRecognitionResultList> out = inner_->RecognizeWorkpieces(type, area, options);
+    if (out.value)
+      for (hi::WorkpieceRecognitionResult& r : out.value->workpieces) r.grasp_pose.reset();
+    return out;
+  }
+
+ private:
+  std::unique_ptr<hi::WorkDetection> inner_;
+};
+
+// The registry's grasps of a part as the function knows them: the TCP in the model frame, every symmetric
+// copy (the detector's convention: a vacuum TCP's z along the inward normal, a jaw's along its approach).
+std::vector<manipulation::FunctionCell::Grasp> KnownGrasps(const perception::WorkpieceModel& m) {
+  std::vector<manipulation::FunctionCell::Grasp> out;
+  for (const Eigen::Isometry3d& S : m.SymmetryTransforms()) {
+    for (const perception::VacuumGrasp& g : m.vacuum_grasps)
+      out.push_back({S * perception::TcpFrameWithZ(g.point, -g.normal, Eigen::Vector3d::UnitX()),
+                     hi::GripperKind::kVacuum});
+    for (const perception::ParallelJawGrasp& g : m.jaw_grasps)
+      out.push_back({S * perception::TcpFrameWithZ(g.center, g.approach, g.closing_axis),
+                     hi::GripperKind::kParallelJaw});
+  }
+  return out;
+}
+
 struct SimCell::Impl {
   Impl(const hw_sim::CellConfig& cell, SimCellOptions o) : options(std::move(o)) {
     options.world.pace_to_wall_clock = options.realtime;
@@ -287,6 +318,8 @@ struct SimCell::Impl {
       work_detection = std::make_unique<perception::WorkDetectionService>(
           detector, std::make_shared<SimDepthSource>(*world, 0, options.capture_mutex), frames,
           cell.cameras[0].frame_id, kWorkpieceFrame);
+      if (!options.detection_reports_grasps)
+        work_detection = std::make_unique<PosesOnlyDetection>(std::move(work_detection));
     }
     if (!options.discharge_detection && options.with_discharge_detection && cell.cameras.size() > 1) {
       discharge_detection = std::make_unique<perception::DischargeDetectionService>(
@@ -304,6 +337,8 @@ struct SimCell::Impl {
       if (const perception::WorkpieceModel* m = registry->Find(id)) {
         const geometry::Aabb b = m->mesh.BoundingBox();
         fc.workpiece_boxes[id] = Eigen::AlignedBox3d(b.min, b.max);
+        fc.workpiece_grasps[id] = KnownGrasps(*m);
+        fc.workpiece_symmetries[id] = m->SymmetryTransforms();
       }
     manipulation::PickPlacePorts ports;
     ports.work_detection = options.work_detection ? options.work_detection : work_detection.get();
@@ -332,7 +367,7 @@ struct SimCell::Impl {
   std::unique_ptr<hw_sim::World> world;
   hi::FrameRegistry frames;
   std::shared_ptr<const perception::WorkpieceRegistry> registry;
-  std::unique_ptr<perception::WorkDetectionService> work_detection;
+  std::unique_ptr<hi::WorkDetection> work_detection;
   std::unique_ptr<perception::DischargeDetectionService> discharge_detection;
   std::unique_ptr<manipulation::PickPlaceRunner> runner;
   ResultInbox inbox;

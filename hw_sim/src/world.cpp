@@ -250,8 +250,9 @@ World::World(const CellConfig& cell, WorldOptions options)
   for (const Solid& s : scene_.solids()) solid_meshes_.push_back(SolidMesh(s));
   for (const TimedObstacle& o : timed_) timed_meshes_.push_back(SolidMesh(o.solid));
 
-  for (HumanAgent& p : people_) p.Update(0.0);
-  UpdateIntruders(0.0);
+  clock_.Advance(options_.clock_start_s);
+  for (HumanAgent& p : people_) p.Update(clock_.Now());
+  UpdateIntruders(clock_.Now());
   sim_start_ns_ = clock_.NowNs();
   wall_start_ = std::chrono::steady_clock::now();
 }

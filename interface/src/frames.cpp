@@ -84,13 +84,25 @@ Eigen::Vector3d EulerZyxFromRotation(const Eigen::Matrix3d& R) {
 }
 
 Eigen::AlignedBox3d AreaWorldBox(const FrameRegistry& frames, const Area3D& area) {
-  auto world = [&](const WorldPosition& p) {
-    const FrameId id = frames.Resolve(p.frame_id, FrameKind::kWorld);
-    return Eigen::Vector3d(frames.WorldFromFrame(id) * frames.ToVector(id, p.position));
-  };
+  const FrameId start_id = frames.Resolve(area.start.frame_id, FrameKind::kWorld);
+  const FrameId end_id = frames.Resolve(area.end.frame_id, FrameKind::kWorld);
+  const Eigen::Vector3d a = frames.ToVector(start_id, area.start.position);
+  const Eigen::Vector3d b = frames.ToVector(end_id, area.end.position);
   Eigen::AlignedBox3d box;
-  box.extend(world(area.start));
-  box.extend(world(area.end));
+  if (start_id != end_id) {
+    // Corners in two frames: the box is axis-aligned in the world frame.
+    box.extend(frames.WorldFromFrame(start_id) * a);
+    box.extend(frames.WorldFromFrame(end_id) * b);
+    return box;
+  }
+  // Both corners in one frame: the box is axis-aligned in that frame; in the world (which that frame may be
+  // rotated against) its hull is the box of its eight corners.
+  const Eigen::Isometry3d X_WF = frames.WorldFromFrame(start_id);
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3d p((corner & 1) ? b.x() : a.x(), (corner & 2) ? b.y() : a.y(),
+                            (corner & 4) ? b.z() : a.z());
+    box.extend(X_WF * p);
+  }
   return box;
 }
 

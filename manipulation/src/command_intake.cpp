@@ -1,5 +1,6 @@
 #include "hcm/manipulation/command_intake.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -23,6 +24,7 @@ bool IntakeConfig::IsValid(std::string* why) const {
     return false;
   };
   if (arms.empty()) return fail("arms: at least one arm name is needed (the default arm)");
+  if (!(supervision_period_s >= 0)) return fail("supervision_period_s must be >= 0 s (0: off)");
   for (const auto& a : arms) {
     if (a.empty()) return fail("arms: an arm name is empty");
   }
@@ -40,16 +42,18 @@ CommandProperties ParseProperties(const std::vector<hi::Property>& properties, c
       bool known = false;
       for (const auto& a : config.arms) known |= a == p.value;
       if (!known) {
-        report.Add(path + "/value", "unknown arm '" + p.value + "' (this cell has: " + Joined(config.arms) + ")");
+        report.Add(path + "/value",
+                   "unknown arm '" + p.value + "' (this cell has: " + Joined(config.arms) + ")");
       } else {
         parsed.arm = p.value;
       }
     } else if (p.name == "speed") {
       char* end = nullptr;
       const double v = std::strtod(p.value.c_str(), &end);
-      if (p.value.empty() || end != p.value.c_str() + p.value.size() || !std::isfinite(v) || v <= 0 || v > 1) {
-        report.Add(path + "/value", "speed must be a number in (0, 1] (a fraction of full speed), got '" +
-                                        p.value + "'");
+      if (p.value.empty() || end != p.value.c_str() + p.value.size() || !std::isfinite(v) || v <= 0 ||
+          v > 1) {
+        report.Add(path + "/value",
+                   "speed must be a number in (0, 1] (a fraction of full speed), got '" + p.value + "'");
       } else {
         parsed.speed = v;
       }
@@ -64,7 +68,8 @@ CommandProperties ParseProperties(const std::vector<hi::Property>& properties, c
       }
       parsed.grasp_given = true;
     } else if (!p.name.empty()) {
-      report.Add(path + "/name", "unknown property '" + p.name + "' (this function understands: arm, speed, grasp)");
+      report.Add(path + "/name",
+                 "unknown property '" + p.name + "' (this function understands: arm, speed, grasp)");
     }
   }
   return parsed;
@@ -77,6 +82,7 @@ CommandIntake::CommandIntake(IntakeConfig config, const hi::FrameRegistry& frame
   if (!config_.IsValid(&why)) throw std::invalid_argument("invalid IntakeConfig: " + why);
   worker_ = std::thread([this] { WorkerLoop(); });
   dispatcher_ = std::thread([this] { DispatcherLoop(); });
+  if (config_.supervision_period_s > 0) supervisor_ = std::thread([this] { SupervisionLoop(); });
 }
 
 CommandIntake::~CommandIntake() {
@@ -86,6 +92,8 @@ CommandIntake::~CommandIntake() {
     cancel_.Cancel();
   }
   work_cv_.notify_all();
+  supervision_cv_.notify_all();
+  if (supervisor_.joinable()) supervisor_.join();
   worker_.join();  // the running command's result is published before the worker exits
   outbox_cv_.notify_all();
   dispatcher_.join();  // drains the outbox first
@@ -95,15 +103,18 @@ hi::CommandReception CommandIntake::SendWorkCommand(const hi::WorkCommand& comma
   const double now = clock_.Now();
   hi::ValidationContext context;
   context.frames = &frames_;
-  context.known_workpiece_types = config_.known_workpiece_types.empty() ? nullptr : &config_.known_workpiece_types;
+  context.known_workpiece_types =
+      config_.known_workpiece_types.empty() ? nullptr : &config_.known_workpiece_types;
   context.strict_area_order = config_.strict_area_order;
   hi::ValidationReport report = hi::Validate(command, context);
   CommandProperties properties = ParseProperties(command.properties, config_, report);
+  CheckHardware();
 
   std::lock_guard lock(mutex_);
   if (stopping_) return {hi::WorkCommandResponse::kFatalError, "the function is shutting down"};
   if (fatal_reason_) {
-    return {hi::WorkCommandResponse::kFatalError, "fatal: " + *fatal_reason_ + " (recover before new commands)"};
+    return {hi::WorkCommandResponse::kFatalError,
+            "fatal: " + *fatal_reason_ + " (recover before new commands)"};
   }
   if (running_) {
     const hi::CommandId current = pending_ ? pending_->command.command_id : running_id_;
@@ -113,7 +124,8 @@ hi::CommandReception CommandIntake::SendWorkCommand(const hi::WorkCommand& comma
     hi::WorkResult result{command.command_id, false, std::max(0.0, clock_.Now() - now), {}};
     for (const auto& problem : report.problems) {
       if (problem.severity == hi::Problem::Severity::kError) {
-        result.errors.push_back({subsystem::kUpperApplication, "invalid work command: " + problem.ToString()});
+        result.errors.push_back(
+            {subsystem::kUpperApplication, "invalid work command: " + problem.ToString()});
       }
     }
     outbox_.push_back(std::move(result));
@@ -142,12 +154,14 @@ void CommandIntake::WorkerLoop() {
     try {
       outcome = runner_.Run(job, cancel);
     } catch (const std::exception& e) {
-      outcome = {false, {{subsystem::kManipulationFunction, std::string("internal error: ") + e.what()}}, false};
+      outcome = {
+          false, {{subsystem::kManipulationFunction, std::string("internal error: ") + e.what()}}, false};
     } catch (...) {
       outcome = {false, {{subsystem::kManipulationFunction, "internal error: unknown exception"}}, false};
     }
     if (!outcome.success && outcome.errors.empty()) {
-      outcome.errors.push_back({subsystem::kManipulationFunction, "the work failed without a reason (a bug)"});
+      outcome.errors.push_back(
+          {subsystem::kManipulationFunction, "the work failed without a reason (a bug)"});
     }
     hi::WorkResult result{job.command.command_id, outcome.success,
                           std::max(0.0, clock_.Now() - job.received_at_s), std::move(outcome.errors)};
@@ -182,6 +196,35 @@ void CommandIntake::DispatcherLoop() {
     ++delivered_;
     idle_cv_.notify_all();
   }
+}
+
+void CommandIntake::CheckHardware() {
+  {
+    std::lock_guard lock(mutex_);
+    if (running_ || fatal_reason_ || stopping_) return;  // a running command reports its own faults
+  }
+  const std::optional<std::string> fault = runner_.HardwareFault();
+  if (!fault) return;
+  std::lock_guard lock(mutex_);
+  if (!running_ && !fatal_reason_) fatal_reason_ = *fault;
+}
+
+void CommandIntake::SupervisionLoop() {
+  const auto period = std::chrono::duration<double>(config_.supervision_period_s);
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    supervision_cv_.wait_for(lock, period, [&] { return stopping_; });
+    if (stopping_) return;
+    lock.unlock();
+    CheckHardware();
+    lock.lock();
+  }
+}
+
+hi::RecoveryOutcome CommandIntake::RequestRecovery() {
+  std::string why;
+  if (Recover(&why)) return {true, ""};
+  return {false, why};
 }
 
 void CommandIntake::EnterFatal(const std::string& reason) {

@@ -1,5 +1,6 @@
 #include "hcm/manipulation/motion_execution.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -16,21 +17,32 @@ std::string FormatSeconds(double s) {
 }
 }  // namespace
 
-void SurroundingLatch::OnResult(const hi::SurroundingRecognitionResult& result, double stamp_s) {
+bool SurroundingLatch::OnResult(const hi::SurroundingRecognitionResult& result, double sender_stamp_s,
+                                double arrival_s) {
+  const bool any = sequence_.load(std::memory_order_acquire) != 0;
+  const bool out_of_order =
+      any && sender_stamp_s < last_sender_stamp_ && arrival_s - last_arrival_ <= restart_gap_s_;
+  if (result.intrusions.empty() || out_of_order || !std::isfinite(arrival_s)) {
+    rejected_.fetch_add(1, std::memory_order_acq_rel);
+    return false;
+  }
   hi::AreaCategory worst = hi::AreaCategory::kSafe;
   for (const auto& info : result.intrusions) {
     if (info.intruded && info.category > worst) worst = info.category;
   }
-  const auto micros = static_cast<std::uint64_t>(std::max(0.0, stamp_s) * 1e6 + 0.5) & ((1ull << 62) - 1);
+  last_sender_stamp_ = sender_stamp_s;
+  last_arrival_ = arrival_s;
+  const auto micros = static_cast<std::uint64_t>(std::max(0.0, arrival_s) * 1e6 + 0.5) & ((1ull << 62) - 1);
   packed_.store((micros << 2) | static_cast<std::uint64_t>(worst), std::memory_order_release);
   sequence_.fetch_add(1, std::memory_order_acq_rel);
+  return true;
 }
 
-bool SurroundingLatch::Latest(hi::AreaCategory* category, double* stamp_s) const {
+bool SurroundingLatch::Latest(hi::AreaCategory* category, double* arrival_s) const {
   if (sequence_.load(std::memory_order_acquire) == 0) return false;
   const std::uint64_t packed = packed_.load(std::memory_order_acquire);
   *category = static_cast<hi::AreaCategory>(packed & 3u);
-  *stamp_s = static_cast<double>(packed >> 2) * 1e-6;
+  *arrival_s = static_cast<double>(packed >> 2) * 1e-6;
   return true;
 }
 
@@ -71,6 +83,8 @@ const char* ToString(ExecutionStatus status) {
       return "cancelled";
     case ExecutionStatus::kTimeout:
       return "timeout";
+    case ExecutionStatus::kSafetyHoldTimeout:
+      return "safety-hold-timeout";
     case ExecutionStatus::kInvalidTrajectory:
       return "invalid-trajectory";
   }
@@ -114,11 +128,15 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
       // A stop on the path: the same controlled stop as a person in the danger area.
       controller.OnSurroundingReport(hi::AreaCategory::kDanger, now);
     } else if (!surrounding) {
-      controller.OnSurroundingReport(options.category_without_monitor, now);
+      controller.OnSurroundingReport(std::max(options.category_without_monitor, options.category_floor), now);
     } else if (surrounding->messages() != seen) {
       hi::AreaCategory category;
-      double stamp;
-      if (surrounding->Latest(&category, &stamp)) controller.OnSurroundingReport(category, stamp);
+      double arrival;
+      // A message that arrived after the arbiter's last look (but was latched after it) is reported at the
+      // arbiter's time: the arbiter's time never goes backwards.
+      if (surrounding->Latest(&category, &arrival))
+        controller.OnSurroundingReport(std::max(category, options.category_floor),
+                                       std::min(now, std::max(arrival, controller.arbiter().last_time())));
       seen = surrounding->messages();
     }
     const control::TickOutput& out = controller.Tick(state.position, state.velocity, now);
@@ -173,9 +191,23 @@ ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController&
     // Held at a standstill by the area category (not by our own stop request): waiting, not moving.
     if (!stopping && std::abs(controller.reference().k) < 1e-9 && at_rest) safety_wait_s += arm.period_s();
     if (safety_wait_s > options.safety_wait_timeout_s) {
-      outcome.status = ExecutionStatus::kTimeout;
-      outcome.message = "the area category held the arm at a standstill for more than " +
-                        FormatSeconds(options.safety_wait_timeout_s) + " (a person in the danger area)";
+      outcome.status = ExecutionStatus::kSafetyHoldTimeout;
+      const std::string held =
+          "held the arm at a standstill for more than " + FormatSeconds(options.safety_wait_timeout_s);
+      if (!surrounding) {
+        outcome.hold_cause = ExecutionOutcome::HoldCause::kNoMonitor;
+        outcome.message = "the category configured for a cell without surrounding recognition " + held;
+      } else if (controller.arbiter().silent()) {
+        outcome.hold_cause = ExecutionOutcome::HoldCause::kSilence;
+        const double last = controller.arbiter().last_report_time();
+        outcome.message = "the surrounding recognition subsystem is silent (" +
+                          (std::isfinite(last) ? "no valid message for " + FormatSeconds(now - last)
+                                               : std::string("no valid message yet")) +
+                          "), which " + held;
+      } else {
+        outcome.hold_cause = ExecutionOutcome::HoldCause::kIntrusion;
+        outcome.message = "an intrusion reported by the surrounding recognition subsystem " + held;
+      }
       break;
     }
     if (now - start - safety_wait_s > options.timeout_s) {

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -47,7 +48,37 @@ struct Candidate {
   Eigen::Isometry3d X_W_M = Eigen::Isometry3d::Identity();  // the workpiece
   Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();  // the TCP at the grasp, in the workpiece frame
   double graspability = 0.0;
+  bool synthesised = false;  // the grasp is the function's own (the detection gave none)
 };
+
+// The angle between the TCP's approach (its z axis) and straight down, deg.
+double TiltDeg(const Eigen::Isometry3d& X_W_G) {
+  return std::acos(std::clamp(-X_W_G.linear().col(2).z(), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+// Candidates for a detection without a grasp pose: the known grasps for `kind` placed by the detected pose
+// X_W_M, those within max_tilt_deg of straight down, the least tilted first, at most `limit`.
+std::vector<Candidate> SynthesiseGrasps(const std::vector<FunctionCell::Grasp>& known, hi::GripperKind kind,
+                                        const Candidate& detection, double max_tilt_deg, int limit) {
+  std::vector<std::pair<double, Candidate>> scored;
+  for (const FunctionCell::Grasp& g : known) {
+    if (g.kind != kind) continue;
+    const double tilt = TiltDeg(detection.X_W_M * g.X_M_G);
+    if (tilt > max_tilt_deg) continue;
+    Candidate c = detection;
+    c.X_M_G = g.X_M_G;
+    c.synthesised = true;
+    scored.emplace_back(tilt, c);
+  }
+  std::stable_sort(scored.begin(), scored.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Candidate> out;
+  for (const auto& [tilt, c] : scored) {
+    if (static_cast<int>(out.size()) >= limit) break;
+    out.push_back(c);
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -70,6 +101,9 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (!(place_distance > 0)) return fail("place_distance must be > 0 m");
   if (!(release_height >= 0)) return fail("release_height must be >= 0 m");
   if (max_candidates < 1) return fail("max_candidates must be >= 1");
+  if (grasps_per_detection < 1) return fail("grasps_per_detection must be >= 1");
+  if (!(max_grasp_tilt_deg >= 0 && max_grasp_tilt_deg <= 180))
+    return fail("max_grasp_tilt_deg must be in [0, 180] deg");
   if (!(planning_time_s > 0)) return fail("planning_time_s must be > 0 s");
   if (!(detection_timeout_s > 0) || !(discharge_timeout_s > 0) || !(areas_timeout_s > 0))
     return fail("the subsystem timeouts must be > 0 s");
@@ -78,6 +112,9 @@ bool PickPlaceConfig::IsValid(std::string* why) const {
   if (!(replan_wait_s >= 0)) return fail("replan_wait_s must be >= 0 s");
   if (!(segment_timeout_s > 0)) return fail("segment_timeout_s must be > 0 s");
   if (!(safety_wait_timeout_s > 0)) return fail("safety_wait_timeout_s must be > 0 s");
+  if (areas_refused == AreasRefusedPolicy::kProceedAtFloor &&
+      areas_refused_floor == hi::AreaCategory::kDanger)
+    return fail("areas_refused_floor must not be danger (the arm would never move): use kFailCommand");
   if (!(view_margin >= 0)) return fail("view_margin must be >= 0 m");
   for (double q : observe_q)
     if (!std::isfinite(q)) return fail("observe_q must hold finite joint positions");
@@ -126,6 +163,7 @@ struct PickPlaceRunner::Impl {
         ik(model),
         pick_place(planner, line_checker, ik, cfg.pick_place),
         controller(model, cell.controller),
+        latch(cell.controller.arbiter.liveness_timeout),
         occupancy(planning::SensedOccupancyOptions{cfg.ws_voxel, cfg.ws_memory_s}) {
     line_checker.SetWorld(cell.static_world_base);
     planner.SetWorld(cell.static_world_base);
@@ -133,8 +171,10 @@ struct PickPlaceRunner::Impl {
     state.velocity.setZero(model.dof());
     state.effort.setZero(model.dof());
     if (ports.surrounding)
-      surrounding_sub = ports.surrounding->Subscribe(
-          [this](const hi::SurroundingRecognitionResult& r, double t) { latch.OnResult(r, t); });
+      surrounding_sub =
+          ports.surrounding->Subscribe([this](const hi::SurroundingRecognitionResult& r, double t) {
+            latch.OnResult(r, t, ports.clock->Now());
+          });
     if (ports.ws)
       ws_sub = ports.ws->Subscribe([this](const hi::WsRecognitionResult& r, double t) { OnWs(r, t); });
   }
@@ -146,10 +186,16 @@ struct PickPlaceRunner::Impl {
   }
 
   // WS points → world, one scan per sensor frame (its origin is the sensor's position) into the occupancy
-  // octree with this message's stamp (planning::SensedOccupancy: rays clear, cells expire after ws_memory_s).
-  void OnWs(const hi::WsRecognitionResult& result, double stamp) {
+  // octree at the message's arrival on the function's clock (planning::SensedOccupancy: rays clear, cells
+  // expire after ws_memory_s; the sender's stamp is on its own clock). PresenceInfo areas → OnPresence.
+  void OnWs(const hi::WsRecognitionResult& result, double /*sender_stamp*/) {
+    const double stamp = ports.clock->Now();
     std::map<hi::FrameId, std::vector<Eigen::Vector3d>> scans;
     for (const hi::HumanObstacleInfo& item : result.items) {
+      if (const auto* presence = std::get_if<hi::PresenceInfo>(&item)) {
+        OnPresence(*presence, stamp);
+        continue;
+      }
       const auto* point = std::get_if<hi::PointInfo>(&item);
       if (!point) continue;
       try {
@@ -167,6 +213,67 @@ struct PickPlaceRunner::Impl {
         occupancy.Insert(points, cell.frames.WorldFromFrame(id).translation(), stamp);
     }
     CheckWatchedPath();
+  }
+
+  // Where the part is when let go: its origin release_height above the destination (world z), in the
+  // destination's orientation, or of its symmetric copies the one nearest the picked orientation
+  // (PlaceOrientation::kAsCommanded), or in the picked orientation (kKeepPicked).
+  Eigen::Isometry3d ReleasePart(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_W_place,
+                                const Candidate& c) const {
+    Eigen::Isometry3d X_W_part = X_W_place;
+    if (cfg.place_orientation == PickPlaceConfig::PlaceOrientation::kKeepPicked) {
+      X_W_part.linear() = c.X_W_M.linear();
+    } else if (const auto it = cell.workpiece_symmetries.find(type); it != cell.workpiece_symmetries.end()) {
+      double best = std::numeric_limits<double>::infinity();
+      for (const Eigen::Isometry3d& S : it->second) {
+        const Eigen::Isometry3d X = X_W_place * S;
+        const double angle = Eigen::AngleAxisd(c.X_W_M.linear().transpose() * X.linear()).angle();
+        if (angle < best - 1e-9) {
+          best = angle;
+          X_W_part = X;
+        }
+      }
+    }
+    X_W_part.translation() += Eigen::Vector3d(0, 0, cfg.release_height);
+    return X_W_part;
+  }
+
+  // The function's own grasps (cell.workpiece_grasps) for a detection that gave none.
+  std::vector<Candidate> OwnGrasps(hi::WorkpieceTypeId type, const Candidate& detection) const {
+    const auto it = cell.workpiece_grasps.find(type);
+    if (it == cell.workpiece_grasps.end()) return {};
+    return SynthesiseGrasps(it->second, ports.gripper->kind(), detection, cfg.max_grasp_tilt_deg,
+                            cfg.grasps_per_detection);
+  }
+  size_t KnownGraspCount(hi::WorkpieceTypeId type) const {
+    const auto it = cell.workpiece_grasps.find(type);
+    size_t n = 0;
+    if (it != cell.workpiece_grasps.end())
+      for (const FunctionCell::Grasp& g : it->second) n += g.kind == ports.gripper->kind();
+    return n;
+  }
+
+  // A PresenceInfo (spec §2.4.2): a present area is an occupied volume of the world model (its world box)
+  // until the same area is reported free or ws_memory_s passes without it being reported present again.
+  void OnPresence(const hi::PresenceInfo& presence, double stamp) {
+    Eigen::AlignedBox3d box;
+    try {
+      box = hi::AreaWorldBox(cell.frames, presence.area);
+    } catch (const std::exception&) {
+      ++ws_rejected;  // an area in an unknown frame: ignored, counted
+      return;
+    }
+    if (!box.min().allFinite() || !box.max().allFinite() || !(box.sizes().minCoeff() > 0)) {
+      ++ws_rejected;
+      return;
+    }
+    const std::array<double, 6> key = {box.min().x(), box.min().y(), box.min().z(),
+                                       box.max().x(), box.max().y(), box.max().z()};
+    std::lock_guard<std::mutex> lock(ws_mutex);
+    if (presence.present)
+      presence_areas[key] = {box, stamp};
+    else
+      presence_areas.erase(key);
   }
 
   // The remaining path of the segment being executed against the newest WS data, on the thread that
@@ -196,8 +303,20 @@ struct PickPlaceRunner::Impl {
   // The sensed obstacles now: one box per occupied octree cell (edge ws_voxel, or a multiple where
   // OctoMap merged eight equal cells), in the base frame.
   planning::CollisionWorld SensedWorld() {
+    const double now = ports.clock->Now();
+    const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
     std::lock_guard<std::mutex> lock(ws_mutex);
-    return occupancy.Obstacles(ports.clock->Now(), cell.X_W_base.inverse());
+    planning::CollisionWorld world = occupancy.Obstacles(now, X_base_W);
+    std::erase_if(presence_areas,
+                  [&](const auto& entry) { return now - entry.second.second > cfg.ws_memory_s; });
+    int n = 0;
+    for (const auto& [key, area] : presence_areas) {
+      Eigen::Isometry3d X_W_box = Eigen::Isometry3d::Identity();
+      X_W_box.translation() = area.first.center();
+      world.Add(planning::Primitive::Box("ws-presence" + std::to_string(++n), X_base_W * X_W_box,
+                                         area.first.sizes()));
+    }
+    return world;
   }
 
   // The world of the free-space and the carry planner.
@@ -262,6 +381,7 @@ struct PickPlaceRunner::Impl {
     o.safety_wait_timeout_s = cfg.safety_wait_timeout_s;
     o.cancel = cancel;
     o.category_without_monitor = cfg.category_without_monitor;
+    o.category_floor = areas_floor;
     return o;
   }
 
@@ -308,6 +428,13 @@ struct PickPlaceRunner::Impl {
         return std::nullopt;  // a stop on request: the caller decides
       case ExecutionStatus::kTimeout:
         return Failure(hi::subsystem::kManipulationFunction, what + ": " + out.message);
+      case ExecutionStatus::kSafetyHoldTimeout:
+        // An intrusion or a silent stream is the surrounding subsystem's report (or its absence of one);
+        // the no-monitor category is the function's own configuration.
+        return Failure(out.hold_cause == ExecutionOutcome::HoldCause::kNoMonitor
+                           ? hi::subsystem::kManipulationFunction
+                           : hi::subsystem::kSurroundingRecognition,
+                       what + ": " + out.message);
       case ExecutionStatus::kInvalidTrajectory:
         return Failure(hi::subsystem::kManipulationFunction, what + ": " + out.message);
     }
@@ -405,6 +532,10 @@ struct PickPlaceRunner::Impl {
         if (auto failure = Charge(t0)) return failure;
         if (again) {
           segment = *again;
+          // Spec §2.4.3: the areas follow the planned trajectory; a detour gets areas of its own.
+          std::vector<const planning::Trajectory*> motions = {segment.trajectory.get()};
+          motions.insert(motions.end(), rest_of_plan.begin(), rest_of_plan.end());
+          if (auto failure = SetMonitoringAreasFor(motions)) return failure;
           break;
         }
         last_replan_failure = why;
@@ -442,18 +573,22 @@ struct PickPlaceRunner::Impl {
     stopping.transition_full_to_caution = control::TransitionTime(1.0, 0.5, shaper);
     stopping.transition_caution_to_warning = control::TransitionTime(0.5, 0.25, shaper);
     hi::CallResult<hi::SetResult> set;
+    ++record.areas_set;
     try {
       const hi::AreaSettingList areas = MonitoringAreas(swept, cfg.separation, stopping, cell.frames, 0);
       set = ports.surrounding->SetMonitoringAreas(areas, hi::CallOptions{cfg.areas_timeout_s, *cancel});
     } catch (const std::exception& e) {
       return Failure(hi::subsystem::kManipulationFunction, std::string("monitoring areas: ") + e.what());
     }
-    if (!set.ok() || *set.value != hi::SetResult::kSucceeded)
-      return Failure(hi::subsystem::kSurroundingRecognition,
-                     "the surrounding recognition subsystem did not take the monitoring areas (" +
-                         std::string(set.ok() ? "refused" : Text(hi::ToString(set.status.code))) +
-                         (set.status.message.empty() ? "" : ": " + set.status.message) +
-                         "); the arm did not move");
+    areas_floor = hi::AreaCategory::kSafe;
+    if (set.ok() && *set.value == hi::SetResult::kSucceeded) return std::nullopt;
+    const std::string refusal = "the surrounding recognition subsystem did not take the monitoring areas (" +
+                                std::string(set.ok() ? "failed" : Text(hi::ToString(set.status.code))) +
+                                (set.status.message.empty() ? "" : ": " + set.status.message) + ")";
+    if (cfg.areas_refused == PickPlaceConfig::AreasRefusedPolicy::kFailCommand)
+      return Failure(hi::subsystem::kSurroundingRecognition, refusal + "; the arm did not move");
+    areas_floor = cfg.areas_refused_floor;
+    record.notes.push_back(refusal + "; moving at " + Text(hi::ToString(areas_floor)) + " speed at most");
     return std::nullopt;
   }
 
@@ -498,6 +633,7 @@ struct PickPlaceRunner::Impl {
                      "to the observe configuration was found: " +
                          why);
     if (auto failure = SetMonitoringAreasFor({segment->trajectory.get()})) return failure;
+    rest_of_plan.clear();
     return ExecuteSegment(*segment, false);
   }
 
@@ -526,13 +662,21 @@ struct PickPlaceRunner::Impl {
   bool has_reference = false;
   hi::JointState state;
   SurroundingLatch latch;
+  // The least risky category motions run at: caution-like while the surrounding subsystem has not taken
+  // the areas of the motion (PickPlaceConfig::areas_refused).
+  hi::AreaCategory areas_floor = hi::AreaCategory::kSafe;
   hi::Subscription surrounding_sub, ws_sub;
   std::mutex ws_mutex;
   planning::SensedOccupancy occupancy;  // guarded by ws_mutex
+  // Present PresenceInfo areas (world boxes, by their corners) with the time last reported present; guarded
+  // by ws_mutex.
+  std::map<std::array<double, 6>, std::pair<Eigen::AlignedBox3d, double>> presence_areas;
   std::atomic<std::uint64_t> ws_rejected{0};
   TickObserver observer;
   const hi::CancellationToken* cancel = nullptr;
   CommandRecord record;
+  // The planned segments after the one executing: with a replanned segment, they make its monitoring areas.
+  std::vector<const planning::Trajectory*> rest_of_plan;
   std::string last_replan_failure;
   mutable std::mutex records_mutex;
   std::vector<CommandRecord> records;
@@ -580,22 +724,29 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
                          std::to_string(r.workpiece_type_id));
       continue;
     }
-    if (!r.grasp_pose) {
-      rejected.push_back("result " + std::to_string(i) + " has no grasp pose");
-      continue;
-    }
     try {
       Candidate c;
       c.index = static_cast<int>(i);
       const hi::FrameId sensor = cell.frames.Resolve(r.pose.frame_id, hi::FrameKind::kSensor);
       c.X_W_M = cell.frames.WorldFromFrame(sensor) * cell.frames.ToIsometry(r.pose);
-      c.X_M_G = cell.frames.ToIsometry(*r.grasp_pose);
+      if (r.grasp_pose) c.X_M_G = cell.frames.ToIsometry(*r.grasp_pose);
       c.graspability = r.graspability.value_or(0.0);
       if (!c.X_W_M.matrix().allFinite() || !c.X_M_G.matrix().allFinite()) {
         rejected.push_back("result " + std::to_string(i) + " has a non-finite pose");
         continue;
       }
-      candidates.push_back(c);
+      if (r.grasp_pose) {
+        candidates.push_back(c);
+        continue;
+      }
+      const std::vector<Candidate> own = OwnGrasps(r.workpiece_type_id, c);
+      if (own.empty())
+        rejected.push_back("result " + std::to_string(i) + " has no grasp pose and none of the function's " +
+                           std::to_string(KnownGraspCount(r.workpiece_type_id)) + " grasps for type " +
+                           std::to_string(r.workpiece_type_id) + " approaches within " +
+                           std::to_string(static_cast<int>(cfg.max_grasp_tilt_deg)) +
+                           " deg of straight down");
+      candidates.insert(candidates.end(), own.begin(), own.end());
     } catch (const std::exception& e) {
       rejected.push_back("result " + std::to_string(i) + ": " + e.what());
     }
@@ -657,14 +808,20 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
     }
   }
   if (!X_W_place) {
+    // The command must carry a destination the function can use (spec: the candidate area when a discharge
+    // detection exists, else the pose): without one it is the upper application's; when the detection
+    // failed and the command had no pose to fall back on, the detection is named first.
     WorkOutcome out;
     out.errors = notes;
-    out.errors.push_back(
-        Error(hi::subsystem::kManipulationFunction,
-              notes.empty() ? "no destination: the command has neither a discharge pose nor a discharge "
-                              "candidate area for a discharge detection subsystem"
-                            : "no destination: discharge detection gave none and the command has no "
-                              "discharge pose"));
+    out.errors.push_back(Error(
+        hi::subsystem::kUpperApplication,
+        notes.empty() ? (ports.discharge_detection
+                             ? "no destination: the command has neither a discharge pose nor a "
+                               "discharge candidate area for the discharge detection subsystem"
+                             : "no destination: the command has no discharge pose, and this cell has no "
+                               "discharge detection subsystem for a candidate area")
+                      : "no destination: discharge detection gave none and the command has no "
+                        "discharge pose"));
     return out;
   }
 
@@ -685,10 +842,7 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
     request.q_start = q_start;
     const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_M_G;
     request.X_base_grasp = X_base_W * X_W_grasp;
-    // The part keeps its orientation; its origin goes release_height above the destination.
-    Eigen::Isometry3d X_W_release_part = c.X_W_M;
-    X_W_release_part.translation() = X_W_place->translation() + Eigen::Vector3d(0, 0, cfg.release_height);
-    request.X_base_release = X_base_W * (X_W_release_part * c.X_M_G);
+    request.X_base_release = X_base_W * ReleasePart(cmd.workpiece_type_id, *X_W_place, c) * c.X_M_G;
     request.approach_distance = cfg.approach_distance;
     request.lift_height =
         std::max(cfg.lift_height, area.max().z() + cfg.lift_above_area - X_W_grasp.translation().z());
@@ -705,14 +859,14 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
     if (attempt.ok()) {
       plan = std::move(attempt);
       record.candidate_used = c.index;
+      record.own_grasp = c.synthesised;
       break;
     }
     reasons.push_back("candidate " + std::to_string(c.index) + " at " + Mm(X_W_grasp.translation().x()) +
                       ", " + Mm(X_W_grasp.translation().y()) + ", " + Mm(X_W_grasp.translation().z()) +
-                      ", tilt " +
-                      std::to_string(static_cast<int>(std::lround(
-                          std::acos(std::clamp(-X_W_grasp.linear().col(2).z(), -1.0, 1.0)) * 180.0 / M_PI))) +
-                      " deg: " + planning::ToString(attempt.status) + " (" + attempt.message + ")");
+                      ", tilt " + std::to_string(static_cast<int>(std::lround(TiltDeg(X_W_grasp)))) +
+                      (c.synthesised ? " deg (the function's own grasp): " : " deg: ") +
+                      planning::ToString(attempt.status) + " (" + attempt.message + ")");
     if (cancel && cancel->cancelled())
       return Failure(hi::subsystem::kManipulationFunction, "cancelled while planning");
   }
@@ -738,7 +892,11 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   }
 
   // 5. Execute.
-  for (const planning::SegmentPlan& segment : plan->segments) {
+  for (size_t i = 0; i < plan->segments.size(); ++i) {
+    const planning::SegmentPlan& segment = plan->segments[i];
+    rest_of_plan.clear();
+    for (size_t j = i + 1; j < plan->segments.size(); ++j)
+      rest_of_plan.push_back(plan->segments[j].trajectory.get());
     const bool line = segment.name != "to_pregrasp" && segment.name != "transfer";
     if (auto failure = ExecuteSegment(segment, line)) {
       failure->errors.insert(failure->errors.begin(), notes.begin(), notes.end());
@@ -768,9 +926,11 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
         return Failure(hi::subsystem::kEndEffector, "the part was lost during the " + segment.name);
     }
   }
+  // Spec §2.4.1: errors say why the work failed; a success carries none. A discharge detection failure
+  // that the command's pose made up for stays in the command's record.
+  for (const hi::ErrorInfo& note : notes) record.notes.push_back(note.message);
   WorkOutcome out;
   out.success = true;
-  out.errors = notes;  // e.g. a discharge detection failure that the command's pose made up for
   return out;
 }
 
@@ -827,6 +987,14 @@ bool PickPlaceRunner::Recover(std::string* why) {
   impl_->controller.ClearFault();
   impl_->has_reference = true;
   return true;
+}
+
+std::optional<std::string> PickPlaceRunner::HardwareFault() {
+  const hi::HardwareStatus arm = impl_->ports.arm->status();
+  if (arm != hi::HardwareStatus::kOk) return "the arm reports " + Text(hi::ToString(arm));
+  const hi::HardwareStatus tool = impl_->ports.gripper->state().status;
+  if (tool != hi::HardwareStatus::kOk) return "the end-effector reports " + Text(hi::ToString(tool));
+  return std::nullopt;
 }
 
 void PickPlaceRunner::SetTickObserver(TickObserver observer) { impl_->observer = std::move(observer); }

@@ -93,8 +93,9 @@ TEST(CellScenarios, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) 
 
 // A parcel is put down on the path while the arm carries the part (the surrounding sensor here sees people
 // only, so only the WS recognition reports it): the arm stops on its path, the rest is replanned around the
-// parcel and the command completes, without touching it.
-TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
+// parcel (and the monitoring areas are set again for the detour) and the command completes, without
+// touching it.
+TEST(CellScenarios, SetMonitoringAreas_ObstacleOnThePathIsReplannedUnderAreasSetAgain) {
   hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
   config.people.clear();
   config.surrounding.detect_obstacles = false;
@@ -123,6 +124,8 @@ TEST(CellScenarios, ObstacleOnThePathIsReplannedAroundAndTheCommandCompletes) {
   EXPECT_EQ(cell.world().intruders().obstacles.size(), 1u) << "the parcel is still there";
   const manipulation::CommandRecord rec = cell.runner().records().back();
   EXPECT_GE(rec.replans, 1) << "parcel put down at t = " << put_down_at << " s";
+  // Spec §2.4.3: areas follow the planned trajectory; each replanned detour gets areas of its own.
+  EXPECT_GE(rec.areas_set, 2) << rec.replans << " replans";
   EXPECT_EQ(referee.collision_samples(), 0) << Describe(referee.collision_events());
 }
 
@@ -212,6 +215,48 @@ TEST(CellScenarios, SpeedPropertyCapsTheOverrideAndAnImpossibleGraspIsRefused) {
             "the command asks for a parallel jaw grasp, but this cell's end-effector is a vacuum cup");
   EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
 }
+
+// The optional subsystems' absence rules (spec §2.2, ports.hpp): without WS recognition the function plans
+// on the known cell, without surrounding recognition it runs at the configured no-monitoring category, and a
+// work detection without end-effector data gives no grasp poses (the function's own grasps are used). Four
+// commands on the default cell in each case (without WS recognition without the unknown parcel it alone
+// would see; without surrounding recognition without the worker it alone would see).
+struct Absence {
+  const char* name;
+  bool ws, surrounding, grasp_poses;
+};
+
+class CellWithout : public ::testing::TestWithParam<Absence> {};
+
+TEST_P(CellWithout, OptionalSubsystemAbsent_PartsArePlacedWithoutCollisions) {
+  const Absence a = GetParam();
+  hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
+  if (!a.ws) std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
+  if (!a.surrounding) config.people.clear();
+  SimCellOptions options = Deterministic();
+  options.with_ws = a.ws;
+  options.with_surrounding = a.surrounding;
+  options.detection_reports_grasps = a.grasp_poses;
+  SimCell cell(config, options);
+  ClearBinOptions clear;
+  clear.max_commands = 4;
+  const ClearBinOutcome out = ClearBin(cell, clear);
+  EXPECT_FALSE(out.fatal);
+  EXPECT_EQ(out.commands, 4);
+  EXPECT_GE(out.succeeded, 3) << e2e::Errors(out.results.back());
+  EXPECT_EQ(out.parts_placed, out.succeeded);
+  EXPECT_EQ(out.collision_samples, 0) << Describe(out.collision_events);
+  EXPECT_EQ(out.speed_limit_violations(), 0);
+  for (const manipulation::CommandRecord& r : out.records)
+    if (r.success) EXPECT_EQ(r.own_grasp, !a.grasp_poses);
+}
+
+INSTANTIATE_TEST_SUITE_P(Conformance, CellWithout,
+                         ::testing::Values(Absence{"WsSubsystem", false, true, true},
+                                           Absence{"SurroundingSubsystem", true, false, true},
+                                           Absence{"WsAndSurroundingSubsystems", false, false, true},
+                                           Absence{"GraspPosesFromWorkDetection", true, true, false}),
+                         [](const ::testing::TestParamInfo<Absence>& info) { return info.param.name; });
 
 }  // namespace
 }  // namespace hcm::apps

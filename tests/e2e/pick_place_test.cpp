@@ -82,11 +82,10 @@ TEST(EndToEnd, DestinationFromTheCommandOrAClearError) {
   r = RunOne(cell, cell.Command(2, 2, /*with_candidate_area=*/true, /*with_discharge_pose=*/false));
   EXPECT_FALSE(r.success);
   ASSERT_EQ(r.errors.size(), 1u) << Errors(r);
-  EXPECT_EQ(r.errors[0].subsystem_id, sub::kManipulationFunction);
+  EXPECT_EQ(r.errors[0].subsystem_id, sub::kUpperApplication);
   EXPECT_EQ(r.errors[0].message,
-            "no destination: the command has neither a discharge pose nor a discharge candidate area for a "
-            "discharge "
-            "detection subsystem");
+            "no destination: the command has no discharge pose, and this cell has no discharge detection "
+            "subsystem for a candidate area");
   EXPECT_LT((cell.world().arm().q() - q1).cwiseAbs().maxCoeff(), 1e-3);
 }
 

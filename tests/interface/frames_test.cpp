@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace hcm::interface {
@@ -225,6 +226,23 @@ TEST(AreaWorldBox, EitherCornerOrderAndAnyWorldFrame) {
   }
   const Area3D unknown{WorldPosition{FrameId{77}, {0, 0, 0}}, WorldPosition{std::nullopt, {1, 1, 1}}};
   EXPECT_THROW(AreaWorldBox(frames, unknown), FrameError);
+}
+
+// Spec §2.4.1 Area3D: with Cartesian points an axis-aligned box, axis-aligned in the frame of its points. In
+// a world frame rotated 45 deg about z, the world box that holds it is the hull of its eight corners (the two
+// given corners alone would span a thinner box).
+TEST(AreaWorldBox, Area3D_InARotatedFrameIsHeldByTheHullOfItsCorners) {
+  FrameRegistry frames = FrameRegistry::Default();
+  const Eigen::Isometry3d X_W_R(Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitZ()));
+  frames.Add(FrameDefinition{3, "rotated", FrameKind::kWorld, 0, X_W_R});
+  const Area3D area{WorldPosition{FrameId{3}, {0.0, 0.0, 0.0}}, WorldPosition{FrameId{3}, {1.0, 1.0, 0.5}}};
+  const Eigen::AlignedBox3d box = AreaWorldBox(frames, area);
+  const double h = std::sqrt(0.5);
+  EXPECT_TRUE(box.min().isApprox(Eigen::Vector3d(-h, 0.0, 0.0), 1e-12)) << box.min().transpose();
+  EXPECT_TRUE(box.max().isApprox(Eigen::Vector3d(h, 2 * h, 0.5), 1e-12)) << box.max().transpose();
+  // Every point of the area, brought into the world, is inside.
+  for (double u : {0.0, 0.3, 1.0})
+    for (double v : {0.0, 0.7, 1.0}) EXPECT_TRUE(box.contains(X_W_R * Eigen::Vector3d(u, v, 0.25)));
 }
 
 }  // namespace

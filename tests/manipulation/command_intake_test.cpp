@@ -52,19 +52,30 @@ class ScriptedRunner final : public WorkRunner {
     started = true;
     if (block) released.wait();
     switch (mode.load()) {
-      case Mode::kSucceed: return {true, {}, false};
-      case Mode::kFail: return {false, {{subsystem::kWorkDetection, "no graspable workpiece"}}, false};
-      case Mode::kThrow: throw std::runtime_error("planner exploded");
-      case Mode::kFatal: return {false, {{subsystem::kArm, "emergency stop pressed"}}, true};
+      case Mode::kSucceed:
+        return {true, {}, false};
+      case Mode::kFail:
+        return {false, {{subsystem::kWorkDetection, "no graspable workpiece"}}, false};
+      case Mode::kThrow:
+        throw std::runtime_error("planner exploded");
+      case Mode::kFatal:
+        return {false, {{subsystem::kArm, "emergency stop pressed"}}, true};
       case Mode::kBlockUntilCancelled:
         while (!cancel.cancelled()) std::this_thread::sleep_for(1ms);
-        return {false, {{subsystem::kManipulationFunction, "cancelled: the function is shutting down"}}, false};
+        return {
+            false, {{subsystem::kManipulationFunction, "cancelled: the function is shutting down"}}, false};
     }
     return {};
   }
   bool Recover(std::string* why) override {
     if (!recoverable && why) *why = "e-stop still pressed";
+    if (recoverable) fault = false;
     return recoverable;
+  }
+  std::atomic<bool> fault{false};  // a hardware fault while idle, reported by HardwareFault()
+  std::optional<std::string> HardwareFault() override {
+    if (fault) return std::string("the arm reports emergency-stop");
+    return std::nullopt;
   }
 };
 
@@ -153,9 +164,10 @@ TEST(CommandIntake, InvalidCommandIsReceivedAndFailsAtOnceListingEveryProblem) {
   for (const auto& e : results[0].errors) EXPECT_EQ(e.subsystem_id, subsystem::kUpperApplication);
   EXPECT_EQ(results[0].errors[0].message,
             "invalid work command: /workArea/end/position: expected 3 values for cartesian_m, got 2");
-  EXPECT_EQ(results[0].errors[1].message,
-            "invalid work command: /properties/0/name: unknown property 'colour' (this function understands: arm, "
-            "speed, grasp)");
+  EXPECT_EQ(
+      results[0].errors[1].message,
+      "invalid work command: /properties/0/name: unknown property 'colour' (this function understands: arm, "
+      "speed, grasp)");
   EXPECT_EQ(results[0].errors[2].message,
             "invalid work command: /properties/1/value: speed must be a number in (0, 1] (a fraction of full "
             "speed), got '2'");
@@ -168,10 +180,18 @@ TEST(CommandIntake, ThousandMalformedCommandsGiveThousandClearRejections) {
   for (int i = 0; i < 1000; ++i) {
     hi::WorkCommand bad = Command(i);
     switch (i % 4) {
-      case 0: bad.work_area.start.position[0] = std::nan(""); break;
-      case 1: bad.discharge_pose->orientation = {0, 0, 0, 3}; break;
-      case 2: bad.work_area.start.frame_id = 77; break;
-      case 3: bad.properties = {{"arm", "left"}}; break;
+      case 0:
+        bad.work_area.start.position[0] = std::nan("");
+        break;
+      case 1:
+        bad.discharge_pose->orientation = {0, 0, 0, 3};
+        break;
+      case 2:
+        bad.work_area.start.frame_id = 77;
+        break;
+      case 3:
+        bad.properties = {{"arm", "left"}};
+        break;
     }
     ASSERT_EQ(intake.SendWorkCommand(bad).response, hi::WorkCommandResponse::kReceived);
   }
@@ -254,11 +274,42 @@ TEST(CommandIntake, HardwareFaultMakesEveryLaterCommandFatalUntilRecovery) {
   EXPECT_EQ(f.upper.results().size(), 2u);
 }
 
+// Spec §2.4.3 fatalError ("cannot operate for a hardware reason; needs some recovery"): a fault while idle
+// is noticed by the supervision at once, without a command, and by a command that arrives before it.
+TEST(CommandIntake, WorkCommandResponse_FatalErrorOnAHardwareFaultWhileIdle) {
+  Fixture f;
+  IntakeConfig config;
+  config.supervision_period_s = 0.01;
+  CommandIntake intake(config, f.frames, f.runner, f.upper, f.clock);
+  f.runner.fault = true;
+  const auto until = std::chrono::steady_clock::now() + 2s;
+  while (!intake.fatal() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(1ms);
+  EXPECT_TRUE(intake.fatal());
+  const auto refused = intake.SendWorkCommand(Command(1));
+  EXPECT_EQ(refused.response, hi::WorkCommandResponse::kFatalError);
+  EXPECT_EQ(refused.message, "fatal: the arm reports emergency-stop (recover before new commands)");
+  EXPECT_EQ(f.runner.runs, 0);
+  const hi::RecoveryOutcome recovered = intake.RequestRecovery();
+  EXPECT_TRUE(recovered.recovered) << recovered.message;
+  EXPECT_EQ(intake.SendWorkCommand(Command(2)).response, hi::WorkCommandResponse::kReceived);
+  intake.WaitIdle();
+  ASSERT_EQ(f.upper.results().size(), 1u);  // only the received command has a result
+
+  // Without supervision the fault is still caught when a command arrives.
+  Fixture g;
+  IntakeConfig off;
+  off.supervision_period_s = 0;
+  CommandIntake unsupervised(off, g.frames, g.runner, g.upper, g.clock);
+  g.runner.fault = true;
+  EXPECT_EQ(unsupervised.SendWorkCommand(Command(3)).response, hi::WorkCommandResponse::kFatalError);
+}
+
 TEST(CommandIntake, EnterFatalOutsideACommand) {
   Fixture f;
   CommandIntake intake({}, f.frames, f.runner, f.upper, f.clock);
   intake.EnterFatal("drive fault on joint 3");
-  EXPECT_EQ(intake.SendWorkCommand(Command(1)).message, "fatal: drive fault on joint 3 (recover before new commands)");
+  EXPECT_EQ(intake.SendWorkCommand(Command(1)).message,
+            "fatal: drive fault on joint 3 (recover before new commands)");
   EXPECT_TRUE(intake.Recover());
   EXPECT_EQ(intake.SendWorkCommand(Command(1)).response, hi::WorkCommandResponse::kReceived);
 }

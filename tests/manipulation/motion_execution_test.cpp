@@ -21,16 +21,51 @@ hi::SurroundingRecognitionResult Report(hi::AreaCategory intruded) {
 TEST(SurroundingLatch, KeepsTheRiskiestIntrudedCategoryOfTheLatestMessage) {
   SurroundingLatch latch;
   hi::AreaCategory c;
-  double stamp;
-  EXPECT_FALSE(latch.Latest(&c, &stamp));
-  latch.OnResult(Report(hi::AreaCategory::kWarning), 1.25);
-  ASSERT_TRUE(latch.Latest(&c, &stamp));
+  double arrival;
+  EXPECT_FALSE(latch.Latest(&c, &arrival));
+  EXPECT_TRUE(latch.OnResult(Report(hi::AreaCategory::kWarning), 1.25, 1.25));
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
   EXPECT_EQ(c, hi::AreaCategory::kWarning);
-  EXPECT_DOUBLE_EQ(stamp, 1.25);
-  latch.OnResult({{{hi::AreaCategory::kSafe, false}}}, 1.5);
-  ASSERT_TRUE(latch.Latest(&c, &stamp));
+  EXPECT_DOUBLE_EQ(arrival, 1.25);
+  latch.OnResult({{{hi::AreaCategory::kSafe, false}}}, 1.5, 1.5);
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
   EXPECT_EQ(c, hi::AreaCategory::kSafe);
   EXPECT_EQ(latch.messages(), 2u);
+}
+
+// Spec §2.4.2 SurroundingRecognitionResult: "every message carries at least one category" to show the
+// subsystem is alive. An empty message is no sign of life: it is dropped, and the last valid one's arrival
+// stays the latest.
+TEST(SurroundingLatch, SurroundingRecognitionResult_EmptyMessageIsNotASignOfLife) {
+  SurroundingLatch latch;
+  hi::AreaCategory c;
+  double arrival;
+  EXPECT_FALSE(latch.OnResult({}, 1.0, 1.0));
+  EXPECT_FALSE(latch.Latest(&c, &arrival));
+  EXPECT_TRUE(latch.OnResult(Report(hi::AreaCategory::kSafe), 2.0, 2.0));
+  EXPECT_FALSE(latch.OnResult({}, 3.0, 3.0));
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
+  EXPECT_DOUBLE_EQ(arrival, 2.0);
+  EXPECT_EQ(latch.messages(), 1u);
+  EXPECT_EQ(latch.rejected(), 2u);
+}
+
+// Liveness on the function's clock: the sender's stamps (minutes off: another process) only order the
+// messages; an older stamp is dropped unless the stream was silent (the sender restarted).
+TEST(SurroundingLatch, SurroundingRecognitionResult_LivenessOnTheFunctionsClockStampsOnlyOrder) {
+  SurroundingLatch latch(0.1);
+  hi::AreaCategory c;
+  double arrival;
+  EXPECT_TRUE(latch.OnResult(Report(hi::AreaCategory::kSafe), 500.0, 1.0));
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
+  EXPECT_DOUBLE_EQ(arrival, 1.0);
+  EXPECT_FALSE(latch.OnResult(Report(hi::AreaCategory::kDanger), 499.9, 1.05));  // out of order
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
+  EXPECT_EQ(c, hi::AreaCategory::kSafe);
+  EXPECT_TRUE(latch.OnResult(Report(hi::AreaCategory::kWarning), 3.0, 2.0));  // restarted after silence
+  ASSERT_TRUE(latch.Latest(&c, &arrival));
+  EXPECT_EQ(c, hi::AreaCategory::kWarning);
+  EXPECT_DOUBLE_EQ(arrival, 2.0);
 }
 
 planning::KinematicLimits Limits(const robot::RobotModel& model) {
@@ -110,7 +145,7 @@ TEST(ExecuteTrajectory, DangerStopsOnThePathAndSafeResumes) {
         // The sensor reports every 33 ms: danger between 0.6 s and 1.6 s, safe otherwise.
         if (static_cast<long>(std::lround(s.t * 1000)) % 33 == 0) {
           latch.OnResult(Report(s.t > 0.6 && s.t < 1.6 ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe),
-                         s.t);
+                         s.t, s.t);
         }
         if (s.t > 1.3 && s.t < 1.6)
           max_speed_in_danger_after_stop = std::max(max_speed_in_danger_after_stop, s.tcp_speed);
@@ -135,17 +170,18 @@ TEST(ExecuteTrajectory, WaitingForAPersonDoesNotCountAsMotionTimeButIsBounded) {
           if (static_cast<long>(std::lround(s.t * 1000)) % 33 == 0)
             latch.OnResult(
                 Report(s.t > 0.6 && s.t < danger_until ? hi::AreaCategory::kDanger : hi::AreaCategory::kSafe),
-                s.t);
+                s.t, s.t);
         });
   };
   const ExecutionOutcome waited = run(6.0, 600.0);
   ASSERT_TRUE(waited.ok()) << waited.message;
   EXPECT_GT(waited.duration_s, 6.0);  // longer than timeout_s: the standstill did not count
   const ExecutionOutcome gave_up = run(60.0, 2.0);
-  EXPECT_EQ(gave_up.status, ExecutionStatus::kTimeout);
-  EXPECT_EQ(
-      gave_up.message,
-      "the area category held the arm at a standstill for more than 2.0 s (a person in the danger area)");
+  EXPECT_EQ(gave_up.status, ExecutionStatus::kSafetyHoldTimeout);
+  EXPECT_EQ(gave_up.hold_cause, ExecutionOutcome::HoldCause::kIntrusion);
+  EXPECT_EQ(gave_up.message,
+            "an intrusion reported by the surrounding recognition subsystem held the arm at a standstill for "
+            "more than 2.0 s");
 }
 
 TEST(ExecuteTrajectory, StopRequestStopsOnThePath) {

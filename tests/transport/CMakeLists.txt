@@ -50,6 +50,14 @@ if(HCM_SYSTEM_PYTHON)
             ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
   set_tests_properties(transport_cell_pick_over_grpc PROPERTIES LABELS transport TIMEOUT 600
                        PASS_REGULAR_EXPRESSION "PASSED")
+  # The other order: the function first (its subsystems on reserved ports, started after it), its clock
+  # 4 minutes ahead of theirs.
+  add_test(NAME transport_cell_pick_function_first_clocks_offset
+    COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py
+            $<TARGET_FILE:hcm> cell-pick-function-first ${CMAKE_CURRENT_SOURCE_DIR}/cell_pick_command.json
+            ${CMAKE_SOURCE_DIR}/datasets/cells/default.yaml)
+  set_tests_properties(transport_cell_pick_function_first_clocks_offset PROPERTIES LABELS transport TIMEOUT 600
+                       PASS_REGULAR_EXPRESSION "PASSED")
   # A work detection behind TLS + token, used by the function through --subsystem-tls-*.
   add_test(NAME transport_cell_remote_subsystem_tls
     COMMAND ${HCM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_against_server.py

@@ -109,6 +109,7 @@ TEST(TransportConvert, AbsentFrameIdStaysAbsentAndZeroStaysZero) {
 TEST(TransportConvert, MissingMandatoryFieldsAreNamed) {
   pb::WorkCommand command;
   command.set_command_id(3);
+  command.set_workpiece_type_id(2);
   hi::WorkCommand out;
   hi::ValidationReport report;
   FromProto(command, &out, report);
@@ -125,6 +126,48 @@ TEST(TransportConvert, MissingMandatoryFieldsAreNamed) {
   report = {};
   FromProto(list, &detections, report);
   EXPECT_EQ(Lines(report), "/workpieces/0/pose: missing mandatory field 'pose'");
+}
+
+// Spec §2.4.1: commandId, workpieceTypeId, subsystemId, success, cycleTime, present, intruded are
+// mandatory. On the wire an unset number must not read as 0 (command 0, type 0) or an unset flag as false.
+TEST(TransportConvert, MandatoryNumberMissingOnTheWireIsNamedNotReadAsZero) {
+  pb::WorkCommand command;
+  ToProto(Box(), command.mutable_work_area());
+  hi::WorkCommand out;
+  hi::ValidationReport report;
+  FromProto(command, &out, report);
+  EXPECT_EQ(Lines(report),
+            "/commandId: missing mandatory field 'commandId'\n/workpieceTypeId: missing mandatory field "
+            "'workpieceTypeId'");
+  command.set_command_id(0);  // set to 0: present
+  command.set_workpiece_type_id(0);
+  report = {};
+  FromProto(command, &out, report);
+  EXPECT_TRUE(report.ok()) << Lines(report);
+
+  pb::WorkResult result;
+  result.add_errors()->set_message("x");
+  hi::WorkResult result_out;
+  report = {};
+  FromProto(result, &result_out, report);
+  EXPECT_EQ(Lines(report),
+            "/commandId: missing mandatory field 'commandId'\n/success: missing mandatory field "
+            "'success'\n/cycleTime: missing mandatory field 'cycleTime'\n/errors/0/subsystemId: missing "
+            "mandatory field 'subsystemId'");
+
+  pb::SurroundingRecognitionResult s;
+  s.add_intrusions()->set_category(pb::AREA_CATEGORY_DANGER);
+  hi::SurroundingRecognitionResult s_out;
+  report = {};
+  FromProto(s, &s_out, report);
+  EXPECT_EQ(Lines(report), "/intrusions/0/intruded: missing mandatory field 'intruded'");
+
+  pb::WsRecognitionResult ws;
+  ToProto(Box(), ws.add_items()->mutable_presence()->mutable_area());
+  hi::WsRecognitionResult ws_out;
+  report = {};
+  FromProto(ws, &ws_out, report);
+  EXPECT_EQ(Lines(report), "/items/0/present: missing mandatory field 'present'");
 }
 
 TEST(TransportConvert, UnspecifiedEnumsAndEmptyOneofsAreNamed) {

@@ -322,6 +322,88 @@ TEST(TransportFunctionServer, UnreachableFunctionIsUnavailableAndThePortSaysFata
   EXPECT_NE(reception.message.find("unavailable"), std::string::npos);
 }
 
+// A transport failure before the command left says it was not received; the port form is fatalError
+// without maybe_received.
+TEST(TransportFunctionServer, SendWorkCommand_UnreachableFunctionSaysTheCommandWasNotReceived) {
+  Endpoint endpoint;
+  endpoint.address = "127.0.0.1:1";
+  FunctionClient client(endpoint);
+  auto result = client.Send(Command(4), Timeout(2));
+  EXPECT_EQ(result.status.code, hi::CallStatus::Code::kUnavailable);
+  EXPECT_NE(result.status.message.find("command 4 was not"), std::string::npos) << result.status.message;
+  EXPECT_FALSE(client.SendWorkCommand(Command(4)).maybe_received);
+}
+
+// A function that takes the command but answers after the deadline: the client says the command may have
+// been received (its result comes on the stream), not that the function is broken.
+class SlowPort final : public hi::ManipulationFunctionPort {
+ public:
+  hi::CommandReception SendWorkCommand(const hi::WorkCommand&) override {
+    ++calls;
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    return {};
+  }
+  std::atomic<int> calls{0};
+};
+
+TEST(TransportFunctionServer, SendWorkCommand_DeadlineAfterReceiptSaysItMayHaveBeenReceived) {
+  TempDir dir;
+  FunctionServer server(Cell::Config(dir.file("journal"), "127.0.0.1:0"));
+  SlowPort port;
+  std::string why;
+  ASSERT_TRUE(server.Start(port, &why)) << why;
+  Endpoint endpoint;
+  endpoint.address = server.bound_address();
+  FunctionClient client(endpoint);
+  auto result = client.Send(Command(5), Timeout(0.3));
+  EXPECT_EQ(result.status.code, hi::CallStatus::Code::kTimeout);
+  EXPECT_NE(result.status.message.find("the function may have received command 5"), std::string::npos)
+      << result.status.message;
+  EXPECT_EQ(port.calls, 1);
+  server.Stop();
+}
+
+// hcm's recovery operation over the network: fatal after a hardware fault until the cause is gone.
+class FaultyRunner final : public hm::WorkRunner {
+ public:
+  hm::WorkOutcome Run(const hm::AcceptedCommand&, const hi::CancellationToken&) override {
+    return {false, {{6, "the arm reported emergency-stop"}}, true};
+  }
+  bool Recover(std::string* why) override {
+    if (!cleared) *why = "the arm still reports emergency-stop";
+    return cleared;
+  }
+  std::atomic<bool> cleared{false};
+};
+
+TEST(TransportFunctionServer, RecoverLeavesTheFatalStateOverTheNetwork) {
+  TempDir dir;
+  FunctionServer server(Cell::Config(dir.file("journal"), "127.0.0.1:0"));
+  hi::FrameRegistry frames = hi::FrameRegistry::Default();
+  hi::SteadyClock clock;
+  FaultyRunner runner;
+  hm::CommandIntake intake(hm::IntakeConfig{}, frames, runner, server, clock);
+  std::string why;
+  ASSERT_TRUE(server.Start(intake, &why)) << why;
+  Endpoint endpoint;
+  endpoint.address = server.bound_address();
+  FunctionClient client(endpoint);
+  EXPECT_EQ(client.Send(Command(1), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+  intake.WaitIdle();
+  EXPECT_EQ(client.Send(Command(2), Timeout(5)).value->response, hi::WorkCommandResponse::kFatalError);
+  auto recovery = client.Recover(Timeout(5));
+  ASSERT_TRUE(recovery.ok()) << recovery.status.message;
+  EXPECT_FALSE(recovery.value->recovered);
+  EXPECT_EQ(recovery.value->message, "the arm still reports emergency-stop");
+  runner.cleared = true;
+  recovery = client.Recover(Timeout(5));
+  ASSERT_TRUE(recovery.ok()) << recovery.status.message;
+  EXPECT_TRUE(recovery.value->recovered);
+  EXPECT_EQ(client.Send(Command(3), Timeout(5)).value->response, hi::WorkCommandResponse::kReceived);
+  intake.WaitIdle();
+  server.Stop();
+}
+
 TEST(TransportFunctionServer, StartWithoutJournalIsRefused) {
   FunctionServer server(FunctionServerConfig{});
   hi::FrameRegistry frames = hi::FrameRegistry::Default();

@@ -11,9 +11,13 @@ client scenario against it and checks its output. Bounded: every wait has a time
              cell-tls COMMAND_JSON
                a work detection served with TLS and a token, used by the function with --subsystem-tls-*:
                reached with the token, refused (unauthenticated) without it
+             cell-pick-function-first COMMAND_JSON DEFAULT_CELL_YAML
+               the function started before its subsystems (on reserved ports), its clock 4 min ahead of
+               theirs: one pick succeeds
              cell-pick PYTHONPATH EXAMPLE COMMAND_JSON DEFAULT_CELL_YAML
                the default cell without its people and unknown obstacles (they would keep the arm standing
-               still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role ...`, the function by `hcm serve --role
+               still for half a minute on the wall clock), every subsystem served by its own `hcm serve --role
+               ...` (the safety sensors' on clocks 5 min ahead of the function's), the function by `hcm serve --role
                function` using them by address; one pick through `hcm client` (received, a second command
                busy, then a successful work result); the safety sensors' streams; a request in a camera frame refused by the cell's FrameIds; then the work detection hangs (SIGSTOP) and the
                next command, sent by the Python example, is received and fails naming it (timed out); then
@@ -126,14 +130,53 @@ def camera_frame_request(pythonpath, address):
                   "refused naming the field and the cell's camera")
 
 
+def free_port():
+    """A loopback port free now (for a server that starts after its client)."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def cell_pick_function_first(hcm, tmp, command, default_cell):
+    """The function starts first, on a clock 4 minutes ahead of its subsystems' (each process's simulated clock
+    starts when it does, and this one is offset by 240 s more): it reaches the subsystems once they come up,
+    judges the safety streams' liveness on its own clock (the stamps on theirs are minutes behind) and the pick
+    succeeds."""
+    cell = ["--cell", quiet_cell(default_cell, os.path.join(tmp, "quiet_cell.yaml"))]
+    roles = ("work-detection", "discharge-detection", "surrounding", "ws")
+    addresses = {role: f"127.0.0.1:{free_port()}" for role in roles}
+    servers = []
+    try:
+        remote = [arg for role, address in addresses.items() for arg in (f"--{role}", address)]
+        function, address = start([hcm, "serve", "--role", "function", "--listen", "127.0.0.1:0", "--journal",
+                                   os.path.join(tmp, "journal"), "--run-for", "600", "--clock-offset", "240",
+                                   *cell, *remote])
+        servers.append(function)
+        for role in roles:
+            server, _ = start([hcm, "serve", "--role", role, "--listen", addresses[role], "--run-for", "600", *cell])
+            servers.append(server)
+        done = run([hcm, "client", "--server", address, "send-command", command])
+        check(done.returncode == 0 and done.stdout.strip() == '"received"', "send-command received")
+        watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"], timeout=400)
+        result = json.loads(watched.stdout)
+        check(result["success"] is True and not result.get("errors"),
+              f"the pick succeeded with the function started first, its clock 4 min ahead: {result}")
+    finally:
+        for server in servers:
+            stop(server)
+
+
 def cell_pick(hcm, tmp, pythonpath, example, command, default_cell):
     cell = ["--cell", quiet_cell(default_cell, os.path.join(tmp, "quiet_cell.yaml"))]
     servers = []
     try:
         addresses = {}
         for role in ("work-detection", "discharge-detection", "surrounding", "ws"):
+            # The safety sensors' processes run on clocks 5 minutes ahead of the function's.
+            offset = ["--clock-offset", "300"] if role in ("surrounding", "ws") else []
             server, addresses[role] = start([hcm, "serve", "--role", role, "--listen", "127.0.0.1:0", "--run-for", "600",
-                                            *cell])
+                                            *offset, *cell])
             servers.append(server)
         remote = [arg for role, address in addresses.items() for arg in (f"--{role}", address)]
         function, address = start([hcm, "serve", "--role", "function", "--listen", "127.0.0.1:0", "--journal",
@@ -234,7 +277,8 @@ def cell_tls(hcm, tmp, command):
 
 def main():
     binary, scenario, rest = sys.argv[1], sys.argv[2], sys.argv[3:]
-    cell_scenarios = {"cell-pick": cell_pick, "cell-tls": cell_tls}
+    cell_scenarios = {"cell-pick": cell_pick, "cell-pick-function-first": cell_pick_function_first,
+                      "cell-tls": cell_tls}
     if scenario in cell_scenarios:
         with tempfile.TemporaryDirectory() as tmp:
             cell_scenarios[scenario](binary, tmp, *rest)
@@ -280,8 +324,23 @@ def main():
                 check(busy_free.returncode == 0, "idle again")
                 watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"])
                 check(len(watched.stdout.splitlines()) == 1, "exactly one line for --count 1")
+                # A hardware fault (the test double's workpiece type 99): fatalError until `hcm client recover`.
+                fault = os.path.join(tmp, "fault.json")
+                with open(fault, "w", encoding="utf-8") as f:
+                    json.dump(dict(json.load(open(command)), workpieceTypeId=99), f)
+                check(run([hcm, "client", "--server", address, "send-command", fault]).returncode == 0, "received")
+                watched = run([hcm, "client", "--server", address, "watch-results", "--count", "1"])
+                check(json.loads(watched.stdout)["success"] is False, "the faulted command failed")
+                refused = run([hcm, "client", "--server", address, "send-command", command])
+                check(refused.returncode == 1 and refused.stdout.strip() == '"fatalError"', "fatalError after the fault")
+                recovered = run([hcm, "client", "--server", address, "recover"])
+                check(recovered.returncode == 0 and recovered.stdout.strip() == "recovered", "hcm client recover")
+                again = run([hcm, "client", "--server", address, "send-command", command])
+                check(again.returncode == 0, "received after the recovery")
+                run([hcm, "client", "--server", address, "watch-results", "--count", "1"])
                 bad = run([hcm, "client", "--server", "127.0.0.1:1", "--timeout", "2", "send-command", command])
-                check(bad.returncode == 1 and "unavailable" in bad.stderr, "unreachable server: exit 1, unavailable")
+                check(bad.returncode == 1 and "unavailable" in bad.stderr and "was not" in bad.stderr,
+                      "unreachable server: exit 1, unavailable, the command not received")
             else:
                 sys.exit(f"unknown scenario {scenario}")
         finally:

@@ -242,6 +242,26 @@ TEST(TransportSubsystemServer, InvalidStreamMessagesAreDroppedAndCounted) {
   EXPECT_EQ(remote.stream_stats().messages, 1u);
 }
 
+// Spec §2.4.2: a surrounding message without any IntrusionInfo shows nothing alive. The remote client
+// drops it even without the cell's FrameIds (as `hcm serve --role function --surrounding ADDR` runs it).
+TEST(TransportSubsystemServer, SurroundingRecognitionResult_EmptyMessageDroppedWithoutAFrameRegistry) {
+  FakeSurrounding local;
+  SubsystemServer server(Loopback(), {.surrounding = &local});
+  std::string why;
+  ASSERT_TRUE(server.Start(&why)) << why;
+  RemoteConfig config = Remote(server.bound_address());
+  ASSERT_EQ(config.frames, nullptr);
+  RemoteSurroundingMonitor remote(config);
+  std::atomic<int> received{0};
+  hi::Subscription subscription =
+      remote.Subscribe([&](const hi::SurroundingRecognitionResult&, double) { ++received; });
+  ASSERT_TRUE(Eventually([&] { return local.stream.subscribers() == 1; }));
+  local.stream.Publish(hi::SurroundingRecognitionResult{}, 1.0);
+  local.stream.Publish(hi::SurroundingRecognitionResult{{{hi::AreaCategory::kSafe, false}}}, 2.0);
+  ASSERT_TRUE(Eventually([&] { return received == 1; }));
+  EXPECT_EQ(remote.stream_stats().invalid, 1u);
+}
+
 TEST(TransportSubsystemServer, WsStreamReconnectsAfterTheServerRestarts) {
   FakeWs first;
   auto server = std::make_unique<SubsystemServer>(Loopback(), SubsystemPorts{.ws = &first});

@@ -1,5 +1,6 @@
 // transport_test_server: `hcm serve --role function` (apps/src/serve_command.cpp's RunServe) with a test
-// double behind it — the real CommandIntake in front of a WorkRunner that succeeds every command at once —
+// double behind it — the real CommandIntake in front of a WorkRunner that succeeds every command at once
+// (except workpiece type 99: a fatal hardware fault) —
 // for the Python example and the `hcm client` tests. Options: --listen ADDR --journal FILE --run-for S
 // [--tls-cert FILE --tls-key FILE --token-file FILE].
 #include <iostream>
@@ -16,9 +17,15 @@ namespace {
 namespace hi = hcm::interface;
 namespace hm = hcm::manipulation;
 
+// Workpiece type kFaultType stands for a hardware fault during the work: the outcome is fatal (the function
+// answers fatalError until a recovery request).
+constexpr hi::WorkpieceTypeId kFaultType = 99;
+
 class InstantRunner final : public hm::WorkRunner {
  public:
-  hm::WorkOutcome Run(const hm::AcceptedCommand&, const hi::CancellationToken&) override {
+  hm::WorkOutcome Run(const hm::AcceptedCommand& command, const hi::CancellationToken&) override {
+    if (command.command.workpiece_type_id == kFaultType)
+      return {false, {{6, "the arm reported emergency-stop (test double)"}}, true};
     return {true, {}, false};
   }
 };
@@ -31,6 +38,7 @@ class TestFunction final : public hi::ManipulationFunctionPort {
   hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override {
     return intake_.SendWorkCommand(command);
   }
+  hi::RecoveryOutcome RequestRecovery() override { return intake_.RequestRecovery(); }
 
  private:
   hi::FrameRegistry frames_;

@@ -199,6 +199,8 @@ void FromProto(const pb::Property& in, hi::Property* out, hi::ValidationReport&,
 }
 void FromProto(const pb::WorkCommand& in, hi::WorkCommand* out, hi::ValidationReport& report,
                const std::string& path) {
+  if (!in.has_command_id()) Missing(report, path, "commandId");
+  if (!in.has_workpiece_type_id()) Missing(report, path, "workpieceTypeId");
   out->command_id = in.command_id();
   out->workpiece_type_id = in.workpiece_type_id();
   if (!in.has_work_area()) {
@@ -228,12 +230,17 @@ void FromProto(const pb::WorkCommandReception& in, hi::CommandReception* out, hi
   FromProto(in.response(), &out->response, report, Join(path, "response"));
   out->message = in.message();
 }
-void FromProto(const pb::ErrorInfo& in, hi::ErrorInfo* out, hi::ValidationReport&, const std::string&) {
+void FromProto(const pb::ErrorInfo& in, hi::ErrorInfo* out, hi::ValidationReport& report,
+               const std::string& path) {
+  if (!in.has_subsystem_id()) Missing(report, path, "subsystemId");
   out->subsystem_id = in.subsystem_id();
   out->message = in.message();
 }
 void FromProto(const pb::WorkResult& in, hi::WorkResult* out, hi::ValidationReport& report,
                const std::string& path) {
+  if (!in.has_command_id()) Missing(report, path, "commandId");
+  if (!in.has_success()) Missing(report, path, "success");
+  if (!in.has_cycle_time()) Missing(report, path, "cycleTime");
   out->command_id = in.command_id();
   out->success = in.success();
   out->cycle_time = in.cycle_time();
@@ -244,6 +251,7 @@ void FromProto(const pb::WorkResult& in, hi::WorkResult* out, hi::ValidationRepo
 }
 void FromProto(const pb::WorkpieceRecognitionResult& in, hi::WorkpieceRecognitionResult* out,
                hi::ValidationReport& report, const std::string& path) {
+  if (!in.has_workpiece_type_id()) Missing(report, path, "workpieceTypeId");
   out->workpiece_type_id = in.workpiece_type_id();
   if (!in.has_pose()) {
     Missing(report, path, "pose");
@@ -308,6 +316,7 @@ void FromProto(const pb::HumanObstacleInfo& in, hi::HumanObstacleInfo* out, hi::
         Missing(report, path, "area");
       else
         FromProto(in.presence().area(), &presence.area, report, Join(path, "area"));
+      if (!in.presence().has_present()) Missing(report, path, "present");
       presence.present = in.presence().present();
       *out = std::move(presence);
       return;
@@ -327,6 +336,7 @@ void FromProto(const pb::WsRecognitionResult& in, hi::WsRecognitionResult* out, 
 void FromProto(const pb::IntrusionInfo& in, hi::IntrusionInfo* out, hi::ValidationReport& report,
                const std::string& path) {
   FromProto(in.category(), &out->category, report, Join(path, "category"));
+  if (!in.has_intruded()) Missing(report, path, "intruded");
   out->intruded = in.intruded();
 }
 void FromProto(const pb::SurroundingRecognitionResult& in, hi::SurroundingRecognitionResult* out,

@@ -141,6 +141,18 @@ hi::CallResult<hi::CommandReception> FunctionClient::Send(const hi::WorkCommand&
   const grpc::Status status = impl_->stub->SendWorkCommand(&context, request, &response);
   if (!status.ok()) {
     hi::CallStatus s = detail::FromGrpc(status, impl_->who, options.timeout_s, options.cancel.cancelled());
+    // Whether the command may have reached the function: a deadline with the connection up may come after
+    // the server took it; a call that never had a connection (or that the server refused) did not.
+    const bool connected = impl_->channel->GetState(false) == GRPC_CHANNEL_READY;
+    if (s.code == hi::CallStatus::Code::kTimeout && !connected) {
+      s.code = hi::CallStatus::Code::kUnavailable;
+      s.message += " (no connection: command " + std::to_string(command.command_id) + " was not sent)";
+    } else if (s.code == hi::CallStatus::Code::kTimeout) {
+      s.message += "; the function may have received command " + std::to_string(command.command_id) +
+                   ": its result, if any, comes on the result stream";
+    } else if (s.code == hi::CallStatus::Code::kUnavailable) {
+      s.message += " (command " + std::to_string(command.command_id) + " was not received)";
+    }
     return {std::move(s), std::nullopt};
   }
   hi::CommandReception reception;
@@ -157,7 +169,29 @@ hi::CommandReception FunctionClient::SendWorkCommand(const hi::WorkCommand& comm
   hi::CallResult<hi::CommandReception> result = Send(command, hi::CallOptions{});
   if (result.ok()) return *result.value;
   return {hi::WorkCommandResponse::kFatalError,
-          std::string(hi::ToString(result.status.code)) + ": " + result.status.message};
+          std::string(hi::ToString(result.status.code)) + ": " + result.status.message,
+          result.status.code == hi::CallStatus::Code::kTimeout};
+}
+
+hi::CallResult<hi::RecoveryOutcome> FunctionClient::Recover(const hi::CallOptions& options) {
+  using R = hi::CallResult<hi::RecoveryOutcome>;
+  if (options.cancel.cancelled())
+    return R::Error(hi::CallStatus::Code::kCancelled, "cancelled by the caller");
+  grpc::ClientContext context;
+  detail::PrepareContext(context, impl_->endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
+  pb::RecoverResponse response;
+  const grpc::Status status = impl_->stub->Recover(&context, pb::RecoverRequest(), &response);
+  if (!status.ok())
+    return {detail::FromGrpc(status, impl_->who, options.timeout_s, options.cancel.cancelled()),
+            std::nullopt};
+  return R::Ok({response.recovered(), response.message()});
+}
+
+hi::RecoveryOutcome FunctionClient::RequestRecovery() {
+  hi::CallResult<hi::RecoveryOutcome> result = Recover(hi::CallOptions{});
+  if (result.ok()) return *result.value;
+  return {false, std::string(hi::ToString(result.status.code)) + ": " + result.status.message};
 }
 
 hi::Subscription FunctionClient::WatchResults(WorkResultCallback callback) {

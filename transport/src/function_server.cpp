@@ -81,6 +81,17 @@ struct FunctionServer::Impl final : public pb::ManipulationFunction::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status Recover(grpc::ServerContext* context, const pb::RecoverRequest*,
+                       pb::RecoverResponse* response) override {
+    if (grpc::Status auth = detail::CheckAuth(*context, config.listen.bearer_token); !auth.ok()) return auth;
+    hi::ManipulationFunctionPort* port = function.load();
+    if (port == nullptr) return {grpc::StatusCode::UNAVAILABLE, "the function is not started"};
+    const hi::RecoveryOutcome outcome = port->RequestRecovery();
+    response->set_recovered(outcome.recovered);
+    response->set_message(outcome.message);
+    return grpc::Status::OK;
+  }
+
   void Publish(const hi::WorkResult& result) {
     std::string why;
     if (journal.is_open() && journal.Append(result, &why)) {

@@ -61,6 +61,23 @@ hi::CallResult<Value> Finish(const grpc::Status& status, const Proto& response, 
   return hi::CallResult<Value>::Ok(std::move(value));
 }
 
+// A stream message's meaning. The surrounding result's rules need no FrameIds (at least one IntrusionInfo,
+// no contradicting categories): always checked, so an empty message never counts as a sign of life. A WS
+// result's positions are checked against the registry when the client has one.
+hi::ValidationReport ValidateStreamMessage(const hi::SurroundingRecognitionResult& result,
+                                           const hi::FrameRegistry* frames) {
+  hi::ValidationContext context;
+  context.frames = frames;
+  return hi::Validate(result, context);
+}
+hi::ValidationReport ValidateStreamMessage(const hi::WsRecognitionResult& result,
+                                           const hi::FrameRegistry* frames) {
+  if (frames == nullptr) return {};
+  hi::ValidationContext context;
+  context.frames = frames;
+  return hi::Validate(result, context);
+}
+
 // One stream subscription: a thread that keeps the stream open and reconnects with backoff.
 template <class Service, class Update, class Result>
 class StreamWorker {
@@ -118,11 +135,7 @@ class StreamWorker {
         Result result;
         hi::ValidationReport report;
         convert::FromProto(update.result(), &result, report, "/result");
-        if (report.ok() && frames_ != nullptr) {
-          hi::ValidationContext vc;
-          vc.frames = frames_;
-          report.Append(hi::Validate(result, vc));
-        }
+        if (report.ok()) report.Append(ValidateStreamMessage(result, frames_));
         if (!report.ok()) {
           ++stats_->invalid;
           continue;

@@ -55,6 +55,9 @@ struct SimCellOptions {
   bool with_discharge_detection = true;  // the optional subsystems, present by default
   bool with_surrounding = true;
   bool with_ws = true;
+  // false: the cell's work detection has no end-effector data registered, so it reports poses without
+  // grasp poses (spec §2.4.1) and the function uses its own grasps (FunctionCell::workpiece_grasps).
+  bool detection_reports_grasps = true;
   bool realtime = false;  // pace the simulation to the wall clock
   manipulation::PickPlaceConfig function;
   hw_sim::WorldOptions world;

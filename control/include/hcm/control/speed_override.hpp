@@ -137,6 +137,8 @@ class AreaArbiter {
   // True while the subsystem counts as silent (never reported, or last report older than the timeout).
   bool silent() const { return silent_; }
   double last_report_time() const { return last_report_; }
+  // The latest time given to OnReport or Update (reports must not be older).
+  double last_time() const { return last_now_; }
 
  private:
   void Mark(int category_index, double now);

@@ -58,6 +58,9 @@ struct WorldOptions {
   bool pace_to_wall_clock = false;
   double real_time_factor = 1.0;  // simulated s per wall s when paced (> 0)
   std::string datasets_dir;       // empty: DefaultDatasetsDir()
+  // The clock's first reading, s (≥ 0): e.g. processes whose clocks disagree. The cell's people and obstacle
+  // schedules are times on this clock.
+  double clock_start_s = 0.0;
 };
 
 class World {

@@ -148,8 +148,10 @@ class FrameRegistry {
 Eigen::Vector3d EulerZyxFromRotation(const Eigen::Matrix3d& R);
 Eigen::Matrix3d RotationFromEulerZyx(const Eigen::Vector3d& yaw_pitch_roll);
 
-// The axis-aligned box, in the root world frame (metres), spanned by an Area3D's two corners (either order;
-// each corner in its own world FrameId). Throws FrameError for an unknown FrameId or a wrong value count.
+// The axis-aligned box, in the root world frame (metres), that holds an Area3D (corners in either order).
+// With both corners in one FrameId the area is the box axis-aligned in that frame (spec §2.4.1), so for a
+// frame rotated against the world this is the hull of its eight corners; corners in two FrameIds span a box
+// axis-aligned in the world. Throws FrameError for an unknown FrameId or a wrong value count.
 Eigen::AlignedBox3d AreaWorldBox(const FrameRegistry& frames, const Area3D& area);
 
 }  // namespace hcm::interface

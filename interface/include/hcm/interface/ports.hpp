@@ -84,6 +84,16 @@ struct CallResult {
 struct CommandReception {
   WorkCommandResponse response = WorkCommandResponse::kReceived;
   std::string message;  // empty for kReceived; why otherwise (e.g. "busy: command 7 is running")
+  // Over a network only: the call ended (deadline) after the request may have reached the function, so the
+  // command may have been received although the answer says kFatalError; its result, if any, comes later.
+  bool maybe_received = false;
+};
+
+// What a recovery request achieved (an hcm extension of the spec's operations: the spec says a fatalError
+// "needs some recovery" and leaves how to the implementation).
+struct RecoveryOutcome {
+  bool recovered = false;  // true: the function takes commands again (also when it was not fatal)
+  std::string message;     // why not, when not
 };
 
 // ---------------------------------------------------------------------------------------------------------
@@ -107,6 +117,8 @@ class ManipulationFunctionPort {
   // kBusy). A command that fails validation is received and answered at once by a failed WorkResult that
   // lists every problem (subsystem kUpperApplication), so nothing sent is lost.
   virtual CommandReception SendWorkCommand(const WorkCommand& command) = 0;
+  // Leaves the fatal state once its cause is gone (e.g. the e-stop released). Thread-safe.
+  virtual RecoveryOutcome RequestRecovery() { return {false, "this function cannot be recovered remotely"}; }
 };
 
 // ---------------------------------------------------------------------------------------------------------
@@ -173,7 +185,8 @@ class SurroundingMonitor {
   // "set monitoring areas": replaces every area. kFailed in the SetResult when some area could not be set
   // (invalid, or more than the sensor supports); the status is non-ok only when the call itself failed.
   // Called at a slow rate (e.g. once per planned trajectory), never from the control loop.
-  virtual CallResult<SetResult> SetMonitoringAreas(const AreaSettingList& areas, const CallOptions& options) = 0;
+  virtual CallResult<SetResult> SetMonitoringAreas(const AreaSettingList& areas,
+                                                   const CallOptions& options) = 0;
   // The surrounding recognition stream. Every message carries at least one IntrusionInfo (liveness).
   virtual Subscription Subscribe(SurroundingCallback callback) = 0;
 };

@@ -8,7 +8,8 @@
 // Guarantees (tested):
 // - SendWorkCommand never blocks on running work and is safe from any number of threads.
 // - While a command runs, every other command is answered kBusy; after a hardware fault (WorkOutcome with
-//   fatal = true, or EnterFatal()), every command is answered kFatalError until Recover() succeeds.
+//   fatal = true, EnterFatal(), or WorkRunner::HardwareFault() while idle: polled at every command and every
+//   IntakeConfig::supervision_period_s), every command is answered kFatalError until Recover() succeeds.
 // - A command that fails validation (decoding problems, unknown FrameId, unknown workpiece type, an unknown
 //   or malformed property, ...) is answered kReceived and then a failed WorkResult that lists every problem
 //   with subsystem ID upper-application: nothing sent is lost, and the function does not become busy.
@@ -50,6 +51,9 @@ struct IntakeConfig {
   // The workpiece types the work detection subsystem knows; empty = not checked at intake.
   std::set<hi::WorkpieceTypeId> known_workpiece_types;
   bool strict_area_order = false;  // reject areas given end → start (default: warn and accept)
+  // While no command runs, WorkRunner::HardwareFault() is polled this often (wall s; 0 = only when a
+  // command arrives): a fault while idle makes the function fatal at once, not at the next command.
+  double supervision_period_s = 0.05;
 
   bool IsValid(std::string* why) const;
 };
@@ -79,6 +83,10 @@ class WorkRunner {
     (void)why;
     return true;
   }
+  // A hardware fault present now (e-stop, drive fault, end-effector fault), in words; nullopt when none.
+  // Called by the intake while no command runs (at each command and every supervision period), from any
+  // thread: must be thread-safe and quick.
+  virtual std::optional<std::string> HardwareFault() { return std::nullopt; }
 };
 
 // Parses and checks the "arm", "speed" and "grasp" properties; every problem goes into `report` with the
@@ -103,6 +111,8 @@ class CommandIntake final : public hi::ManipulationFunctionPort {
   void EnterFatal(const std::string& reason);
   // Leaves the fatal state if the runner can recover. Returns false (with `why`) otherwise.
   bool Recover(std::string* why = nullptr);
+  // The port's form of Recover (e.g. for a recover call over the network).
+  hi::RecoveryOutcome RequestRecovery() override;
 
   // Blocks until no command runs and every result has been delivered (for demos and tests).
   void WaitIdle();
@@ -115,6 +125,9 @@ class CommandIntake final : public hi::ManipulationFunctionPort {
  private:
   void WorkerLoop();
   void DispatcherLoop();
+  void SupervisionLoop();
+  // Enters the fatal state when the runner reports a hardware fault and no command runs.
+  void CheckHardware();
   void Publish(hi::WorkResult result);
 
   const IntakeConfig config_;
@@ -140,6 +153,8 @@ class CommandIntake final : public hi::ManipulationFunctionPort {
 
   std::thread worker_;
   std::thread dispatcher_;
+  std::thread supervisor_;
+  std::condition_variable supervision_cv_;
 };
 
 }  // namespace hcm::manipulation

@@ -26,17 +26,33 @@ namespace hcm::manipulation {
 namespace hi = hcm::interface;
 
 // The riskiest intruded category of the latest surrounding message (safe when nothing is intruded), with
-// its stamp. Write from any thread, read from the control loop; lock-free.
+// the time it arrived. Liveness is judged on the function's clock at arrival: the sender's stamp is on the
+// sender's clock, which may be minutes off (another process, started at another time), so it only orders
+// messages. Rules (spec §2.4.2: "every message carries at least one category" to show the subsystem is
+// alive):
+// - a message without any IntrusionInfo is invalid: it is dropped (counted in rejected()) and does not count
+//   as a sign of life;
+// - a message whose sender stamp is older than the last accepted one is out of order and dropped, unless the
+//   last accepted one arrived more than restart_gap_s ago (the sender restarted with a new clock: its stamps
+//   begin again lower).
+// OnResult from one thread at a time (the stream's); Latest from the control loop; lock-free.
 class SurroundingLatch {
  public:
-  void OnResult(const hi::SurroundingRecognitionResult& result, double stamp_s);
-  // False before the first message.
-  bool Latest(hi::AreaCategory* category, double* stamp_s) const;
+  explicit SurroundingLatch(double restart_gap_s = 0.5) : restart_gap_s_(restart_gap_s) {}
+  // Returns whether the message was accepted.
+  bool OnResult(const hi::SurroundingRecognitionResult& result, double sender_stamp_s, double arrival_s);
+  // The latest accepted message's category and arrival time (function's clock). False before the first.
+  bool Latest(hi::AreaCategory* category, double* arrival_s) const;
   std::uint64_t messages() const { return sequence_.load(std::memory_order_acquire); }
+  std::uint64_t rejected() const { return rejected_.load(std::memory_order_acquire); }
 
  private:
-  std::atomic<std::uint64_t> packed_{0};  // category (2 bits) | stamp in µs (62 bits)
+  const double restart_gap_s_;
+  std::atomic<std::uint64_t> packed_{0};  // category (2 bits) | arrival in µs (62 bits)
   std::atomic<std::uint64_t> sequence_{0};
+  std::atomic<std::uint64_t> rejected_{0};
+  double last_sender_stamp_ = 0.0;  // of the last accepted message (writer's only)
+  double last_arrival_ = 0.0;
 };
 
 // Samples a planning trajectory at the control period for the follower (positions, velocities,
@@ -49,8 +65,9 @@ enum class ExecutionStatus {
   kHardwareStop,       // e-stop or drive fault (the hardware status says which)
   kControlFault,       // tracking supervision latched a fault; the arm was stopped on its path
   kCancelled,          // the caller's token was cancelled; the arm was stopped on its path
-  kTimeout,            // not settled within ExecutionOptions::timeout_s of moving time, or held at a
-                       // standstill by the area category for longer than safety_wait_timeout_s
+  kTimeout,            // not settled within ExecutionOptions::timeout_s of moving time
+  kSafetyHoldTimeout,  // held at a standstill by the area category for longer than safety_wait_timeout_s;
+                       // ExecutionOutcome::hold_cause says whether by an intrusion or by silence
   kInvalidTrajectory,  // the controller refused the trajectory (message says why)
 };
 const char* ToString(ExecutionStatus status);
@@ -82,6 +99,9 @@ struct ExecutionOptions {
   // The category the loop reports every tick when there is no surrounding subsystem (surrounding == null):
   // the integrator's choice for a cell without area monitoring (the spec makes that subsystem optional).
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
+  // The least risky category the loop reports (every tick, with or without a surrounding subsystem): e.g.
+  // caution while the surrounding subsystem has not taken the function's monitoring areas.
+  hi::AreaCategory category_floor = hi::AreaCategory::kSafe;
   // Stop on the path and report kCancelled as soon as this returns true (checked every tick; e.g. an
   // obstacle reported on the remaining path). May be empty.
   std::function<bool()> stop_request;
@@ -101,6 +121,8 @@ struct ExecutionOutcome {
   // Seconds in the warning category with a measured TCP speed above its cap (beyond the transition).
   double warning_overspeed_s = 0.0;
   hi::HardwareStatus hardware = hi::HardwareStatus::kOk;
+  // kSafetyHoldTimeout: what held the arm at the end of the wait.
+  enum class HoldCause { kNone, kIntrusion, kSilence, kNoMonitor } hold_cause = HoldCause::kNone;
   bool ok() const { return status == ExecutionStatus::kCompleted; }
 };
 

@@ -2,24 +2,31 @@
 // CommandIntake). Every neighbour is a port; the runner never sees the simulator or the detectors.
 //
 //  1. recognise: WorkDetection::RecognizeWorkpieces(type, work area) → candidates in the world frame (via
-//     the FrameId registry), best graspability first; a detection error, or no candidate with a grasp →
-//     failure naming the work-detection subsystem, and no motion;
+//     the FrameRegistry), best graspability first; a detection without a grasp pose gets the function's own
+//     grasps for the type (FunctionCell::workpiece_grasps); a detection error, or no candidate → failure
+//     naming the work-detection subsystem, and no motion;
 //  2. destination: DischargeDetection::DetectDischargePosition(candidate area, type) when that subsystem is
 //     present and the command has a candidate area; else (or when it fails and the command has one) the
-//     command's discharge pose; else a failure saying so (naming the discharge subsystem when it failed);
+//     command's discharge pose; else a failure naming the upper application (the discharge subsystem first
+//     when it failed). The part is let go in the destination's orientation (PlaceOrientation);
 //  3. plan: for each candidate (at most max_candidates), PickPlacePlanner over the IK branches, against the
-//     static cell plus what the WS subsystem currently reports; the first that plans is taken; none →
-//     failure naming the function with each candidate's reason, no motion;
+//     static cell plus what the WS subsystem currently reports (point voxels, present PresenceInfo boxes);
+//     the first that plans is taken; none → failure naming the function with each candidate's reason;
 //  4. areas: SurroundingMonitor::SetMonitoringAreas with the layered areas of monitoring_areas.hpp sized
-//     from the swept volume of the whole plan (when that subsystem is present; a refusal fails the command
-//     before any motion, naming it);
+//     from the swept volume of the whole plan (when that subsystem is present), again after each replan; a
+//     refusal is handled per PickPlaceConfig::areas_refused;
 //  5. execute segment by segment through ArmHardware (ExecuteTrajectory, 1 kHz), gripping after the approach
 //     and releasing after the place (Gripper); when new WS data puts an obstacle on the remaining path of a
 //     segment, the arm stops on its path and the rest of that segment is replanned from where it stopped
 //     (at most max_replans times per command, waiting replan_wait_s between attempts);
-//  6. the outcome: success, or ErrorInfos with subsystem IDs (subsystem_ids.hpp). A hardware stop (e-stop,
-//     drive fault) or a latched control fault makes the outcome fatal: the intake then answers fatalError
-//     until Recover() succeeds.
+//  6. the outcome: success (no ErrorInfo: what went wrong without failing is in CommandRecord::notes), or
+//     ErrorInfos with subsystem IDs (subsystem_ids.hpp). A hardware stop (e-stop, drive fault) or a latched
+//     control fault makes the outcome fatal: the intake then answers fatalError until Recover() succeeds;
+//     HardwareFault() lets the intake see a fault while no command runs.
+//
+// Streams: surrounding and WS messages are placed on the function's clock at their arrival (the sender's
+// stamps are on its own clock); surrounding messages without any IntrusionInfo are dropped
+// (SurroundingLatch).
 //
 // Compute time: with charge_compute_time, the wall time spent recognising, detecting the discharge pose and
 // planning is spent holding the arm still (cycles of the hardware), so that in simulation the cycle time
@@ -70,8 +77,23 @@ struct PickPlaceConfig {
   double lift_above_area = 0.06;    // m ... and at least this far above the top of the work area (≥ 0)
   double place_distance = 0.08;     // m, pre-place offset above the release pose (> 0)
   double release_height = 0.02;     // m, the part's origin this far above the destination when let go (≥ 0)
-  int max_candidates = 6;           // detections tried per command (≥ 1)
-  double planning_time_s = 2.0;     // per candidate (> 0)
+  // The destination pose's orientation (WorkCommand.dischargePose, DischargePositionResult.dischargePose):
+  enum class PlaceOrientation {
+    kAsCommanded,  // the part is let go in the destination's orientation, or an orientation equivalent to it
+                   // by the part's symmetries (FunctionCell::workpiece_symmetries): the one nearest the
+                   // orientation it was picked in; a candidate whose arm cannot reach it fails with
+                   // place-unreachable, and the command with every candidate's reason
+    kKeepPicked,   // the integrator's opt-out: the part keeps its picked orientation (position only)
+  };
+  PlaceOrientation place_orientation = PlaceOrientation::kAsCommanded;
+  int max_candidates = 6;  // candidates (a detection with one grasp) tried per command (≥ 1)
+  // A detection without a grasp pose: the function's own grasps for the type (FunctionCell::
+  // workpiece_grasps, for this cell's end-effector) placed by the detected pose, at most this many per
+  // detection, the least tilted first (≥ 1) ...
+  int grasps_per_detection = 3;
+  // ... and none whose approach is more than this far off straight down, deg (0..180).
+  double max_grasp_tilt_deg = 60.0;
+  double planning_time_s = 2.0;  // per candidate (> 0)
   double detection_timeout_s = 10.0;
   double discharge_timeout_s = 10.0;
   double areas_timeout_s = 2.0;
@@ -96,6 +118,15 @@ struct PickPlaceConfig {
   double ws_memory_s = 0.5;
   bool charge_compute_time = true;
   hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
+  // setMonitoringAreas is optional in the spec (§2.4.3): what the function does when the surrounding
+  // subsystem does not take its areas (answers `failed`, times out, does not implement the operation).
+  enum class AreasRefusedPolicy {
+    kFailCommand,     // fail the command before any motion, naming the surrounding subsystem
+    kProceedAtFloor,  // run the motion with at least areas_refused_floor's speed (the subsystem's intrusion
+                      // reports still apply on top); noted in the command's record, not in its result
+  };
+  AreasRefusedPolicy areas_refused = AreasRefusedPolicy::kProceedAtFloor;
+  hi::AreaCategory areas_refused_floor = hi::AreaCategory::kCaution;
   SeparationParameters separation;
   planning::PickPlaceOptions pick_place;
   // The planner as the cell uses it: the full jerk limits in the timing (PlannerConfig's default of 0.45
@@ -119,6 +150,18 @@ struct FunctionCell {
   // the carry (the transfer and its replans, the pre-place check) with that box's spheres at the TCP, placed
   // by the grasp. A type without a box is carried as if the tool held nothing.
   std::map<hi::WorkpieceTypeId, Eigen::AlignedBox3d> workpiece_boxes;
+  // Each workpiece type's grasps as the function knows them (e.g. from the workpiece registry, symmetric
+  // copies included): the TCP in the part's model frame M (X_M_G, z into the part) and the end-effector
+  // they are for. Used when the work detection gives no grasp pose (spec §2.4.1: graspPose is optional,
+  // present only when end-effector data is registered in the detection subsystem).
+  struct Grasp {
+    Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();
+    hi::GripperKind kind = hi::GripperKind::kVacuum;
+  };
+  std::map<hi::WorkpieceTypeId, std::vector<Grasp>> workpiece_grasps;
+  // Each type's symmetries (transforms of its model frame that map the part onto itself, identity first):
+  // a destination orientation and its symmetric copies are the same placement.
+  std::map<hi::WorkpieceTypeId, std::vector<Eigen::Isometry3d>> workpiece_symmetries;
   hi::FrameRegistry frames = hi::FrameRegistry::Default();
   control::ControllerConfig controller;
 };
@@ -127,9 +170,14 @@ struct FunctionCell {
 struct CommandRecord {
   hi::CommandId command_id = 0;
   bool success = false;
-  std::string failure;                        // first error message, empty on success
+  std::string failure;  // first error message, empty on success
+  // What went wrong without failing the command (a success carries no ErrorInfo): e.g. a discharge
+  // detection failure made up for by the command's pose, monitoring areas the surrounding subsystem refused.
+  std::vector<std::string> notes;
   int candidates = 0;                         // detections returned
   int candidate_used = -1;                    // index of the candidate that was picked
+  bool own_grasp = false;                     // its grasp was the function's (the detection gave none)
+  int areas_set = 0;                          // setMonitoringAreas calls (one per plan and per replan)
   std::string destination;                    // "discharge detection" | "command discharge pose"
   double recognise_s = 0.0;                   // wall s
   double discharge_s = 0.0;                   // wall s
@@ -153,6 +201,8 @@ class PickPlaceRunner final : public WorkRunner {
 
   WorkOutcome Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) override;
   bool Recover(std::string* why) override;
+  // The arm's or the end-effector's fault now, in words (thread-safe: the ports' status calls are).
+  std::optional<std::string> HardwareFault() override;
 
   // Called every control tick of every motion (on the worker thread): for timelines and truth checks.
   void SetTickObserver(TickObserver observer);

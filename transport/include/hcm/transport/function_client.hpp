@@ -1,9 +1,13 @@
 // FunctionClient: the upper application's side of hcm.v1.ManipulationFunction (function.proto).
 //
-// - Send(): "send work command" with a deadline; transport failures are a CallStatus (kUnavailable,
-//   kTimeout, kInvalidArgument naming the field, ...). As a ManipulationFunctionPort, SendWorkCommand() maps
-//   a transport failure to kFatalError with the reason ("unavailable: the function at 127.0.0.1:50051 ..."),
-//   since a function that cannot be reached cannot take work until the link is recovered.
+// - Send(): "send work command" with a deadline; transport failures are a CallStatus: kUnavailable when
+//   the command did not reach the function (no connection, refused: "... was not sent"), kTimeout when the
+//   deadline passed with the connection up, i.e. after the function may have received it ("... may have
+//   received command 7: its result, if any, comes on the result stream"), kInvalidArgument naming the field.
+//   As a ManipulationFunctionPort, SendWorkCommand() maps a transport failure to kFatalError with the reason
+//   (a function that cannot be reached cannot take work until the link is recovered), and sets
+//   CommandReception::maybe_received after a deadline.
+// - Recover(): hcm's recovery operation (function.proto Recover): leaves the fatal state, or says why not.
 // - WatchResults(): subscribes to the result stream. Each WorkResult is handed to the callback exactly once
 //   per FunctionClient, then acknowledged by its command ID, so the server does not send it again; on a
 //   broken stream it reconnects with backoff (Endpoint::initial_backoff_s .. max_backoff_s) and the server
@@ -39,6 +43,9 @@ class FunctionClient final : public hi::ManipulationFunctionPort {
   hi::CallResult<hi::CommandReception> Send(const hi::WorkCommand& command, const hi::CallOptions& options);
   // Port form with a 5 s deadline (see above).
   hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override;
+  hi::CallResult<hi::RecoveryOutcome> Recover(const hi::CallOptions& options);
+  // Port form with a 5 s deadline: a transport failure is "not recovered" with the reason.
+  hi::RecoveryOutcome RequestRecovery() override;
 
   // One subscription at a time per FunctionClient is typical; several are allowed and share the
   // deduplication. Destroying the Subscription stops the stream and waits for a running callback.

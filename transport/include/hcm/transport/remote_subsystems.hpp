@@ -36,9 +36,10 @@ namespace hi = hcm::interface;
 // Shared by the four clients.
 struct RemoteConfig {
   Endpoint endpoint;
-  // Validates answers with the interface's Validate() against this registry; nullptr = shape checks only
-  // (mandatory fields, enum values), since the client may not know the cell's FrameIds. Must outlive the
-  // client.
+  // Validates answers with the interface's Validate() against this registry; nullptr = shape checks
+  // (mandatory fields, enum values) and the checks that need no FrameIds (a surrounding message without any
+  // IntrusionInfo is invalid and dropped, never a sign of life), since the client may not know the cell's
+  // FrameIds. Must outlive the client.
   const hi::FrameRegistry* frames = nullptr;
 
   bool IsValid(std::string* why) const { return endpoint.IsValid(why); }
