@@ -247,8 +247,11 @@ TEST_P(CellWithout, OptionalSubsystemAbsent_PartsArePlacedWithoutCollisions) {
   EXPECT_EQ(out.parts_placed, out.succeeded);
   EXPECT_EQ(out.collision_samples, 0) << Describe(out.collision_events);
   EXPECT_EQ(out.speed_limit_violations(), 0);
-  for (const manipulation::CommandRecord& r : out.records)
-    if (r.success) EXPECT_EQ(r.own_grasp, !a.grasp_poses);
+  for (const manipulation::CommandRecord& r : out.records) {
+    if (r.success) {
+      EXPECT_EQ(r.own_grasp, !a.grasp_poses);
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Conformance, CellWithout,
@@ -256,7 +259,7 @@ INSTANTIATE_TEST_SUITE_P(Conformance, CellWithout,
                                            Absence{"SurroundingSubsystem", true, false, true},
                                            Absence{"WsAndSurroundingSubsystems", false, false, true},
                                            Absence{"GraspPosesFromWorkDetection", true, true, false}),
-                         [](const ::testing::TestParamInfo<Absence>& info) { return info.param.name; });
+                         [](const ::testing::TestParamInfo<Absence>& param) { return param.param.name; });
 
 }  // namespace
 }  // namespace hcm::apps

@@ -55,6 +55,7 @@ TEST(Conformance, WorkpieceRecognitionResult_GraspPoseOptional_FunctionUsesItsOw
 TEST(Conformance, SetMonitoringAreas_Optional_RefusedAreasMoveAtCautionSpeed) {
   hw_sim::CellConfig config = QuietCell();
   config.surrounding.max_areas = 1;  // fewer than the function's layered areas: every setting is refused
+  config.initial_areas.settings.resize(1);
   SimCell cell(config, Deterministic());
   const hi::WorkResult r = RunOne(cell, cell.Command(1, 1));
   EXPECT_TRUE(r.success) << Errors(r);
@@ -71,6 +72,7 @@ TEST(Conformance, SetMonitoringAreas_Optional_RefusedAreasMoveAtCautionSpeed) {
 TEST(Conformance, SetMonitoringAreas_Optional_FailCommandPolicyFailsBeforeMotion) {
   hw_sim::CellConfig config = QuietCell();
   config.surrounding.max_areas = 1;
+  config.initial_areas.settings.resize(1);
   SimCellOptions options = Deterministic();
   options.function.areas_refused = manipulation::PickPlaceConfig::AreasRefusedPolicy::kFailCommand;
   SimCell cell(config, options);
@@ -180,6 +182,7 @@ TEST(Conformance, WorkResult_CycleTimeIsFromReceptionToCompletion) {
 TEST(Conformance, WorkCommand_DischargePoseOrientationIsHonoured) {
   SimCellOptions options = Deterministic();
   options.with_discharge_detection = false;
+  options.function.place_orientation = manipulation::PickPlaceConfig::PlaceOrientation::kAsCommanded;
   SimCell cell(QuietCell(), options);
   hi::WorkCommand cmd = cell.Command(1, 1, /*with_candidate_area=*/false, /*with_discharge_pose=*/true);
   const double yaw = 0.6;  // rad about the world z axis
@@ -207,16 +210,18 @@ TEST(Conformance, WorkCommand_DischargePoseUnreachableOrientationFailsClearly) {
   SimCellOptions options = Deterministic();
   options.with_discharge_detection = false;
   options.function.max_candidates = 2;
+  options.function.place_orientation = manipulation::PickPlaceConfig::PlaceOrientation::kAsCommanded;
   SimCell cell(QuietCell(), options);
+  // The identity orientation stands the pin (axis = model z) on end: its side grasps would need the tool
+  // horizontal, down in the tray.
   hi::WorkCommand cmd = cell.Command(1, 2, /*with_candidate_area=*/false, /*with_discharge_pose=*/true);
-  // The pin standing on end: its side grasps would need the tool horizontal, inside the tray.
-  const Eigen::Vector3d q0 = cell.world().arm().q().head<3>();
+  const Eigen::VectorXd q0 = cell.world().arm().q();
   const hi::WorkResult r = RunOne(cell, cmd);
-  if (r.success) GTEST_SKIP() << "the arm could stand the pin up in this cell";
+  EXPECT_FALSE(r.success);
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors.back().subsystem_id, sub::kManipulationFunction) << Errors(r);
-  EXPECT_TRUE(Contains(r.errors.back().message, "place")) << Errors(r);
-  EXPECT_LT((cell.world().arm().q().head<3>() - q0).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_TRUE(Contains(r.errors.back().message, "place_unreachable")) << Errors(r);
+  EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 // A WS subsystem that reports presence only (§2.4.2 PresenceInfo): a present area is an occupied volume.
@@ -226,7 +231,7 @@ class PresenceOnlyWs final : public hi::WsRecognition {
     std::lock_guard lock(mutex_);
     callback_ = std::move(callback);
     return hi::Subscription([this] {
-      std::lock_guard lock(mutex_);
+      std::lock_guard unsubscribe(mutex_);
       callback_ = nullptr;
     });
   }
@@ -248,14 +253,16 @@ TEST(Conformance, PresenceInfo_PresentAreaIsAnOccupiedVolume) {
   options.function.max_candidates = 2;
   SimCell cell(QuietCell(), options);
   hi::WorkCommand cmd = cell.Command(1, 1);
-  ws.Report(cmd.work_area, true, 0.0);  // something is in the bin
+  hi::Area3D above_bin = cmd.work_area;  // something is in and above the bin, up to 30 cm
+  above_bin.end.position[2] += 0.3;
+  ws.Report(above_bin, true, 0.0);
   const Eigen::VectorXd q0 = cell.world().arm().q();
   hi::WorkResult r = RunOne(cell, cmd);
   EXPECT_FALSE(r.success);
   ASSERT_FALSE(r.errors.empty());
   EXPECT_EQ(r.errors.back().subsystem_id, sub::kManipulationFunction) << Errors(r);
   EXPECT_LT((cell.world().arm().q() - q0).cwiseAbs().maxCoeff(), 1e-3);
-  ws.Report(cmd.work_area, false, 0.0);  // and gone
+  ws.Report(above_bin, false, 0.0);  // and gone
   r = RunOne(cell, cell.Command(2, 1));
   EXPECT_TRUE(r.success) << Errors(r);
 }

@@ -142,6 +142,7 @@ TEST(TransportFunctionServer, UnreadableCommandIsInvalidArgumentNamingTheField) 
       grpc::CreateChannel(cell.server.bound_address(), grpc::InsecureChannelCredentials()));
   pb::WorkCommand request;
   request.set_command_id(4);
+  request.set_workpiece_type_id(2);
   pb::WorkCommandReception response;
   grpc::ClientContext context;
   const grpc::Status status = stub->SendWorkCommand(&context, request, &response);

@@ -59,7 +59,15 @@ struct SimCellOptions {
   // grasp poses (spec §2.4.1) and the function uses its own grasps (FunctionCell::workpiece_grasps).
   bool detection_reports_grasps = true;
   bool realtime = false;  // pace the simulation to the wall clock
-  manipulation::PickPlaceConfig function;
+  // The function's configuration. The simulated cell's integrator choice: PlaceOrientation::kKeepPicked,
+  // since its discharge detector finds free positions and reports no orientation of its own (the model
+  // frame's), and the pins it fills the bin with have side grasps only: standing one on end at the
+  // destination is beyond the arm (Conformance.WorkCommand_DischargePoseUnreachableOrientationFailsClearly).
+  manipulation::PickPlaceConfig function = [] {
+    manipulation::PickPlaceConfig c;
+    c.place_orientation = manipulation::PickPlaceConfig::PlaceOrientation::kKeepPicked;
+    return c;
+  }();
   hw_sim::WorldOptions world;
   // Neighbours from elsewhere (e.g. remote subsystems over gRPC, `hcm serve`): when set, the function uses
   // this port instead of the cell's own (and the cell's own detection is not built). Must outlive the cell.
