@@ -354,6 +354,10 @@ struct SimCell::Impl {
     // The cell's home is where the arm goes to let the cameras see the bin (unless the caller chose one).
     manipulation::PickPlaceConfig function = options.function;
     if (function.observe_q.empty()) function.observe_q = cell.robot.initial_q;
+    // hcm's detector holds the tool's data: a result it gives without a grasp pose is one it found
+    // ungraspable. Without that data (detection_reports_grasps = false) the function grasps by itself.
+    if (options.detection_reports_grasps)
+      function.detection_grasps = manipulation::PickPlaceConfig::DetectionGrasps::kFromDetection;
     runner = std::make_unique<manipulation::PickPlaceRunner>(fc, ports, function);
     manipulation::IntakeConfig intake_config;
     intake_config.known_workpiece_types = {types.begin(), types.end()};

@@ -717,6 +717,12 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
                                                       "): " + found.status.message);
   std::vector<Candidate> candidates;
   std::vector<std::string> rejected;
+  // A list with grasp poses comes from a detection with end-effector data: a result without one there is
+  // one it judged ungraspable. Only a list without any grasp pose gets the function's own grasps.
+  const bool detection_grasps =
+      cfg.detection_grasps == PickPlaceConfig::DetectionGrasps::kFromDetection ||
+      std::any_of(found.value->workpieces.begin(), found.value->workpieces.end(),
+                  [](const hi::WorkpieceRecognitionResult& r) { return r.grasp_pose.has_value(); });
   for (size_t i = 0; i < found.value->workpieces.size(); ++i) {
     const hi::WorkpieceRecognitionResult& r = found.value->workpieces[i];
     if (r.workpiece_type_id != cmd.workpiece_type_id) {
@@ -737,6 +743,10 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
       }
       if (r.grasp_pose) {
         candidates.push_back(c);
+        continue;
+      }
+      if (detection_grasps) {
+        rejected.push_back("result " + std::to_string(i) + " has no grasp pose");
         continue;
       }
       const std::vector<Candidate> own = OwnGrasps(r.workpiece_type_id, c);

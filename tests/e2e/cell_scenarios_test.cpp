@@ -226,6 +226,8 @@ struct Absence {
   bool ws, surrounding, grasp_poses;
 };
 
+void PrintTo(const Absence& a, std::ostream* os) { *os << a.name; }
+
 class CellWithout : public ::testing::TestWithParam<Absence> {};
 
 TEST_P(CellWithout, OptionalSubsystemAbsent_PartsArePlacedWithoutCollisions) {

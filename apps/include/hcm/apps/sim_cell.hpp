@@ -55,8 +55,10 @@ struct SimCellOptions {
   bool with_discharge_detection = true;  // the optional subsystems, present by default
   bool with_surrounding = true;
   bool with_ws = true;
-  // false: the cell's work detection has no end-effector data registered, so it reports poses without
-  // grasp poses (spec §2.4.1) and the function uses its own grasps (FunctionCell::workpiece_grasps).
+  // true: the work detection holds the end-effector's data (PickPlaceConfig::DetectionGrasps::
+  // kFromDetection: a result without a grasp pose is one it found ungraspable). false: the cell's work
+  // detection has no end-effector data registered, so it reports poses without grasp poses (spec §2.4.1)
+  // and the function uses its own grasps (FunctionCell::workpiece_grasps).
   bool detection_reports_grasps = true;
   bool realtime = false;  // pace the simulation to the wall clock
   // The function's configuration. The simulated cell's integrator choice: PlaceOrientation::kKeepPicked,

@@ -2,8 +2,9 @@
 // CommandIntake). Every neighbour is a port; the runner never sees the simulator or the detectors.
 //
 //  1. recognise: WorkDetection::RecognizeWorkpieces(type, work area) → candidates in the world frame (via
-//     the FrameRegistry), best graspability first; a detection without a grasp pose gets the function's own
-//     grasps for the type (FunctionCell::workpiece_grasps); a detection error, or no candidate → failure
+//     the FrameRegistry), best graspability first; when no detection has a grasp pose (no end-effector data
+//     in the work detection), each gets the function's own grasps for the type
+//     (FunctionCell::workpiece_grasps); a detection error, or no candidate → failure
 //     naming the work-detection subsystem, and no motion;
 //  2. destination: DischargeDetection::DetectDischargePosition(candidate area, type) when that subsystem is
 //     present and the command has a candidate area; else (or when it fails and the command has one) the
@@ -91,6 +92,11 @@ struct PickPlaceConfig {
   // workpiece_grasps, for this cell's end-effector) placed by the detected pose, at most this many per
   // detection, the least tilted first (≥ 1) ...
   int grasps_per_detection = 3;
+  // Whether the work detection holds end-effector data (spec §2.2: then it returns grasp poses). kOptional
+  // (default): a list without grasp poses gets the function's own; kFromDetection: the detection judges
+  // graspability itself, and a result without a grasp pose is one it found ungraspable (skipped).
+  enum class DetectionGrasps { kOptional, kFromDetection };
+  DetectionGrasps detection_grasps = DetectionGrasps::kOptional;
   // ... and none whose approach is more than this far off straight down, deg (0..180).
   double max_grasp_tilt_deg = 60.0;
   double planning_time_s = 2.0;  // per candidate (> 0)
