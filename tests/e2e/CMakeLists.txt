@@ -2,3 +2,4 @@
 hcm_add_test(pick_place_test.cpp DEPS hcm::sim_cell)
 hcm_add_test(cell_scenarios_test.cpp DEPS hcm::sim_cell)
 hcm_add_test(own_part_test.cpp DEPS hcm::sim_cell)
+hcm_add_test(conformance_test.cpp DEPS hcm::sim_cell)

@@ -1,7 +1,8 @@
 // transport_test_server: `hcm serve --role function` (apps/src/serve_command.cpp's RunServe) with a test
 // double behind it — the real CommandIntake in front of a WorkRunner that succeeds every command, at once or
-// after --work-ms milliseconds (cancellable) — for the Python example, the `hcm client` tests and the fault
-// injection suite. Options: --listen ADDR --journal FILE --run-for S [--work-ms MS]
+// after --work-ms milliseconds (cancellable), except workpiece type 99: a fatal hardware fault — for the
+// Python example, the `hcm client` tests and the fault injection suite. Options: --listen ADDR --journal FILE
+// --run-for S [--work-ms MS]
 // [--tls-cert FILE --tls-key FILE --token-file FILE].
 #include <chrono>
 #include <iostream>
@@ -20,10 +21,16 @@ namespace {
 namespace hi = hcm::interface;
 namespace hm = hcm::manipulation;
 
+// Workpiece type kFaultType stands for a hardware fault during the work: the outcome is fatal (the function
+// answers fatalError until a recovery request).
+constexpr hi::WorkpieceTypeId kFaultType = 99;
+
 class TimedRunner final : public hm::WorkRunner {
  public:
   explicit TimedRunner(double work_s) : work_s_(work_s) {}
-  hm::WorkOutcome Run(const hm::AcceptedCommand&, const hi::CancellationToken& cancel) override {
+  hm::WorkOutcome Run(const hm::AcceptedCommand& command, const hi::CancellationToken& cancel) override {
+    if (command.command.workpiece_type_id == kFaultType)
+      return {false, {{6, "the arm reported emergency-stop (test double)"}}, true};
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(work_s_);
     while (std::chrono::steady_clock::now() < until) {
       if (cancel.cancelled()) return {false, {{hi::subsystem::kManipulationFunction, "cancelled"}}, false};
@@ -46,6 +53,7 @@ class TestFunction final : public hi::ManipulationFunctionPort {
   hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override {
     return intake_.SendWorkCommand(command);
   }
+  hi::RecoveryOutcome RequestRecovery() override { return intake_.RequestRecovery(); }
 
  private:
   hi::FrameRegistry frames_;
