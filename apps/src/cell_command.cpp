@@ -26,10 +26,11 @@ bool CheckCellBeforeStart(const std::string& cell_file, const std::string& comma
                                      ? CheckCellText(std::string(hw_sim::DefaultCellYaml()),
                                                      "cells/default.yaml", hw_sim::DefaultDatasetsDir())
                                      : CheckCellFile(cell_file, hw_sim::DefaultDatasetsDir());
-  for (const CellProblem& p : report.problems) err << command << ": " << p.ToString() << "\n";
+  const std::string prefix = command.empty() ? "" : command + ": ";
+  for (const CellProblem& p : report.problems) err << prefix << p.ToString() << "\n";
   if (!report.ok())
-    err << command << ": the cell has " << report.problems.size()
-        << " problem(s) (listed above; `hcm cell check` shows the same)\n";
+    err << prefix << "the cell has " << report.problems.size()
+        << " problem(s) (listed above; `hcm cell check` shows the same)" << (command.empty() ? "" : "\n");
   return report.ok();
 }
 

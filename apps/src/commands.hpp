@@ -27,7 +27,8 @@ void AddDetectCommand(CLI::App& app, CommandRunner& run);
 void AddDatasetsOption(CLI::App* cmd, std::string* dir);
 void UseDatasetsDir(const std::string& dir);
 // `hcm cell check` on the cell a command is about to run (empty: the embedded default cell); prints every
-// problem to `err` prefixed by `command`. True when there is none.
+// problem to `err` prefixed by "<command>: " (by nothing when empty, for a caller that prefixes the whole
+// text). True when there is none.
 bool CheckCellBeforeStart(const std::string& cell_file, const std::string& command, std::ostream& err);
 
 }  // namespace hcm::apps

@@ -205,8 +205,7 @@ class LockedPacedArm final : public hi::ArmHardware {
 // Every problem `hcm cell check` finds stops the start, all of them listed.
 hw_sim::CellConfig LoadCell(const ServeOptions& options) {
   std::ostringstream problems;
-  if (!CheckCellBeforeStart(options.cell_file, "hcm serve", problems))
-    throw std::runtime_error(problems.str());
+  if (!CheckCellBeforeStart(options.cell_file, "", problems)) throw std::runtime_error(problems.str());
   hw_sim::CellConfig cell =
       options.cell_file.empty() ? hw_sim::LoadDefaultCell() : hw_sim::LoadCellYamlFile(options.cell_file);
   if (options.surrounding_rate_hz > 0) cell.surrounding.rate_hz = options.surrounding_rate_hz;
