@@ -25,7 +25,7 @@ cell:
       command_delay: false
   table: {pose: {position: [0.3, 0.2, 0.0]}, size: [1.6, 1.4, 0.05]}   # pose: centre of the top face
   bins:                      # pose: centre of the outer bottom face; size: outer
-    - {name: bin, pose: {position: [0.5, 0.0, 0.0]}, size: [0.4, 0.3, 0.15], wall: 0.01, floor: 0.01}
+    - {name: bin, pose: {position: [0.5, 0.0, 0.0]}, size: [0.4, 0.3, 0.08], wall: 0.01, floor: 0.01}   # shallow: the jaw housing (16 cm wide) stays above the walls
   trays:
     - {name: tray, pose: {position: [0.0, 0.5, 0.0]}, size: [0.5, 0.36, 0.05], wall: 0.005, floor: 0.005,
        pockets: [4, 3], divider: 0.004}   # a kitting tray: 12 pockets of 12 x 11 cm

@@ -346,6 +346,42 @@ struct PickPlaceRunner::Impl {
     return Failure(hi::subsystem::kManipulationFunction, what + ": unknown execution status");
   }
 
+  // Runs a watched segment; the outcome when it is over (nullopt inside: completed), nullopt when it stopped
+  // on its path for an obstacle (the caller replans).
+  std::optional<std::optional<WorkOutcome>> RunWatched(const planning::SegmentPlan& segment,
+                                                       const std::vector<Eigen::VectorXd>& samples) {
+    ExecutionOptions options = BaseOptions();
+    // The arm must be still where the gripper acts (grip after the approach, release after the place);
+    // elsewhere the next motion continues from the reference at once.
+    options.settle = segment.name == "approach" || segment.name == "place";
+    options.stop_request = [&] {
+      if (watch_blocked.load(std::memory_order_acquire)) return true;
+      // Where along the segment the reference is (monotonic search forward; no allocation).
+      const Eigen::VectorXd& q_ref = controller.reference().q;
+      size_t progress = watch_progress.load(std::memory_order_relaxed);
+      double best = (samples[progress] - q_ref).squaredNorm();
+      for (size_t i = progress + 1; i < samples.size(); ++i) {
+        const double d = (samples[i] - q_ref).squaredNorm();
+        if (d > best) break;
+        best = d;
+        progress = i;
+      }
+      watch_progress.store(progress, std::memory_order_release);
+      return false;
+    };
+    const ExecutionOutcome out = Run(SampleForControl(*segment.trajectory, ports.arm->period_s()), options);
+    WatchPath({});
+    record.steps_s.emplace_back(segment.name, out.duration_s);
+    if (auto failure = MotionFailure(out, segment.name)) return failure;
+    if (out.status == ExecutionStatus::kCompleted) return std::optional<WorkOutcome>{};
+    return std::nullopt;  // stopped on the path for an obstacle
+  }
+
+  // The reference is at rest (no motion to stop before replanning from it).
+  bool CurrentQAtRest() const {
+    return !has_reference || controller.reference().qd.cwiseAbs().maxCoeff() == 0.0;
+  }
+
   // Executes one planned segment; replans its remainder when new WS data blocks it.
   std::optional<WorkOutcome> ExecuteSegment(planning::SegmentPlan segment, bool line) {
     const Eigen::Isometry3d X_end = [&] {
@@ -373,31 +409,15 @@ struct PickPlaceRunner::Impl {
         }
       }
       WatchPath(samples);
-      ExecutionOptions options = BaseOptions();
-      // The arm must be still where the gripper acts (grip after the approach, release after the place);
-      // elsewhere the next motion continues from the reference at once.
-      options.settle = segment.name == "approach" || segment.name == "place";
-      options.stop_request = [&] {
-        if (watch_blocked.load(std::memory_order_acquire)) return true;
-        // Where along the segment the reference is (monotonic search forward; no allocation).
-        const Eigen::VectorXd& q_ref = controller.reference().q;
-        size_t progress = watch_progress.load(std::memory_order_relaxed);
-        double best = (samples[progress] - q_ref).squaredNorm();
-        for (size_t i = progress + 1; i < samples.size(); ++i) {
-          const double d = (samples[i] - q_ref).squaredNorm();
-          if (d > best) break;
-          best = d;
-          progress = i;
-        }
-        watch_progress.store(progress, std::memory_order_release);
-        return false;
-      };
-      const ExecutionOutcome out = Run(SampleForControl(*segment.trajectory, ports.arm->period_s()), options);
-      WatchPath({});
-      record.steps_s.emplace_back(segment.name, out.duration_s);
-      if (auto failure = MotionFailure(out, segment.name)) return failure;
-      if (out.status == ExecutionStatus::kCompleted) return std::nullopt;
-      // Stopped on the path because of an obstacle: replan the rest of this segment.
+      // What is sensed already: a segment that is blocked before it starts is replanned before the arm moves
+      // into it (a fast arm covers much of a short segment while it stops).
+      CheckWatchedPath();
+      if (watch_blocked.load(std::memory_order_acquire) && CurrentQAtRest()) {
+        WatchPath({});
+      } else if (auto done = RunWatched(segment, samples)) {
+        return *done;
+      }
+      // Stopped on the path (or not started) because of an obstacle: replan the rest of this segment.
       while (true) {
         if (record.replans >= cfg.max_replans)
           return Failure(hi::subsystem::kWsRecognition,
