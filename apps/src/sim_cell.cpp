@@ -354,8 +354,8 @@ struct SimCell::Impl {
         fc.workpiece_boxes[id] = Eigen::AlignedBox3d(b.min, b.max);
         fc.workpiece_grasps[id] = KnownGrasps(*m);
         fc.workpiece_symmetries[id] = m->SymmetryTransforms();
+        fc.workpiece_masses[id] = m->mass;
       }
-    for (const hw_sim::WorkpieceTypeSpec& t : cell.workpiece_types) fc.workpiece_masses[t.id] = t.mass;
     manipulation::PickPlacePorts ports;
     ports.work_detection = options.work_detection ? options.work_detection : work_detection.get();
     ports.discharge_detection =

@@ -45,9 +45,9 @@ cell:
     # drop: flat, non-overlapping drops, as a dozen parts lie in a real bin; physics: Bullet settling, whose
     # leaning piles (earlier parts are kept static) are steeper than that (the dataset generator uses it).
     placement: drop
-    types:                   # shape: box [x,y,z] | cylinder, pin [radius, length] | washer [outer, inner, t]
-                             # | hex_nut [across_flats, t, hole_radius] | mesh (mesh: path, mesh_scale)
-      - {id: 2, name: pin, shape: pin, dimensions: [0.008, 0.07], mass: 0.03}
+    # Parts are defined once, in the workpiece registry (mesh, units, mass, symmetries, grasps); the cell
+    # names them by id.
+    registry: workpieces/parts.yaml
     fill:
       - {container: bin, type: 2, count: 10}
   people:

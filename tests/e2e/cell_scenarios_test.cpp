@@ -246,12 +246,7 @@ TEST(CellScenarios, APartWithoutAJawGraspIsRefusedBeforeAnyMotionInTheJawCell) {
   hw_sim::CellConfig config = LoadCell("ur5e_jaw");
   config.people.clear();
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
-  hw_sim::WorkpieceTypeSpec box;
-  box.id = 1;
-  box.name = "box";
-  box.shape = "box";
-  box.dimensions = {0.06, 0.04, 0.025};
-  config.workpiece_types.push_back(box);
+  config.workpiece_types.push_back({1, "box"});
   config.fills.push_back({"bin", 1, 1});
   SimCell cell(config, Deterministic());
   const Eigen::VectorXd q0 = cell.world().arm().q();
