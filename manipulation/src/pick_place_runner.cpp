@@ -192,7 +192,7 @@ struct PickPlaceRunner::Impl {
   void CheckWatchedPath() {
     std::lock_guard<std::mutex> lock(watch_mutex);
     if (watch_samples.empty() || watch_blocked.load(std::memory_order_acquire)) return;
-    const planning::CollisionWorld sensed = SensedWorld();
+    const planning::CollisionWorld sensed = SensedWorldClearOf(watch_samples.front(), watch_checker);
     if (sensed.primitives().empty()) return;
     watch_checker.SetWorld(sensed);
     for (size_t i = watch_progress.load(std::memory_order_acquire); i < watch_samples.size(); ++i) {
@@ -215,6 +215,21 @@ struct PickPlaceRunner::Impl {
   planning::CollisionWorld SensedWorld() {
     std::lock_guard<std::mutex> lock(ws_mutex);
     return occupancy.Obstacles(ports.clock->Now(), cell.X_W_base.inverse());
+  }
+
+  // The sensed obstacles without the cells that the arm at q already touches: a cell is an edge-ws_voxel
+  // box around a few points, so an arm stopped next to an obstacle can be "inside" one while clear of the
+  // obstacle itself; keeping it would leave no motion that starts there. `checker` is used as scratch.
+  planning::CollisionWorld SensedWorldClearOf(const Eigen::VectorXd& q, planning::SphereChecker& checker) {
+    const planning::CollisionWorld all = SensedWorld();
+    planning::CollisionWorld out;
+    for (const planning::Primitive& p : all.primitives()) {
+      planning::CollisionWorld one;
+      one.Add(p);
+      checker.SetWorld(one);
+      if (checker.IsValid(q)) out.Add(p);
+    }
+    return out;
   }
 
   // The world of the free-space and the carry planner.
@@ -426,10 +441,10 @@ struct PickPlaceRunner::Impl {
                              (last_replan_failure.empty() ? "" : " (last: " + last_replan_failure + ")"));
         ++record.replans;
         const auto t0 = WallClock::now();
-        const planning::CollisionWorld sensed = SensedWorld();
+        const Eigen::VectorXd q_now = CurrentQ();
+        const planning::CollisionWorld sensed = SensedWorldClearOf(q_now, obstacle_checker);
         SetPlanningWorld(PlanningWorld(sensed));
         std::string why;
-        const Eigen::VectorXd q_now = CurrentQ();
         std::optional<planning::SegmentPlan> again;
         if (line) {
           robot::RobotData d(model);
@@ -548,7 +563,7 @@ struct PickPlaceRunner::Impl {
     if (!ArmOverArea(q, area)) return std::nullopt;
     const Eigen::VectorXd q_observe = Eigen::Map<const Eigen::VectorXd>(cfg.observe_q.data(), model.dof());
     const auto t0 = WallClock::now();
-    SetPlanningWorld(PlanningWorld(SensedWorld()));
+    SetPlanningWorld(PlanningWorld(SensedWorldClearOf(q, obstacle_checker)));
     std::string why;
     std::optional<planning::SegmentPlan> segment =
         pick_place.PlanFree("to_observe", q, q_observe, cfg.planning_time_s, &why);
@@ -757,10 +772,11 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   // 3. Plan, candidate by candidate.
   t0 = WallClock::now();
   const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
-  const planning::CollisionWorld planning_world = PlanningWorld(SensedWorld());
+  const Eigen::VectorXd q_start = CurrentQ();
+  const planning::CollisionWorld planning_world =
+      PlanningWorld(SensedWorldClearOf(q_start, obstacle_checker));
   SetPlanningWorld(planning_world);
   const Eigen::AlignedBox3d area = hi::AreaWorldBox(cell.frames, cmd.work_area);
-  const Eigen::VectorXd q_start = CurrentQ();
   std::optional<planning::PickPlacePlan> plan;
   std::vector<std::string> reasons;
   for (Candidate c : candidates) {
