@@ -327,3 +327,33 @@ TEST(ArmController, InvalidConfigIsRejectedWithTheReason) {
 
 }  // namespace
 }  // namespace hcm::control
+
+namespace hcm::control {
+namespace {
+
+// Fault thresholds from each robot's own limits and inertias: the UR5e keeps the defaults it was tuned for,
+// the Panda's slower joints get tighter velocity limits, the SCARA's prismatic quill a limit in metres and
+// its light tool-yaw joint room for its unmodelled friction (and an integral that can hold it).
+TEST(ControllerConfigForRobot, ThresholdsFollowTheRobotsLimits) {
+  const ControllerConfig ur =
+      ControllerConfigForRobot(robot::RobotModel::FromUrdfFile(testing::RobotPath("ur5e")));
+  ASSERT_EQ(ur.supervision.velocity_error_limits.size(), 6);
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_NEAR(ur.supervision.velocity_error_limits[j], 0.5, 1e-3);
+    EXPECT_NEAR(ur.supervision.position_error_limits[j], 0.05, 1e-12);
+  }
+  EXPECT_NEAR(ur.torque.integral_accel_limit, 25.5, 0.5);  // its 55 g m² wrist against 0.7 N*m
+  const ControllerConfig panda =
+      ControllerConfigForRobot(robot::RobotModel::FromUrdfFile(testing::RobotPath("panda")));
+  EXPECT_NEAR(panda.supervision.velocity_error_limits[1], 0.5 * 2.175 / M_PI, 1e-9);
+  const ControllerConfig scara =
+      ControllerConfigForRobot(robot::RobotModel::FromUrdfFile(testing::RobotPath("scara_vacuum")));
+  EXPECT_NEAR(scara.supervision.position_error_limits[2], 0.0135, 1e-3);  // m, the quill (7.5 N unmodelled)
+  EXPECT_GT(scara.supervision.position_error_limits[3], 0.1);             // the 5 g m² tool-yaw joint
+  EXPECT_GT(scara.torque.integral_accel_limit, 100.0);
+  std::string why;
+  EXPECT_TRUE(scara.IsValid(&why)) << why;
+}
+
+}  // namespace
+}  // namespace hcm::control

@@ -47,7 +47,7 @@ struct TickOutput {
 //    τ_u / (min_q M_jj(q) · ωn²) (a light tool-yaw joint of a SCARA, 5 g m², against 0.3 N·m of unknown
 //    friction: 63 mrad);
 //  * torque.integral_accel_limit raised to 2 × that unmodelled torque over the lightest joint's inertia, so
-//    that the integral action can hold it (the SCARA's tool-yaw joint: 113 rad/s², the UR5e keeps 20).
+//    that the integral action can hold it (the SCARA's tool-yaw joint: 113 rad/s², the UR5e's wrist 25).
 // Joints without a finite velocity limit keep the scalar. Throws std::invalid_argument for a model without
 // joints or a fraction outside [0, 1).
 ControllerConfig ControllerConfigForRobot(const robot::RobotModel& model, ControllerConfig base = {},
