@@ -3,7 +3,7 @@
 // (tests/data/robot/hcm_mesh_arm): model load time (meshes read and covered), spheres per link and how far
 // each cover reaches beyond its mesh, and the per-state cost of the sphere checker and of the exact FCL
 // check in the default cell's bin.
-//   hcm-bench-mesh_arm [--json PATH]
+//   hcm-bench-mesh_arm [--excess M] [--json PATH]   (--excess: SphereCoverOptions::max_excess, default 0.01)
 // Times: load, median of 3 loads (wall clock); per state, median over 5 batches of 400 random states
 // (thread CPU time). Prints a Markdown table.
 #include <chrono>
@@ -51,8 +51,9 @@ double MedianPerStateUs(const std::vector<Eigen::VectorXd>& states, F&& f) {
   return bench::Percentile(per_state, 0.5);
 }
 
-nlohmann::json Measure(const std::string& name, const std::string& urdf) {
+nlohmann::json Measure(const std::string& name, const std::string& urdf, double excess) {
   robot::LoadOptions options;
+  options.sphere_cover.max_excess = excess;
   options.package_path = {kSource + "/tests/data/robot"};
   options.use_package_path_environment = false;
   std::vector<double> loads;
@@ -110,18 +111,21 @@ nlohmann::json Measure(const std::string& name, const std::string& urdf) {
 
 int main(int argc, char** argv) {
   std::string json_path;
+  double excess = 0.01;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc) {
       json_path = argv[++i];
+    } else if (a == "--excess" && i + 1 < argc) {
+      excess = std::stod(argv[++i]);
     } else {
-      std::cerr << "usage: hcm-bench-mesh_arm [--json PATH]\n";
+      std::cerr << "usage: hcm-bench-mesh_arm [--excess M] [--json PATH]\n";
       return 2;
     }
   }
   const nlohmann::json rows = {
-      Measure("ur5e_vacuum (primitives)", kSource + "/datasets/robots/ur5e_vacuum.urdf"),
-      Measure("hcm_mesh_arm (meshes)", kSource + "/tests/data/robot/hcm_mesh_arm/mesh_arm.urdf")};
+      Measure("ur5e_vacuum (primitives)", kSource + "/datasets/robots/ur5e_vacuum.urdf", excess),
+      Measure("hcm_mesh_arm (meshes)", kSource + "/tests/data/robot/hcm_mesh_arm/mesh_arm.urdf", excess)};
   std::cout << std::fixed << std::setprecision(2)
             << "| robot | load s | spheres | exact shapes | sphere check µs | exact check µs "
                "|\n|---|---|---|---|---|---|\n";
@@ -137,6 +141,8 @@ int main(int argc, char** argv) {
               << c["faces"] << " | " << c["spheres"] << " | " << c["max_excess_mm"].get<double>() << " | "
               << c["volume_ratio"].get<double>() << " | " << c["cover_ms"].get<double>() << " |\n";
   }
-  if (!json_path.empty()) std::ofstream(json_path) << nlohmann::json{{"robots", rows}}.dump(1) << "\n";
+  if (!json_path.empty()) {
+    std::ofstream(json_path) << nlohmann::json{{"max_excess", excess}, {"robots", rows}}.dump(1) << "\n";
+  }
   return 0;
 }

@@ -60,8 +60,13 @@ class MeshQueries {
       boxes_.push_back(box);
     }
   }
-  double Distance(const Vector3d& p) const {
+  // hint: a face likely near p (its distance starts the search, so that the box bound prunes early), or -1.
+  double Distance(const Vector3d& p, int hint = -1) const {
     double best = std::numeric_limits<double>::infinity();
+    if (hint >= 0) {
+      best = PointTriangleDistanceSquared(p, mesh_.Corner(hint, 0), mesh_.Corner(hint, 1),
+                                          mesh_.Corner(hint, 2));
+    }
     for (std::size_t f = 0; f < boxes_.size(); ++f) {
       const Vector3d gap = (boxes_[f].min - p).cwiseMax(p - boxes_[f].max).cwiseMax(0.0);
       if (gap.squaredNorm() >= best) continue;
@@ -122,6 +127,7 @@ struct Candidate {
 struct SurfacePoint {
   Vector3d point;
   Vector3d normal;
+  int face = -1;
 };
 
 using Triangle = std::array<Vector3d, 3>;
@@ -168,7 +174,7 @@ void AddSurface(const geometry::TriangleMesh& mesh, double excess, std::vector<T
     for (const Triangle& piece : coarse) {
       const Vector3d centroid = (piece[0] + piece[1] + piece[2]) / 3.0;
       candidates->push_back({centroid, excess, 0.0});
-      if (!normal.isZero()) centroids->push_back({centroid, normal});
+      if (!normal.isZero()) centroids->push_back({centroid, normal, static_cast<int>(f)});
       fine.clear();
       Split(piece, 0.75 * excess, &fine);
       groups->push_back({piece, static_cast<int>(targets->size()), static_cast<int>(fine.size())});
@@ -184,15 +190,15 @@ void AddMedialCandidates(const std::vector<SurfacePoint>& surface, const MeshQue
                          double excess, std::vector<Candidate>* candidates) {
   const std::size_t stride = std::max<std::size_t>(1, surface.size() / 1500);
   for (std::size_t s = 0; s < surface.size(); s += stride) {
-    const auto& [p, normal] = surface[s];
+    const auto& [p, normal, face] = surface[s];
     double lo = 0.0, hi = extent;
     for (int iteration = 0; iteration < 11; ++iteration) {  // to 1/2048 of the extent
       const double t = 0.5 * (lo + hi);
-      (queries.Distance(p - t * normal) >= t * (1.0 - 1e-6) ? lo : hi) = t;
+      (queries.Distance(p - t * normal, face) >= t * (1.0 - 1e-6) ? lo : hi) = t;
     }
     const Vector3d centre = p - lo * normal;
     if (lo < 1e-4 || queries.Winding(centre) < 0.5) continue;
-    const double depth = queries.Distance(centre);
+    const double depth = queries.Distance(centre, face);
     candidates->push_back({centre, depth + excess, depth});
   }
 }
