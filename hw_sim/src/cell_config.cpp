@@ -188,7 +188,7 @@ geometry::Aabb Box(const YAML::Node& node, const std::string& path) {
 void ParseRobot(const YAML::Node& node, const std::string& path, RobotSpec& r) {
   CheckMap(node, path,
            {"urdf", "base", "end_effector", "initial_q", "plant", "package_path", "allow_zero_mass_links",
-            "tool_offset", "mesh_cover_excess"});
+            "tool_offset", "mesh_cover_excess", "mesh_cover_excess_links"});
   r.urdf = String(node, "urdf", path, true);
   if (const YAML::Node dirs = node["package_path"]) {
     if (!dirs.IsSequence()) Fail(path + ".package_path", "expected a list of directories");
@@ -201,6 +201,14 @@ void ParseRobot(const YAML::Node& node, const std::string& path, RobotSpec& r) {
   r.allow_zero_mass_links = Bool(node, "allow_zero_mass_links", path, false);
   if (node["tool_offset"]) r.tool_offset = Pose(node["tool_offset"], path + ".tool_offset");
   r.mesh_cover_excess = Positive(node, "mesh_cover_excess", path, 0.01);
+  if (const YAML::Node links = node["mesh_cover_excess_links"]) {
+    const std::string at = path + ".mesh_cover_excess_links";
+    if (!links.IsMap()) Fail(at, "expected a map of link name: metres");
+    for (const auto& entry : links) {
+      const std::string link = entry.first.as<std::string>();
+      r.mesh_cover_excess_links[link] = Positive(links, link.c_str(), at, 0.0);
+    }
+  }
   if (node["base"]) r.X_world_base = Pose(node["base"], path + ".base");
   const std::string ee = String(node, "end_effector", path, false, "vacuum");
   if (ee == "vacuum") {

@@ -52,6 +52,8 @@ robot::RobotModel LoadNominalRobot(const RobotSpec& r, const std::string& datase
     options.package_path.push_back(dir);
   }
   options.sphere_cover.max_excess = r.mesh_cover_excess;
+  for (const auto& [link, excess] : r.mesh_cover_excess_links)
+    options.link_sphere_cover[link].max_excess = excess;
   std::string why;
   if (!options.IsValid(&why)) throw CellConfigError("cell.robot: " + why);
   return robot::RobotModel::FromUrdfFile(Resolve(datasets_dir, r.urdf), options);

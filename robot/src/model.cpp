@@ -233,17 +233,28 @@ LoadedMesh ReadScaledMesh(const std::string& path, const Eigen::Vector3d& scale,
 
 // Resolves, reads and covers every collision mesh of the scan (kMeshError names the link and the file).
 void LoadCollisionMeshes(XmlScan& scan, const std::string& source, const ResourceSearch& search,
-                         const SphereCoverOptions& cover) {
-  std::map<std::pair<std::string, std::array<double, 3>>, LoadedMesh> loaded;
+                         const LoadOptions& options) {
+  for (const auto& entry : options.link_sphere_cover) {
+    if (std::find(scan.links.begin(), scan.links.end(), entry.first) == scan.links.end()) {
+      Fail(ModelErrorCode::kInvalidOptions, source,
+           "LoadOptions.link_sphere_cover names link '" + entry.first + "', which the URDF does not have");
+    }
+  }
+  // Keyed by file, scale and cover excess: a file shared by several links is read and covered once.
+  std::map<std::pair<std::string, std::array<double, 5>>, LoadedMesh> loaded;
   for (const std::string& link : scan.links) {  // document order: the first bad mesh in the file is named
+    const auto custom = options.link_sphere_cover.find(link);
+    const SphereCoverOptions& cover =
+        custom == options.link_sphere_cover.end() ? options.sphere_cover : custom->second;
     for (CollisionShape& shape : scan.collision[link]) {
       if (shape.type != ShapeType::kMesh) continue;
       const std::string where = "link '" + link + "': collision mesh '" + shape.mesh_filename + "': ";
       try {
         shape.mesh_path = ResolveResource(shape.mesh_filename, search);
-        const auto key = std::make_pair(
-            shape.mesh_path,
-            std::array<double, 3>{shape.mesh_scale.x(), shape.mesh_scale.y(), shape.mesh_scale.z()});
+        const auto key =
+            std::make_pair(shape.mesh_path, std::array<double, 5>{shape.mesh_scale.x(), shape.mesh_scale.y(),
+                                                                  shape.mesh_scale.z(), cover.max_excess,
+                                                                  cover.interior_spacing});
         auto it = loaded.find(key);
         if (it == loaded.end())
           it = loaded.emplace(key, ReadScaledMesh(shape.mesh_path, shape.mesh_scale, cover)).first;
@@ -383,9 +394,8 @@ class ModelBuilder {
   static RobotModel Build(const std::string& xml, const std::string& source, const std::string& yaml_path,
                           const LoadOptions& options, const std::string& base_directory) {
     XmlScan scan = ScanXml(xml, source);
-    LoadCollisionMeshes(scan, source,
-                        {base_directory, options.package_path, options.use_package_path_environment},
-                        options.sphere_cover);
+    LoadCollisionMeshes(
+        scan, source, {base_directory, options.package_path, options.use_package_path_environment}, options);
     urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDF(scan.stripped_xml);
     if (!urdf)
       Fail(ModelErrorCode::kParseError, source, "urdfdom could not parse the URDF (see its log above)");
@@ -630,26 +640,24 @@ class ModelBuilder {
 };
 
 bool LoadOptions::IsValid(std::string* why) const {
-  std::string m;
-  const Eigen::Matrix3d R = X_tip_tcp.linear();
-  if (!gravity.allFinite()) {
-    m = "gravity must be finite";
-  } else if (has_tool_offset &&
-             (!X_tip_tcp.matrix().allFinite() ||
-              !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-9) || R.determinant() < 0.0)) {
-    m = "X_tip_tcp must be a finite rigid transform (a rotation and a translation)";
-  } else if (!sphere_cover.IsValid(&m)) {
-    m = "sphere_cover: " + m;
-  } else if (!base_directory.empty() && !fs::is_directory(base_directory)) {
-    m = "base_directory '" + base_directory + "' is not a directory";
-  } else {
-    for (const std::string& d : package_path) {
-      if (d.empty() || !fs::is_directory(d)) {
-        m = "package_path entry '" + d + "' is not a directory";
-        break;
-      }
+  const std::string m = [&]() -> std::string {
+    std::string reason;
+    const Eigen::Matrix3d R = X_tip_tcp.linear();
+    if (!gravity.allFinite()) return "gravity must be finite";
+    if (has_tool_offset &&
+        (!X_tip_tcp.matrix().allFinite() ||
+         !(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-9) || R.determinant() < 0.0)) {
+      return "X_tip_tcp must be a finite rigid transform (a rotation and a translation)";
     }
-  }
+    if (!sphere_cover.IsValid(&reason)) return "sphere_cover: " + reason;
+    for (const auto& [link, cover] : link_sphere_cover)
+      if (!cover.IsValid(&reason)) return "link_sphere_cover['" + link + "']: " + reason;
+    if (!base_directory.empty() && !fs::is_directory(base_directory))
+      return "base_directory '" + base_directory + "' is not a directory";
+    for (const std::string& d : package_path)
+      if (d.empty() || !fs::is_directory(d)) return "package_path entry '" + d + "' is not a directory";
+    return "";
+  }();
   if (m.empty()) return true;
   if (why) *why = "LoadOptions." + m;
   return false;

@@ -67,6 +67,10 @@ INSTANTIATE_TEST_SUITE_P(
             "cell.robot.package_path[0]: expected a non-empty string"},
         Bad{"cell:\n  robot: {urdf: r.urdf, mesh_cover_excess: 0}\n",
             "cell.robot.mesh_cover_excess: expected a number > 0"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, mesh_cover_excess_links: {tool: -1}}\n",
+            "cell.robot.mesh_cover_excess_links.tool: expected a number > 0"},
+        Bad{"cell:\n  robot: {urdf: r.urdf, mesh_cover_excess_links: [0.1]}\n",
+            "cell.robot.mesh_cover_excess_links: expected a map of link name: metres"},
         Bad{"cell:\n  robot: {urdf: r.urdf, tool_offset: {xyz: [0, 0, 0.1]}}\n",
             "cell.robot.tool_offset.xyz: unknown key"},
         Bad{ROBOT "  bins:\n    - {name: bin, pose: {position: [0, 0, 0]}, size: [0.4, -0.3, 0.1]}\n",
@@ -174,7 +178,8 @@ TEST(CellConfig, RobotLoadingOptionsReachTheModel) {
       "cell:\n  robot:\n    urdf: robots/ur5e_vacuum.urdf\n    package_path: [robots, /tmp]\n"
       "    allow_zero_mass_links: true\n    tool_offset: {position: [0, 0, 0.2], rpy: [0, 0, "
       "1.5707963267948966]}\n"
-      "    mesh_cover_excess: 0.02\n");
+      "    mesh_cover_excess: 0.02\n    mesh_cover_excess_links: {vacuum_gripper: 0.004}\n");
+  EXPECT_EQ(cell.robot.mesh_cover_excess_links.at("vacuum_gripper"), 0.004);
   EXPECT_EQ(cell.robot.package_path, (std::vector<std::string>{"robots", "/tmp"}));
   EXPECT_TRUE(cell.robot.allow_zero_mass_links);
   ASSERT_TRUE(cell.robot.tool_offset.has_value());
@@ -210,7 +215,11 @@ TEST(CellConfig, MeshArmLoadsItsMeshesThroughThePackagePath) {
   CellConfig cell = LoadDefaultCell();
   cell.robot.urdf = HCM_SOURCE_DIR "/tests/data/robot/hcm_mesh_arm/mesh_arm.urdf";
   cell.robot.package_path = {HCM_SOURCE_DIR "/tests/data/robot"};
+  cell.robot.mesh_cover_excess_links = {{"vacuum_gripper", 0.004}};
   const World world(cell);
+  const robot::LinkFrame& tool =
+      world.nominal_model().links()[world.nominal_model().FindLink("vacuum_gripper")];
+  EXPECT_LE(tool.collision[0].mesh_cover.max_excess_bound, 0.004 + 2e-6);
   int meshes = 0;
   for (const robot::LinkFrame& link : world.nominal_model().links())
     for (const robot::CollisionShape& shape : link.collision) meshes += shape.mesh != nullptr;

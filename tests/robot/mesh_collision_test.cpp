@@ -178,6 +178,27 @@ TEST(MeshCollision, FileUrisEnvironmentPackagePathAndMirroringScale) {
   ::unsetenv("HCM_PACKAGE_PATH");
 }
 
+TEST(MeshCollision, PerLinkCoverOptions) {
+  LoadOptions options = ArmOptions();
+  options.link_sphere_cover["vacuum_gripper"].max_excess = 0.004;
+  const RobotModel model = RobotModel::FromUrdfFile(kArm.string(), options);
+  for (const CollisionShape& shape : model.links()[model.FindLink("vacuum_gripper")].collision)
+    EXPECT_LE(shape.mesh_cover.max_excess_bound, 0.004 + 2e-6);
+  EXPECT_GT(model.links()[model.FindLink("forearm_link")].collision[0].mesh_cover.max_excess_bound, 0.006);
+  options.link_sphere_cover["no_such_link"].max_excess = 0.004;
+  const auto [message, code] = ErrorOf([&] { RobotModel::FromUrdfFile(kArm.string(), options); });
+  EXPECT_EQ(code, ModelErrorCode::kInvalidOptions);
+  EXPECT_EQ(message,
+            "robot model '" + kArm.string() +
+                "': LoadOptions.link_sphere_cover names link 'no_such_link', which the URDF does not have");
+  options.link_sphere_cover["no_such_link"].max_excess = 0.0;
+  std::string why;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(
+      why,
+      "LoadOptions.link_sphere_cover['no_such_link']: SphereCoverOptions.max_excess must be finite and > 0");
+}
+
 TEST(MeshCollision, LoadOptionsAreCheckedUpFront) {
   LoadOptions options;
   std::string why;

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -52,6 +53,9 @@ struct RobotSpec {
   // X_tip_tcp, overriding the limits YAML's tool section (YAML `tool_offset: {position: [...], rpy: [...]}`).
   std::optional<Eigen::Isometry3d> tool_offset;
   double mesh_cover_excess = 0.01;  // m, how far mesh links' sphere covers may reach beyond the mesh (> 0)
+  // Per link, replacing mesh_cover_excess (YAML `mesh_cover_excess_links: {link: m, ...}`), e.g. a tighter
+  // cover for the tool, whose spheres are the grasp planner's tool model.
+  std::map<std::string, double> mesh_cover_excess_links;
 };
 
 struct ContainerSpec {

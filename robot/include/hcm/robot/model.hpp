@@ -171,9 +171,12 @@ struct LoadOptions {
   // URDF's own directory; for FromUrdfString a relative mesh path is then an error.
   std::string base_directory;
   SphereCoverOptions sphere_cover;  // how mesh collision shapes are covered by spheres
+  // Per link name, replaces sphere_cover for that link's meshes (e.g. a tighter cover for the tool, whose
+  // spheres become the grasp planner's tool model). A name the URDF does not have is kInvalidOptions.
+  std::map<std::string, SphereCoverOptions> link_sphere_cover;
   // Checked by FromUrdfFile/FromUrdfString before anything is read (kInvalidOptions): finite gravity, a
   // finite rigid X_tip_tcp when has_tool_offset, existing package_path and base_directory directories,
-  // valid sphere_cover.
+  // valid sphere_cover and link_sphere_cover (the link names are checked against the URDF when it is read).
   bool IsValid(std::string* why) const;
 };
 
