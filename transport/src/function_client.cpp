@@ -101,12 +101,13 @@ struct Watch {
         backoff = client->endpoint.initial_backoff_s;
       }
       const grpc::Status status = reader->Finish();
+      std::unique_lock lock(mutex);
+      this->context = nullptr;  // this stream's context ends with this iteration: Cancel must not touch it
       if (Refused(status)) {
+        lock.unlock();
         if (on_refused) on_refused(detail::FromGrpc(status, client->who, 0.0, false));
         return;
       }
-      std::unique_lock lock(mutex);
-      this->context = nullptr;
       if (stop) return;
       cv.wait_for(lock, std::chrono::duration<double>(backoff), [&] { return stop; });
       if (stop) return;
