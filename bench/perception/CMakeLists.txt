@@ -10,5 +10,6 @@ target_include_directories(hcm-bench-perception SYSTEM PRIVATE ${PCL_INCLUDE_DIR
 target_include_directories(hcm-bench-perception PRIVATE ${CMAKE_SOURCE_DIR}/tests/perception)
 target_compile_definitions(hcm-bench-perception PRIVATE HCM_BENCH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   HCM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-# GCC 12 reports -Warray-bounds inside Eigen code instantiated by PCL templates (third-party, not ours).
-target_compile_options(hcm-bench-perception PRIVATE -Wno-array-bounds)
+# GCC 12 reports -Warray-bounds and -Wuse-after-free inside Eigen code instantiated by PCL and Open3D
+# templates (third-party, not ours).
+target_compile_options(hcm-bench-perception PRIVATE -Wno-array-bounds -Wno-use-after-free)

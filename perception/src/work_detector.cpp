@@ -950,12 +950,12 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     det.grasp = best;
     if (!best) {
       det.graspability = 0.0;
-      std::ostringstream why;
-      why << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: " << too_tilted
+      std::ostringstream reason;
+      reason << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: " << too_tilted
           << " tilt more than " << config_.max_tilt_deg << " deg from vertical, " << contact_hidden
           << " have their contact hidden, " << tool_hits << " put the tool into the scene, " << unseen_space
           << " put it into space the camera cannot see";
-      det.no_grasp_reason = why.str();
+      det.no_grasp_reason = reason.str();
       continue;
     }
     const double v = std::min(1.0, det.visible_fraction / 0.6);
