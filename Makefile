@@ -9,7 +9,7 @@ CMAKE_ARGS ?=
 export CCACHE_BASEDIR := $(CURDIR)
 export CCACHE_NOHASHDIR := true
 
-.PHONY: all deps configure build demo test bench fuzz format clean
+.PHONY: all deps configure build demo test bench fuzz format format-check clean
 
 all: build
 
@@ -49,8 +49,14 @@ fuzz:
 	@mkdir -p build-fuzz/corpus && cp tests/data/interface/good/*.json tests/data/interface/bad/*.json build-fuzz/corpus/
 	build-fuzz/bin/hcm-fuzz-json -max_total_time=$(FUZZ_SECONDS) build-fuzz/corpus
 
-format:
-	@git ls-files '*.cpp' '*.hpp' | xargs clang-format -i
+# The C++ sources as the checked-in .clang-format wants them (Debian 12's clang-format 14).
+FORMATTED = git ls-files '*.cpp' '*.hpp' '*.h' '*.cc'
+format: deps
+	@$(FORMATTED) | xargs clang-format -i
+
+# Fails, naming every file and line, when a source is not formatted (CI runs it before the tests).
+format-check: deps
+	@$(FORMATTED) | xargs clang-format --dry-run --Werror
 
 clean:
 	rm -rf $(BUILD_DIR) build-fuzz $(BUILD_DIR).configure.log build-fuzz.configure.log

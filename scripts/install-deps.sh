@@ -26,6 +26,7 @@ core  nlohmann-json3-dev    # the interface's JSON codec
 core  libyaml-cpp-dev       # configuration and FrameId registry files
 core  libcli11-dev          # the hcm command line
 core  libspdlog-dev         # logging in apps
+core  clang-format          # the format check in CI (make format-check), version 14 as Debian 12 ships it
 test  libgtest-dev          # unit tests
 test  libgmock-dev          # mocks of ports in tests
 bench libbenchmark-dev      # micro-benchmarks

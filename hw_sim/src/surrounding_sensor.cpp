@@ -72,7 +72,7 @@ std::optional<MonitoredArea> ConvertArea(const interface::FrameRegistry& frames,
 }
 
 SurroundingSensor::SurroundingSensor(SurroundingSensorConfig config, interface::FrameRegistry frames)
-    : config_(std::move(config)), frames_(std::move(frames)), rng_(config_.seed) {
+    : config_(std::move(config)), frames_(std::move(frames)), rng_(config_.seed), delivery_(config_.rate_hz) {
   std::string why;
   if (!config_.IsValid(&why)) throw std::invalid_argument("SurroundingSensorConfig: " + why);
 }
@@ -146,47 +146,41 @@ interface::SurroundingRecognitionResult SurroundingSensor::Measure(const Intrude
   return MeasureLocked(intruders);
 }
 
+// One measurement instant, with the configured faults: dropped, stale (the last message again) or late.
+void SurroundingSensor::SampleLocked(double stamp_s, const Intruders& intruders) {
+  ++counters_.measurements;
+  bool drop = config_.dropout_probability > 0.0 && rng_.Uniform() < config_.dropout_probability;
+  for (const auto& [start, end] : config_.dropout_windows) drop = drop || (stamp_s >= start && stamp_s < end);
+  if (drop) {
+    ++counters_.dropped;
+    return;
+  }
+  Delivery::InFlight m;
+  if (last_ && config_.stale_probability > 0.0 && rng_.Uniform() < config_.stale_probability) {
+    m = *last_;
+    ++counters_.stale;
+  } else {
+    m.stamp_s = stamp_s;
+    m.message = MeasureLocked(intruders);
+    last_ = m;
+  }
+  m.deliver_s = stamp_s + config_.latency_s;
+  if (config_.late_probability > 0.0 && rng_.Uniform() < config_.late_probability) {
+    m.deliver_s += config_.late_delay_s;
+    ++counters_.late;
+  }
+  delivery_.Send(std::move(m));
+}
+
 void SurroundingSensor::Tick(double now_s, const Intruders& intruders) {
-  std::vector<Pending> due;
+  std::vector<Delivery::InFlight> due;
   {
     std::lock_guard lock(mutex_);
-    const double period = 1.0 / config_.rate_hz;
-    if (next_index_ < 0) next_index_ = static_cast<std::int64_t>(std::ceil(now_s * config_.rate_hz - 1e-9));
-    while (static_cast<double>(next_index_) * period <= now_s + 1e-9) {
-      const double stamp = static_cast<double>(next_index_) * period;
-      ++next_index_;
-      ++counters_.measurements;
-      bool drop = config_.dropout_probability > 0.0 && rng_.Uniform() < config_.dropout_probability;
-      for (const auto& [start, end] : config_.dropout_windows) drop = drop || (stamp >= start && stamp < end);
-      if (drop) {
-        ++counters_.dropped;
-        continue;
-      }
-      Pending p;
-      if (last_ && config_.stale_probability > 0.0 && rng_.Uniform() < config_.stale_probability) {
-        p = *last_;
-        ++counters_.stale;
-      } else {
-        p.stamp_s = stamp;
-        p.message = MeasureLocked(intruders);
-        last_ = p;
-      }
-      p.deliver_s = stamp + config_.latency_s;
-      if (config_.late_probability > 0.0 && rng_.Uniform() < config_.late_probability) {
-        p.deliver_s += config_.late_delay_s;
-        ++counters_.late;
-      }
-      const auto at = std::upper_bound(pending_.begin(), pending_.end(), p.deliver_s,
-                                       [](double t, const Pending& q) { return t < q.deliver_s; });
-      pending_.insert(at, std::move(p));
-    }
-    std::size_t n = 0;
-    while (n < pending_.size() && pending_[n].deliver_s <= now_s + 1e-9) ++n;
-    due.assign(std::make_move_iterator(pending_.begin()), std::make_move_iterator(pending_.begin() + n));
-    pending_.erase(pending_.begin(), pending_.begin() + n);
-    counters_.published += n;
+    delivery_.SampleUntil(now_s, [&](double stamp_s) { SampleLocked(stamp_s, intruders); });
+    due = delivery_.TakeDue(now_s);
+    counters_.published += due.size();
   }
-  for (const Pending& p : due) stream_.Publish(p.message, p.stamp_s);
+  for (const auto& m : due) stream_.Publish(m.message, m.stamp_s);
 }
 
 std::vector<MonitoredArea> SurroundingSensor::areas() const {

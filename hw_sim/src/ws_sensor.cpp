@@ -27,7 +27,10 @@ bool WsSensorConfig::IsValid(std::string* why) const {
 }
 
 WsSensor::WsSensor(WsSensorConfig config)
-    : config_(std::move(config)), X_sensor_world_(config_.X_world_sensor.inverse()), rng_(config_.seed) {
+    : config_(std::move(config)),
+      X_sensor_world_(config_.X_world_sensor.inverse()),
+      rng_(config_.seed),
+      delivery_(config_.rate_hz) {
   std::string why;
   if (!config_.IsValid(&why)) throw std::invalid_argument("WsSensorConfig: " + why);
 }
@@ -133,23 +136,16 @@ interface::WsRecognitionResult WsSensor::Measure(const Intruders& intruders) {
 }
 
 void WsSensor::Tick(double now_s, const Intruders& intruders) {
-  std::vector<Pending> due;
+  std::vector<SampledDelivery<interface::WsRecognitionResult>::InFlight> due;
   {
     std::lock_guard lock(mutex_);
-    const double period = 1.0 / config_.rate_hz;
-    if (next_index_ < 0) next_index_ = static_cast<std::int64_t>(std::ceil(now_s * config_.rate_hz - 1e-9));
-    while (static_cast<double>(next_index_) * period <= now_s + 1e-9) {
-      const double stamp = static_cast<double>(next_index_) * period;
-      ++next_index_;
-      pending_.push_back({stamp + config_.latency_s, stamp, Measure(intruders)});
-    }
-    std::size_t n = 0;
-    while (n < pending_.size() && pending_[n].deliver_s <= now_s + 1e-9) ++n;
-    due.assign(std::make_move_iterator(pending_.begin()), std::make_move_iterator(pending_.begin() + n));
-    pending_.erase(pending_.begin(), pending_.begin() + n);
-    published_ += n;
+    delivery_.SampleUntil(now_s, [&](double stamp_s) {
+      delivery_.Send({stamp_s + config_.latency_s, stamp_s, Measure(intruders)});
+    });
+    due = delivery_.TakeDue(now_s);
+    published_ += due.size();
   }
-  for (const Pending& p : due) stream_.Publish(p.message, p.stamp_s);
+  for (const auto& m : due) stream_.Publish(m.message, m.stamp_s);
 }
 
 std::uint64_t WsSensor::published() const {

@@ -148,8 +148,8 @@ class Reader {
   void Fail(const std::string& path, std::string reason) { out_.Add(path, std::move(reason)); }
 
   // Checks that j is an object with only `allowed` fields and every `required` one.
-  bool Object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed,
-              std::initializer_list<std::string_view> required) {
+  bool Object(const json& j, const std::string& path, const std::vector<std::string_view>& allowed,
+              const std::vector<std::string_view>& required) {
     if (!j.is_object()) {
       Fail(path, "expected an object, got " + TypeName(j));
       return false;
@@ -263,135 +263,151 @@ class Reader {
   ValidationReport& out_;
 };
 
+// The readers of single values, one overload per field type, so that a field table can name its targets.
+bool Decode(const json& j, const std::string& path, Natural& value, Reader& r) {
+  return r.Natural(j, path, value);
+}
+bool Decode(const json& j, const std::string& path, double& value, Reader& r) {
+  return r.Number(j, path, value);
+}
+bool Decode(const json& j, const std::string& path, bool& value, Reader& r) { return r.Bool(j, path, value); }
+bool Decode(const json& j, const std::string& path, std::string& value, Reader& r) {
+  return r.String(j, path, value);
+}
+bool Decode(const json& j, const std::string& path, std::vector<double>& values, Reader& r) {
+  return r.Numbers(j, path, values);
+}
+
+template <FrameKind K>
+bool Decode(const json& j, const std::string& path, BasicPosition<K>& p, Reader& r);
+template <FrameKind K>
+bool Decode(const json& j, const std::string& path, BasicPose<K>& p, Reader& r);
+bool Decode(const json& j, const std::string& path, Area3D& a, Reader& r);
+bool Decode(const json& j, const std::string& path, Property& p, Reader& r);
+bool Decode(const json& j, const std::string& path, ErrorInfo& e, Reader& r);
+bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResult& w, Reader& r);
+bool Decode(const json& j, const std::string& path, AreaSetting& s, Reader& r);
+bool Decode(const json& j, const std::string& path, AreaCategory& c, Reader& r);
+bool Decode(const json& j, const std::string& path, HumanObstacleInfo& item, Reader& r);
+bool Decode(const json& j, const std::string& path, IntrusionInfo& i, Reader& r);
+
+template <class T>
+bool Decode(const json& j, const std::string& path, std::optional<T>& value, Reader& r) {
+  return Decode(j, path, value.emplace(), r);
+}
+
+template <class T>
+bool Decode(const json& j, const std::string& path, std::vector<T>& values, Reader& r) {
+  return r.Array(j, path, [&](const json& item, const std::string& p) {
+    return Decode(item, p, values.emplace_back(), r);
+  });
+}
+
+// One member of a JSON object: its name, whether the specification makes it mandatory, and where it goes.
+class Field {
+ public:
+  template <class T>
+  Field(std::string_view name, bool required, T& target)
+      : name_(name), required_(required), target_(&target), read_(&ReadInto<T>) {}
+
+  std::string_view name() const { return name_; }
+  bool required() const { return required_; }
+  bool Read(const json& j, const std::string& path, Reader& r) const { return read_(j, path, target_, r); }
+
+ private:
+  template <class T>
+  static bool ReadInto(const json& j, const std::string& path, void* target, Reader& r) {
+    return Decode(j, path, *static_cast<T*>(target), r);
+  }
+
+  std::string_view name_;
+  bool required_;
+  void* target_;
+  bool (*read_)(const json&, const std::string&, void*, Reader&);
+};
+
+template <class T>
+Field Required(std::string_view name, T& target) {
+  return Field(name, true, target);
+}
+template <class T>
+Field Optional(std::string_view name, T& target) {
+  return Field(name, false, target);
+}
+
+// Reads an object member by member: unknown and missing fields first, then every present field, so that
+// one run lists every problem. `also_allowed` names members read elsewhere (a variant's tag).
+bool ReadObject(const json& j, const std::string& path, std::initializer_list<Field> fields, Reader& r,
+                std::initializer_list<std::string_view> also_allowed = {}) {
+  std::vector<std::string_view> allowed(also_allowed);
+  std::vector<std::string_view> required;
+  for (const Field& f : fields) {
+    allowed.push_back(f.name());
+    if (f.required()) required.push_back(f.name());
+  }
+  bool ok = r.Object(j, path, allowed, required);
+  if (!j.is_object()) return false;
+  for (const Field& f : fields) {
+    if (j.contains(f.name())) ok &= f.Read(j[f.name()], Join(path, f.name()), r);
+  }
+  return ok;
+}
+
 template <FrameKind K>
 bool Decode(const json& j, const std::string& path, BasicPosition<K>& p, Reader& r) {
-  bool ok = r.Object(j, path, {"frameId", "position"}, {"position"});
-  if (!j.is_object()) return false;
-  if (j.contains("frameId")) {
-    FrameId id = 0;
-    ok &= r.Natural(j["frameId"], Join(path, "frameId"), id);
-    p.frame_id = id;
-  }
-  if (j.contains("position")) ok &= r.Numbers(j["position"], Join(path, "position"), p.position);
-  return ok;
+  return ReadObject(j, path, {Optional("frameId", p.frame_id), Required("position", p.position)}, r);
 }
 
 template <FrameKind K>
 bool Decode(const json& j, const std::string& path, BasicPose<K>& p, Reader& r) {
-  bool ok = r.Object(j, path, {"frameId", "position", "orientation"}, {"position", "orientation"});
-  if (!j.is_object()) return false;
-  if (j.contains("frameId")) {
-    FrameId id = 0;
-    ok &= r.Natural(j["frameId"], Join(path, "frameId"), id);
-    p.frame_id = id;
-  }
-  if (j.contains("position")) ok &= r.Numbers(j["position"], Join(path, "position"), p.position);
-  if (j.contains("orientation")) ok &= r.Numbers(j["orientation"], Join(path, "orientation"), p.orientation);
-  return ok;
+  return ReadObject(j, path,
+                    {Optional("frameId", p.frame_id), Required("position", p.position),
+                     Required("orientation", p.orientation)},
+                    r);
 }
 
 bool Decode(const json& j, const std::string& path, Area3D& a, Reader& r) {
-  bool ok = r.Object(j, path, {"start", "end"}, {"start", "end"});
-  if (!j.is_object()) return false;
-  if (j.contains("start")) ok &= Decode(j["start"], Join(path, "start"), a.start, r);
-  if (j.contains("end")) ok &= Decode(j["end"], Join(path, "end"), a.end, r);
-  return ok;
+  return ReadObject(j, path, {Required("start", a.start), Required("end", a.end)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, Property& p, Reader& r) {
-  bool ok = r.Object(j, path, {"name", "value"}, {"name", "value"});
-  if (!j.is_object()) return false;
-  if (j.contains("name")) ok &= r.String(j["name"], Join(path, "name"), p.name);
-  if (j.contains("value")) ok &= r.String(j["value"], Join(path, "value"), p.value);
-  return ok;
+  return ReadObject(j, path, {Required("name", p.name), Required("value", p.value)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, ErrorInfo& e, Reader& r) {
-  bool ok = r.Object(j, path, {"subsystemId", "message"}, {"subsystemId", "message"});
-  if (!j.is_object()) return false;
-  if (j.contains("subsystemId")) ok &= r.Natural(j["subsystemId"], Join(path, "subsystemId"), e.subsystem_id);
-  if (j.contains("message")) ok &= r.String(j["message"], Join(path, "message"), e.message);
-  return ok;
+  return ReadObject(j, path, {Required("subsystemId", e.subsystem_id), Required("message", e.message)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, WorkCommand& c, Reader& r) {
-  bool ok = r.Object(
+  return ReadObject(
       j, path,
-      {"commandId", "workpieceTypeId", "workArea", "dischargeCandidateArea", "dischargePose", "properties"},
-      {"commandId", "workpieceTypeId", "workArea"});
-  if (!j.is_object()) return false;
-  if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), c.command_id);
-  if (j.contains("workpieceTypeId")) {
-    ok &= r.Natural(j["workpieceTypeId"], Join(path, "workpieceTypeId"), c.workpiece_type_id);
-  }
-  if (j.contains("workArea")) ok &= Decode(j["workArea"], Join(path, "workArea"), c.work_area, r);
-  if (j.contains("dischargeCandidateArea")) {
-    c.discharge_candidate_area.emplace();
-    ok &= Decode(j["dischargeCandidateArea"], Join(path, "dischargeCandidateArea"),
-                 *c.discharge_candidate_area, r);
-  }
-  if (j.contains("dischargePose")) {
-    c.discharge_pose.emplace();
-    ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), *c.discharge_pose, r);
-  }
-  if (j.contains("properties")) {
-    ok &= r.Array(j["properties"], Join(path, "properties"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, c.properties.emplace_back(), r);
-    });
-  }
-  return ok;
+      {Required("commandId", c.command_id), Required("workpieceTypeId", c.workpiece_type_id),
+       Required("workArea", c.work_area), Optional("dischargeCandidateArea", c.discharge_candidate_area),
+       Optional("dischargePose", c.discharge_pose), Optional("properties", c.properties)},
+      r);
 }
 
 bool Decode(const json& j, const std::string& path, WorkResult& w, Reader& r) {
-  bool ok = r.Object(j, path, {"commandId", "success", "cycleTime", "errors"},
-                     {"commandId", "success", "cycleTime"});
-  if (!j.is_object()) return false;
-  if (j.contains("commandId")) ok &= r.Natural(j["commandId"], Join(path, "commandId"), w.command_id);
-  if (j.contains("success")) ok &= r.Bool(j["success"], Join(path, "success"), w.success);
-  if (j.contains("cycleTime")) ok &= r.Number(j["cycleTime"], Join(path, "cycleTime"), w.cycle_time);
-  if (j.contains("errors")) {
-    ok &= r.Array(j["errors"], Join(path, "errors"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, w.errors.emplace_back(), r);
-    });
-  }
-  return ok;
+  return ReadObject(j, path,
+                    {Required("commandId", w.command_id), Required("success", w.success),
+                     Required("cycleTime", w.cycle_time), Optional("errors", w.errors)},
+                    r);
 }
 
 bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResult& w, Reader& r) {
-  bool ok = r.Object(j, path, {"workpieceTypeId", "pose", "graspPose", "graspability"},
-                     {"workpieceTypeId", "pose"});
-  if (!j.is_object()) return false;
-  if (j.contains("workpieceTypeId")) {
-    ok &= r.Natural(j["workpieceTypeId"], Join(path, "workpieceTypeId"), w.workpiece_type_id);
-  }
-  if (j.contains("pose")) ok &= Decode(j["pose"], Join(path, "pose"), w.pose, r);
-  if (j.contains("graspPose"))
-    ok &= Decode(j["graspPose"], Join(path, "graspPose"), w.grasp_pose.emplace(), r);
-  if (j.contains("graspability")) {
-    ok &= r.Number(j["graspability"], Join(path, "graspability"), w.graspability.emplace());
-  }
-  return ok;
+  return ReadObject(j, path,
+                    {Required("workpieceTypeId", w.workpiece_type_id), Required("pose", w.pose),
+                     Optional("graspPose", w.grasp_pose), Optional("graspability", w.graspability)},
+                    r);
 }
 
 bool Decode(const json& j, const std::string& path, WorkpieceRecognitionResultList& l, Reader& r) {
-  bool ok = r.Object(j, path, {"workpieces"}, {"workpieces"});
-  if (!j.is_object()) return false;
-  if (j.contains("workpieces")) {
-    ok &= r.Array(j["workpieces"], Join(path, "workpieces"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, l.workpieces.emplace_back(), r);
-    });
-  }
-  return ok;
+  return ReadObject(j, path, {Required("workpieces", l.workpieces)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, DischargePositionResult& d, Reader& r) {
-  bool ok = r.Object(j, path, {"dischargePose", "confidence"}, {"dischargePose"});
-  if (!j.is_object()) return false;
-  if (j.contains("dischargePose"))
-    ok &= Decode(j["dischargePose"], Join(path, "dischargePose"), d.discharge_pose, r);
-  if (j.contains("confidence"))
-    ok &= r.Number(j["confidence"], Join(path, "confidence"), d.confidence.emplace());
-  return ok;
+  return ReadObject(j, path,
+                    {Required("dischargePose", d.discharge_pose), Optional("confidence", d.confidence)}, r);
 }
 
 constexpr const char* kCategoryNames = "safe, caution, warning, danger";
@@ -409,22 +425,11 @@ bool Decode(const json& j, const std::string& path, SetResult& c, Reader& r) {
 }
 
 bool Decode(const json& j, const std::string& path, AreaSetting& s, Reader& r) {
-  bool ok = r.Object(j, path, {"area", "category"}, {"area", "category"});
-  if (!j.is_object()) return false;
-  if (j.contains("area")) ok &= Decode(j["area"], Join(path, "area"), s.area, r);
-  if (j.contains("category")) ok &= Decode(j["category"], Join(path, "category"), s.category, r);
-  return ok;
+  return ReadObject(j, path, {Required("area", s.area), Required("category", s.category)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, AreaSettingList& l, Reader& r) {
-  bool ok = r.Object(j, path, {"settings"}, {"settings"});
-  if (!j.is_object()) return false;
-  if (j.contains("settings")) {
-    ok &= r.Array(j["settings"], Join(path, "settings"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, l.settings.emplace_back(), r);
-    });
-  }
-  return ok;
+  return ReadObject(j, path, {Required("settings", l.settings)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, HumanObstacleInfo& item, Reader& r) {
@@ -440,16 +445,14 @@ bool Decode(const json& j, const std::string& path, HumanObstacleInfo& item, Rea
   if (!r.String(j["type"], Join(path, "type"), type)) return false;
   if (type == "point") {
     PointInfo point;
-    bool ok = r.Object(j, path, {"type", "position"}, {"position"});
-    if (j.contains("position")) ok &= Decode(j["position"], Join(path, "position"), point.position, r);
+    const bool ok = ReadObject(j, path, {Required("position", point.position)}, r, {"type"});
     item = point;
     return ok;
   }
   if (type == "presence") {
     PresenceInfo presence;
-    bool ok = r.Object(j, path, {"type", "area", "present"}, {"area", "present"});
-    if (j.contains("area")) ok &= Decode(j["area"], Join(path, "area"), presence.area, r);
-    if (j.contains("present")) ok &= r.Bool(j["present"], Join(path, "present"), presence.present);
+    const bool ok = ReadObject(
+        j, path, {Required("area", presence.area), Required("present", presence.present)}, r, {"type"});
     item = presence;
     return ok;
   }
@@ -457,56 +460,37 @@ bool Decode(const json& j, const std::string& path, HumanObstacleInfo& item, Rea
   return false;
 }
 
-bool Decode(const json& j, const std::string& path, PointInfo& p, Reader& r) {
+// A point or presence item read on its own: the item with its tag checked.
+template <class Alternative>
+bool DecodeTagged(const json& j, const std::string& path, Alternative& out, const char* tag, Reader& r) {
   HumanObstacleInfo item;
   if (!Decode(j, path, item, r)) return false;
-  if (!std::holds_alternative<PointInfo>(item)) {
-    r.Fail(Join(path, "type"), "expected \"point\"");
+  if (!std::holds_alternative<Alternative>(item)) {
+    r.Fail(Join(path, "type"), std::string("expected \"") + tag + "\"");
     return false;
   }
-  p = std::get<PointInfo>(item);
+  out = std::get<Alternative>(item);
   return true;
+}
+
+bool Decode(const json& j, const std::string& path, PointInfo& p, Reader& r) {
+  return DecodeTagged(j, path, p, "point", r);
 }
 
 bool Decode(const json& j, const std::string& path, PresenceInfo& p, Reader& r) {
-  HumanObstacleInfo item;
-  if (!Decode(j, path, item, r)) return false;
-  if (!std::holds_alternative<PresenceInfo>(item)) {
-    r.Fail(Join(path, "type"), "expected \"presence\"");
-    return false;
-  }
-  p = std::get<PresenceInfo>(item);
-  return true;
+  return DecodeTagged(j, path, p, "presence", r);
 }
 
 bool Decode(const json& j, const std::string& path, WsRecognitionResult& w, Reader& r) {
-  bool ok = r.Object(j, path, {"items"}, {"items"});
-  if (!j.is_object()) return false;
-  if (j.contains("items")) {
-    ok &= r.Array(j["items"], Join(path, "items"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, w.items.emplace_back(), r);
-    });
-  }
-  return ok;
+  return ReadObject(j, path, {Required("items", w.items)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, IntrusionInfo& i, Reader& r) {
-  bool ok = r.Object(j, path, {"category", "intruded"}, {"category", "intruded"});
-  if (!j.is_object()) return false;
-  if (j.contains("category")) ok &= Decode(j["category"], Join(path, "category"), i.category, r);
-  if (j.contains("intruded")) ok &= r.Bool(j["intruded"], Join(path, "intruded"), i.intruded);
-  return ok;
+  return ReadObject(j, path, {Required("category", i.category), Required("intruded", i.intruded)}, r);
 }
 
 bool Decode(const json& j, const std::string& path, SurroundingRecognitionResult& s, Reader& r) {
-  bool ok = r.Object(j, path, {"intrusions"}, {"intrusions"});
-  if (!j.is_object()) return false;
-  if (j.contains("intrusions")) {
-    ok &= r.Array(j["intrusions"], Join(path, "intrusions"), [&](const json& item, const std::string& p) {
-      return Decode(item, p, s.intrusions.emplace_back(), r);
-    });
-  }
-  return ok;
+  return ReadObject(j, path, {Required("intrusions", s.intrusions)}, r);
 }
 
 // Finds the first key that repeats within one object, while nlohmann parses (its objects keep the last).

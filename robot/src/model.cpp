@@ -388,7 +388,31 @@ bool Payload::IsValid(std::string* why) const {
   return true;
 }
 
-// Builds a RobotModel from the scanned XML, urdfdom's model and the limits YAML.
+bool IsMovable(const urdf::Joint& joint) {
+  return joint.type == urdf::Joint::REVOLUTE || joint.type == urdf::Joint::CONTINUOUS ||
+         joint.type == urdf::Joint::PRISMATIC;
+}
+
+// The default tip: the leaf with the most movable joints above it (ties by name).
+std::string DeepestLeaf(const urdf::LinkConstSharedPtr& root) {
+  std::string tip;
+  int best_depth = -1;
+  std::function<void(const urdf::LinkConstSharedPtr&, int)> visit = [&](const urdf::LinkConstSharedPtr& link,
+                                                                        int depth) {
+    if (link->child_links.empty() && (depth > best_depth || (depth == best_depth && link->name < tip))) {
+      best_depth = depth;
+      tip = link->name;
+    }
+    for (const auto& child : link->child_links)
+      visit(child, depth + (IsMovable(*child->parent_joint) ? 1 : 0));
+  };
+  visit(root, 0);
+  return tip;
+}
+
+// Builds a RobotModel from the scanned XML, urdfdom's model and the limits YAML, in stages: the chain from
+// the root to the tip, a walk of the link tree that welds links to bodies (one per movable chain joint), the
+// bodies' inertias, then the limits YAML and the tool offset.
 class ModelBuilder {
  public:
   static RobotModel Build(const std::string& xml, const std::string& source, const std::string& yaml_path,
@@ -400,169 +424,22 @@ class ModelBuilder {
     if (!urdf)
       Fail(ModelErrorCode::kParseError, source, "urdfdom could not parse the URDF (see its log above)");
 
-    RobotModel model;
+    ModelBuilder builder(scan, source, options);
+    RobotModel& model = builder.model_;
     model.name_ = urdf->getName();
     model.source_ = source;
     model.gravity_ = options.gravity;
     const urdf::LinkConstSharedPtr root = urdf->getRoot();
-
-    // Depth (movable joints above) of every link, for choosing the default tip.
-    std::string tip = options.tip_link;
-    if (tip.empty()) {
-      int best_depth = -1;
-      std::function<void(const urdf::LinkConstSharedPtr&, int)> visit =
-          [&](const urdf::LinkConstSharedPtr& link, int depth) {
-            if (link->child_links.empty()) {
-              if (depth > best_depth || (depth == best_depth && link->name < tip)) {
-                best_depth = depth;
-                tip = link->name;
-              }
-            }
-            for (const auto& child : link->child_links) {
-              const int type = child->parent_joint->type;
-              const bool movable = type == urdf::Joint::REVOLUTE || type == urdf::Joint::CONTINUOUS ||
-                                   type == urdf::Joint::PRISMATIC;
-              visit(child, depth + (movable ? 1 : 0));
-            }
-          };
-      visit(root, 0);
-    }
-    urdf::LinkConstSharedPtr tip_link = urdf->getLink(tip);
-    if (!tip_link) {
-      Fail(ModelErrorCode::kUnknownLink, source, "tip link '" + tip + "' is not a link of the URDF");
-    }
-    // Chain joints root -> tip.
-    std::vector<urdf::JointConstSharedPtr> chain;
-    for (urdf::LinkConstSharedPtr link = tip_link; link->getParent(); link = link->getParent()) {
-      chain.push_back(link->parent_joint);
-    }
-    std::reverse(chain.begin(), chain.end());
-    std::set<std::string> chain_joints;
-    for (const auto& joint : chain) {
-      chain_joints.insert(joint->name);
-      if (joint->type == urdf::Joint::PLANAR || joint->type == urdf::Joint::FLOATING) {
-        Fail(ModelErrorCode::kUnknownJointType, source,
-             "joint '" + joint->name + "' is " +
-                 (joint->type == urdf::Joint::PLANAR ? "planar" : "floating") +
-                 ", which is not supported on the chain (supported: revolute, continuous, prismatic, fixed)");
-      }
-    }
-
-    // Walk the tree from the root, assigning links to bodies.
-    std::map<std::string, int> link_index;
-    std::map<std::string, Eigen::Isometry3d> X_body_link;  // per link
-    std::map<std::string, Inertia> link_inertia;
-    std::vector<std::string> body_first_link;
-    std::function<void(const urdf::LinkConstSharedPtr&, int)> walk = [&](const urdf::LinkConstSharedPtr& link,
-                                                                         int body) {
-      LinkFrame frame;
-      frame.name = link->name;
-      frame.body = body;
-      frame.X_body_link = X_body_link.at(link->name);
-      frame.collision =
-          scan.collision.count(link->name) ? scan.collision.at(link->name) : std::vector<CollisionShape>{};
-      for (const CollisionShape& shape : frame.collision) {
-        if (shape.type == ShapeType::kMesh) continue;  // covered once per file in LoadCollisionMeshes
-        for (const Sphere& s : SpheresCovering(shape)) frame.spheres.push_back(s);
-      }
-      if (scan.mesh_spheres.count(link->name)) {
-        const std::vector<Sphere>& cover = scan.mesh_spheres.at(link->name);
-        frame.spheres.insert(frame.spheres.end(), cover.begin(), cover.end());
-      }
-      link_index[link->name] = static_cast<int>(model.links_.size());
-      model.links_.push_back(frame);
-      if (link->inertial && link->inertial->mass == 0.0 && options.allow_zero_mass_links) {
-        // A massless frame: nothing to add.
-      } else if (link->inertial) {
-        Inertia inertia = FromUrdfInertial(*link->inertial);
-        std::string why;
-        if (!inertia.IsPhysical(&why)) {
-          const std::string hint =
-              link->inertial->mass == 0.0
-                  ? " (set LoadOptions::allow_zero_mass_links to treat it as a massless frame)"
-                  : "";
-          Fail(ModelErrorCode::kNonPhysicalInertial, source,
-               "link '" + link->name + "': non-physical inertial: " + why + hint);
-        }
-        link_inertia[link->name] = inertia;
-      }
-      for (const auto& child : link->child_links) {
-        const urdf::JointConstSharedPtr& joint = child->parent_joint;
-        const Eigen::Isometry3d X_link_joint = FromUrdfPose(joint->parent_to_joint_origin_transform);
-        const bool movable = joint->type == urdf::Joint::REVOLUTE || joint->type == urdf::Joint::CONTINUOUS ||
-                             joint->type == urdf::Joint::PRISMATIC;
-        if (movable && chain_joints.count(joint->name)) {
-          Eigen::Vector3d axis(joint->axis.x, joint->axis.y, joint->axis.z);
-          if (axis.norm() < 1e-9)
-            Fail(ModelErrorCode::kParseError, source, "joint '" + joint->name + "' has a zero axis");
-          axis.normalize();
-          Body new_body;
-          new_body.X_link_body = Eigen::Isometry3d::Identity();
-          new_body.X_link_body.linear() = RotationZTo(axis);
-          new_body.X_parent_body0 = X_body_link.at(link->name) * X_link_joint * new_body.X_link_body;
-          const int index = static_cast<int>(model.bodies_.size());
-          model.bodies_.push_back(new_body);
-          body_first_link.push_back(child->name);
-          Joint info;
-          info.name = joint->name;
-          info.type = joint->type == urdf::Joint::PRISMATIC    ? JointType::kPrismatic
-                      : joint->type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
-                                                               : JointType::kRevolute;
-          info.parent_link = link->name;
-          info.child_link = child->name;
-          if (info.type != JointType::kContinuous) {
-            if (!joint->limits) {
-              Fail(ModelErrorCode::kInvalidLimits, source, "joint '" + joint->name + "' has no <limit>");
-            }
-            info.limits.position_min = joint->limits->lower;
-            info.limits.position_max = joint->limits->upper;
-            if (info.limits.position_min > info.limits.position_max) {
-              Fail(ModelErrorCode::kInvalidLimits, source,
-                   "joint '" + joint->name + "': lower limit is above the upper limit");
-            }
-          }
-          if (joint->limits) {
-            if (joint->limits->velocity > 0.0) info.limits.velocity = joint->limits->velocity;
-            if (joint->limits->effort > 0.0) info.limits.effort = joint->limits->effort;
-          }
-          model.joints_.push_back(info);
-          X_body_link[child->name] = new_body.X_link_body.inverse();
-          walk(child, index);
-        } else {
-          if (movable) model.locked_joints_.push_back(joint->name);
-          X_body_link[child->name] = X_body_link.at(link->name) * X_link_joint;
-          walk(child, body);
-        }
-      }
-    };
-    X_body_link[root->name] = Eigen::Isometry3d::Identity();
-    walk(root, -1);
-
+    const std::string tip = options.tip_link.empty() ? DeepestLeaf(root) : options.tip_link;
+    builder.ReadChain(*urdf, tip);
+    builder.X_body_link_[root->name] = Eigen::Isometry3d::Identity();
+    builder.Walk(root, -1);
     if (model.bodies_.empty()) {
       Fail(ModelErrorCode::kParseError, source,
            "the chain from '" + root->name + "' to '" + tip + "' has no movable joint");
     }
-    // Body inertias: the sum of every link welded to the body.
-    std::vector<Inertia> sum(model.bodies_.size());
-    std::vector<bool> has_mass(model.bodies_.size(), false);
-    for (const LinkFrame& frame : model.links_) {
-      if (frame.body < 0 || !link_inertia.count(frame.name)) continue;
-      const Inertia in_body = link_inertia.at(frame.name).Transformed(frame.X_body_link);
-      sum[frame.body] = has_mass[frame.body] ? sum[frame.body] + in_body : in_body;
-      has_mass[frame.body] = true;
-    }
-    for (size_t i = 0; i < model.bodies_.size(); ++i) {
-      if (!has_mass[i]) {
-        Fail(ModelErrorCode::kMissingInertial, source,
-             "joint '" + model.joints_[i].name + "' moves no mass: link '" + body_first_link[i] +
-                 "' and the links welded to it have no <inertial>");
-      }
-      Body& body = model.bodies_[i];
-      body.link = link_index.at(body_first_link[i]);
-      body.inertia = sum[i];
-      body.spatial = SpatialInertia::From(sum[i]);
-    }
-    model.tip_link_ = link_index.at(tip);
+    builder.SumBodyInertias();
+    model.tip_link_ = builder.link_index_.at(tip);
     if (model.links_[model.tip_link_].body != static_cast<int>(model.bodies_.size()) - 1) {
       Fail(ModelErrorCode::kParseError, source, "internal: tip link is not on the last body");
     }
@@ -570,9 +447,161 @@ class ModelBuilder {
     if (!yaml_path.empty()) ReadYaml(model, yaml_path);
     if (options.has_tool_offset) model.X_tip_tcp_ = options.X_tip_tcp;
     model.X_body_tcp_ = model.links_[model.tip_link_].X_body_link * model.X_tip_tcp_;
-    return model;
+    return std::move(builder.model_);
   }
 
+ private:
+  ModelBuilder(const XmlScan& scan, const std::string& source, const LoadOptions& options)
+      : scan_(scan), source_(source), options_(options) {}
+
+  // The joints from the root to `tip`; a planar or floating one on it is refused.
+  void ReadChain(const urdf::ModelInterface& urdf, const std::string& tip) {
+    urdf::LinkConstSharedPtr tip_link = urdf.getLink(tip);
+    if (!tip_link) {
+      Fail(ModelErrorCode::kUnknownLink, source_, "tip link '" + tip + "' is not a link of the URDF");
+    }
+    for (urdf::LinkConstSharedPtr link = tip_link; link->getParent(); link = link->getParent()) {
+      const urdf::JointConstSharedPtr& joint = link->parent_joint;
+      chain_joints_.insert(joint->name);
+      if (joint->type == urdf::Joint::PLANAR || joint->type == urdf::Joint::FLOATING) {
+        Fail(ModelErrorCode::kUnknownJointType, source_,
+             "joint '" + joint->name + "' is " +
+                 (joint->type == urdf::Joint::PLANAR ? "planar" : "floating") +
+                 ", which is not supported on the chain (supported: revolute, continuous, prismatic, fixed)");
+      }
+    }
+  }
+
+  // Adds `link` (welded to `body`, -1 for the fixed base) and, depth first, everything below it.
+  void Walk(const urdf::LinkConstSharedPtr& link, int body) {
+    link_index_[link->name] = static_cast<int>(model_.links_.size());
+    model_.links_.push_back(MakeLinkFrame(*link, body));
+    ReadInertial(*link);
+    for (const auto& child : link->child_links) {
+      const urdf::Joint& joint = *child->parent_joint;
+      const Eigen::Isometry3d X_link_joint = FromUrdfPose(joint.parent_to_joint_origin_transform);
+      if (IsMovable(joint) && chain_joints_.count(joint.name)) {
+        Walk(child, AddBody(joint, *link, *child, X_link_joint));
+      } else {
+        if (IsMovable(joint)) model_.locked_joints_.push_back(joint.name);
+        X_body_link_[child->name] = X_body_link_.at(link->name) * X_link_joint;
+        Walk(child, body);
+      }
+    }
+  }
+
+  LinkFrame MakeLinkFrame(const urdf::Link& link, int body) const {
+    LinkFrame frame;
+    frame.name = link.name;
+    frame.body = body;
+    frame.X_body_link = X_body_link_.at(link.name);
+    frame.collision =
+        scan_.collision.count(link.name) ? scan_.collision.at(link.name) : std::vector<CollisionShape>{};
+    for (const CollisionShape& shape : frame.collision) {
+      if (shape.type == ShapeType::kMesh) continue;  // covered once per file in LoadCollisionMeshes
+      for (const Sphere& s : SpheresCovering(shape)) frame.spheres.push_back(s);
+    }
+    if (scan_.mesh_spheres.count(link.name)) {
+      const std::vector<Sphere>& cover = scan_.mesh_spheres.at(link.name);
+      frame.spheres.insert(frame.spheres.end(), cover.begin(), cover.end());
+    }
+    return frame;
+  }
+
+  void ReadInertial(const urdf::Link& link) {
+    if (!link.inertial) return;
+    if (link.inertial->mass == 0.0 && options_.allow_zero_mass_links) return;  // a massless frame
+    Inertia inertia = FromUrdfInertial(*link.inertial);
+    std::string why;
+    if (!inertia.IsPhysical(&why)) {
+      const std::string hint =
+          link.inertial->mass == 0.0
+              ? " (set LoadOptions::allow_zero_mass_links to treat it as a massless frame)"
+              : "";
+      Fail(ModelErrorCode::kNonPhysicalInertial, source_,
+           "link '" + link.name + "': non-physical inertial: " + why + hint);
+    }
+    link_inertia_[link.name] = inertia;
+  }
+
+  // A movable chain joint starts a body (its z axis along the joint axis); returns the body's index.
+  int AddBody(const urdf::Joint& joint, const urdf::Link& parent, const urdf::Link& child,
+              const Eigen::Isometry3d& X_link_joint) {
+    Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
+    if (axis.norm() < 1e-9)
+      Fail(ModelErrorCode::kParseError, source_, "joint '" + joint.name + "' has a zero axis");
+    axis.normalize();
+    Body new_body;
+    new_body.X_link_body = Eigen::Isometry3d::Identity();
+    new_body.X_link_body.linear() = RotationZTo(axis);
+    new_body.X_parent_body0 = X_body_link_.at(parent.name) * X_link_joint * new_body.X_link_body;
+    const int index = static_cast<int>(model_.bodies_.size());
+    model_.bodies_.push_back(new_body);
+    body_first_link_.push_back(child.name);
+    model_.joints_.push_back(MakeJoint(joint, parent, child));
+    X_body_link_[child.name] = new_body.X_link_body.inverse();
+    return index;
+  }
+
+  Joint MakeJoint(const urdf::Joint& joint, const urdf::Link& parent, const urdf::Link& child) const {
+    Joint info;
+    info.name = joint.name;
+    info.type = joint.type == urdf::Joint::PRISMATIC    ? JointType::kPrismatic
+                : joint.type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
+                                                        : JointType::kRevolute;
+    info.parent_link = parent.name;
+    info.child_link = child.name;
+    if (info.type != JointType::kContinuous) {
+      if (!joint.limits)
+        Fail(ModelErrorCode::kInvalidLimits, source_, "joint '" + joint.name + "' has no <limit>");
+      info.limits.position_min = joint.limits->lower;
+      info.limits.position_max = joint.limits->upper;
+      if (info.limits.position_min > info.limits.position_max) {
+        Fail(ModelErrorCode::kInvalidLimits, source_,
+             "joint '" + joint.name + "': lower limit is above the upper limit");
+      }
+    }
+    if (joint.limits) {
+      if (joint.limits->velocity > 0.0) info.limits.velocity = joint.limits->velocity;
+      if (joint.limits->effort > 0.0) info.limits.effort = joint.limits->effort;
+    }
+    return info;
+  }
+
+  // Each body's inertia: the sum of every link welded to it. A body with none moves no mass: refused.
+  void SumBodyInertias() {
+    std::vector<Inertia> sum(model_.bodies_.size());
+    std::vector<bool> has_mass(model_.bodies_.size(), false);
+    for (const LinkFrame& frame : model_.links_) {
+      if (frame.body < 0 || !link_inertia_.count(frame.name)) continue;
+      const Inertia in_body = link_inertia_.at(frame.name).Transformed(frame.X_body_link);
+      sum[frame.body] = has_mass[frame.body] ? sum[frame.body] + in_body : in_body;
+      has_mass[frame.body] = true;
+    }
+    for (size_t i = 0; i < model_.bodies_.size(); ++i) {
+      if (!has_mass[i]) {
+        Fail(ModelErrorCode::kMissingInertial, source_,
+             "joint '" + model_.joints_[i].name + "' moves no mass: link '" + body_first_link_[i] +
+                 "' and the links welded to it have no <inertial>");
+      }
+      Body& body = model_.bodies_[i];
+      body.link = link_index_.at(body_first_link_[i]);
+      body.inertia = sum[i];
+      body.spatial = SpatialInertia::From(sum[i]);
+    }
+  }
+
+  const XmlScan& scan_;
+  const std::string& source_;
+  const LoadOptions& options_;
+  RobotModel model_;
+  std::set<std::string> chain_joints_;
+  std::map<std::string, int> link_index_;
+  std::map<std::string, Eigen::Isometry3d> X_body_link_;  // per link, in its body's frame
+  std::map<std::string, Inertia> link_inertia_;
+  std::vector<std::string> body_first_link_;
+
+ public:
   static void ReadYaml(RobotModel& model, const std::string& path) {
     const std::string where = "limits YAML '" + path + "'";
     YAML::Node root;

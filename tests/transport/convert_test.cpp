@@ -6,6 +6,8 @@
 #include "hcm/interface/json.hpp"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport::convert {
 namespace {
 

@@ -14,6 +14,8 @@
 #include "hcm/transport/subsystem_server.hpp"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

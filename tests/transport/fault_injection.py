@@ -418,6 +418,19 @@ def one_line_error(done, expect_exit, contains):
     check("terminate called" not in done.stderr, "no uncaught exception")
 
 
+def wait_until_catching_sigterm(process, timeout=20.0):
+    """Waits until `process` has installed its SIGTERM handler (Linux: the SigCgt mask in /proc), so that a
+    SIGTERM sent next tests the handler, not how fast a loaded machine starts the program."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        with open(f"/proc/{process.pid}/status", encoding="utf-8") as f:
+            caught = next((line.split()[1] for line in f if line.startswith("SigCgt:")), "0")
+        if int(caught, 16) & (1 << (signal.SIGTERM - 1)):
+            return
+        time.sleep(0.02)
+    check(False, "the process catches SIGTERM within 20 s of its start")
+
+
 def stops_on_sigterm(argv, what):
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = process.stdout.readline()
@@ -483,6 +496,7 @@ def cli(args, tmp):
     address = busy.stdout.readline().strip().rsplit(" ", 1)[1]
     check(run([hcm, "client", "--server", address, "send-command", command]).returncode == 0, "a long command runs")
     watcher = subprocess.Popen([hcm, "client", "--server", address, "watch-results"], stdout=subprocess.PIPE, text=True)
+    wait_until_catching_sigterm(watcher)
     time.sleep(0.5)
     for process, what in ((watcher, "hcm client watch-results"), (busy, "function server with a command running")):
         start = time.monotonic()

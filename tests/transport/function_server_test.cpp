@@ -16,6 +16,8 @@
 #include "hcm/v1/function.grpc.pb.h"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

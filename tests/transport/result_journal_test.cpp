@@ -14,6 +14,8 @@
 #include "hcm/interface/subsystem_ids.hpp"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

@@ -10,6 +10,8 @@
 #include "hcm/transport/remote_subsystems.hpp"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

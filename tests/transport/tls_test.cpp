@@ -10,6 +10,8 @@
 #include "hcm/transport/subsystem_server.hpp"
 #include "test_util.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

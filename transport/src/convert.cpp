@@ -2,6 +2,8 @@
 
 #include <variant>
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport::convert {
 namespace {
 
@@ -11,6 +13,83 @@ std::string Index(const std::string& path, const char* field, int i) {
 }
 void Missing(hi::ValidationReport& report, const std::string& path, const char* field) {
   report.Add(Join(path, field), std::string("missing mandatory field '") + field + "'");
+}
+
+// A mandatory sub-message: reported missing, else converted below its field's path.
+template <class Proto, class Value>
+void FromRequired(bool has, const Proto& in, Value* out, hi::ValidationReport& report,
+                  const std::string& path, const char* field) {
+  if (!has) {
+    Missing(report, path, field);
+    return;
+  }
+  FromProto(in, out, report, Join(path, field));
+}
+
+// An optional sub-message: absent stays absent.
+template <class Proto, class Value>
+void FromOptional(bool has, const Proto& in, std::optional<Value>* out, hi::ValidationReport& report,
+                  const std::string& path, const char* field) {
+  out->reset();
+  if (has) FromProto(in, &out->emplace(), report, Join(path, field));
+}
+
+template <class Proto, class Value>
+void FromRepeated(const google::protobuf::RepeatedPtrField<Proto>& in, std::vector<Value>* out,
+                  hi::ValidationReport& report, const std::string& path, const char* field) {
+  out->resize(static_cast<size_t>(in.size()));
+  for (int i = 0; i < in.size(); ++i) {
+    FromProto(in.Get(i), &(*out)[static_cast<size_t>(i)], report, Index(path, field, i));
+  }
+}
+
+// One value of an interface enum and its proto counterpart.
+template <class Value, class Proto>
+struct EnumPair {
+  Value value;
+  Proto proto;
+  const char* proto_name;
+};
+
+constexpr EnumPair<hi::AreaCategory, pb::AreaCategory> kAreaCategories[] = {
+    {hi::AreaCategory::kSafe, pb::AREA_CATEGORY_SAFE, "AREA_CATEGORY_SAFE"},
+    {hi::AreaCategory::kCaution, pb::AREA_CATEGORY_CAUTION, "AREA_CATEGORY_CAUTION"},
+    {hi::AreaCategory::kWarning, pb::AREA_CATEGORY_WARNING, "AREA_CATEGORY_WARNING"},
+    {hi::AreaCategory::kDanger, pb::AREA_CATEGORY_DANGER, "AREA_CATEGORY_DANGER"},
+};
+constexpr EnumPair<hi::WorkCommandResponse, pb::WorkCommandResponse> kWorkCommandResponses[] = {
+    {hi::WorkCommandResponse::kReceived, pb::WORK_COMMAND_RESPONSE_RECEIVED,
+     "WORK_COMMAND_RESPONSE_RECEIVED"},
+    {hi::WorkCommandResponse::kBusy, pb::WORK_COMMAND_RESPONSE_BUSY, "WORK_COMMAND_RESPONSE_BUSY"},
+    {hi::WorkCommandResponse::kFatalError, pb::WORK_COMMAND_RESPONSE_FATAL_ERROR,
+     "WORK_COMMAND_RESPONSE_FATAL_ERROR"},
+};
+constexpr EnumPair<hi::SetResult, pb::SetResult> kSetResults[] = {
+    {hi::SetResult::kSucceeded, pb::SET_RESULT_SUCCEEDED, "SET_RESULT_SUCCEEDED"},
+    {hi::SetResult::kFailed, pb::SET_RESULT_FAILED, "SET_RESULT_FAILED"},
+};
+
+template <class Value, class Proto, std::size_t N>
+Proto EnumToProto(const EnumPair<Value, Proto> (&table)[N], Value in) {
+  for (const auto& pair : table) {
+    if (pair.value == in) return pair.proto;
+  }
+  return Proto{};  // every proto enum's 0 is its UNSPECIFIED
+}
+
+template <class Value, class Proto, std::size_t N>
+void EnumFromProto(const EnumPair<Value, Proto> (&table)[N], Proto in, Value* out,
+                   hi::ValidationReport& report, const std::string& path, const char* type_name) {
+  std::string names;
+  for (const auto& pair : table) {
+    if (pair.proto == in) {
+      *out = pair.value;
+      return;
+    }
+    names += (names.empty() ? "" : ", ") + std::string(pair.proto_name);
+  }
+  report.Add(path, std::string("unspecified or unknown ") + type_name + " " +
+                       std::to_string(static_cast<int>(in)) + " (expected one of " + names + ")");
 }
 
 }  // namespace
@@ -23,93 +102,20 @@ hi::ValidationReport Prefixed(const hi::ValidationReport& report, const std::str
 
 // ---- enums
 
-pb::AreaCategory ToProto(hi::AreaCategory in) {
-  switch (in) {
-    case hi::AreaCategory::kSafe:
-      return pb::AREA_CATEGORY_SAFE;
-    case hi::AreaCategory::kCaution:
-      return pb::AREA_CATEGORY_CAUTION;
-    case hi::AreaCategory::kWarning:
-      return pb::AREA_CATEGORY_WARNING;
-    case hi::AreaCategory::kDanger:
-      return pb::AREA_CATEGORY_DANGER;
-  }
-  return pb::AREA_CATEGORY_UNSPECIFIED;
-}
-pb::WorkCommandResponse ToProto(hi::WorkCommandResponse in) {
-  switch (in) {
-    case hi::WorkCommandResponse::kReceived:
-      return pb::WORK_COMMAND_RESPONSE_RECEIVED;
-    case hi::WorkCommandResponse::kBusy:
-      return pb::WORK_COMMAND_RESPONSE_BUSY;
-    case hi::WorkCommandResponse::kFatalError:
-      return pb::WORK_COMMAND_RESPONSE_FATAL_ERROR;
-  }
-  return pb::WORK_COMMAND_RESPONSE_UNSPECIFIED;
-}
-pb::SetResult ToProto(hi::SetResult in) {
-  switch (in) {
-    case hi::SetResult::kSucceeded:
-      return pb::SET_RESULT_SUCCEEDED;
-    case hi::SetResult::kFailed:
-      return pb::SET_RESULT_FAILED;
-  }
-  return pb::SET_RESULT_UNSPECIFIED;
-}
+pb::AreaCategory ToProto(hi::AreaCategory in) { return EnumToProto(kAreaCategories, in); }
+pb::WorkCommandResponse ToProto(hi::WorkCommandResponse in) { return EnumToProto(kWorkCommandResponses, in); }
+pb::SetResult ToProto(hi::SetResult in) { return EnumToProto(kSetResults, in); }
 
 void FromProto(pb::AreaCategory in, hi::AreaCategory* out, hi::ValidationReport& report,
                const std::string& path) {
-  switch (in) {
-    case pb::AREA_CATEGORY_SAFE:
-      *out = hi::AreaCategory::kSafe;
-      return;
-    case pb::AREA_CATEGORY_CAUTION:
-      *out = hi::AreaCategory::kCaution;
-      return;
-    case pb::AREA_CATEGORY_WARNING:
-      *out = hi::AreaCategory::kWarning;
-      return;
-    case pb::AREA_CATEGORY_DANGER:
-      *out = hi::AreaCategory::kDanger;
-      return;
-    default:
-      break;
-  }
-  report.Add(path, "unspecified or unknown AreaCategory " + std::to_string(static_cast<int>(in)) +
-                       " (expected one of AREA_CATEGORY_SAFE, AREA_CATEGORY_CAUTION, AREA_CATEGORY_WARNING, "
-                       "AREA_CATEGORY_DANGER)");
+  EnumFromProto(kAreaCategories, in, out, report, path, "AreaCategory");
 }
 void FromProto(pb::SetResult in, hi::SetResult* out, hi::ValidationReport& report, const std::string& path) {
-  switch (in) {
-    case pb::SET_RESULT_SUCCEEDED:
-      *out = hi::SetResult::kSucceeded;
-      return;
-    case pb::SET_RESULT_FAILED:
-      *out = hi::SetResult::kFailed;
-      return;
-    default:
-      break;
-  }
-  report.Add(path, "unspecified or unknown SetResult " + std::to_string(static_cast<int>(in)) +
-                       " (expected SET_RESULT_SUCCEEDED or SET_RESULT_FAILED)");
+  EnumFromProto(kSetResults, in, out, report, path, "SetResult");
 }
 void FromProto(pb::WorkCommandResponse in, hi::WorkCommandResponse* out, hi::ValidationReport& report,
                const std::string& path) {
-  switch (in) {
-    case pb::WORK_COMMAND_RESPONSE_RECEIVED:
-      *out = hi::WorkCommandResponse::kReceived;
-      return;
-    case pb::WORK_COMMAND_RESPONSE_BUSY:
-      *out = hi::WorkCommandResponse::kBusy;
-      return;
-    case pb::WORK_COMMAND_RESPONSE_FATAL_ERROR:
-      *out = hi::WorkCommandResponse::kFatalError;
-      return;
-    default:
-      break;
-  }
-  report.Add(path, "unspecified or unknown WorkCommandResponse " + std::to_string(static_cast<int>(in)) +
-                       " (expected RECEIVED, BUSY or FATAL_ERROR)");
+  EnumFromProto(kWorkCommandResponses, in, out, report, path, "WorkCommandResponse");
 }
 
 // ---- to proto
@@ -188,10 +194,8 @@ void ToProto(const hi::SurroundingRecognitionResult& in, pb::SurroundingRecognit
 // ---- from proto
 
 void FromProto(const pb::Area3D& in, hi::Area3D* out, hi::ValidationReport& report, const std::string& path) {
-  if (!in.has_start()) Missing(report, path, "start");
-  if (!in.has_end()) Missing(report, path, "end");
-  FromProto(in.start(), &out->start, report, Join(path, "start"));
-  FromProto(in.end(), &out->end, report, Join(path, "end"));
+  FromRequired(in.has_start(), in.start(), &out->start, report, path, "start");
+  FromRequired(in.has_end(), in.end(), &out->end, report, path, "end");
 }
 void FromProto(const pb::Property& in, hi::Property* out, hi::ValidationReport&, const std::string&) {
   out->name = in.name();
@@ -203,27 +207,12 @@ void FromProto(const pb::WorkCommand& in, hi::WorkCommand* out, hi::ValidationRe
   if (!in.has_workpiece_type_id()) Missing(report, path, "workpieceTypeId");
   out->command_id = in.command_id();
   out->workpiece_type_id = in.workpiece_type_id();
-  if (!in.has_work_area()) {
-    Missing(report, path, "workArea");
-  } else {
-    FromProto(in.work_area(), &out->work_area, report, Join(path, "workArea"));
-  }
-  out->discharge_candidate_area.reset();
-  if (in.has_discharge_candidate_area()) {
-    out->discharge_candidate_area.emplace();
-    FromProto(in.discharge_candidate_area(), &*out->discharge_candidate_area, report,
-              Join(path, "dischargeCandidateArea"));
-  }
-  out->discharge_pose.reset();
-  if (in.has_discharge_pose()) {
-    out->discharge_pose.emplace();
-    FromProto(in.discharge_pose(), &*out->discharge_pose, report, Join(path, "dischargePose"));
-  }
-  out->properties.resize(static_cast<size_t>(in.properties_size()));
-  for (int i = 0; i < in.properties_size(); ++i) {
-    FromProto(in.properties(i), &out->properties[static_cast<size_t>(i)], report,
-              Index(path, "properties", i));
-  }
+  FromRequired(in.has_work_area(), in.work_area(), &out->work_area, report, path, "workArea");
+  FromOptional(in.has_discharge_candidate_area(), in.discharge_candidate_area(),
+               &out->discharge_candidate_area, report, path, "dischargeCandidateArea");
+  FromOptional(in.has_discharge_pose(), in.discharge_pose(), &out->discharge_pose, report, path,
+               "dischargePose");
+  FromRepeated(in.properties(), &out->properties, report, path, "properties");
 }
 void FromProto(const pb::WorkCommandReception& in, hi::CommandReception* out, hi::ValidationReport& report,
                const std::string& path) {
@@ -244,78 +233,48 @@ void FromProto(const pb::WorkResult& in, hi::WorkResult* out, hi::ValidationRepo
   out->command_id = in.command_id();
   out->success = in.success();
   out->cycle_time = in.cycle_time();
-  out->errors.resize(static_cast<size_t>(in.errors_size()));
-  for (int i = 0; i < in.errors_size(); ++i) {
-    FromProto(in.errors(i), &out->errors[static_cast<size_t>(i)], report, Index(path, "errors", i));
-  }
+  FromRepeated(in.errors(), &out->errors, report, path, "errors");
 }
 void FromProto(const pb::WorkpieceRecognitionResult& in, hi::WorkpieceRecognitionResult* out,
                hi::ValidationReport& report, const std::string& path) {
   if (!in.has_workpiece_type_id()) Missing(report, path, "workpieceTypeId");
   out->workpiece_type_id = in.workpiece_type_id();
-  if (!in.has_pose()) {
-    Missing(report, path, "pose");
-  } else {
-    FromProto(in.pose(), &out->pose, report, Join(path, "pose"));
-  }
-  out->grasp_pose.reset();
-  if (in.has_grasp_pose()) {
-    out->grasp_pose.emplace();
-    FromProto(in.grasp_pose(), &*out->grasp_pose, report, Join(path, "graspPose"));
-  }
+  FromRequired(in.has_pose(), in.pose(), &out->pose, report, path, "pose");
+  FromOptional(in.has_grasp_pose(), in.grasp_pose(), &out->grasp_pose, report, path, "graspPose");
   out->graspability = in.has_graspability() ? std::optional<double>(in.graspability()) : std::nullopt;
 }
 void FromProto(const pb::WorkpieceRecognitionResultList& in, hi::WorkpieceRecognitionResultList* out,
                hi::ValidationReport& report, const std::string& path) {
-  out->workpieces.resize(static_cast<size_t>(in.workpieces_size()));
-  for (int i = 0; i < in.workpieces_size(); ++i) {
-    FromProto(in.workpieces(i), &out->workpieces[static_cast<size_t>(i)], report,
-              Index(path, "workpieces", i));
-  }
+  FromRepeated(in.workpieces(), &out->workpieces, report, path, "workpieces");
 }
 void FromProto(const pb::DischargePositionResult& in, hi::DischargePositionResult* out,
                hi::ValidationReport& report, const std::string& path) {
-  if (!in.has_discharge_pose()) {
-    Missing(report, path, "dischargePose");
-  } else {
-    FromProto(in.discharge_pose(), &out->discharge_pose, report, Join(path, "dischargePose"));
-  }
+  FromRequired(in.has_discharge_pose(), in.discharge_pose(), &out->discharge_pose, report, path,
+               "dischargePose");
   out->confidence = in.has_confidence() ? std::optional<double>(in.confidence()) : std::nullopt;
 }
 void FromProto(const pb::AreaSetting& in, hi::AreaSetting* out, hi::ValidationReport& report,
                const std::string& path) {
-  if (!in.has_area()) {
-    Missing(report, path, "area");
-  } else {
-    FromProto(in.area(), &out->area, report, Join(path, "area"));
-  }
+  FromRequired(in.has_area(), in.area(), &out->area, report, path, "area");
   FromProto(in.category(), &out->category, report, Join(path, "category"));
 }
 void FromProto(const pb::AreaSettingList& in, hi::AreaSettingList* out, hi::ValidationReport& report,
                const std::string& path) {
-  out->settings.resize(static_cast<size_t>(in.settings_size()));
-  for (int i = 0; i < in.settings_size(); ++i) {
-    FromProto(in.settings(i), &out->settings[static_cast<size_t>(i)], report, Index(path, "settings", i));
-  }
+  FromRepeated(in.settings(), &out->settings, report, path, "settings");
 }
 void FromProto(const pb::HumanObstacleInfo& in, hi::HumanObstacleInfo* out, hi::ValidationReport& report,
                const std::string& path) {
   switch (in.kind_case()) {
     case pb::HumanObstacleInfo::kPoint: {
       hi::PointInfo point;
-      if (!in.point().has_position())
-        Missing(report, path, "position");
-      else
-        FromProto(in.point().position(), &point.position, report, Join(path, "position"));
+      FromRequired(in.point().has_position(), in.point().position(), &point.position, report, path,
+                   "position");
       *out = std::move(point);
       return;
     }
     case pb::HumanObstacleInfo::kPresence: {
       hi::PresenceInfo presence;
-      if (!in.presence().has_area())
-        Missing(report, path, "area");
-      else
-        FromProto(in.presence().area(), &presence.area, report, Join(path, "area"));
+      FromRequired(in.presence().has_area(), in.presence().area(), &presence.area, report, path, "area");
       if (!in.presence().has_present()) Missing(report, path, "present");
       presence.present = in.presence().present();
       *out = std::move(presence);
@@ -328,10 +287,7 @@ void FromProto(const pb::HumanObstacleInfo& in, hi::HumanObstacleInfo* out, hi::
 }
 void FromProto(const pb::WsRecognitionResult& in, hi::WsRecognitionResult* out, hi::ValidationReport& report,
                const std::string& path) {
-  out->items.resize(static_cast<size_t>(in.items_size()));
-  for (int i = 0; i < in.items_size(); ++i) {
-    FromProto(in.items(i), &out->items[static_cast<size_t>(i)], report, Index(path, "items", i));
-  }
+  FromRepeated(in.items(), &out->items, report, path, "items");
 }
 void FromProto(const pb::IntrusionInfo& in, hi::IntrusionInfo* out, hi::ValidationReport& report,
                const std::string& path) {
@@ -341,11 +297,7 @@ void FromProto(const pb::IntrusionInfo& in, hi::IntrusionInfo* out, hi::Validati
 }
 void FromProto(const pb::SurroundingRecognitionResult& in, hi::SurroundingRecognitionResult* out,
                hi::ValidationReport& report, const std::string& path) {
-  out->intrusions.resize(static_cast<size_t>(in.intrusions_size()));
-  for (int i = 0; i < in.intrusions_size(); ++i) {
-    FromProto(in.intrusions(i), &out->intrusions[static_cast<size_t>(i)], report,
-              Index(path, "intrusions", i));
-  }
+  FromRepeated(in.intrusions(), &out->intrusions, report, path, "intrusions");
 }
 
 }  // namespace hcm::transport::convert

@@ -13,6 +13,8 @@
 #include "hcm/transport/result_journal.hpp"
 #include "hcm/v1/function.grpc.pb.h"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 
 namespace pb = ::hcm::v1;

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport::detail {
 namespace {
 

@@ -12,6 +12,8 @@
 #include "hcm/interface/validation.hpp"
 #include "hcm/v1/subsystems.grpc.pb.h"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 
 namespace pb = ::hcm::v1;
@@ -41,19 +43,38 @@ struct RemoteSurroundingMonitor::StreamState {
 
 namespace {
 
-// The answer of a unary call: the status mapped to the port's, or the decoded (and validated) value.
-template <class Value, class Proto, class ValidateFn>
-hi::CallResult<Value> Finish(const grpc::Status& status, const Proto& response, const RemoteChannel& channel,
-                             const RemoteConfig& config, const hi::CallOptions& options,
-                             ValidateFn&& validate) {
+// A unary call to a subsystem. A call the caller has already cancelled is not sent; otherwise it runs under
+// the caller's deadline and cancellation, and `decode` turns the response into the port's answer.
+template <class Value, class Service, class Response, class Request, class Invoke, class DecodeFn>
+hi::CallResult<Value> CallUnary(const RemoteChannel& channel, const hi::CallOptions& options,
+                                const Request& request, Invoke&& invoke, DecodeFn&& decode) {
+  if (options.cancel.cancelled())
+    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), std::nullopt};
+  Response response;
+  grpc::ClientContext context;
+  detail::PrepareContext(context, channel.endpoint, options.timeout_s);
+  const detail::CancelWatch watch(context, options.cancel);
+  auto stub = Service::NewStub(channel.channel);
+  const grpc::Status status = invoke(*stub, &context, request, &response);
   if (!status.ok()) {
     return {detail::FromGrpc(status, channel.who, options.timeout_s, options.cancel.cancelled()),
             std::nullopt};
   }
-  Value value;
+  return decode(response);
+}
+
+// A subsystem's answer decoded and, when the client has a frame registry, validated against it.
+template <class Value, class Proto>
+hi::CallResult<Value> DecodeAnswer(const Proto& response, const RemoteChannel& channel,
+                                   const RemoteConfig& config, const char* path = "") {
+  Value value{};
   hi::ValidationReport report;
-  convert::FromProto(response, &value, report);
-  if (report.ok() && config.frames != nullptr) report.Append(validate(value));
+  convert::FromProto(response, &value, report, path);
+  hi::ValidationContext context;
+  context.frames = config.frames;
+  if constexpr (requires { hi::Validate(value, context); }) {
+    if (report.ok() && config.frames != nullptr) report.Append(hi::Validate(value, context));
+  }
   if (!report.ok()) {
     return hi::CallResult<Value>::Error(Code::kInternal,
                                         channel.who + " sent an invalid answer: " + report.ToString());
@@ -176,12 +197,6 @@ hi::Subscription StartStream(std::shared_ptr<RemoteChannel> channel, const hi::F
   return hi::Subscription([worker] { worker->Cancel(); });
 }
 
-hi::ValidationContext ContextOf(const RemoteConfig& config) {
-  hi::ValidationContext context;
-  context.frames = config.frames;
-  return context;
-}
-
 }  // namespace
 
 // ---- work detection
@@ -192,20 +207,17 @@ RemoteWorkDetection::~RemoteWorkDetection() = default;
 
 hi::CallResult<hi::WorkpieceRecognitionResultList> RemoteWorkDetection::RecognizeWorkpieces(
     hi::WorkpieceTypeId workpiece_type_id, const hi::Area3D& area, const hi::CallOptions& options) {
-  if (options.cancel.cancelled())
-    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
   pb::RecognizeWorkpiecesRequest request;
   request.set_workpiece_type_id(workpiece_type_id);
   convert::ToProto(area, request.mutable_area());
-  pb::WorkpieceRecognitionResultList response;
-  grpc::ClientContext context;
-  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
-  const detail::CancelWatch watch(context, options.cancel);
-  auto stub = pb::WorkDetection::NewStub(channel_->channel);
-  const grpc::Status status = stub->RecognizeWorkpieces(&context, request, &response);
-  return Finish<hi::WorkpieceRecognitionResultList>(
-      status, response, *channel_, config_, options,
-      [&](const auto& value) { return hi::Validate(value, ContextOf(config_)); });
+  return CallUnary<hi::WorkpieceRecognitionResultList, pb::WorkDetection, pb::WorkpieceRecognitionResultList>(
+      *channel_, options, request,
+      [](auto& stub, auto* context, const auto& req, auto* response) {
+        return stub.RecognizeWorkpieces(context, req, response);
+      },
+      [&](const auto& response) {
+        return DecodeAnswer<hi::WorkpieceRecognitionResultList>(response, *channel_, config_);
+      });
 }
 
 // ---- discharge detection
@@ -217,20 +229,17 @@ RemoteDischargeDetection::~RemoteDischargeDetection() = default;
 hi::CallResult<hi::DischargePositionResult> RemoteDischargeDetection::DetectDischargePosition(
     const hi::Area3D& candidate_area, std::optional<hi::WorkpieceTypeId> workpiece_type_id,
     const hi::CallOptions& options) {
-  if (options.cancel.cancelled())
-    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
   pb::DetectDischargePositionRequest request;
   convert::ToProto(candidate_area, request.mutable_candidate_area());
   if (workpiece_type_id) request.set_workpiece_type_id(*workpiece_type_id);
-  pb::DischargePositionResult response;
-  grpc::ClientContext context;
-  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
-  const detail::CancelWatch watch(context, options.cancel);
-  auto stub = pb::DischargeDetection::NewStub(channel_->channel);
-  const grpc::Status status = stub->DetectDischargePosition(&context, request, &response);
-  return Finish<hi::DischargePositionResult>(
-      status, response, *channel_, config_, options,
-      [&](const auto& value) { return hi::Validate(value, ContextOf(config_)); });
+  return CallUnary<hi::DischargePositionResult, pb::DischargeDetection, pb::DischargePositionResult>(
+      *channel_, options, request,
+      [](auto& stub, auto* context, const auto& req, auto* response) {
+        return stub.DetectDischargePosition(context, req, response);
+      },
+      [&](const auto& response) {
+        return DecodeAnswer<hi::DischargePositionResult>(response, *channel_, config_);
+      });
 }
 
 // ---- surrounding recognition
@@ -243,28 +252,16 @@ RemoteSurroundingMonitor::~RemoteSurroundingMonitor() = default;
 
 hi::CallResult<hi::SetResult> RemoteSurroundingMonitor::SetMonitoringAreas(const hi::AreaSettingList& areas,
                                                                            const hi::CallOptions& options) {
-  if (options.cancel.cancelled())
-    return {hi::CallStatus::Error(Code::kCancelled, "cancelled by the caller"), {}};
   pb::AreaSettingList request;
   convert::ToProto(areas, &request);
-  pb::SetMonitoringAreasResponse response;
-  grpc::ClientContext context;
-  detail::PrepareContext(context, channel_->endpoint, options.timeout_s);
-  const detail::CancelWatch watch(context, options.cancel);
-  auto stub = pb::SurroundingRecognition::NewStub(channel_->channel);
-  const grpc::Status status = stub->SetMonitoringAreas(&context, request, &response);
-  if (!status.ok()) {
-    return {detail::FromGrpc(status, channel_->who, options.timeout_s, options.cancel.cancelled()),
-            std::nullopt};
-  }
-  hi::SetResult result = hi::SetResult::kFailed;
-  hi::ValidationReport report;
-  convert::FromProto(response.result(), &result, report, "/result");
-  if (!report.ok()) {
-    return hi::CallResult<hi::SetResult>::Error(
-        Code::kInternal, channel_->who + " sent an invalid answer: " + report.ToString());
-  }
-  return hi::CallResult<hi::SetResult>::Ok(result);
+  return CallUnary<hi::SetResult, pb::SurroundingRecognition, pb::SetMonitoringAreasResponse>(
+      *channel_, options, request,
+      [](auto& stub, auto* context, const auto& req, auto* response) {
+        return stub.SetMonitoringAreas(context, req, response);
+      },
+      [&](const auto& response) {
+        return DecodeAnswer<hi::SetResult>(response.result(), *channel_, config_, "/result");
+      });
 }
 
 hi::Subscription RemoteSurroundingMonitor::Subscribe(hi::SurroundingCallback callback) {

@@ -15,6 +15,8 @@
 #include "hcm/interface/json.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 namespace {
 

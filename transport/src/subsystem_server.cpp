@@ -10,6 +10,8 @@
 #include "hcm/interface/validation.hpp"
 #include "hcm/v1/subsystems.grpc.pb.h"
 
+namespace hi = hcm::interface;
+
 namespace hcm::transport {
 
 namespace pb = ::hcm::v1;

@@ -94,11 +94,8 @@ class SurroundingSensor final : public interface::SurroundingMonitor {
   const SurroundingSensorConfig& config() const { return config_; }
 
  private:
-  struct Pending {
-    double deliver_s = 0.0;
-    double stamp_s = 0.0;
-    interface::SurroundingRecognitionResult message;
-  };
+  using Delivery = SampledDelivery<interface::SurroundingRecognitionResult>;
+  void SampleLocked(double stamp_s, const Intruders& intruders);
   interface::SurroundingRecognitionResult MeasureLocked(const Intruders& intruders) const;
 
   SurroundingSensorConfig config_;
@@ -108,9 +105,8 @@ class SurroundingSensor final : public interface::SurroundingMonitor {
   std::string last_error_;
   StreamPublisher<interface::SurroundingRecognitionResult> stream_;
   geometry::Rng rng_;
-  std::int64_t next_index_ = -1;  // index of the next measurement (time = index / rate)
-  std::vector<Pending> pending_;  // sorted by deliver_s
-  std::optional<Pending> last_;
+  Delivery delivery_;
+  std::optional<Delivery::InFlight> last_;
   SurroundingSensorCounters counters_;
 };
 

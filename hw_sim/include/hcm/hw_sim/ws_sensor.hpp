@@ -53,11 +53,6 @@ class WsSensor final : public interface::WsRecognition {
   const WsSensorConfig& config() const { return config_; }
 
  private:
-  struct Pending {
-    double deliver_s = 0.0;
-    double stamp_s = 0.0;
-    interface::WsRecognitionResult message;
-  };
   void AddPoint(const Eigen::Vector3d& p_W, interface::WsRecognitionResult& out);
 
   WsSensorConfig config_;
@@ -65,8 +60,7 @@ class WsSensor final : public interface::WsRecognition {
   mutable std::mutex mutex_;
   geometry::Rng rng_;
   StreamPublisher<interface::WsRecognitionResult> stream_;
-  std::int64_t next_index_ = -1;
-  std::vector<Pending> pending_;
+  SampledDelivery<interface::WsRecognitionResult> delivery_;
   std::uint64_t published_ = 0;
   std::vector<double> cumulative_area_;  // Measure's scratch: a mesh obstacle's cumulative triangle areas
 };

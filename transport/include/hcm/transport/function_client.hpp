@@ -26,17 +26,15 @@
 
 namespace hcm::transport {
 
-namespace hi = hcm::interface;
-
 // Returns true when the result was taken: it is then acknowledged and never handed over again. False leaves
 // it unacknowledged for a later stream or another client (e.g. a watcher that has printed all it wanted).
-using WorkResultCallback = std::function<bool(const hi::WorkResult& result)>;
+using WorkResultCallback = std::function<bool(const interface::WorkResult& result)>;
 // Called once, on the subscription's thread, when the server refuses the stream in a way retrying cannot
 // change: UNAUTHENTICATED / PERMISSION_DENIED (a wrong or missing token) or UNIMPLEMENTED (not a function
 // server). The subscription then ends instead of reconnecting.
-using WatchRefusedCallback = std::function<void(const hi::CallStatus& status)>;
+using WatchRefusedCallback = std::function<void(const interface::CallStatus& status)>;
 
-class FunctionClient final : public hi::ManipulationFunctionPort {
+class FunctionClient final : public interface::ManipulationFunctionPort {
  public:
   // Does not connect yet; throws std::invalid_argument when the endpoint is invalid.
   explicit FunctionClient(Endpoint endpoint);
@@ -44,16 +42,17 @@ class FunctionClient final : public hi::ManipulationFunctionPort {
   FunctionClient(const FunctionClient&) = delete;
   FunctionClient& operator=(const FunctionClient&) = delete;
 
-  hi::CallResult<hi::CommandReception> Send(const hi::WorkCommand& command, const hi::CallOptions& options);
+  interface::CallResult<interface::CommandReception> Send(const interface::WorkCommand& command,
+                                                          const interface::CallOptions& options);
   // Port form with a 5 s deadline (see above).
-  hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override;
-  hi::CallResult<hi::RecoveryOutcome> Recover(const hi::CallOptions& options);
+  interface::CommandReception SendWorkCommand(const interface::WorkCommand& command) override;
+  interface::CallResult<interface::RecoveryOutcome> Recover(const interface::CallOptions& options);
   // Port form with a 5 s deadline: a transport failure is "not recovered" with the reason.
-  hi::RecoveryOutcome RequestRecovery() override;
+  interface::RecoveryOutcome RequestRecovery() override;
 
   // One subscription at a time per FunctionClient is typical; several are allowed and share the
   // deduplication. Destroying the Subscription stops the stream and waits for a running callback.
-  hi::Subscription WatchResults(WorkResultCallback callback, WatchRefusedCallback on_refused = {});
+  interface::Subscription WatchResults(WorkResultCallback callback, WatchRefusedCallback on_refused = {});
 
   // Statistics of the result stream(s): how often a stream (re)connected, and results dropped as duplicates.
   std::uint64_t stream_connects() const;

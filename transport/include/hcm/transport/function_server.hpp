@@ -37,8 +37,6 @@
 
 namespace hcm::transport {
 
-namespace hi = hcm::interface;
-
 struct FunctionServerConfig {
   ListenConfig listen;
   // The result journal. Required: without it results would not survive a restart.
@@ -52,7 +50,7 @@ struct FunctionServerConfig {
   bool IsValid(std::string* why) const;
 };
 
-class FunctionServer final : public hi::UpperApplication {
+class FunctionServer final : public interface::UpperApplication {
  public:
   explicit FunctionServer(FunctionServerConfig config);
   ~FunctionServer() override;  // Stop()s
@@ -62,7 +60,7 @@ class FunctionServer final : public hi::UpperApplication {
   // Opens the journal and starts listening. False with the reason (invalid config, a non-loopback address
   // without TLS and token, unreadable TLS files, the port in use, an unreadable journal). `function` must
   // outlive Stop().
-  bool Start(hi::ManipulationFunctionPort& function, std::string* why);
+  bool Start(interface::ManipulationFunctionPort& function, std::string* why);
   // Ends every stream and call and stops listening. Idempotent. Results arriving afterwards are still
   // journaled (a restarted server delivers them).
   void Stop();
@@ -72,7 +70,7 @@ class FunctionServer final : public hi::UpperApplication {
 
   // UpperApplication: journals (fsync) and streams. If the journal cannot be written the result is still
   // streamed, kept in memory until the journal takes it, and counted in journal_failures().
-  void SendWorkResult(const hi::WorkResult& result) override;
+  void SendWorkResult(const interface::WorkResult& result) override;
 
   std::uint64_t results_journaled() const;
   std::uint64_t journal_failures() const;  // results that could not be written at once

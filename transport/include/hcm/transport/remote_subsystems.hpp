@@ -31,8 +31,6 @@
 
 namespace hcm::transport {
 
-namespace hi = hcm::interface;
-
 // Shared by the four clients.
 struct RemoteConfig {
   Endpoint endpoint;
@@ -40,7 +38,7 @@ struct RemoteConfig {
   // (mandatory fields, enum values) and the checks that need no FrameIds (a surrounding message without any
   // IntrusionInfo is invalid and dropped, never a sign of life), since the client may not know the cell's
   // FrameIds. Must outlive the client.
-  const hi::FrameRegistry* frames = nullptr;
+  const interface::FrameRegistry* frames = nullptr;
 
   bool IsValid(std::string* why) const { return endpoint.IsValid(why); }
 };
@@ -55,38 +53,39 @@ struct StreamStats {
   std::uint64_t invalid = 0;   // malformed messages dropped
 };
 
-class RemoteWorkDetection final : public hi::WorkDetection {
+class RemoteWorkDetection final : public interface::WorkDetection {
  public:
   explicit RemoteWorkDetection(RemoteConfig config);  // throws std::invalid_argument on an invalid config
   ~RemoteWorkDetection() override;
-  hi::CallResult<hi::WorkpieceRecognitionResultList> RecognizeWorkpieces(
-      hi::WorkpieceTypeId workpiece_type_id, const hi::Area3D& area, const hi::CallOptions& options) override;
+  interface::CallResult<interface::WorkpieceRecognitionResultList> RecognizeWorkpieces(
+      interface::WorkpieceTypeId workpiece_type_id, const interface::Area3D& area,
+      const interface::CallOptions& options) override;
 
  private:
   RemoteConfig config_;
   std::shared_ptr<RemoteChannel> channel_;
 };
 
-class RemoteDischargeDetection final : public hi::DischargeDetection {
+class RemoteDischargeDetection final : public interface::DischargeDetection {
  public:
   explicit RemoteDischargeDetection(RemoteConfig config);
   ~RemoteDischargeDetection() override;
-  hi::CallResult<hi::DischargePositionResult> DetectDischargePosition(
-      const hi::Area3D& candidate_area, std::optional<hi::WorkpieceTypeId> workpiece_type_id,
-      const hi::CallOptions& options) override;
+  interface::CallResult<interface::DischargePositionResult> DetectDischargePosition(
+      const interface::Area3D& candidate_area, std::optional<interface::WorkpieceTypeId> workpiece_type_id,
+      const interface::CallOptions& options) override;
 
  private:
   RemoteConfig config_;
   std::shared_ptr<RemoteChannel> channel_;
 };
 
-class RemoteSurroundingMonitor final : public hi::SurroundingMonitor {
+class RemoteSurroundingMonitor final : public interface::SurroundingMonitor {
  public:
   explicit RemoteSurroundingMonitor(RemoteConfig config);
   ~RemoteSurroundingMonitor() override;
-  hi::CallResult<hi::SetResult> SetMonitoringAreas(const hi::AreaSettingList& areas,
-                                                   const hi::CallOptions& options) override;
-  hi::Subscription Subscribe(hi::SurroundingCallback callback) override;
+  interface::CallResult<interface::SetResult> SetMonitoringAreas(
+      const interface::AreaSettingList& areas, const interface::CallOptions& options) override;
+  interface::Subscription Subscribe(interface::SurroundingCallback callback) override;
   StreamStats stream_stats() const;
 
   struct StreamState;
@@ -97,11 +96,11 @@ class RemoteSurroundingMonitor final : public hi::SurroundingMonitor {
   std::shared_ptr<StreamState> stats_;
 };
 
-class RemoteWsRecognition final : public hi::WsRecognition {
+class RemoteWsRecognition final : public interface::WsRecognition {
  public:
   explicit RemoteWsRecognition(RemoteConfig config);
   ~RemoteWsRecognition() override;
-  hi::Subscription Subscribe(hi::WsCallback callback) override;
+  interface::Subscription Subscribe(interface::WsCallback callback) override;
   StreamStats stream_stats() const;
 
  private:
@@ -117,7 +116,7 @@ struct RemoteSubsystemsConfig {
   std::optional<Endpoint> discharge_detection;
   std::optional<Endpoint> surrounding;
   std::optional<Endpoint> ws;
-  const hi::FrameRegistry* frames = nullptr;  // for validating answers; see RemoteConfig
+  const interface::FrameRegistry* frames = nullptr;  // for validating answers; see RemoteConfig
   // The function needs a work detection; false when it has a local one and only others are remote.
   bool work_detection_required = true;
 

@@ -44,8 +44,6 @@
 
 namespace hcm::transport {
 
-namespace hi = hcm::interface;
-
 // What one WorkResult may carry, so that it stays far below gRPC's 4 MiB message limit whatever the function
 // puts in it (a command with 200,000 problems, a subsystem that returns a megabyte of text).
 struct ResultLimits {
@@ -55,16 +53,16 @@ struct ResultLimits {
 
 // `result` within `limits`: longer messages end in "… (N more bytes)", surplus errors are summarised in the
 // last ErrorInfo ("… and N more errors", subsystem kManipulationFunction). Unchanged when already within.
-hi::WorkResult BoundResult(hi::WorkResult result, const ResultLimits& limits = {});
+interface::WorkResult BoundResult(interface::WorkResult result, const ResultLimits& limits = {});
 
 struct JournalEntry {
   std::uint64_t sequence = 0;  // journal position, from 1, strictly increasing
-  hi::WorkResult result;
+  interface::WorkResult result;
 };
 
 // A command received by an earlier process whose result never made it into the journal.
 struct InterruptedCommand {
-  hi::CommandId command_id = 0;
+  interface::CommandId command_id = 0;
   double received_unix_s = 0.0;  // when it was received (wall clock, s since 1970)
 };
 
@@ -93,18 +91,18 @@ class ResultJournal {
   // Records that `command_id` is about to be received, durably. False (with why) when that cannot be written:
   // the command must then be refused. After true, either a result for it (Append) or WithdrawReception
   // follows.
-  bool RecordReception(hi::CommandId command_id, std::string* why = nullptr);
+  bool RecordReception(interface::CommandId command_id, std::string* why = nullptr);
   // The newest open reception of `command_id` was not answered `received` after all.
-  void WithdrawReception(hi::CommandId command_id);
+  void WithdrawReception(interface::CommandId command_id);
   // The receptions of earlier processes that have no result (see above), in the order they were received.
   std::vector<InterruptedCommand> interrupted() const;
 
   // Appends BoundResult(result) and returns its sequence. It is written and fsync'd at once when possible,
   // otherwise kept in memory until a later write succeeds (health() tells); either way it is delivered.
-  std::uint64_t Append(const hi::WorkResult& result);
+  std::uint64_t Append(const interface::WorkResult& result);
   // Acknowledges the oldest unacknowledged result with this command ID: it is no longer delivered, and the
   // acknowledgement is written (or kept until the disk takes it). False when there is none.
-  bool Acknowledge(hi::CommandId command_id, std::string* why = nullptr);
+  bool Acknowledge(interface::CommandId command_id, std::string* why = nullptr);
   // Writes what is kept in memory, if the disk takes it now; returns health() afterwards.
   JournalHealth Flush();
   JournalHealth health() const;
@@ -117,13 +115,13 @@ class ResultJournal {
 
  private:
   struct Reception {
-    hi::CommandId command_id = 0;
+    interface::CommandId command_id = 0;
     double received_unix_s = 0.0;
   };
   bool Replay(const std::string& path, std::size_t* dropped, off_t* complete_bytes, std::string* why);
   bool ReplayRecord(const std::string& line, const std::string& where, std::size_t* dropped,
                     std::string* why);
-  void SettleReception(hi::CommandId command_id);
+  void SettleReception(interface::CommandId command_id);
   bool Compact(std::string* why);
   bool FlushLocked();
   bool WriteWhole(const std::string& line);

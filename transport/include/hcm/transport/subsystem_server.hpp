@@ -24,19 +24,17 @@
 
 namespace hcm::transport {
 
-namespace hi = hcm::interface;
-
 struct SubsystemPorts {
-  hi::WorkDetection* work_detection = nullptr;
-  hi::DischargeDetection* discharge_detection = nullptr;
-  hi::SurroundingMonitor* surrounding = nullptr;
-  hi::WsRecognition* ws = nullptr;
+  interface::WorkDetection* work_detection = nullptr;
+  interface::DischargeDetection* discharge_detection = nullptr;
+  interface::SurroundingMonitor* surrounding = nullptr;
+  interface::WsRecognition* ws = nullptr;
 };
 
 struct SubsystemServerConfig {
   ListenConfig listen;
-  const hi::FrameRegistry* frames = nullptr;  // for request validation; must outlive the server
-  std::size_t stream_queue_capacity = 4096;   // messages per subscriber (≥ 1)
+  const interface::FrameRegistry* frames = nullptr;  // for request validation; must outlive the server
+  std::size_t stream_queue_capacity = 4096;          // messages per subscriber (≥ 1)
 
   bool IsValid(std::string* why) const;
 };
