@@ -15,6 +15,9 @@ all: build
 
 deps:
 	@bash scripts/install-deps.sh
+	@# The viewer's npm packages, exactly as pinned by its lockfile (again only when the lockfile changed).
+	@if [ ! -f viewer/node_modules/.package-lock.json ] || [ viewer/package-lock.json -nt viewer/node_modules/.package-lock.json ]; then \
+	  echo "npm ci (viewer/)"; cd viewer && npm ci --no-audit --no-fund --loglevel=error; fi
 
 configure: deps
 	@cmake -S . -B $(BUILD_DIR) -G Ninja -DHCM_WERROR=$(WERROR) $(CMAKE_ARGS) > $(BUILD_DIR).configure.log 2>&1 \

@@ -32,6 +32,11 @@ bench libbenchmark-dev      # micro-benchmarks
 fuzz  clang                 # libFuzzer targets (make fuzz only)
 fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
 report libpng-dev           # PNG pictures in reports (demo timeline, eval)
+report libcairo2-dev        # Cairo: the report's top views and timelines (anti-aliased shapes, real fonts)
+report fonts-dejavu-core    # the font the report pictures are drawn in (Cairo through fontconfig)
+viewer nodejs               # Node.js: bundles the replay page (esbuild) and runs its tests (@mcap/core, puppeteer-core)
+viewer npm                  # npm ci: the viewer's packages pinned by viewer/package-lock.json
+viewer chromium             # headless Chromium: the replay page's browser test in `make test`
 geometry libassimp-dev      # Assimp: STL/OBJ/DAE meshes (vendors' URDF collision meshes, CAD part models)
 robot liburdfdom-dev        # URDF parsing
 robot liborocos-kdl-dev     # KDL: independent dynamics oracle in tests and the dynamics benchmark
@@ -84,6 +89,11 @@ done <<< "$PACKAGES"
 
 missing=()
 for pkg in "${wanted[@]}"; do
+  # A Node.js from elsewhere (e.g. NodeSource's, which conflicts with Debian's npm) serves as well.
+  case "$pkg" in
+    nodejs) command -v node >/dev/null 2>&1 && continue ;;
+    npm) command -v npm >/dev/null 2>&1 && continue ;;
+  esac
   if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
     missing+=("$pkg")
   fi

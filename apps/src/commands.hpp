@@ -23,6 +23,7 @@ void AddDatagenCommand(CLI::App& app, CommandRunner& run);
 void AddEvalCommand(CLI::App& app, CommandRunner& run);
 void AddCellCommand(CLI::App& app, CommandRunner& run);
 void AddDetectCommand(CLI::App& app, CommandRunner& run);
+void AddViewCommand(CLI::App& app, CommandRunner& run);
 
 // `--datasets DIR` on a command; UseDatasetsDir makes it the process's HCM_DATASETS_DIR (no-op when empty).
 void AddDatasetsOption(CLI::App* cmd, std::string* dir);

@@ -1,4 +1,5 @@
-// `hcm demo [--cell FILE] [--datasets DIR] [--seed N] [--report DIR] [--realtime] [--max-commands N]`: the main job.
+// `hcm demo [--cell FILE] [--datasets DIR] [--seed N] [--report DIR] [--realtime] [--max-commands N]`: the
+// main job.
 //
 // The simulated cell (default: the embedded default cell) with the whole function in the loop, wired as an
 // integrator would (SimCell): an upper application sends work commands through the function's port, one
@@ -20,15 +21,19 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 
 #include "commands.hpp"
+#include "hcm/apps/run_recording.hpp"
 #include "hcm/apps/sim_cell.hpp"
+#include "hcm/control/config.hpp"
 #include "hcm/interface/json.hpp"
 #include "hcm/report/canvas.hpp"
 #include "hcm/report/chart.hpp"
+#include "hcm/robot/kinematics.hpp"
 
 namespace hcm::apps {
 namespace {
@@ -39,6 +44,7 @@ struct DemoOptions {
   std::string cell_file;
   std::string datasets;
   std::string report_dir;
+  std::string record_file;  // MCAP recording (RunRecording)
   bool realtime = false;
   int max_commands = 0;               // 0: 3 × the parts in the cell
   std::optional<std::uint64_t> seed;  // replaces the cell's seed (scene, plant and sensors) when given
@@ -50,46 +56,116 @@ std::string Fixed(double v, int digits = 2) {
   return s.str();
 }
 
-// The cell from above: table, containers, parts, obstacles, people, the TCP's recent path.
-void DrawTopView(const hw_sim::World& world, const std::vector<Eigen::Vector2d>& trail,
-                 const std::string& title, const std::string& path) {
-  constexpr int kW = 640, kH = 640;
-  const double x0 = -1.0, y0 = -1.7, scale = 160.0;  // px per m; world x → right, y → up
+// Monitoring-area colours by category (safe, caution, warning, danger).
+constexpr report::Rgb kCategoryColors[] = {{51, 179, 77}, {230, 200, 20}, {255, 140, 0}, {230, 25, 25}};
+
+// What the top view shows besides the world: the function's monitoring areas (world boxes with their
+// category) and the TCP's recent path.
+struct TopViewExtras {
+  std::vector<std::pair<geometry::Aabb, int>> areas;
+  std::vector<Eigen::Vector2d> trail;
+};
+
+// The window of the top view: every solid of the cell, the people and obstacles present, the monitoring
+// areas, and the arm's reach around its base, with a margin.
+geometry::Aabb TopViewBounds(const hw_sim::World& world, const TopViewExtras& extras) {
+  geometry::Aabb b;
+  auto add = [&b](const geometry::Aabb& box) {
+    if (box.IsEmpty()) return;
+    b.Extend(box.min);
+    b.Extend(box.max);
+  };
+  for (const hw_sim::Solid& s : world.scene().solids()) add(s.WorldAabb());
+  for (const hw_sim::Solid& s : world.intruders().obstacles) add(s.WorldAabb());
+  for (const hw_sim::Capsule& c : world.intruders().capsules) {
+    b.Extend(c.a - Eigen::Vector3d::Constant(c.radius));
+    b.Extend(c.b + Eigen::Vector3d::Constant(c.radius));
+  }
+  for (const auto& [box, category] : extras.areas) add(box);
+  const Eigen::Vector3d margin(0.1, 0.1, 0.0);
+  b.Extend(b.min - margin);
+  b.Extend(b.max + margin);
+  return b;
+}
+
+// The cell from above, fitted to TopViewBounds: table, containers, parts, obstacles, people, the monitoring
+// areas (outlined in their category's colour), the arm (its links' origins joined), the TCP's recent path.
+// The title is added by the caller (it may only be known later).
+report::Canvas DrawTopView(const hw_sim::World& world, const TopViewExtras& extras) {
+  constexpr int kW = 720, kH = 640, kTop = 40, kBottom = 44, kSide = 16;
+  const geometry::Aabb bounds = TopViewBounds(world, extras);
+  const Eigen::Vector3d size = bounds.max - bounds.min;
+  const double scale = std::min((kW - 2 * kSide) / size.x(), (kH - kTop - kBottom) / size.y());
   report::Canvas c(kW, kH);
-  auto px = [&](double x) { return (x - x0) * scale; };
-  auto py = [&](double y) { return kH - 40 - (y - y0) * scale; };
+  const double ox = kSide + 0.5 * ((kW - 2 * kSide) - scale * size.x());
+  const double oy = kTop + 0.5 * ((kH - kTop - kBottom) - scale * size.y());
+  auto px = [&](double x) { return ox + (x - bounds.min.x()) * scale; };
+  auto py = [&](double y) { return oy + (bounds.max.y() - y) * scale; };  // world y up
   auto box = [&](const geometry::Aabb& b, report::Rgb color, bool filled) {
-    if (filled)
-      c.FillRect(static_cast<int>(px(b.min.x())), static_cast<int>(py(b.min.y())),
-                 static_cast<int>(px(b.max.x())), static_cast<int>(py(b.max.y())), color);
-    else
-      c.Rect(static_cast<int>(px(b.min.x())), static_cast<int>(py(b.min.y())),
-             static_cast<int>(px(b.max.x())), static_cast<int>(py(b.max.y())), color);
+    const int x0 = static_cast<int>(px(b.min.x())), x1 = static_cast<int>(px(b.max.x()));
+    const int y0 = static_cast<int>(py(b.max.y())), y1 = static_cast<int>(py(b.min.y()));
+    filled ? c.FillRect(x0, y0, x1, y1, color) : c.Rect(x0, y0, x1, y1, color);
   };
   for (const hw_sim::Solid& s : world.scene().solids())
-    box(s.WorldAabb(), s.role == "table" ? report::Rgb{225, 225, 225} : report::Rgb{120, 120, 120},
-        s.role == "table");
+    if (s.role == "table") box(s.WorldAabb(), {225, 225, 225}, true);
   for (const hw_sim::Solid& s : world.scene().solids())
-    if (s.role != "table") box(s.WorldAabb(), {90, 90, 90}, true);
+    if (s.role != "table") box(s.WorldAabb(), {110, 110, 110}, true);
+  for (const auto& [area, category] : extras.areas) {
+    const report::Rgb color = kCategoryColors[std::clamp(category, 0, 3)];
+    c.FillRectAlpha(px(area.min.x()), py(area.max.y()), px(area.max.x()), py(area.min.y()), color, 0.12);
+    box(area, color, false);
+  }
   for (const hw_sim::Part& p : world.scene().parts())
     box(world.scene().PartWorldAabb(p), p.held ? report::colors::kGreen : report::colors::kBlue, true);
   for (const hw_sim::Solid& s : world.intruders().obstacles)
     box(s.WorldAabb(), report::colors::kOrange, true);
   for (const hw_sim::Capsule& cap : world.intruders().capsules) {
     const Eigen::Vector3d m = 0.5 * (cap.a + cap.b);
-    c.Circle(px(m.x()), py(m.y()), cap.radius * scale, report::colors::kRed, true);
+    c.Circle(px(m.x()), py(m.y()), cap.radius * scale, report::colors::kPurple, true);
   }
-  for (size_t i = 1; i < trail.size(); ++i)
-    c.Line(px(trail[i - 1].x()), py(trail[i - 1].y()), px(trail[i].x()), py(trail[i].y()),
-           report::colors::kGreen);
-  const Eigen::Vector3d base = world.X_world_base().translation();
-  c.Circle(px(base.x()), py(base.y()), 8, {0, 0, 0}, true);
-  c.Text(10, 10, title, {0, 0, 0}, 2);
-  c.Text(10, kH - 24,
-         "top view, " + std::to_string(static_cast<int>(scale)) +
-             " px per m, blue parts, orange obstacles, red people",
+  for (size_t i = 1; i < extras.trail.size(); ++i)
+    c.Line(px(extras.trail[i - 1].x()), py(extras.trail[i - 1].y()), px(extras.trail[i].x()),
+           py(extras.trail[i].y()), report::colors::kGreen);
+  // The arm: its URDF links' origins at the measured joint positions, joined base to tool.
+  const robot::RobotModel& model = world.nominal_model();
+  robot::RobotData data(model);
+  robot::ForwardKinematics(model, data, world.arm().q());
+  robot::UpdateLinkPoses(model, data);
+  std::vector<Eigen::Vector3d> joints;
+  for (size_t i = 0; i < model.links().size(); ++i)
+    joints.push_back(world.X_world_base() * data.X_base_link[i].translation());
+  joints.push_back(world.X_world_base() * data.X_base_tcp.translation());
+  for (size_t i = 1; i < joints.size(); ++i)
+    c.Line(px(joints[i - 1].x()), py(joints[i - 1].y()), px(joints[i].x()), py(joints[i].y()), {40, 40, 40},
+           5);
+  for (const Eigen::Vector3d& j : joints) c.Circle(px(j.x()), py(j.y()), 4, {20, 20, 20}, true);
+  c.Text(kSide, kH - 38,
+         "top view, " + Fixed(scale / 100.0, 2) +
+             " px per cm; grey cell, blue parts (green: held), orange unknown "
+             "obstacles, purple people, dark the arm,",
          {0, 0, 0});
-  c.WritePng(path);
+  c.Text(kSide, kH - 22,
+         "outlines: the function's monitoring areas (green safe, yellow caution, orange warning, red danger)",
+         {0, 0, 0});
+  return c;
+}
+
+void WriteTopView(report::Canvas canvas, const std::string& title, const std::string& path) {
+  const int scale = report::Canvas::TextWidth(title, 2) <= canvas.width() - 32 ? 2 : 1;
+  canvas.Text(16, scale == 2 ? 10 : 16, title, {0, 0, 0}, scale);
+  canvas.WritePng(path);
+}
+
+// The robot's URDF text as the cell names it (relative to the datasets directory, or absolute).
+std::string ReadUrdfText(const hw_sim::CellConfig& cell, const std::string& datasets) {
+  std::filesystem::path path(cell.robot.urdf);
+  if (!path.is_absolute())
+    path = std::filesystem::path(datasets.empty() ? hw_sim::DefaultDatasetsDir() : datasets) / path;
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read the robot's URDF '" + path.string() + "' for the recording");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 int RunDemo(const DemoOptions& options) {
@@ -107,9 +183,37 @@ int RunDemo(const DemoOptions& options) {
   if (options.seed) cell_config.seed = *options.seed;
   SimCellOptions sim_options;
   sim_options.realtime = options.realtime;
+  // The function's monitoring areas as last set (world boxes, category), for the top views; written by the
+  // worker thread's tap, read when drawing.
+  std::mutex areas_mutex;
+  std::vector<std::pair<geometry::Aabb, int>> areas_now;
+  std::unique_ptr<RunRecording> recording;
   std::unique_ptr<SimCell> cell_ptr;
   try {
+    if (!options.record_file.empty()) {
+      recording = std::make_unique<RunRecording>(options.record_file);
+      sim_options.taps = recording->Taps();
+    }
+    sim_options.taps.monitoring_areas = [&, record = sim_options.taps.monitoring_areas](
+                                            const hi::AreaSettingList& list,
+                                            const hi::CallResult<hi::SetResult>& answer) {
+      if (record) record(list, answer);
+      std::vector<std::pair<geometry::Aabb, int>> boxes;
+      for (const hi::AreaSetting& a : list.settings) {
+        geometry::Aabb box;
+        try {
+          box.Extend(cell_ptr->frames().ToVector(a.area.start));
+          box.Extend(cell_ptr->frames().ToVector(a.area.end));
+        } catch (const std::exception&) {
+          continue;  // an area in an unknown frame is the surrounding subsystem's to refuse; not drawn
+        }
+        boxes.emplace_back(box, static_cast<int>(a.category));
+      }
+      std::lock_guard<std::mutex> lock(areas_mutex);
+      areas_now = std::move(boxes);
+    };
     cell_ptr = std::make_unique<SimCell>(cell_config, sim_options);
+    if (recording) recording->Start(*cell_ptr, ReadUrdfText(cell_config, options.datasets));
   } catch (const std::exception& e) {
     std::cerr << "hcm demo: " << e.what() << "\n";
     return 2;
@@ -128,31 +232,49 @@ int RunDemo(const DemoOptions& options) {
   // Observation on the worker thread, every 10 ticks: the timeline and the pictures (the referee of
   // ClearBin checks collisions and speed limits on the same samples).
   std::vector<double> tl_t, tl_category, tl_k, tl_speed;
-  std::vector<Eigen::Vector2d> trail;
+  std::vector<report::TimeMarker> command_marks;
+  TopViewExtras extras;
   std::map<std::string, bool> pictured;
+  // The obstacle picture waits for the end of its command: only then is it known whether it was replanned.
+  std::optional<std::pair<report::Canvas, std::string>> obstacle_picture;
   const std::string report_dir = options.report_dir;
   if (!report_dir.empty()) std::filesystem::create_directories(report_dir);
+  auto draw = [&] {
+    {
+      std::lock_guard<std::mutex> lock(areas_mutex);
+      extras.areas = areas_now;
+    }
+    return DrawTopView(world, extras);
+  };
   auto picture = [&](const std::string& key, const std::string& title) {
     if (report_dir.empty() || pictured[key]) return;
     pictured[key] = true;
-    DrawTopView(world, trail, title + " (t = " + Fixed(world.now(), 1) + " s)",
-                report_dir + "/topview_" + key + ".png");
+    WriteTopView(draw(), title + " (t = " + Fixed(world.now(), 1) + " s)",
+                 report_dir + "/topview_" + key + ".png");
   };
   auto on_tick = [&](const manipulation::TickSample& s) {
+    if (recording) recording->OnTick(s);
     tl_t.push_back(s.t);
     tl_category.push_back(static_cast<int>(s.category));
     tl_k.push_back(s.k);
     tl_speed.push_back(s.tcp_speed);
     if (s.category == hi::AreaCategory::kDanger && !world.intruders().capsules.empty())
-      picture("danger", "a person in the danger area: standstill");
-    if (!world.intruders().obstacles.empty()) picture("obstacle", "a parcel on the path: stop, replan");
+      picture("danger", "a person in the danger area: override " + Fixed(s.k) + ", TCP " +
+                            Fixed(s.tcp_speed, 3) + " m/s");
+    if (!world.intruders().obstacles.empty() && !pictured["obstacle"] && !report_dir.empty()) {
+      pictured["obstacle"] = true;
+      obstacle_picture.emplace(draw(), world.intruders().obstacles.front().name);
+    }
     const Eigen::Vector3d tcp = world.gripper().X_W_tcp().translation();
-    trail.emplace_back(tcp.x(), tcp.y());
-    if (trail.size() > 600) trail.erase(trail.begin(), trail.begin() + 100);
+    extras.trail.emplace_back(tcp.x(), tcp.y());
+    if (extras.trail.size() > 600) extras.trail.erase(extras.trail.begin(), extras.trail.begin() + 100);
   };
-  auto on_collision = [](const CollisionEvent& e) {
-    std::cout << "  collision with the true cell, command " << e.command << ", t = " << Fixed(e.t_begin_s, 2)
-              << ".." << Fixed(e.t_end_s, 2) << " s (" << e.samples << " samples): " << e.worst << "\n";
+  auto on_collision = [&](const CollisionEvent& e) {
+    std::ostringstream line;
+    line << "collision with the true cell, command " << e.command << ", t = " << Fixed(e.t_begin_s, 2) << ".."
+         << Fixed(e.t_end_s, 2) << " s (" << e.samples << " samples): " << e.worst;
+    std::cout << "  " << line.str() << "\n";
+    if (recording) recording->Log(4, line.str());
   };
   picture("start", "start");
 
@@ -162,6 +284,15 @@ int RunDemo(const DemoOptions& options) {
   Json results = Json::array();
   auto on_result = [&](const hi::WorkResult& r, const manipulation::CommandRecord& rec,
                        hi::WorkpieceTypeId type) {
+    if (recording) recording->OnResult(r, rec, type);
+    if (obstacle_picture) {
+      const std::string title =
+          "obstacle '" + obstacle_picture->second + "' appeared during command " +
+          std::to_string(r.command_id) + ": " +
+          (rec.replans > 0 ? std::to_string(rec.replans) + " replan(s)" : "no replan was needed");
+      WriteTopView(std::move(obstacle_picture->first), title, report_dir + "/topview_obstacle.png");
+      obstacle_picture.reset();
+    }
     std::string errors;
     for (const hi::ErrorInfo& e : r.errors)
       errors += "[" + std::to_string(e.subsystem_id) + "] " + e.message + " ";
@@ -170,21 +301,15 @@ int RunDemo(const DemoOptions& options) {
               << (Fixed(rec.time_per_category[0]) + "/" + Fixed(rec.time_per_category[1]) + "/" +
                   Fixed(rec.time_per_category[2]) + "/" + Fixed(rec.time_per_category[3]))
               << std::setw(9) << rec.replans << errors << "\n";
-    Json jr = Json::parse(hi::ToJson(r));
-    jr["workpiece_type_id"] = type;
-    jr["time_per_category_s"] = rec.time_per_category;
-    jr["replans"] = rec.replans;
-    jr["recognise_wall_s"] = rec.recognise_s;
-    jr["discharge_wall_s"] = rec.discharge_s;
-    jr["planning_wall_s"] = rec.planning_s;
-    jr["motion_s"] = rec.motion_s;
-    jr["steps_s"] = Json::array();
-    for (const auto& [name, seconds] : rec.steps_s) jr["steps_s"].push_back({name, seconds});
-    jr["destination"] = rec.destination;
+    const Json jr = Json::parse(WorkResultRecordJson(r, rec, type));
     results.push_back(jr);
   };
   ClearBinOptions clear_options;
   clear_options.max_commands = options.max_commands;
+  clear_options.on_command = [&](const hi::WorkCommand& cmd) {
+    if (recording) recording->OnCommand(cmd);
+    command_marks.push_back({world.now(), "#" + std::to_string(cmd.command_id), report::colors::kGrey});
+  };
   const ClearBinOutcome outcome = ClearBin(cell, clear_options, on_result, on_tick, on_collision);
   if (outcome.fatal) std::cout << "the function is in the fatal state; stopped\n";
 
@@ -227,6 +352,16 @@ int RunDemo(const DemoOptions& options) {
             << " control faults, " << Fixed(sim_s, 1) << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
             << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
 
+  if (recording) {
+    try {
+      recording->Close();
+      std::cout << "recording: " << options.record_file << " (hcm view " << options.record_file
+                << ", or open it in Foxglove)\n";
+    } catch (const std::exception& e) {
+      std::cerr << "hcm demo: " << e.what() << "\n";
+      return 2;
+    }
+  }
   if (!report_dir.empty()) {
     std::ofstream(report_dir + "/results.json") << summary.dump(2) << "\n";
     report::Panel category{"effective area category",
@@ -238,11 +373,17 @@ int RunDemo(const DemoOptions& options) {
     category.series.push_back({"category", tl_t, tl_category, report::colors::kOrange, true});
     report::Panel k{"speed override k", 0, 1, {}, {}, {}};
     k.series.push_back({"k", tl_t, tl_k, report::colors::kBlue, false});
-    report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {{0.25, report::colors::kRed}}};
+    const double cap = control::ControllerConfigForRobot(world.nominal_model())
+                           .follower.override_map[hi::AreaCategory::kWarning]
+                           .tcp_speed_cap;
+    report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {}};
+    if (std::isfinite(cap))
+      speed.reference_lines.push_back({cap, report::colors::kRed, "warning TCP cap " + Fixed(cap) + " m/s"});
     speed.series.push_back({"tcp speed", tl_t, tl_speed, report::colors::kGreen, false});
     if (tl_t.size() > 1)
       report::DrawTimeline({category, k, speed}, tl_t.front(), tl_t.back(),
-                           {1200, 170, "hcm demo: speed override by area category", "simulated time (s)"})
+                           {1200, 170, "hcm demo: speed override by area category",
+                            "simulated time (s); dotted lines: work command starts", command_marks})
           .WritePng(report_dir + "/timeline.png");
     std::cout << "report: " << report_dir << "/results.json, timeline.png, topview_*.png\n";
   }
@@ -257,6 +398,8 @@ void AddDemoCommand(CLI::App& app, CommandRunner& run) {
   CLI::App* cmd = app.add_subcommand("demo", "Run the main job: the simulated cell cleared by the function");
   cmd->add_option("--cell", options->cell_file, "cell description YAML (default: the embedded default cell)");
   cmd->add_option("--report", options->report_dir, "write results.json, timeline.png and topview_*.png here");
+  cmd->add_option("--record", options->record_file,
+                  "write an MCAP recording of the run here (hcm view FILE, or Foxglove)");
   cmd->add_option("--seed", options->seed,
                   "the cell's seed (scene, plant, sensors; default: the one in the cell file)");
   cmd->add_flag("--realtime", options->realtime, "pace the simulation to the wall clock");

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     hcm::apps::AddEvalCommand(app, run);
     hcm::apps::AddCellCommand(app, run);
     hcm::apps::AddDetectCommand(app, run);
+    hcm::apps::AddViewCommand(app, run);
 
     try {
       app.parse(argc, argv);

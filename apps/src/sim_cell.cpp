@@ -29,8 +29,9 @@ constexpr hi::FrameId kWorkpieceFrame = 100;
 // A depth source over one of the world's cameras: each Capture renders the scene as it is now.
 class SimDepthSource final : public perception::DepthSource {
  public:
-  SimDepthSource(hw_sim::World& world, std::size_t camera, std::mutex* world_mutex)
-      : world_(world), camera_(camera), world_mutex_(world_mutex) {}
+  SimDepthSource(hw_sim::World& world, std::size_t camera, std::mutex* world_mutex,
+                 const SimCellTaps* taps = nullptr)
+      : world_(world), camera_(camera), world_mutex_(world_mutex), taps_(taps) {}
   hi::CallResult<perception::DepthCapture> Capture(const hi::CallOptions& options) override {
     if (options.cancel.cancelled())
       return hi::CallResult<perception::DepthCapture>::Error(hi::CallStatus::Code::kCancelled, "cancelled");
@@ -47,6 +48,7 @@ class SimDepthSource final : public perception::DepthSource {
     out.intrinsics.height = k.height;
     out.X_WS = frame_.X_WC;
     out.depth = frame_.depth.data;
+    if (taps_ && taps_->capture) taps_->capture(camera_, out);
     return hi::CallResult<perception::DepthCapture>::Ok(std::move(out));
   }
 
@@ -54,6 +56,7 @@ class SimDepthSource final : public perception::DepthSource {
   hw_sim::World& world_;
   std::size_t camera_;
   std::mutex* world_mutex_;
+  const SimCellTaps* taps_;
   hw_sim::DepthFrame frame_;
 };
 
@@ -279,6 +282,57 @@ std::vector<manipulation::FunctionCell::Grasp> KnownGrasps(const perception::Wor
   return out;
 }
 
+// The function's ports with SimCellTaps observing their answers (each forwards to `inner` unchanged).
+class TappedWorkDetection final : public hi::WorkDetection {
+ public:
+  TappedWorkDetection(hi::WorkDetection& inner, const SimCellTaps& taps) : inner_(inner), taps_(taps) {}
+  hi::CallResult<hi::WorkpieceRecognitionResultList> RecognizeWorkpieces(
+      hi::WorkpieceTypeId type, const hi::Area3D& area, const hi::CallOptions& options) override {
+    auto out = inner_.RecognizeWorkpieces(type, area, options);
+    taps_.work_detection(type, out);
+    return out;
+  }
+
+ private:
+  hi::WorkDetection& inner_;
+  const SimCellTaps& taps_;
+};
+
+class TappedDischargeDetection final : public hi::DischargeDetection {
+ public:
+  TappedDischargeDetection(hi::DischargeDetection& inner, const SimCellTaps& taps)
+      : inner_(inner), taps_(taps) {}
+  hi::CallResult<hi::DischargePositionResult> DetectDischargePosition(
+      const hi::Area3D& candidate_area, std::optional<hi::WorkpieceTypeId> type,
+      const hi::CallOptions& options) override {
+    auto out = inner_.DetectDischargePosition(candidate_area, type, options);
+    taps_.discharge_detection(out);
+    return out;
+  }
+
+ private:
+  hi::DischargeDetection& inner_;
+  const SimCellTaps& taps_;
+};
+
+class TappedSurrounding final : public hi::SurroundingMonitor {
+ public:
+  TappedSurrounding(hi::SurroundingMonitor& inner, const SimCellTaps& taps) : inner_(inner), taps_(taps) {}
+  hi::CallResult<hi::SetResult> SetMonitoringAreas(const hi::AreaSettingList& areas,
+                                                   const hi::CallOptions& options) override {
+    auto out = inner_.SetMonitoringAreas(areas, options);
+    taps_.monitoring_areas(areas, out);
+    return out;
+  }
+  hi::Subscription Subscribe(hi::SurroundingCallback callback) override {
+    return inner_.Subscribe(std::move(callback));
+  }
+
+ private:
+  hi::SurroundingMonitor& inner_;
+  const SimCellTaps& taps_;
+};
+
 struct SimCell::Impl {
   Impl(const hw_sim::CellConfig& cell, SimCellOptions o) : options(std::move(o)) {
     options.world.pace_to_wall_clock = options.realtime;
@@ -330,7 +384,7 @@ struct SimCell::Impl {
       auto detector = std::make_shared<perception::WorkDetector>(registry, detector_config);
       detector->Prepare(types);
       work_detection = std::make_unique<perception::WorkDetectionService>(
-          detector, std::make_shared<SimDepthSource>(*world, 0, options.capture_mutex), frames,
+          detector, std::make_shared<SimDepthSource>(*world, 0, options.capture_mutex, &options.taps), frames,
           cell.cameras[0].frame_id, kWorkpieceFrame);
       if (!options.detection_reports_grasps)
         work_detection = std::make_unique<PosesOnlyDetection>(std::move(work_detection));
@@ -338,7 +392,7 @@ struct SimCell::Impl {
     if (!options.discharge_detection && options.with_discharge_detection && cell.cameras.size() > 1) {
       discharge_detection = std::make_unique<perception::DischargeDetectionService>(
           std::make_shared<perception::DischargeDetector>(registry),
-          std::make_shared<SimDepthSource>(*world, 1, options.capture_mutex), frames,
+          std::make_shared<SimDepthSource>(*world, 1, options.capture_mutex, &options.taps), frames,
           cell.cameras[1].frame_id);
     }
     manipulation::FunctionCell fc;
@@ -364,6 +418,7 @@ struct SimCell::Impl {
                         : options.with_surrounding ? &world->surrounding()
                                                    : nullptr;
     ports.ws = options.ws ? options.ws : options.with_ws ? &world->ws() : nullptr;
+    TapPorts(ports);
     ports.arm = &world->arm();
     ports.gripper = &world->gripper();
     ports.clock = &world->clock();
@@ -383,12 +438,32 @@ struct SimCell::Impl {
   }
   ~Impl() { intake.reset(); }  // stop the worker before what it uses goes
 
+  // Puts the observed ports between the function and its neighbours where options.taps asks for it.
+  void TapPorts(manipulation::PickPlacePorts& ports) {
+    const SimCellTaps& taps = options.taps;
+    if (taps.work_detection && ports.work_detection) {
+      tapped_work = std::make_unique<TappedWorkDetection>(*ports.work_detection, taps);
+      ports.work_detection = tapped_work.get();
+    }
+    if (taps.discharge_detection && ports.discharge_detection) {
+      tapped_discharge = std::make_unique<TappedDischargeDetection>(*ports.discharge_detection, taps);
+      ports.discharge_detection = tapped_discharge.get();
+    }
+    if (taps.monitoring_areas && ports.surrounding) {
+      tapped_surrounding = std::make_unique<TappedSurrounding>(*ports.surrounding, taps);
+      ports.surrounding = tapped_surrounding.get();
+    }
+  }
+
   SimCellOptions options;
   std::unique_ptr<hw_sim::World> world;
   hi::FrameRegistry frames;
   std::shared_ptr<const perception::WorkpieceRegistry> registry;
   std::unique_ptr<hi::WorkDetection> work_detection;
   std::unique_ptr<perception::DischargeDetectionService> discharge_detection;
+  std::unique_ptr<TappedWorkDetection> tapped_work;
+  std::unique_ptr<TappedDischargeDetection> tapped_discharge;
+  std::unique_ptr<TappedSurrounding> tapped_surrounding;
   std::unique_ptr<manipulation::PickPlaceRunner> runner;
   ResultInbox inbox;
   std::unique_ptr<manipulation::CommandIntake> intake;
@@ -504,6 +579,7 @@ ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
       while (out.commands < max_commands && consecutive_failures < 2 && !cell.function().fatal()) {
         const hi::WorkCommand cmd = cell.Command(next_id++, type);
         current = cmd.command_id;
+        if (options.on_command) options.on_command(cmd);
         const hi::CommandReception reception = cell.function().SendWorkCommand(cmd);
         if (reception.response != hi::WorkCommandResponse::kReceived) break;
         ++out.commands;

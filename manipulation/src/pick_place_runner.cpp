@@ -432,6 +432,7 @@ struct PickPlaceRunner::Impl {
   }
 
   ExecutionOutcome Run(control::JointTrajectory trajectory, const ExecutionOptions& options) {
+    if (trajectory_observer) trajectory_observer(trajectory);
     ExecutionOutcome out =
         ExecuteTrajectory(*ports.arm, controller, ports.surrounding ? &latch : nullptr, *ports.clock,
                           std::move(trajectory), state, data, options, observer);
@@ -773,6 +774,7 @@ struct PickPlaceRunner::Impl {
   std::map<std::array<double, 6>, std::pair<Eigen::AlignedBox3d, double>> presence_areas;
   std::atomic<std::uint64_t> ws_rejected{0};
   TickObserver observer;
+  std::function<void(const control::JointTrajectory&)> trajectory_observer;
   const hi::CancellationToken* cancel = nullptr;
   CommandRecord record;
   // The planned segments after the one executing: with a replanned segment, they make its monitoring areas.
@@ -1130,6 +1132,9 @@ std::optional<std::string> PickPlaceRunner::HardwareFault() {
 }
 
 void PickPlaceRunner::SetTickObserver(TickObserver observer) { impl_->observer = std::move(observer); }
+void PickPlaceRunner::SetTrajectoryObserver(std::function<void(const control::JointTrajectory&)> observer) {
+  impl_->trajectory_observer = std::move(observer);
+}
 
 std::vector<CommandRecord> PickPlaceRunner::records() const {
   std::lock_guard<std::mutex> lock(impl_->records_mutex);

@@ -25,10 +25,11 @@ double TickStep(double range, int count) {
 
 }  // namespace
 
-Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max, const ChartOptions& options) {
+Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max,
+                    const ChartOptions& options) {
   if (panels.empty()) throw std::invalid_argument("DrawTimeline: no panels");
   if (!(t_max > t_min)) throw std::invalid_argument("DrawTimeline: empty time range");
-  const int left = 110, right = 20, top = options.title.empty() ? 10 : 34, gap = 28, bottom = 40;
+  const int left = 110, right = 20, top = options.title.empty() ? 10 : 40, gap = 34, bottom = 56;
   const int height = top + static_cast<int>(panels.size()) * (options.panel_height + gap) + bottom;
   Canvas canvas(options.width, height);
   if (!options.title.empty()) canvas.Text(left, 10, options.title, colors::kBlack, 2);
@@ -38,11 +39,12 @@ Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max
 
   for (size_t p = 0; p < panels.size(); ++p) {
     const Panel& panel = panels[p];
-    if (!(panel.y_max > panel.y_min)) throw std::invalid_argument("DrawTimeline: panel '" + panel.title + "' y range");
+    if (!(panel.y_max > panel.y_min))
+      throw std::invalid_argument("DrawTimeline: panel '" + panel.title + "' y range");
     const int y0 = top + static_cast<int>(p) * (options.panel_height + gap) + 14;
     const int y1 = y0 + options.panel_height - 14;
     auto ty = [&](double y) { return y1 - (y - panel.y_min) / (panel.y_max - panel.y_min) * (y1 - y0); };
-    canvas.Text(left, y0 - 12, panel.title, colors::kBlack);
+    canvas.Text(left, y0 - 16, panel.title, colors::kBlack);
     // Grid and axes.
     for (double t = std::ceil(t_min / t_step) * t_step; t <= t_max + 1e-9; t += t_step) {
       canvas.Line(tx(t), y0, tx(t), y1, colors::kLightGrey);
@@ -57,17 +59,28 @@ Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max
     }
     for (const auto& [v, label] : ticks) {
       canvas.Line(left, ty(v), left + plot_w, ty(v), colors::kLightGrey);
-      canvas.Text(left - 8 - Canvas::TextWidth(label), static_cast<int>(ty(v)) - 3, label, colors::kBlack);
+      canvas.Text(left - 8 - Canvas::TextWidth(label), static_cast<int>(ty(v)) - Canvas::TextHeight() / 2,
+                  label, colors::kBlack);
     }
     canvas.Rect(left, y0, left + plot_w, y1, colors::kGrey);
-    for (const auto& [v, color] : panel.reference_lines) {
-      for (int x = left; x < left + plot_w; x += 8) canvas.Line(x, ty(v), x + 4, ty(v), color, 2);
+    for (const ReferenceLine& r : panel.reference_lines) {
+      canvas.Line(left, ty(r.value), left + plot_w, ty(r.value), r.color, 2, 6.0);
+      if (!r.label.empty())
+        canvas.Text(left + plot_w - Canvas::TextWidth(r.label) - 4,
+                    static_cast<int>(ty(r.value)) - Canvas::TextHeight() - 1, r.label, r.color);
+    }
+    for (const TimeMarker& m : options.markers) {
+      if (m.t < t_min || m.t > t_max) continue;
+      canvas.Line(tx(m.t), y0, tx(m.t), y1, m.color, 1, 3.0);
+      if (p + 1 == panels.size() && !m.label.empty())
+        canvas.Text(static_cast<int>(tx(m.t)) + 2, y1 + 6 + Canvas::TextHeight(), m.label, m.color);
     }
     // Series and legend.
     int legend_x = left + plot_w;
     for (auto it = panel.series.rbegin(); it != panel.series.rend(); ++it) {
       const Series& s = *it;
-      if (s.t.size() != s.y.size()) throw std::invalid_argument("DrawTimeline: series '" + s.label + "' sizes differ");
+      if (s.t.size() != s.y.size())
+        throw std::invalid_argument("DrawTimeline: series '" + s.label + "' sizes differ");
       for (size_t i = 1; i < s.t.size(); ++i) {
         if (s.step) {
           canvas.Line(tx(s.t[i - 1]), ty(s.y[i - 1]), tx(s.t[i]), ty(s.y[i - 1]), s.color, 2);
@@ -77,11 +90,11 @@ Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max
         }
       }
       legend_x -= Canvas::TextWidth(s.label) + 24;
-      canvas.FillRect(legend_x, y0 - 11, legend_x + 10, y0 - 5, s.color);
-      canvas.Text(legend_x + 14, y0 - 12, s.label, colors::kBlack);
+      canvas.FillRect(legend_x, y0 - 12, legend_x + 10, y0 - 6, s.color);
+      canvas.Text(legend_x + 14, y0 - 16, s.label, colors::kBlack);
     }
   }
-  canvas.Text(left + plot_w / 2 - Canvas::TextWidth(options.time_label) / 2, height - 16, options.time_label,
+  canvas.Text(left + plot_w / 2 - Canvas::TextWidth(options.time_label) / 2, height - 18, options.time_label,
               colors::kBlack);
   return canvas;
 }

@@ -26,7 +26,7 @@ TEST(Canvas, DrawsClipsAndRoundTripsThroughPng) {
   Canvas canvas(40, 20, colors::kWhite);
   canvas.FillRect(2, 2, 5, 4, colors::kRed);
   canvas.Line(0, 19, 39, 19, colors::kBlue);
-  canvas.Set(-1, -1, colors::kBlack);   // clipped, no crash
+  canvas.Set(-1, -1, colors::kBlack);                 // clipped, no crash
   canvas.FillRect(35, 15, 100, 100, colors::kGreen);  // partly outside
   EXPECT_EQ(canvas.at(3, 3), colors::kRed);
   EXPECT_EQ(canvas.at(6, 3), colors::kWhite);
@@ -44,14 +44,30 @@ TEST(Canvas, DrawsClipsAndRoundTripsThroughPng) {
   std::filesystem::remove(path);
 }
 
-TEST(Canvas, TextUsesTheFiveBySevenFont) {
-  Canvas canvas(20, 10);
-  canvas.Text(1, 1, "1", colors::kBlack);
-  // '1': rows 0x04,0x0C,0x04,... → column 2 set in the first row, columns 1 and 2 in the second.
-  EXPECT_EQ(canvas.at(1 + 2, 1), colors::kBlack);
-  EXPECT_EQ(canvas.at(1 + 0, 1), colors::kWhite);
-  EXPECT_EQ(canvas.at(1 + 1, 2), colors::kBlack);
-  EXPECT_EQ(Canvas::TextWidth("abc", 2), 36);
+TEST(Canvas, TextIsDrawnInAProportionalFontInsideItsBox) {
+  Canvas canvas(80, 30);
+  const int w = Canvas::TextWidth("Hg1"), h = Canvas::TextHeight();
+  canvas.Text(5, 5, "Hg1", colors::kBlack);
+  int inside = 0, outside = 0;
+  for (int y = 0; y < canvas.height(); ++y)
+    for (int x = 0; x < canvas.width(); ++x) {
+      const bool ink = canvas.at(x, y).r < 128;
+      const bool in_box = x >= 5 && x < 5 + w + 1 && y >= 5 && y < 5 + h + 1;
+      (in_box ? inside : outside) += ink;
+    }
+  EXPECT_GT(inside, 20);
+  EXPECT_EQ(outside, 0);
+  EXPECT_GT(h, 8);
+  EXPECT_LT(Canvas::TextWidth("iii"), Canvas::TextWidth("WWW"));
+  EXPECT_GT(Canvas::TextWidth("abc", 2), Canvas::TextWidth("abc", 1) * 3 / 2);
+}
+
+TEST(Canvas, DashedLinesLeaveGaps) {
+  Canvas canvas(40, 5);
+  canvas.Line(0, 2, 39, 2, colors::kRed, 1, 4.0);
+  EXPECT_EQ(canvas.at(1, 2), colors::kRed);
+  EXPECT_EQ(canvas.at(6, 2), colors::kWhite);
+  EXPECT_EQ(canvas.at(9, 2), colors::kRed);
 }
 
 TEST(Canvas, ErrorsAreSpecific) {

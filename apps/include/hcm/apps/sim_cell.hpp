@@ -28,6 +28,7 @@
 #include "hcm/interface/ports.hpp"
 #include "hcm/manipulation/command_intake.hpp"
 #include "hcm/manipulation/pick_place_runner.hpp"
+#include "hcm/perception/point_cloud.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 #include "hcm/planning/collision_world.hpp"
 #include "hcm/planning/sphere_checker.hpp"
@@ -49,6 +50,20 @@ class ResultInbox final : public hi::UpperApplication {
   mutable std::mutex mutex_;
   mutable std::condition_variable cv_;
   std::vector<hi::WorkResult> results_;
+};
+
+// Observers of what crosses the function's ports, for recordings. Each is called on the thread that makes the
+// call (the function's worker thread in SimCell), after the call, with what it returned. Empty: not observed.
+struct SimCellTaps {
+  // Every depth image of the cell's own cameras (index into CellConfig::cameras) as the detection gets it.
+  std::function<void(std::size_t camera, const perception::DepthCapture&)> capture;
+  // Every work detection answer of the function's work detection port.
+  std::function<void(hi::WorkpieceTypeId, const hi::CallResult<hi::WorkpieceRecognitionResultList>&)>
+      work_detection;
+  // Every discharge detection answer.
+  std::function<void(const hi::CallResult<hi::DischargePositionResult>&)> discharge_detection;
+  // Every monitoring-area setting the function sends, with the surrounding subsystem's answer.
+  std::function<void(const hi::AreaSettingList&, const hi::CallResult<hi::SetResult>&)> monitoring_areas;
 };
 
 struct SimCellOptions {
@@ -81,6 +96,7 @@ struct SimCellOptions {
   // When the world is stepped on another thread than the detections' callers: the cameras lock this
   // around each capture (the stepping thread must hold it around each step).
   std::mutex* capture_mutex = nullptr;
+  SimCellTaps taps;
 };
 
 class SimCell {
@@ -182,6 +198,8 @@ class MotionReferee {
 struct ClearBinOptions {
   int max_commands = 0;          // 0: 3 × the parts in the cell
   int observe_every_ticks = 10;  // the referee's (and on_tick's) sampling of the 1 kHz loop
+  // Called with each work command just before it is sent (e.g. for a recording). May be empty.
+  std::function<void(const hi::WorkCommand&)> on_command;
 };
 
 // What ClearBin did, measured.

@@ -228,6 +228,9 @@ class PickPlaceRunner final : public WorkRunner {
 
   // Called every control tick of every motion (on the worker thread): for timelines and truth checks.
   void SetTickObserver(TickObserver observer);
+  // Called with every joint trajectory before the arm follows it (plans, replanned remainders, holds; on
+  // the worker thread): for recordings.
+  void SetTrajectoryObserver(std::function<void(const control::JointTrajectory&)> observer);
   // Records of the commands run so far (copy; safe from any thread).
   std::vector<CommandRecord> records() const;
   const PickPlaceConfig& config() const { return config_; }
