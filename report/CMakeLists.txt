@@ -2,6 +2,7 @@
 # (MCAP with Foxglove's schemas).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(ZLIB REQUIRED)
 
 # Foxglove's JSON schemas (report/schemas/foxglove.*.json) embedded as strings.
@@ -16,4 +17,4 @@ endforeach()
 configure_file(src/foxglove_schemas.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/foxglove_schemas.cpp @ONLY)
 
 hcm_add_module(report SOURCES src/canvas.cpp src/chart.cpp src/mcap_writer.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/foxglove_schemas.cpp PRIVATE_DEPS PkgConfig::CAIRO ZLIB::ZLIB)
+  ${CMAKE_CURRENT_BINARY_DIR}/foxglove_schemas.cpp PRIVATE_DEPS PkgConfig::CAIRO PkgConfig::ZSTD ZLIB::ZLIB)

@@ -34,6 +34,7 @@ fuzz  libclang-rt-14-dev    # libFuzzer and sanitizer runtimes for clang
 report libpng-dev           # PNG pictures in reports (demo timeline, eval)
 report libcairo2-dev        # Cairo: the report's top views and timelines (anti-aliased shapes, real fonts)
 report fonts-dejavu-core    # the font the report pictures are drawn in (Cairo through fontconfig)
+report libzstd-dev          # zstd: compressed chunks of the MCAP recordings
 viewer nodejs               # Node.js: bundles the replay page (esbuild) and runs its tests (@mcap/core, puppeteer-core)
 viewer npm                  # npm ci: the viewer's packages pinned by viewer/package-lock.json
 viewer chromium             # headless Chromium: the replay page's browser test in `make test`

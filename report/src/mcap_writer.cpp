@@ -1,6 +1,7 @@
 #include "hcm/report/mcap_writer.hpp"
 
 #include <zlib.h>
+#include <zstd.h>
 
 #include <algorithm>
 #include <limits>
@@ -58,6 +59,9 @@ std::uint32_t Crc(std::uint32_t crc, std::string_view bytes) {
 }  // namespace
 
 McapWriter::McapWriter(const std::string& path, Options options) : path_(path), options_(std::move(options)) {
+  if (options_.compression != "" && options_.compression != "zstd")
+    throw std::invalid_argument("McapWriter: compression '" + options_.compression +
+                                "' is not supported (use \"zstd\" or \"\")");
   out_.open(path, std::ios::binary | std::ios::trunc);
   if (!out_) throw std::runtime_error("cannot write '" + path + "': the file cannot be created");
   const std::string magic(kMagic, sizeof(kMagic));
@@ -167,14 +171,26 @@ void McapWriter::FlushChunk() {
   index.end_time = chunk_end_;
   index.offset = offset_;
   index.records_size = chunk_.size();
+  std::string records;
+  if (options_.compression == "zstd") {
+    records.resize(ZSTD_compressBound(chunk_.size()));
+    const std::size_t n =
+        ZSTD_compress(records.data(), records.size(), chunk_.data(), chunk_.size(), options_.zstd_level);
+    if (ZSTD_isError(n))
+      throw std::runtime_error("cannot write '" + path_ + "': zstd: " + ZSTD_getErrorName(n));
+    records.resize(n);
+  } else {
+    records = chunk_;
+  }
+  index.compressed_size = records.size();
   std::string c;
   Put<std::uint64_t>(c, chunk_start_);
   Put<std::uint64_t>(c, chunk_end_);
   Put<std::uint64_t>(c, chunk_.size());
   Put<std::uint32_t>(c, Crc(0, chunk_));
-  PutString(c, "");  // no compression
-  Put<std::uint64_t>(c, chunk_.size());
-  c += chunk_;
+  PutString(c, options_.compression);
+  Put<std::uint64_t>(c, records.size());
+  c += records;
   Emit(kChunk, c);
   index.length = offset_ - index.offset;
   const std::uint64_t indexes_start = offset_;
@@ -253,8 +269,8 @@ void McapWriter::Close() {
       Put<std::uint16_t>(offsets, ch), Put<std::uint64_t>(offsets, at);
     PutString(r, offsets);
     Put<std::uint64_t>(r, ci.message_index_length);
-    PutString(r, "");
-    Put<std::uint64_t>(r, ci.records_size);
+    PutString(r, options_.compression);
+    Put<std::uint64_t>(r, ci.compressed_size);
     Put<std::uint64_t>(r, ci.records_size);
     chunk_records.push_back(std::move(r));
   }

@@ -16,6 +16,7 @@ const puppeteer = require("puppeteer-core");
 const { PNG } = require("pngjs");
 
 const shots = process.env.HCM_SCREENSHOT_DIR;
+const kShot = { captureBeyondViewport: false, optimizeForSpeed: true };
 let server, browser, page, url;
 const problems = [];
 
@@ -39,14 +40,14 @@ before(async () => {
   browser = await puppeteer.launch({
     executablePath: process.env.HCM_CHROMIUM,
     headless: true,
-    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--window-size=1400,900"],
+    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--window-size=1200,760"],
   });
   page = await browser.newPage();
-  await page.setViewport({ width: 1400, height: 900 });
+  await page.setViewport({ width: 1200, height: 760 });
   page.on("console", (m) => { if (m.type() === "error") problems.push(`console: ${m.text()}`); });
   page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
   page.on("requestfailed", (r) => problems.push(`request failed: ${r.url()}`));
-  await page.goto(url, { waitUntil: "load" });
+  await page.goto(`${url}?antialias=0`, { waitUntil: "load" });
   await page.waitForFunction(() => window.hcmViewer && (window.hcmViewer.ready || window.hcmViewer.error), { timeout: 60000 });
 });
 
@@ -65,7 +66,7 @@ test("the page loads the recording without console errors", async () => {
   assert.match(caption, /detections/, "the first command's depth image with its detections");
   if (shots) {
     mkdirSync(shots, { recursive: true });
-    writeFileSync(join(shots, "viewer-start.png"), await page.screenshot());
+    writeFileSync(join(shots, "viewer-start.png"), await page.screenshot(kShot));
   }
 });
 
@@ -84,20 +85,19 @@ test("the scrubber moves the arm", async () => {
 });
 
 test("with the worker in the danger area, the danger area is highlighted on the screenshot", async () => {
-  const times = await page.evaluate(() => window.hcmViewer.timesIn("danger"));
-  assert.ok(times.length > 0, "the recording has a moment in the danger category");
+  const times = await page.evaluate(() => window.hcmViewer.timesIn("danger", true));
+  assert.ok(times.length > 0, "the recording has a moment in the danger category with the worker in the cell");
   const t = times[Math.floor(times.length / 2)];
   const state = await page.evaluate((t) => { window.hcmViewer.setTime(t); return window.hcmViewer.state(); }, t);
   assert.equal(state.category, "danger");
   const danger = state.highlighted.filter((h) => h.category === "danger");
   assert.ok(danger.length > 0, `a danger area is highlighted (${JSON.stringify(state.highlighted)})`);
-  const png = await page.screenshot();
-  if (shots) writeFileSync(join(shots, "viewer-danger.png"), png);
-  const image = PNG.sync.read(png);
-  // The highlighted box's centre on the screen and the share of red pixels around it.
-  const Red = async (time) => {
+  // The share of red pixels around the highlighted box's centre on the screen at `time`.
+  const Red = async (time, keep) => {
     await page.evaluate((t) => window.hcmViewer.setTime(t), time);
-    const shot = PNG.sync.read(await page.screenshot());
+    const png = await page.screenshot(kShot);
+    if (shots && keep) writeFileSync(join(shots, keep), png);
+    const shot = PNG.sync.read(png);
     const p = await page.evaluate((c) => window.hcmViewer.project(c), danger[0].center);
     let red = 0, n = 0;
     for (let dy = -20; dy <= 20; dy += 4)
@@ -111,8 +111,7 @@ test("with the worker in the danger area, the danger area is highlighted on the 
       }
     return red / Math.max(1, n);
   };
-  assert.ok(image.width > 0);
-  const inDanger = await Red(t);
+  const inDanger = await Red(t, "viewer-danger.png");
   const safeTimes = await page.evaluate(() => window.hcmViewer.timesIn("safe"));
   const calm = safeTimes.length ? await Red(safeTimes[Math.floor(safeTimes.length / 2)]) : 0;
   assert.ok(inDanger > 0.3, `red around the danger area's centre: ${inDanger}`);

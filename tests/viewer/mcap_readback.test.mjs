@@ -13,6 +13,8 @@ const viewerDir = join(dirname(fileURLToPath(import.meta.url)), "..", "..", "vie
 const require = createRequire(join(viewerDir, "package.json"));
 const { McapIndexedReader, McapStreamReader } = require("@mcap/core");
 const foxglove = require("@foxglove/schemas/jsonschema");
+const { decompress } = require("fzstd");
+const decompressHandlers = { zstd: (data, size) => decompress(data, new Uint8Array(Number(size))) };
 
 const path = process.env.HCM_RECORDING;
 if (!path) throw new Error("set HCM_RECORDING to the recording to read");
@@ -67,7 +69,7 @@ function Check(schema, value, where) {
 }
 
 function StreamRead() {
-  const reader = new McapStreamReader({ validateCrcs: true });
+  const reader = new McapStreamReader({ validateCrcs: true, decompressHandlers });
   reader.append(bytes);
   const out = { schemas: new Map(), channels: new Map(), messages: [], footer: null, dataEnd: null };
   let r;
@@ -87,7 +89,7 @@ async function IndexedReader() {
     size: async () => BigInt(bytes.length),
     read: async (offset, length) => bytes.subarray(Number(offset), Number(offset + length)),
   };
-  return McapIndexedReader.Initialize({ readable });
+  return McapIndexedReader.Initialize({ readable, decompressHandlers });
 }
 
 test("the indexed reader finds every channel with its schema, and Foxglove's schemas as published", async () => {

@@ -9,6 +9,10 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import URDFLoader from "urdf-loader";
 import { McapStreamReader } from "@mcap/core";
+import { decompress as ZstdDecompress } from "fzstd";
+
+// The chunk decompressors of the recordings (hcm writes zstd).
+const kDecompressHandlers = { zstd: (data, size) => ZstdDecompress(data, new Uint8Array(Number(size))) };
 
 const kCategoryNames = ["safe", "caution", "warning", "danger"];
 const kCategoryColors = [0x33b34d, 0xf2d91a, 0xff8c00, 0xe61919];
@@ -21,7 +25,7 @@ async function LoadRecording(url) {
   const response = await fetch(url);
   if (!response.ok) throw new Error(`cannot load ${url}: HTTP ${response.status}`);
   const bytes = new Uint8Array(await response.arrayBuffer());
-  const reader = new McapStreamReader();
+  const reader = new McapStreamReader({ decompressHandlers: kDecompressHandlers });
   reader.append(bytes);
   const channels = new Map();
   const topics = new Map();
@@ -60,7 +64,7 @@ function Q(q) { return new THREE.Quaternion(q.x, q.y, q.z, q.w); }
 function ColorOf(c) { return new THREE.Color(c.r, c.g, c.b); }
 
 function Material(color, opacity = 1) {
-  return new THREE.MeshStandardMaterial({ color, transparent: opacity < 1, opacity, roughness: 0.7, depthWrite: opacity >= 1 });
+  return new THREE.MeshLambertMaterial({ color, transparent: opacity < 1, opacity, depthWrite: opacity >= 1 });
 }
 
 // A foxglove.SceneUpdate's entities as three.js objects (cubes, cylinders, spheres, arrows, lines).
@@ -106,7 +110,9 @@ function SceneEntities(update, style = () => ({})) {
 class Scene3D {
   constructor(element) {
     this.element = element;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    // ?antialias=0: without multisampling (for software rendering, e.g. headless Chromium's SwiftShader).
+    const antialias = new URLSearchParams(location.search).get("antialias") !== "0";
+    this.renderer = new THREE.WebGLRenderer({ antialias, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     element.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
@@ -394,8 +400,11 @@ async function Main() {
   const api = { ready: false, error: null };
   window.hcmViewer = api;
   try {
+    const marks = (window.hcmMarks = { start: performance.now() });
     const topics = await LoadRecording("recording.mcap");
+    marks.loaded = performance.now();
     const viewer = new Viewer(topics);
+    marks.shown = performance.now();
     Object.assign(api, {
       ready: true,
       t0: viewer.t0, t1: viewer.t1,
@@ -404,8 +413,11 @@ async function Main() {
       selectCommand: (id) => viewer.SelectCommand(id),
       state: () => viewer.State(),
       project: (p) => viewer.scene.Project(p),
-      // Times at which the effective category was `name`.
-      timesIn: (name) => (topics.get("/area_state") || []).filter((s) => s.msg.category_name === name).map((s) => s.t),
+      // Times at which the effective category was `name` (and, with withPerson, someone was in the cell).
+      timesIn: (name, withPerson = false) => (topics.get("/area_state") || [])
+        .filter((s) => s.msg.category_name === name)
+        .filter((s) => !withPerson || (At(topics.get("/people"), s.t)?.msg.entities || []).length > 0)
+        .map((s) => s.t),
     });
     const first = (topics.get("/work_commands") || [])[0];
     if (first) viewer.SelectCommand(first.msg.commandId);

@@ -1,12 +1,12 @@
 // McapWriter: writes an MCAP file (https://mcap.dev/spec, format version 0), the recording format that
 // Foxglove and the ROS 2 tools open.
 //
-// Layout written: magic, Header, data section of uncompressed Chunks (each followed by its Message Index
-// records), Data End (with the data section's CRC-32), then the summary section: Schemas, Channels,
-// Statistics, Chunk Indexes, Metadata Indexes, and Summary Offsets for each group, Footer, magic. With the
-// chunk and message indexes a reader seeks to any time without reading the whole file (Foxglove's indexed
-// reader does). Schema and Channel records are also written into the chunk in which they are first used, so
-// a streaming reader sees them before their messages.
+// Layout written: magic, Header, data section of Chunks (zstd-compressed by default) (each followed by its
+// Message Index records), Data End (with the data section's CRC-32), then the summary section: Schemas,
+// Channels, Statistics, Chunk Indexes, Metadata Indexes, and Summary Offsets for each group, Footer, magic.
+// With the chunk and message indexes a reader seeks to any time without reading the whole file (Foxglove's
+// indexed reader does). Schema and Channel records are also written into the chunk in which they are first
+// used, so a streaming reader sees them before their messages.
 //
 // Times are nanoseconds on the recorder's clock (log_time = publish_time). Messages may arrive out of time
 // order; each chunk's index records their times as given. Not thread-safe: callers serialise.
@@ -27,6 +27,10 @@ class McapWriter {
     std::string profile;                        // the Header's profile ("" = none)
     std::string library = "hcm";                // the Header's library
     std::size_t chunk_size = 4u * 1024 * 1024;  // bytes of records after which a chunk is closed
+    // Chunk compression: "zstd" (level zstd_level) or "" (none). Foxglove and @mcap/core (with a zstd
+    // decompressor) read both.
+    std::string compression = "zstd";
+    int zstd_level = 3;
   };
   // Opens `path` for writing and writes the magic and the Header. Throws std::runtime_error
   // "cannot write '<path>': <reason>".
@@ -55,7 +59,7 @@ class McapWriter {
 
  private:
   struct ChunkIndex {
-    std::uint64_t start_time, end_time, offset, length, message_index_length, records_size;
+    std::uint64_t start_time, end_time, offset, length, message_index_length, records_size, compressed_size;
     std::map<std::uint16_t, std::uint64_t> message_index_offsets;
   };
   struct Channel {
