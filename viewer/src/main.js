@@ -107,6 +107,30 @@ function SceneEntities(update, style = () => ({})) {
   return group;
 }
 
+// <capsule radius length> collision elements (hcm's robots use them; urdf-loader reads only URDF's own
+// shapes): a capsule along the element's z axis in its link's frame.
+function AddCapsules(robot, urdfText) {
+  const xml = new DOMParser().parseFromString(urdfText, "text/xml");
+  for (const link of xml.querySelectorAll("robot > link")) {
+    const target = robot.links[link.getAttribute("name")];
+    if (!target) continue;
+    for (const collision of link.querySelectorAll("collision")) {
+      const capsule = collision.querySelector("geometry > capsule");
+      if (!capsule) continue;
+      const radius = Number(capsule.getAttribute("radius")), length = Number(capsule.getAttribute("length"));
+      const geometry = new THREE.CapsuleGeometry(radius, length, 4, 16);
+      geometry.rotateX(Math.PI / 2);  // three.js capsules stand along y
+      const mesh = new THREE.Mesh(geometry);
+      const origin = collision.querySelector("origin");
+      const xyz = (origin?.getAttribute("xyz") || "0 0 0").trim().split(/\s+/).map(Number);
+      const rpy = (origin?.getAttribute("rpy") || "0 0 0").trim().split(/\s+/).map(Number);
+      mesh.position.set(xyz[0], xyz[1], xyz[2]);
+      mesh.rotation.copy(new THREE.Euler(rpy[0], rpy[1], rpy[2], "ZYX"));
+      target.add(mesh);
+    }
+  }
+}
+
 class Scene3D {
   constructor(element) {
     this.element = element;
@@ -251,7 +275,8 @@ class Viewer {
     loader.parseCollision = true;
     loader.parseVisual = true;
     this.robot = loader.parse(description.msg.urdf);
-    this.robot.traverse((o) => { if (o.isMesh) o.material = Material(0xb8bec8); });
+    AddCapsules(this.robot, description.msg.urdf);
+    this.robot.traverse((o) => { if (o.isMesh) o.material = Material(0x3c4655); });
     const base = description.msg.X_world_base;
     this.robotRoot = new THREE.Group();
     this.robotRoot.position.copy(V(base.position));
