@@ -672,8 +672,9 @@ void RunRecording::Close() {
     if (impl_->closed) return;
     impl_->closed = true;
   }
+  // The runner's trajectory observer stays (it records nothing once closed): replacing it here could race
+  // with a command still running on the worker thread.
   impl_->ws_subscription.Reset();
-  if (impl_->cell) impl_->cell->runner().SetTrajectoryObserver({});
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->writer.Close();
 }

@@ -29,6 +29,8 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -40,6 +42,7 @@
 #include <utility>
 
 #include "commands.hpp"
+#include "hcm/apps/run_recording.hpp"
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/control/arm_controller.hpp"
 #include "hcm/hw_sim/cell_config.hpp"
@@ -320,6 +323,27 @@ std::optional<transport::Endpoint> RemoteEndpoint(const std::string& address, co
   return endpoint;
 }
 
+// The upper application's side with every work result also recorded (with the runner's record of it).
+class RecordingUpper final : public hi::UpperApplication {
+ public:
+  RecordingUpper(hi::UpperApplication& upper, RunRecording& recording)
+      : upper_(upper), recording_(recording) {}
+  void Attach(SimCell* cell) { cell_ = cell; }
+  void SendWorkResult(const hi::WorkResult& result) override {
+    manipulation::CommandRecord record;
+    if (cell_)
+      for (const manipulation::CommandRecord& r : cell_->runner().records())
+        if (r.command_id == result.command_id) record = r;
+    recording_.OnResult(result, record, 0);
+    upper_.SendWorkResult(result);
+  }
+
+ private:
+  hi::UpperApplication& upper_;
+  RunRecording& recording_;
+  SimCell* cell_ = nullptr;
+};
+
 // The function of the simulated cell, with some subsystems possibly remote. Commands go through the
 // IdleStepper's Exclusive so that the worker and the idle stepper never step the world at once.
 class CellFunction final : public hi::ManipulationFunctionPort {
@@ -340,29 +364,65 @@ class CellFunction final : public hi::ManipulationFunctionPort {
     cell_options.realtime = true;
     cell_options.world.clock_start_s = options.clock_offset_s;
     cell_options.upper = &upper;
+    if (!options.record_file.empty()) {
+      recording_ = std::make_unique<RunRecording>(options.record_file);
+      cell_options.taps = recording_->Taps();
+      recording_upper_ = std::make_unique<RecordingUpper>(upper, *recording_);
+      cell_options.upper = recording_upper_.get();
+    }
     cell_options.work_detection = remote_.work_detection.get();
     cell_options.discharge_detection = remote_.discharge_detection.get();
     cell_options.surrounding = remote_.surrounding.get();
     cell_options.ws = remote_.ws.get();
-    cell_ = std::make_unique<SimCell>(LoadCell(options), cell_options);
+    const hw_sim::CellConfig cell = LoadCell(options);
+    cell_ = std::make_unique<SimCell>(cell, cell_options);
+    if (recording_) StartRecording(cell);
     hw_sim::World& world = cell_->world();
     stepper_ = std::make_unique<IdleStepper>(world.arm(), world.nominal_model(), world.clock(),
                                              [this] { return cell_->function().busy(); });
   }
   ~CellFunction() override {
     stepper_.reset();  // the worker alone steps the world from here on
-    cell_.reset();     // cancels a running command and delivers every result
+    // The recording ends here; its observers stay installed but record nothing more (a command may still
+    // be running until the cell goes).
+    if (recording_) {
+      try {
+        recording_->Close();
+      } catch (const std::exception& e) {
+        std::cerr << "hcm serve: " << e.what() << "\n";
+      }
+    }
+    cell_.reset();  // cancels a running command and delivers every result
   }
 
   hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override {
-    return stepper_->Exclusive([&] { return cell_->function().SendWorkCommand(command); });
+    return stepper_->Exclusive([&] {
+      if (recording_) recording_->OnCommand(command);
+      return cell_->function().SendWorkCommand(command);
+    });
   }
   hi::RecoveryOutcome RequestRecovery() override {
     return stepper_->Exclusive([&] { return cell_->function().RequestRecovery(); });
   }
 
  private:
+  // The recording observes the runner's control ticks (every 10th, as the demo does) and its results.
+  void StartRecording(const hw_sim::CellConfig& cell) {
+    std::ifstream in(std::filesystem::path(cell.robot.urdf).is_absolute()
+                         ? std::filesystem::path(cell.robot.urdf)
+                         : std::filesystem::path(hw_sim::DefaultDatasetsDir()) / cell.robot.urdf);
+    std::ostringstream urdf;
+    urdf << in.rdbuf();
+    recording_->Start(*cell_, urdf.str());
+    recording_upper_->Attach(cell_.get());
+    cell_->runner().SetTickObserver([this, tick = 0L](const manipulation::TickSample& s) mutable {
+      if (tick++ % 10 == 0) recording_->OnTick(s);
+    });
+  }
+
   transport::RemoteSubsystems remote_;
+  std::unique_ptr<RunRecording> recording_;
+  std::unique_ptr<RecordingUpper> recording_upper_;
   std::unique_ptr<SimCell> cell_;
   std::unique_ptr<IdleStepper> stepper_;
 };
@@ -412,6 +472,8 @@ void AddServeCommand(CLI::App& app, CommandRunner& run) {
   serve->add_option("--tls-key", options->tls_key, "PEM private key of this server");
   serve->add_option("--token-file", options->token_file, "File whose first line is the bearer token");
   serve->add_option("--journal", options->journal, "Result journal of --role function");
+  serve->add_option("--record", options->record_file,
+                    "--role function: write an MCAP recording of the simulated cell here (hcm view FILE)");
   serve->add_option("--frames", options->frames, "FrameRegistry YAML for request validation");
   serve
       ->add_option("--clock-offset", options->clock_offset_s,

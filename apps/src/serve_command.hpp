@@ -41,6 +41,7 @@ struct ServeOptions {
   std::string subsystem_tls_ca;
   std::string subsystem_tls_server_name;
   std::string subsystem_token_file;
+  std::string record_file;  // --role function: an MCAP recording of the simulated cell (RunRecording)
 };
 
 // Local implementations behind each role. A factory that is empty, or returns nullptr, means "not available

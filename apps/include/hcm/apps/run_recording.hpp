@@ -57,7 +57,9 @@ class RunRecording {
                 hi::WorkpieceTypeId type);
   // A log line at the current simulated time; level as foxglove.Log (2 info, 3 warning, 4 error).
   void Log(int level, const std::string& text);
-  // Stops observing the cell and finishes the file (throws std::runtime_error when it cannot be written).
+  // Finishes the file (throws std::runtime_error when it cannot be written); the observers installed record
+  // nothing afterwards. Call it while the cell is alive; the recording must outlive the cell (the runner
+  // keeps its trajectory observer).
   void Close();
 
  private:
