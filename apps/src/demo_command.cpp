@@ -156,6 +156,123 @@ void WriteTopView(report::Canvas canvas, const std::string& title, const std::st
   canvas.WritePng(path);
 }
 
+// The function's monitoring areas as last set (world boxes, category), for the top views: written by the
+// worker thread's tap, read when drawing.
+struct ShownAreas {
+  std::mutex mutex;
+  std::vector<std::pair<geometry::Aabb, int>> areas;
+};
+
+// A monitoring-area tap that keeps the areas in *shown (after calling `next`, e.g. the recording's).
+std::function<void(const hi::AreaSettingList&, const hi::CallResult<hi::SetResult>&)> KeepAreas(
+    std::function<void(const hi::AreaSettingList&, const hi::CallResult<hi::SetResult>&)> next,
+    const std::unique_ptr<SimCell>* cell, ShownAreas* shown) {
+  return [next = std::move(next), cell, shown](const hi::AreaSettingList& list,
+                                               const hi::CallResult<hi::SetResult>& answer) {
+    if (next) next(list, answer);
+    std::vector<std::pair<geometry::Aabb, int>> boxes;
+    for (const hi::AreaSetting& a : list.settings) {
+      geometry::Aabb box;
+      try {
+        box.Extend((*cell)->frames().ToVector(a.area.start));
+        box.Extend((*cell)->frames().ToVector(a.area.end));
+      } catch (const std::exception&) {
+        continue;  // an area in an unknown frame is the surrounding subsystem's to refuse; not drawn
+      }
+      boxes.emplace_back(box, static_cast<int>(a.category));
+    }
+    std::lock_guard<std::mutex> lock(shown->mutex);
+    shown->areas = std::move(boxes);
+  };
+}
+
+// The timeline's samples (every observed control tick).
+struct TimelineSamples {
+  std::vector<double> t, category, k, speed;
+  void Add(const manipulation::TickSample& s) {
+    t.push_back(s.t);
+    category.push_back(static_cast<int>(s.category));
+    k.push_back(s.k);
+    speed.push_back(s.tcp_speed);
+  }
+};
+
+// timeline.png: the effective area category, the override and the TCP speed with the warning cap, a marker
+// at each command's start.
+void WriteTimeline(const TimelineSamples& tl, const hw_sim::World& world,
+                   const std::vector<report::TimeMarker>& marks, const std::string& path) {
+  report::Panel category{
+      "effective area category", 0, 3, {}, {{0, "safe"}, {1, "caution"}, {2, "warning"}, {3, "danger"}}, {}};
+  category.series.push_back({"category", tl.t, tl.category, report::colors::kOrange, true});
+  report::Panel k{"speed override k", 0, 1, {}, {}, {}};
+  k.series.push_back({"k", tl.t, tl.k, report::colors::kBlue, false});
+  const double cap = control::ControllerConfigForRobot(world.nominal_model())
+                         .follower.override_map[hi::AreaCategory::kWarning]
+                         .tcp_speed_cap;
+  report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {}};
+  if (std::isfinite(cap))
+    speed.reference_lines.push_back({cap, report::colors::kRed, "warning TCP cap " + Fixed(cap) + " m/s"});
+  speed.series.push_back({"tcp speed", tl.t, tl.speed, report::colors::kGreen, false});
+  report::DrawTimeline({category, k, speed}, tl.t.front(), tl.t.back(),
+                       {1200, 170, "hcm demo: speed override by area category",
+                        "simulated time (s); dotted lines: work command starts", marks})
+      .WritePng(path);
+}
+
+void PrintIntro(const hw_sim::CellConfig& cell_config, int parts_total) {
+  std::cout
+      << "hcm demo: cell '" << cell_config.name << "' (seed " << cell_config.seed << "), " << parts_total
+      << " parts in the bin; the function clears it command by command\n"
+      << "  (work detection on the bin camera, discharge detection on the tray camera, pick-and-place "
+         "planning,\n"
+      << "   monitoring areas from the planned swept volume, 1 kHz computed torque with the speed override;\n"
+      << "   a worker walks in, a parcel is put down on a planned path for a while)\n\n";
+}
+
+// results.json's content.
+Json SummaryJson(const hw_sim::CellConfig& cell_config, const ClearBinOutcome& outcome, const Json& results,
+                 double sim_s, double wall_s) {
+  const double p50 = outcome.cycle_time_s_p50;
+  Json collision_events = Json::array();
+  for (const CollisionEvent& e : outcome.collision_events)
+    collision_events.push_back({{"commandId", e.command},
+                                {"t_begin_s", e.t_begin_s},
+                                {"t_end_s", e.t_end_s},
+                                {"samples", e.samples},
+                                {"depth_mm", e.depth_mm},
+                                {"worst", e.worst}});
+  return {
+      {"cell", cell_config.name},
+      {"seed", cell_config.seed},
+      {"commands", outcome.commands},
+      {"succeeded", outcome.succeeded},
+      {"parts_total", outcome.parts_total},
+      {"parts_placed", outcome.parts_placed},
+      {"cycle_time_s_p50", p50},
+      {"picks_per_hour_p50", p50 > 0 ? 3600.0 / p50 : 0.0},
+      {"collisions", outcome.collision_samples},
+      {"collision_events", collision_events},
+      {"speed_limit_violations", outcome.speed_limit_violations()},
+      {"control_faults", outcome.control_faults},
+      {"warning_overspeed_s", outcome.warning_overspeed_s},
+      {"danger_motion_samples", outcome.danger_motion_samples},
+      {"sim_time_s", sim_s},
+      {"wall_time_s", wall_s},
+      {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
+      {"results", results},
+  };
+}
+
+void PrintSummary(const ClearBinOutcome& outcome, double sim_s, double wall_s) {
+  const double p50 = outcome.cycle_time_s_p50;
+  std::cout << "\nsummary: " << outcome.parts_placed << "/" << outcome.parts_total << " parts placed, "
+            << outcome.succeeded << "/" << outcome.commands << " commands succeeded, cycle time p50 "
+            << Fixed(p50) << " s, " << outcome.collision_samples << " collision samples, "
+            << outcome.speed_limit_violations() << " speed-limit violations, " << outcome.control_faults
+            << " control faults, " << Fixed(sim_s, 1) << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
+            << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
+}
+
 // The robot's URDF text as the cell names it (relative to the datasets directory, or absolute).
 std::string ReadUrdfText(const hw_sim::CellConfig& cell, const std::string& datasets) {
   std::filesystem::path path(cell.robot.urdf);
@@ -183,10 +300,7 @@ int RunDemo(const DemoOptions& options) {
   if (options.seed) cell_config.seed = *options.seed;
   SimCellOptions sim_options;
   sim_options.realtime = options.realtime;
-  // The function's monitoring areas as last set (world boxes, category), for the top views; written by the
-  // worker thread's tap, read when drawing.
-  std::mutex areas_mutex;
-  std::vector<std::pair<geometry::Aabb, int>> areas_now;
+  ShownAreas shown;
   std::unique_ptr<RunRecording> recording;
   std::unique_ptr<SimCell> cell_ptr;
   try {
@@ -194,24 +308,7 @@ int RunDemo(const DemoOptions& options) {
       recording = std::make_unique<RunRecording>(options.record_file);
       sim_options.taps = recording->Taps();
     }
-    sim_options.taps.monitoring_areas = [&, record = sim_options.taps.monitoring_areas](
-                                            const hi::AreaSettingList& list,
-                                            const hi::CallResult<hi::SetResult>& answer) {
-      if (record) record(list, answer);
-      std::vector<std::pair<geometry::Aabb, int>> boxes;
-      for (const hi::AreaSetting& a : list.settings) {
-        geometry::Aabb box;
-        try {
-          box.Extend(cell_ptr->frames().ToVector(a.area.start));
-          box.Extend(cell_ptr->frames().ToVector(a.area.end));
-        } catch (const std::exception&) {
-          continue;  // an area in an unknown frame is the surrounding subsystem's to refuse; not drawn
-        }
-        boxes.emplace_back(box, static_cast<int>(a.category));
-      }
-      std::lock_guard<std::mutex> lock(areas_mutex);
-      areas_now = std::move(boxes);
-    };
+    sim_options.taps.monitoring_areas = KeepAreas(sim_options.taps.monitoring_areas, &cell_ptr, &shown);
     cell_ptr = std::make_unique<SimCell>(cell_config, sim_options);
     if (recording) recording->Start(*cell_ptr, ReadUrdfText(cell_config, options.datasets));
   } catch (const std::exception& e) {
@@ -221,17 +318,11 @@ int RunDemo(const DemoOptions& options) {
   SimCell& cell = *cell_ptr;
   hw_sim::World& world = cell.world();
   const int parts_total = static_cast<int>(world.scene().parts().size());
-  std::cout
-      << "hcm demo: cell '" << cell_config.name << "' (seed " << cell_config.seed << "), " << parts_total
-      << " parts in the bin; the function clears it command by command\n"
-      << "  (work detection on the bin camera, discharge detection on the tray camera, pick-and-place "
-         "planning,\n"
-      << "   monitoring areas from the planned swept volume, 1 kHz computed torque with the speed override;\n"
-      << "   a worker walks in, a parcel is put down on a planned path for a while)\n\n";
+  PrintIntro(cell_config, parts_total);
 
   // Observation on the worker thread, every 10 ticks: the timeline and the pictures (the referee of
   // ClearBin checks collisions and speed limits on the same samples).
-  std::vector<double> tl_t, tl_category, tl_k, tl_speed;
+  TimelineSamples timeline;
   std::vector<report::TimeMarker> command_marks;
   TopViewExtras extras;
   std::map<std::string, bool> pictured;
@@ -241,8 +332,8 @@ int RunDemo(const DemoOptions& options) {
   if (!report_dir.empty()) std::filesystem::create_directories(report_dir);
   auto draw = [&] {
     {
-      std::lock_guard<std::mutex> lock(areas_mutex);
-      extras.areas = areas_now;
+      std::lock_guard<std::mutex> lock(shown.mutex);
+      extras.areas = shown.areas;
     }
     return DrawTopView(world, extras);
   };
@@ -254,10 +345,7 @@ int RunDemo(const DemoOptions& options) {
   };
   auto on_tick = [&](const manipulation::TickSample& s) {
     if (recording) recording->OnTick(s);
-    tl_t.push_back(s.t);
-    tl_category.push_back(static_cast<int>(s.category));
-    tl_k.push_back(s.k);
-    tl_speed.push_back(s.tcp_speed);
+    timeline.Add(s);
     if (s.category == hi::AreaCategory::kDanger && !world.intruders().capsules.empty())
       picture("danger", "a person in the danger area: override " + Fixed(s.k) + ", TCP " +
                             Fixed(s.tcp_speed, 3) + " m/s");
@@ -314,44 +402,9 @@ int RunDemo(const DemoOptions& options) {
   if (outcome.fatal) std::cout << "the function is in the fatal state; stopped\n";
 
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const double sim_s = world.now();
-  const double p50 = outcome.cycle_time_s_p50;
-  Json collision_events = Json::array();
-  for (const CollisionEvent& e : outcome.collision_events)
-    collision_events.push_back({{"commandId", e.command},
-                                {"t_begin_s", e.t_begin_s},
-                                {"t_end_s", e.t_end_s},
-                                {"samples", e.samples},
-                                {"depth_mm", e.depth_mm},
-                                {"worst", e.worst}});
-  Json summary = {
-      {"cell", cell_config.name},
-      {"seed", cell_config.seed},
-      {"commands", outcome.commands},
-      {"succeeded", outcome.succeeded},
-      {"parts_total", outcome.parts_total},
-      {"parts_placed", outcome.parts_placed},
-      {"cycle_time_s_p50", p50},
-      {"picks_per_hour_p50", p50 > 0 ? 3600.0 / p50 : 0.0},
-      {"collisions", outcome.collision_samples},
-      {"collision_events", collision_events},
-      {"speed_limit_violations", outcome.speed_limit_violations()},
-      {"control_faults", outcome.control_faults},
-      {"warning_overspeed_s", outcome.warning_overspeed_s},
-      {"danger_motion_samples", outcome.danger_motion_samples},
-      {"sim_time_s", sim_s},
-      {"wall_time_s", wall_s},
-      {"real_time_factor", wall_s > 0 ? sim_s / wall_s : 0.0},
-      {"results", results},
-  };
+  const Json summary = SummaryJson(cell_config, outcome, results, world.now(), wall_s);
   picture("end", "end");
-  std::cout << "\nsummary: " << outcome.parts_placed << "/" << outcome.parts_total << " parts placed, "
-            << outcome.succeeded << "/" << outcome.commands << " commands succeeded, cycle time p50 "
-            << Fixed(p50) << " s, " << outcome.collision_samples << " collision samples, "
-            << outcome.speed_limit_violations() << " speed-limit violations, " << outcome.control_faults
-            << " control faults, " << Fixed(sim_s, 1) << " s simulated in " << Fixed(wall_s, 1) << " s wall ("
-            << Fixed(wall_s > 0 ? sim_s / wall_s : 0.0, 1) << "x real time)\n";
-
+  PrintSummary(outcome, world.now(), wall_s);
   if (recording) {
     try {
       recording->Close();
@@ -364,27 +417,7 @@ int RunDemo(const DemoOptions& options) {
   }
   if (!report_dir.empty()) {
     std::ofstream(report_dir + "/results.json") << summary.dump(2) << "\n";
-    report::Panel category{"effective area category",
-                           0,
-                           3,
-                           {},
-                           {{0, "safe"}, {1, "caution"}, {2, "warning"}, {3, "danger"}},
-                           {}};
-    category.series.push_back({"category", tl_t, tl_category, report::colors::kOrange, true});
-    report::Panel k{"speed override k", 0, 1, {}, {}, {}};
-    k.series.push_back({"k", tl_t, tl_k, report::colors::kBlue, false});
-    const double cap = control::ControllerConfigForRobot(world.nominal_model())
-                           .follower.override_map[hi::AreaCategory::kWarning]
-                           .tcp_speed_cap;
-    report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {}};
-    if (std::isfinite(cap))
-      speed.reference_lines.push_back({cap, report::colors::kRed, "warning TCP cap " + Fixed(cap) + " m/s"});
-    speed.series.push_back({"tcp speed", tl_t, tl_speed, report::colors::kGreen, false});
-    if (tl_t.size() > 1)
-      report::DrawTimeline({category, k, speed}, tl_t.front(), tl_t.back(),
-                           {1200, 170, "hcm demo: speed override by area category",
-                            "simulated time (s); dotted lines: work command starts", command_marks})
-          .WritePng(report_dir + "/timeline.png");
+    if (timeline.t.size() > 1) WriteTimeline(timeline, world, command_marks, report_dir + "/timeline.png");
     std::cout << "report: " << report_dir << "/results.json, timeline.png, topview_*.png\n";
   }
   std::cout << "hcm demo: done\n";
