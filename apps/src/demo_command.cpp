@@ -209,7 +209,8 @@ void WriteTimeline(const TimelineSamples& tl, const hw_sim::World& world,
   const double cap = control::ControllerConfigForRobot(world.nominal_model())
                          .follower.override_map[hi::AreaCategory::kWarning]
                          .tcp_speed_cap;
-  report::Panel speed{"TCP speed (m/s)", 0, 1.6, {}, {}, {}};
+  const double top = std::max(1.0, 1.1 * *std::max_element(tl.speed.begin(), tl.speed.end()));
+  report::Panel speed{"TCP speed (m/s)", 0, top, {}, {}, {}};
   if (std::isfinite(cap))
     speed.reference_lines.push_back({cap, report::colors::kRed, "warning TCP cap " + Fixed(cap) + " m/s"});
   speed.series.push_back({"tcp speed", tl.t, tl.speed, report::colors::kGreen, false});

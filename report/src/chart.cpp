@@ -1,5 +1,6 @@
 #include "hcm/report/chart.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -70,10 +71,13 @@ Canvas DrawTimeline(const std::vector<Panel>& panels, double t_min, double t_max
                     static_cast<int>(ty(r.value)) - Canvas::TextHeight() - 1, r.label, r.color);
     }
     for (const TimeMarker& m : options.markers) {
-      if (m.t < t_min || m.t > t_max) continue;
-      canvas.Line(tx(m.t), y0, tx(m.t), y1, m.color, 1, 3.0);
+      // A marker up to 1 s before the first sample (a command sent just before the samples start) is
+      // drawn at the left edge.
+      if (m.t < t_min - 1.0 || m.t > t_max) continue;
+      const double x = tx(std::max(m.t, t_min));
+      canvas.Line(x, y0, x, y1, m.color, 1, 3.0);
       if (p + 1 == panels.size() && !m.label.empty())
-        canvas.Text(static_cast<int>(tx(m.t)) + 2, y1 + 6 + Canvas::TextHeight(), m.label, m.color);
+        canvas.Text(static_cast<int>(x) + 2, y1 + 6 + Canvas::TextHeight(), m.label, m.color);
     }
     // Series and legend.
     int legend_x = left + plot_w;

@@ -26,7 +26,7 @@ struct ReferenceLine {
 };
 
 // A moment marked across every panel (e.g. a command's start), drawn as a thin vertical line with its label
-// under the time axis.
+// under the time axis (at the left edge when it is up to 1 s before t_min).
 struct TimeMarker {
   double t = 0.0;
   std::string label;
