@@ -977,7 +977,9 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
       // A steep grasp next to a wall may need a shorter straight approach: 100 %, 60 %, 35 % of the distance.
       for (const double share : {1.0, 0.6, 0.35}) {
         request.approach_distance = share * cfg.approach_distance;
-        attempt = pick_place.Plan(request, cfg.planning_time_s);
+        attempt = pick_place.Plan(
+            request, planning::Termination::After(cfg.planning_time_s,
+                                                  [token = *cancel] { return token.cancelled(); }));
         if (attempt.status != planning::PickPlaceStatus::kGraspUnreachable &&
             attempt.status != planning::PickPlaceStatus::kApproachBlocked)
           break;

@@ -7,10 +7,12 @@
 namespace hcm::planning {
 
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       const KinematicLimits& limits, PlanOutcome* out) {
+                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination) {
   const auto t0 = std::chrono::steady_clock::now();
-  const ExactValidationReport report = exact.Validate(
-      trajectory, ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits)));
+  ExactValidationOptions options =
+      ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits));
+  options.termination = termination;
+  const ExactValidationReport report = exact.Validate(trajectory, options);
   out->timings.push_back(
       {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});
   out->exact_min_clearance = report.min_world_clearance;

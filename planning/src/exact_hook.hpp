@@ -12,8 +12,9 @@ namespace hcm::planning {
 // accepted it, which trajectory, when, which link and obstacle) and returns false.
 // `limits` are the ones the trajectory was validated against at 1 kHz (ValidateTrajectory's default
 // options): they give the validator its speed bound (SpeedBoundAfterValidation, validation.hpp).
+// `termination` stops it early (ExactStatus::kStopped, a rejection).
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       const KinematicLimits& limits, PlanOutcome* out);
+                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination = {});
 
 // The same exact check for a trajectory planned against another world than the planner's (PickPlacePlanner's
 // straight lines, checked by the line checker): a validator for `model` on `world` (built per call: a few

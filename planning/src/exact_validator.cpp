@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -84,6 +85,8 @@ const char* ToString(ExactStatus status) {
       return "world_below_margin";
     case ExactStatus::kSelfContact:
       return "self_contact";
+    case ExactStatus::kStopped:
+      return "stopped";
   }
   return "unknown";
 }
@@ -445,6 +448,8 @@ struct ExactValidator::Impl {
     if (wq.contact) r->status = ExactStatus::kWorldContact;
   }
 
+  struct Sweep;  // one Validate() run
+
   bool QuerySelf(ExactStateReport* r) const {
     SelfQuery sq;
     sq.im = this;
@@ -480,25 +485,74 @@ ExactStateReport ExactValidator::CheckState(const Eigen::Ref<const Eigen::Vector
   return r;
 }
 
-ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
-                                               const ExactValidationOptions& options) const {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("ExactValidator::Validate: " + why);
-  const Impl& im = *impl_;
-  const int n = im.model.dof();
-  if (trajectory.dof() != n)
-    throw std::invalid_argument("ExactValidator::Validate: the trajectory has " +
-                                std::to_string(trajectory.dof()) + " joints, the model " + std::to_string(n));
-  const bool speed_given = options.speed_bound.size() > 0;
-  if (speed_given && options.speed_bound.size() != n)
-    throw std::invalid_argument("ExactValidator::Validate: speed_bound has " +
-                                std::to_string(options.speed_bound.size()) + " values, the model " +
-                                std::to_string(n) + " joints");
+// One Validate() run: the samples in order, each robot shape certified by its motion bound since its last
+// query (the header's rules) or queried again, with the speed bound's schedule when one is given.
+struct ExactValidator::Impl::Sweep {
+  // One pass over the joints above a shape with dq = |q - shape_q|: the constant-reach bound R·dq, and A
+  // and S of the Grönwall bound (rho = 1 for a prismatic joint, whose dq does not enter S).
+  struct Pass {
+    double reach = 0.0, a = 0.0, s = 0.0;
+  };
+  static constexpr int kGroupSamples = 2;
+
+  const Impl& im;
+  const Trajectory& trajectory;
+  const ExactValidationOptions& options;
+  const int n;
+  const bool speed_given;
+  const double T;
+  const int steps;
+  const size_t shapes;
   ExactValidationReport out;
-  out.min_world_clearance = options.report_distance;
-  const double T = trajectory.duration();
-  const int steps = static_cast<int>(std::ceil(T * options.rate_hz - 1e-9));
-  auto fail = [&](ExactStatus status, double t, const ExactStateReport& r) {
+  // Per robot shape, from the sample where its world clearance was last computed: that clearance, the
+  // configuration, and its joint-axis distances; the same configuration for the self pairs with the
+  // constant reaches.
+  std::vector<double> shape_last;
+  std::vector<Eigen::VectorXd> shape_rho, shape_q;
+  Eigen::VectorXd self_q;
+  double last_self = 0.0;
+  std::vector<size_t> due;
+  Eigen::VectorXd q, q_eval;
+  double t_eval = 0.0;
+  int k_eval = -1;  // the last evaluated sample
+  bool jump;        // samples are skipped by the speed bound's schedule
+  // With speed_bound, per shape: d(R·dq)/dt <= R·v (constant), dA/dt <= rho·v (fixed at the shape's last
+  // query), dS/dt <= the revolute speeds above it (constant).
+  std::vector<double> reach_rate, axis_rate, sum_rate;
+  // The sample at which each shape's bound (and the self bound) could first run out.
+  std::vector<int> check_at;
+  int self_check_at = 0;
+
+  Sweep(const Impl& impl, const Trajectory& t, const ExactValidationOptions& o)
+      : im(impl),
+        trajectory(t),
+        options(o),
+        n(impl.model.dof()),
+        speed_given(o.speed_bound.size() > 0),
+        T(t.duration()),
+        steps(static_cast<int>(std::ceil(T * o.rate_hz - 1e-9))),
+        shapes(impl.robot.size()),
+        shape_last(shapes, 0.0),
+        shape_rho(shapes, Eigen::VectorXd::Zero(n)),
+        shape_q(shapes, Eigen::VectorXd::Zero(n)),
+        self_q(Eigen::VectorXd::Zero(n)),
+        q(n),
+        q_eval(n),
+        jump(o.certify_by_motion_bound && speed_given),
+        reach_rate(shapes, 0.0),
+        axis_rate(shapes, 0.0),
+        sum_rate(shapes, 0.0),
+        check_at(shapes, 0) {
+    out.min_world_clearance = options.report_distance;
+    if (speed_given)
+      for (size_t i = 0; i < shapes; ++i)
+        for (int j = 0; j <= im.robot[i].body; ++j) {
+          reach_rate[i] += im.shape_reach[i][j] * options.speed_bound[j];
+          if (im.model.joints()[j].IsRotational()) sum_rate[i] += options.speed_bound[j];
+        }
+  }
+
+  const ExactValidationReport& Fail(ExactStatus status, double t, const ExactStateReport& r) {
     out.status = status;
     out.first_violation_s = t;
     std::ostringstream m;
@@ -512,27 +566,9 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
         << "' (margin " << Mm(options.world_margin) << ")";
     out.message = m.str();
     return out;
-  };
-  // Per robot shape, from the sample where its world clearance was last computed: that clearance, the
-  // configuration, and its joint-axis distances (the header's two displacement bounds); the same
-  // configuration for the self pairs with the constant reaches.
-  const size_t shapes = im.robot.size();
-  std::vector<double> shape_last(shapes, 0.0);
-  std::vector<Eigen::VectorXd> shape_rho(shapes, Eigen::VectorXd::Zero(n));
-  std::vector<Eigen::VectorXd> shape_q(shapes, Eigen::VectorXd::Zero(n));
-  Eigen::VectorXd self_q = Eigen::VectorXd::Zero(n);
-  double last_self = 0.0;
-  std::vector<size_t> due;
-  Eigen::VectorXd q(n), q_eval(n);
-  double t_eval = 0.0;
-  int k_eval = -1;  // the last evaluated sample
-  bool jump = options.certify_by_motion_bound && speed_given;
-  // One pass over the joints above shape i with dq = |q - shape_q[i]|: the constant-reach bound R·dq, and A
-  // and S of the Grönwall bound (rho = 1 for a prismatic joint, whose dq does not enter S).
-  struct Pass {
-    double reach = 0.0, a = 0.0, s = 0.0;
-  };
-  auto pass = [&](size_t i) {
+  }
+
+  Pass PassOf(size_t i) const {
     Pass r;
     const int body = im.robot[i].body;
     const double* R = im.shape_reach[i].data();
@@ -545,63 +581,44 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
       r.s += rho[j] < 0.0 ? 0.0 : d;
     }
     return r;
-  };
-  auto grown = [](const Pass& p) { return p.s > 1e-12 ? p.a * std::expm1(p.s) / p.s : p.a; };
-  // With speed_bound, per shape: d(R·dq)/dt <= R·v (constant), dA/dt <= rho·v (fixed at the shape's last
-  // query), dS/dt <= the revolute speeds above it (constant).
-  std::vector<double> reach_rate(shapes, 0.0), axis_rate(shapes, 0.0), sum_rate(shapes, 0.0);
-  if (speed_given)
-    for (size_t i = 0; i < shapes; ++i)
-      for (int j = 0; j <= im.robot[i].body; ++j) {
-        reach_rate[i] += im.shape_reach[i][j] * options.speed_bound[j];
-        if (im.model.joints()[j].IsRotational()) sum_rate[i] += options.speed_bound[j];
-      }
+  }
+  static double Grown(const Pass& p) { return p.s > 1e-12 ? p.a * std::expm1(p.s) / p.s : p.a; }
+
   // The longest time from now over which shape i's bound provably stays within `slack` (the reach bound
   // grows linearly; A / (1 - S) >= the Grönwall term gives the other in closed form).
-  auto time_left = [&](size_t i, const Pass& p, double slack) {
+  double TimeLeft(size_t i, const Pass& p, double slack) const {
     const double inf = std::numeric_limits<double>::infinity();
     const double by_reach = reach_rate[i] > 0.0 ? (slack - p.reach) / reach_rate[i] : inf;
     const double rate = axis_rate[i] + slack * sum_rate[i];
     const double by_axes = rate > 0.0 ? (slack * (1.0 - p.s) - p.a) / rate : inf;
     return std::max(by_reach, by_axes);
-  };
-  // With the speed bound each shape (and the self bound) is scheduled: the sample at which its bound could
-  // first run out; shapes not yet due are certified without any arithmetic, and samples before the
-  // earliest scheduled one are not evaluated at all.
-  std::vector<int> check_at(shapes, 0);
-  int self_check_at = 0;
-  constexpr int kGroupSamples = 2;
-  auto samples_within = [&](double tau) {  // samples k + 1 .. k + m lie within tau of sample k
+  }
+  // Samples k + 1 .. k + m lie within tau of sample k.
+  int SamplesWithin(double tau) const {
     const double m = std::floor(tau * options.rate_hz * (1.0 - 1e-9));
     return m >= 1.0 ? static_cast<int>(std::min<double>(m, steps + 1)) : 0;
-  };
-  int k = 0;
-  while (k <= steps) {
-    const double t = std::min(T, k / options.rate_hz);
-    trajectory.Evaluate(t, &q, nullptr, nullptr, nullptr);
-    ++out.evaluated_samples;
-    if (jump && k_eval >= 0) {
-      // The caller's speed bound must hold: if this sample moved farther than it allows since the last
-      // evaluated one, the samples skipped in between are walked again one by one.
-      const double dt = t - t_eval;
-      bool within = true;
-      for (int j = 0; j < n && within; ++j)
-        within = std::abs(q[j] - q_eval[j]) <= options.speed_bound[j] * dt * (1.0 + 1e-9) + 1e-12;
-      if (!within) {
-        jump = false;
-        out.speed_bound_violated = true;
-        out.samples -= k - k_eval - 1;
-        k = k_eval + 1;
-        std::fill(check_at.begin(), check_at.end(), k);
-        self_check_at = k;
-        continue;
-      }
-    }
-    q_eval = q;
-    t_eval = t;
-    k_eval = k;
-    ++out.samples;
-    const bool bound = options.certify_by_motion_bound && k > 0;
+  }
+
+  // The caller's speed bound must hold: if sample k moved farther than it allows since the last evaluated
+  // one, the samples skipped in between are walked again one by one (false, *k set back).
+  bool SpeedBoundHolds(double t, int* k) {
+    if (!jump || k_eval < 0) return true;
+    const double dt = t - t_eval;
+    bool within = true;
+    for (int j = 0; j < n && within; ++j)
+      within = std::abs(q[j] - q_eval[j]) <= options.speed_bound[j] * dt * (1.0 + 1e-9) + 1e-12;
+    if (within) return true;
+    jump = false;
+    out.speed_bound_violated = true;
+    out.samples -= *k - k_eval - 1;
+    *k = k_eval + 1;
+    std::fill(check_at.begin(), check_at.end(), *k);
+    self_check_at = *k;
+    return false;
+  }
+
+  // The shapes to query at sample k into `due`; the others are certified (and rescheduled).
+  void ScheduleShapes(int k, bool bound) {
     due.clear();
     for (size_t i = 0; i < shapes; ++i) {
       // Scheduled later: certified. Shapes due within a sample or two are checked now with the others,
@@ -611,82 +628,137 @@ ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
         due.push_back(i);
         continue;
       }
-      const Pass p = pass(i);
+      const Pass p = PassOf(i);
       const double need = shape_last[i] - options.world_margin;  // the slack the bound may use
-      if (!(p.reach <= need) && !(grown(p) <= need)) {
+      if (!(p.reach <= need) && !(Grown(p) <= need)) {
         due.push_back(i);
         continue;
       }
-      check_at[i] = jump ? k + 1 + samples_within(time_left(i, p, need)) : k + 1;
+      check_at[i] = jump ? k + 1 + SamplesWithin(TimeLeft(i, p, need)) : k + 1;
     }
-    // Two points on different links move at most 2 * (the reach bound) relative to each other.
-    bool self_due = false;
-    if (options.self_collision && !(bound && self_check_at > k)) {
-      const double self_moved = bound ? 2.0 * im.reach.dot((q - self_q).cwiseAbs()) : 0.0;
-      self_due = !bound || !(last_self - self_moved > 0.0);
-      if (!self_due) self_check_at = k + 1;
-      if (!self_due && jump) {
-        const double rate = 2.0 * im.reach.dot(options.speed_bound);
-        self_check_at += rate > 0.0 ? samples_within((last_self - self_moved) / rate) : steps + 1;
-      }
-    }
-    if (!due.empty() || self_due) {
-      ExactStateReport r;
-      if (self_due) {
-        im.Place(q);
-        if (im.QuerySelfDistance(options.report_distance, &last_self, &r))
-          return fail(ExactStatus::kSelfContact, t, r);
-        self_q = q;
-        self_check_at = k + 1;
-        if (jump) {
-          const double rate = 2.0 * im.reach.dot(options.speed_bound);
-          self_check_at += rate > 0.0 ? samples_within(last_self / rate) : steps + 1;
-        }
-      } else {
-        im.Kinematics(q);
-      }
-      ++out.computed_samples;
-      for (size_t i : due) {
-        if (!self_due) im.PlaceShape(i);
-        const Impl::WorldQuery wq = im.ShapeWorld(i, options.report_distance);
-        ++out.shape_queries;
-        shape_last[i] = wq.best;
-        shape_q[i] = q;
-        if (options.certify_by_motion_bound) {
-          im.AxisDistances(i, &shape_rho[i]);
-          if (speed_given) {
-            axis_rate[i] = 0.0;
-            for (int j = 0; j <= im.robot[i].body; ++j)
-              axis_rate[i] += std::abs(shape_rho[i][j]) * options.speed_bound[j];
-          }
-        }
-        if (wq.world_object >= 0) {
-          r.link = im.model.links()[im.robot[i].link].name;
-          r.obstacle = im.world[wq.world_object].name;
-        }
-        r.world_clearance = wq.best;
-        if (wq.best < out.min_world_clearance && wq.world_object >= 0) {
-          out.min_world_clearance = wq.best;
-          out.min_clearance_time_s = t;
-          out.nearest_link = r.link;
-          out.nearest_obstacle = r.obstacle;
-        }
-        if (wq.contact) return fail(ExactStatus::kWorldContact, t, r);
-        if (wq.best < options.world_margin) return fail(ExactStatus::kWorldBelowMargin, t, r);
-        check_at[i] =
-            jump ? k + 1 + samples_within(time_left(i, Pass{}, wq.best - options.world_margin)) : k + 1;
-      }
-    }
-    int next = k + 1;
-    if (jump) {
-      next = options.self_collision ? self_check_at : steps + 1;
-      for (size_t i = 0; i < shapes; ++i) next = std::min(next, check_at[i]);
-      next = std::clamp(next, k + 1, steps + 1);
-      out.samples += next - k - 1;  // certified without evaluation
-    }
-    k = next;
   }
-  return out;
+
+  // Whether the self pairs are queried at sample k (two points on different links move at most 2 * (the
+  // reach bound) relative to each other).
+  bool SelfDue(int k, bool bound) {
+    if (!options.self_collision || (bound && self_check_at > k)) return false;
+    const double self_moved = bound ? 2.0 * im.reach.dot((q - self_q).cwiseAbs()) : 0.0;
+    const bool self_due = !bound || !(last_self - self_moved > 0.0);
+    if (!self_due) self_check_at = k + 1;
+    if (!self_due && jump) {
+      const double rate = 2.0 * im.reach.dot(options.speed_bound);
+      self_check_at += rate > 0.0 ? SamplesWithin((last_self - self_moved) / rate) : steps + 1;
+    }
+    return self_due;
+  }
+
+  // The self query at sample k (time t); a contact is a failure.
+  std::optional<ExactStatus> QuerySelf(int k, ExactStateReport* r) {
+    im.Place(q);
+    if (im.QuerySelfDistance(options.report_distance, &last_self, r)) return ExactStatus::kSelfContact;
+    self_q = q;
+    self_check_at = k + 1;
+    if (jump) {
+      const double rate = 2.0 * im.reach.dot(options.speed_bound);
+      self_check_at += rate > 0.0 ? SamplesWithin(last_self / rate) : steps + 1;
+    }
+    return std::nullopt;
+  }
+
+  // The world queries of the due shapes at sample k (time t): each shape's clearance, motion-bound state
+  // and schedule; a contact or a clearance below the margin is a failure.
+  std::optional<ExactStatus> QueryDueShapes(int k, double t, bool placed, ExactStateReport* r) {
+    for (size_t i : due) {
+      if (!placed) im.PlaceShape(i);
+      const Impl::WorldQuery wq = im.ShapeWorld(i, options.report_distance);
+      ++out.shape_queries;
+      shape_last[i] = wq.best;
+      shape_q[i] = q;
+      if (options.certify_by_motion_bound) {
+        im.AxisDistances(i, &shape_rho[i]);
+        if (speed_given) {
+          axis_rate[i] = 0.0;
+          for (int j = 0; j <= im.robot[i].body; ++j)
+            axis_rate[i] += std::abs(shape_rho[i][j]) * options.speed_bound[j];
+        }
+      }
+      if (wq.world_object >= 0) {
+        r->link = im.model.links()[im.robot[i].link].name;
+        r->obstacle = im.world[wq.world_object].name;
+      }
+      r->world_clearance = wq.best;
+      if (wq.best < out.min_world_clearance && wq.world_object >= 0) {
+        out.min_world_clearance = wq.best;
+        out.min_clearance_time_s = t;
+        out.nearest_link = r->link;
+        out.nearest_obstacle = r->obstacle;
+      }
+      if (wq.contact) return ExactStatus::kWorldContact;
+      if (wq.best < options.world_margin) return ExactStatus::kWorldBelowMargin;
+      check_at[i] = jump ? k + 1 + SamplesWithin(TimeLeft(i, Pass{}, wq.best - options.world_margin)) : k + 1;
+    }
+    return std::nullopt;
+  }
+
+  // The next sample to evaluate after k (with the schedule, the earliest one due; those before it are
+  // certified without evaluation).
+  int NextSample(int k) {
+    if (!jump) return k + 1;
+    int next = options.self_collision ? self_check_at : steps + 1;
+    for (size_t i = 0; i < shapes; ++i) next = std::min(next, check_at[i]);
+    next = std::clamp(next, k + 1, steps + 1);
+    out.samples += next - k - 1;
+    return next;
+  }
+
+  ExactValidationReport Run() {
+    int k = 0;
+    while (k <= steps) {
+      const double t = std::min(T, k / options.rate_hz);
+      if ((out.evaluated_samples & 15) == 15 && options.termination.Reached()) {
+        out.status = ExactStatus::kStopped;
+        out.first_violation_s = t;
+        out.message = "stopped at t = " + std::to_string(t) + " s (cancelled or out of time)";
+        return out;
+      }
+      trajectory.Evaluate(t, &q, nullptr, nullptr, nullptr);
+      ++out.evaluated_samples;
+      if (!SpeedBoundHolds(t, &k)) continue;
+      q_eval = q;
+      t_eval = t;
+      k_eval = k;
+      ++out.samples;
+      const bool bound = options.certify_by_motion_bound && k > 0;
+      ScheduleShapes(k, bound);
+      const bool self_due = SelfDue(k, bound);
+      if (!due.empty() || self_due) {
+        ExactStateReport r;
+        if (!self_due)
+          im.Kinematics(q);
+        else if (const auto failure = QuerySelf(k, &r))
+          return Fail(*failure, t, r);
+        ++out.computed_samples;
+        if (const auto failure = QueryDueShapes(k, t, self_due, &r)) return Fail(*failure, t, r);
+      }
+      k = NextSample(k);
+    }
+    return out;
+  }
+};
+
+ExactValidationReport ExactValidator::Validate(const Trajectory& trajectory,
+                                               const ExactValidationOptions& options) const {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ExactValidator::Validate: " + why);
+  const int n = impl_->model.dof();
+  if (trajectory.dof() != n)
+    throw std::invalid_argument("ExactValidator::Validate: the trajectory has " +
+                                std::to_string(trajectory.dof()) + " joints, the model " + std::to_string(n));
+  if (options.speed_bound.size() > 0 && options.speed_bound.size() != n)
+    throw std::invalid_argument("ExactValidator::Validate: speed_bound has " +
+                                std::to_string(options.speed_bound.size()) + " values, the model " +
+                                std::to_string(n) + " joints");
+  return Impl::Sweep(*impl_, trajectory, options).Run();
 }
 
 double ExactValidator::SphereDistance(const Eigen::Vector3d& centre_W, double radius,

@@ -53,6 +53,8 @@ const char* ToString(PlanStatus status) {
       return "validation_failed";
     case PlanStatus::kExactValidationFailed:
       return "exact_validation_failed";
+    case PlanStatus::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -148,16 +150,16 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 // Random shortcuts of a checked path (>= 3 waypoints) in the time metric: two points on different segments,
 // drawn uniformly in the metric (or the two neighbours of a vertex), joined by a straight segment when that
 // is shorter in the metric and collision-free at `resolution` (both new points and the segment checked).
-// Stops after `attempts`, `cpu_budget_s` of thread CPU time or the deadline. Returns the shortcuts taken.
+// Stops after `attempts`, `cpu_budget_s` of thread CPU time or `termination`. Returns the shortcuts taken.
 int ShortcutForTime(const SphereChecker& checker, double resolution, const Eigen::VectorXd& inv_velocity,
-                    int attempts, double cpu_budget_s, Clock::time_point deadline, std::mt19937* rng,
+                    int attempts, double cpu_budget_s, const Termination& termination, std::mt19937* rng,
                     std::vector<Eigen::VectorXd>* path) {
   const double cpu_end = ThreadCpuSeconds() + cpu_budget_s;
   std::vector<double> cumulative;
   int taken = 0;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int attempt = 0; attempt < attempts && path->size() > 2; ++attempt) {
-    if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || Clock::now() > deadline)) break;
+    if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || termination.Reached())) break;
     const std::vector<Eigen::VectorXd>& p = *path;
     const int segments = static_cast<int>(p.size()) - 1;
     CumulativeTime(p, inv_velocity, &cumulative);
@@ -315,8 +317,8 @@ std::optional<std::pair<size_t, double>> ForwardPoint(const std::vector<Eigen::V
 bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const Eigen::VectorXd& inv_velocity,
               const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
               const std::vector<Eigen::VectorXd>& previous, const Eigen::VectorXd* heading,
-              Clock::time_point deadline, std::mt19937* rng,
-              const std::function<bool(const Eigen::VectorXd&, const Eigen::VectorXd&, Clock::time_point,
+              const Termination& termination, std::mt19937* rng,
+              const std::function<bool(const Eigen::VectorXd&, const Eigen::VectorXd&, const Termination&,
                                        std::vector<Eigen::VectorXd>*)>& rrt,
               std::vector<Eigen::VectorXd>* path, std::string* name) {
   const double res = config.edge_resolution;
@@ -375,8 +377,8 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
     // The way from start past the join shortcut (start, join and the waypoint after it), the rest kept.
     if (p.size() > 3 && config.shortcut_attempts > 0) {
       std::vector<Eigen::VectorXd> head(p.begin(), p.begin() + 3);
-      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
-                      rng, &head);
+      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s,
+                      termination, rng, &head);
       head.insert(head.end(), p.begin() + 3, p.end());
       p = std::move(head);
     }
@@ -392,8 +394,8 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
   int searched = 0;
   auto shortcut = [&](std::vector<Eigen::VectorXd>* waypoints) {
     if (waypoints->size() > 2 && config.shortcut_attempts > 0)
-      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s, deadline,
-                      rng, waypoints);
+      ShortcutForTime(checker, res, inv_velocity, config.shortcut_attempts, config.shortcut_cpu_s,
+                      termination, rng, waypoints);
   };
   for (size_t r = 0; r < runs.size(); ++r) {
     const auto [first, last] = runs[r];
@@ -404,8 +406,8 @@ bool WarmSeed(const SphereChecker& checker, const PlannerConfig& config, const E
     if (SegmentValid(checker, a, b, res, false)) {
       bridge = {a, b};
     } else {
-      const auto now = Clock::now();
-      if (!rrt(a, b, now + (deadline - now) / 2, &bridge) || bridge.size() < 2) return false;
+      if (!rrt(a, b, termination.Within(0.5 * termination.RemainingSeconds()), &bridge) || bridge.size() < 2)
+        return false;
       ++searched;
     }
     if (r == 0) {
@@ -506,6 +508,51 @@ std::shared_ptr<const Trajectory> OverlapStop(const std::shared_ptr<const Trajec
   return nullptr;
 }
 
+// One PlanSeeded call: the request and what its stages share.
+struct SeededQuery {
+  Eigen::VectorXd start;  // the caller's start, put onto a joint limit it is within 1e-9 of
+  const Eigen::VectorXd& goal;
+  PlanMethod method;
+  const Termination& termination;
+  const std::vector<Eigen::VectorXd>* warm_path;  // PlanFromState's warm start, or null
+  const Eigen::VectorXd* heading;                 // the interrupted motion's velocity, or null
+  Clock::time_point t_begin;
+  bool hcm = false;
+  KinematicLimits timing_limits;  // what kHcm times its motions with (jerk x jerk_fraction)
+  PlanOutcome out;
+};
+
+// A stage's verdict that ends the call.
+struct StageFailure {
+  PlanStatus status;
+  std::string message;
+};
+
+// The seed path of one attempt and what made it.
+struct SeedPath {
+  std::vector<Eigen::VectorXd> path;
+  std::string name;   // the method so far, e.g. "rrtconnect+simplify+shortcut"
+  bool warm = false;  // from the warm start
+};
+
+// The trajectory chosen for a seed path (null: none yet) with its 1 kHz validation report.
+struct TimedSeed {
+  std::shared_ptr<const Trajectory> trajectory;
+  ValidationReport report;
+  bool curved = false;  // kHcm and the path has corners (false again when a late shortcut leaves a line)
+};
+
+// The checkers' margins reduced for one query, restored on destruction.
+struct MarginGuard {
+  std::vector<std::pair<SphereChecker*, CheckerOptions>> saved;
+  MarginGuard() = default;
+  MarginGuard(const MarginGuard&) = delete;
+  MarginGuard& operator=(const MarginGuard&) = delete;
+  ~MarginGuard() {
+    for (auto& [checker, options] : saved) checker->set_options(options);
+  }
+};
+
 }  // namespace
 
 struct MotionPlanner::Impl {
@@ -558,7 +605,7 @@ struct MotionPlanner::Impl {
 
   // RRTConnect + PathSimplifier. range: RRTConnect's range (rad), 0 = OMPL's default. Returns false on
   // timeout.
-  bool RrtConnect(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, Clock::time_point deadline,
+  bool RrtConnect(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, const Termination& termination,
                   double range, std::vector<Eigen::VectorXd>* path, PlanOutcome* out) {
     const int n = model.dof();
     const auto t0 = Clock::now();
@@ -575,7 +622,7 @@ struct MotionPlanner::Impl {
     double budget =
         config.rrt_restart_s > 0.0 ? config.rrt_restart_s : std::numeric_limits<double>::infinity();
     int attempts = 0;
-    while (status != ob::PlannerStatus::EXACT_SOLUTION && Clock::now() < deadline) {
+    while (status != ob::PlannerStatus::EXACT_SOLUTION && !termination.Reached()) {
       pdef = std::make_shared<ob::ProblemDefinition>(si);
       pdef->setStartAndGoalStates(s, g);
       auto planner = std::make_shared<og::RRTConnect>(si);
@@ -584,7 +631,7 @@ struct MotionPlanner::Impl {
       planner->setup();
       const double cpu_end = ThreadCpuSeconds() + budget;  // infinite without restarts
       const ob::PlannerTerminationCondition ptc(
-          [cpu_end, deadline] { return Clock::now() > deadline || ThreadCpuSeconds() > cpu_end; });
+          [cpu_end, &termination] { return termination.Reached() || ThreadCpuSeconds() > cpu_end; });
       status = planner->solve(ptc);
       budget *= 2.0;
       ++attempts;
@@ -596,14 +643,12 @@ struct MotionPlanner::Impl {
     auto* geometric = pdef->getSolutionPath()->as<og::PathGeometric>();
     og::PathGeometric solution(*geometric);
     // The simplifier may use a share of the remaining time.
-    const double remaining = std::max(0.0, Seconds(t1, deadline));
-    const auto simplify_deadline =
-        t1 + std::chrono::duration_cast<Clock::duration>(
-                 std::chrono::duration<double>(config.simplify_fraction * remaining));
+    const Termination simplify_until =
+        termination.Within(config.simplify_fraction * std::max(0.0, termination.RemainingSeconds()));
     og::PathSimplifier simplifier(si);
-    const ob::PlannerTerminationCondition sptc(
-        [simplify_deadline] { return Clock::now() > simplify_deadline; });
+    const ob::PlannerTerminationCondition sptc([&simplify_until] { return simplify_until.Reached(); });
     simplifier.simplify(solution, sptc);
+    if (termination.Cancelled()) return false;
     out->timings.push_back({"simplify", Seconds(t1, Clock::now())});
     path->clear();
     for (size_t k = 0; k < solution.getStateCount(); ++k) {
@@ -623,6 +668,17 @@ struct MotionPlanner::Impl {
       }
     return true;
   }
+
+  // PlanSeeded's stages (motion_planner.hpp's contract), in the order they run.
+  std::optional<StageFailure> CheckRequest(const SeededQuery& q) const;
+  std::string DescribePenetration(const Eigen::VectorXd& q) const;
+  std::optional<StageFailure> CheckEndpoints(SeededQuery* q, MarginGuard* guard);
+  std::optional<StageFailure> FindSeed(SeededQuery* q, int seed_attempt, SeedPath* seed);
+  bool ShortcutSeed(SeededQuery* q, SeedPath* seed);
+  bool ValidateInto(SeededQuery* q, const Trajectory& trajectory, ValidationReport* report);
+  void OptimiseInto(SeededQuery* q, const SeedPath& seed, TimedSeed* timed);
+  void BlendInto(SeededQuery* q, const SeedPath& seed, TimedSeed* timed);
+  void TimeSeed(SeededQuery* q, SeedPath* seed, TimedSeed* timed);
 };
 
 MotionPlanner::MotionPlanner(const robot::RobotModel& model,
@@ -648,277 +704,344 @@ const KinematicLimits& MotionPlanner::limits() const { return impl_->limits; }
 const PlannerConfig& MotionPlanner::config() const { return impl_->config; }
 
 PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
-                                double time_limit_s) {
-  return PlanSeeded(start, goal, method, time_limit_s, nullptr, nullptr);
+                                const Termination& termination) {
+  return PlanSeeded(start, goal, method, termination, nullptr, nullptr);
 }
 
-PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const Eigen::VectorXd& goal,
-                                      PlanMethod method, double time_limit_s,
-                                      const std::vector<Eigen::VectorXd>* warm_path,
-                                      const Eigen::VectorXd* heading) {
-  Impl& im = *impl_;
-  // A start at a joint limit may come back from the timing of the motion that ended there a rounding error
-  // outside it (-1e-17): within 1e-9 it counts as at the limit.
-  Eigen::VectorXd start = start_given;
-  if (start.size() == im.qmin.size())
-    for (Eigen::Index i = 0; i < start.size(); ++i)
-      if (std::abs(start[i] - std::clamp(start[i], im.qmin[i], im.qmax[i])) <= 1e-9)
-        start[i] = std::clamp(start[i], im.qmin[i], im.qmax[i]);
-  const auto t_begin = Clock::now();
-  const auto deadline =
-      t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
-  PlanOutcome out;
-  out.min_clearance = out.exact_min_clearance = std::numeric_limits<double>::quiet_NaN();
-  auto finish = [&](PlanStatus status, const std::string& message) {
-    out.status = status;
-    out.message = message;
-    out.total_seconds = Seconds(t_begin, Clock::now());
+PlanOutcome MotionPlanner::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
+                                double time_limit_s) {
+  if (!(time_limit_s > 0.0)) {
+    PlanOutcome out;
+    out.status = PlanStatus::kInvalidRequest;
+    out.message = "time_limit_s must be > 0";
     return out;
-  };
-  const int n = im.model.dof();
-  if (start.size() != n || goal.size() != n || !start.allFinite() || !goal.allFinite())
-    return finish(PlanStatus::kInvalidRequest,
-                  "start and goal need " + std::to_string(n) + " finite joint values");
-  if (!(time_limit_s > 0.0)) return finish(PlanStatus::kInvalidRequest, "time_limit_s must be > 0");
+  }
+  return PlanSeeded(start, goal, method, Termination::After(time_limit_s), nullptr, nullptr);
+}
+
+namespace {
+
+PlanOutcome Finish(SeededQuery* q, PlanStatus status, const std::string& message) {
+  q->out.status = status;
+  q->out.message = message;
+  q->out.total_seconds = Seconds(q->t_begin, Clock::now());
+  return q->out;
+}
+
+StageFailure CancelledFailure(const SeededQuery& q) {
+  return {PlanStatus::kCancelled, q.out.message + "cancelled by the caller after " +
+                                      std::to_string(Seconds(q.t_begin, Clock::now())) + " s"};
+}
+
+}  // namespace
+
+// Sizes, finite values, a deadline, the joint limits.
+std::optional<StageFailure> MotionPlanner::Impl::CheckRequest(const SeededQuery& q) const {
+  const int n = model.dof();
+  if (q.start.size() != n || q.goal.size() != n || !q.start.allFinite() || !q.goal.allFinite())
+    return StageFailure{PlanStatus::kInvalidRequest,
+                        "start and goal need " + std::to_string(n) + " finite joint values"};
+  if (q.termination.deadline() == Termination::Clock::time_point::max())
+    return StageFailure{PlanStatus::kInvalidRequest, "the termination has no deadline"};
   for (int i = 0; i < n; ++i) {
-    if (start[i] < im.qmin[i] || start[i] > im.qmax[i]) {
+    for (const bool is_start : {true, false}) {
+      const double v = is_start ? q.start[i] : q.goal[i];
+      if (v >= qmin[i] && v <= qmax[i]) continue;
       std::ostringstream m;
-      m << "start joint '" << im.model.joints()[i].name << "' = " << start[i] << " is outside [" << im.qmin[i]
-        << ", " << im.qmax[i] << "]";
-      return finish(PlanStatus::kStartOutOfLimits, m.str());
-    }
-    if (goal[i] < im.qmin[i] || goal[i] > im.qmax[i]) {
-      std::ostringstream m;
-      m << "goal joint '" << im.model.joints()[i].name << "' = " << goal[i] << " is outside [" << im.qmin[i]
-        << ", " << im.qmax[i] << "]";
-      return finish(PlanStatus::kGoalOutOfLimits, m.str());
+      m << (is_start ? "start" : "goal") << " joint '" << model.joints()[i].name << "' = " << v
+        << " is outside [" << qmin[i] << ", " << qmax[i] << "]";
+      return StageFailure{is_start ? PlanStatus::kStartOutOfLimits : PlanStatus::kGoalOutOfLimits, m.str()};
     }
   }
+  return std::nullopt;
+}
+
+std::string MotionPlanner::Impl::DescribePenetration(const Eigen::VectorXd& q) const {
+  Contact worst;
+  const double d = checker.Clearance(q, &worst);
+  std::ostringstream m;
+  const auto& links = model.links();
+  m << "penetration " << -d * 1000.0 << " mm between link '" << links[checker.sphere_link(worst.a)].name
+    << "'";
+  if (worst.self) {
+    m << " and link '" << links[checker.sphere_link(worst.b)].name << "'";
+  } else {
+    m << " and obstacle '" << checker.world().primitives()[worst.b].name << "'";
+  }
+  return m.str();
+}
+
+// Start and goal must not penetrate; when either is nearer to an obstacle than a margin, the margins are
+// reduced for this query to what they have (the header's rule; restored by `guard`). Stage "check".
+std::optional<StageFailure> MotionPlanner::Impl::CheckEndpoints(SeededQuery* q, MarginGuard* guard) {
   const auto t_check = Clock::now();
-  auto describe = [&](const Eigen::VectorXd& q) {
-    Contact worst;
-    const double d = im.checker.Clearance(q, &worst);
-    std::ostringstream m;
-    const auto& links = im.model.links();
-    m << "penetration " << -d * 1000.0 << " mm between link '" << links[im.checker.sphere_link(worst.a)].name
-      << "'";
-    if (worst.self) {
-      m << " and link '" << links[im.checker.sphere_link(worst.b)].name << "'";
-    } else {
-      m << " and obstacle '" << im.checker.world().primitives()[worst.b].name << "'";
-    }
-    return m.str();
+  PlanOutcome& out = q->out;
+  auto penetrates = [&](const Eigen::VectorXd& x) {
+    return validation_checker.WorldClearance(x) < 0.0 || validation_checker.SelfClearance(x) < 0.0;
   };
-  auto penetrates = [&](const Eigen::VectorXd& q) {
-    return im.validation_checker.WorldClearance(q) < 0.0 || im.validation_checker.SelfClearance(q) < 0.0;
-  };
-  if (penetrates(start))
-    return finish(PlanStatus::kStartInCollision, "start state in collision: " + describe(start));
-  if (penetrates(goal))
-    return finish(PlanStatus::kGoalInCollision, "goal state in collision: " + describe(goal));
-  // Start or goal nearer to an obstacle than a margin: reduce the margins for this query to what they have
-  // (restored on return).
-  struct MarginGuard {
-    std::vector<std::pair<SphereChecker*, CheckerOptions>> saved;
-    ~MarginGuard() {
-      for (auto& [checker, options] : saved) checker->set_options(options);
-    }
-  } guard;
+  if (penetrates(q->start))
+    return StageFailure{PlanStatus::kStartInCollision,
+                        "start state in collision: " + DescribePenetration(q->start)};
+  if (penetrates(q->goal))
+    return StageFailure{PlanStatus::kGoalInCollision,
+                        "goal state in collision: " + DescribePenetration(q->goal)};
   const double end_clearance =
-      std::min(im.validation_checker.WorldClearance(start), im.validation_checker.WorldClearance(goal));
+      std::min(validation_checker.WorldClearance(q->start), validation_checker.WorldClearance(q->goal));
   const double available = std::max(0.0, end_clearance - 2.0 * SphereChecker::kFloatSlack - 1e-5);
   // The search keeps what the endpoints allow up to planning_margin; validation keeps a buffer below it (the
   // configured difference, at most half the search margin, and no more than keeps the full validation
   // margin, but at least kMinimumBuffer) so that motion between checked states fits.
-  const double search_margin = std::min(im.config.planning_margin, available);
-  const double buffer =
-      std::min({im.config.planning_margin - im.config.validation_margin, 0.5 * search_margin,
-                std::max(kMinimumBuffer, search_margin - im.config.validation_margin)});
-  out.clearance_margin = std::min(im.config.validation_margin, search_margin - buffer);
-  for (auto [checker, margin] :
-       {std::pair<SphereChecker*, double>{&im.validation_checker, out.clearance_margin},
-        std::pair<SphereChecker*, double>{&im.checker, search_margin}}) {
-    if (checker->options().world_margin <= margin) continue;
-    guard.saved.push_back({checker, checker->options()});
-    CheckerOptions reduced = checker->options();
+  const double search_margin = std::min(config.planning_margin, available);
+  const double buffer = std::min({config.planning_margin - config.validation_margin, 0.5 * search_margin,
+                                  std::max(kMinimumBuffer, search_margin - config.validation_margin)});
+  out.clearance_margin = std::min(config.validation_margin, search_margin - buffer);
+  for (auto [c, margin] : {std::pair<SphereChecker*, double>{&validation_checker, out.clearance_margin},
+                           std::pair<SphereChecker*, double>{&checker, search_margin}}) {
+    if (c->options().world_margin <= margin) continue;
+    guard->saved.push_back({c, c->options()});
+    CheckerOptions reduced = c->options();
     reduced.world_margin = margin;
-    checker->set_options(reduced);
+    c->set_options(reduced);
   }
-  if (out.clearance_margin < im.config.validation_margin) {
+  if (out.clearance_margin < config.validation_margin) {
     std::ostringstream m;
     m << "start or goal only " << end_clearance * 1000.0
       << " mm from an obstacle: clearance margin reduced to " << out.clearance_margin * 1000.0 << " mm; ";
     out.message = m.str();
   }
   out.timings.push_back({"check", Seconds(t_check, Clock::now())});
+  return std::nullopt;
+}
 
-  // Seed path.
-  const bool hcm = method == PlanMethod::kHcm;
+// The seed path of attempt `seed_attempt`: kHcm's straight line (first attempt), the warm start repaired
+// (first attempt, PlanFromState's contract), else RRTConnect + simplifier, then (kHcm, not warm) the
+// time-metric shortcuts.
+std::optional<StageFailure> MotionPlanner::Impl::FindSeed(SeededQuery* q, int seed_attempt, SeedPath* seed) {
+  PlanOutcome& out = q->out;
+  seed->path.clear();
+  bool straight = false;
+  if (q->hcm && seed_attempt == 1) {
+    const auto t0 = Clock::now();
+    straight = SegmentValid(checker, q->start, q->goal, config.edge_resolution, true);
+    out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
+    if (straight) seed->path = {q->start, q->goal};
+  }
+  std::string warm_name;
+  const bool try_warm = !straight && q->hcm && q->warm_path && seed_attempt == 1;
+  if (try_warm) {
+    const auto t_warm = Clock::now();
+    seed->warm = WarmSeed(
+        checker, config, limits.velocity.cwiseInverse(), q->start, q->goal, *q->warm_path, q->heading,
+        q->termination, &rng,
+        [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Termination& until,
+            std::vector<Eigen::VectorXd>* bridge) {
+          return RrtConnect(a, b, until, config.rrt_range, bridge, &out);
+        },
+        &seed->path, &warm_name);
+    out.timings.push_back({"warm_seed", Seconds(t_warm, Clock::now())});
+  }
+  if (q->termination.Cancelled()) return CancelledFailure(*q);
+  if (!straight && !seed->warm &&
+      !RrtConnect(q->start, q->goal, q->termination, q->hcm ? config.rrt_range : 0.0, &seed->path, &out)) {
+    if (q->termination.Cancelled()) return CancelledFailure(*q);
+    return StageFailure{PlanStatus::kNoSolutionWithinTime,
+                        "RRTConnect found no path within " +
+                            std::to_string(Seconds(q->t_begin, q->termination.deadline())) + " s"};
+  }
+  seed->name = straight ? "straight-line" : seed->warm ? warm_name : "rrtconnect+simplify";
+  if (q->hcm && !seed->warm && seed->path.size() > 2 && config.shortcut_attempts > 0) ShortcutSeed(q, seed);
+  out.path = seed->path;
+  if (q->termination.Cancelled()) return CancelledFailure(*q);
+  return std::nullopt;
+}
+
+// Shortcuts for time (and partial ones when configured); true when the path changed. Stage "shortcut".
+bool MotionPlanner::Impl::ShortcutSeed(SeededQuery* q, SeedPath* seed) {
+  bool changed = false;
+  const auto t0 = Clock::now();
+  const Eigen::VectorXd inv_velocity = limits.velocity.cwiseInverse();
+  if (ShortcutForTime(checker, config.edge_resolution, inv_velocity, config.shortcut_attempts,
+                      config.shortcut_cpu_s, q->termination, &rng, &seed->path) > 0)
+    seed->name += "+shortcut", changed = true;
+  // A corner costs about half the time to stop and restart the fastest-stopping joint.
+  const double corner_cost =
+      config.partial_corner_factor * limits.velocity.cwiseQuotient(limits.acceleration).maxCoeff();
+  if (config.partial_shortcut_attempts > 0 &&
+      PartialShortcutForTime(checker, config.edge_resolution, inv_velocity, corner_cost,
+                             config.partial_shortcut_attempts, config.shortcut_cpu_s, q->termination, &rng,
+                             &seed->path) > 0) {
+    seed->name += "+partial", changed = true;
+    ShortcutForTime(checker, config.edge_resolution, inv_velocity, config.shortcut_attempts,
+                    config.shortcut_cpu_s, q->termination, &rng, &seed->path);
+  }
+  q->out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
+  return changed;
+}
+
+// The 1 kHz validation of every returned trajectory (stage "validate"); stopped only by a cancellation.
+bool MotionPlanner::Impl::ValidateInto(SeededQuery* q, const Trajectory& trajectory,
+                                       ValidationReport* report) {
+  const auto t0 = Clock::now();
+  ValidationOptions vopt;
+  vopt.compute_min_clearance = config.compute_min_clearance;
+  vopt.termination = q->termination.CancellationOnly();
+  *report = ValidateTrajectory(trajectory, validation_checker, limits, qmin, qmax, vopt);
+  q->out.timings.push_back({"validate", Seconds(t0, Clock::now())});
+  return report->valid;
+}
+
+// The B-spline optimiser on the seed (stage "optimise"); its trajectory when it passes validation.
+void MotionPlanner::Impl::OptimiseInto(SeededQuery* q, const SeedPath& seed, TimedSeed* timed) {
+  PlanOutcome& out = q->out;
+  const auto t0 = Clock::now();
+  OptimiserResult opt =
+      OptimiseSeed(model, checker, q->timing_limits, qmin, qmax, seed.path, config, q->termination);
+  out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
+  out.iterations = opt.iterations;
+  if (!opt.trajectory) {
+    out.message += "optimiser: " + opt.message + "; ";
+    return;
+  }
+  if (ValidateInto(q, *opt.trajectory, &timed->report)) {
+    timed->trajectory = opt.trajectory;
+    out.method = seed.name + "+bspline-optimiser";
+  } else {
+    out.message += "optimised trajectory rejected by validation (" + timed->report.message + "); ";
+  }
+}
+
+// The seed polyline timed without stopping at its waypoints (blended corners, TOPP; stage "blend"), kept
+// when it is faster than what there is and passes the dense validation.
+void MotionPlanner::Impl::BlendInto(SeededQuery* q, const SeedPath& seed, TimedSeed* timed) {
+  PlanOutcome& out = q->out;
+  const auto t0 = Clock::now();
+  TimeOptimalOptions timing;
+  timing.blend.max_deviation = config.blend_deviation;
+  timing.check_step = 1e-3;
+  std::vector<Eigen::VectorXd> blended_waypoints = seed.path;
+  std::vector<BlendedPath> sections;
+  int rests = 0;
+  BlendLocally(checker, config.edge_resolution, timing.blend, 4, &blended_waypoints, &sections, &rests);
+  std::shared_ptr<TimeOptimalTrajectory> blended =
+      TimeOptimalTrajectory::FromSections(std::move(sections), q->timing_limits, timing);
+  const double polyline_s = PolylineTrajectory(seed.path, q->timing_limits).duration();
+  if (blended->duration() >=
+      std::min(polyline_s, timed->trajectory ? timed->trajectory->duration() : polyline_s)) {
+    out.message += "blended timing";
+    if (rests > 0) out.message += " (resting at " + std::to_string(rests) + " corners whose blends collide)";
+    out.message += ": not faster than the polyline or the optimiser; ";
+    blended.reset();
+  }
+  out.timings.push_back({"blend", Seconds(t0, Clock::now())});
+  if (!blended) return;
+  ValidationReport blended_report;
+  if (ValidateInto(q, *blended, &blended_report)) {
+    timed->trajectory = blended;
+    timed->report = blended_report;
+    out.method = seed.name + "+blended-topp" +
+                 (rests > 0 ? "(rest at " + std::to_string(rests) + " corners)" : std::string());
+  } else {
+    out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
+  }
+}
+
+// kHcm's timing of a path with corners: the optimiser first with kAlways, the blended timing, for a warm
+// seed whose blends fail a shortcut and the blended timing again, the optimiser with kWhenBlendFails.
+void MotionPlanner::Impl::TimeSeed(SeededQuery* q, SeedPath* seed, TimedSeed* timed) {
+  timed->curved = q->hcm && seed->path.size() > 2;
+  const auto policy = config.optimiser_policy;
+  if (timed->curved && policy == PlannerConfig::OptimiserPolicy::kAlways) OptimiseInto(q, *seed, timed);
+  const bool blend = timed->curved && config.blend_deviation > 0.0;
+  if (blend && (!timed->trajectory || config.blend_when_faster)) BlendInto(q, *seed, timed);
+  // A warm seed is not shortcut (its kept part already was); when its blends fail (a repaired stretch is
+  // a raw RRTConnect bridge whose corners hug the new obstacle), shortcut it and blend again before the
+  // optimiser (bin suite, obstacle on the path: the optimiser took ~100 ms for these).
+  if (blend && !timed->trajectory && seed->warm && config.shortcut_attempts > 0 && ShortcutSeed(q, seed)) {
+    q->out.path = seed->path;
+    timed->curved = seed->path.size() > 2;
+    if (timed->curved) BlendInto(q, *seed, timed);
+  }
+  if (timed->curved && !timed->trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails)
+    OptimiseInto(q, *seed, timed);
+}
+
+PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const Eigen::VectorXd& goal,
+                                      PlanMethod method, const Termination& termination,
+                                      const std::vector<Eigen::VectorXd>* warm_path,
+                                      const Eigen::VectorXd* heading) {
+  Impl& im = *impl_;
+  SeededQuery q{start_given, goal, method, termination, warm_path, heading, Clock::now()};
+  // A start at a joint limit may come back from the timing of the motion that ended there a rounding error
+  // outside it (-1e-17): within 1e-9 it counts as at the limit.
+  if (q.start.size() == im.qmin.size())
+    for (Eigen::Index i = 0; i < q.start.size(); ++i)
+      if (std::abs(q.start[i] - std::clamp(q.start[i], im.qmin[i], im.qmax[i])) <= 1e-9)
+        q.start[i] = std::clamp(q.start[i], im.qmin[i], im.qmax[i]);
+  q.out.min_clearance = q.out.exact_min_clearance = std::numeric_limits<double>::quiet_NaN();
+  if (auto failure = im.CheckRequest(q)) return Finish(&q, failure->status, failure->message);
+  MarginGuard guard;
+  if (auto failure = im.CheckEndpoints(&q, &guard)) return Finish(&q, failure->status, failure->message);
+  q.hcm = method == PlanMethod::kHcm;
   // kHcm times its motions with reduced jerk limits (validation checks the full ones).
-  KinematicLimits timing_limits = im.limits;
-  if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
+  q.timing_limits = im.limits;
+  if (q.hcm) q.timing_limits.jerk *= im.config.jerk_fraction;
+  PlanOutcome& out = q.out;
   // kHcm plans again from a new seed when even the polyline fails validation (up to kSeedAttempts).
   constexpr int kSeedAttempts = 3;
   for (int seed_attempt = 1;; ++seed_attempt) {
-    std::vector<Eigen::VectorXd> path;
-    bool straight = false;
-    if (hcm && seed_attempt == 1) {
+    SeedPath seed;
+    if (auto failure = im.FindSeed(&q, seed_attempt, &seed))
+      return Finish(&q, failure->status, failure->message);
+    TimedSeed timed;
+    im.TimeSeed(&q, &seed, &timed);
+    if (termination.Cancelled()) return Finish(&q, PlanStatus::kCancelled, CancelledFailure(q).message);
+    if (!timed.trajectory) {
       const auto t0 = Clock::now();
-      straight = SegmentValid(im.checker, start, goal, im.config.edge_resolution, true);
-      out.timings.push_back({"straight_line", Seconds(t0, Clock::now())});
-      if (straight) path = {start, goal};
-    }
-    // kHcm with a warm start: the previous path, its blocked stretch repaired (PlanFromState's contract).
-    std::string warm_name;
-    const auto t_warm = Clock::now();
-    const bool warm = !straight && hcm && warm_path && seed_attempt == 1 &&
-                      WarmSeed(
-                          im.checker, im.config, im.limits.velocity.cwiseInverse(), start, goal, *warm_path,
-                          heading, deadline, &im.rng,
-                          [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, Clock::time_point until,
-                              std::vector<Eigen::VectorXd>* bridge) {
-                            return im.RrtConnect(a, b, until, im.config.rrt_range, bridge, &out);
-                          },
-                          &path, &warm_name);
-    if (!straight && hcm && warm_path && seed_attempt == 1)
-      out.timings.push_back({"warm_seed", Seconds(t_warm, Clock::now())});
-    if (!straight && !warm &&
-        !im.RrtConnect(start, goal, deadline, hcm ? im.config.rrt_range : 0.0, &path, &out))
-      return finish(PlanStatus::kNoSolutionWithinTime,
-                    "RRTConnect found no path within " + std::to_string(time_limit_s) + " s");
-    std::string seed_name = straight ? "straight-line" : warm ? warm_name : "rrtconnect+simplify";
-    // Shortcuts for time (and partial ones when configured); true when the path changed.
-    auto shortcut = [&]() {
-      bool changed = false;
-      const auto t0 = Clock::now();
-      if (ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
-                          im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng,
-                          &path) > 0)
-        seed_name += "+shortcut", changed = true;
-      // A corner costs about half the time to stop and restart the fastest-stopping joint.
-      const double corner_cost = im.config.partial_corner_factor *
-                                 im.limits.velocity.cwiseQuotient(im.limits.acceleration).maxCoeff();
-      if (im.config.partial_shortcut_attempts > 0 &&
-          PartialShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
-                                 corner_cost, im.config.partial_shortcut_attempts, im.config.shortcut_cpu_s,
-                                 deadline, &im.rng, &path) > 0) {
-        seed_name += "+partial", changed = true;
-        ShortcutForTime(im.checker, im.config.edge_resolution, im.limits.velocity.cwiseInverse(),
-                        im.config.shortcut_attempts, im.config.shortcut_cpu_s, deadline, &im.rng, &path);
-      }
-      out.timings.push_back({"shortcut", Seconds(t0, Clock::now())});
-      return changed;
-    };
-    if (hcm && !warm && path.size() > 2 && im.config.shortcut_attempts > 0) shortcut();
-    out.path = path;
-
-    std::shared_ptr<const Trajectory> trajectory;
-    ValidationOptions vopt;
-    vopt.compute_min_clearance = im.config.compute_min_clearance;
-    ValidationReport report;
-    auto validate = [&](const Trajectory& t, ValidationReport* r) {
-      const auto t0 = Clock::now();
-      *r = ValidateTrajectory(t, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
-      out.timings.push_back({"validate", Seconds(t0, Clock::now())});
-      return r->valid;
-    };
-    bool curved = hcm && path.size() > 2;  // false again when a late shortcut leaves a line
-    const auto policy = im.config.optimiser_policy;
-    auto optimise = [&] {
-      const auto t0 = Clock::now();
-      OptimiserResult opt =
-          OptimiseSeed(im.model, im.checker, timing_limits, im.qmin, im.qmax, path, im.config, deadline);
-      out.timings.push_back({"optimise", Seconds(t0, Clock::now())});
-      out.iterations = opt.iterations;
-      if (!opt.trajectory) {
-        out.message += "optimiser: " + opt.message + "; ";
-        return;
-      }
-      if (validate(*opt.trajectory, &report)) {
-        trajectory = opt.trajectory;
-        out.method = seed_name + "+bspline-optimiser";
-      } else {
-        out.message += "optimised trajectory rejected by validation (" + report.message + "); ";
-      }
-    };
-    if (curved && policy == PlannerConfig::OptimiserPolicy::kAlways) optimise();
-    // The seed polyline timed without stopping at its waypoints (blended corners, TOPP), when that is
-    // faster than what there is and the blended path passes the search checker at the edge resolution and
-    // the dense validation.
-    auto blend_and_time = [&]() {
-      const auto t0 = Clock::now();
-      TimeOptimalOptions timing;
-      timing.blend.max_deviation = im.config.blend_deviation;
-      timing.check_step = 1e-3;
-      std::vector<Eigen::VectorXd> blended_waypoints = path;
-      std::vector<BlendedPath> sections;
-      std::shared_ptr<TimeOptimalTrajectory> timed;
-      int rests = 0;
-      BlendLocally(im.checker, im.config.edge_resolution, timing.blend, 4, &blended_waypoints, &sections,
-                   &rests);
-      timed = TimeOptimalTrajectory::FromSections(std::move(sections), timing_limits, timing);
-      const double polyline_s = PolylineTrajectory(path, timing_limits).duration();
-      if (timed->duration() >= std::min(polyline_s, trajectory ? trajectory->duration() : polyline_s)) {
-        out.message += "blended timing";
-        if (rests > 0)
-          out.message += " (resting at " + std::to_string(rests) + " corners whose blends collide)";
-        out.message += ": not faster than the polyline or the optimiser; ";
-        timed.reset();
-      }
-      out.timings.push_back({"blend", Seconds(t0, Clock::now())});
-      if (timed) {
-        ValidationReport blended_report;
-        if (validate(*timed, &blended_report)) {
-          trajectory = timed;
-          report = blended_report;
-          out.method = seed_name + "+blended-topp" +
-                       (rests > 0 ? "(rest at " + std::to_string(rests) + " corners)" : std::string());
-        } else {
-          out.message += "blended timing rejected by validation (" + blended_report.message + "); ";
-        }
-      }
-    };
-    const bool blend = curved && im.config.blend_deviation > 0.0;
-    if (blend && (!trajectory || im.config.blend_when_faster)) blend_and_time();
-    // A warm seed is not shortcut (its kept part already was); when its blends fail (a repaired stretch is
-    // a raw RRTConnect bridge whose corners hug the new obstacle), shortcut it and blend again before the
-    // optimiser (bin suite, obstacle on the path: the optimiser took ~100 ms for these).
-    if (blend && !trajectory && warm && im.config.shortcut_attempts > 0 && shortcut()) {
-      out.path = path;
-      curved = path.size() > 2;
-      if (curved) blend_and_time();
-    }
-    if (curved && !trajectory && policy == PlannerConfig::OptimiserPolicy::kWhenBlendFails) optimise();
-    if (!trajectory) {
-      const auto t0 = Clock::now();
-      auto poly = std::make_shared<PolylineTrajectory>(path, timing_limits);
+      auto poly = std::make_shared<PolylineTrajectory>(seed.path, q.timing_limits);
       out.timings.push_back({"parameterise", Seconds(t0, Clock::now())});
-      out.method = seed_name + (path.size() == 2 ? "+double-S" : "+polyline");
-      out.fallback = curved;
-      if (!validate(*poly, &report)) {
+      out.method = seed.name + (seed.path.size() == 2 ? "+double-S" : "+polyline");
+      out.fallback = timed.curved;
+      if (!im.ValidateInto(&q, *poly, &timed.report)) {
+        if (termination.Cancelled()) return Finish(&q, PlanStatus::kCancelled, CancelledFailure(q).message);
         // kHcm: another seed while there is time (the polyline's sag between checked states depends on it).
-        if (hcm && seed_attempt < kSeedAttempts && Clock::now() < deadline) {
-          out.message += "polyline: " + report.message + "; seed " + std::to_string(seed_attempt) +
+        if (q.hcm && seed_attempt < kSeedAttempts && !termination.Reached()) {
+          out.message += "polyline: " + timed.report.message + "; seed " + std::to_string(seed_attempt) +
                          " rejected, planning again; ";
           out.fallback = false;
           continue;
         }
-        return finish(PlanStatus::kValidationFailed, out.message + "polyline: " + report.message);
+        return Finish(&q, PlanStatus::kValidationFailed, out.message + "polyline: " + timed.report.message);
       }
-      trajectory = poly;
+      timed.trajectory = poly;
     }
-    if (im.exact && !ExactValidateInto(*im.exact, *trajectory, out.clearance_margin, im.limits, &out))
-      return finish(PlanStatus::kExactValidationFailed, out.message);
-    out.trajectory = trajectory;
-    out.min_clearance = report.min_clearance;
-    out.max_jerk = report.max_jerk;
-    return finish(PlanStatus::kSuccess, out.message);
+    if (im.exact && !ExactValidateInto(*im.exact, *timed.trajectory, out.clearance_margin, im.limits, &out,
+                                       termination.CancellationOnly())) {
+      if (termination.Cancelled()) return Finish(&q, PlanStatus::kCancelled, CancelledFailure(q).message);
+      return Finish(&q, PlanStatus::kExactValidationFailed, out.message);
+    }
+    out.trajectory = timed.trajectory;
+    out.min_clearance = timed.report.min_clearance;
+    out.max_jerk = timed.report.max_jerk;
+    return Finish(&q, PlanStatus::kSuccess, out.message);
   }
 }
 
 PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                          const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal,
                                          PlanMethod method, double time_limit_s,
+                                         const WarmStart* warm_start) {
+  if (!(time_limit_s > 0.0)) {
+    PlanOutcome out;
+    out.status = PlanStatus::kInvalidRequest;
+    out.message = "time_limit_s must be > 0";
+    return out;
+  }
+  return PlanFromState(q, qd, qdd, goal, method, Termination::After(time_limit_s), warm_start);
+}
+
+PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                         const Eigen::VectorXd& qdd, const Eigen::VectorXd& goal,
+                                         PlanMethod method, const Termination& termination,
                                          const WarmStart* warm_start) {
   Impl& im = *impl_;
   const auto t_begin = Clock::now();
@@ -935,13 +1058,14 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
       !qd.allFinite() || !qdd.allFinite() || !goal.allFinite())
     return fail(PlanStatus::kInvalidRequest,
                 "q, qd, qdd and goal need " + std::to_string(n) + " finite joint values");
-  if (!(time_limit_s > 0.0)) return fail(PlanStatus::kInvalidRequest, "time_limit_s must be > 0");
+  if (termination.deadline() == Termination::Clock::time_point::max())
+    return fail(PlanStatus::kInvalidRequest, "the termination has no deadline");
   std::string why;
   if (warm_start && !WarmStartValid(*warm_start, n, &why)) return fail(PlanStatus::kInvalidRequest, why);
   const bool hcm = method == PlanMethod::kHcm;
   const std::vector<Eigen::VectorXd>* warm_path = warm_start && hcm ? &warm_start->path : nullptr;
   if (warm_path && qd.isZero(0.0) && qdd.isZero(0.0))
-    return PlanSeeded(q, goal, method, time_limit_s, warm_path, nullptr);
+    return PlanSeeded(q, goal, method, termination, warm_path, nullptr);
   KinematicLimits timing_limits = im.limits;
   if (hcm) timing_limits.jerk *= im.config.jerk_fraction;
   const bool overlap = warm_path && warm_start->overlap;
@@ -950,18 +1074,16 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
   const bool moving_optimiser =
       hcm && im.config.moving_start_optimiser != MovingPolicy::kNever && !(qd.isZero(0.0) && qdd.isZero(0.0));
   auto optimise_moving = [&]() {
-    const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
     PlanOutcome seed =
-        remaining > 0.0 ? PlanSeeded(q, goal, method, remaining, warm_path, &qd) : PlanOutcome{};
+        !termination.Reached() ? PlanSeeded(q, goal, method, termination, warm_path, &qd) : PlanOutcome{};
+    if (seed.status == PlanStatus::kCancelled) return seed;
     if (seed.path.size() < 2) {
       seed.message = "moving-start optimiser: no seed path (" + seed.message + ")";
       return seed;
     }
-    const auto deadline =
-        t_begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s));
     PlanOutcome o = PlanMovingStartOptimised({im.model, im.checker, im.validation_checker, im.exact.get(),
                                               im.limits, timing_limits, im.qmin, im.qmax, im.config},
-                                             qd, qdd, seed.path, deadline);
+                                             qd, qdd, seed.path, termination);
     o.timings.insert(o.timings.begin(), seed.timings.begin(), seed.timings.end());
     o.total_seconds = Seconds(t_begin, Clock::now());
     return o;
@@ -986,8 +1108,14 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
     const double stop_s = Seconds(t_stop, Clock::now());
     const auto t1 = Clock::now();
     ValidationOptions vopt;
+    vopt.termination = termination.CancellationOnly();
     const ValidationReport stop_report =
         ValidateTrajectory(*stop, im.validation_checker, im.limits, im.qmin, im.qmax, vopt);
+    if (stop_report.stopped) {
+      o.status = PlanStatus::kCancelled;
+      o.message = "cancelled by the caller while validating the stop";
+      return o;
+    }
     const double validate_stop_s = Seconds(t1, Clock::now());
     if (!stop_report.valid) {
       o.status = PlanStatus::kStartInCollision;
@@ -995,14 +1123,14 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
                   " s) is not valid: " + stop_report.message;
       return o;
     }
-    const double remaining = time_limit_s - Seconds(t_begin, Clock::now());
-    if (!(remaining > 0.0)) {
-      o.status = PlanStatus::kNoSolutionWithinTime;
-      o.message = "no time left after the stop";
+    if (termination.Reached()) {
+      o.status = termination.Cancelled() ? PlanStatus::kCancelled : PlanStatus::kNoSolutionWithinTime;
+      o.message =
+          termination.Cancelled() ? "cancelled by the caller after the stop" : "no time left after the stop";
       return o;
     }
     // The warm seed joins the previous path where no joint moving now has to turn back (overlap-friendly).
-    o = PlanSeeded(stop->RestPosition(), goal, method, remaining, seed_path, &qd);
+    o = PlanSeeded(stop->RestPosition(), goal, method, termination, seed_path, &qd);
     o.timings.insert(o.timings.begin(), {{"stop", stop_s}, {"validate_stop", validate_stop_s}});
     if (!o.ok()) return o;
     const auto t2 = Clock::now();
@@ -1042,7 +1170,7 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
     KinematicLimits gentle = timing_limits;
     gentle.acceleration *= kOverlapStopAcceleration;
     out = stop_and_plan(gentle, warm_path, true, &overlapped);
-    if (overlapped) return stop_route_done();
+    if (overlapped || out.status == PlanStatus::kCancelled) return stop_route_done();
   }
   // Then the fastest stop, seeded with the first attempt's path when it had one (already repaired).
   const std::vector<StageTiming> earlier = out.timings;
@@ -1050,8 +1178,8 @@ PlanOutcome MotionPlanner::PlanFromState(const Eigen::VectorXd& q, const Eigen::
   out = stop_and_plan(timing_limits, repaired.size() >= 2 ? &repaired : warm_path, overlap, &overlapped);
   out.timings.insert(out.timings.begin(), earlier.begin(), earlier.end());
   // Not when the goal is the trouble (the optimiser has the same goal).
-  const bool goal_failed =
-      out.status == PlanStatus::kGoalInCollision || out.status == PlanStatus::kGoalOutOfLimits;
+  const bool goal_failed = out.status == PlanStatus::kGoalInCollision ||
+                           out.status == PlanStatus::kGoalOutOfLimits || out.status == PlanStatus::kCancelled;
   if (!out.ok() && !goal_failed && moving_optimiser &&
       im.config.moving_start_optimiser == MovingPolicy::kWhenStopFails) {
     PlanOutcome o = optimise_moving();

@@ -37,7 +37,7 @@ int SegmentsForStart(const KinematicLimits& limits, const Eigen::VectorXd& qd, c
 
 PlanOutcome PlanMovingStartOptimised(const PlannerParts& parts, const Eigen::VectorXd& qd,
                                      const Eigen::VectorXd& qdd, const std::vector<Eigen::VectorXd>& seed,
-                                     Clock::time_point deadline) {
+                                     const Termination& termination) {
   const auto t_begin = Clock::now();
   auto seconds = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
   PlanOutcome out;
@@ -62,22 +62,26 @@ PlanOutcome PlanMovingStartOptimised(const PlannerParts& parts, const Eigen::Vec
   request.variable_duration = true;
   const auto t0 = Clock::now();
   const OptimiserOutcome o = OptimiseTrajectory(parts.checker, parts.timing_limits, parts.qmin, parts.qmax,
-                                                seed, request, options, deadline);
+                                                seed, request, options, termination);
   out.timings.push_back({"optimise_moving", seconds(t0)});
   out.iterations = o.iterations;
+  if (termination.Cancelled()) return finish(PlanStatus::kCancelled, "moving-start optimiser: cancelled");
   if (!o.success) return finish(PlanStatus::kNoSolutionWithinTime, "moving-start optimiser: " + o.message);
   const auto t1 = Clock::now();
   ValidationOptions vopt;
   vopt.compute_min_clearance = c.compute_min_clearance;
+  vopt.termination = termination;
   const ValidationReport report =
       ValidateTrajectory(*o.trajectory, parts.validation_checker, parts.limits, parts.qmin, parts.qmax, vopt);
   out.timings.push_back({"validate", seconds(t1)});
+  if (report.stopped && termination.Cancelled())
+    return finish(PlanStatus::kCancelled, "moving-start optimiser: cancelled during validation");
   if (!report.valid)
     return finish(PlanStatus::kValidationFailed,
                   "moving-start optimiser: trajectory rejected by validation (" + report.message + ")");
   if (parts.exact &&
-      !ExactValidateInto(*parts.exact, *o.trajectory, out.clearance_margin, parts.limits, &out))
-    return finish(PlanStatus::kExactValidationFailed, "");
+      !ExactValidateInto(*parts.exact, *o.trajectory, out.clearance_margin, parts.limits, &out, termination))
+    return finish(termination.Cancelled() ? PlanStatus::kCancelled : PlanStatus::kExactValidationFailed, "");
   out.trajectory = o.trajectory;
   out.min_clearance = report.min_clearance;
   out.max_jerk = report.max_jerk;

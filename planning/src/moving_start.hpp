@@ -27,11 +27,11 @@ struct PlannerParts {
 
 // seed: >= 2 waypoints, seed.front() == q, seed.back() the goal. Status kSuccess with method
 // "moving-start-optimiser" and the message "moving-start optimiser: <S> segments, <R> rounds, <P> active
-// pairs; ", kValidationFailed / kExactValidationFailed when the optimised curve is rejected,
-// kNoSolutionWithinTime when the optimiser finds none (message says why). Timings "optimise_moving",
-// "validate", "exact_validate".
+// pairs; ", kCancelled when `termination`'s cancellation stopped it, kValidationFailed /
+// kExactValidationFailed when the optimised curve is rejected, kNoSolutionWithinTime when the optimiser finds
+// none (message says why). Timings "optimise_moving", "validate", "exact_validate".
 PlanOutcome PlanMovingStartOptimised(const PlannerParts& parts, const Eigen::VectorXd& qd,
                                      const Eigen::VectorXd& qdd, const std::vector<Eigen::VectorXd>& seed,
-                                     std::chrono::steady_clock::time_point deadline);
+                                     const Termination& termination);
 
 }  // namespace hcm::planning

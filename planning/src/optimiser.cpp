@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "hcm/planning/bspline_optimiser.hpp"
 #include "hcm/robot/data.hpp"
@@ -722,8 +723,8 @@ namespace {
 class IpoptProblem : public Ipopt::TNLP {
  public:
   IpoptProblem(const TrajectoryNlp& nlp, std::vector<double> x0, const Eigen::VectorXd& qmin,
-               const Eigen::VectorXd& qmax, Clock::time_point deadline)
-      : nlp_(nlp), x_(std::move(x0)), qmin_(qmin), qmax_(qmax), deadline_(deadline) {}
+               const Eigen::VectorXd& qmax, const Termination& termination)
+      : nlp_(nlp), x_(std::move(x0)), qmin_(qmin), qmax_(qmax), termination_(termination) {}
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -789,7 +790,7 @@ class IpoptProblem : public Ipopt::TNLP {
                              Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
-    return Clock::now() < deadline_ && ThreadCpuSeconds() < cpu_deadline_;
+    return !termination_.Reached() && ThreadCpuSeconds() < cpu_deadline_;
   }
 
   const std::vector<double>& x() const { return x_; }
@@ -800,7 +801,7 @@ class IpoptProblem : public Ipopt::TNLP {
   const TrajectoryNlp& nlp_;
   std::vector<double> x_;
   Eigen::VectorXd qmin_, qmax_;
-  Clock::time_point deadline_;
+  Termination termination_;  // the caller's deadline and cancellation
   double cpu_deadline_ = std::numeric_limits<double>::infinity();
   Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
   int iterations_ = 0;
@@ -835,6 +836,173 @@ void PolishGoal(const TrajectoryNlp& nlp, bool free_about_axis, std::vector<doub
   }
 }
 
+// OptimiseTrajectory's caller mistakes (its header's list), as std::invalid_argument.
+void CheckOptimiserInputs(const SphereChecker& checker, const KinematicLimits& limits,
+                          const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
+                          const OptimiserOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
+  if (seed.size() < 2) throw std::invalid_argument("OptimiseTrajectory: the seed needs at least 2 waypoints");
+  const int dof = checker.dof();
+  for (size_t i = 0; i < seed.size(); ++i)
+    RequireSize(seed[i], dof, false, ("OptimiseTrajectory: seed waypoint " + std::to_string(i)).c_str());
+  RequireSize(request.start_velocity, dof, true, "OptimiseTrajectory: start_velocity");
+  RequireSize(request.start_acceleration, dof, true, "OptimiseTrajectory: start_acceleration");
+  if (!limits.IsValid(dof, &why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
+  if (request.tcp_goal) {
+    if (!request.tcp_goal->IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
+    if (!request.model || request.model->dof() != dof)
+      throw std::invalid_argument(
+          "OptimiseTrajectory: a tcp_goal needs request.model, the checker's robot model (same dof)");
+  }
+}
+
+// The start state must itself be within the limits (the constraints cannot hold otherwise): what is
+// outside, or empty.
+std::string StartOutsideLimits(const NlpProblem& problem, const KinematicLimits& limits, int dof) {
+  for (int j = 0; j < dof; ++j) {
+    const double v = problem.start.qd.size() ? problem.start.qd[j] : 0.0;
+    const double a = problem.start.qdd.size() ? problem.start.qdd[j] : 0.0;
+    if (std::abs(v) > limits.velocity[j] * (1.0 + kStartStateSlack) ||
+        std::abs(a) > limits.acceleration[j] * (1.0 + kStartStateSlack)) {
+      std::ostringstream m;
+      m << "the start state of joint " << j << " (velocity " << v << ", acceleration " << a
+        << ") is outside its limits (" << limits.velocity[j] << ", " << limits.acceleration[j] << ")";
+      return m.str();
+    }
+  }
+  return "";
+}
+
+// Initial control points uniform in arc length along the seed (M columns).
+Eigen::MatrixXd InitialControlPoints(const std::vector<Eigen::VectorXd>& seed, int dof, int M) {
+  std::vector<double> cumulative = {0.0};
+  for (size_t i = 0; i + 1 < seed.size(); ++i)
+    cumulative.push_back(cumulative.back() + (seed[i + 1] - seed[i]).norm());
+  Eigen::MatrixXd P(dof, M);
+  for (int c = 0; c < M; ++c) {
+    const double f = std::clamp(static_cast<double>(c - 2) / (M - 5), 0.0, 1.0);
+    P.col(c) = PolylineAt(seed, cumulative, f * cumulative.back());
+  }
+  return P;
+}
+
+// Ipopt set up for these problems; null when it does not initialise. tight: the limit and goal rows must
+// hold tightly (kVariableDuration or a TCP goal).
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpopt(int max_iterations, bool tight) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetStringValue("hessian_approximation", "exact");
+  app->Options()->SetStringValue("linear_solver", "mumps");
+  app->Options()->SetStringValue("mu_strategy", "adaptive");
+  // A feasible, nearly optimal curve is enough (it is validated densely afterwards): loose optimality
+  // tolerances. The limit and goal rows must hold tightly (they are checked exactly afterwards).
+  app->Options()->SetNumericValue("tol", 1e-2);
+  app->Options()->SetNumericValue("acceptable_tol", 1e-1);
+  app->Options()->SetIntegerValue("acceptable_iter", 2);
+  app->Options()->SetNumericValue("constr_viol_tol", tight ? 1e-9 : 1e-4);
+  if (tight) app->Options()->SetNumericValue("acceptable_constr_viol_tol", 1e-8);
+  app->Options()->SetIntegerValue("max_iter", max_iterations);
+  // The KKT systems are small; MUMPS's default 1000 % workspace over-allocation costs more than the solve.
+  app->Options()->SetIntegerValue("mumps_mem_percent", 20);
+  if (app->Initialize() != Ipopt::Solve_Succeeded) return Ipopt::SmartPtr<Ipopt::IpoptApplication>();
+  return app;
+}
+
+// Keyed by (segment, u, a, b|self): pairs at the same curve point are consecutive (one placement each).
+using ActiveSet = std::map<std::tuple<int, long, int, int>, ActivePair>;
+
+// Adds to `active` the pairs within margin + activation at every sample of the current curve x, plus the
+// points where the previous round's dense check found a collision (extra_samples): the nearest sphere pair
+// per (link, obstacle) and per (link, link) at each sample; near the ends (and for self pairs anywhere) not
+// asking for more than start and goal have.
+void ExtendActiveSet(const SphereChecker& checker, const TrajectoryNlp& nlp, const std::vector<double>& x,
+                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
+                     const std::vector<std::pair<int, double>>& extra_samples, ActiveSet* active) {
+  const int S = options.segments;
+  auto pair_distance_at = [&](const Eigen::VectorXd& q, bool self, int a, int b) {
+    checker.PlaceAll(q);
+    if (self)
+      return (checker.SphereCentre(a) - checker.SphereCentre(b)).norm() - checker.sphere_radius(a) -
+             checker.sphere_radius(b);
+    return SignedDistance(checker.world().primitives()[b], checker.SphereCentre(a), nullptr) -
+           checker.sphere_radius(a);
+  };
+  std::vector<Contact> contacts;
+  std::vector<std::pair<int, double>> samples = extra_samples;
+  for (int s = 0; s < S; ++s)
+    for (int k = 0; k < options.samples_per_segment; ++k)
+      samples.push_back({s, (k + 0.5) / options.samples_per_segment});
+  for (const auto& [s, u] : samples) {
+    const Eigen::VectorXd q = nlp.PointAt(x.data(), s, u);
+    checker.Contacts(q, options.margin + options.activation, &contacts);
+    std::map<std::pair<long, long>, const Contact*> nearest;
+    for (const Contact& c : contacts) {
+      const long la = checker.sphere_link(c.a);
+      const long other = c.self ? -1 - checker.sphere_link(c.b) : c.b;
+      auto& slot = nearest[{la, other}];
+      if (!slot || c.distance < slot->distance) slot = &c;
+    }
+    for (const auto& [group, cp] : nearest) {
+      const Contact& c = *cp;
+      const auto key = std::make_tuple(s, std::lround(u * 1e6), c.a, c.self ? -1 - c.b : c.b);
+      if (active->count(key)) continue;
+      ActivePair p{s, u, c.self, c.a, c.b, c.self ? options.self_margin : options.margin};
+      if (s <= 1 || c.self)
+        p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.front(), c.self, c.a, c.b)));
+      if (s >= S - 2 || c.self)
+        p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.back(), c.self, c.a, c.b)));
+      (*active)[key] = p;
+    }
+  }
+}
+
+// Dense check of the curve x in joint-space steps of at most 0.01 rad: every segment is checked, the first
+// colliding point of each appended to *extra_samples (the next round's). True when none collides.
+bool DenseCurveValid(const SphereChecker& checker, const TrajectoryNlp& nlp, const std::vector<double>& x,
+                     const Eigen::MatrixXd& Pc, const OptimiserOptions& options,
+                     std::vector<std::pair<int, double>>* extra_samples) {
+  bool valid = true;
+  for (int s = 0; s < options.segments; ++s) {
+    const double span =
+        (Pc.middleCols(s, 4).rowwise().maxCoeff() - Pc.middleCols(s, 4).rowwise().minCoeff()).maxCoeff();
+    const int n = std::max(4 * options.samples_per_segment, static_cast<int>(std::ceil(span / 0.01)));
+    for (int k = 0; k <= n; ++k) {
+      const double u = static_cast<double>(k) / n;
+      if (!checker.IsValid(nlp.PointAt(x.data(), s, u))) {
+        valid = false;
+        extra_samples->push_back({s, u});
+        break;
+      }
+    }
+  }
+  return valid;
+}
+
+// What keeps a collision-free solution from being accepted (empty: nothing): a missed TCP goal, limits
+// exceeded (kVariableDuration). Sets the outcome's goal errors and limit ratio.
+std::string SolutionDefect(const TrajectoryNlp& nlp, const std::vector<double>& x,
+                           const OptimiserRequest& request, const OptimiserOptions& options, bool variable,
+                           OptimiserOutcome* out) {
+  std::string defect;
+  if (request.tcp_goal) {
+    nlp.GoalError(out->goal, &out->goal_position_error, &out->goal_angle_error);
+    if (out->goal_position_error > options.goal_position_tolerance ||
+        out->goal_angle_error > options.goal_angle_tolerance) {
+      std::ostringstream m;
+      m << "TCP goal missed by " << out->goal_position_error << " m, " << out->goal_angle_error << " rad";
+      defect = m.str();
+    }
+  }
+  if (variable) {
+    out->limit_ratio = nlp.LimitRatio(x.data());
+    if (out->limit_ratio > 1.0 + kLimitRatioSlack)
+      defect = "the limits are exceeded by a factor " + std::to_string(out->limit_ratio);
+  }
+  return defect;
+}
+
 }  // namespace
 
 bool OptimiserOptions::IsValid(std::string* why) const {
@@ -863,30 +1031,32 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
                                     const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
                                     Clock::time_point deadline) {
-  return OptimiseTrajectory(checker, limits, qmin, qmax, seed, OptimiserRequest{}, options, deadline);
+  return OptimiseTrajectory(checker, limits, qmin, qmax, seed, OptimiserRequest{}, options,
+                            Termination(deadline));
+}
+
+OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
+                                    const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
+                                    const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
+                                    const Termination& termination) {
+  return OptimiseTrajectory(checker, limits, qmin, qmax, seed, OptimiserRequest{}, options, termination);
 }
 
 OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
                                     const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
                                     const OptimiserOptions& options, Clock::time_point deadline) {
+  return OptimiseTrajectory(checker, limits, qmin, qmax, seed, request, options, Termination(deadline));
+}
+
+OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
+                                    const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
+                                    const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
+                                    const OptimiserOptions& options, const Termination& termination) {
   OptimiserOutcome out;
   const double cpu_deadline = ThreadCpuSeconds() + options.cpu_time_limit_s;
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
-  if (seed.size() < 2) throw std::invalid_argument("OptimiseTrajectory: the seed needs at least 2 waypoints");
+  CheckOptimiserInputs(checker, limits, seed, request, options);
   const int dof = checker.dof();
-  for (size_t i = 0; i < seed.size(); ++i)
-    RequireSize(seed[i], dof, false, ("OptimiseTrajectory: seed waypoint " + std::to_string(i)).c_str());
-  RequireSize(request.start_velocity, dof, true, "OptimiseTrajectory: start_velocity");
-  RequireSize(request.start_acceleration, dof, true, "OptimiseTrajectory: start_acceleration");
-  if (!limits.IsValid(dof, &why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
-  if (request.tcp_goal) {
-    if (!request.tcp_goal->IsValid(&why)) throw std::invalid_argument("OptimiseTrajectory: " + why);
-    if (!request.model || request.model->dof() != dof)
-      throw std::invalid_argument(
-          "OptimiseTrajectory: a tcp_goal needs request.model, the checker's robot model (same dof)");
-  }
   NlpProblem problem;
   problem.start = {seed.front(), request.start_velocity, request.start_acceleration};
   problem.goal = seed.back();
@@ -897,116 +1067,41 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
   problem.duration_weight = options.duration_weight;
   out.timing = problem.timing;
   const bool variable = problem.timing == TimingMode::kVariableDuration;
-  // The start state must itself be within the limits (the constraints cannot hold otherwise).
-  for (int j = 0; j < dof; ++j) {
-    const double v = problem.start.qd.size() ? problem.start.qd[j] : 0.0;
-    const double a = problem.start.qdd.size() ? problem.start.qdd[j] : 0.0;
-    if (std::abs(v) > limits.velocity[j] * (1.0 + kStartStateSlack) ||
-        std::abs(a) > limits.acceleration[j] * (1.0 + kStartStateSlack)) {
-      std::ostringstream m;
-      m << "the start state of joint " << j << " (velocity " << v << ", acceleration " << a
-        << ") is outside its limits (" << limits.velocity[j] << ", " << limits.acceleration[j] << ")";
-      out.message = m.str();
-      return out;
-    }
-  }
+  out.message = StartOutsideLimits(problem, limits, dof);
+  if (!out.message.empty()) return out;
   const int S = options.segments, M = S + 3;
   // Nominal segment duration: the seed's stop-at-every-waypoint duration spread over the segments, so that
   // the normalised velocity/acceleration/jerk terms are fractions of the limits at about the final timing.
   const double nominal_h = std::max(0.8 * PolylineTrajectory(seed, limits).duration() / S, 1e-3);
   TrajectoryNlp nlp(checker, problem, S, limits, options.weights, nominal_h);
-  // Initial control points uniform in arc length along the seed.
-  std::vector<double> cumulative = {0.0};
-  for (size_t i = 0; i + 1 < seed.size(); ++i)
-    cumulative.push_back(cumulative.back() + (seed[i + 1] - seed[i]).norm());
-  Eigen::MatrixXd P(dof, M);
-  for (int c = 0; c < M; ++c) {
-    const double f = std::clamp(static_cast<double>(c - 2) / (M - 5), 0.0, 1.0);
-    P.col(c) = PolylineAt(seed, cumulative, f * cumulative.back());
-  }
+  const Eigen::MatrixXd P = InitialControlPoints(seed, dof, M);
   // kVariableDuration starts at the rest-to-rest fit's time scale (at least the nominal one).
   const double h0 =
       variable ? std::max(nominal_h, BSplineTrajectory(P, 1.0).FitTimeScale(limits)) : nominal_h;
   std::vector<double> x(nlp.num_variables());
   nlp.Pack(P, h0, x.data());
-
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetIntegerValue("print_level", 0);
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetStringValue("hessian_approximation", "exact");
-  app->Options()->SetStringValue("linear_solver", "mumps");
-  app->Options()->SetStringValue("mu_strategy", "adaptive");
-  // A feasible, nearly optimal curve is enough (it is validated densely afterwards): loose optimality
-  // tolerances. The limit and goal rows must hold tightly (they are checked exactly afterwards).
-  app->Options()->SetNumericValue("tol", 1e-2);
-  app->Options()->SetNumericValue("acceptable_tol", 1e-1);
-  app->Options()->SetIntegerValue("acceptable_iter", 2);
-  const bool tight = variable || request.tcp_goal.has_value();
-  app->Options()->SetNumericValue("constr_viol_tol", tight ? 1e-9 : 1e-4);
-  if (tight) app->Options()->SetNumericValue("acceptable_constr_viol_tol", 1e-8);
-  app->Options()->SetIntegerValue("max_iter", options.max_iterations);
-  // The KKT systems are small; MUMPS's default 1000 % workspace over-allocation costs more than the solve.
-  app->Options()->SetIntegerValue("mumps_mem_percent", 20);
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app =
+      MakeIpopt(options.max_iterations, variable || request.tcp_goal.has_value());
+  if (!Ipopt::IsValid(app)) {
     out.message = "Ipopt failed to initialise";
     return out;
   }
-
-  // Distances of a pair at the start and goal configurations (near the ends, the bound cannot exceed them).
-  auto pair_distance_at = [&](const Eigen::VectorXd& q, bool self, int a, int b) {
-    checker.PlaceAll(q);
-    if (self)
-      return (checker.SphereCentre(a) - checker.SphereCentre(b)).norm() - checker.sphere_radius(a) -
-             checker.sphere_radius(b);
-    return SignedDistance(checker.world().primitives()[b], checker.SphereCentre(a), nullptr) -
-           checker.sphere_radius(a);
-  };
-  // Keyed by (segment, u, a, b|self): pairs at the same curve point are consecutive (one placement each).
-  std::map<std::tuple<int, long, int, int>, ActivePair> active;
-  std::vector<Contact> contacts;
+  ActiveSet active;
   std::vector<std::pair<int, double>> extra_samples;
   for (int round = 0; round < options.max_rounds; ++round) {
-    if (Clock::now() > deadline || ThreadCpuSeconds() > cpu_deadline) {
-      out.message = "deadline reached after " + std::to_string(round) + " rounds";
+    if (termination.Reached() || ThreadCpuSeconds() > cpu_deadline) {
+      out.message = std::string(termination.Cancelled() ? "cancelled" : "deadline reached") + " after " +
+                    std::to_string(round) + " rounds";
       return out;
     }
-    // Active set from the current curve: pairs within margin + activation at every sample, plus the points
-    // where the previous round's dense check found a collision between the samples.
-    std::vector<std::pair<int, double>> samples = extra_samples;
-    for (int s = 0; s < S; ++s)
-      for (int k = 0; k < options.samples_per_segment; ++k)
-        samples.push_back({s, (k + 0.5) / options.samples_per_segment});
-    for (const auto& [s, u] : samples) {
-      const Eigen::VectorXd q = nlp.PointAt(x.data(), s, u);
-      checker.Contacts(q, options.margin + options.activation, &contacts);
-      // Keep the nearest sphere pair per (link, obstacle) and per (link, link) at this sample.
-      std::map<std::pair<long, long>, const Contact*> nearest;
-      for (const Contact& c : contacts) {
-        const long la = checker.sphere_link(c.a);
-        const long other = c.self ? -1 - checker.sphere_link(c.b) : c.b;
-        auto& slot = nearest[{la, other}];
-        if (!slot || c.distance < slot->distance) slot = &c;
-      }
-      for (const auto& [group, cp] : nearest) {
-        const Contact& c = *cp;
-        const auto key = std::make_tuple(s, std::lround(u * 1e6), c.a, c.self ? -1 - c.b : c.b);
-        if (active.count(key)) continue;
-        ActivePair p{s, u, c.self, c.a, c.b, c.self ? options.self_margin : options.margin};
-        // Near the ends the curve stays close to start/goal: do not ask for more than they have.
-        // Self pairs: not more than they have at either end, anywhere.
-        if (s <= 1 || c.self)
-          p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.front(), c.self, c.a, c.b)));
-        if (s >= S - 2 || c.self)
-          p.lower = std::min(p.lower, std::max(0.0, pair_distance_at(seed.back(), c.self, c.a, c.b)));
-        active[key] = p;
-      }
-    }
+    // Active set from the current curve, plus where the previous round's dense check found a collision.
+    ExtendActiveSet(checker, nlp, x, seed, options, extra_samples, &active);
     std::vector<ActivePair> pairs;
     pairs.reserve(active.size());
     for (const auto& [key, p] : active) pairs.push_back(p);
     nlp.set_active_pairs(pairs);
     out.constraints = static_cast<int>(pairs.size());
-    Ipopt::SmartPtr<IpoptProblem> ipopt = new IpoptProblem(nlp, x, qmin, qmax, deadline);
+    Ipopt::SmartPtr<IpoptProblem> ipopt = new IpoptProblem(nlp, x, qmin, qmax, termination);
     ipopt->set_cpu_deadline(cpu_deadline);
     app->OptimizeTNLP(ipopt);
     out.iterations += ipopt->iterations();
@@ -1014,46 +1109,14 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
     x = ipopt->x();
     const std::string status = "Ipopt status " + std::to_string(static_cast<int>(ipopt->status()));
     if (request.tcp_goal) PolishGoal(nlp, request.tcp_goal->free_about_tool_axis, &x);
-    // Dense check of the curve in joint-space steps of at most 0.01 rad.
     const Eigen::MatrixXd Pc = nlp.ControlPoints(x.data());
-    // Every segment is checked; the first colliding point of each becomes a sample of the next round.
-    bool valid = true;
-    for (int s = 0; s < S; ++s) {
-      const double span =
-          (Pc.middleCols(s, 4).rowwise().maxCoeff() - Pc.middleCols(s, 4).rowwise().minCoeff()).maxCoeff();
-      const int n = std::max(4 * options.samples_per_segment, static_cast<int>(std::ceil(span / 0.01)));
-      for (int k = 0; k <= n; ++k) {
-        const double u = static_cast<double>(k) / n;
-        if (!checker.IsValid(nlp.PointAt(x.data(), s, u))) {
-          valid = false;
-          extra_samples.push_back({s, u});
-          break;
-        }
-      }
-    }
-    std::string defect;
+    const bool valid = DenseCurveValid(checker, nlp, x, Pc, options, &extra_samples);
     out.goal = Pc.col(M - 1);
-    if (request.tcp_goal) {
-      nlp.GoalError(out.goal, &out.goal_position_error, &out.goal_angle_error);
-      if (out.goal_position_error > options.goal_position_tolerance ||
-          out.goal_angle_error > options.goal_angle_tolerance) {
-        std::ostringstream m;
-        m << "TCP goal missed by " << out.goal_position_error << " m, " << out.goal_angle_error << " rad";
-        defect = m.str();
-      }
-    }
-    if (variable) {
-      out.limit_ratio = nlp.LimitRatio(x.data());
-      if (out.limit_ratio > 1.0 + kLimitRatioSlack)
-        defect = "the limits are exceeded by a factor " + std::to_string(out.limit_ratio);
-    }
+    const std::string defect = SolutionDefect(nlp, x, request, options, variable, &out);
     if (valid && defect.empty()) {
-      if (variable) {
-        out.trajectory = std::make_shared<BSplineTrajectory>(Pc, nlp.SegmentDuration(x.data()));
-      } else {
-        out.trajectory =
-            std::make_shared<BSplineTrajectory>(Pc, BSplineTrajectory(Pc, 1.0).FitTimeScale(limits));
-      }
+      const double h =
+          variable ? nlp.SegmentDuration(x.data()) : BSplineTrajectory(Pc, 1.0).FitTimeScale(limits);
+      out.trajectory = std::make_shared<BSplineTrajectory>(Pc, h);
       out.success = true;
       out.message = status;
       return out;
@@ -1079,11 +1142,11 @@ OptimiserOptions OptimiserOptionsFrom(const PlannerConfig& config, int segments,
 OptimiserResult OptimiseSeed(const robot::RobotModel&, const SphereChecker& checker,
                              const KinematicLimits& limits, const Eigen::VectorXd& qmin,
                              const Eigen::VectorXd& qmax, const std::vector<Eigen::VectorXd>& seed,
-                             const PlannerConfig& config, Clock::time_point deadline) {
+                             const PlannerConfig& config, const Termination& termination) {
   const int corners = static_cast<int>(seed.size()) - 2;
   const OptimiserOptions options =
       OptimiserOptionsFrom(config, std::clamp(6 + 3 * corners, 6, 24), config.optimiser_cpu_time_limit_s);
-  const OptimiserOutcome o = OptimiseTrajectory(checker, limits, qmin, qmax, seed, options, deadline);
+  const OptimiserOutcome o = OptimiseTrajectory(checker, limits, qmin, qmax, seed, options, termination);
   OptimiserResult r;
   r.trajectory = o.trajectory;
   r.iterations = o.iterations;

@@ -33,6 +33,6 @@ OptimiserOptions OptimiserOptionsFrom(const PlannerConfig& config, int segments,
 OptimiserResult OptimiseSeed(const robot::RobotModel& model, const SphereChecker& checker,
                              const KinematicLimits& limits, const Eigen::VectorXd& qmin,
                              const Eigen::VectorXd& qmax, const std::vector<Eigen::VectorXd>& seed,
-                             const PlannerConfig& config, std::chrono::steady_clock::time_point deadline);
+                             const PlannerConfig& config, const Termination& termination);
 
 }  // namespace hcm::planning

@@ -20,8 +20,8 @@ void CumulativeTime(const std::vector<Eigen::VectorXd>& path, const Eigen::Vecto
 
 int PartialShortcutForTime(const SphereChecker& checker, double resolution,
                            const Eigen::VectorXd& inv_velocity, double corner_cost_s, int attempts,
-                           double cpu_budget_s, std::chrono::steady_clock::time_point deadline,
-                           std::mt19937* rng, std::vector<Eigen::VectorXd>* path) {
+                           double cpu_budget_s, const Termination& termination, std::mt19937* rng,
+                           std::vector<Eigen::VectorXd>* path) {
   const double cpu_end = ThreadCpuSeconds() + cpu_budget_s;
   const int dof = static_cast<int>(inv_velocity.size());
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -29,8 +29,7 @@ int PartialShortcutForTime(const SphereChecker& checker, double resolution,
   std::vector<Eigen::VectorXd> middle;
   int taken = 0;
   for (int attempt = 0; attempt < attempts && path->size() > 2; ++attempt) {
-    if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || std::chrono::steady_clock::now() > deadline))
-      break;
+    if ((attempt & 7) == 7 && (ThreadCpuSeconds() > cpu_end || termination.Reached())) break;
     const std::vector<Eigen::VectorXd>& p = *path;
     const int segments = static_cast<int>(p.size()) - 1;
     CumulativeTime(p, inv_velocity, &cumulative);

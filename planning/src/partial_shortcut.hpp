@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/termination.hpp"
 
 namespace hcm::planning {
 
@@ -24,10 +25,10 @@ void CumulativeTime(const std::vector<Eigen::VectorXd>& path, const Eigen::Vecto
 // segment are collision-free at `resolution`; each waypoint it adds is charged corner_cost_s (s). This
 // removes the detours of single joints that whole-path shortcuts cannot (the straight segment from a to b is
 // often blocked while one joint's detour is not needed). Stops after `attempts`, `cpu_budget_s` of thread CPU
-// time or the deadline. Returns the number taken; the path keeps its end points.
+// time or `termination`. Returns the number taken; the path keeps its end points.
 int PartialShortcutForTime(const SphereChecker& checker, double resolution,
                            const Eigen::VectorXd& inv_velocity, double corner_cost_s, int attempts,
-                           double cpu_budget_s, std::chrono::steady_clock::time_point deadline,
-                           std::mt19937* rng, std::vector<Eigen::VectorXd>* path);
+                           double cpu_budget_s, const Termination& termination, std::mt19937* rng,
+                           std::vector<Eigen::VectorXd>* path);
 
 }  // namespace hcm::planning

@@ -16,6 +16,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// At least 1 ms for each motion (as much as is left, else the planner would not start).
+Termination AtLeastAMillisecond(const Termination& termination) {
+  return termination.WithDeadline(Termination::DeadlineAfter(std::max(1e-3, termination.RemainingSeconds())));
+}
+
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
@@ -167,6 +172,8 @@ const char* ToString(PickPlaceStatus status) {
       return "transfer_failed";
     case PickPlaceStatus::kTimeLimit:
       return "time_limit";
+    case PickPlaceStatus::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -345,10 +352,18 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
 std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
                                                        const Eigen::VectorXd& q_to, double time_limit_s,
                                                        std::string* why, const WarmStart* warm) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto remaining = [&] {
-    return time_limit_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
+  if (!(time_limit_s > 0.0)) {
+    if (why) *why = name + ": time_limit_s must be > 0";
+    return std::nullopt;
+  }
+  return PlanCarry(name, q_from, q_to, Termination::After(time_limit_s), why, warm);
+}
+
+std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
+                                                       const Eigen::VectorXd& q_to,
+                                                       const Termination& termination, std::string* why,
+                                                       const WarmStart* warm) {
+  const auto remaining = [&] { return termination.Cancelled() ? 0.0 : termination.RemainingSeconds(); };
   const auto tilt_ok = [&](const SegmentPlan& seg) {
     const double tilt = MaxToolTilt(*seg.trajectory);
     if (tilt <= options_.max_carry_tilt) return true;
@@ -361,7 +376,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
   for (int attempt = 0; attempt < options_.carry_attempts && remaining() > 0.0; ++attempt) {
     std::optional<SegmentPlan> carry;
     if (attempt == 0) {
-      carry = PlanFreeWith(carry_space(), name, q_from, q_to, std::max(1e-3, remaining()), why, warm);
+      carry = PlanFreeWith(carry_space(), name, q_from, q_to, AtLeastAMillisecond(termination), why, warm);
       if (!carry) return std::nullopt;
       if (tilt_ok(*carry)) return carry;
       continue;
@@ -385,7 +400,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanCarry(const std::string& name, 
     std::optional<SegmentPlan> down = PlanLine(name, *q_over, X_over, X_to, why);
     if (!down || (down->q_end - q_to).cwiseAbs().maxCoeff() > 1e-6) continue;
     std::optional<SegmentPlan> across =
-        PlanFreeWith(carry_space(), name, up->q_end, *q_over, std::max(1e-3, remaining()), why);
+        PlanFreeWith(carry_space(), name, up->q_end, *q_over, AtLeastAMillisecond(termination), why);
     if (!across || !tilt_ok(*across)) continue;
     SegmentPlan seg = *across;
     seg.path.clear();  // three motions, not one planner path
@@ -431,17 +446,29 @@ double PickPlacePlanner::MaxToolTilt(const Trajectory& trajectory) const {
 std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                                       const Eigen::VectorXd& q_to, double time_limit_s,
                                                       std::string* why, const WarmStart* warm) {
-  return PlanFreeWith(free_space_, name, q_from, q_to, time_limit_s, why, warm);
+  if (!(time_limit_s > 0.0)) {
+    if (why) *why = name + ": time_limit_s must be > 0";
+    return std::nullopt;
+  }
+  return PlanFreeWith(free_space_, name, q_from, q_to, Termination::After(time_limit_s), why, warm);
+}
+
+std::optional<SegmentPlan> PickPlacePlanner::PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
+                                                      const Eigen::VectorXd& q_to,
+                                                      const Termination& termination, std::string* why,
+                                                      const WarmStart* warm) {
+  return PlanFreeWith(free_space_, name, q_from, q_to, termination, why, warm);
 }
 
 std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner, const std::string& name,
                                                           const Eigen::VectorXd& q_from,
-                                                          const Eigen::VectorXd& q_to, double time_limit_s,
-                                                          std::string* why, const WarmStart* warm) {
+                                                          const Eigen::VectorXd& q_to,
+                                                          const Termination& termination, std::string* why,
+                                                          const WarmStart* warm) {
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(q_from.size());
   const PlanOutcome plan =
-      warm ? planner.PlanFromState(q_from, rest, rest, q_to, options_.method, time_limit_s, warm)
-           : planner.Plan(q_from, q_to, options_.method, time_limit_s);
+      warm ? planner.PlanFromState(q_from, rest, rest, q_to, options_.method, termination, warm)
+           : planner.Plan(q_from, q_to, options_.method, termination);
   if (!plan.ok()) {
     if (why)
       *why = name + ": " + ToString(plan.status) + (plan.message.empty() ? "" : " (" + plan.message + ")");
@@ -460,6 +487,16 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanFreeWith(MotionPlanner& planner
 }
 
 PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double time_limit_s) {
+  if (!(time_limit_s > 0.0)) {
+    PickPlacePlan out;
+    out.status = PickPlaceStatus::kInvalidRequest;
+    out.message = "time_limit_s must be > 0";
+    return out;
+  }
+  return Plan(request, Termination::After(time_limit_s));
+}
+
+PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, const Termination& termination) {
   const auto t0 = Clock::now();
   PickPlacePlan out;
   auto finish = [&](PickPlaceStatus status, std::string message) {
@@ -471,8 +508,15 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
   };
   std::string why;
   if (!request.IsValid(ik_.model().dof(), &why)) return finish(PickPlaceStatus::kInvalidRequest, why);
-  if (!(time_limit_s > 0.0)) return finish(PickPlaceStatus::kInvalidRequest, "time_limit_s must be > 0");
-  auto remaining = [&] { return time_limit_s - Seconds(t0); };
+  if (termination.deadline() == Termination::Clock::time_point::max())
+    return finish(PickPlaceStatus::kInvalidRequest, "the termination has no deadline");
+  auto remaining = [&] { return termination.RemainingSeconds(); };
+  auto stopped = [&]() -> std::optional<PickPlacePlan> {
+    if (termination.Cancelled())
+      return finish(PickPlaceStatus::kCancelled, "cancelled by the caller while planning");
+    if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
+    return std::nullopt;
+  };
 
   const Eigen::Isometry3d X_pregrasp = AlongZ(request.X_base_grasp, -request.approach_distance);
   const Eigen::Isometry3d X_lift = Raised(request.X_base_grasp, request.lift_height);
@@ -491,7 +535,7 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
   if (pre.empty())
     return finish(PickPlaceStatus::kGraspUnreachable, "the pre-grasp pose is " + ik_.last_failure());
   for (const Eigen::VectorXd& q_pre : pre) {
-    if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
+    if (auto stop = stopped()) return *stop;
     if (!free_space_.checker().IsValid(q_pre)) {
       if (reached == kNoFreePregrasp && failure[0].find('(') == std::string::npos)
         failure[0] +=
@@ -510,7 +554,7 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
       return finish(PickPlaceStatus::kPlaceUnreachable, "the pre-place pose is " + ik_.last_failure());
     note(kPlaceFailed, "the pre-place configuration collides on every IK branch");
     for (const Eigen::VectorXd& q_pp : pre_place) {
-      if (remaining() <= 0.0) return finish(PickPlaceStatus::kTimeLimit, "time limit reached while planning");
+      if (auto stop = stopped()) return *stop;
       if (!carry_space().checker().IsValid(q_pp)) {
         if (failure[kPlaceFailed].find('(') == std::string::npos)
           failure[kPlaceFailed] +=
@@ -528,17 +572,21 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
       // Up to this branch's lift configuration and down: out of the container and back in (options).
       WarmStart via;
       via.path = {request.q_start, lift->q_end, q_pre};
-      auto to_pre = PlanFree("to_pregrasp", request.q_start, q_pre, std::max(1e-3, 0.5 * remaining()), &why,
-                             options_.seed_through_lift ? &via : nullptr);
+      auto to_pre = PlanFreeWith(
+          free_space_, "to_pregrasp", request.q_start, q_pre,
+          termination.WithDeadline(Termination::DeadlineAfter(std::max(1e-3, 0.5 * remaining()))), &why,
+          options_.seed_through_lift ? &via : nullptr);
       if (to_pre && options_.seed_through_lift && to_pre->method.rfind("straight-line", 0) != 0)
         to_pre->method = "via lift: " + to_pre->method;
       if (!to_pre) {  // independent of the place branch: try the next pick branch
+        if (termination.Cancelled()) return *stopped();
         note(kFreeSpaceFailed, why);
         break;
       }
       const std::optional<SegmentPlan> transfer =
-          PlanCarry("transfer", lift->q_end, q_pp, std::max(1e-3, remaining()), &why);
+          PlanCarry("transfer", lift->q_end, q_pp, AtLeastAMillisecond(termination), &why);
       if (!transfer) {
+        if (termination.Cancelled()) return *stopped();
         note(kFreeSpaceFailed, why);
         continue;
       }

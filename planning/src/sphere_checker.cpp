@@ -71,6 +71,24 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     : dof_(model.dof()), options_(options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("SphereChecker: " + why);
+  const int num_links = static_cast<int>(model.links().size());
+  BuildBodies(model);
+  BuildSphereGroups(model);
+  BuildLinkBounds(model);
+  BuildSelfPairs(model, disabled_pairs);
+  R_.assign(dof_, Eigen::Matrix3d::Identity());
+  t_.assign(dof_, Eigen::Vector3d::Zero());
+  wx_.assign(num_spheres(), 0.0);
+  wy_.assign(num_spheres(), 0.0);
+  wz_.assign(num_spheres(), 0.0);
+  PlaceBodySpheres(0);
+  BuildLinkRanges(num_links);
+  BuildFloatLayout(num_links);
+  BuildBatchBuffers(num_links);
+  UpdateFloatRadii();
+}
+
+void SphereChecker::BuildBodies(const robot::RobotModel& model) {
   for (int k = 0; k < dof_; ++k) {
     const auto& body = model.bodies()[k];
     BodyFk fk;
@@ -79,8 +97,11 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     fk.prismatic = model.joints()[k].type == robot::JointType::kPrismatic;
     bodies_.push_back(fk);
   }
-  // Spheres grouped by body.
+}
+
+void SphereChecker::BuildSphereGroups(const robot::RobotModel& model) {
   const int groups = dof_ + 1;
+  // Spheres grouped by body.
   std::vector<std::vector<std::pair<int, Eigen::Vector4d>>> by_group(groups);
   const auto& links = model.links();
   for (int l = 0; l < static_cast<int>(links.size()); ++l) {
@@ -115,6 +136,11 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   if (sphere_link_.empty())
     throw std::invalid_argument("SphereChecker: the robot model '" + model.name() +
                                 "' has no collision spheres (use a spherized URDF)");
+}
+
+void SphereChecker::BuildLinkBounds(const robot::RobotModel& model) {
+  const auto& links = model.links();
+  const int groups = dof_ + 1;
   // Bounding sphere of every link's spheres, in its body frame.
   link_centre_.assign(links.size(), Eigen::Vector3d::Zero());
   link_radius_.assign(links.size(), 0.0);
@@ -144,6 +170,11 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     group_links_[link_group_[l]].push_back(l);
     if (link_group_[l] == 0) link_world_[l] = link_centre_[l];
   }
+}
+
+void SphereChecker::BuildSelfPairs(const robot::RobotModel& model,
+                                   const std::vector<robot::LinkPair>& disabled_pairs) {
+  const int groups = dof_ + 1;
   // Self pairs: every sphere pair of every checked link pair, in blocks per link pair, blocks grouped by the
   // later group.
   const auto link_pairs = robot::SelfCollisionCheckPairs(model, disabled_pairs);
@@ -172,16 +203,13 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     }
     block_begin_.push_back(static_cast<int>(blocks_.size()));
   }
-  R_.assign(dof_, Eigen::Matrix3d::Identity());
-  t_.assign(dof_, Eigen::Vector3d::Zero());
-  wx_.assign(num_spheres(), 0.0);
-  wy_.assign(num_spheres(), 0.0);
-  wz_.assign(num_spheres(), 0.0);
-  PlaceBodySpheres(0);
+}
+
+void SphereChecker::BuildLinkRanges(int num_links) {
   // Each link's spheres are contiguous (sorted by group, then link): the self test runs over index ranges.
-  link_sphere_begin_.assign(links.size(), 0);
-  link_sphere_end_.assign(links.size(), 0);
-  for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+  link_sphere_begin_.assign(static_cast<size_t>(num_links), 0);
+  link_sphere_end_.assign(static_cast<size_t>(num_links), 0);
+  for (int l = 0; l < num_links; ++l) {
     int first = -1, count = 0;
     for (int i = 0; i < num_spheres(); ++i)
       if (sphere_link_[i] == l) {
@@ -193,6 +221,10 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     link_sphere_begin_[l] = first;  // converted to the padded layout below
     link_sphere_end_[l] = first + count;
   }
+}
+
+void SphereChecker::BuildFloatLayout(int num_links) {
+  const int groups = dof_ + 1;
   // Single-precision copies (IsValid) in the padded layout.
   fpos_.assign(num_spheres(), 0);
   for (int g = 0; g < groups; ++g) {
@@ -210,7 +242,7 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     }
     fge_.push_back(static_cast<int>(fbx_.size()));
   }
-  for (size_t l = 0; l < links.size(); ++l) {
+  for (size_t l = 0; l < static_cast<size_t>(num_links); ++l) {
     if (link_sphere_end_[l] == link_sphere_begin_[l]) continue;
     link_sphere_end_[l] = fpos_[link_sphere_end_[l] - 1] + 1;
     link_sphere_begin_[l] = fpos_[link_sphere_begin_[l]];
@@ -228,7 +260,7 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
     fgc_y_.push_back(static_cast<float>(c.y()));
     fgc_z_.push_back(static_cast<float>(c.z()));
   }
-  for (size_t l = 0; l < links.size(); ++l) {
+  for (size_t l = 0; l < static_cast<size_t>(num_links); ++l) {
     flc_x_.push_back(static_cast<float>(link_centre_[l].x()));
     flc_y_.push_back(static_cast<float>(link_centre_[l].y()));
     flc_z_.push_back(static_cast<float>(link_centre_[l].z()));
@@ -237,6 +269,10 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
   flw_x_ = flc_x_;  // base-fixed links; the others are placed in IsValid
   flw_y_ = flc_y_;
   flw_z_ = flc_z_;
+}
+
+void SphereChecker::BuildBatchBuffers(int num_links) {
+  const int groups = dof_ + 1;
   // Batch buffers; base-fixed spheres and link bounds are the same in every lane.
   constexpr int L = kBatchLanes;
   bq_.assign(static_cast<size_t>(dof_) * L, 0.0f);
@@ -250,14 +286,13 @@ SphereChecker::SphereChecker(const robot::RobotModel& model,
       bw_[(3 * i + 2) * L + l] = fbz_[i];
     }
   bgc_.assign(3 * L * static_cast<size_t>(groups), 0.0f);
-  blw_.assign(3 * L * links.size(), 0.0f);
-  for (size_t i = 0; i < links.size(); ++i)
+  blw_.assign(3 * L * static_cast<size_t>(num_links), 0.0f);
+  for (size_t i = 0; i < static_cast<size_t>(num_links); ++i)
     for (int l = 0; l < L; ++l) {
       blw_[(3 * i) * L + l] = flc_x_[i];
       blw_[(3 * i + 1) * L + l] = flc_y_[i];
       blw_[(3 * i + 2) * L + l] = flc_z_[i];
     }
-  UpdateFloatRadii();
 }
 
 void SphereChecker::UpdateFloatRadii() {
@@ -622,12 +657,9 @@ inline Lanes PrimitiveD2(const float* ot, const float* rt, const float* p, const
 
 }  // namespace
 
-unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m,
-                                  bool stop_at_first) const {
-  assert(qs.rows() == dof_ && m >= 1 && m <= kL && col + m <= qs.cols());
-  checks_ += static_cast<std::uint64_t>(m);
-  if (base_hits_world_) return 0u;
-  const bool self = options_.self_collision;
+// Forward kinematics of columns [col, col + m) of qs, one per lane (lanes past m repeat the last state):
+// every sphere centre, link bound and body bound in W into the batch buffers.
+void SphereChecker::BatchKinematics(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m) const {
   // Joint values per lane (lanes past m repeat the last state), then every cosine and sine at once.
   for (int k = 0; k < dof_; ++k) {
     Lanes v;
@@ -676,6 +708,15 @@ unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, i
     for (int l : group_links_[g]) PlacePoint(X, flc_x_[l], flc_y_[l], flc_z_[l], &blw_[3 * l * kL]);
     PlacePoint(X, fgc_x_[g], fgc_y_[g], fgc_z_[g], &bgc_[3 * g * kL]);
   }
+}
+
+unsigned SphereChecker::BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m,
+                                  bool stop_at_first) const {
+  assert(qs.rows() == dof_ && m >= 1 && m <= kL && col + m <= qs.cols());
+  checks_ += static_cast<std::uint64_t>(m);
+  if (base_hits_world_) return 0u;
+  const bool self = options_.self_collision;
+  BatchKinematics(qs, col, m);
   // Lanes still in the test: dead[l] = 0, finished lanes +inf (they no longer make a bound "near").
   Lanes dead = Lanes::Zero();
   for (int l = m; l < kL; ++l) dead[l] = std::numeric_limits<float>::infinity();

@@ -38,6 +38,13 @@ ValidationReport ValidateTrajectory(const Trajectory& trajectory, const SphereCh
     return true;
   };
   for (int k = 0; k <= steps; ++k) {
+    if ((k & 63) == 63 && options.termination.Reached()) {
+      r.stopped = true;
+      if (!failed)
+        msg << "stopped at t = " << k / options.rate_hz << " s of " << T << " s (cancelled or out of time)";
+      failed = true;
+      break;
+    }
     const double t = std::min(T, k / options.rate_hz);
     trajectory.Evaluate(t, &q, &qd, &qdd, &qddd);
     ++r.samples;

@@ -5,8 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <thread>
 
 #include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/time_optimal.hpp"
@@ -145,6 +149,48 @@ TEST_F(MotionPlannerTest, SolvesANarrowPassageProblem) {
     EXPECT_LT((q - p.goal).norm(), 1e-9);
     EXPECT_FALSE(out.timings.empty());
   }
+}
+
+// Cancelling from another thread stops a long plan within a few ms: the cage problem with edges checked at
+// 0.3 mrad (70 x finer than the default, so that RRTConnect runs for seconds) is cancelled 20 ms in; the call
+// returns kCancelled, soon after. The bound asserted here is loose (a shared, loaded machine); the latency
+// is printed.
+TEST_F(MotionPlannerTest, CancellingFromAnotherThreadStopsALongPlan) {
+  const MbmProblem p = LoadMbmProblem(kMbm + "/panda/cage_panda/request0002.yaml",
+                                      kMbm + "/panda/cage_panda/scene0002.yaml", robot_.model);
+  PlannerConfig config;
+  config.edge_resolution = 3e-4;
+  MotionPlanner slow(robot_.model, robot_.disabled_pairs, PandaLimits(robot_.model), config);
+  slow.SetWorld(p.world);
+  using Clock = std::chrono::steady_clock;
+  for (PlanMethod method : {PlanMethod::kHcm, PlanMethod::kOmplRrtConnect}) {
+    std::atomic<bool> cancel{false};
+    Clock::time_point cancelled_at;
+    std::thread canceller([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      cancelled_at = Clock::now();
+      cancel = true;
+    });
+    const auto t0 = Clock::now();
+    const PlanOutcome out =
+        slow.Plan(p.start, p.goal, method, Termination::After(60.0, [&cancel] { return cancel.load(); }));
+    const auto returned = Clock::now();
+    canceller.join();
+    ASSERT_EQ(out.status, PlanStatus::kCancelled) << ToString(method) << ": " << out.message;
+    EXPECT_NE(out.message.find("cancelled by the caller after"), std::string::npos) << out.message;
+    EXPECT_FALSE(out.trajectory);
+    const double latency_ms = std::chrono::duration<double, std::milli>(returned - cancelled_at).count();
+    std::printf("%s: cancelled after %.1f ms, returned %.2f ms later\n", ToString(method),
+                std::chrono::duration<double, std::milli>(cancelled_at - t0).count(), latency_ms);
+    EXPECT_LT(latency_ms, 100.0);
+  }
+  // A termination without a deadline is refused; an uncancelled one with a deadline plans as before.
+  EXPECT_EQ(planner_.Plan(p.start, p.goal, PlanMethod::kHcm, Termination()).message,
+            "the termination has no deadline");
+  planner_.SetWorld(p.world);
+  const PlanOutcome ok =
+      planner_.Plan(p.start, p.goal, PlanMethod::kHcm, Termination::After(30.0, [] { return false; }));
+  EXPECT_TRUE(ok.ok()) << ok.message;
 }
 
 // The replanned trajectory starts exactly at the moving state, ends at rest at the goal, passes the 1 kHz

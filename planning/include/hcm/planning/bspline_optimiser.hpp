@@ -67,6 +67,7 @@
 #include <vector>
 
 #include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/termination.hpp"
 #include "hcm/planning/trajectory.hpp"
 
 namespace hcm::planning {
@@ -289,6 +290,12 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
                                     const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
                                     std::chrono::steady_clock::time_point deadline);
+// The same, stopped by `termination` (deadline or the caller's cancellation, polled at every Ipopt
+// iteration).
+OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
+                                    const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
+                                    const std::vector<Eigen::VectorXd>& seed, const OptimiserOptions& options,
+                                    const Termination& termination);
 
 // A moving start and/or a Cartesian goal (OptimiseTrajectory with more than rest-to-rest joint goals).
 struct OptimiserRequest {
@@ -314,5 +321,9 @@ OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const Kinemati
                                     const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
                                     const OptimiserOptions& options,
                                     std::chrono::steady_clock::time_point deadline);
+OptimiserOutcome OptimiseTrajectory(const SphereChecker& checker, const KinematicLimits& limits,
+                                    const Eigen::VectorXd& qmin, const Eigen::VectorXd& qmax,
+                                    const std::vector<Eigen::VectorXd>& seed, const OptimiserRequest& request,
+                                    const OptimiserOptions& options, const Termination& termination);
 
 }  // namespace hcm::planning

@@ -54,6 +54,7 @@
 #include <vector>
 
 #include "hcm/planning/collision_world.hpp"
+#include "hcm/planning/termination.hpp"
 #include "hcm/planning/trajectory.hpp"
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/model.hpp"
@@ -70,6 +71,8 @@ struct ExactValidationOptions {
   // Optional |q̇| bound per joint for skipping samples (see above); empty: every sample is evaluated. Must
   // have one value >= 0 per joint (Validate throws otherwise).
   Eigen::VectorXd speed_bound;
+  // Polled every 16 evaluated samples: once reached, the validation stops with ExactStatus::kStopped.
+  Termination termination;
   bool IsValid(std::string* why) const;
 
   // What the MotionPlanner runs after its sphere-model validation passed at every 1 kHz sample:
@@ -89,6 +92,7 @@ enum class ExactStatus {
   kWorldContact,      // a robot shape touches or penetrates an obstacle (FCL boolean collide)
   kWorldBelowMargin,  // a robot shape is nearer to an obstacle than world_margin, without touching it
   kSelfContact,       // two checked robot links touch
+  kStopped,           // ExactValidationOptions::termination was reached before every sample was covered
 };
 const char* ToString(ExactStatus status);
 

@@ -40,6 +40,7 @@
 #include "hcm/planning/collision_world.hpp"
 #include "hcm/planning/exact_validator.hpp"
 #include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/termination.hpp"
 #include "hcm/planning/trajectory.hpp"
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/model.hpp"
@@ -57,6 +58,7 @@ enum class PlanStatus {
   kValidationFailed,      // a trajectory was found but failed dense validation
   // the sphere model's dense validation passed but the exact-geometry (FCL) validation rejected it
   kExactValidationFailed,
+  kCancelled,  // the caller's cancellation (Termination) stopped the planning; no trajectory
 };
 const char* ToString(PlanStatus status);
 
@@ -194,6 +196,13 @@ class MotionPlanner {
   const KinematicLimits& limits() const;
   const PlannerConfig& config() const;
 
+  // Plans within `termination`: its deadline (no solution by then: kNoSolutionWithinTime) and the caller's
+  // cancellation, polled in every loop that can run long (sampling, simplifier, shortcuts, optimiser
+  // iterations, validations): once it says stop the call returns kCancelled within about one iteration
+  // (a few ms). A Termination without a deadline is a caller mistake (kInvalidRequest).
+  PlanOutcome Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
+                   const Termination& termination);
+  // Plan() within time_limit_s of wall-clock time (> 0), without cancellation.
   PlanOutcome Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
                    double time_limit_s);
 
@@ -239,12 +248,16 @@ class MotionPlanner {
   PlanOutcome PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                             const Eigen::VectorXd& goal, PlanMethod method, double time_limit_s,
                             const WarmStart* warm_start = nullptr);
+  // The same within `termination` (deadline and cancellation, as Plan()).
+  PlanOutcome PlanFromState(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                            const Eigen::VectorXd& goal, PlanMethod method, const Termination& termination,
+                            const WarmStart* warm_start = nullptr);
 
  private:
   // Plan() with an optional previous path to repair as the seed (PlanFromState's warm start), joined where
   // no joint moving along `heading` (optional: the velocity of the interrupted motion) turns back.
   PlanOutcome PlanSeeded(const Eigen::VectorXd& start, const Eigen::VectorXd& goal, PlanMethod method,
-                         double time_limit_s, const std::vector<Eigen::VectorXd>* warm_path,
+                         const Termination& termination, const std::vector<Eigen::VectorXd>* warm_path,
                          const Eigen::VectorXd* heading);
   struct Impl;
   std::unique_ptr<Impl> impl_;

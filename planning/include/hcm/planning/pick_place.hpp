@@ -79,6 +79,7 @@ enum class PickPlaceStatus {
   kPlaceUnreachable,  // no IK branch reaches the pre-place or release pose
   kTransferFailed,    // the free-space motions failed for every branch combination (last planner message)
   kTimeLimit,         // the time limit ran out before a combination succeeded
+  kCancelled,         // the caller's cancellation (Termination) stopped the planning
 };
 const char* ToString(PickPlaceStatus status);
 
@@ -141,6 +142,9 @@ class PickPlacePlanner {
                    PickPlaceOptions options = {});
 
   PickPlacePlan Plan(const PickPlaceRequest& request, double time_limit_s);
+  // Plan() within `termination`: its deadline (kTimeLimit) and the caller's cancellation, passed on to every
+  // motion planned (kCancelled within a few ms of the cancellation).
+  PickPlacePlan Plan(const PickPlaceRequest& request, const Termination& termination);
 
   // One straight TCP line from the configuration q_from (at X_from) to X_to, same branch; nullopt with
   // *why when it leaves the branch, the limits or collides.
@@ -153,6 +157,11 @@ class PickPlacePlanner {
   std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
                                       const Eigen::VectorXd& q_to, double time_limit_s, std::string* why,
                                       const WarmStart* warm = nullptr);
+  // The same within `termination` (deadline and cancellation; *why starts "<name>: cancelled" when it
+  // was cancelled).
+  std::optional<SegmentPlan> PlanFree(const std::string& name, const Eigen::VectorXd& q_from,
+                                      const Eigen::VectorXd& q_to, const Termination& termination,
+                                      std::string* why, const WarmStart* warm = nullptr);
   // A free-space motion that carries a part: as PlanFree, planned again (up to carry_attempts in all, within
   // time_limit_s) while the tool tilts more than max_carry_tilt from down; nullopt with *why otherwise.
   // `warm` seeds the first attempt (as in PlanFree); the up-across-down retries plan cold (their path is
@@ -160,6 +169,10 @@ class PickPlacePlanner {
   std::optional<SegmentPlan> PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
                                        const Eigen::VectorXd& q_to, double time_limit_s, std::string* why,
                                        const WarmStart* warm = nullptr);
+  // The same within `termination` (deadline and cancellation, as PlanFree).
+  std::optional<SegmentPlan> PlanCarry(const std::string& name, const Eigen::VectorXd& q_from,
+                                       const Eigen::VectorXd& q_to, const Termination& termination,
+                                       std::string* why, const WarmStart* warm = nullptr);
   // The largest angle (rad, sampled every 10 ms) between the TCP z axis and base −z along a trajectory.
   double MaxToolTilt(const Trajectory& trajectory) const;
   // The planner for motions that carry the part (the transfer, and PlanCarry): one on the robot model with
@@ -170,8 +183,9 @@ class PickPlacePlanner {
  private:
   std::optional<SegmentPlan> PlanFreeWith(MotionPlanner& planner, const std::string& name,
                                           const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to,
-                                          double time_limit_s, std::string* why,
+                                          const Termination& termination, std::string* why,
                                           const WarmStart* warm = nullptr);
+
   MotionPlanner& carry_space() { return carrying_ ? *carrying_ : free_space_; }
 
   MotionPlanner& free_space_;

@@ -131,7 +131,18 @@ class SphereChecker {
   // Batch test of columns [col, col + m) of qs (m <= kBatchLanes): bit j of the result = column col + j is
   // valid. stop_at_first: return 0 as soon as any lane fails.
   unsigned BatchMask(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m, bool stop_at_first) const;
+  void BatchKinematics(const Eigen::Ref<const Eigen::MatrixXd>& qs, int col, int m) const;
   void UpdateFloatRadii();
+  // The constructor's stages, in order: the bodies' joint frames, the spheres grouped by body (with each
+  // group's bounding sphere), every link's bounding sphere, the self pairs in blocks, the contiguous link
+  // ranges, the single-precision padded layout, the batch buffers.
+  void BuildBodies(const robot::RobotModel& model);
+  void BuildSphereGroups(const robot::RobotModel& model);
+  void BuildLinkBounds(const robot::RobotModel& model);
+  void BuildSelfPairs(const robot::RobotModel& model, const std::vector<robot::LinkPair>& disabled_pairs);
+  void BuildLinkRanges(int num_links);
+  void BuildFloatLayout(int num_links);
+  void BuildBatchBuffers(int num_links);
   void PointGradient(int group, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                      Eigen::Ref<Eigen::VectorXd> g, double sign) const;
 

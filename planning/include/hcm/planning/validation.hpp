@@ -7,6 +7,7 @@
 #include <string>
 
 #include "hcm/planning/sphere_checker.hpp"
+#include "hcm/planning/termination.hpp"
 #include "hcm/planning/trajectory.hpp"
 
 namespace hcm::planning {
@@ -16,11 +17,14 @@ struct ValidationOptions {
   double limit_tolerance = 1e-3;       // relative slack on velocity/acceleration/jerk limits
   double position_tolerance = 1e-9;    // rad, slack on position limits
   bool compute_min_clearance = false;  // exact minimum clearance over the samples (slower)
+  // Polled every 64 samples: once reached, the validation stops (ValidationReport::stopped, not valid).
+  Termination termination;
 };
 
 struct ValidationReport {
   bool valid = false;
-  std::string message;  // empty when valid; otherwise what failed first and when
+  std::string message;   // empty when valid; otherwise what failed first and when
+  bool stopped = false;  // ValidationOptions::termination was reached before every sample was checked
   int samples = 0;
   double first_collision_s = -1.0;   // time of the first sample in collision, -1 if none
   double min_clearance = 0.0;        // m, only with compute_min_clearance (else NaN): min of the two below
