@@ -1,8 +1,9 @@
 // hcm-bench-planning: the planning benchmark on MotionBenchMaker problems (issue 5).
 //
-//   hcm-bench-planning --suite mbm --robot panda|ur5 [--problems DIR] [--limit N] [--time-limit S]
-//                      [--json PATH]
-//   hcm-bench-planning --suite bin [--limit N (problems, default 200)] [--time-limit S] [--set KNOB=VALUE]...
+//   hcm-bench-planning --suite mbm --robot panda|ur5 [--mode fast|quality] [--problems DIR] [--limit N]
+//                      [--time-limit S] [--set KNOB=VALUE]... [--json PATH]
+//   hcm-bench-planning --suite bin [--mode fast|quality] [--limit N (problems, default 200)] [--time-limit S]
+//                      [--set KNOB=VALUE]...
 //                      [--json PATH]
 //
 // DIR is the MBM root (default: datasets/benchmarks/mbm) or one family directory. --limit N takes the
@@ -163,6 +164,15 @@ Stats Summarise(const std::vector<Row>& rows) {
           reduced};
 }
 
+// --mode: the planner preset the knobs then adjust. fast (reactive replanning): PlannerConfig's defaults.
+// quality (a pick's motions, planned while the arm is busy): the knobs that shorten the motion at more CPU,
+// the B-spline optimiser on every seed (the blended timing replaces it when faster) and partial shortcuts.
+void ApplyMode(const std::string& mode, hcm::planning::PlannerConfig* config) {
+  if (mode != "quality") return;
+  config->optimiser_policy = hcm::planning::PlannerConfig::OptimiserPolicy::kAlways;
+  config->partial_shortcut_attempts = 150;
+}
+
 // --set NAME=VALUE: PlannerConfig knobs for experiments (enums by their number), applied in order.
 bool ApplyKnobs(const std::vector<std::string>& knobs, hcm::planning::PlannerConfig* config,
                 std::string* error) {
@@ -215,15 +225,19 @@ bool ApplyKnobs(const std::vector<std::string>& knobs, hcm::planning::PlannerCon
 }
 
 int RunBenchmark(const std::string& suite, const std::string& robot_name, const std::string& problems_dir,
-                 const std::string& json_path, int limit, double time_limit,
+                 const std::string& json_path, int limit, double time_limit, const std::string& mode,
                  const std::vector<std::string>& knobs) {
   if (suite == "bin") {
 #ifdef HCM_BENCH_BIN_SUITE
     nlohmann::json result;
     const int rc = hcm::bench::RunBinSuite(
         limit > 0 ? limit : 200, time_limit,
-        [&](hcm::planning::PlannerConfig* c, std::string* why) { return ApplyKnobs(knobs, c, why); },
+        [&](hcm::planning::PlannerConfig* c, std::string* why) {
+          ApplyMode(mode, c);
+          return ApplyKnobs(knobs, c, why);
+        },
         &result);
+    if (result.contains("summary")) result["summary"]["mode"] = mode;
     if (rc == 0 && !json_path.empty()) {
       std::ofstream out(json_path);
       out << result.dump(1) << "\n";
@@ -258,6 +272,7 @@ int RunBenchmark(const std::string& suite, const std::string& robot_name, const 
   const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
   const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
   hcm::planning::PlannerConfig config;
+  ApplyMode(mode, &config);
   std::string knob_error;
   if (!ApplyKnobs(knobs, &config, &knob_error)) throw std::runtime_error(knob_error);
   hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
@@ -363,6 +378,7 @@ int RunBenchmark(const std::string& suite, const std::string& robot_name, const 
   const double single_checks_per_s = check_count / std::max(single_check_seconds, 1e-12);
   nlohmann::json summary = {
       {"suite", suite},
+      {"mode", mode},
       {"robot", robot_name},
       {"problems", total},
       {"valid", valid},
@@ -455,7 +471,8 @@ int RunBenchmark(const std::string& suite, const std::string& robot_name, const 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string suite = "mbm", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR, json_path;
+  std::string suite = "mbm", mode = "fast", robot_name = "panda", problems_dir = HCM_DEFAULT_MBM_DIR,
+              json_path;
   int limit = 0;
   double time_limit = 2.0;
   std::vector<std::string> knobs;
@@ -464,6 +481,11 @@ int main(int argc, char** argv) {
       "in the default cell (--suite bin).",
       "hcm-bench-planning"};
   app.add_option("--suite", suite, "mbm or bin")->check(CLI::IsMember({"mbm", "bin"}))->capture_default_str();
+  app.add_option("--mode", mode,
+                 "planner preset: fast (PlannerConfig defaults) or quality (optimiser on every seed, partial "
+                 "shortcuts); --set adjusts it")
+      ->check(CLI::IsMember({"fast", "quality"}))
+      ->capture_default_str();
   app.add_option("--robot", robot_name, "panda or ur5 (mbm suite)")
       ->check(CLI::IsMember({"panda", "ur5"}))
       ->capture_default_str();
@@ -477,6 +499,6 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_path, "write the results as JSON");
   if (const auto rc = hcm::bench::ParseCommandLine(app, argc, argv)) return *rc;
   return hcm::bench::RunReportingErrors("hcm-bench-planning", [&] {
-    return RunBenchmark(suite, robot_name, problems_dir, json_path, limit, time_limit, knobs);
+    return RunBenchmark(suite, robot_name, problems_dir, json_path, limit, time_limit, mode, knobs);
   });
 }

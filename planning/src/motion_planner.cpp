@@ -970,7 +970,9 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const 
                                       const std::vector<Eigen::VectorXd>* warm_path,
                                       const Eigen::VectorXd* heading) {
   Impl& im = *impl_;
-  SeededQuery q{start_given, goal, method, termination, warm_path, heading, Clock::now()};
+  SeededQuery q{start_given, goal,         method,       termination,
+                warm_path,   heading,      Clock::now(), method == PlanMethod::kHcm,
+                im.limits,   PlanOutcome{}};
   // A start at a joint limit may come back from the timing of the motion that ended there a rounding error
   // outside it (-1e-17): within 1e-9 it counts as at the limit.
   if (q.start.size() == im.qmin.size())
@@ -981,9 +983,7 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const 
   if (auto failure = im.CheckRequest(q)) return Finish(&q, failure->status, failure->message);
   MarginGuard guard;
   if (auto failure = im.CheckEndpoints(&q, &guard)) return Finish(&q, failure->status, failure->message);
-  q.hcm = method == PlanMethod::kHcm;
   // kHcm times its motions with reduced jerk limits (validation checks the full ones).
-  q.timing_limits = im.limits;
   if (q.hcm) q.timing_limits.jerk *= im.config.jerk_fraction;
   PlanOutcome& out = q.out;
   // kHcm plans again from a new seed when even the polyline fails validation (up to kSeedAttempts).
