@@ -165,11 +165,11 @@ Stats Summarise(const std::vector<Row>& rows) {
 }
 
 // --mode: the planner preset the knobs then adjust. fast (reactive replanning): PlannerConfig's defaults.
-// quality (a pick's motions, planned while the arm is busy): the knobs that shorten the motion at more CPU,
-// the B-spline optimiser on every seed (the blended timing replaces it when faster) and partial shortcuts.
+// quality (a pick's motions, planned while the arm is busy): 150 partial shortcuts, the knob that shortens
+// the motion for a little more CPU. (The optimiser on every seed, optimiser_policy=1, costs ~10x the CPU
+// and did not shorten the motions: the blended timing beats its curve.)
 void ApplyMode(const std::string& mode, hcm::planning::PlannerConfig* config) {
   if (mode != "quality") return;
-  config->optimiser_policy = hcm::planning::PlannerConfig::OptimiserPolicy::kAlways;
   config->partial_shortcut_attempts = 150;
 }
 
@@ -482,8 +482,8 @@ int main(int argc, char** argv) {
       "hcm-bench-planning"};
   app.add_option("--suite", suite, "mbm or bin")->check(CLI::IsMember({"mbm", "bin"}))->capture_default_str();
   app.add_option("--mode", mode,
-                 "planner preset: fast (PlannerConfig defaults) or quality (optimiser on every seed, partial "
-                 "shortcuts); --set adjusts it")
+                 "planner preset: fast (PlannerConfig defaults) or quality (150 partial shortcuts); --set "
+                 "adjusts it")
       ->check(CLI::IsMember({"fast", "quality"}))
       ->capture_default_str();
   app.add_option("--robot", robot_name, "panda or ur5 (mbm suite)")

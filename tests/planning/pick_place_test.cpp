@@ -97,6 +97,29 @@ TEST_F(PickPlaceTest, SixSegmentsChainAndTheLinesAreStraight) {
   EXPECT_NEAR(Tcp(plan.Find("lift")->q_end).z(), 0.03 + request.lift_height, 1e-6);
 }
 
+// The caller's cancellation stops the planning: at once when it is set before the call, and partway (here
+// after its 40th poll, inside a free-space motion) with kCancelled and no segments; PlanFree says so too.
+TEST_F(PickPlaceTest, CancellationStopsThePlanning) {
+  PickPlacePlanner pp(planner_, line_checker_, ik_);
+  PickPlaceRequest request;
+  request.q_start = q_start_;
+  request.X_base_grasp = Down(0.5, 0.1, 0.03);
+  request.X_base_release = Down(0.5, -0.2, 0.06);
+  PickPlacePlan plan = pp.Plan(request, Termination::After(5.0, [] { return true; }));
+  EXPECT_EQ(plan.status, PickPlaceStatus::kCancelled);
+  EXPECT_EQ(plan.message, "cancelled by the caller while planning");
+  EXPECT_STREQ(ToString(plan.status), "cancelled");
+  int polls = 0;
+  plan = pp.Plan(request, Termination::After(5.0, [&polls] { return ++polls > 40; }));
+  EXPECT_EQ(plan.status, PickPlaceStatus::kCancelled) << plan.message;
+  EXPECT_TRUE(plan.segments.empty());
+  std::string why;
+  EXPECT_FALSE(pp.PlanFree("to_observe", q_start_, q_start_ + Eigen::VectorXd::Constant(6, 0.3),
+                           Termination::After(5.0, [] { return true; }), &why));
+  EXPECT_EQ(why.rfind("to_observe: cancelled", 0), 0u) << why;
+  EXPECT_TRUE(pp.Plan(request, Termination::After(5.0, [] { return false; })).ok());
+}
+
 TEST_F(PickPlaceTest, UnreachableAndBlockedAreNamed) {
   PickPlacePlanner pp(planner_, line_checker_, ik_);
   PickPlaceRequest request;
