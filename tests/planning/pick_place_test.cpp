@@ -39,6 +39,14 @@ class PickPlaceTest : public testing::Test {
     X.translation() = Eigen::Vector3d(x, y, z);
     return X;
   }
+  // From q_start_, grasping and releasing with the TCP straight down at the given points.
+  PickPlaceRequest DownRequest(const Eigen::Vector3d& grasp, const Eigen::Vector3d& release) const {
+    PickPlaceRequest request;
+    request.q_start = q_start_;
+    request.X_base_grasp = Down(grasp.x(), grasp.y(), grasp.z());
+    request.X_base_release = Down(release.x(), release.y(), release.z());
+    return request;
+  }
   Eigen::Vector3d Tcp(const Eigen::VectorXd& q) {
     robot::RobotData data(model_);
     robot::ForwardKinematics(model_, data, q);
@@ -101,10 +109,7 @@ TEST_F(PickPlaceTest, SixSegmentsChainAndTheLinesAreStraight) {
 // after its 40th poll, inside a free-space motion) with kCancelled and no segments; PlanFree says so too.
 TEST_F(PickPlaceTest, CancellationStopsThePlanning) {
   PickPlacePlanner pp(planner_, line_checker_, ik_);
-  PickPlaceRequest request;
-  request.q_start = q_start_;
-  request.X_base_grasp = Down(0.5, 0.1, 0.03);
-  request.X_base_release = Down(0.5, -0.2, 0.06);
+  const PickPlaceRequest request = DownRequest({0.5, 0.1, 0.03}, {0.5, -0.2, 0.06});
   PickPlacePlan plan = pp.Plan(request, Termination::After(5.0, [] { return true; }));
   EXPECT_EQ(plan.status, PickPlaceStatus::kCancelled);
   EXPECT_EQ(plan.message, "cancelled by the caller while planning");
@@ -198,10 +203,7 @@ TEST_F(PickPlaceTest, TransferThatTiltsTheToolTooFarFails) {
 // and each such line is faster than the polyline resting at every waypoint.
 TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
   PickPlacePlanner pp(planner_, line_checker_, ik_);
-  PickPlaceRequest request;
-  request.q_start = q_start_;
-  request.X_base_grasp = Down(0.45, 0.25, 0.03);
-  request.X_base_release = Down(0.35, -0.35, 0.06);
+  PickPlaceRequest request = DownRequest({0.45, 0.25, 0.03}, {0.35, -0.35, 0.06});
   request.lift_height = 0.25;
   request.place_distance = 0.2;
   const PickPlacePlan plan = pp.Plan(request, 5.0);
