@@ -39,6 +39,14 @@ class PickPlaceTest : public testing::Test {
     X.translation() = Eigen::Vector3d(x, y, z);
     return X;
   }
+  // From q_start_, grasping and releasing with the TCP straight down at the given points.
+  PickPlaceRequest DownRequest(const Eigen::Vector3d& grasp, const Eigen::Vector3d& release) const {
+    PickPlaceRequest request;
+    request.q_start = q_start_;
+    request.X_base_grasp = Down(grasp.x(), grasp.y(), grasp.z());
+    request.X_base_release = Down(release.x(), release.y(), release.z());
+    return request;
+  }
   Eigen::Vector3d Tcp(const Eigen::VectorXd& q) {
     robot::RobotData data(model_);
     robot::ForwardKinematics(model_, data, q);
@@ -95,6 +103,26 @@ TEST_F(PickPlaceTest, SixSegmentsChainAndTheLinesAreStraight) {
   }
   // The lift goes straight up by lift_height.
   EXPECT_NEAR(Tcp(plan.Find("lift")->q_end).z(), 0.03 + request.lift_height, 1e-6);
+}
+
+// The caller's cancellation stops the planning: at once when it is set before the call, and partway (here
+// after its 40th poll, inside a free-space motion) with kCancelled and no segments; PlanFree says so too.
+TEST_F(PickPlaceTest, CancellationStopsThePlanning) {
+  PickPlacePlanner pp(planner_, line_checker_, ik_);
+  const PickPlaceRequest request = DownRequest({0.5, 0.1, 0.03}, {0.5, -0.2, 0.06});
+  PickPlacePlan plan = pp.Plan(request, Termination::After(5.0, [] { return true; }));
+  EXPECT_EQ(plan.status, PickPlaceStatus::kCancelled);
+  EXPECT_EQ(plan.message, "cancelled by the caller while planning");
+  EXPECT_STREQ(ToString(plan.status), "cancelled");
+  int polls = 0;
+  plan = pp.Plan(request, Termination::After(5.0, [&polls] { return ++polls > 40; }));
+  EXPECT_EQ(plan.status, PickPlaceStatus::kCancelled) << plan.message;
+  EXPECT_TRUE(plan.segments.empty());
+  std::string why;
+  EXPECT_FALSE(pp.PlanFree("to_observe", q_start_, q_start_ + Eigen::VectorXd::Constant(6, 0.3),
+                           Termination::After(5.0, [] { return true; }), &why));
+  EXPECT_EQ(why.rfind("to_observe: cancelled", 0), 0u) << why;
+  EXPECT_TRUE(pp.Plan(request, Termination::After(5.0, [] { return false; })).ok());
 }
 
 TEST_F(PickPlaceTest, UnreachableAndBlockedAreNamed) {
@@ -175,10 +203,7 @@ TEST_F(PickPlaceTest, TransferThatTiltsTheToolTooFarFails) {
 // and each such line is faster than the polyline resting at every waypoint.
 TEST_F(PickPlaceTest, BlendedLinesStayOnTheLineWithinTheLimits) {
   PickPlacePlanner pp(planner_, line_checker_, ik_);
-  PickPlaceRequest request;
-  request.q_start = q_start_;
-  request.X_base_grasp = Down(0.45, 0.25, 0.03);
-  request.X_base_release = Down(0.35, -0.35, 0.06);
+  PickPlaceRequest request = DownRequest({0.45, 0.25, 0.03}, {0.35, -0.35, 0.06});
   request.lift_height = 0.25;
   request.place_distance = 0.2;
   const PickPlacePlan plan = pp.Plan(request, 5.0);
