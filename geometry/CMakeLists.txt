@@ -1,6 +1,6 @@
 # hcm::geometry — triangle meshes, mesh file I/O (PLY, OFF; STL, OBJ, DAE through Assimp), procedural
-# primitives and part shapes, ray intersection. Public headers need Eigen only (Assimp stays private);
-# shared by hw_sim, perception, planning and the robot model.
+# primitives and part shapes, ray intersection, pinhole camera intrinsics. Public headers need Eigen only
+# (Assimp stays private); shared by hw_sim, perception, planning and the robot model.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(assimp 5 REQUIRED CONFIG)
 
@@ -12,5 +12,6 @@ hcm_add_module(geometry
     src/primitives.cpp
     src/ray.cpp
     src/random.cpp
+    src/camera_intrinsics.cpp
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS assimp::assimp)

@@ -60,7 +60,7 @@ perception::DepthCapture ReadDepthCapture(const std::string& depth_png, const st
   }
   if (image.bit_depth != 16) Fail(depth_png, "expected a 16-bit depth PNG (depth in mm x depth_scale)");
   perception::DepthCapture capture;
-  perception::Intrinsics& k = capture.intrinsics;
+  geometry::CameraIntrinsics& k = capture.intrinsics;
   if (cam.contains("cam_K")) {
     if (!cam["cam_K"].is_array() || cam["cam_K"].size() != 9)
       Fail(camera_json, "'cam_K': expected 9 numbers");
@@ -153,7 +153,7 @@ CloudCapture ReadCloudCapture(const std::string& cloud_ply, double unit_scale) {
   const double angular_area = 4 * std::max(max_tx, 1e-3) * std::max(max_ty, 1e-3);
   double f = std::sqrt(static_cast<double>(in_S.size()) / angular_area);
   f = std::min(f, 1000.0 / std::max(max_tx, max_ty));  // at most 2048 px a side
-  perception::Intrinsics& k = out.capture.intrinsics;
+  geometry::CameraIntrinsics& k = out.capture.intrinsics;
   k.width = std::max(64, static_cast<int>(std::ceil(2 * f * max_tx)) + 8);
   k.height = std::max(64, static_cast<int>(std::ceil(2 * f * max_ty)) + 8);
   k.fx = k.fy = f;

@@ -63,7 +63,7 @@ Eigen::AlignedBox3d SeenBox(const perception::DepthCapture& capture) {
 
 void DrawOverlay(const perception::DepthCapture& capture, const perception::WorkpieceModel& model,
                  const perception::DetectionReport& report, const std::string& path) {
-  const perception::Intrinsics& k = capture.intrinsics;
+  const geometry::CameraIntrinsics& k = capture.intrinsics;
   report::Canvas c(k.width, k.height, report::colors::kBlack);
   float lo = std::numeric_limits<float>::infinity(), hi_depth = 0;
   for (float d : capture.depth)

@@ -38,13 +38,7 @@ class SimDepthSource final : public perception::DepthSource {
     if (world_mutex_) lock = std::unique_lock<std::mutex>(*world_mutex_);
     world_.Capture(camera_, &frame_);
     perception::DepthCapture out;
-    const hw_sim::CameraIntrinsics& k = world_.camera(camera_).intrinsics();
-    out.intrinsics.fx = k.fx;
-    out.intrinsics.fy = k.fy;
-    out.intrinsics.cx = k.cx;
-    out.intrinsics.cy = k.cy;
-    out.intrinsics.width = k.width;
-    out.intrinsics.height = k.height;
+    out.intrinsics = world_.camera(camera_).intrinsics();
     out.X_WS = frame_.X_WC;
     out.depth = frame_.depth.data;
     return hi::CallResult<perception::DepthCapture>::Ok(std::move(out));

@@ -122,6 +122,10 @@ struct Tally {
       distractor_fp = 0;
   std::vector<double> transfer_mm, g_score, g_success;
   int grasp_offered = 0, grasp_clear = 0;
+  // Accepted estimates turned more than 30° from the nearest target of their type (centres within a
+  // diameter), under the best symmetry; and every false positive, for the report.
+  int flipped = 0;
+  json false_positives = json::array();
   int dis_scenes = 0, dis_ok = 0, dis_refusals_ok = 0, dis_place_exists = 0, dis_place_ok = 0;
   std::vector<double> dis_conf;
   std::vector<bool> dis_correct;
@@ -167,6 +171,7 @@ class EvaluationRun {
 
  private:
   void Scene(int scene_id, int done) {
+    scene_id_ = scene_id;
     const fs::path sdir = ds_.SceneDir(split_, scene_id);
     json scene_hcm = json::object();
     if (fs::exists(sdir / "scene_hcm.json")) {
@@ -186,6 +191,10 @@ class EvaluationRun {
   void BinImage(int scene_id, int done, const BopImage& im, const ImageInput& in);
   std::vector<Estimate> Estimates(int scene_id, const BopImage& im, const ImageInput& in,
                                   const std::set<int>& target_ids);
+  template <typename Visib>
+  void CountMisregistration(const MetricModel& mm, const Estimate& e, const BopImage& im,
+                            const std::vector<int>& gi, const Visib& visib, int match,
+                            const std::string& cls);
   void MatchObject(int obj, const BopImage& im, const ImageInput& in, const std::vector<Estimate>& est,
                    const std::string& clutter, bool is_empty, bool has_distractor,
                    std::vector<int>* est_match, std::vector<bool>* gt_found);
@@ -194,7 +203,7 @@ class EvaluationRun {
   void Draw(int scene_id, int done, const BopImage& im, const ImageInput& in, const std::string& clutter,
             const std::set<int>& target_ids, const std::vector<Estimate>& est,
             const std::vector<int>& est_match, const std::vector<bool>& gt_found);
-  std::vector<float> RenderAlone(int obj, const Eigen::Isometry3d& X_CM, const hw_sim::CameraIntrinsics& k,
+  std::vector<float> RenderAlone(int obj, const Eigen::Isometry3d& X_CM, const geometry::CameraIntrinsics& k,
                                  std::array<int, 4>* box);
   json DetectionJson() const;
   EvalSummary Summarise();
@@ -212,13 +221,14 @@ class EvaluationRun {
   std::vector<int> scene_ids_;
   hw_sim::DepthRenderer renderer_;
   Tally t_;
+  int scene_id_ = -1;  // the scene being scored
   std::vector<BopResult> results_;
   std::vector<SceneDrawing> drawings_;
 };
 
 // Renders one object alone: its depth image and the pixel box [u0, v0, u1, v1) it covers.
 std::vector<float> EvaluationRun::RenderAlone(int obj, const Eigen::Isometry3d& X_CM,
-                                              const hw_sim::CameraIntrinsics& k, std::array<int, 4>* box) {
+                                              const geometry::CameraIntrinsics& k, std::array<int, 4>* box) {
   hw_sim::RenderedFrame f;
   const hw_sim::SceneObject o{shared_meshes_.at(obj), X_CM, 1};
   renderer_.Render(k, Eigen::Isometry3d::Identity(), std::span<const hw_sim::SceneObject>(&o, 1), &f);
@@ -328,6 +338,32 @@ std::vector<Estimate> EvaluationRun::Estimates(int scene_id, const BopImage& im,
   return est;
 }
 
+// An accepted estimate against its matched target, or (a false positive) the target of its type whose
+// centre is nearest, within a diameter: a rotation error over 30° under the best symmetry is a flipped pose.
+template <typename Visib>
+void EvaluationRun::CountMisregistration(const MetricModel& mm, const Estimate& e, const BopImage& im,
+                                         const std::vector<int>& gi, const Visib& visib, int match,
+                                         const std::string& cls) {
+  int nearest = match;
+  double best = kInf;
+  for (std::size_t b = 0; match < 0 && b < gi.size(); ++b) {
+    const double dist = (e.X_CM.translation() - im.gt[gi[b]].X_CM.translation()).norm();
+    if (visib(static_cast<int>(b)) >= 0.1 && dist < mm.diameter && dist < best)
+      best = dist, nearest = static_cast<int>(b);
+  }
+  std::optional<PoseErrors> pe;
+  if (nearest >= 0) pe = ComputeErrors(mm, nullptr, e.X_CM, im.gt[gi[nearest]].X_CM);
+  if (pe && pe->rotation_deg > 30.0) ++t_.flipped;
+  if (match >= 0) return;
+  json fp = {{"scene_id", scene_id_}, {"im_id", im.im_id}, {"class", cls}, {"score", e.score}};
+  if (pe) {
+    fp["rotation_deg"] = pe->rotation_deg;
+    fp["translation_mm"] = pe->translation * 1e3;
+    fp["mssd_mm"] = pe->mssd * 1e3;
+  }
+  t_.false_positives.push_back(fp);
+}
+
 // Matches the estimates of one object id to its ground truths and counts every pose metric.
 void EvaluationRun::MatchObject(int obj, const BopImage& im, const ImageInput& in,
                                 const std::vector<Estimate>& est, const std::string& clutter, bool is_empty,
@@ -342,15 +378,13 @@ void EvaluationRun::MatchObject(int obj, const BopImage& im, const ImageInput& i
   const MetricModel& mm = ds_.metric_model(obj);
   const double d = mm.diameter;
   const double cap_mssd = std::max(0.5 * d, 0.010);
-  const PinholeK K{im.camera.fx, im.camera.fy, im.camera.cx, im.camera.cy};
+  const geometry::CameraIntrinsics& K = in.cap.intrinsics;
   const double px_scale = in.width / 640.0;
   std::vector<std::vector<double>> e_mssd(ei.size(), std::vector<double>(gi.size(), kInf));
   auto e_mspd = e_mssd, e_adds = e_mssd;
   std::vector<double> scores;
   // VSD needs each object rendered alone at both poses (δ = 15 mm, τ = 0.05…0.5·d).
-  hw_sim::CameraIntrinsics intr;
-  intr.fx = im.camera.fx, intr.fy = im.camera.fy, intr.cx = im.camera.cx, intr.cy = im.camera.cy;
-  intr.width = in.width, intr.height = static_cast<int>(in.cap.depth.size()) / in.width;
+  const geometry::CameraIntrinsics& intr = in.cap.intrinsics;
   std::vector<double> taus;
   for (double f : kArFractions) taus.push_back(f * d);
   std::vector<std::vector<float>> gt_depth(gi.size()), est_depth(ei.size());
@@ -409,6 +443,7 @@ void EvaluationRun::MatchObject(int obj, const BopImage& im, const ImageInput& i
       if (has_distractor) ++t_.distractor_fp;
       if (is_empty) ++t_.empty_false;
     }
+    CountMisregistration(mm, est[ei[a]], im, gi, visib, tp ? m : -1, cls);
   }
   t_.adds_tp += count_matches(e_adds, 0.1 * d);
   t_.mssd5_tp += count_matches(e_mssd, 0.005);
@@ -502,7 +537,7 @@ void EvaluationRun::Draw(int scene_id, int done, const BopImage& im, const Image
   sd.depth = in.cap.depth;
   sd.width = in.width;
   sd.height = static_cast<int>(in.cap.depth.size()) / in.width;
-  sd.K = PinholeK{im.camera.fx, im.camera.fy, im.camera.cx, im.camera.cy};
+  sd.K = in.cap.intrinsics;
   for (std::size_t e = 0; e < est.size(); ++e) {
     DrawnPose p;
     p.mesh = &ds_.mesh(est[e].obj_id);
@@ -543,6 +578,8 @@ json EvaluationRun::DetectionJson() const {
               {"targets_visib_ge_0.5", t_.targets_05},
               {"tp", t_.all.tp},
               {"fp", t_.all.fp},
+              {"flipped_poses", t_.flipped},
+              {"false_positives", t_.false_positives},
               {"empty_bins", {{"images", t_.empty_scenes}, {"false_detections", t_.empty_false}}},
               {"distractor_bins", {{"images", t_.distractor_scenes}, {"false_positives", t_.distractor_fp}}}};
   for (const auto& [k, c] : t_.by_class) det["by_class"][k] = c.Json();

@@ -143,7 +143,7 @@ double Mssd(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eige
   });
 }
 
-double Mspd(const MetricModel& model, const PinholeK& K, const Eigen::Isometry3d& X_est,
+double Mspd(const MetricModel& model, const geometry::CameraIntrinsics& K, const Eigen::Isometry3d& X_est,
             const Eigen::Isometry3d& X_gt, double cap) {
   std::vector<Eigen::Vector2d> gt_px(model.vertices.size());
   auto project = [&](const Eigen::Vector3d& p) {
@@ -204,7 +204,7 @@ double RotationAngleDeg(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) 
   return std::acos(c) * 180.0 / M_PI;
 }
 
-PoseErrors ComputeErrors(const MetricModel& model, const PinholeK* K, const Eigen::Isometry3d& X_est,
+PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K, const Eigen::Isometry3d& X_est,
                          const Eigen::Isometry3d& X_gt) {
   PoseErrors e;
   const MetricModel& m = model;

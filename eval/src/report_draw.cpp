@@ -18,7 +18,7 @@ namespace colors = report::colors;
 
 namespace {
 
-std::optional<Eigen::Vector2d> Project(const PinholeK& K, const Eigen::Vector3d& p) {
+std::optional<Eigen::Vector2d> Project(const geometry::CameraIntrinsics& K, const Eigen::Vector3d& p) {
   if (p.z() <= 1e-6) return std::nullopt;
   return Eigen::Vector2d(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
 }

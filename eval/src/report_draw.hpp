@@ -27,7 +27,7 @@ struct SceneDrawing {
   std::string title;
   std::vector<float> depth;
   int width = 0, height = 0;
-  PinholeK K;
+  geometry::CameraIntrinsics K;
   std::vector<DrawnPose> poses;
 };
 

@@ -94,7 +94,7 @@ DepthNoise::DepthNoise(DepthNoiseConfig config) : config_(config) {
   if (!config_.IsValid(&why)) throw std::invalid_argument("DepthNoiseConfig: " + why);
 }
 
-void DepthNoise::Apply(const CameraIntrinsics& k, const RenderedFrame& ideal, geometry::Rng& rng,
+void DepthNoise::Apply(const geometry::CameraIntrinsics& k, const RenderedFrame& ideal, geometry::Rng& rng,
                        DepthImage* out) {
   const int w = ideal.depth.width, h = ideal.depth.height;
   if (w != k.width || h != k.height || ideal.cos_incidence.width != w || ideal.cos_incidence.height != h) {

@@ -26,7 +26,7 @@ DepthRenderer::DepthRenderer(RenderOptions options) : options_(options) {
   if (!options_.IsValid(&why)) throw std::invalid_argument("DepthRenderer: " + why);
 }
 
-void DepthRenderer::Render(const CameraIntrinsics& intrinsics, const Eigen::Isometry3d& X_WC,
+void DepthRenderer::Render(const geometry::CameraIntrinsics& intrinsics, const Eigen::Isometry3d& X_WC,
                            std::span<const SceneObject> scene, RenderedFrame* out) {
   std::string why;
   if (!intrinsics.IsValid(&why)) throw std::invalid_argument("DepthRenderer::Render: intrinsics: " + why);

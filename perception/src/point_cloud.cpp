@@ -10,21 +10,11 @@
 
 namespace hcm::perception {
 
-bool Intrinsics::IsValid(std::string* why) const {
-  auto fail = [&](const std::string& m) {
-    if (why) *why = m;
-    return false;
-  };
-  if (!std::isfinite(fx) || !std::isfinite(fy) || fx <= 0 || fy <= 0)
-    return fail("intrinsics: fx, fy must be finite and > 0");
-  if (!std::isfinite(cx) || !std::isfinite(cy)) return fail("intrinsics: cx, cy must be finite");
-  if (width < 1 || height < 1 || width > 16384 || height > 16384)
-    return fail("intrinsics: width and height must be in [1, 16384]");
-  return true;
-}
-
 bool DepthCapture::IsValid(std::string* why, bool nan_is_no_return) const {
-  if (!intrinsics.IsValid(why)) return false;
+  if (!intrinsics.IsValid(why)) {
+    if (why) *why = "intrinsics: " + *why;
+    return false;
+  }
   const std::size_t expected =
       static_cast<std::size_t>(intrinsics.width) * static_cast<std::size_t>(intrinsics.height);
   if (depth.size() != expected) {
@@ -57,7 +47,7 @@ bool DepthCapture::IsValid(std::string* why, bool nan_is_no_return) const {
 
 PointCloud BackProject(const DepthCapture& capture, int stride, bool with_normals, double max_depth) {
   PointCloud out;
-  const Intrinsics& k = capture.intrinsics;
+  const geometry::CameraIntrinsics& k = capture.intrinsics;
   const int w = k.width, h = k.height;
   stride = std::max(1, stride);
   auto depth_at = [&](int u, int v) -> double {

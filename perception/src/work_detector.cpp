@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "hcm/perception/detection_stages.hpp"
 #include "kd_tree.hpp"
 #include "nearest_grid.hpp"
 #include "ppf.hpp"
@@ -116,13 +117,6 @@ struct TypeModel {
   double radius = 0.0;
 };
 
-struct VerifyResult {
-  int facing = 0, supported = 0, violated = 0;
-  bool cut = false;  // stopped early: the score cannot exceed `beat` (see Verify)
-  double support_ratio = 0.0;
-  double visible_fraction = 0.0;
-};
-
 }  // namespace
 
 struct WorkDetector::Impl {
@@ -170,26 +164,21 @@ void WorkDetector::Prepare(const std::vector<std::uint64_t>& type_ids) {
     if (const WorkpieceModel* m = registry_->Find(id)) impl_->Get(*m, config_);
 }
 
-namespace {
-
-// Projection test over every `stride`-th dense sample, or over the samples in `subset` when given (its
-// indices must include every sample of the stride that faces the sensor at X_SM, see CanFace). With `beat`,
-// the test stops (cut = true, counts partial) as soon as the score supported − 2 × violated can no longer
-// exceed it, even if every sample left were supported.
-VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap, double tol,
-                    int stride, const std::vector<int>* subset = nullptr,
-                    double beat = -std::numeric_limits<double>::infinity()) {
-  VerifyResult v;
-  const Intrinsics& k = cap.intrinsics;
-  const std::size_t n_samples = subset ? subset->size() : (tm.dense_points.size() + stride - 1) / stride;
+ProjectionCheck CheckProjection(const std::vector<Eigen::Vector3d>& points_M,
+                                const std::vector<Eigen::Vector3d>& normals_M, const Eigen::Isometry3d& X_SM,
+                                const DepthCapture& cap, double tol, int stride,
+                                const std::vector<int>* subset, double beat) {
+  ProjectionCheck v;
+  const geometry::CameraIntrinsics& k = cap.intrinsics;
+  const std::size_t n_samples = subset ? subset->size() : (points_M.size() + stride - 1) / stride;
   for (std::size_t s = 0; s < n_samples; ++s) {
     if (v.supported - 2.0 * v.violated + static_cast<double>(n_samples - s) <= beat) {
       v.cut = true;
       return v;
     }
     const std::size_t i = subset ? static_cast<std::size_t>((*subset)[s]) : s * stride;
-    const Eigen::Vector3d p = X_SM * tm.dense_points[i];
-    const Eigen::Vector3d n = X_SM.linear() * tm.dense_normals[i];
+    const Eigen::Vector3d p = X_SM * points_M[i];
+    const Eigen::Vector3d n = X_SM.linear() * normals_M[i];
     if (p.z() <= 0 || n.dot(-p) / p.norm() < 0.1) continue;
     const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
     const int w = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
@@ -209,94 +198,13 @@ VerifyResult Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const De
   return v;
 }
 
-// Render-and-compare in the image plane: surface registration cannot see a part's outline, so a pose can
-// slide along a flat face (or a cylinder's axis), or turn about the viewing ray, until the model overhangs
-// the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
-// about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
-// projection test (supported − 2 × violated samples); the best pose is kept.
-//
-// The candidates of one block (shifts ≤ `shift`, turns ≤ `turn` about the part's centre) are scored on the
-// samples that can face the sensor at any of them (CanFace): the same scores with fewer projections.
-std::vector<int> CanFace(const TypeModel& tm, const Eigen::Isometry3d& X, int stride, double turn,
-                         double shift) {
-  std::vector<int> out;
-  const double disp = shift + turn * tm.radius;  // how far any sample can move
-  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
-    const Eigen::Vector3d p = X * tm.dense_points[i];
-    const double r = p.norm();
-    if (r <= disp + 1e-3) {
-      out.push_back(static_cast<int>(i));
-      continue;
-    }
-    // The normal turns by ≤ turn, the viewing direction by ≤ asin(disp / r) ≤ disp / (r − disp): the
-    // facing cosine changes by at most their sum.
-    const double margin = turn + disp / (r - disp) + 1e-3;
-    if ((X.linear() * tm.dense_normals[i]).dot(-p) / r >= 0.1 - margin) out.push_back(static_cast<int>(i));
-  }
-  return out;
-}
-
-Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
-                                    const DepthCapture& cap, double tol) {
-  std::vector<int> subset;
-  // A candidate's score, or −∞ once it is clear that it does not beat the best so far (only strictly
-  // higher scores move the pose, so the cut changes no result).
-  double best_score = -std::numeric_limits<double>::infinity();
-  auto score = [&](const Eigen::Isometry3d& X) {
-    const VerifyResult v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset, best_score);
-    return v.cut ? -std::numeric_limits<double>::infinity() : v.supported - 2.0 * v.violated;
-  };
-  Eigen::Isometry3d best = X_SM;
-  best_score = score(best);
-  for (int round = 0; round < 2; ++round) {
-    const double round_start_score = best_score;
-    const Eigen::Vector3d c = best * tm.center;
-    const Eigen::Vector3d ray = c.normalized();
-    const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
-    for (const double step : {0.002, 0.001}) {
-      const int n = step > 0.0015 ? 3 : 1;
-      const Eigen::Isometry3d centre = best;
-      subset = CanFace(tm, centre, 3, 0.0, std::sqrt(2.0) * n * step);
-      for (int i = -n; i <= n; ++i)
-        for (int j = -n; j <= n; ++j) {
-          if (i == 0 && j == 0) continue;
-          Eigen::Isometry3d X = centre;
-          X.pretranslate(step * (i * e1 + j * e2));
-          const double sc = score(X);
-          if (sc > best_score) best_score = sc, best = X;
-        }
-    }
-    for (const double step_deg : {3.0, 1.0}) {
-      const int n = step_deg > 1.5 ? 4 : 1;
-      const Eigen::Isometry3d centre = best;
-      subset = CanFace(tm, centre, 3, n * step_deg * M_PI / 180.0, 0.0);
-      const Eigen::Vector3d pivot = centre * tm.center;
-      for (int i = -n; i <= n; ++i) {
-        if (i == 0) continue;
-        const Eigen::AngleAxisd turn(i * step_deg * M_PI / 180.0, ray);
-        const Eigen::Isometry3d X =
-            Eigen::Translation3d(pivot) * turn * Eigen::Translation3d(-pivot) * centre;
-        const double sc = score(X);
-        if (sc > best_score) best_score = sc, best = X;
-      }
-    }
-    // A round that moved nothing would be repeated exactly by the next one (best only changes on a
-    // strictly higher score).
-    if (best_score == round_start_score) break;
-  }
-  return best;
-}
-
-// Fraction of the ring of pixels just outside the model's projected silhouette (`ring` px wide) where the
-// sensor sees a surface within `tol` of the nearest model depth, i.e. where the model's surface continues
-// beyond its outline. 0 when the ring has no valid pixels.
-double OutlineContinuation(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap,
-                           double tol, int ring) {
-  const Intrinsics& k = cap.intrinsics;
+double OutlineContinuation(const std::vector<Eigen::Vector3d>& points_M, const Eigen::Isometry3d& X_SM,
+                           const DepthCapture& cap, double tol, int ring) {
+  const geometry::CameraIntrinsics& k = cap.intrinsics;
   std::vector<Eigen::Vector3d> uvz;
-  uvz.reserve(tm.dense_points.size());
+  uvz.reserve(points_M.size());
   int u0 = k.width, v0 = k.height, u1 = -1, v1 = -1;
-  for (const auto& pm : tm.dense_points) {
+  for (const auto& pm : points_M) {
     const Eigen::Vector3d p = X_SM * pm;
     if (p.z() <= 0) continue;
     const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
@@ -341,17 +249,105 @@ double OutlineContinuation(const TypeModel& tm, const Eigen::Isometry3d& X_SM, c
   return valid > 0 ? static_cast<double>(continued) / valid : 0.0;
 }
 
+namespace {
+
+// The projection test over the type's dense samples (see CheckProjection); a `subset` must include every
+// sample of the stride that faces the sensor at X_SM (see CanFace).
+ProjectionCheck Verify(const TypeModel& tm, const Eigen::Isometry3d& X_SM, const DepthCapture& cap,
+                       double tol, int stride, const std::vector<int>* subset = nullptr,
+                       double beat = -std::numeric_limits<double>::infinity()) {
+  return CheckProjection(tm.dense_points, tm.dense_normals, X_SM, cap, tol, stride, subset, beat);
+}
+
+// Render-and-compare in the image plane: surface registration cannot see a part's outline, so a pose can
+// slide along a flat face (or a cylinder's axis), or turn about the viewing ray, until the model overhangs
+// the part's silhouette. Shifts perpendicular to the viewing ray (2 mm steps to ±6 mm, then 1 mm) and turns
+// about the ray through the part's centre (3° steps to ±12°, then 1°), alternated twice, are scored by the
+// projection test (supported − 2 × violated samples); the best pose is kept.
+//
+// The candidates of one block (shifts ≤ `shift`, turns ≤ `turn` about the part's centre) are scored on the
+// samples that can face the sensor at any of them (CanFace): the same scores with fewer projections.
+std::vector<int> CanFace(const TypeModel& tm, const Eigen::Isometry3d& X, int stride, double turn,
+                         double shift) {
+  std::vector<int> out;
+  const double disp = shift + turn * tm.radius;  // how far any sample can move
+  for (std::size_t i = 0; i < tm.dense_points.size(); i += stride) {
+    const Eigen::Vector3d p = X * tm.dense_points[i];
+    const double r = p.norm();
+    if (r <= disp + 1e-3) {
+      out.push_back(static_cast<int>(i));
+      continue;
+    }
+    // The normal turns by ≤ turn, the viewing direction by ≤ asin(disp / r) ≤ disp / (r − disp): the
+    // facing cosine changes by at most their sum.
+    const double margin = turn + disp / (r - disp) + 1e-3;
+    if ((X.linear() * tm.dense_normals[i]).dot(-p) / r >= 0.1 - margin) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+Eigen::Isometry3d SlideToSilhouette(const TypeModel& tm, const Eigen::Isometry3d& X_SM,
+                                    const DepthCapture& cap, double tol) {
+  std::vector<int> subset;
+  // A candidate's score, or −∞ once it is clear that it does not beat the best so far (only strictly
+  // higher scores move the pose, so the cut changes no result).
+  double best_score = -std::numeric_limits<double>::infinity();
+  auto score = [&](const Eigen::Isometry3d& X) {
+    const ProjectionCheck v = Verify(tm, X, cap, tol, 3, subset.empty() ? nullptr : &subset, best_score);
+    return v.cut ? -std::numeric_limits<double>::infinity() : v.supported - 2.0 * v.violated;
+  };
+  Eigen::Isometry3d best = X_SM;
+  best_score = score(best);
+  for (int round = 0; round < 2; ++round) {
+    const double round_start_score = best_score;
+    const Eigen::Vector3d c = best * tm.center;
+    const Eigen::Vector3d ray = c.normalized();
+    const Eigen::Vector3d e1 = ray.unitOrthogonal(), e2 = ray.cross(e1);
+    for (const double step : {0.002, 0.001}) {
+      const int n = step > 0.0015 ? 3 : 1;
+      const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, 0.0, std::sqrt(2.0) * n * step);
+      for (int i = -n; i <= n; ++i)
+        for (int j = -n; j <= n; ++j) {
+          if (i == 0 && j == 0) continue;
+          Eigen::Isometry3d X = centre;
+          X.pretranslate(step * (i * e1 + j * e2));
+          const double sc = score(X);
+          if (sc > best_score) best_score = sc, best = X;
+        }
+    }
+    for (const double step_deg : {3.0, 1.0}) {
+      const int n = step_deg > 1.5 ? 4 : 1;
+      const Eigen::Isometry3d centre = best;
+      subset = CanFace(tm, centre, 3, n * step_deg * M_PI / 180.0, 0.0);
+      const Eigen::Vector3d pivot = centre * tm.center;
+      for (int i = -n; i <= n; ++i) {
+        if (i == 0) continue;
+        const Eigen::AngleAxisd turn(i * step_deg * M_PI / 180.0, ray);
+        const Eigen::Isometry3d X =
+            Eigen::Translation3d(pivot) * turn * Eigen::Translation3d(-pivot) * centre;
+        const double sc = score(X);
+        if (sc > best_score) best_score = sc, best = X;
+      }
+    }
+    // A round that moved nothing would be repeated exactly by the next one (best only changes on a
+    // strictly higher score).
+    if (best_score == round_start_score) break;
+  }
+  return best;
+}
+
 // More than `fraction` of the model's samples lie deeper than `depth` below the plane (sensor side positive).
-bool SinksBelow(const TypeModel& tm, const internal::Plane& plane, const Eigen::Isometry3d& X_SM,
+bool SinksBelow(const TypeModel& tm, const Eigen::Hyperplane<double, 3>& plane, const Eigen::Isometry3d& X_SM,
                 double depth, double fraction) {
   int below = 0, n = 0;
   for (std::size_t i = 0; i < tm.dense_points.size(); i += 4, ++n)
-    if (plane.Distance(X_SM * tm.dense_points[i]) < -depth) ++below;
+    if (plane.signedDistance(X_SM * tm.dense_points[i]) < -depth) ++below;
   return below > fraction * n;
 }
 
 bool ContactVisible(const Eigen::Vector3d& p_S, const DepthCapture& cap, double tol) {
-  const Intrinsics& k = cap.intrinsics;
+  const geometry::CameraIntrinsics& k = cap.intrinsics;
   if (p_S.z() <= 0) return false;
   const int u = static_cast<int>(std::lround(k.fx * p_S.x() / p_S.z() + k.cx));
   const int v = static_cast<int>(std::lround(k.fy * p_S.y() / p_S.z() + k.cy));
@@ -360,7 +356,731 @@ bool ContactVisible(const Eigen::Vector3d& p_S, const DepthCapture& cap, double 
   return d > 0 && std::abs(d - p_S.z()) < tol;
 }
 
+// Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor); the
+// background points' normals are zero.
+void EstimateForegroundNormals(PointCloud* scene, const std::vector<int>& foreground, int threads) {
+  PointCloud fgc;
+  for (int i : foreground) fgc.points.push_back(scene->points[i]);
+  EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero(), threads);
+  scene->normals.assign(scene->size(), Eigen::Vector3d::Zero());
+  for (std::size_t j = 0; j < foreground.size(); ++j) scene->normals[foreground[j]] = fgc.normals[j];
+}
+
+// What the pose search of one Detect call reads, shared read-only by the worker threads. The search works
+// on the foreground cloud: a part whose visible faces split into several segments (an L-bracket's plate and
+// the top of its upright leg, a tee's run and the rim of its branch) votes and refines with all of its
+// points, because PPF pairs and the refinement set come from the foreground near the hypothesis, not from
+// the segment alone.
+struct SearchScene {
+  SearchScene(const WorkDetectorConfig& cfg, const DepthCapture& cap, const TypeModel& type_model,
+              std::uint64_t type, const BackgroundPlanes& bg)
+      : config(cfg),
+        capture(cap),
+        tm(type_model),
+        type_id(type),
+        diameter(type_model.model->diameter),
+        floor(bg.floor_S),
+        ppf_step(cfg.ppf_step_fraction * diameter),
+        gate(std::max(0.008, 0.1 * diameter)),
+        max_rmse(std::max(cfg.min_rmse_gate, cfg.rmse_noise_factor * bg.floor_noise)),
+        r_explained(std::max(3 * cfg.voxel, 0.003)),
+        debug(std::getenv("HCM_PERCEPTION_DEBUG") != nullptr) {}
+  SearchScene(const SearchScene&) = delete;
+  SearchScene& operator=(const SearchScene&) = delete;
+  // The search structures over fg (after fg, fg_normals are filled; they must not change afterwards).
+  void BuildIndex() {
+    fg_tree.Build(&fg);
+    fg_thin = VoxelDownsample(PointCloud{fg, fg_normals}, ppf_step);
+    thin_tree.Build(&fg_thin.points);
+  }
+
+  const WorkDetectorConfig& config;
+  const DepthCapture& capture;
+  const TypeModel& tm;
+  const std::uint64_t type_id;
+  const double diameter;
+  const std::optional<Eigen::Hyperplane<double, 3>> floor;
+  const double ppf_step;
+  const double gate;      // m: support-set distance of the coarse refinement (half of it for the polish)
+  const double max_rmse;  // m: the fit test's bound
+  // Foreground points within this distance of a detection's model are explained by it.
+  const double r_explained;
+  const bool debug;
+  std::vector<Eigen::Vector3d> fg, fg_normals;  // the foreground (after "background")
+  std::vector<std::vector<int>> clusters;       // the segments, indices into fg
+  internal::KdTree fg_tree;
+  PointCloud fg_thin;  // fg thinned to the PPF distance step
+  internal::KdTree thin_tree;
+};
+
+struct SegmentResult {
+  std::vector<Detection> detections;
+  double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
+  int rejected = 0, searches = 0, refined = 0;
+};
+
+using RankedPoses = std::vector<std::pair<double, Eigen::Isometry3d>>;
+
+struct CoarsePose {
+  Eigen::Isometry3d X_SM;
+  double quick;
+};
+
+// The pose search of one segment on one worker thread: PPF search → ranked hypotheses → coarse pass →
+// polish and verification; an accepted instance's points are consumed and the rest of the segment is
+// searched again (touching parts); when a search verifies nothing, windows of the segment are searched.
+class SegmentSearch {
+ public:
+  SegmentSearch(const SearchScene& scene, TypeModel::Worker& worker, std::vector<char>& consumed,
+                std::vector<int>& touched, SegmentResult& result)
+      : sc_(scene), wk_(worker), consumed_(consumed), touched_(touched), res_(result) {}
+
+  void Run(std::size_t ci, const std::atomic<bool>& stop);
+
+ private:
+  void SupportSet(const Eigen::Isometry3d& X_SM, double g, PointCloud* set);
+  std::vector<internal::PoseHypothesis> PpfSearch(const std::vector<int>& points,
+                                                  Eigen::AlignedBox3d* seg_box,
+                                                  Eigen::Vector3d* seg_centroid);
+  RankedPoses RankHypotheses(std::vector<internal::PoseHypothesis> hyps, const Eigen::Vector3d& seg_centroid);
+  std::vector<CoarsePose> CoarsePass(const RankedPoses& ranked);
+  std::optional<Detection> PolishAndVerify(const std::vector<CoarsePose>& coarse, std::size_t ci);
+  bool NextWindow(const std::vector<int>& seg, std::vector<Eigen::Vector3d>* seeds, int* windows_tried,
+                  std::vector<int>* window) const;
+  void Consume(const Detection& d);
+
+  const SearchScene& sc_;
+  TypeModel::Worker& wk_;
+  std::vector<char>& consumed_;
+  std::vector<int>& touched_;
+  SegmentResult& res_;
+  std::vector<int> nbr_;
+  PointCloud support_;
+};
+
+// Foreground points (not yet explained by this segment's detections) within `g` of the model at X_SM.
+void SegmentSearch::SupportSet(const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
+  const TypeModel& tm = sc_.tm;
+  set->points.clear(), set->normals.clear();
+  sc_.fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr_);
+  const Eigen::Isometry3d X_MS = X_SM.inverse();
+  for (int j : nbr_)
+    if (!consumed_[j] && tm.dense_grid.Nearest(X_MS * sc_.fg[j], g * g) >= 0)
+      set->points.push_back(sc_.fg[j]), set->normals.push_back(sc_.fg_normals[j]);
+}
+
+// Stage "search": PPF voting with reference points from `points` (evenly strided over their thinned
+// cloud) and pairs from the thinned foreground around them.
+std::vector<internal::PoseHypothesis> SegmentSearch::PpfSearch(const std::vector<int>& points,
+                                                               Eigen::AlignedBox3d* seg_box,
+                                                               Eigen::Vector3d* seg_centroid) {
+  const double tp = ThreadCpuMs();
+  PointCloud segment;
+  for (int i : points) {
+    segment.points.push_back(sc_.fg[i]), segment.normals.push_back(sc_.fg_normals[i]);
+    seg_box->extend(sc_.fg[i]);
+  }
+  const PointCloud thin = VoxelDownsample(segment, sc_.ppf_step);
+  const int stride = std::max(1, static_cast<int>(thin.size()) / sc_.config.ppf_reference_points);
+  PointCloud pairs;
+  sc_.thin_tree.Radius(seg_box->center(), 0.5 * seg_box->diagonal().norm() + sc_.diameter, &nbr_);
+  for (int j : nbr_)
+    pairs.points.push_back(sc_.fg_thin.points[j]), pairs.normals.push_back(sc_.fg_thin.normals[j]);
+  auto hyps = sc_.tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
+                               3 * sc_.config.hypotheses_per_segment);
+  *seg_centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : segment.points) *seg_centroid += p;
+  *seg_centroid /= static_cast<double>(segment.size());
+  res_.ppf_ms += ThreadCpuMs() - tp;
+  ++res_.searches;
+  return hyps;
+}
+
+// Quick verification ranks the hypotheses (best first); each hypothesis also in a centroid-corrected
+// variant: shifted so that the centroid of its camera-facing model samples meets the segment's centroid
+// (fixes sliding along flat faces, which surface matching cannot observe).
+RankedPoses SegmentSearch::RankHypotheses(std::vector<internal::PoseHypothesis> hyps,
+                                          const Eigen::Vector3d& seg_centroid) {
+  const TypeModel& tm = sc_.tm;
+  const double tv = ThreadCpuMs();
+  RankedPoses ranked;
+  const std::size_t n_ppf = hyps.size();
+  for (std::size_t hi = 0; hi < n_ppf; ++hi) {
+    const Eigen::Isometry3d X = hyps[hi].X_SM;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (std::size_t i = 0; i < tm.dense_points.size(); i += 4) {
+      const Eigen::Vector3d p = X * tm.dense_points[i];
+      if ((X.linear() * tm.dense_normals[i]).dot(-p) > 0.1 * p.norm()) c += p, ++n;
+    }
+    if (n == 0) continue;
+    internal::PoseHypothesis h2 = hyps[hi];
+    h2.X_SM.pretranslate(seg_centroid - c / n);
+    hyps.push_back(h2);
+  }
+  for (const auto& h : hyps) {
+    const ProjectionCheck v = Verify(tm, h.X_SM, sc_.capture, 2 * sc_.config.verify_depth_tolerance, 4);
+    // Sunk deeper into the floor than refinement could fix (> 10 mm): drop before refining.
+    if (sc_.floor && SinksBelow(tm, *sc_.floor, h.X_SM, 0.010, 0.10)) continue;
+    ranked.emplace_back(v.supported - 2.0 * v.violated, h.X_SM);
+  }
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  res_.verify_ms += ThreadCpuMs() - tv;
+  return ranked;
+}
+
+// Coarse pass on the points near each of the best hypotheses, ranked by a quick projection score (best
+// first). (Dropping those that converged within 1.5 mm / 3° of an earlier one's pose cost the eval sample
+// 0.2 mm of median MSSD: the polish and the silhouette search end in different places from such close
+// starts.)
+std::vector<CoarsePose> SegmentSearch::CoarsePass(const RankedPoses& ranked) {
+  const WorkDetectorConfig& cfg = sc_.config;
+  std::vector<CoarsePose> coarse;
+  const int n_refine = std::min<int>(static_cast<int>(ranked.size()), cfg.hypotheses_per_segment);
+  const double tr = ThreadCpuMs();
+  for (int h = 0; h < n_refine; ++h) {
+    SupportSet(ranked[h].second, sc_.gate, &support_);
+    const double tq = ThreadCpuMs();
+    const RefineResult r = wk_.refiner->Refine(support_.points, ranked[h].second, support_.normals);
+    res_.coarse_ms += ThreadCpuMs() - tq;
+    const ProjectionCheck v = Verify(sc_.tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance, 4);
+    coarse.push_back({r.X_SM, v.supported - 2.0 * v.violated});
+    // A clear coarse fit ends the coarse pass (the later, lower-ranked hypotheses are rarely better).
+    if (v.support_ratio >= cfg.coarse_accept_support && r.inlier_fraction >= cfg.coarse_accept_inliers) break;
+  }
+  std::stable_sort(coarse.begin(), coarse.end(),
+                   [](const CoarsePose& a, const CoarsePose& b) { return a.quick > b.quick; });
+  res_.refine_ms += ThreadCpuMs() - tr;
+  return coarse;
+}
+
+// Stage "verify": the coarse poses that score at least coarse_keep_fraction of the best one's are polished
+// and pass the fit test, the silhouette search, the projection test, the floor test and the outline test;
+// the best accepted one (supported × support ratio × inlier fraction) is returned.
+std::optional<Detection> SegmentSearch::PolishAndVerify(const std::vector<CoarsePose>& coarse,
+                                                        std::size_t ci) {
+  const WorkDetectorConfig& cfg = sc_.config;
+  const TypeModel& tm = sc_.tm;
+  std::optional<Detection> best;
+  double best_score = -1;
+  for (int h = 0; h < static_cast<int>(coarse.size()); ++h) {
+    if (h > 0 && coarse[h].quick < cfg.coarse_keep_fraction * coarse[0].quick) break;
+    // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
+    // a coarse pose still picks up).
+    const double tr = ThreadCpuMs();
+    ++res_.refined;
+    SupportSet(coarse[h].X_SM, 0.5 * sc_.gate, &support_);
+    RefineResult r = wk_.polish->Refine(support_.points, coarse[h].X_SM, support_.normals);
+    res_.refine_ms += ThreadCpuMs() - tr;
+    // The fit tests read the polish alone (the silhouette search moves the pose, not its fit
+    // statistics): a fit that fails them is rejected without the projection tests.
+    if (r.inlier_fraction < cfg.min_inlier_fraction || r.rmse > sc_.max_rmse) {
+      if (sc_.debug)
+        std::fprintf(stderr, "seg %zu hyp %d: %zu pts inliers %.3f rmse %.2f mm: fit rejected\n", ci, h,
+                     support_.size(), r.inlier_fraction, 1e3 * r.rmse);
+      ++res_.rejected;
+      continue;
+    }
+    const double tv2 = ThreadCpuMs();
+    r.X_SM = SlideToSilhouette(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance);
+    res_.silhouette_ms += ThreadCpuMs() - tv2;
+    const ProjectionCheck v = Verify(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance, 1);
+    bool ok = v.support_ratio >= cfg.min_support_ratio && v.supported >= cfg.min_supported_points;
+    if (ok && sc_.floor) {
+      // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
+      // otherwise neutral in the projection test.
+      ok = !SinksBelow(tm, *sc_.floor, r.X_SM, 2 * cfg.plane_threshold, 0.03);
+    }
+    double outline = 0.0;
+    if (ok) {
+      outline = OutlineContinuation(tm.dense_points, r.X_SM, sc_.capture, cfg.verify_depth_tolerance,
+                                    cfg.outline_ring_px);
+      ok = outline <= cfg.max_outline_continuation ||
+           (outline <= cfg.strong_fit_max_outline && v.support_ratio >= cfg.strong_fit_support &&
+            r.inlier_fraction >= cfg.strong_fit_inliers);
+    }
+    res_.verify_ms += ThreadCpuMs() - tv2;
+    if (sc_.debug)
+      std::fprintf(stderr,
+                   "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
+                   "ok %d\n",
+                   ci, h, support_.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
+                   1e3 * r.rmse, outline, ok);
+    if (!ok) {
+      ++res_.rejected;
+      continue;
+    }
+    const double score = v.supported * v.support_ratio * r.inlier_fraction;
+    if (score > best_score) {
+      best_score = score;
+      Detection d;
+      d.workpiece_type_id = sc_.type_id;
+      d.X_SM = r.X_SM;
+      d.visible_fraction = v.visible_fraction;
+      d.support_ratio = v.support_ratio;
+      d.inlier_fraction = r.inlier_fraction;
+      d.rmse = r.rmse;
+      d.segment = static_cast<int>(ci);
+      d.outline_continuation = outline;
+      best = d;
+    }
+    // A clear fit ends the search for this instance (the next hypotheses are rarely better).
+    if (v.support_ratio >= cfg.early_accept_support && r.inlier_fraction >= cfg.early_accept_inliers) break;
+  }
+  return best;
+}
+
+// When a search over the whole (rest of the) segment verified nothing, the segment may still hold parts
+// whose votes were drowned by its other parts': windows of radius 0.6 × diameter around seeds spread over
+// it (farthest-point order, starting from the point farthest from its centre) are searched one by one with
+// reference points from the window only. False when there is no window left to search.
+bool SegmentSearch::NextWindow(const std::vector<int>& seg, std::vector<Eigen::Vector3d>* seeds,
+                               int* windows_tried, std::vector<int>* window) const {
+  const std::vector<Eigen::Vector3d>& fg = sc_.fg;
+  Eigen::AlignedBox3d all;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i : seg) all.extend(fg[i]), centre += fg[i];
+  if (all.diagonal().norm() < 1.2 * sc_.diameter) return false;  // one part's size: no other place to look
+  if (seeds->empty()) seeds->push_back(centre / static_cast<double>(seg.size()));
+  window->clear();
+  while (*windows_tried < sc_.config.max_windows_per_segment &&
+         static_cast<int>(window->size()) < sc_.config.min_cluster_points) {
+    ++*windows_tried;
+    int far = -1;
+    double far_d = -1;
+    for (int i : seg) {
+      double d = std::numeric_limits<double>::infinity();
+      for (const auto& q : *seeds) d = std::min(d, (fg[i] - q).squaredNorm());
+      if (d > far_d) far_d = d, far = i;
+    }
+    if (far < 0 || far_d < std::pow(0.3 * sc_.diameter, 2)) break;  // the segment is covered
+    seeds->push_back(fg[far]);
+    window->clear();
+    for (int i : seg)
+      if ((fg[i] - fg[far]).squaredNorm() < std::pow(0.6 * sc_.diameter, 2)) window->push_back(i);
+  }
+  return static_cast<int>(window->size()) >= sc_.config.min_cluster_points;
+}
+
+// The foreground points an instance explains are consumed (for this segment's later searches).
+void SegmentSearch::Consume(const Detection& d) {
+  const TypeModel& tm = sc_.tm;
+  const Eigen::Isometry3d X_MS = d.X_SM.inverse();
+  sc_.fg_tree.Radius(d.X_SM * tm.center, tm.radius + sc_.r_explained, &nbr_);
+  for (int j : nbr_)
+    if (!consumed_[j] && tm.dense_grid.Nearest(X_MS * sc_.fg[j], sc_.r_explained * sc_.r_explained) >= 0)
+      consumed_[j] = 1, touched_.push_back(j);
+}
+
+void SegmentSearch::Run(std::size_t ci, const std::atomic<bool>& stop) {
+  const WorkDetectorConfig& cfg = sc_.config;
+  std::vector<int> seg(sc_.clusters[ci].begin(), sc_.clusters[ci].end());
+  std::vector<int> window;
+  std::vector<Eigen::Vector3d> seeds;
+  int windows_tried = 0;
+  for (int inst = 0; inst < cfg.max_instances_per_segment;) {
+    if (static_cast<int>(seg.size()) < cfg.min_cluster_points) break;
+    if (stop.load()) return;
+    Eigen::AlignedBox3d seg_box;
+    Eigen::Vector3d seg_centroid;
+    auto hyps = PpfSearch(window.empty() ? seg : window, &seg_box, &seg_centroid);
+    const RankedPoses ranked = RankHypotheses(std::move(hyps), seg_centroid);
+    const std::optional<Detection> best = PolishAndVerify(CoarsePass(ranked), ci);
+    if (sc_.debug)
+      std::fprintf(stderr, "SEARCH seg %zu inst %d window %d pts %zu diag %.1f found %d\n", ci, inst,
+                   window.empty() ? 0 : windows_tried, window.empty() ? seg.size() : window.size(),
+                   1e3 * seg_box.diagonal().norm(), best ? 1 : 0);
+    if (!best) {
+      if (!NextWindow(seg, &seeds, &windows_tried, &window)) break;
+      continue;
+    }
+    ++inst;
+    window.clear();
+    bool duplicate = false;
+    for (const auto& d : res_.detections)
+      if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * sc_.diameter) duplicate = true;
+    if (!duplicate) res_.detections.push_back(*best);
+    // The points this instance explains are consumed; search the rest of the segment.
+    Consume(*best);
+    std::vector<int> rest;
+    for (int i : seg)
+      if (!consumed_[i]) rest.push_back(i);
+    if (rest.size() == seg.size() || duplicate) break;
+    seg.swap(rest);
+  }
+}
+
+// The small segments (indices into sc.clusters) that the large ones' detections do not already explain
+// (fewer than skip_explained_fraction of their points within r_explained of a detection's model).
+std::vector<std::size_t> UnexplainedSegments(const SearchScene& sc, const std::vector<std::size_t>& large,
+                                             const std::vector<std::size_t>& small,
+                                             const std::vector<SegmentResult>& results, int* skipped) {
+  const TypeModel& tm = sc.tm;
+  const double r = sc.r_explained;
+  std::vector<char> explained(sc.fg.size(), 0);
+  std::vector<int> nbr;
+  for (std::size_t ci : large)
+    for (const Detection& d : results[ci].detections) {
+      const Eigen::Isometry3d X_MS = d.X_SM.inverse();
+      sc.fg_tree.Radius(d.X_SM * tm.center, tm.radius + r, &nbr);
+      for (int j : nbr)
+        if (!explained[j] && tm.dense_grid.Nearest(X_MS * sc.fg[j], r * r) >= 0) explained[j] = 1;
+    }
+  std::vector<std::size_t> rest;
+  for (std::size_t ci : small) {
+    std::size_t n = 0;
+    for (int i : sc.clusters[ci]) n += explained[i];
+    if (static_cast<double>(n) >= sc.config.skip_explained_fraction * sc.clusters[ci].size())
+      ++*skipped;
+    else
+      rest.push_back(ci);
+  }
+  return rest;
+}
+
+// Stage "pose": every segment searched independently (in parallel with config.threads > 1), in two rounds:
+// first the large segments, then the small ones not already explained by the first round (the rounds and
+// the skip test do not depend on the number of threads). Stops early on cancellation or timeout.
+std::vector<SegmentResult> SearchSegments(const SearchScene& sc, TypeModel& tm,
+                                          const interface::CallOptions& options, Clock::time_point t_start,
+                                          int* segments_skipped) {
+  const WorkDetectorConfig& cfg = sc.config;
+  std::vector<SegmentResult> results(sc.clusters.size());
+  std::atomic<bool> stop{false};
+  const int n_threads = std::max(1, std::min<int>(cfg.threads, static_cast<int>(sc.clusters.size())));
+  auto& workers = tm.workers;
+  while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(cfg));
+  std::vector<std::size_t> large, small;
+  for (std::size_t ci = 0; ci < sc.clusters.size(); ++ci) {
+    Eigen::AlignedBox3d box;
+    for (int i : sc.clusters[ci]) box.extend(sc.fg[i]);
+    (box.diagonal().norm() >= cfg.small_segment_fraction * sc.diameter ? large : small).push_back(ci);
+  }
+  auto run_round = [&](const std::vector<std::size_t>& list) {
+    std::atomic<std::size_t> next{0};
+    auto run = [&](int w) {
+      std::vector<char> consumed(sc.fg.size(), 0);
+      std::vector<int> touched;
+      for (std::size_t k = next++; k < list.size(); k = next++) {
+        if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
+          stop = true;
+          return;
+        }
+        SegmentSearch(sc, *workers[w], consumed, touched, results[list[k]]).Run(list[k], stop);
+        for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
+        touched.clear();
+      }
+    };
+    const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(list.size())));
+    std::vector<std::thread> pool;
+    for (int w = 1; w < n; ++w) pool.emplace_back(run, w);
+    run(0);
+    for (auto& t : pool) t.join();
+  };
+  run_round(large);
+  if (cfg.skip_explained_fraction <= 1.0 && !small.empty())
+    small = UnexplainedSegments(sc, large, small, results, segments_skipped);
+  run_round(small);
+  return results;
+}
+
+// Merges the segments' detections in segment order, dropping duplicates (centres within 0.2 × diameter of
+// an earlier one), with the search's counters and CPU stage times.
+void MergeSegmentResults(const std::vector<SegmentResult>& results, double diameter, bool debug,
+                         DetectionReport* rep) {
+  double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
+  for (const SegmentResult& res : results) {
+    ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
+    coarse_ms += res.coarse_ms, silhouette_ms += res.silhouette_ms;
+    rep->hypotheses_rejected += res.rejected;
+    rep->searches += res.searches, rep->hypotheses_refined += res.refined;
+    for (const Detection& d : res.detections) {
+      bool duplicate = false;
+      for (const auto& e : rep->detections)
+        if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
+      if (debug) std::fprintf(stderr, "MERGE seg %d dup %d\n", d.segment, duplicate ? 1 : 0);
+      if (!duplicate) rep->detections.push_back(d);
+    }
+  }
+  // Stage times of the pose search are the worker threads' CPU time, summed; "pose" is its wall time.
+  rep->stage_ms["ppf"] = ppf_ms;
+  rep->stage_ms["refine"] = refine_ms;
+  rep->stage_ms["verify"] = verify_ms;
+  rep->stage_ms["refine_coarse"] = coarse_ms;
+  rep->stage_ms["verify_silhouette"] = silhouette_ms;
+}
+
+// What the grasp stage reads: the tool, the view and every valid pixel of the image as an obstacle.
+struct GraspScene {
+  GraspScene(const WorkDetectorConfig& cfg, const DepthCapture& cap, const WorkpieceModel& m)
+      : config(cfg),
+        capture(cap),
+        model(m),
+        ee(m.end_effector),
+        up_S(cap.X_WS.linear().transpose() * cfg.world_up),
+        max_tilt(cfg.max_tilt_deg * M_PI / 180.0) {
+    // The tool reaches beyond the commanded area (bin walls, the rim, neighbours outside it): its volume
+    // is checked against every valid pixel of the image (every 2nd row and column, ~3 mm apart at 0.6 m),
+    // not only the cropped scene.
+    const int stride = 2;
+    const geometry::CameraIntrinsics& k = cap.intrinsics;
+    obstacles.reserve(cap.depth.size() / (stride * stride) + 1);
+    for (int v = 0; v < k.height; v += stride)
+      for (int u = 0; u < k.width; u += stride) {
+        const float d = cap.depth[static_cast<std::size_t>(v) * k.width + u];
+        if (!(d > 0) || !std::isfinite(d)) continue;
+        obstacles.emplace_back((u - k.cx) / k.fx * d, (v - k.cy) / k.fy * d, d);
+      }
+    obstacle_tree.Build(&obstacles);
+  }
+  GraspScene(const GraspScene&) = delete;
+  GraspScene& operator=(const GraspScene&) = delete;
+
+  const WorkDetectorConfig& config;
+  const DepthCapture& capture;
+  const WorkpieceModel& model;
+  const EndEffectorGeometry& ee;
+  const Eigen::Vector3d up_S;  // world up in S
+  const double max_tilt;       // rad
+  std::vector<Eigen::Vector3d> obstacles;
+  internal::KdTree obstacle_tree;
+};
+
+// Why a grasp pose was turned down (Detection::no_grasp_reason counts them).
+enum class GraspVerdict { kFeasible, kTooTilted, kContactHidden, kToolHitsScene, kToolInUnseenSpace };
+
+// Free space: what the sensor does not see (the far side of a wall, the hidden half of a neighbour) may be
+// solid, so the tool volume must lie in front of the measured surfaces. Samples on the tool's axis and its
+// outline (every 5 mm along it, 8 around) more than `free_space_tolerance` behind the measured depth of
+// their pixel reject the grasp.
+bool ToolInUnseenSpace(const GraspScene& gs, const Eigen::Vector3d& o, const Eigen::Vector3d& a,
+                       const Eigen::Vector3d& cx, const Eigen::Vector3d& cy, bool vacuum, double tool_len) {
+  const EndEffectorGeometry& ee = gs.ee;
+  const geometry::CameraIntrinsics& k = gs.capture.intrinsics;
+  const double start = vacuum ? gs.config.contact_gap : ee.finger_length;
+  for (double h = start; h <= tool_len; h += 0.005) {
+    const double R = vacuum && h < ee.cup_length       ? ee.cup_radius
+                     : !vacuum && h < ee.finger_length ? 0.0
+                                                       : ee.body_radius;
+    for (int s = 0; s <= 8; ++s) {
+      const double ang = s * M_PI / 4;
+      const Eigen::Vector3d p = o - h * a + (s == 8 ? 0.0 : R) * (std::cos(ang) * cx + std::sin(ang) * cy);
+      if (p.z() <= 0) continue;
+      const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+      const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+      if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+      const float d = gs.capture.depth[static_cast<std::size_t>(v) * k.width + u];
+      if (d > 0 && std::isfinite(d) && p.z() > d + gs.config.free_space_tolerance) return true;
+    }
+  }
+  return false;
+}
+
+// One grasp pose X_SG (TCP in S, z into the part): tilt, contact visibility (vacuum), tool volume against
+// the scene points (cup/fingers and body as cylinders/boxes, grown by tool_margin), free space. Sets
+// g->tilt_rad and, when feasible, g->clearance.
+GraspVerdict CheckGrasp(const GraspScene& gs, const Eigen::Isometry3d& X_SG, bool vacuum, double jaw_width,
+                        GraspChoice* g, std::vector<int>* near_tool) {
+  const WorkDetectorConfig& cfg = gs.config;
+  const EndEffectorGeometry& ee = gs.ee;
+  const Eigen::Vector3d a = X_SG.linear().col(2);  // approach, into the part
+  g->tilt_rad = std::acos(std::clamp(a.dot(-gs.up_S), -1.0, 1.0));
+  if (g->tilt_rad > gs.max_tilt) return GraspVerdict::kTooTilted;
+  const Eigen::Vector3d o = X_SG.translation();
+  if (vacuum && !ContactVisible(o, gs.capture, cfg.verify_depth_tolerance))
+    return GraspVerdict::kContactHidden;
+  double clearance = 0.02;
+  const double m = cfg.tool_margin;
+  const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
+  const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
+  const double reach_r =
+      std::max({ee.body_radius, ee.cup_radius, jaw_width / 2 + ee.finger_width}) + m + clearance;
+  const double half = 0.5 * (tool_len + ee.finger_depth);
+  gs.obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * ee.finger_depth) * a, std::hypot(half, reach_r),
+                          near_tool);
+  for (int qi : *near_tool) {
+    const Eigen::Vector3d& q = gs.obstacles[qi];
+    const Eigen::Vector3d e = q - o;
+    const double h = -e.dot(a);  // height above the contact, toward the tool
+    if (h > tool_len || h < -ee.finger_depth) continue;
+    if (vacuum) {
+      if (h < cfg.contact_gap) continue;
+      const double r = (e + h * a).norm();
+      const double R = (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + m;
+      if (r < R) return GraspVerdict::kToolHitsScene;  // interference
+      clearance = std::min(clearance, r - R);
+    } else {
+      const double x = e.dot(cx), y = e.dot(cy);
+      if (h < ee.finger_length) {
+        if (std::abs(y) > ee.finger_depth / 2 + m) continue;
+        const double inner = jaw_width / 2, outer = jaw_width / 2 + ee.finger_width + m;
+        if (std::abs(x) >= inner && std::abs(x) <= outer) return GraspVerdict::kToolHitsScene;
+        if (std::abs(x) > outer) clearance = std::min(clearance, std::abs(x) - outer);
+      } else {
+        const double r = std::hypot(x, y);
+        if (r < ee.body_radius + m) return GraspVerdict::kToolHitsScene;
+        clearance = std::min(clearance, r - ee.body_radius - m);
+      }
+    }
+  }
+  if (ToolInUnseenSpace(gs, o, a, cx, cy, vacuum, tool_len)) return GraspVerdict::kToolInUnseenSpace;
+  g->clearance = std::max(0.0, clearance);
+  return GraspVerdict::kFeasible;
+}
+
+// Stage "grasp" for one detection: the grasp set × symmetries, the best feasible one by 0.5 × (1 − tilt /
+// max_tilt) + 0.5 × clearance / 20 mm; without one, det->no_grasp_reason says why.
+void ChooseGrasp(const GraspScene& gs, const TypeModel& tm, Detection* det, std::vector<int>* near_tool) {
+  const WorkDetectorConfig& cfg = gs.config;
+  const WorkpieceModel& model = gs.model;
+  std::optional<GraspChoice> best;
+  double best_score = -1;
+  int tried = 0, counts[5] = {0, 0, 0, 0, 0};  // per GraspVerdict
+  auto consider = [&](GraspChoice g, bool vacuum, double jaw_width) {
+    ++tried;
+    const GraspVerdict verdict = CheckGrasp(gs, det->X_SM * g.X_MG, vacuum, jaw_width, &g, near_tool);
+    if (verdict != GraspVerdict::kFeasible) return void(++counts[static_cast<int>(verdict)]);
+    const double score = 0.5 * (1 - g.tilt_rad / gs.max_tilt) + 0.5 * g.clearance / 0.02;
+    if (score > best_score) best_score = score, best = g;
+  };
+  for (const auto& S : tm.symmetries) {
+    for (std::size_t gi = 0; cfg.vacuum_grasps && gi < model.vacuum_grasps.size(); ++gi) {
+      const VacuumGrasp& vg = model.vacuum_grasps[gi];
+      GraspChoice g;
+      g.kind = GraspChoice::Kind::kVacuum;
+      g.index = static_cast<int>(gi);
+      g.X_MG = S * TcpFrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
+      consider(g, true, 0);
+    }
+    for (std::size_t gi = 0; cfg.jaw_grasps && gi < model.jaw_grasps.size(); ++gi) {
+      const ParallelJawGrasp& jg = model.jaw_grasps[gi];
+      GraspChoice g;
+      g.kind = GraspChoice::Kind::kParallelJaw;
+      g.index = static_cast<int>(gi);
+      g.X_MG = S * TcpFrameWithZ(jg.center, jg.approach, jg.closing_axis);
+      consider(g, false, jg.width);
+    }
+  }
+  det->grasp = best;
+  if (best) return;
+  std::ostringstream reason;
+  reason << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: "
+         << counts[static_cast<int>(GraspVerdict::kTooTilted)] << " tilt more than " << cfg.max_tilt_deg
+         << " deg from vertical, " << counts[static_cast<int>(GraspVerdict::kContactHidden)]
+         << " have their contact hidden, " << counts[static_cast<int>(GraspVerdict::kToolHitsScene)]
+         << " put the tool into the scene, " << counts[static_cast<int>(GraspVerdict::kToolInUnseenSpace)]
+         << " put it into space the camera cannot see";
+  det->no_grasp_reason = reason.str();
+}
+
+// Grasps and graspability (see work_detector.hpp) for every detection.
+void AddGrasps(const GraspScene& gs, const TypeModel& tm, std::vector<Detection>* detections) {
+  std::vector<int> near_tool;
+  double h_min = std::numeric_limits<double>::infinity(), h_max = -h_min;
+  for (const auto& d : *detections) {
+    const double h = gs.up_S.dot(d.X_SM.translation());
+    h_min = std::min(h_min, h), h_max = std::max(h_max, h);
+  }
+  for (auto& det : *detections) {
+    ChooseGrasp(gs, tm, &det, &near_tool);
+    if (!det.grasp) {
+      det.graspability = 0.0;
+      continue;
+    }
+    const double v = std::min(1.0, det.visible_fraction / 0.6);
+    const double c = std::min(1.0, det.grasp->clearance / 0.02);
+    const double t = 1.0 - det.grasp->tilt_rad / gs.max_tilt;
+    const double span = h_max - h_min;
+    const double h = span > 1e-3 ? (gs.up_S.dot(det.X_SM.translation()) - h_min) / span : 1.0;
+    const double f = det.support_ratio * det.inlier_fraction;
+    det.graspability = std::clamp(0.30 * v + 0.20 * c + 0.15 * t + 0.15 * h + 0.20 * f, 0.0, 1.0);
+  }
+}
+
+void SortByGraspability(std::vector<Detection>* detections) {
+  // Sort through an index permutation (sorting the optionals in place trips a GCC 12 false warning).
+  std::vector<std::size_t> order(detections->size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return (*detections)[a].graspability > (*detections)[b].graspability;
+  });
+  std::vector<Detection> sorted;
+  sorted.reserve(order.size());
+  for (std::size_t i : order) sorted.push_back((*detections)[i]);
+  *detections = std::move(sorted);
+}
+
 }  // namespace
+
+PointCloud PointsInArea(const PointCloud& points_S, const Eigen::Isometry3d& X_WS,
+                        const Eigen::AlignedBox3d& area_W) {
+  PointCloud inside;
+  for (const auto& p : points_S.points)
+    if (area_W.contains(X_WS * p)) inside.points.push_back(p);
+  return inside;
+}
+
+BackgroundPlanes RemoveBackgroundPlanes(const PointCloud& scene, const Eigen::Vector3d& up_S, double diameter,
+                                        const WorkDetectorConfig& config) {
+  BackgroundPlanes out;
+  out.floor_noise = config.default_noise;
+  std::vector<char> background(scene.size(), 0);
+  std::vector<int> remaining(scene.size());
+  for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
+  // Planes are searched among the points not yet removed and not part of a rejected plane; a rejected
+  // plane (too small a connected piece: the coplanar tops of parts at one height) stays foreground, and the
+  // search goes on, so a bin wall seen at a grazing angle behind such a plane is still found.
+  std::vector<int> candidates = remaining;
+  int& accepted = out.planes_removed;
+  for (int k = 0; accepted < config.max_planes && k < config.max_planes + 3 && candidates.size() >= 100;
+       ++k) {
+    auto plane = internal::FitPlaneRansac(scene.points, candidates, config.plane_threshold,
+                                          config.plane_iterations, 1234 + k);
+    if (!plane) break;
+    if (plane->inliers.size() < std::max<std::size_t>(100, config.min_plane_fraction * remaining.size()))
+      break;
+    // Background only if one connected piece of the plane is large: the coplanar top faces of several
+    // parts lying at one height are as large together, but each piece is only one part's face.
+    std::vector<Eigen::Vector3d> in_pts;
+    for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
+    const Eigen::AlignedBox3d box = internal::LargestClusterBox(in_pts, 3 * config.voxel);
+    std::vector<char> in_plane(scene.size(), 0);
+    for (int i : plane->inliers) in_plane[i] = 1;
+    // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
+    // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
+    const double up_cos = std::abs(plane->normal.dot(up_S));
+    const bool is_floor = up_cos > 0.9 && !out.floor_S, is_wall = up_cos < 0.5;
+    if (box.isEmpty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
+      std::vector<int> rest;
+      for (int i : candidates)
+        if (!in_plane[i]) rest.push_back(i);
+      candidates.swap(rest);
+      continue;
+    }
+    ++accepted;
+    if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
+    if (is_floor) {
+      out.floor_S = Eigen::Hyperplane<double, 3>(plane->normal, plane->d);
+      double sum2 = 0;
+      for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
+      out.floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
+    }
+    std::vector<int> keep, keep_candidates;
+    for (int i : remaining) {
+      if (plane->Distance(scene.points[i]) < config.plane_threshold)
+        background[i] = 1;
+      else
+        keep.push_back(i);
+    }
+    for (int i : candidates)
+      if (!background[i]) keep_candidates.push_back(i);
+    remaining.swap(keep);
+    candidates.swap(keep_candidates);
+  }
+  out.foreground = std::move(remaining);
+  return out;
+}
 
 DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t type_id,
                                       const Eigen::AlignedBox3d& area_W,
@@ -398,16 +1118,12 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
     return std::nullopt;
   };
   TypeModel& tm = impl_->Get(*model, config_);
-  const double diameter = model->diameter;
 
-  // Back-project and crop.
   auto t0 = Clock::now();
-  PointCloud raw = BackProject(capture, 1, false);
+  const PointCloud raw = BackProject(capture, 1, false);
   rep.stage_ms["backproject"] = MsSince(t0);
   t0 = Clock::now();
-  PointCloud cropped;
-  for (const auto& p : raw.points)
-    if (area_W.contains(capture.X_WS * p)) cropped.points.push_back(p);
+  const PointCloud cropped = PointsInArea(raw, capture.X_WS, area_W);
   if (cropped.points.size() < 3)
     return fail(Code::kFailed,
                 "no depth points inside the commanded area (" + std::to_string(cropped.points.size()) +
@@ -418,566 +1134,32 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
   rep.stage_ms["crop"] = MsSince(t0);
   if (auto o = over_time()) return *o;
 
-  // Background: big planes (floor, walls) and what lies behind them.
   t0 = Clock::now();
-  std::vector<char> background(scene.size(), 0);
-  std::optional<internal::Plane> floor;        // the background plane most aligned with world up
-  double floor_noise = config_.default_noise;  // RMS residual of the floor's plane fit
-  const Eigen::Vector3d up_S0 = capture.X_WS.linear().transpose() * config_.world_up;
-  std::vector<int> remaining(scene.size());
-  for (std::size_t i = 0; i < scene.size(); ++i) remaining[i] = static_cast<int>(i);
-  // Planes are searched among the points not yet removed and not part of a rejected plane; a rejected
-  // plane (too small a connected piece: the coplanar tops of parts at one height) stays foreground, and the
-  // search goes on, so a bin wall seen at a grazing angle behind such a plane is still found.
-  std::vector<int> candidates = remaining;
-  int accepted = 0;
-  for (int k = 0; accepted < config_.max_planes && k < config_.max_planes + 3 && candidates.size() >= 100;
-       ++k) {
-    auto plane = internal::FitPlaneRansac(scene.points, candidates, config_.plane_threshold,
-                                          config_.plane_iterations, 1234 + k);
-    if (!plane) break;
-    if (plane->inliers.size() < std::max<std::size_t>(100, config_.min_plane_fraction * remaining.size()))
-      break;
-    // Background only if one connected piece of the plane is large: the coplanar top faces of several
-    // parts lying at one height are as large together, but each piece is only one part's face.
-    std::vector<Eigen::Vector3d> in_pts;
-    for (int i : plane->inliers) in_pts.push_back(scene.points[i]);
-    const Eigen::AlignedBox3d box = internal::LargestClusterBox(in_pts, 3 * config_.voxel);
-    std::vector<char> in_plane(scene.size(), 0);
-    for (int i : plane->inliers) in_plane[i] = 1;
-    // A bin has one floor (the first large plane facing up) and walls (near-vertical planes); a second
-    // large horizontal plane, or a slanted one, is the top of touching parts and stays foreground.
-    const double up_cos = std::abs(plane->normal.dot(up_S0));
-    const bool is_floor = up_cos > 0.9 && !floor, is_wall = up_cos < 0.5;
-    if (box.isEmpty() || box.diagonal().norm() < 1.5 * diameter || !(is_floor || is_wall)) {
-      std::vector<int> rest;
-      for (int i : candidates)
-        if (!in_plane[i]) rest.push_back(i);
-      candidates.swap(rest);
-      continue;
-    }
-    ++accepted;
-    if (plane->d < 0) plane->normal = -plane->normal, plane->d = -plane->d;  // sensor (origin) on the + side
-    if (is_floor) {
-      floor = *plane;
-      double sum2 = 0;
-      for (int i : plane->inliers) sum2 += std::pow(plane->Distance(scene.points[i]), 2);
-      floor_noise = std::sqrt(sum2 / std::max<std::size_t>(1, plane->inliers.size()));
-    }
-    std::vector<int> keep, keep_candidates;
-    for (int i : remaining) {
-      if (plane->Distance(scene.points[i]) < config_.plane_threshold)
-        background[i] = 1;
-      else
-        keep.push_back(i);
-    }
-    for (int i : candidates)
-      if (!background[i]) keep_candidates.push_back(i);
-    remaining.swap(keep);
-    candidates.swap(keep_candidates);
-  }
-  // Normals for the foreground only (PCA of neighbours within the foreground, toward the sensor).
+  const Eigen::Vector3d up_S = capture.X_WS.linear().transpose() * config_.world_up;
+  const BackgroundPlanes bg = RemoveBackgroundPlanes(scene, up_S, model->diameter, config_);
   rep.stage_ms["planes"] = MsSince(t0);
-  {
-    PointCloud fgc;
-    for (int i : remaining) fgc.points.push_back(scene.points[i]);
-    EstimateNormals(&fgc, 10, Eigen::Vector3d::Zero(), config_.threads);
-    scene.normals.assign(scene.size(), Eigen::Vector3d::Zero());
-    for (std::size_t j = 0; j < remaining.size(); ++j) scene.normals[remaining[j]] = fgc.normals[j];
-  }
+  EstimateForegroundNormals(&scene, bg.foreground, config_.threads);
   rep.stage_ms["background"] = MsSince(t0);
 
-  // Segmentation.
   t0 = Clock::now();
-  std::vector<Eigen::Vector3d> fg;
-  std::vector<int> fg_index;
-  for (int i : remaining) fg.push_back(scene.points[i]), fg_index.push_back(i);
-  const auto clusters =
-      internal::EuclideanClusters(fg, config_.cluster_tolerance, config_.min_cluster_points);
-  rep.segments = static_cast<int>(clusters.size());
+  SearchScene sc(config_, capture, tm, type_id, bg);
+  for (int i : bg.foreground) sc.fg.push_back(scene.points[i]), sc.fg_normals.push_back(scene.normals[i]);
+  sc.clusters = internal::EuclideanClusters(sc.fg, config_.cluster_tolerance, config_.min_cluster_points);
+  rep.segments = static_cast<int>(sc.clusters.size());
   rep.stage_ms["segment"] = MsSince(t0);
   if (auto o = over_time()) return *o;
 
   const auto t_pose = Clock::now();
-  // Pose per segment, with verification. Work on the foreground cloud: a part whose visible faces split
-  // into several segments (an L-bracket's plate and the top of its upright leg, a tee's run and the rim of
-  // its branch) votes and refines with all of its points, because PPF pairs and the refinement set come
-  // from the foreground near the hypothesis, not from the segment alone. Segments are searched
-  // independently (in parallel with config.threads > 1) and merged in segment order, dropping duplicates.
-  std::vector<Eigen::Vector3d> fg_normals;
-  fg_normals.reserve(fg.size());
-  for (int i : fg_index) fg_normals.push_back(scene.normals[i]);
-  const internal::KdTree fg_tree(&fg);
-  const double ppf_step = config_.ppf_step_fraction * diameter;
-  const PointCloud fg_thin = VoxelDownsample(PointCloud{fg, fg_normals}, ppf_step);
-  const internal::KdTree thin_tree(&fg_thin.points);
-  const double gate = std::max(0.008, 0.1 * diameter);
-  const double max_rmse = std::max(config_.min_rmse_gate, config_.rmse_noise_factor * floor_noise);
-  const bool debug = std::getenv("HCM_PERCEPTION_DEBUG") != nullptr;
-  // Foreground points within this distance of a detection's model are explained by it.
-  const double r_explained = std::max(3 * config_.voxel, 0.003);
-  struct SegmentResult {
-    std::vector<Detection> detections;
-    double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
-    int rejected = 0, searches = 0, refined = 0;
-  };
-  std::vector<SegmentResult> results(clusters.size());
-  std::atomic<bool> stop{false};
-  auto search = [&](std::size_t ci, TypeModel::Worker& wk, std::vector<char>& consumed,
-                    std::vector<int>& touched) {
-    SegmentResult& res = results[ci];
-    std::vector<int> nbr;
-    PointCloud support;
-    // Foreground points (not yet explained by this segment's detections) within `g` of the model at X_SM.
-    auto support_set = [&](const Eigen::Isometry3d& X_SM, double g, PointCloud* set) {
-      set->points.clear(), set->normals.clear();
-      fg_tree.Radius(X_SM * tm.center, tm.radius + g, &nbr);
-      const Eigen::Isometry3d X_MS = X_SM.inverse();
-      for (int j : nbr)
-        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], g * g) >= 0)
-          set->points.push_back(fg[j]), set->normals.push_back(fg_normals[j]);
-    };
-    std::vector<int> seg(clusters[ci].begin(), clusters[ci].end());
-    // When a search over the whole (rest of the) segment verifies nothing, the segment may still hold
-    // parts whose votes were drowned by its other parts': windows of radius 0.6 × diameter around seeds
-    // spread over it (farthest-point order, starting from the point farthest from its centre) are searched
-    // one by one with reference points from the window only.
-    std::vector<int> window;
-    std::vector<Eigen::Vector3d> seeds;
-    int windows_tried = 0;
-    for (int inst = 0; inst < config_.max_instances_per_segment;) {
-      if (static_cast<int>(seg.size()) < config_.min_cluster_points) break;
-      if (stop.load()) return;
-      const double tp = ThreadCpuMs();
-      PointCloud segment;
-      Eigen::AlignedBox3d seg_box;
-      for (int i : window.empty() ? seg : window) {
-        segment.points.push_back(fg[i]), segment.normals.push_back(fg_normals[i]);
-        seg_box.extend(fg[i]);
-      }
-      const PointCloud thin = VoxelDownsample(segment, ppf_step);
-      const int stride = std::max(1, static_cast<int>(thin.size()) / config_.ppf_reference_points);
-      PointCloud pairs;
-      thin_tree.Radius(seg_box.center(), 0.5 * seg_box.diagonal().norm() + diameter, &nbr);
-      for (int j : nbr)
-        pairs.points.push_back(fg_thin.points[j]), pairs.normals.push_back(fg_thin.normals[j]);
-      auto hyps = tm.ppf.Match(thin.points, thin.normals, stride, pairs.points, pairs.normals,
-                               3 * config_.hypotheses_per_segment);
-      res.ppf_ms += ThreadCpuMs() - tp;
-      ++res.searches;
-      // Quick verification ranks the hypotheses; the best few are refined.
-      const double tv = ThreadCpuMs();
-      std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
-      // Each hypothesis also in a centroid-corrected variant: shifted so that the centroid of its
-      // camera-facing model samples meets the segment's centroid (fixes sliding along flat faces, which
-      // surface matching cannot observe).
-      Eigen::Vector3d seg_centroid = Eigen::Vector3d::Zero();
-      for (const auto& p : segment.points) seg_centroid += p;
-      seg_centroid /= static_cast<double>(segment.size());
-      const std::size_t n_ppf = hyps.size();
-      for (std::size_t hi = 0; hi < n_ppf; ++hi) {
-        const Eigen::Isometry3d X = hyps[hi].X_SM;
-        Eigen::Vector3d c = Eigen::Vector3d::Zero();
-        int n = 0;
-        for (std::size_t i = 0; i < tm.dense_points.size(); i += 4) {
-          const Eigen::Vector3d p = X * tm.dense_points[i];
-          if ((X.linear() * tm.dense_normals[i]).dot(-p) > 0.1 * p.norm()) c += p, ++n;
-        }
-        if (n == 0) continue;
-        internal::PoseHypothesis h2 = hyps[hi];
-        h2.X_SM.pretranslate(seg_centroid - c / n);
-        hyps.push_back(h2);
-      }
-      for (const auto& h : hyps) {
-        const VerifyResult v = Verify(tm, h.X_SM, capture, 2 * config_.verify_depth_tolerance, 4);
-        // Sunk deeper into the floor than refinement could fix (> 10 mm): drop before refining.
-        if (floor && SinksBelow(tm, *floor, h.X_SM, 0.010, 0.10)) continue;
-        ranked.emplace_back(v.supported - 2.0 * v.violated, h.X_SM);
-      }
-      std::stable_sort(ranked.begin(), ranked.end(),
-                       [](const auto& a, const auto& b) { return a.first > b.first; });
-      res.verify_ms += ThreadCpuMs() - tv;
-      std::optional<Detection> best;
-      double best_score = -1;
-      const int n_refine = std::min<int>(static_cast<int>(ranked.size()), config_.hypotheses_per_segment);
-      // Coarse pass on the points near each hypothesis, ranked by a quick projection score; hypotheses
-      // that score clearly below the best (< coarse_keep_fraction of it) go no further. (Dropping those
-      // that converged within 1.5 mm / 3° of an earlier one's pose cost the eval sample 0.2 mm of median
-      // MSSD: the polish and the silhouette search end in different places from such close starts.)
-      struct Coarse {
-        Eigen::Isometry3d X_SM;
-        double quick;
-      };
-      std::vector<Coarse> coarse;
-      {
-        const double tr = ThreadCpuMs();
-        for (int h = 0; h < n_refine; ++h) {
-          support_set(ranked[h].second, gate, &support);
-          const double tq = ThreadCpuMs();
-          const RefineResult r = wk.refiner->Refine(support.points, ranked[h].second, support.normals);
-          res.coarse_ms += ThreadCpuMs() - tq;
-          const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 4);
-          coarse.push_back({r.X_SM, v.supported - 2.0 * v.violated});
-          // A clear coarse fit ends the coarse pass (the later, lower-ranked hypotheses are rarely better).
-          if (v.support_ratio >= config_.coarse_accept_support &&
-              r.inlier_fraction >= config_.coarse_accept_inliers)
-            break;
-        }
-        std::stable_sort(coarse.begin(), coarse.end(),
-                         [](const Coarse& a, const Coarse& b) { return a.quick > b.quick; });
-        res.refine_ms += ThreadCpuMs() - tr;
-      }
-      for (int h = 0; h < static_cast<int>(coarse.size()); ++h) {
-        if (h > 0 && coarse[h].quick < config_.coarse_keep_fraction * coarse[0].quick) break;
-        // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
-        // a coarse pose still picks up).
-        const double tr = ThreadCpuMs();
-        ++res.refined;
-        support_set(coarse[h].X_SM, 0.5 * gate, &support);
-        RefineResult r = wk.polish->Refine(support.points, coarse[h].X_SM, support.normals);
-        res.refine_ms += ThreadCpuMs() - tr;
-        // The fit tests read the polish alone (the silhouette search moves the pose, not its fit
-        // statistics): a fit that fails them is rejected without the projection tests.
-        if (r.inlier_fraction < config_.min_inlier_fraction || r.rmse > max_rmse) {
-          if (debug)
-            std::fprintf(stderr, "seg %zu hyp %d: %zu pts inliers %.3f rmse %.2f mm: fit rejected\n", ci, h,
-                         support.size(), r.inlier_fraction, 1e3 * r.rmse);
-          ++res.rejected;
-          continue;
-        }
-        const double tv2 = ThreadCpuMs();
-        r.X_SM = SlideToSilhouette(tm, r.X_SM, capture, config_.verify_depth_tolerance);
-        res.silhouette_ms += ThreadCpuMs() - tv2;
-        const VerifyResult v = Verify(tm, r.X_SM, capture, config_.verify_depth_tolerance, 1);
-        bool ok = v.support_ratio >= config_.min_support_ratio && v.supported >= config_.min_supported_points;
-        if (ok && floor) {
-          // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
-          // otherwise neutral in the projection test.
-          ok = !SinksBelow(tm, *floor, r.X_SM, 2 * config_.plane_threshold, 0.03);
-        }
-        double outline = 0.0;
-        if (ok) {
-          outline = OutlineContinuation(tm, r.X_SM, capture, config_.verify_depth_tolerance,
-                                        config_.outline_ring_px);
-          ok = outline <= config_.max_outline_continuation ||
-               (outline <= config_.strong_fit_max_outline && v.support_ratio >= config_.strong_fit_support &&
-                r.inlier_fraction >= config_.strong_fit_inliers);
-        }
-        res.verify_ms += ThreadCpuMs() - tv2;
-        if (debug)
-          std::fprintf(stderr,
-                       "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
-                       "ok %d\n",
-                       ci, h, support.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
-                       1e3 * r.rmse, outline, ok);
-        if (!ok) {
-          ++res.rejected;
-          continue;
-        }
-        const double score = v.supported * v.support_ratio * r.inlier_fraction;
-        if (score > best_score) {
-          best_score = score;
-          Detection d;
-          d.workpiece_type_id = type_id;
-          d.X_SM = r.X_SM;
-          d.visible_fraction = v.visible_fraction;
-          d.support_ratio = v.support_ratio;
-          d.inlier_fraction = r.inlier_fraction;
-          d.rmse = r.rmse;
-          d.segment = static_cast<int>(ci);
-          d.outline_continuation = outline;
-          best = d;
-        }
-        // A clear fit ends the search for this instance (the next hypotheses are rarely better).
-        if (v.support_ratio >= config_.early_accept_support &&
-            r.inlier_fraction >= config_.early_accept_inliers)
-          break;
-      }
-      if (debug)
-        std::fprintf(stderr, "SEARCH seg %zu inst %d window %d pts %zu diag %.1f found %d\n", ci, inst,
-                     window.empty() ? 0 : windows_tried, window.empty() ? seg.size() : window.size(),
-                     1e3 * seg_box.diagonal().norm(), best ? 1 : 0);
-      if (!best) {
-        Eigen::AlignedBox3d all;
-        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-        for (int i : seg) all.extend(fg[i]), centre += fg[i];
-        if (all.diagonal().norm() < 1.2 * diameter) break;  // one part's size: no other place to look
-        if (seeds.empty()) seeds.push_back(centre / static_cast<double>(seg.size()));
-        window.clear();
-        while (windows_tried < config_.max_windows_per_segment &&
-               static_cast<int>(window.size()) < config_.min_cluster_points) {
-          ++windows_tried;
-          int far = -1;
-          double far_d = -1;
-          for (int i : seg) {
-            double d = std::numeric_limits<double>::infinity();
-            for (const auto& q : seeds) d = std::min(d, (fg[i] - q).squaredNorm());
-            if (d > far_d) far_d = d, far = i;
-          }
-          if (far < 0 || far_d < std::pow(0.3 * diameter, 2)) break;  // the segment is covered
-          seeds.push_back(fg[far]);
-          window.clear();
-          for (int i : seg)
-            if ((fg[i] - fg[far]).squaredNorm() < std::pow(0.6 * diameter, 2)) window.push_back(i);
-        }
-        if (static_cast<int>(window.size()) < config_.min_cluster_points) break;
-        continue;
-      }
-      ++inst;
-      window.clear();
-      bool duplicate = false;
-      for (const auto& d : res.detections)
-        if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
-      if (!duplicate) res.detections.push_back(*best);
-      // The points this instance explains are consumed; search the rest of the segment.
-      const Eigen::Isometry3d X_MS = best->X_SM.inverse();
-      fg_tree.Radius(best->X_SM * tm.center, tm.radius + r_explained, &nbr);
-      for (int j : nbr)
-        if (!consumed[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
-          consumed[j] = 1, touched.push_back(j);
-      std::vector<int> rest;
-      for (int i : seg)
-        if (!consumed[i]) rest.push_back(i);
-      if (rest.size() == seg.size() || duplicate) break;
-      seg.swap(rest);
-    }
-  };
-  {
-    const int n_threads = std::max(1, std::min<int>(config_.threads, static_cast<int>(clusters.size())));
-    auto& workers = tm.workers;
-    while (static_cast<int>(workers.size()) < n_threads) workers.push_back(tm.MakeWorker(config_));
-    // Round 1: the large segments; round 2: the small ones not already explained by round 1 (the rounds
-    // and the skip test do not depend on the number of threads).
-    std::vector<std::size_t> large, small;
-    for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-      Eigen::AlignedBox3d box;
-      for (int i : clusters[ci]) box.extend(fg[i]);
-      (box.diagonal().norm() >= config_.small_segment_fraction * diameter ? large : small).push_back(ci);
-    }
-    auto run_round = [&](const std::vector<std::size_t>& list) {
-      std::atomic<std::size_t> next{0};
-      auto run = [&](int w) {
-        std::vector<char> consumed(fg.size(), 0);
-        std::vector<int> touched;
-        for (std::size_t k = next++; k < list.size(); k = next++) {
-          if (options.cancel.cancelled() || MsSince(t_start) > 1000.0 * options.timeout_s) {
-            stop = true;
-            return;
-          }
-          search(list[k], *workers[w], consumed, touched);
-          for (int j : touched) consumed[j] = 0;  // each segment starts from the same foreground
-          touched.clear();
-        }
-      };
-      const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(list.size())));
-      std::vector<std::thread> pool;
-      for (int w = 1; w < n; ++w) pool.emplace_back(run, w);
-      run(0);
-      for (auto& t : pool) t.join();
-    };
-    run_round(large);
-    if (config_.skip_explained_fraction <= 1.0 && !small.empty()) {
-      std::vector<char> explained(fg.size(), 0);
-      std::vector<int> nbr;
-      for (std::size_t ci : large)
-        for (const Detection& d : results[ci].detections) {
-          const Eigen::Isometry3d X_MS = d.X_SM.inverse();
-          fg_tree.Radius(d.X_SM * tm.center, tm.radius + r_explained, &nbr);
-          for (int j : nbr)
-            if (!explained[j] && tm.dense_grid.Nearest(X_MS * fg[j], r_explained * r_explained) >= 0)
-              explained[j] = 1;
-        }
-      std::vector<std::size_t> rest;
-      for (std::size_t ci : small) {
-        std::size_t n = 0;
-        for (int i : clusters[ci]) n += explained[i];
-        if (static_cast<double>(n) >= config_.skip_explained_fraction * clusters[ci].size())
-          ++rep.segments_skipped;
-        else
-          rest.push_back(ci);
-      }
-      small.swap(rest);
-    }
-    run_round(small);
-  }
+  sc.BuildIndex();
+  const std::vector<SegmentResult> results = SearchSegments(sc, tm, options, t_start, &rep.segments_skipped);
   if (auto o = over_time()) return *o;
-  double ppf_ms = 0, refine_ms = 0, verify_ms = 0, coarse_ms = 0, silhouette_ms = 0;
-  for (const SegmentResult& res : results) {
-    ppf_ms += res.ppf_ms, refine_ms += res.refine_ms, verify_ms += res.verify_ms;
-    coarse_ms += res.coarse_ms, silhouette_ms += res.silhouette_ms;
-    rep.hypotheses_rejected += res.rejected;
-    rep.searches += res.searches, rep.hypotheses_refined += res.refined;
-    for (const Detection& d : res.detections) {
-      bool duplicate = false;
-      for (const auto& e : rep.detections)
-        if ((e.X_SM.translation() - d.X_SM.translation()).norm() < 0.2 * diameter) duplicate = true;
-      if (debug) std::fprintf(stderr, "MERGE seg %d dup %d\n", d.segment, duplicate ? 1 : 0);
-      if (!duplicate) rep.detections.push_back(d);
-    }
-  }
-  // Stage times of the pose search are the worker threads' CPU time, summed; "pose" is its wall time.
-  rep.stage_ms["ppf"] = ppf_ms;
-  rep.stage_ms["refine"] = refine_ms;
-  rep.stage_ms["verify"] = verify_ms;
-  rep.stage_ms["refine_coarse"] = coarse_ms;
-  rep.stage_ms["verify_silhouette"] = silhouette_ms;
+  MergeSegmentResults(results, model->diameter, sc.debug, &rep);
   rep.stage_ms["pose"] = MsSince(t_pose);
 
-  // Grasps and graspability.
   t0 = Clock::now();
-  const Eigen::Matrix3d R_WS = capture.X_WS.linear();
-  const Eigen::Vector3d up_S = R_WS.transpose() * config_.world_up;
-  const double max_tilt = config_.max_tilt_deg * M_PI / 180.0;
-  const EndEffectorGeometry& ee = model->end_effector;
-  // The tool reaches beyond the commanded area (bin walls, the rim, neighbours outside it): its volume is
-  // checked against every valid pixel of the image (every 2nd row and column, ~3 mm apart at 0.6 m), not
-  // only the cropped scene.
-  std::vector<Eigen::Vector3d> obstacles;
-  {
-    const int stride = 2;
-    const Intrinsics& k = capture.intrinsics;
-    obstacles.reserve(raw.points.size() / (stride * stride) + 1);
-    for (int v = 0; v < k.height; v += stride)
-      for (int u = 0; u < k.width; u += stride) {
-        const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
-        if (!(d > 0) || !std::isfinite(d)) continue;
-        obstacles.emplace_back((u - k.cx) / k.fx * d, (v - k.cy) / k.fy * d, d);
-      }
-  }
-  const internal::KdTree obstacle_tree(&obstacles);
-  std::vector<int> near_tool;
-  double h_min = std::numeric_limits<double>::infinity(), h_max = -h_min;
-  for (const auto& d : rep.detections) {
-    const double h = up_S.dot(d.X_SM.translation());
-    h_min = std::min(h_min, h), h_max = std::max(h_max, h);
-  }
-  for (auto& det : rep.detections) {
-    std::optional<GraspChoice> best;
-    double best_score = -1;
-    // Why grasps were turned down, for a detection left without one (Detection::no_grasp_reason).
-    int tried = 0, too_tilted = 0, contact_hidden = 0, tool_hits = 0, unseen_space = 0;
-    auto consider = [&](GraspChoice g, const Eigen::Isometry3d& X_SG, bool vacuum, double jaw_width) {
-      ++tried;
-      const Eigen::Vector3d a = X_SG.linear().col(2);  // approach, into the part
-      g.tilt_rad = std::acos(std::clamp(a.dot(-up_S), -1.0, 1.0));
-      if (g.tilt_rad > max_tilt) return void(++too_tilted);
-      const Eigen::Vector3d o = X_SG.translation();
-      if (vacuum && !ContactVisible(o, capture, config_.verify_depth_tolerance))
-        return void(++contact_hidden);
-      double clearance = 0.02;
-      const double m = config_.tool_margin;
-      const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
-      const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
-      const double reach_r =
-          std::max({ee.body_radius, ee.cup_radius, jaw_width / 2 + ee.finger_width}) + m + clearance;
-      const double half = 0.5 * (tool_len + ee.finger_depth);
-      obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * ee.finger_depth) * a, std::hypot(half, reach_r),
-                           &near_tool);
-      for (int qi : near_tool) {
-        const Eigen::Vector3d& q = obstacles[qi];
-        const Eigen::Vector3d e = q - o;
-        const double h = -e.dot(a);  // height above the contact, toward the tool
-        if (h > tool_len || h < -ee.finger_depth) continue;
-        if (vacuum) {
-          if (h < config_.contact_gap) continue;
-          const double r = (e + h * a).norm();
-          const double R = (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + m;
-          if (r < R) return void(++tool_hits);  // interference
-          clearance = std::min(clearance, r - R);
-        } else {
-          const double x = e.dot(cx), y = e.dot(cy);
-          if (h < ee.finger_length) {
-            if (std::abs(y) > ee.finger_depth / 2 + m) continue;
-            const double inner = jaw_width / 2, outer = jaw_width / 2 + ee.finger_width + m;
-            if (std::abs(x) >= inner && std::abs(x) <= outer) return void(++tool_hits);
-            if (std::abs(x) > outer) clearance = std::min(clearance, std::abs(x) - outer);
-          } else {
-            const double r = std::hypot(x, y);
-            if (r < ee.body_radius + m) return void(++tool_hits);
-            clearance = std::min(clearance, r - ee.body_radius - m);
-          }
-        }
-      }
-      // Free space: what the sensor does not see (the far side of a wall, the hidden half of a
-      // neighbour) may be solid, so the tool volume must lie in front of the measured surfaces. Samples
-      // on the tool's axis and its outline (every 5 mm along it, 8 around) more than
-      // `free_space_tolerance` behind the measured depth of their pixel reject the grasp.
-      {
-        const Intrinsics& k = capture.intrinsics;
-        const double start = vacuum ? config_.contact_gap : ee.finger_length;
-        for (double h = start; h <= tool_len; h += 0.005) {
-          const double R = vacuum && h < ee.cup_length       ? ee.cup_radius
-                           : !vacuum && h < ee.finger_length ? 0.0
-                                                             : ee.body_radius;
-          for (int s = 0; s <= 8; ++s) {
-            const double ang = s * M_PI / 4;
-            const Eigen::Vector3d p =
-                o - h * a + (s == 8 ? 0.0 : R) * (std::cos(ang) * cx + std::sin(ang) * cy);
-            if (p.z() <= 0) continue;
-            const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
-            const int v = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
-            if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
-            const float d = capture.depth[static_cast<std::size_t>(v) * k.width + u];
-            if (d > 0 && std::isfinite(d) && p.z() > d + config_.free_space_tolerance)
-              return void(++unseen_space);
-          }
-        }
-      }
-      g.clearance = std::max(0.0, clearance);
-      const double score = 0.5 * (1 - g.tilt_rad / max_tilt) + 0.5 * g.clearance / 0.02;
-      if (score > best_score) best_score = score, best = g;
-    };
-    for (const auto& S : tm.symmetries) {
-      for (std::size_t gi = 0; config_.vacuum_grasps && gi < model->vacuum_grasps.size(); ++gi) {
-        const VacuumGrasp& vg = model->vacuum_grasps[gi];
-        const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
-        GraspChoice g;
-        g.kind = GraspChoice::Kind::kVacuum;
-        g.index = static_cast<int>(gi);
-        g.X_MG = X_MG;
-        consider(g, det.X_SM * X_MG, true, 0);
-      }
-      for (std::size_t gi = 0; config_.jaw_grasps && gi < model->jaw_grasps.size(); ++gi) {
-        const ParallelJawGrasp& jg = model->jaw_grasps[gi];
-        const Eigen::Isometry3d X_MG = S * TcpFrameWithZ(jg.center, jg.approach, jg.closing_axis);
-        GraspChoice g;
-        g.kind = GraspChoice::Kind::kParallelJaw;
-        g.index = static_cast<int>(gi);
-        g.X_MG = X_MG;
-        consider(g, det.X_SM * X_MG, false, jg.width);
-      }
-    }
-    det.grasp = best;
-    if (!best) {
-      det.graspability = 0.0;
-      std::ostringstream reason;
-      reason << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: " << too_tilted
-          << " tilt more than " << config_.max_tilt_deg << " deg from vertical, " << contact_hidden
-          << " have their contact hidden, " << tool_hits << " put the tool into the scene, " << unseen_space
-          << " put it into space the camera cannot see";
-      det.no_grasp_reason = reason.str();
-      continue;
-    }
-    const double v = std::min(1.0, det.visible_fraction / 0.6);
-    const double c = std::min(1.0, best->clearance / 0.02);
-    const double t = 1.0 - best->tilt_rad / max_tilt;
-    const double span = h_max - h_min;
-    const double h = span > 1e-3 ? (up_S.dot(det.X_SM.translation()) - h_min) / span : 1.0;
-    const double f = det.support_ratio * det.inlier_fraction;
-    det.graspability = std::clamp(0.30 * v + 0.20 * c + 0.15 * t + 0.15 * h + 0.20 * f, 0.0, 1.0);
-  }
-  {
-    // Sort through an index permutation (sorting the optionals in place trips a GCC 12 false warning).
-    std::vector<std::size_t> order(rep.detections.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      return rep.detections[a].graspability > rep.detections[b].graspability;
-    });
-    std::vector<Detection> sorted;
-    sorted.reserve(order.size());
-    for (std::size_t i : order) sorted.push_back(rep.detections[i]);
-    rep.detections = std::move(sorted);
-  }
+  const GraspScene gs(config_, capture, *model);
+  AddGrasps(gs, tm, &rep.detections);
+  SortByGraspability(&rep.detections);
   rep.stage_ms["grasp"] = MsSince(t0);
   rep.stage_ms["total"] = MsSince(t_start);
   out.status = CallStatus::Ok();

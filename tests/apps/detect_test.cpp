@@ -63,7 +63,7 @@ TEST(DetectCapture, AnOrganisedCloudGivesTheSameParts) {
   const std::vector<Eigen::Vector3d> truth = Truth("000001", &type);
   const perception::DepthCapture image =
       ReadDepthCapture(kScenes + "000001/depth/000000.png", kScenes + "000001/scene_camera.json");
-  const perception::Intrinsics& k = image.intrinsics;
+  const geometry::CameraIntrinsics& k = image.intrinsics;
   const std::string path = ::testing::TempDir() + "organised_pins.ply";
   {
     std::ofstream out(path);

@@ -41,7 +41,7 @@ TEST(MetricsTest, WasherRotatedAboutItsAxisIsACorrectPose) {
   for (double deg : {37.3, 90.0, 181.7, -12.0}) {
     const Eigen::Isometry3d est = kGt * Rot({0, 0, 1}, deg);
     EXPECT_LT(Mssd(w, est, kGt), 1e-7) << deg;
-    const PinholeK K;
+    const geometry::CameraIntrinsics K;
     EXPECT_LT(Mspd(w, K, est, kGt), 1e-4) << deg;
     const PoseErrors e = ComputeErrors(w, &K, est, kGt);
     EXPECT_LT(e.rotation_deg, 1e-4) << deg;
@@ -76,7 +76,7 @@ TEST(MetricsTest, ATranslationGivesItsLengthAndItsProjection) {
   est.translation().x() += 0.003;
   EXPECT_NEAR(Mssd(box, est, gt), 0.003, 1e-12);
   // Nearest vertices at z = 0.7 − 0.0125: Δu = 525 · 0.003 / 0.6875 px.
-  EXPECT_NEAR(Mspd(box, PinholeK{}, est, gt), 525 * 0.003 / 0.6875, 1e-9);
+  EXPECT_NEAR(Mspd(box, geometry::CameraIntrinsics{}, est, gt), 525 * 0.003 / 0.6875, 1e-9);
   const PoseErrors e = ComputeErrors(box, nullptr, est, gt);
   EXPECT_NEAR(e.translation, 0.003, 1e-12);
   EXPECT_NEAR(e.rotation_deg, 0.0, 1e-9);

@@ -9,12 +9,12 @@ namespace hcm::hw_sim {
 namespace {
 
 TEST(CameraModelTest, DefaultsAndValidation) {
-  const CameraIntrinsics k;
+  const geometry::CameraIntrinsics k;
   EXPECT_EQ(k.width, 640);
   EXPECT_EQ(k.height, 480);
   std::string why;
   EXPECT_TRUE(k.IsValid(&why));
-  CameraIntrinsics bad = k;
+  geometry::CameraIntrinsics bad = k;
   bad.fy = 0.0;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_EQ(why, "fy must be finite and > 0, got 0.000000");
@@ -29,7 +29,7 @@ TEST(CameraModelTest, DefaultsAndValidation) {
 }
 
 TEST(CameraModelTest, ProjectInvertsRayThrough) {
-  CameraIntrinsics k;
+  geometry::CameraIntrinsics k;
   k.fx = 600;
   k.fy = 610;
   k.cx = 300.2;
@@ -50,7 +50,7 @@ TEST(CameraModelTest, ProjectInvertsRayThrough) {
 }
 
 TEST(CameraModelTest, BackProjectSkipsHolesAndReportsPixels) {
-  CameraIntrinsics k;
+  geometry::CameraIntrinsics k;
   k.width = 4;
   k.height = 3;
   k.cx = 1.5;

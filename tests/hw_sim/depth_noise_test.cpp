@@ -24,7 +24,7 @@ std::shared_ptr<const TriangleMesh> Square(double half) {
 
 // The camera sits at the world origin (X_WC = identity). A large plane through (0, 0, depth) whose normal
 // makes `tilt` with the optical axis (tilted about x) and faces the camera.
-RenderedFrame RenderPlane(double depth, double tilt, const CameraIntrinsics& k = {}) {
+RenderedFrame RenderPlane(double depth, double tilt, const geometry::CameraIntrinsics& k = {}) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.linear() = Eigen::AngleAxisd(std::numbers::pi + tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
   X.translation() = Eigen::Vector3d(0, 0, depth);
@@ -59,7 +59,7 @@ Stats Collect(const RenderedFrame& ideal, const DepthImage& noisy, F&& value_or_
 }
 
 DepthImage ApplyNoise(const DepthNoiseConfig& config, const RenderedFrame& ideal, std::uint64_t seed = 5,
-                      const CameraIntrinsics& k = {}) {
+                      const geometry::CameraIntrinsics& k = {}) {
   DepthNoise noise(config);
   geometry::Rng rng(seed);
   DepthImage out;
@@ -171,7 +171,7 @@ TEST(DepthNoiseTest, N2GrazingDropoutsFollowTheRamp) {
 
 TEST(DepthNoiseTest, N2DropsAtDepthDiscontinuitiesAndShiftsEdgesLaterally) {
   // A box in front of a far wall: its outline is a discontinuity.
-  CameraIntrinsics k;
+  geometry::CameraIntrinsics k;
   std::vector<SceneObject> scene = {
       {std::make_shared<const TriangleMesh>(geometry::MakeBox({0.4, 0.3, 0.1})),
        Eigen::Isometry3d(Eigen::Translation3d(0, 0, 1.0)), 1},

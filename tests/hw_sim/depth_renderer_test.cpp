@@ -38,14 +38,14 @@ Eigen::Isometry3d OverheadCamera() {
 }
 
 // World ray through pixel (u, v); t along it equals the depth z in C (the direction has z_C = 1).
-Ray PixelRay(const CameraIntrinsics& k, const Eigen::Isometry3d& X_WC, int u, int v) {
+Ray PixelRay(const geometry::CameraIntrinsics& k, const Eigen::Isometry3d& X_WC, int u, int v) {
   return Ray{X_WC.translation(), X_WC.linear() * k.RayThrough(u, v)};
 }
 
 TEST(DepthRendererTest, AnalyticPrimitivesAtN0) {
   // Finely tessellated sphere, box and cylinder, overlapping in the image (occlusion), compared with the
   // analytic ray–primitive intersection through every pixel centre.
-  const CameraIntrinsics k;
+  const geometry::CameraIntrinsics k;
   const Eigen::Isometry3d X_WC = OverheadCamera();
   const double r_sphere = 0.08, r_cyl = 0.05, l_cyl = 0.3;
   const Eigen::Vector3d box_size(0.25, 0.15, 0.1);
@@ -115,7 +115,7 @@ TEST(DepthRendererTest, AnalyticPrimitivesAtN0) {
 TEST(DepthRendererTest, MatchesRayTriangleOfTheSameMesh) {
   // Coarse part meshes at random poses (overlapping), every pixel of a smaller image against a brute-force
   // ray–mesh cast: same hit/miss, same instance, depth within 1e-6 m.
-  CameraIntrinsics k;
+  geometry::CameraIntrinsics k;
   k.width = 200;
   k.height = 150;
   k.fx = k.fy = 180.0;
@@ -168,7 +168,7 @@ TriangleMesh Square(double half) {
 }
 
 TEST(DepthRendererTest, BackFaceCullingAndNearClipping) {
-  const CameraIntrinsics k;
+  const geometry::CameraIntrinsics k;
   const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
   // Square at z = 1 m in C, facing away from the camera (+z normal): culled by default, seen without culling.
   std::vector<SceneObject> scene = {{Share(Square(5.0)), Pose({0, 0, 1.0}), 7}};
@@ -207,7 +207,7 @@ TEST(DepthRendererTest, BackFaceCullingAndNearClipping) {
 }
 
 TEST(DepthRendererTest, FarLimitAndObjectsBehindTheCamera) {
-  const CameraIntrinsics k;
+  const geometry::CameraIntrinsics k;
   std::vector<SceneObject> scene = {
       {Share(geometry::MakeBox({1, 1, 1})), Pose({0, 0, -3}), 1},    // behind
       {Share(geometry::MakeBox({1, 1, 1})), Pose({2, 0, 12}), 2},    // beyond far
@@ -224,7 +224,7 @@ TEST(DepthRendererTest, InvalidInputsThrow) {
   EXPECT_THROW(DepthRenderer({.near_m = 0.0, .far_m = 1.0, .cull_back_faces = true}), std::invalid_argument);
   DepthRenderer renderer;
   RenderedFrame frame;
-  CameraIntrinsics bad;
+  geometry::CameraIntrinsics bad;
   bad.fx = -1;
   std::vector<SceneObject> scene;
   try {
@@ -235,7 +235,7 @@ TEST(DepthRendererTest, InvalidInputsThrow) {
   }
   scene.push_back({nullptr, Eigen::Isometry3d::Identity(), 1});
   try {
-    renderer.Render(CameraIntrinsics{}, Eigen::Isometry3d::Identity(), scene, &frame);
+    renderer.Render(geometry::CameraIntrinsics{}, Eigen::Isometry3d::Identity(), scene, &frame);
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "DepthRenderer::Render: scene object 0 has no mesh");

@@ -349,7 +349,7 @@ double DistanceToShapeSurface(const robot::CollisionShape& shape, const Eigen::V
 template <class OnPoint>
 int ForPixelsThatCameNearer(const World& world, const DepthFrame& before, const DepthFrame& after,
                             OnPoint on_point) {
-  const CameraIntrinsics& k = world.camera(0).config().intrinsics;
+  const geometry::CameraIntrinsics& k = world.camera(0).config().intrinsics;
   const Eigen::Isometry3d& X_WC = world.camera(0).config().X_WC;
   int count = 0;
   for (int v = 0; v < k.height; v += 2)
@@ -402,7 +402,7 @@ TEST(WorldCameras, ArmIsRenderedAtItsTrueConfiguration) {
   EXPECT_GT(covered, 1000);
   EXPECT_EQ(off_surface, 0);
   // The TCP's pixel: the tool seen from above, nearer than the TCP itself.
-  const CameraIntrinsics& k = world.camera(0).config().intrinsics;
+  const geometry::CameraIntrinsics& k = world.camera(0).config().intrinsics;
   const Eigen::Isometry3d& X_WC = world.camera(0).config().X_WC;
   const Eigen::Vector3d tcp_C = X_WC.inverse() * X_W_tcp.translation();
   const int u = static_cast<int>(std::lround(k.fx * tcp_C.x() / tcp_C.z() + k.cx));

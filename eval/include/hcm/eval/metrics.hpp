@@ -28,6 +28,8 @@
 #include <string>
 #include <vector>
 
+#include "hcm/geometry/camera_intrinsics.hpp"
+
 namespace hcm::eval {
 
 struct ContinuousAxis {
@@ -55,11 +57,6 @@ struct MetricModel {
 // Rotation by `angle` about `axis` through `offset` (model frame).
 Eigen::Isometry3d AxisRotation(const ContinuousAxis& axis, double angle);
 
-// Pinhole intrinsics for MSPD (pixels).
-struct PinholeK {
-  double fx = 525, fy = 525, cx = 319.5, cy = 239.5;
-};
-
 struct PoseErrors {
   double mssd = 0.0;          // m
   double mspd_px = 0.0;       // px (only when intrinsics were given; else 0)
@@ -72,12 +69,12 @@ struct PoseErrors {
 // known to be at least `cap`. cap = +inf gives the exact error.
 double Mssd(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt,
             double cap = std::numeric_limits<double>::infinity());
-double Mspd(const MetricModel& model, const PinholeK& K, const Eigen::Isometry3d& X_est,
+double Mspd(const MetricModel& model, const geometry::CameraIntrinsics& K, const Eigen::Isometry3d& X_est,
             const Eigen::Isometry3d& X_gt, double cap = std::numeric_limits<double>::infinity());
 // ADD-S (symmetric, no symmetry list needed): brute-force nearest neighbours over `samples`.
 double AddS(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt);
 // All of the above; the symmetry that minimises MSSD gives the rotation and translation errors.
-PoseErrors ComputeErrors(const MetricModel& model, const PinholeK* K, const Eigen::Isometry3d& X_est,
+PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K, const Eigen::Isometry3d& X_est,
                          const Eigen::Isometry3d& X_gt);
 
 // Visible Surface Discrepancy (BOP 2019 variant) for several misalignment tolerances τ at once.

@@ -1,4 +1,4 @@
-// Pinhole camera model, images, and back-projection of depth images to points.
+// Images and back-projection of depth images to points (the pinhole model: geometry::CameraIntrinsics).
 //
 // Frames and image conventions (OpenCV): the camera frame C has x right, y down, z forward (the optical
 // axis). Pixel (u, v) is column u, row v; its centre is at integer coordinates, so pixel (0, 0) covers
@@ -16,28 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "hcm/geometry/camera_intrinsics.hpp"
+
 namespace hcm::hw_sim {
-
-struct CameraIntrinsics {
-  /// Focal lengths in pixels. The defaults are the nominal Kinect v1 / PrimeSense depth camera values at
-  /// 640×480 (≈ 62.7° × 49.1° field of view).
-  double fx = 525.0;
-  double fy = 525.0;
-  /// Principal point in pixels (default: the image centre, 319.5, 239.5).
-  double cx = 319.5;
-  double cy = 239.5;
-  int width = 640;
-  int height = 480;
-
-  /// False, with a reason, unless focal lengths are finite and > 0, the size is in [1, 16384] and the
-  /// principal point is finite.
-  bool IsValid(std::string* why = nullptr) const;
-
-  /// Direction in C (not normalised, z = 1) of the ray through pixel position (u, v).
-  Eigen::Vector3d RayThrough(double u, double v) const { return {(u - cx) / fx, (v - cy) / fy, 1.0}; }
-  /// Pixel position of a point in C; nullopt for points with z ≤ 0.
-  std::optional<Eigen::Vector2d> Project(const Eigen::Vector3d& p_C) const;
-};
 
 template <typename T>
 struct Image {
@@ -62,7 +43,7 @@ using InstanceMask = Image<std::uint16_t>;  // 0 = background
 /// Points (in C, metres) of every pixel with depth > 0, in row-major pixel order; if `pixels` is given it
 /// receives each point's (u, v). Throws std::invalid_argument if the image size differs from the
 /// intrinsics'.
-std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth, const CameraIntrinsics& intrinsics,
+std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth, const geometry::CameraIntrinsics& intrinsics,
                                          std::vector<Eigen::Vector2i>* pixels = nullptr);
 
 /// Debug output for viewing (e.g. `convert depth.pgm depth.png`): a 16-bit binary PGM with

@@ -18,7 +18,7 @@ namespace hcm::hw_sim {
 
 struct DepthCameraConfig {
   std::string name = "depth_camera";
-  CameraIntrinsics intrinsics;                             // default 640×480, see CameraIntrinsics
+  geometry::CameraIntrinsics intrinsics;                             // default 640×480, see geometry::CameraIntrinsics
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();  // camera in world; C: x right, y down, z forward
   RenderOptions render;
   DepthNoiseConfig noise;  // default N0
@@ -45,7 +45,7 @@ class DepthCamera {
   explicit DepthCamera(DepthCameraConfig config);
 
   const DepthCameraConfig& config() const { return config_; }
-  const CameraIntrinsics& intrinsics() const { return config_.intrinsics; }
+  const geometry::CameraIntrinsics& intrinsics() const { return config_.intrinsics; }
   const Eigen::Isometry3d& pose() const { return config_.X_WC; }
   void SetPose(const Eigen::Isometry3d& X_WC) { config_.X_WC = X_WC; }
   /// Restarts the capture count with a new seed.

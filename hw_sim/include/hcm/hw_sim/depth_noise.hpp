@@ -79,7 +79,7 @@ class DepthNoise {
  public:
   explicit DepthNoise(DepthNoiseConfig config);
   const DepthNoiseConfig& config() const { return config_; }
-  void Apply(const CameraIntrinsics& intrinsics, const RenderedFrame& ideal, geometry::Rng& rng,
+  void Apply(const geometry::CameraIntrinsics& intrinsics, const RenderedFrame& ideal, geometry::Rng& rng,
              DepthImage* out);
 
  private:

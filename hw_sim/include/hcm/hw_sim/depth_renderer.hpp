@@ -60,7 +60,7 @@ class DepthRenderer {
   /// Renders `scene` as seen by a camera with `intrinsics` at pose X_WC (camera frame C in the world W,
   /// OpenCV convention: x right, y down, z forward). Throws std::invalid_argument for invalid intrinsics or
   /// an object without a mesh. Meshes are used in place (not copied); they must outlive the call.
-  void Render(const CameraIntrinsics& intrinsics, const Eigen::Isometry3d& X_WC,
+  void Render(const geometry::CameraIntrinsics& intrinsics, const Eigen::Isometry3d& X_WC,
               std::span<const SceneObject> scene, RenderedFrame* out);
 
   /// Triangles rasterised by the last Render call (after culling and near-plane clipping).
@@ -76,13 +76,13 @@ class DepthRenderer {
                       std::uint32_t id);
 
   RenderOptions options_;
-  CameraIntrinsics k_;
+  geometry::CameraIntrinsics k_;
   std::vector<Eigen::Vector3d> vertices_C_;  // per-object scratch
   std::vector<Plane> planes_;                // per visible triangle of this frame
   std::vector<float> inv_z_;                 // z-buffer of 1/z (0 = empty)
   std::vector<std::uint32_t> winner_;        // planes_ index + 1 per pixel (0 = empty)
   std::vector<double> inv_ray_norm_;         // 1/|r(u, v)| for table_k_
-  CameraIntrinsics table_k_;
+  geometry::CameraIntrinsics table_k_;
 };
 
 }  // namespace hcm::hw_sim

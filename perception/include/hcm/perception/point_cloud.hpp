@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "hcm/geometry/camera_intrinsics.hpp"
+
 namespace hcm::perception {
 
 struct PointCloud {
@@ -19,18 +21,11 @@ struct PointCloud {
   bool has_normals() const { return !normals.empty() && normals.size() == points.size(); }
 };
 
-// Pinhole intrinsics in pixels (OpenCV convention; pixel (u, v) = column u, row v; centre at integers).
-struct Intrinsics {
-  double fx = 525.0, fy = 525.0, cx = 319.5, cy = 239.5;
-  int width = 640, height = 480;
-  bool IsValid(std::string* why = nullptr) const;
-};
-
 // One depth image as delivered by a sensor: float metres along the optical axis, 0 = no return, row-major
 // (depth[v·width + u]), with the intrinsics and the sensor pose in the world at capture time.
 struct DepthCapture {
   std::vector<float> depth;
-  Intrinsics intrinsics;
+  geometry::CameraIntrinsics intrinsics;
   Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
   // Checks the size against the intrinsics and that every value is finite and ≥ 0. With
   // `nan_is_no_return`, NaN pixels are accepted (and read as 0) — some real sensors report misses so.
