@@ -204,8 +204,8 @@ double RotationAngleDeg(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) 
   return std::acos(c) * 180.0 / M_PI;
 }
 
-PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K, const Eigen::Isometry3d& X_est,
-                         const Eigen::Isometry3d& X_gt) {
+PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K,
+                         const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt) {
   PoseErrors e;
   const MetricModel& m = model;
   Eigen::Isometry3d best_S = Eigen::Isometry3d::Identity();

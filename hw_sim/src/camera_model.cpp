@@ -7,7 +7,8 @@
 
 namespace hcm::hw_sim {
 
-std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth, const geometry::CameraIntrinsics& intrinsics,
+std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth,
+                                         const geometry::CameraIntrinsics& intrinsics,
                                          std::vector<Eigen::Vector2i>* pixels) {
   if (depth.width != intrinsics.width || depth.height != intrinsics.height) {
     throw std::invalid_argument("BackProject: depth image is " + std::to_string(depth.width) + "x" +

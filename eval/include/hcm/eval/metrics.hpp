@@ -74,8 +74,8 @@ double Mspd(const MetricModel& model, const geometry::CameraIntrinsics& K, const
 // ADD-S (symmetric, no symmetry list needed): brute-force nearest neighbours over `samples`.
 double AddS(const MetricModel& model, const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt);
 // All of the above; the symmetry that minimises MSSD gives the rotation and translation errors.
-PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K, const Eigen::Isometry3d& X_est,
-                         const Eigen::Isometry3d& X_gt);
+PoseErrors ComputeErrors(const MetricModel& model, const geometry::CameraIntrinsics* K,
+                         const Eigen::Isometry3d& X_est, const Eigen::Isometry3d& X_gt);
 
 // Visible Surface Discrepancy (BOP 2019 variant) for several misalignment tolerances τ at once.
 // d_test: the test depth image; d_est / d_gt: the object rendered alone at the estimated / true pose (0 =

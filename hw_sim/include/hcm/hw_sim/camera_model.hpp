@@ -43,7 +43,8 @@ using InstanceMask = Image<std::uint16_t>;  // 0 = background
 /// Points (in C, metres) of every pixel with depth > 0, in row-major pixel order; if `pixels` is given it
 /// receives each point's (u, v). Throws std::invalid_argument if the image size differs from the
 /// intrinsics'.
-std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth, const geometry::CameraIntrinsics& intrinsics,
+std::vector<Eigen::Vector3d> BackProject(const DepthImage& depth,
+                                         const geometry::CameraIntrinsics& intrinsics,
                                          std::vector<Eigen::Vector2i>* pixels = nullptr);
 
 /// Debug output for viewing (e.g. `convert depth.pgm depth.png`): a 16-bit binary PGM with

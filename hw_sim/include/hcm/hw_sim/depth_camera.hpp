@@ -18,7 +18,7 @@ namespace hcm::hw_sim {
 
 struct DepthCameraConfig {
   std::string name = "depth_camera";
-  geometry::CameraIntrinsics intrinsics;                             // default 640×480, see geometry::CameraIntrinsics
+  geometry::CameraIntrinsics intrinsics;                   // default 640×480, see geometry::CameraIntrinsics
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();  // camera in world; C: x right, y down, z forward
   RenderOptions render;
   DepthNoiseConfig noise;  // default N0
