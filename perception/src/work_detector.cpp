@@ -1,5 +1,6 @@
 #include "hcm/perception/work_detector.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -69,6 +70,9 @@ bool WorkDetectorConfig::IsValid(std::string* why) const {
     return fail("max_outline_continuation must be in [0, 1]");
   if (!(tool_margin >= 0) || !(contact_gap >= 0)) return fail("tool_margin and contact_gap must be >= 0");
   if (threads < 1) return fail("threads must be >= 1");
+  if (!(turn_quick_fraction >= 0 && turn_quick_fraction <= 1))
+    return fail("turn_quick_fraction must be in [0, 1]");
+  if (!(max_ambiguity >= 0)) return fail("max_ambiguity must be >= 0 (>= 1 keeps every ambiguous pose)");
   if (!vacuum_grasps && !jaw_grasps) return fail("at least one of vacuum_grasps and jaw_grasps must be on");
   std::string r;
   if (!refiner.IsValid(&r)) return fail("refiner: " + r);
@@ -113,9 +117,42 @@ struct TypeModel {
     return w;
   }
   std::vector<Eigen::Isometry3d> symmetries;
+  // The symmetries with continuous ones in 5° steps (SamePose), and the turns by 90°, 180°, 270° about the
+  // principal axes through `center` that are not symmetries (ResolveTurns), as X_M·turn.
+  std::vector<Eigen::Isometry3d> fine_symmetries, turns;
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // bounding sphere of the dense samples (model frame)
   double radius = 0.0;
 };
+
+// Poses of one part that are the same under its symmetries: centres within 5 mm, rotations within 10°.
+bool SamePose(const TypeModel& tm, const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  if ((A * tm.center - B * tm.center).norm() > 0.005) return false;
+  for (const auto& S : tm.fine_symmetries)
+    if (Eigen::AngleAxisd(A.linear().transpose() * B.linear() * S.linear()).angle() < 10.0 * M_PI / 180.0)
+      return true;
+  return false;
+}
+
+// The turns of TypeModel::turns, each distinct from the others and from the identity under the symmetries.
+std::vector<Eigen::Isometry3d> DistinctTurns(const TypeModel& tm) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : tm.dense_points) mean += p;
+  mean /= static_cast<double>(tm.dense_points.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : tm.dense_points) C += (p - mean) * (p - mean).transpose();
+  const Eigen::Matrix3d axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvectors();
+  std::vector<Eigen::Isometry3d> turns;
+  for (int a = 0; a < 3; ++a)
+    for (int q = 1; q <= 3; ++q) {
+      const Eigen::Isometry3d F = Eigen::Translation3d(tm.center) *
+                                  Eigen::AngleAxisd(q * M_PI / 2, axes.col(a).normalized()) *
+                                  Eigen::Translation3d(-tm.center);
+      bool known = SamePose(tm, Eigen::Isometry3d::Identity(), F);
+      for (const auto& G : turns) known = known || SamePose(tm, G, F);
+      if (!known) turns.push_back(F);
+    }
+  return turns;
+}
 
 }  // namespace
 
@@ -144,6 +181,8 @@ struct WorkDetector::Impl {
     t->ppf.Train(thin.points, thin.normals, m.diameter, params);
     t->workers.push_back(t->MakeWorker(cfg));
     t->symmetries = m.SymmetryTransforms(8);
+    t->fine_symmetries = m.SymmetryTransforms(72);
+    t->turns = DistinctTurns(*t);
     slot = std::move(t);
     return *slot;
   }
@@ -426,6 +465,17 @@ struct CoarsePose {
   double quick;
 };
 
+// A polished, tested pose: the detection and its score (supported × support ratio × inlier fraction), and
+// whether the fit is clear enough to end the search for its instance.
+struct TestedPose {
+  Detection detection;
+  double score = 0.0;
+  bool clear = false;
+};
+
+// The score a detection is reported with: support ratio × inlier fraction.
+double FitScore(const Detection& d) { return d.support_ratio * d.inlier_fraction; }
+
 // The pose search of one segment on one worker thread: PPF search → ranked hypotheses → coarse pass →
 // polish and verification; an accepted instance's points are consumed and the rest of the segment is
 // searched again (touching parts); when a search verifies nothing, windows of the segment are searched.
@@ -444,7 +494,9 @@ class SegmentSearch {
                                                   Eigen::Vector3d* seg_centroid);
   RankedPoses RankHypotheses(std::vector<internal::PoseHypothesis> hyps, const Eigen::Vector3d& seg_centroid);
   std::vector<CoarsePose> CoarsePass(const RankedPoses& ranked);
+  std::optional<TestedPose> PolishAndTest(const Eigen::Isometry3d& X_start, int label, std::size_t ci);
   std::optional<Detection> PolishAndVerify(const std::vector<CoarsePose>& coarse, std::size_t ci);
+  std::optional<Detection> ResolveTurns(TestedPose best, std::size_t ci);
   bool NextWindow(const std::vector<int>& seg, std::vector<Eigen::Vector3d>* seeds, int* windows_tried,
                   std::vector<int>* window) const;
   void Consume(const Detection& d);
@@ -555,80 +607,129 @@ std::vector<CoarsePose> SegmentSearch::CoarsePass(const RankedPoses& ranked) {
   return coarse;
 }
 
+// Polish from X_start, then the fit test, the silhouette search, the projection test, the floor test and
+// the outline test; nullopt when one fails. `label` names the start in debug output.
+std::optional<TestedPose> SegmentSearch::PolishAndTest(const Eigen::Isometry3d& X_start, int label,
+                                                       std::size_t ci) {
+  const WorkDetectorConfig& cfg = sc_.config;
+  const TypeModel& tm = sc_.tm;
+  // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
+  // a coarse pose still picks up).
+  const double tr = ThreadCpuMs();
+  ++res_.refined;
+  SupportSet(X_start, 0.5 * sc_.gate, &support_);
+  RefineResult r = wk_.polish->Refine(support_.points, X_start, support_.normals);
+  res_.refine_ms += ThreadCpuMs() - tr;
+  // The fit tests read the polish alone (the silhouette search moves the pose, not its fit
+  // statistics): a fit that fails them is rejected without the projection tests.
+  if (r.inlier_fraction < cfg.min_inlier_fraction || r.rmse > sc_.max_rmse) {
+    if (sc_.debug)
+      std::fprintf(stderr, "seg %zu hyp %d: %zu pts inliers %.3f rmse %.2f mm: fit rejected\n", ci, label,
+                   support_.size(), r.inlier_fraction, 1e3 * r.rmse);
+    ++res_.rejected;
+    return std::nullopt;
+  }
+  const double tv2 = ThreadCpuMs();
+  r.X_SM = SlideToSilhouette(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance);
+  res_.silhouette_ms += ThreadCpuMs() - tv2;
+  const ProjectionCheck v = Verify(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance, 1);
+  bool ok = v.support_ratio >= cfg.min_support_ratio && v.supported >= cfg.min_supported_points;
+  if (ok && sc_.floor) {
+    // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
+    // otherwise neutral in the projection test.
+    ok = !SinksBelow(tm, *sc_.floor, r.X_SM, 2 * cfg.plane_threshold, 0.03);
+  }
+  double outline = 0.0;
+  if (ok) {
+    outline = OutlineContinuation(tm.dense_points, r.X_SM, sc_.capture, cfg.verify_depth_tolerance,
+                                  cfg.outline_ring_px);
+    ok = outline <= cfg.max_outline_continuation ||
+         (outline <= cfg.strong_fit_max_outline && v.support_ratio >= cfg.strong_fit_support &&
+          r.inlier_fraction >= cfg.strong_fit_inliers);
+  }
+  res_.verify_ms += ThreadCpuMs() - tv2;
+  if (sc_.debug)
+    std::fprintf(stderr,
+                 "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
+                 "ok %d\n",
+                 ci, label, support_.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
+                 1e3 * r.rmse, outline, ok);
+  if (!ok) {
+    ++res_.rejected;
+    return std::nullopt;
+  }
+  TestedPose t;
+  t.score = v.supported * v.support_ratio * r.inlier_fraction;
+  t.clear = v.support_ratio >= cfg.early_accept_support && r.inlier_fraction >= cfg.early_accept_inliers;
+  Detection& d = t.detection;
+  d.workpiece_type_id = sc_.type_id;
+  d.X_SM = r.X_SM;
+  d.visible_fraction = v.visible_fraction;
+  d.support_ratio = v.support_ratio;
+  d.inlier_fraction = r.inlier_fraction;
+  d.rmse = r.rmse;
+  d.segment = static_cast<int>(ci);
+  d.outline_continuation = outline;
+  return t;
+}
+
 // Stage "verify": the coarse poses that score at least coarse_keep_fraction of the best one's are polished
-// and pass the fit test, the silhouette search, the projection test, the floor test and the outline test;
-// the best accepted one (supported × support ratio × inlier fraction) is returned.
+// and tested (PolishAndTest); the best accepted one (by score) then competes with its turned variants
+// (ResolveTurns).
 std::optional<Detection> SegmentSearch::PolishAndVerify(const std::vector<CoarsePose>& coarse,
                                                         std::size_t ci) {
   const WorkDetectorConfig& cfg = sc_.config;
-  const TypeModel& tm = sc_.tm;
-  std::optional<Detection> best;
-  double best_score = -1;
+  std::optional<TestedPose> best;
   for (int h = 0; h < static_cast<int>(coarse.size()); ++h) {
     if (h > 0 && coarse[h].quick < cfg.coarse_keep_fraction * coarse[0].quick) break;
-    // A short polish on the points near the coarse result (a tighter gate drops the neighbours' points
-    // a coarse pose still picks up).
-    const double tr = ThreadCpuMs();
-    ++res_.refined;
-    SupportSet(coarse[h].X_SM, 0.5 * sc_.gate, &support_);
-    RefineResult r = wk_.polish->Refine(support_.points, coarse[h].X_SM, support_.normals);
-    res_.refine_ms += ThreadCpuMs() - tr;
-    // The fit tests read the polish alone (the silhouette search moves the pose, not its fit
-    // statistics): a fit that fails them is rejected without the projection tests.
-    if (r.inlier_fraction < cfg.min_inlier_fraction || r.rmse > sc_.max_rmse) {
-      if (sc_.debug)
-        std::fprintf(stderr, "seg %zu hyp %d: %zu pts inliers %.3f rmse %.2f mm: fit rejected\n", ci, h,
-                     support_.size(), r.inlier_fraction, 1e3 * r.rmse);
-      ++res_.rejected;
-      continue;
-    }
-    const double tv2 = ThreadCpuMs();
-    r.X_SM = SlideToSilhouette(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance);
-    res_.silhouette_ms += ThreadCpuMs() - tv2;
-    const ProjectionCheck v = Verify(tm, r.X_SM, sc_.capture, cfg.verify_depth_tolerance, 1);
-    bool ok = v.support_ratio >= cfg.min_support_ratio && v.supported >= cfg.min_supported_points;
-    if (ok && sc_.floor) {
-      // Physically impossible poses (part sunk into the bin floor) are rejected: hidden points are
-      // otherwise neutral in the projection test.
-      ok = !SinksBelow(tm, *sc_.floor, r.X_SM, 2 * cfg.plane_threshold, 0.03);
-    }
-    double outline = 0.0;
-    if (ok) {
-      outline = OutlineContinuation(tm.dense_points, r.X_SM, sc_.capture, cfg.verify_depth_tolerance,
-                                    cfg.outline_ring_px);
-      ok = outline <= cfg.max_outline_continuation ||
-           (outline <= cfg.strong_fit_max_outline && v.support_ratio >= cfg.strong_fit_support &&
-            r.inlier_fraction >= cfg.strong_fit_inliers);
-    }
-    res_.verify_ms += ThreadCpuMs() - tv2;
-    if (sc_.debug)
-      std::fprintf(stderr,
-                   "seg %zu hyp %d: %zu pts support %.3f (%d/%d) inliers %.3f rmse %.2f mm outline %.2f "
-                   "ok %d\n",
-                   ci, h, support_.size(), v.support_ratio, v.supported, v.violated, r.inlier_fraction,
-                   1e3 * r.rmse, outline, ok);
-    if (!ok) {
-      ++res_.rejected;
-      continue;
-    }
-    const double score = v.supported * v.support_ratio * r.inlier_fraction;
-    if (score > best_score) {
-      best_score = score;
-      Detection d;
-      d.workpiece_type_id = sc_.type_id;
-      d.X_SM = r.X_SM;
-      d.visible_fraction = v.visible_fraction;
-      d.support_ratio = v.support_ratio;
-      d.inlier_fraction = r.inlier_fraction;
-      d.rmse = r.rmse;
-      d.segment = static_cast<int>(ci);
-      d.outline_continuation = outline;
-      best = d;
-    }
+    std::optional<TestedPose> t = PolishAndTest(coarse[h].X_SM, h, ci);
+    if (!t) continue;
+    const bool clear = t->clear;
+    if (!best || t->score > best->score) best = std::move(t);
     // A clear fit ends the search for this instance (the next hypotheses are rarely better).
-    if (v.support_ratio >= cfg.early_accept_support && r.inlier_fraction >= cfg.early_accept_inliers) break;
+    if (clear) break;
   }
-  return best;
+  if (!best) return std::nullopt;
+  return ResolveTurns(*best, ci);
+}
+
+// Surface registration cannot tell a pose from the same pose turned 90° or 180° about one of the part's
+// principal axes when the turned part covers nearly the same visible surface (a flipped bracket, a tee
+// turned about its run). Each such turn that is not a symmetry of the part is polished and tested like a
+// hypothesis; the best-scoring pose wins. When a turn scores at least config.ambiguity_ratio × the best
+// score, the view does not tell them apart: the detection is reported with that ratio as its ambiguity, or
+// dropped when the ratio exceeds config.max_ambiguity.
+std::optional<Detection> SegmentSearch::ResolveTurns(TestedPose best, std::size_t ci) {
+  const WorkDetectorConfig& cfg = sc_.config;
+  const TypeModel& tm = sc_.tm;
+  if (!cfg.resolve_turns) return best.detection;
+  const Eigen::Isometry3d X0 = best.detection.X_SM;
+  const ProjectionCheck v0 = Verify(tm, X0, sc_.capture, cfg.verify_depth_tolerance, 4);
+  const double quick0 = v0.supported - 2.0 * v0.violated;
+  double runner_up = 0.0;
+  for (std::size_t k = 0; k < tm.turns.size(); ++k) {
+    const Eigen::Isometry3d X = X0 * tm.turns[k];
+    // A turn that already projects far worse than the pose (before polishing) is not a rival.
+    const ProjectionCheck v = Verify(tm, X, sc_.capture, 2 * cfg.verify_depth_tolerance, 4);
+    if (sc_.debug)
+      std::fprintf(stderr, "seg %zu turn %zu: quick %.0f vs %.0f\n", ci, k, v.supported - 2.0 * v.violated,
+                   quick0);
+    if (v.supported - 2.0 * v.violated < cfg.turn_quick_fraction * quick0) continue;
+    std::optional<TestedPose> t = PolishAndTest(X, 100 + static_cast<int>(k), ci);
+    if (!t) continue;
+    // The same pose again (the polish turned it back, or a symmetry of the part not in the list).
+    if (SamePose(tm, t->detection.X_SM, best.detection.X_SM)) continue;
+    if (t->score > best.score) {
+      runner_up = std::max(runner_up, best.score / t->score);
+      best = std::move(*t);
+    } else {
+      runner_up = std::max(runner_up, t->score / best.score);
+    }
+  }
+  best.detection.ambiguity = runner_up;
+  if (sc_.debug) std::fprintf(stderr, "seg %zu turns: ambiguity %.3f\n", ci, runner_up);
+  if (runner_up > cfg.max_ambiguity) return std::nullopt;
+  return best.detection;
 }
 
 // When a search over the whole (rest of the) segment verified nothing, the segment may still hold parts
@@ -697,9 +798,14 @@ void SegmentSearch::Run(std::size_t ci, const std::atomic<bool>& stop) {
     }
     ++inst;
     window.clear();
+    // A later instance at an earlier one's place is the same part: the better fit is kept (a first pose
+    // can be a turned fit that consumed part of the points; the rest then fits the true pose better).
     bool duplicate = false;
-    for (const auto& d : res_.detections)
-      if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * sc_.diameter) duplicate = true;
+    for (auto& d : res_.detections)
+      if ((d.X_SM.translation() - best->X_SM.translation()).norm() < 0.2 * sc_.diameter) {
+        duplicate = true;
+        if (FitScore(*best) > FitScore(d)) d = *best;
+      }
     if (!duplicate) res_.detections.push_back(*best);
     // The points this instance explains are consumed; search the rest of the segment.
     Consume(*best);

@@ -108,7 +108,15 @@ struct WorkDetectorConfig {
   double min_rmse_gate = 0.0003;  // m
   double rmse_noise_factor = 2.0;
   double default_noise = 0.0005;  // m
-  double max_tilt_deg = 60.0;     // between the grasp approach and world −z
+  // Turned poses: an accepted pose competes with itself turned 90°, 180°, 270° about each principal axis
+  // of the part (the turns that are not symmetries); a turn whose quick projection score (before
+  // polishing) reaches turn_quick_fraction × the pose's is polished and tested like a hypothesis, and the
+  // best-scoring pose wins. Detection::ambiguity = the best rival's score / the winner's; a detection with
+  // ambiguity > max_ambiguity is dropped (≥ 1 keeps it, reported with its ambiguity).
+  bool resolve_turns = true;
+  double turn_quick_fraction = 0.5;
+  double max_ambiguity = 1.0;
+  double max_tilt_deg = 60.0;  // between the grasp approach and world −z
   // The grasps of the cell's tool: only these kinds are considered. A type with none of them is refused
   // (kFailed, naming the type and the tool) before anything is captured or searched.
   bool vacuum_grasps = true;
@@ -185,6 +193,9 @@ struct Detection {
   double rmse = 0.0;                  // m
   int segment = -1;                   // which cluster it came from
   double outline_continuation = 0.0;  // fraction of the silhouette ring that continues the surface
+  // Score of the best turned rival pose that passed verification / this pose's score (0: none passed; near
+  // 1: the view does not tell the two apart). See WorkDetectorConfig::resolve_turns.
+  double ambiguity = 0.0;
   // Without a grasp: how many grasp poses were tried and why each group was turned down.
   std::string no_grasp_reason;
 };
