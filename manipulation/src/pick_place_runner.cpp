@@ -299,19 +299,23 @@ struct PickPlaceRunner::Impl {
   void CheckWatchedPath() {
     std::lock_guard<std::mutex> lock(watch_mutex);
     if (watch_samples.empty() || watch_blocked.load(std::memory_order_acquire)) return;
-    const planning::CollisionWorld sensed = SensedWorldClearOf(watch_samples.front(), watch_checker);
+    planning::SphereChecker& checker = *watch_with;
+    const planning::CollisionWorld sensed = SensedWorldClearOf(watch_samples.front(), checker);
     if (sensed.primitives().empty()) return;
-    watch_checker.SetWorld(sensed);
+    checker.SetWorld(sensed);
     for (size_t i = watch_progress.load(std::memory_order_acquire); i < watch_samples.size(); ++i) {
-      if (!watch_checker.IsValid(watch_samples[i])) {
+      if (!checker.IsValid(watch_samples[i])) {
         watch_blocked.store(true, std::memory_order_release);
         return;
       }
     }
   }
 
+  // Watches `samples` (none: stops watching) with the arm as it is now: holding a part, the part's box is
+  // checked with the arm, as the carry planner plans it.
   void WatchPath(std::vector<Eigen::VectorXd> samples) {
     std::lock_guard<std::mutex> lock(watch_mutex);
+    watch_with = Holding() && carry_watch_checker ? carry_watch_checker.get() : &watch_checker;
     watch_samples = std::move(samples);
     watch_progress.store(0, std::memory_order_release);
     watch_blocked.store(false, std::memory_order_release);
@@ -336,9 +340,17 @@ struct PickPlaceRunner::Impl {
     return world;
   }
 
-  // The sensed obstacles without the cells that the arm at q already touches: a cell is an edge-ws_voxel
-  // box around a few points, so an arm stopped next to an obstacle can be "inside" one while clear of the
-  // obstacle itself; keeping it would leave no motion that starts there. `checker` is used as scratch.
+  bool Holding() const { return ports.gripper->state().holding; }
+
+  // The arm against sensed obstacles as it is now: with the held part's box (PrepareCarry) while holding.
+  planning::SphereChecker& ObstacleChecker() {
+    return Holding() && carry_checker ? *carry_checker : obstacle_checker;
+  }
+
+  // The sensed obstacles without the cells that the arm (and a held part) at q already touches: a cell is an
+  // edge-ws_voxel box around a few points, so an arm stopped next to an obstacle can be "inside" one while
+  // clear of the obstacle itself; keeping it would leave no motion that starts there. `checker` is used as
+  // scratch.
   planning::CollisionWorld SensedWorldClearOf(const Eigen::VectorXd& q, planning::SphereChecker& checker) {
     const planning::CollisionWorld all = SensedWorld();
     planning::CollisionWorld out;
@@ -362,6 +374,12 @@ struct PickPlaceRunner::Impl {
   // motions). Its world is set by the next SetPlanningWorld.
   void PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_M_G) {
     pick_place.SetCarryPlanner(nullptr);
+    {
+      std::lock_guard<std::mutex> lock(watch_mutex);
+      watch_with = &watch_checker;
+      carry_watch_checker.reset();
+    }
+    carry_checker.reset();
     carry_planner.reset();
     carry_model.reset();
     carry_payload = robot::Payload{};
@@ -388,6 +406,9 @@ struct PickPlaceRunner::Impl {
         model.WithLinkSpheres(model.tip_link_index(), robot::SpheresCovering(box)));
     carry_planner = std::make_unique<planning::MotionPlanner>(*carry_model, disabled, limits, cfg.planner);
     pick_place.SetCarryPlanner(carry_planner.get());
+    carry_checker = std::make_unique<planning::SphereChecker>(*carry_model, disabled);
+    std::lock_guard<std::mutex> lock(watch_mutex);
+    carry_watch_checker = std::make_unique<planning::SphereChecker>(*carry_model, disabled);
   }
 
   planning::CollisionWorld PlanningWorld(const planning::CollisionWorld& sensed) const {
@@ -569,7 +590,7 @@ struct PickPlaceRunner::Impl {
         ++record.replans;
         const auto t0 = WallClock::now();
         const Eigen::VectorXd q_now = CurrentQ();
-        const planning::CollisionWorld sensed = SensedWorldClearOf(q_now, obstacle_checker);
+        const planning::CollisionWorld sensed = SensedWorldClearOf(q_now, ObstacleChecker());
         SetPlanningWorld(PlanningWorld(sensed));
         std::string why;
         std::optional<planning::SegmentPlan> again;
@@ -579,11 +600,12 @@ struct PickPlaceRunner::Impl {
           again = pick_place.PlanLine(segment.name, q_now, d.X_base_tcp, X_end, &why);
           // A line is only retried once nothing sensed is on it.
           if (again) {
-            obstacle_checker.SetWorld(sensed);
+            planning::SphereChecker& checker = ObstacleChecker();
+            checker.SetWorld(sensed);
             Eigen::VectorXd q(model.dof());
             for (double t = 0.0; t <= again->trajectory->duration(); t += 0.02) {
               again->trajectory->Evaluate(t, &q, nullptr, nullptr, nullptr);
-              if (!obstacle_checker.IsValid(q)) {
+              if (!checker.IsValid(q)) {
                 again.reset();
                 why = segment.name + ": the obstacle is still on the line";
                 break;
@@ -597,10 +619,10 @@ struct PickPlaceRunner::Impl {
           warm.path = segment.path;
           const planning::WarmStart* warm_start = warm.path.size() >= 2 ? &warm : nullptr;
           // Carrying a part (the transfer): the tool must not tip it out of the cup.
-          again = ports.gripper->state().holding ? pick_place.PlanCarry(segment.name, q_now, segment.q_end,
-                                                                        cfg.planning_time_s, &why, warm_start)
-                                                 : pick_place.PlanFree(segment.name, q_now, segment.q_end,
-                                                                       cfg.planning_time_s, &why, warm_start);
+          again = Holding() ? pick_place.PlanCarry(segment.name, q_now, segment.q_end, cfg.planning_time_s,
+                                                   &why, warm_start)
+                            : pick_place.PlanFree(segment.name, q_now, segment.q_end, cfg.planning_time_s,
+                                                  &why, warm_start);
         }
         record.planning_s += WallSeconds(t0);
         if (auto failure = Charge(t0)) return failure;
@@ -698,7 +720,7 @@ struct PickPlaceRunner::Impl {
     if (!ArmOverArea(q, area)) return std::nullopt;
     const Eigen::VectorXd q_observe = Eigen::Map<const Eigen::VectorXd>(cfg.observe_q.data(), model.dof());
     const auto t0 = WallClock::now();
-    SetPlanningWorld(PlanningWorld(SensedWorldClearOf(q, obstacle_checker)));
+    SetPlanningWorld(PlanningWorld(SensedWorldClearOf(q, ObstacleChecker())));
     std::string why;
     std::optional<planning::SegmentPlan> segment =
         pick_place.PlanFree("to_observe", q, q_observe, cfg.planning_time_s, &why);
@@ -755,6 +777,9 @@ struct PickPlaceRunner::Impl {
   std::atomic<size_t> watch_progress{0};       // index of the sample nearest the reference
   std::atomic<bool> watch_blocked{false};      // new WS data blocks the rest of the watched segment
   planning::SphereChecker watch_checker;
+  planning::SphereChecker* watch_with = &watch_checker;  // watch_checker or carry_watch_checker; watch_mutex
+  std::unique_ptr<planning::SphereChecker> carry_checker;        // on carry_model, as obstacle_checker
+  std::unique_ptr<planning::SphereChecker> carry_watch_checker;  // on carry_model, as watch_checker
   planning::TcpIk ik;
   std::optional<Eigen::Vector3d> fixed_tool_axis;  // base frame; set for an arm like a SCARA
   planning::PickPlacePlanner pick_place;
@@ -945,7 +970,7 @@ WorkOutcome PickPlaceRunner::Impl::RunCommand(const AcceptedCommand& accepted) {
   const Eigen::Isometry3d X_base_W = cell.X_W_base.inverse();
   const Eigen::VectorXd q_start = CurrentQ();
   const planning::CollisionWorld planning_world =
-      PlanningWorld(SensedWorldClearOf(q_start, obstacle_checker));
+      PlanningWorld(SensedWorldClearOf(q_start, ObstacleChecker()));
   SetPlanningWorld(planning_world);
   const Eigen::AlignedBox3d area = hi::AreaWorldBox(cell.frames, cmd.work_area);
   std::optional<planning::PickPlacePlan> plan;

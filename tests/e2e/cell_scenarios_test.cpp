@@ -109,10 +109,6 @@ TEST_P(EveryCell, PersonInTheDangerAreaStopsTheArmAndItResumesAfterTheyLeave) {
 // parcel (and the monitoring areas are set again for the detour) and the command completes, without
 // touching it.
 TEST_P(EveryCell, SetMonitoringAreas_ObstacleOnThePathIsReplannedUnderAreasSetAgain) {
-  if (GetParam() == "scara_vacuum")
-    GTEST_SKIP()
-        << "known gap (issue 18): in the SCARA cell the carried part's TCP ends 20 mm inside a sensed "
-           "cell after the stop, and 3 replans fail with start_in_collision (link 'tcp', a WS cell)";
   hw_sim::CellConfig config = LoadCell(GetParam());
   config.people.clear();
   config.surrounding.detect_obstacles = false;
