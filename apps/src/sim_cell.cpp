@@ -93,32 +93,68 @@ hi::Area3D WorldArea(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return area;
 }
 
+// Spheres in `link`'s frame moved to the TCP frame.
+std::vector<robot::Sphere> InTcpFrame(const robot::RobotModel& model, const robot::LinkFrame& link,
+                                      std::vector<robot::Sphere> spheres) {
+  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * link.X_body_link;
+  for (robot::Sphere& sp : spheres) sp.centre_in_link = X_tcp_link * sp.centre_in_link;
+  return spheres;
+}
+
+// The tool link: of the links on the TCP's body, the one whose collision spheres come nearest the TCP.
+// Throws std::invalid_argument (naming `who`) when none has spheres.
+const robot::LinkFrame& ToolLink(const robot::RobotModel& model, const char* who) {
+  const int tcp_body = static_cast<int>(model.bodies().size()) - 1;
+  const robot::LinkFrame* tool = nullptr;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const robot::LinkFrame& link : model.links()) {
+    if (link.body != tcp_body || link.spheres.empty()) continue;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const robot::Sphere& sp : InTcpFrame(model, link, link.spheres))
+      lowest = std::min(lowest, -sp.centre_in_link.z() - sp.radius);
+    if (lowest < nearest) nearest = lowest, tool = &link;
+  }
+  if (!tool)
+    throw std::invalid_argument(std::string(who) + ": no link on the TCP's body of '" + model.name() +
+                                "' has collision spheres, so there is no tool to check grasps with");
+  return *tool;
+}
+
+// Points whose convex hull contains the collision shape, at X_T_shape in a frame T: a box's corners, the
+// corners of the box around a sphere, cylinder or capsule (axis z), a mesh's vertices.
+std::vector<Eigen::Vector3d> ShapeCorners(const robot::CollisionShape& shape,
+                                          const Eigen::Isometry3d& X_T_shape) {
+  std::vector<Eigen::Vector3d> out;
+  if (shape.type == robot::ShapeType::kMesh) {
+    if (shape.mesh)
+      for (const Eigen::Vector3d& v : shape.mesh->vertices()) out.push_back(X_T_shape * v);
+    return out;
+  }
+  Eigen::Vector3d half = 0.5 * shape.box_size;
+  if (shape.type == robot::ShapeType::kSphere) half.setConstant(shape.radius);
+  if (shape.type == robot::ShapeType::kCylinder) half = {shape.radius, shape.radius, 0.5 * shape.length};
+  if (shape.type == robot::ShapeType::kCapsule)
+    half = {shape.radius, shape.radius, 0.5 * shape.length + shape.radius};
+  for (int i = 0; i < 8; ++i)
+    out.push_back(X_T_shape * Eigen::Vector3d((i & 1 ? 1 : -1) * half.x(), (i & 2 ? 1 : -1) * half.y(),
+                                              (i & 4 ? 1 : -1) * half.z()));
+  return out;
+}
+
 }  // namespace
 
 perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
                                                 const perception::EndEffectorGeometry& base) {
-  const int tcp_body = static_cast<int>(model.bodies().size()) - 1;
-  const Eigen::Isometry3d X_tcp_body = model.X_body_tcp().inverse();
-  // Spheres of each link on the TCP's body in the TCP frame: height above the lip h = −z, lateral extent.
+  // Height above the lip h = −z, lateral extent, of each sphere.
   struct Ball {
     double h, r, extent;
   };
   std::vector<Ball> tool;
-  double nearest = std::numeric_limits<double>::infinity();
-  for (const robot::LinkFrame& link : model.links()) {
-    if (link.body != tcp_body || link.spheres.empty()) continue;
-    std::vector<Ball> balls;
-    double lowest = std::numeric_limits<double>::infinity();
-    for (const robot::Sphere& sp : link.spheres) {
-      const Eigen::Vector3d c = X_tcp_body * link.X_body_link * sp.centre_in_link;
-      balls.push_back({-c.z(), sp.radius, c.head<2>().norm() + sp.radius});
-      lowest = std::min(lowest, -c.z() - sp.radius);
-    }
-    if (lowest < nearest) nearest = lowest, tool = std::move(balls);
+  const robot::LinkFrame& link = ToolLink(model, "ToolEndEffector");
+  for (const robot::Sphere& sp : InTcpFrame(model, link, link.spheres)) {
+    const Eigen::Vector3d& c = sp.centre_in_link;
+    tool.push_back({-c.z(), sp.radius, c.head<2>().norm() + sp.radius});
   }
-  if (tool.empty())
-    throw std::invalid_argument("ToolEndEffector: no link on the TCP's body of '" + model.name() +
-                                "' has collision spheres, so there is no tool to check grasps with");
   double thinnest = std::numeric_limits<double>::infinity();
   for (const Ball& b : tool) thinnest = std::min(thinnest, b.extent);
   perception::EndEffectorGeometry ee = base;
@@ -134,6 +170,53 @@ perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
   ee.cup_length = std::isfinite(body_bottom) ? std::max(1e-3, body_bottom) : top;
   ee.body_radius = body_radius;
   ee.body_length = std::max(1e-3, top - ee.cup_length);
+  return ee;
+}
+
+perception::EndEffectorGeometry JawEndEffector(const robot::RobotModel& model,
+                                               const perception::EndEffectorGeometry& base) {
+  // A finger is a collision shape that lies wholly to one side of the closing centre along x; the other
+  // shapes are the housing. The exact shapes (their corners), not the planner's coarser sphere cover: the
+  // cover of a 15 mm finger reaches 10 mm further in, past the part the fingers close on.
+  const robot::LinkFrame& link = ToolLink(model, "JawEndEffector");
+  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * link.X_body_link;
+  double inner = std::numeric_limits<double>::infinity(), outer = 0, depth = 0;
+  double tip = std::numeric_limits<double>::infinity();
+  double housing_bottom = std::numeric_limits<double>::infinity(), top = 0, housing_radius = 0;
+  for (const robot::CollisionShape& shape : link.collision) {
+    const std::vector<Eigen::Vector3d> corners = ShapeCorners(shape, X_tcp_link * shape.X_link_shape);
+    const bool finger =
+        std::all_of(corners.begin(), corners.end(), [&](const Eigen::Vector3d& p) { return p.x() > 0; }) ||
+        std::all_of(corners.begin(), corners.end(), [&](const Eigen::Vector3d& p) { return p.x() < 0; });
+    for (const Eigen::Vector3d& p : corners) {
+      const double h = -p.z();
+      top = std::max(top, h);
+      if (finger) {
+        inner = std::min(inner, std::abs(p.x()));
+        outer = std::max(outer, std::abs(p.x()));
+        depth = std::max(depth, std::abs(p.y()));
+        tip = std::min(tip, h);
+      } else {
+        housing_bottom = std::min(housing_bottom, h);
+        housing_radius = std::max(housing_radius, p.head<2>().norm());
+      }
+    }
+  }
+  if (!std::isfinite(inner) || !std::isfinite(housing_bottom) || !(tip < housing_bottom))
+    throw std::invalid_argument(
+        "JawEndEffector: the tool of '" + model.name() +
+        "' has no finger (collision spheres wholly off the TCP's x = 0 plane, x being the "
+        "closing axis) below a housing, so there is no jaw to check grasps with");
+  perception::EndEffectorGeometry ee = base;
+  ee.finger_gap = 2 * inner;
+  ee.max_opening = 2 * inner;
+  ee.finger_width = outer - inner;
+  ee.finger_depth = 2 * depth;
+  ee.finger_tip_height = tip;
+  ee.finger_length = housing_bottom;
+  ee.body_radius = std::max(housing_radius, outer);
+  ee.body_length = std::max(1e-3, top - housing_bottom);
+  ee.opening_margin = std::min(ee.opening_margin, 0.5 * ee.finger_gap);
   return ee;
 }
 
@@ -303,11 +386,11 @@ struct SimCell::Impl {
     auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
     for (std::uint64_t id : loaded.Ids()) {
       perception::WorkpieceModel m = *loaded.Find(id);
-      if (cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum) {
-        m.end_effector = ToolEndEffector(world->nominal_model(), m.end_effector);
-        // Grasps the registry generated were for its tool; this cell's cup decides which patches fit.
-        if (m.grasps_generated) perception::GenerateGrasps(&m);
-      }
+      const bool vacuum = cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+      m.end_effector = vacuum ? ToolEndEffector(world->nominal_model(), m.end_effector)
+                              : JawEndEffector(world->nominal_model(), m.end_effector);
+      // Grasps the registry generated were for its tool; this cell's tool decides which fit.
+      if (m.grasps_generated) perception::GenerateGrasps(&m);
       cell_registry->Add(std::move(m));
     }
     registry = cell_registry;

@@ -196,14 +196,14 @@ std::optional<int> ParallelJawGripper::FindGraspable(const Eigen::Isometry3d& X_
     const PartType* type = scene_->FindPartType(part.type);
     if (!type || !type->mesh) continue;
     const Eigen::Vector3d c = X_tcp_W * (part.X_WP * type->com);
-    const double in_plane = std::hypot(c.x(), c.z());
-    if (in_plane > config_.capture_range || std::abs(c.y()) > 0.5 * width_) continue;
+    const double in_plane = std::hypot(c.y(), c.z());
+    if (in_plane > config_.capture_range || std::abs(c.x()) > 0.5 * width_) continue;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     const Eigen::Isometry3d X_tcp_P = X_tcp_W * part.X_WP;
     for (const Eigen::Vector3d& v : type->mesh->vertices()) {
-      const double y = (X_tcp_P * v).y();
-      lo = std::min(lo, y);
-      hi = std::max(hi, y);
+      const double x = (X_tcp_P * v).x();
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
     }
     const double extent = hi - lo;
     if (extent > width_ || extent < config_.min_width) continue;

@@ -210,7 +210,7 @@ bool ToolClearOfPart(const PartSurface& s, const EndEffectorGeometry& ee, const 
   for (const Eigen::Vector3d& q : s.points()) {
     const Eigen::Vector3d e = q - o;
     const double h = -e.dot(a);  // height above the contact, toward the tool
-    if (h > tool_len || h < -ee.finger_depth) continue;
+    if (h > tool_len || h < std::min(0.0, ee.finger_tip_height)) continue;
     if (vacuum) {
       if (h < gap) continue;
       const double r = (e + h * a).norm();
@@ -225,8 +225,8 @@ bool ToolClearOfPart(const PartSurface& s, const EndEffectorGeometry& ee, const 
     }
     const double x = e.dot(cx), y = e.dot(cy);
     if (h < ee.finger_length) {
-      const double inner = 0.5 * (jaw_width + ee.opening_margin);
-      if (std::abs(y) <= ee.finger_depth / 2 && std::abs(x) >= inner &&
+      const double inner = ee.finger_gap > 0 ? 0.5 * ee.finger_gap : 0.5 * (jaw_width + ee.opening_margin);
+      if (h >= ee.finger_tip_height && std::abs(y) <= ee.finger_depth / 2 && std::abs(x) >= inner &&
           std::abs(x) <= inner + ee.finger_width) {
         if (why) *why = "a finger intersects the part (" + Mm(h) + " above the centre)";
         return false;

@@ -864,20 +864,23 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       const Eigen::Vector3d o = X_SG.translation();
       if (vacuum && !ContactVisible(o, capture, config_.verify_depth_tolerance))
         return void(++contact_hidden);
+      // A jaw with a fixed opening (EndEffectorGeometry::finger_gap) does not fit around a wider part.
+      if (!vacuum && ee.finger_gap > 0 && jaw_width >= ee.finger_gap) return void(++tool_hits);
       double clearance = 0.02;
       const double m = config_.tool_margin;
       const double tool_len = (vacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
       const Eigen::Vector3d cx = X_SG.linear().col(0), cy = X_SG.linear().col(1);
       const double reach_r =
-          std::max({ee.body_radius, ee.cup_radius, jaw_width / 2 + ee.finger_width}) + m + clearance;
-      const double half = 0.5 * (tool_len + ee.finger_depth);
-      obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * ee.finger_depth) * a, std::hypot(half, reach_r),
-                           &near_tool);
+          std::max({ee.body_radius, ee.cup_radius, ee.FingerInner(jaw_width) + ee.finger_width}) + m +
+          clearance;
+      const double below = std::max(0.0, -ee.finger_tip_height);  // how far the fingers reach past o
+      const double half = 0.5 * (tool_len + below);
+      obstacle_tree.Radius(o - (0.5 * tool_len - 0.5 * below) * a, std::hypot(half, reach_r), &near_tool);
       for (int qi : near_tool) {
         const Eigen::Vector3d& q = obstacles[qi];
         const Eigen::Vector3d e = q - o;
         const double h = -e.dot(a);  // height above the contact, toward the tool
-        if (h > tool_len || h < -ee.finger_depth) continue;
+        if (h > tool_len || h < std::min(0.0, ee.finger_tip_height)) continue;
         if (vacuum) {
           if (h < config_.contact_gap) continue;
           const double r = (e + h * a).norm();
@@ -887,8 +890,8 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
         } else {
           const double x = e.dot(cx), y = e.dot(cy);
           if (h < ee.finger_length) {
-            if (std::abs(y) > ee.finger_depth / 2 + m) continue;
-            const double inner = jaw_width / 2, outer = jaw_width / 2 + ee.finger_width + m;
+            if (h < ee.finger_tip_height || std::abs(y) > ee.finger_depth / 2 + m) continue;
+            const double inner = ee.FingerInner(jaw_width), outer = inner + ee.finger_width + m;
             if (std::abs(x) >= inner && std::abs(x) <= outer) return void(++tool_hits);
             if (std::abs(x) > outer) clearance = std::min(clearance, std::abs(x) - outer);
           } else {
@@ -952,9 +955,9 @@ DetectionOutcome WorkDetector::Detect(const DepthCapture& capture, std::uint64_t
       det.graspability = 0.0;
       std::ostringstream reason;
       reason << "none of its " << tried << " grasp poses (grasps x symmetries) is feasible: " << too_tilted
-          << " tilt more than " << config_.max_tilt_deg << " deg from vertical, " << contact_hidden
-          << " have their contact hidden, " << tool_hits << " put the tool into the scene, " << unseen_space
-          << " put it into space the camera cannot see";
+             << " tilt more than " << config_.max_tilt_deg << " deg from vertical, " << contact_hidden
+             << " have their contact hidden, " << tool_hits << " put the tool into the scene, "
+             << unseen_space << " put it into space the camera cannot see";
       det.no_grasp_reason = reason.str();
       continue;
     }

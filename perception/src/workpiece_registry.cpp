@@ -24,6 +24,14 @@ bool EndEffectorGeometry::IsValid(std::string* why) const {
       return false;
     }
   }
+  if (!std::isfinite(finger_tip_height) || !(finger_tip_height < finger_length)) {
+    if (why) *why = "finger_tip_height must be finite and below finger_length";
+    return false;
+  }
+  if (!std::isfinite(finger_gap) || finger_gap < 0) {
+    if (why) *why = "finger_gap must be a finite length >= 0";
+    return false;
+  }
   return true;
 }
 

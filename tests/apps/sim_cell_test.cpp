@@ -50,6 +50,57 @@ TEST(ToolEndEffector, ContainsEveryCollisionSphereOfTheUr5eTool) {
   EXPECT_GT(samples, 0);
 }
 
+// Inside the detector's jaw model: a finger slab (|x| from the inner face over finger_width, |y| within
+// finger_depth / 2, from the fingertips up to finger_length above the TCP) or the body cylinder above it.
+bool InsideJawModel(const perception::EndEffectorGeometry& ee, const Eigen::Vector3d& p_tcp, double tol) {
+  const double h = -p_tcp.z();
+  if (h < ee.finger_tip_height - tol || h > ee.finger_length + ee.body_length + tol) return false;
+  if (h >= ee.finger_length - tol && p_tcp.head<2>().norm() <= ee.body_radius + tol) return true;
+  const double x = std::abs(p_tcp.x()), inner = ee.FingerInner(0.0);
+  return x >= inner - tol && x <= inner + ee.finger_width + tol &&
+         std::abs(p_tcp.y()) <= ee.finger_depth / 2 + tol;
+}
+
+TEST(JawEndEffector, ContainsEveryCollisionBoxOfTheUr5eJaw) {
+  const robot::RobotModel model =
+      robot::RobotModel::FromUrdfFile(HCM_SOURCE_DIR "/datasets/robots/ur5e_jaw.urdf");
+  const perception::EndEffectorGeometry ee = JawEndEffector(model, {});
+  // The URDF's fingers: 15 mm thick along x with their inner faces 45 mm apart, 20 mm deep, 80 mm long,
+  // ending at the TCP; the housing 160 x 80 x 70 mm above them.
+  EXPECT_NEAR(ee.finger_gap, 0.045, 1e-9);
+  EXPECT_EQ(ee.max_opening, ee.finger_gap);
+  EXPECT_NEAR(ee.finger_width, 0.015, 1e-9);
+  EXPECT_NEAR(ee.finger_depth, 0.020, 1e-9);
+  EXPECT_NEAR(ee.finger_tip_height, 0.0, 1e-9);
+  EXPECT_NEAR(ee.finger_length, 0.08, 1e-9);
+  EXPECT_NEAR(ee.body_radius, std::hypot(0.08, 0.04), 1e-9);
+  EXPECT_NEAR(ee.body_length, 0.07, 1e-9);
+  // Every corner of the tool's collision boxes lies inside the model.
+  const int link = model.FindLink("jaw_gripper");
+  ASSERT_GE(link, 0);
+  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
+  int corners = 0;
+  for (const robot::CollisionShape& shape : model.links()[link].collision) {
+    ASSERT_EQ(shape.type, robot::ShapeType::kBox);
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d corner(i & 1 ? 0.5 : -0.5, i & 2 ? 0.5 : -0.5, i & 4 ? 0.5 : -0.5);
+      const Eigen::Vector3d p = X_tcp_link * shape.X_link_shape * corner.cwiseProduct(shape.box_size);
+      EXPECT_TRUE(InsideJawModel(ee, p, 1e-9)) << p.transpose();
+      ++corners;
+    }
+  }
+  EXPECT_EQ(corners, 24);
+}
+
+TEST(JawEndEffector, AVacuumToolIsNoJawAndIsRefusedSayingSo) {
+  try {
+    JawEndEffector(robot::RobotModel::FromUrdfFile(kUr5e), {});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("has no finger"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ToolEndEffector, KeepsTheJawFieldsOfTheBase) {
   perception::EndEffectorGeometry base;
   base.finger_width = 0.011;

@@ -176,13 +176,13 @@ TEST(ParallelJawGripper, CapturesAPartBetweenTheFingers) {
   Fixture f;
   ParallelJawGripper jaw(&f.scene, f.arm.get(), Eigen::Isometry3d::Identity());
   EXPECT_DOUBLE_EQ(jaw.state().width, 0.085);
-  // Part centred on the TCP: its extent along the closing axis (TCP y) is the box's y, 0.04 m.
+  // Part centred on the TCP: its extent along the closing axis (TCP x) is the box's x.
   Eigen::Isometry3d X = f.X_W_tcp;
   f.scene.AddPart(1, X);
   jaw.Grip();
   jaw.Update(1e-3);
   EXPECT_TRUE(jaw.state().holding);
-  EXPECT_NEAR(jaw.state().width, 0.04, 1e-12);
+  EXPECT_NEAR(jaw.state().width, 0.06, 1e-12);
   jaw.Release();
   jaw.Update(1e-3);
   EXPECT_FALSE(jaw.state().holding);

@@ -101,6 +101,14 @@ struct EndEffectorGeometry {
   double finger_length = 0.040;
   double max_opening = 0.080;     // the jaw's stroke: widest opening between the fingers
   double opening_margin = 0.010;  // the jaws open this much wider than the part before closing
+  // Where a robot's own jaw differs from the generic one (set from its collision model, e.g. by
+  // apps::JawEndEffector; not read from the registry YAML): the fingertips' height above the TCP along the
+  // approach (m; negative: they reach past it), and the fingers' fixed inner gap before closing (m; 0: they
+  // open to the grasp width).
+  double finger_tip_height = -0.012;
+  double finger_gap = 0.0;
+  // The fingers' inner faces' distance from the closing centre before closing, for a grasp `jaw_width` wide.
+  double FingerInner(double jaw_width) const { return finger_gap > 0 ? 0.5 * finger_gap : 0.5 * jaw_width; }
   bool IsValid(std::string* why = nullptr) const;
 };
 
