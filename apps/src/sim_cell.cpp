@@ -175,9 +175,11 @@ perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
 
 perception::EndEffectorGeometry JawEndEffector(const robot::RobotModel& model,
                                                const perception::EndEffectorGeometry& base) {
-  // A finger is a collision shape that lies wholly to one side of the closing centre along x; the other
-  // shapes are the housing. The exact shapes (their corners), not the planner's coarser sphere cover: the
-  // cover of a 15 mm finger reaches 10 mm further in, past the part the fingers close on.
+  // A finger is a collision shape that lies wholly to one side of the closing centre along x (its corners);
+  // the other shapes are the housing. The extents are those of the shapes' spheres, the tool as the planner
+  // and the demo's referee see it, except the fingertips' height: the shapes' own (the cover's few mm of
+  // bulge below them would put the bin floor's depth noise under a part lying on it into the fingers; the
+  // planner checks the floor with the spheres).
   const robot::LinkFrame& link = ToolLink(model, "JawEndEffector");
   const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * link.X_body_link;
   double inner = std::numeric_limits<double>::infinity(), outer = 0, depth = 0;
@@ -188,21 +190,23 @@ perception::EndEffectorGeometry JawEndEffector(const robot::RobotModel& model,
     const bool finger =
         std::all_of(corners.begin(), corners.end(), [&](const Eigen::Vector3d& p) { return p.x() > 0; }) ||
         std::all_of(corners.begin(), corners.end(), [&](const Eigen::Vector3d& p) { return p.x() < 0; });
-    for (const Eigen::Vector3d& p : corners) {
-      const double h = -p.z();
-      top = std::max(top, h);
+    if (finger)
+      for (const Eigen::Vector3d& p : corners) tip = std::min(tip, -p.z());
+    for (const robot::Sphere& sp : InTcpFrame(model, link, robot::SpheresCovering(shape))) {
+      const Eigen::Vector3d& c = sp.centre_in_link;
+      const double h = -c.z(), r = sp.radius;
+      top = std::max(top, h + r);
       if (finger) {
-        inner = std::min(inner, std::abs(p.x()));
-        outer = std::max(outer, std::abs(p.x()));
-        depth = std::max(depth, std::abs(p.y()));
-        tip = std::min(tip, h);
+        inner = std::min(inner, std::abs(c.x()) - r);
+        outer = std::max(outer, std::abs(c.x()) + r);
+        depth = std::max(depth, std::abs(c.y()) + r);
       } else {
-        housing_bottom = std::min(housing_bottom, h);
-        housing_radius = std::max(housing_radius, p.head<2>().norm());
+        housing_bottom = std::min(housing_bottom, h - r);
+        housing_radius = std::max(housing_radius, c.head<2>().norm() + r);
       }
     }
   }
-  if (!std::isfinite(inner) || !std::isfinite(housing_bottom) || !(tip < housing_bottom))
+  if (!std::isfinite(inner) || !(inner > 0) || !std::isfinite(housing_bottom) || !(tip < housing_bottom))
     throw std::invalid_argument(
         "JawEndEffector: the tool of '" + model.name() +
         "' has no finger (collision spheres wholly off the TCP's x = 0 plane, x being the "

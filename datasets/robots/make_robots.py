@@ -115,13 +115,13 @@ TOOLS = {
                 ("capsule", trans(0, 0, 0.121), dict(radius=0.005, length=0.008))]),
     "jaw": dict(
         note="SYNTHETIC parallel-jaw gripper (not from robots.md): 0.9 kg, housing box 0.16 x 0.08 x 0.07 m, "
-        "two fingers 0.015 x 0.02 x 0.08 m below it, modelled at their open position (45 mm apart), closing "
+        "two fingers 0.015 x 0.02 x 0.08 m below it, modelled at their open position (30 mm apart, for parts up to 20 mm), closing "
         "along the TCP's x axis (the grasp frames' closing axis); TCP between the fingertips 0.15 m from the "
         "flange. The SimCell derives the detector's jaw model from these shapes.",
         mass=0.9, com=[0, 0, 0.045], inertia=box_inertia(0.9, 0.16, 0.08, 0.09), tcp=0.15,
         shapes=[("box", trans(0, 0, 0.035), dict(size=[0.16, 0.08, 0.07])),
-                ("box", trans(0.03, 0, 0.11), dict(size=[0.015, 0.02, 0.08])),
-                ("box", trans(-0.03, 0, 0.11), dict(size=[0.015, 0.02, 0.08]))]),
+                ("box", trans(0.0225, 0, 0.11), dict(size=[0.015, 0.02, 0.08])),
+                ("box", trans(-0.0225, 0, 0.11), dict(size=[0.015, 0.02, 0.08]))]),
 }
 
 

@@ -103,7 +103,7 @@
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <link name="jaw_gripper">
-    <!-- SYNTHETIC parallel-jaw gripper (not from robots.md): 0.9 kg, housing box 0.16 x 0.08 x 0.07 m, two fingers 0.015 x 0.02 x 0.08 m below it, modelled at their open position (45 mm apart), closing along the TCP's x axis (the grasp frames' closing axis); TCP between the fingertips 0.15 m from the flange. The SimCell derives the detector's jaw model from these shapes. -->
+    <!-- SYNTHETIC parallel-jaw gripper (not from robots.md): 0.9 kg, housing box 0.16 x 0.08 x 0.07 m, two fingers 0.015 x 0.02 x 0.08 m below it, modelled at their open position (30 mm apart, for parts up to 20 mm), closing along the TCP's x axis (the grasp frames' closing axis); TCP between the fingertips 0.15 m from the flange. The SimCell derives the detector's jaw model from these shapes. -->
     <inertial>
       <origin xyz="0.0 0.0 0.045" rpy="0 0 0"/>
       <mass value="0.9"/>
@@ -114,11 +114,11 @@
       <geometry><box size="0.16 0.08 0.07"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.03 0.0 0.11" rpy="0.0 0.0 0.0"/>
+      <origin xyz="0.0225 0.0 0.11" rpy="0.0 0.0 0.0"/>
       <geometry><box size="0.015 0.02 0.08"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.03 0.0 0.11" rpy="0.0 0.0 0.0"/>
+      <origin xyz="-0.0225 0.0 0.11" rpy="0.0 0.0 0.0"/>
       <geometry><box size="0.015 0.02 0.08"/></geometry>
     </collision>
   </link>

@@ -61,35 +61,40 @@ bool InsideJawModel(const perception::EndEffectorGeometry& ee, const Eigen::Vect
          std::abs(p_tcp.y()) <= ee.finger_depth / 2 + tol;
 }
 
-TEST(JawEndEffector, ContainsEveryCollisionBoxOfTheUr5eJaw) {
+TEST(JawEndEffector, ContainsEveryCollisionSphereOfTheUr5eJaw) {
   const robot::RobotModel model =
       robot::RobotModel::FromUrdfFile(HCM_SOURCE_DIR "/datasets/robots/ur5e_jaw.urdf");
   const perception::EndEffectorGeometry ee = JawEndEffector(model, {});
-  // The URDF's fingers: 15 mm thick along x with their inner faces 45 mm apart, 20 mm deep, 80 mm long,
-  // ending at the TCP; the housing 160 x 80 x 70 mm above them.
-  EXPECT_NEAR(ee.finger_gap, 0.045, 1e-9);
+  // The URDF's fingers: 15 mm thick along x with their inner faces 30 mm apart, 20 mm deep, 80 mm long,
+  // ending at the TCP; the housing 160 x 80 x 70 mm above them. Their sphere covers are a little larger.
+  EXPECT_GT(ee.finger_gap, 0.020);
+  EXPECT_LE(ee.finger_gap, 0.030);
   EXPECT_EQ(ee.max_opening, ee.finger_gap);
-  EXPECT_NEAR(ee.finger_width, 0.015, 1e-9);
-  EXPECT_NEAR(ee.finger_depth, 0.020, 1e-9);
-  EXPECT_NEAR(ee.finger_tip_height, 0.0, 1e-9);
-  EXPECT_NEAR(ee.finger_length, 0.08, 1e-9);
-  EXPECT_NEAR(ee.body_radius, std::hypot(0.08, 0.04), 1e-9);
-  EXPECT_NEAR(ee.body_length, 0.07, 1e-9);
-  // Every corner of the tool's collision boxes lies inside the model.
+  EXPECT_GE(ee.finger_width, 0.015);
+  EXPECT_GE(ee.finger_depth, 0.020);
+  EXPECT_NEAR(ee.finger_tip_height, 0.0, 1e-9);  // the boxes' own fingertips
+  EXPECT_LE(ee.finger_length, 0.08);
+  EXPECT_GE(ee.body_radius, std::hypot(0.08, 0.04));
+  EXPECT_GE(ee.finger_length + ee.body_length, 0.15);
+  // Every collision sphere of the tool, sampled on its surface, lies inside the model (below the fingertips:
+  // inside the fingers' outline; the model leaves the cover's bulge there out).
   const int link = model.FindLink("jaw_gripper");
   ASSERT_GE(link, 0);
   const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
-  int corners = 0;
-  for (const robot::CollisionShape& shape : model.links()[link].collision) {
-    ASSERT_EQ(shape.type, robot::ShapeType::kBox);
-    for (int i = 0; i < 8; ++i) {
-      const Eigen::Vector3d corner(i & 1 ? 0.5 : -0.5, i & 2 ? 0.5 : -0.5, i & 4 ? 0.5 : -0.5);
-      const Eigen::Vector3d p = X_tcp_link * shape.X_link_shape * corner.cwiseProduct(shape.box_size);
-      EXPECT_TRUE(InsideJawModel(ee, p, 1e-9)) << p.transpose();
-      ++corners;
+  int samples = 0;
+  for (const robot::Sphere& s : model.links()[link].spheres) {
+    for (int i = 0; i < 12; ++i) {
+      for (int j = 0; j <= 6; ++j) {
+        const double az = 2 * M_PI * i / 12, el = M_PI * j / 6 - M_PI / 2;
+        const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+        Eigen::Vector3d p = X_tcp_link * (s.centre_in_link + s.radius * d);
+        p.z() = std::min(p.z(), -ee.finger_tip_height);
+        EXPECT_TRUE(InsideJawModel(ee, p, 1e-9)) << p.transpose();
+        ++samples;
+      }
     }
   }
-  EXPECT_EQ(corners, 24);
+  EXPECT_GT(samples, 0);
 }
 
 TEST(JawEndEffector, AVacuumToolIsNoJawAndIsRefusedSayingSo) {

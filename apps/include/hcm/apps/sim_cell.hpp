@@ -117,14 +117,14 @@ class SimCell {
 perception::EndEffectorGeometry ToolEndEffector(const robot::RobotModel& model,
                                                 const perception::EndEffectorGeometry& base);
 
-// The parallel-jaw tool of `model` as the detector's end-effector model, from the exact collision shapes of
-// the tool link (the link ToolEndEffector takes) in the TCP frame (the planner's sphere cover of a thin
-// finger is too coarse for where the fingers go): the fingers are the shapes wholly to one side of the TCP
-// along x (the closing axis): finger_gap (= max_opening; the fingers are modelled at their opening before
-// closing) between their inner faces, finger_width along x, finger_depth along y, finger_tip_height of their
-// lowest point above the TCP, finger_length up to where the housing (the other shapes) begins;
-// body_radius/body_length the housing's extent. The cup fields are `base`'s. Throws std::invalid_argument
-// when the tool has no finger below a housing.
+// The parallel-jaw tool of `model` as the detector's end-effector model, so that the detector's interference
+// check and the arm's collision model are one tool: of the tool link (the link ToolEndEffector takes), the
+// fingers are the collision shapes wholly to one side of the TCP along x (the closing axis), the others the
+// housing; the extents, in the TCP frame, are those of the shapes' collision spheres: finger_gap
+// (= max_opening; the fingers are modelled at their opening before closing) between the fingers' inner
+// sides, finger_width along x, finger_depth along y, finger_tip_height the shapes' lowest point above the
+// TCP, finger_length up to where the housing begins; body_radius/body_length the housing's extent. The cup
+// fields are `base`'s. Throws std::invalid_argument when the tool has no finger below a housing.
 perception::EndEffectorGeometry JawEndEffector(const robot::RobotModel& model,
                                                const perception::EndEffectorGeometry& base);
 
