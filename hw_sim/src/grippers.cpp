@@ -187,34 +187,38 @@ ParallelJawGripper::ParallelJawGripper(Scene* scene, ArmPlant* arm, const Eigen:
 }
 
 std::optional<int> ParallelJawGripper::FindGraspable(const Eigen::Isometry3d& X_W_tcp) {
-  const Eigen::Isometry3d X_tcp_W = X_W_tcp.inverse();
-  std::optional<int> best;
-  double best_distance = std::numeric_limits<double>::infinity();
-  double best_width = config_.min_width;
-  for (const Part& part : scene_->parts()) {
-    if (part.held) continue;
-    const PartType* type = scene_->FindPartType(part.type);
-    if (!type || !type->mesh) continue;
-    const Eigen::Vector3d c = X_tcp_W * (part.X_WP * type->com);
-    const double in_plane = std::hypot(c.y(), c.z());
-    if (in_plane > config_.capture_range || std::abs(c.x()) > 0.5 * width_) continue;
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    const Eigen::Isometry3d X_tcp_P = X_tcp_W * part.X_WP;
-    for (const Eigen::Vector3d& v : type->mesh->vertices()) {
-      const double x = (X_tcp_P * v).x();
-      lo = std::min(lo, x);
-      hi = std::max(hi, x);
+  // The fingers close along the TCP's x axis: a part is between them where a closing line (the one through
+  // the TCP, else one offset by capture_range along y or back toward the palm; the fingertips end at the
+  // TCP) meets it within the opening; its width there is the distance between the points the fingers touch.
+  const Eigen::Vector3d x = X_W_tcp.linear().col(0), y = X_W_tcp.linear().col(1), z = X_W_tcp.linear().col(2);
+  const double r = config_.capture_range;
+  const Eigen::Vector3d offsets[] = {Eigen::Vector3d::Zero(), r * y, -r * y, -r * z};
+  for (const Eigen::Vector3d& offset : offsets) {
+    std::optional<int> best;
+    double best_width = 0.0, best_off_centre = std::numeric_limits<double>::infinity();
+    for (const Part& part : scene_->parts()) {
+      if (part.held) continue;
+      const PartType* type = scene_->FindPartType(part.type);
+      if (!type || !type->mesh) continue;
+      const Eigen::Vector3d centre = X_W_tcp.translation() + offset;
+      geometry::Ray from_minus{centre - 0.5 * width_ * x, x, 0.0},
+          from_plus{centre + 0.5 * width_ * x, -x, 0.0};
+      const auto a = geometry::IntersectRayMesh(from_minus, *type->mesh, part.X_WP);
+      const auto b = geometry::IntersectRayMesh(from_plus, *type->mesh, part.X_WP);
+      if (!a || !b || a->t + b->t >= width_) continue;
+      const double width = width_ - a->t - b->t;
+      if (width < config_.min_width) continue;
+      // Of several parts on the line, the one nearest the closing centre.
+      const double off_centre = std::abs(0.5 * (a->t - b->t));
+      if (off_centre < best_off_centre) best = part.id, best_width = width, best_off_centre = off_centre;
     }
-    const double extent = hi - lo;
-    if (extent > width_ || extent < config_.min_width) continue;
-    if (in_plane < best_distance) {
-      best_distance = in_plane;
-      best = part.id;
-      best_width = extent;
+    if (best) {
+      width_ = best_width;
+      return best;
     }
   }
-  width_ = best ? best_width : config_.min_width;
-  return best;
+  width_ = config_.min_width;
+  return std::nullopt;
 }
 
 bool ParallelJawGripper::Loses(double force, double /*tilt*/) const { return force > config_.max_force; }

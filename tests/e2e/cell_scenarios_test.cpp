@@ -145,9 +145,6 @@ TEST_P(EveryCell, SetMonitoringAreas_ObstacleOnThePathIsReplannedUnderAreasSetAg
 // Gripper faults: a grip that finds nothing (a blocked vacuum line) and a part lost on the way (a torn cup)
 // each fail their command naming the end-effector, and the function carries on with the next command.
 TEST_P(EveryCell, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCommandWorks) {
-  if (GetParam() == "ur5e_jaw")
-    GTEST_SKIP() << "known gap (issue 18): in the jaw cell the pick after the dropped pin closes the jaw on "
-                    "nothing and touches a neighbour; the jaw's grasp check does not yet use the URDF's jaw";
   hw_sim::CellConfig config = LoadCell(GetParam());
   const hi::WorkpieceTypeId type = FirstType(config);
   config.people.clear();

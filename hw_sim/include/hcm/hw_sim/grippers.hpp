@@ -16,12 +16,13 @@
 // carry it, m·|a_tcp − g|, exceeds max_force, or when the cup axis tilts more than max_tilt from pointing
 // straight down. The TCP acceleration is the finite difference of the TCP velocity over one period.
 //
-// Parallel jaw: Grip() closes the jaws along the TCP's x axis (the closing axis of the grasp frames). A part
-// is captured when its centre of mass lies within capture_range of the TCP in the jaw's y–z plane and
-// between the fingers, and its extent along the closing axis is between min_width and the current opening;
-// the jaws then stop at that extent (state().width). With nothing captured they close to min_width. Release()
-// opens them to max_width. The jaw does not drop parts on its own (friction grip assumed sufficient) unless
-// m·|a_tcp − g| exceeds max_force.
+// Parallel jaw: Grip() closes the jaws along the TCP's x axis (the closing axis of the grasp frames), the
+// fingertips at the TCP. A part is captured when the closing line through the TCP (else one offset by
+// capture_range along the TCP's y, or back along −z toward the palm) meets it within the current opening, as
+// fingers closing there would, wherever along the part that is, and its width between the two contact points
+// is at least min_width; the jaws then stop at that width (state().width). With nothing captured they close
+// to min_width. Release() opens them to max_width. The jaw does not drop parts on its own (friction grip
+// assumed sufficient) unless m·|a_tcp − g| exceeds max_force.
 //
 // Fault injection (InjectFault, for tests and scripted scenarios): kDropHeldPart loses the held part in the
 // next Update, as a torn cup or a vacuum leak would (counted in lost_count; nothing happens when nothing is
