@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "hcm/hw_sim/cell_config.hpp"
 #include "hcm/hw_sim/world.hpp"
@@ -24,6 +26,23 @@ bool InsideToolModel(const perception::EndEffectorGeometry& ee, const Eigen::Vec
   return r <= (h < ee.cup_length ? ee.cup_radius : ee.body_radius) + tol;
 }
 
+// Points on the surface of every collision sphere of `link_name` (12 azimuths x 7 elevations), TCP frame.
+std::vector<Eigen::Vector3d> ToolSphereSurfaceInTcp(const robot::RobotModel& model,
+                                                    const std::string& link_name) {
+  std::vector<Eigen::Vector3d> out;
+  const int link = model.FindLink(link_name);
+  if (link < 0) return out;
+  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
+  for (const robot::Sphere& s : model.links()[link].spheres)
+    for (int i = 0; i < 12; ++i)
+      for (int j = 0; j <= 6; ++j) {
+        const double az = 2 * M_PI * i / 12, el = M_PI * j / 6 - M_PI / 2;
+        const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+        out.push_back(X_tcp_link * (s.centre_in_link + s.radius * d));
+      }
+  return out;
+}
+
 TEST(ToolEndEffector, ContainsEveryCollisionSphereOfTheUr5eTool) {
   const robot::RobotModel model = robot::RobotModel::FromUrdfFile(kUr5e);
   const perception::EndEffectorGeometry ee = ToolEndEffector(model, {});
@@ -33,21 +52,9 @@ TEST(ToolEndEffector, ContainsEveryCollisionSphereOfTheUr5eTool) {
   EXPECT_NEAR(ee.cup_length, 0.13 - 0.092 - std::hypot(0.020, 0.009), 1e-9);
   EXPECT_NEAR(ee.cup_length + ee.body_length, 0.13 + std::hypot(0.020, 0.009) - 0.02, 1e-9);
   // Every sphere of the tool link, sampled on its surface, lies inside the model.
-  const int link = model.FindLink("vacuum_gripper");
-  ASSERT_GE(link, 0);
-  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
-  int samples = 0;
-  for (const robot::Sphere& s : model.links()[link].spheres) {
-    for (int i = 0; i < 12; ++i) {
-      for (int j = 0; j <= 6; ++j) {
-        const double az = 2 * M_PI * i / 12, el = M_PI * j / 6 - M_PI / 2;
-        const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-        EXPECT_TRUE(InsideToolModel(ee, X_tcp_link * (s.centre_in_link + s.radius * d), 1e-9));
-        ++samples;
-      }
-    }
-  }
-  EXPECT_GT(samples, 0);
+  const std::vector<Eigen::Vector3d> samples = ToolSphereSurfaceInTcp(model, "vacuum_gripper");
+  for (const Eigen::Vector3d& p : samples) EXPECT_TRUE(InsideToolModel(ee, p, 1e-9)) << p.transpose();
+  EXPECT_GT(samples.size(), 0u);
 }
 
 // Inside the detector's jaw model: a finger slab (|x| from the inner face over finger_width, |y| within
@@ -78,23 +85,12 @@ TEST(JawEndEffector, ContainsEveryCollisionSphereOfTheUr5eJaw) {
   EXPECT_GE(ee.finger_length + ee.body_length, 0.15);
   // Every collision sphere of the tool, sampled on its surface, lies inside the model (below the fingertips:
   // inside the fingers' outline; the model leaves the cover's bulge there out).
-  const int link = model.FindLink("jaw_gripper");
-  ASSERT_GE(link, 0);
-  const Eigen::Isometry3d X_tcp_link = model.X_body_tcp().inverse() * model.links()[link].X_body_link;
-  int samples = 0;
-  for (const robot::Sphere& s : model.links()[link].spheres) {
-    for (int i = 0; i < 12; ++i) {
-      for (int j = 0; j <= 6; ++j) {
-        const double az = 2 * M_PI * i / 12, el = M_PI * j / 6 - M_PI / 2;
-        const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-        Eigen::Vector3d p = X_tcp_link * (s.centre_in_link + s.radius * d);
-        p.z() = std::min(p.z(), -ee.finger_tip_height);
-        EXPECT_TRUE(InsideJawModel(ee, p, 1e-9)) << p.transpose();
-        ++samples;
-      }
-    }
+  const std::vector<Eigen::Vector3d> samples = ToolSphereSurfaceInTcp(model, "jaw_gripper");
+  for (Eigen::Vector3d p : samples) {
+    p.z() = std::min(p.z(), -ee.finger_tip_height);
+    EXPECT_TRUE(InsideJawModel(ee, p, 1e-9)) << p.transpose();
   }
-  EXPECT_GT(samples, 0);
+  EXPECT_GT(samples.size(), 0u);
 }
 
 TEST(JawEndEffector, AVacuumToolIsNoJawAndIsRefusedSayingSo) {
