@@ -18,6 +18,7 @@ hcm_add_module(planning
           src/validation.cpp src/motion_planner.cpp src/optimiser.cpp src/pick_place.cpp
           src/time_optimal.cpp src/exact_validator.cpp src/exact_hook.cpp src/partial_shortcut.cpp
           src/sensed_occupancy.cpp src/distance_field.cpp src/moving_start.cpp src/dynamic_limits.cpp
+          src/segment_blend.cpp
   PUBLIC_DEPS hcm::robot hcm::geometry Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp ${OMPL_LIBRARIES} PkgConfig::IPOPT fcl octomap octomath dynamicedt3d)
 target_include_directories(hcm_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

@@ -1,13 +1,14 @@
-// hcm-bench-cell --json PATH [--cell FILE] [--cores N]
+// hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N]
 //
 // The targets for the function on the simulated cell: pick-and-place cycle time per part (simulated
 // time, from receipt of the work command to its result, detection and planning wall time charged as the arm
 // holding still) and the simulation's speed relative to real time, with the process pinned to N cores
 // (default 1: the target is "≥ 10× faster than real time on one core"; the detector's threads then share
 // that core, so its charged time is the one-core time). Runs apps::ClearBin on the embedded default cell (or
-// --cell). Prints a table and writes JSON: cycle_time_s_p50 / p90 (successful commands), picks_per_hour_p50,
-// motion_cycle_s_p50 (the cycle without the charged compute), per-step medians (steps_s_p50), parts placed,
-// collision samples, speed-limit violations, sim_time_s, wall_time_s, real_time_factor, cores.
+// --cell), with the cell's seed (scene, plant, sensors) or --seed's. Prints a table and writes JSON:
+// cycle_time_s_p50 / p90 (successful commands), picks_per_hour_p50, motion_cycle_s_p50 (the cycle without the
+// charged compute), per-step medians (steps_s_p50), parts placed, collision samples, speed-limit violations,
+// sim_time_s, wall_time_s, real_time_factor, cores.
 #include <sched.h>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,7 +31,8 @@ namespace {
 using hcm::bench::Percentile;
 
 int Usage(const char* why) {
-  std::fprintf(stderr, "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N]\n",
+  std::fprintf(stderr,
+               "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N]\n",
                why);
   return 2;
 }
@@ -39,6 +42,7 @@ int Usage(const char* why) {
 int main(int argc, char** argv) {
   std::string json_path, cell_file;
   int cores = 1;
+  std::optional<std::uint64_t> seed;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc) {
@@ -48,6 +52,11 @@ int main(int argc, char** argv) {
     } else if (a == "--cores" && i + 1 < argc) {
       cores = std::atoi(argv[++i]);
       if (cores < 1) return Usage("--cores needs a positive number");
+    } else if (a == "--seed" && i + 1 < argc) {
+      char* end = nullptr;
+      const char* text = argv[++i];
+      seed = std::strtoull(text, &end, 10);
+      if (end == text || *end != '\0') return Usage("--seed needs a non-negative integer");
     } else {
       return Usage(("unknown argument '" + a + "'").c_str());
     }
@@ -69,6 +78,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "hcm-bench-cell: %s\n", e.what());
     return 2;
   }
+  if (seed) config.seed = *seed;
   const auto wall0 = std::chrono::steady_clock::now();
   hcm::apps::SimCell cell(config);  // compute time charged (the default)
   const hcm::apps::ClearBinOutcome out = hcm::apps::ClearBin(cell, {});
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
   const nlohmann::json j = {
       {"benchmark", "cell"},
       {"cell", config.name},
+      {"seed", config.seed},
       {"cores", pinned},
       {"commands", out.commands},
       {"succeeded", out.succeeded},

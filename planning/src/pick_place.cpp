@@ -201,6 +201,54 @@ bool PickPlaceOptions::IsValid(std::string* why) const {
   return true;
 }
 
+SegmentTraits TraitsOf(SegmentKind kind) {
+  switch (kind) {
+    case SegmentKind::kFreeMotion:
+    case SegmentKind::kToPregrasp:
+      return {};
+    case SegmentKind::kLine:
+    case SegmentKind::kRetreat:
+      return {true, false, GripperAction::kNone, false};
+    case SegmentKind::kApproach:
+      return {true, true, GripperAction::kGrip, false};
+    case SegmentKind::kLift:
+      return {true, false, GripperAction::kNone, true};
+    case SegmentKind::kTransfer:
+      return {false, false, GripperAction::kNone, true};
+    case SegmentKind::kPlace:
+      return {true, true, GripperAction::kRelease, false};
+  }
+  return {};
+}
+
+const char* ToString(SegmentKind kind) {
+  switch (kind) {
+    case SegmentKind::kFreeMotion:
+      return "free";
+    case SegmentKind::kLine:
+      return "line";
+    case SegmentKind::kToPregrasp:
+      return "to_pregrasp";
+    case SegmentKind::kApproach:
+      return "approach";
+    case SegmentKind::kLift:
+      return "lift";
+    case SegmentKind::kTransfer:
+      return "transfer";
+    case SegmentKind::kPlace:
+      return "place";
+    case SegmentKind::kRetreat:
+      return "retreat";
+  }
+  return "unknown";
+}
+
+const SegmentPlan* PickPlacePlan::Find(SegmentKind kind) const {
+  for (const SegmentPlan& s : segments)
+    if (s.kind == kind) return &s;
+  return nullptr;
+}
+
 const SegmentPlan* PickPlacePlan::Find(const std::string& name) const {
   for (const SegmentPlan& s : segments)
     if (s.name == name) return &s;
@@ -283,6 +331,7 @@ std::optional<SegmentPlan> PickPlacePlanner::PlanLine(const std::string& name, c
   stage("reduce");
   SegmentPlan seg;
   seg.name = name;
+  seg.kind = SegmentKind::kLine;
   seg.q_start = q_from;
   seg.q_end = q_end;
   seg.method = path.size() == 2 ? "joint-line" : "ik-waypoints(" + std::to_string(path.size()) + ")";
@@ -543,6 +592,10 @@ PickPlacePlan PickPlacePlanner::Plan(const PickPlaceRequest& request, double tim
         continue;
       }
       out.segments = {*to_pre, *approach, *lift, *transfer, *place, *retreat};
+      constexpr SegmentKind kRoles[] = {SegmentKind::kToPregrasp, SegmentKind::kApproach,
+                                        SegmentKind::kLift,       SegmentKind::kTransfer,
+                                        SegmentKind::kPlace,      SegmentKind::kRetreat};
+      for (size_t i = 0; i < out.segments.size(); ++i) out.segments[i].kind = kRoles[i];
       return finish(PickPlaceStatus::kSuccess, "");
     }
   }

@@ -1,3 +1,5 @@
 hcm_add_test(command_intake_test.cpp DEPS hcm::manipulation)
 hcm_add_test(monitoring_areas_test.cpp DEPS hcm::manipulation)
 hcm_add_test(motion_execution_test.cpp DEPS hcm::manipulation hcm::hw_sim)
+hcm_add_test(cell_world_test.cpp DEPS hcm::manipulation hcm::hw_sim)
+hcm_add_test(pick_planning_test.cpp DEPS hcm::manipulation)

@@ -58,6 +58,7 @@
 #include "hcm/planning/dynamic_limits.hpp"
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/pick_place.hpp"
+#include "hcm/planning/segment_blend.hpp"
 #include "hcm/robot/model.hpp"
 
 namespace hcm::manipulation {
@@ -101,6 +102,12 @@ struct PickPlaceConfig {
   DetectionGrasps detection_grasps = DetectionGrasps::kOptional;
   // ... and none whose approach is more than this far off straight down, deg (0..180).
   double max_grasp_tilt_deg = 60.0;
+  // The six segments executed as three motions (planning::BlendSegments): to_pregrasp+approach (the
+  // approach's second half the straight line as planned, checked against what the free-space planner
+  // knows), lift+transfer+place (against what the carry planner knows, the part's tilt limit held all
+  // along), the retreat; a junction where no overlap is valid stays a stop. false: six rest-to-rest motions.
+  bool blend = false;
+  planning::SegmentBlendOptions blending;
   double planning_time_s = 2.0;  // per candidate (> 0)
   double detection_timeout_s = 10.0;
   double discharge_timeout_s = 10.0;

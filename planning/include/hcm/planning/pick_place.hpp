@@ -111,8 +111,31 @@ struct PickPlaceOptions {
   bool IsValid(std::string* why) const;
 };
 
+// What a segment is in a pick: its role decides whether it is a straight TCP line, whether the arm must
+// settle at its end and what the gripper does then (SegmentTraits).
+enum class SegmentKind {
+  kFreeMotion,  // a free-space motion outside a pick's six (PlanFree, PlanCarry; e.g. "to_observe")
+  kLine,        // a straight TCP line outside a pick's six (PlanLine)
+  kToPregrasp,
+  kApproach,
+  kLift,
+  kTransfer,
+  kPlace,
+  kRetreat,
+};
+enum class GripperAction { kNone, kGrip, kRelease };
+struct SegmentTraits {
+  bool line = false;     // a straight TCP line (replanned as one), else a free-space motion
+  bool settles = false;  // the arm comes to rest within the settle tolerances at its end
+  GripperAction after = GripperAction::kNone;  // what the gripper does at its end
+  bool carries = false;                        // the part is held all along (lift, transfer)
+};
+SegmentTraits TraitsOf(SegmentKind kind);
+const char* ToString(SegmentKind kind);  // "to_pregrasp", ..., "free", "line"
+
 struct SegmentPlan {
   std::string name;  // see the header comment
+  SegmentKind kind = SegmentKind::kFreeMotion;
   std::shared_ptr<const Trajectory> trajectory;
   Eigen::VectorXd q_start, q_end;
   std::string method;  // "joint-line", "ik-waypoints" or the MotionPlanner's method
@@ -122,6 +145,10 @@ struct SegmentPlan {
   std::vector<Eigen::VectorXd> path;
   // Free-space segments: the MotionPlanner's stage timings (PlanOutcome::timings); empty for lines.
   std::vector<StageTiming> timings;
+  // A blended segment (BlendSegments, segment_blend.hpp): the segments it is made of, unblended, in order,
+  // and the time (s, along `trajectory`) at which each of them has ended; empty for a plain segment.
+  std::vector<SegmentPlan> pieces;
+  std::vector<double> piece_end_s;
 };
 
 struct PickPlacePlan {
@@ -131,7 +158,8 @@ struct PickPlacePlan {
   double total_seconds = 0.0;         // wall time of the call
   int branch_combinations_tried = 0;
   bool ok() const { return status == PickPlaceStatus::kSuccess; }
-  const SegmentPlan* Find(const std::string& name) const;
+  const SegmentPlan* Find(SegmentKind kind) const;
+  const SegmentPlan* Find(const std::string& name) const;  // by SegmentPlan::name
 };
 
 class PickPlacePlanner {
