@@ -1,11 +1,12 @@
-// hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N]
+// hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N] [--no-blend]
 //
 // The targets for the function on the simulated cell: pick-and-place cycle time per part (simulated
 // time, from receipt of the work command to its result, detection and planning wall time charged as the arm
 // holding still) and the simulation's speed relative to real time, with the process pinned to N cores
 // (default 1: the target is "≥ 10× faster than real time on one core"; the detector's threads then share
 // that core, so its charged time is the one-core time). Runs apps::ClearBin on the embedded default cell (or
-// --cell), with the cell's seed (scene, plant, sensors) or --seed's. Prints a table and writes JSON:
+// --cell), with the cell's seed (scene, plant, sensors) or --seed's; --no-blend runs the six segments rest to
+// rest (PickPlaceConfig::blend off) for comparison. Prints a table and writes JSON:
 // cycle_time_s_p50 / p90 (successful commands), picks_per_hour_p50, motion_cycle_s_p50 (the cycle without the
 // charged compute), per-step medians (steps_s_p50), parts placed, collision samples, speed-limit violations,
 // sim_time_s, wall_time_s, real_time_factor, cores.
@@ -32,7 +33,8 @@ using hcm::bench::Percentile;
 
 int Usage(const char* why) {
   std::fprintf(stderr,
-               "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N]\n",
+               "hcm-bench-cell: %s\nusage: hcm-bench-cell --json PATH [--cell FILE] [--cores N] [--seed N] "
+               "[--no-blend]\n",
                why);
   return 2;
 }
@@ -43,6 +45,7 @@ int main(int argc, char** argv) {
   std::string json_path, cell_file;
   int cores = 1;
   std::optional<std::uint64_t> seed;
+  bool blend = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc) {
@@ -52,6 +55,8 @@ int main(int argc, char** argv) {
     } else if (a == "--cores" && i + 1 < argc) {
       cores = std::atoi(argv[++i]);
       if (cores < 1) return Usage("--cores needs a positive number");
+    } else if (a == "--no-blend") {
+      blend = false;
     } else if (a == "--seed" && i + 1 < argc) {
       char* end = nullptr;
       const char* text = argv[++i];
@@ -80,7 +85,9 @@ int main(int argc, char** argv) {
   }
   if (seed) config.seed = *seed;
   const auto wall0 = std::chrono::steady_clock::now();
-  hcm::apps::SimCell cell(config);  // compute time charged (the default)
+  hcm::apps::SimCellOptions options;  // compute time charged (the default)
+  options.function.blend = blend;
+  hcm::apps::SimCell cell(config, options);
   const hcm::apps::ClearBinOutcome out = hcm::apps::ClearBin(cell, {});
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   const double sim_s = cell.world().now();
@@ -110,6 +117,7 @@ int main(int argc, char** argv) {
       {"benchmark", "cell"},
       {"cell", config.name},
       {"seed", config.seed},
+      {"blend", blend},
       {"cores", pinned},
       {"commands", out.commands},
       {"succeeded", out.succeeded},

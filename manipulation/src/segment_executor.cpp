@@ -176,7 +176,13 @@ std::optional<std::optional<WorkOutcome>> SegmentExecutor::RunWatched(
   // The arm must be still where the gripper acts; elsewhere the next motion continues from the reference.
   options.settle = planning::TraitsOf(segment.kind).settles;
   PathWatch& watch = world_.watch();
+  // While the part is carried, a part the gripper no longer holds stops the arm where it is (over the bin
+  // when it fell back there).
+  bool carries = planning::TraitsOf(segment.kind).carries;
+  for (const planning::SegmentPlan& piece : segment.pieces) carries |= planning::TraitsOf(piece.kind).carries;
+  bool lost = false;
   options.stop_request = [&] {
+    if (carries && !ports_.gripper->state().holding) return lost = true;
     if (watch.blocked()) return true;
     watch.Advance(samples, controller_.reference().q);
     return false;
@@ -186,6 +192,8 @@ std::optional<std::optional<WorkOutcome>> SegmentExecutor::RunWatched(
   watch.Clear();
   record_->steps_s.emplace_back(segment.name, out.duration_s);
   if (auto failure = MotionFailure(out, segment.name)) return failure;
+  if (lost)
+    return Failure(hi::subsystem::kEndEffector, "the part was lost during the " + PieceAt(segment).name);
   if (out.status == ExecutionStatus::kCompleted) return std::optional<WorkOutcome>{};
   return std::nullopt;  // stopped on the path for an obstacle
 }
@@ -226,17 +234,41 @@ std::optional<WorkOutcome> SegmentExecutor::Execute(planning::SegmentPlan segmen
 // A blended segment stopped for an obstacle: the piece the arm was in (the first not ended where it stopped;
 // within an overlap, the earlier one) replanned from where it is, then the later pieces as planned, the
 // monitoring areas covering them all.
-std::optional<WorkOutcome> SegmentExecutor::ExecutePiecesFromStop(const planning::SegmentPlan& blended) {
+size_t SegmentExecutor::PieceIndexAt(const planning::SegmentPlan& blended) const {
   size_t k = 0;
   while (k + 1 < blended.pieces.size() && blended.piece_end_s[k] <= stopped_at_s_) ++k;
+  return k;
+}
+
+const planning::SegmentPlan& SegmentExecutor::PieceAt(const planning::SegmentPlan& segment) const {
+  return segment.pieces.empty() ? segment : segment.pieces[PieceIndexAt(segment)];
+}
+
+std::optional<WorkOutcome> SegmentExecutor::ExecutePiecesFromStop(const planning::SegmentPlan& blended) {
+  const size_t k = PieceIndexAt(blended);
   const std::vector<const planning::Trajectory*> rest = rest_of_plan_;
   for (size_t j = blended.pieces.size(); j-- > k + 1;)
     rest_of_plan_.insert(rest_of_plan_.begin(), blended.pieces[j].trajectory.get());
   planning::SegmentPlan piece = blended.pieces[k];
   std::optional<WorkOutcome> failure = ReplanRest(piece, TcpAt(model_, piece.q_end));
   for (size_t j = k; !failure && j < blended.pieces.size(); ++j) {
-    if (j > k) rest_of_plan_.erase(rest_of_plan_.begin());
-    failure = Execute(j == k ? piece : blended.pieces[j]);
+    if (j > k) {
+      rest_of_plan_.erase(rest_of_plan_.begin());
+      piece = blended.pieces[j];
+      // A replanned line ends on its IK branch near, not exactly at, the planned end: the next piece then
+      // starts from where the arm is.
+      if ((piece.q_start - CurrentQ()).cwiseAbs().maxCoeff() > 1e-6) {
+        std::string why;
+        std::optional<planning::SegmentPlan> again = Replan(piece, TcpAt(model_, piece.q_end), &why);
+        if (!again) {
+          failure = Failure(hi::subsystem::kManipulationFunction,
+                            piece.name + ": after a replanned " + blended.pieces[j - 1].name + ": " + why);
+          break;
+        }
+        piece = *again;
+      }
+    }
+    failure = Execute(piece);
     if (!failure && j + 1 < blended.pieces.size() && planning::TraitsOf(blended.pieces[j].kind).carries &&
         !ports_.gripper->state().holding)
       failure =

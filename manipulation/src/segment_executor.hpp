@@ -74,6 +74,9 @@ class SegmentExecutor {
                                                        const std::vector<Eigen::VectorXd>& samples);
   bool CurrentQAtRest() const;
   std::optional<WorkOutcome> ExecutePiecesFromStop(const planning::SegmentPlan& blended);
+  // The piece of a blended segment the arm was in where it last stopped (the segment itself when plain).
+  size_t PieceIndexAt(const planning::SegmentPlan& blended) const;
+  const planning::SegmentPlan& PieceAt(const planning::SegmentPlan& segment) const;
   std::optional<planning::SegmentPlan> Replan(const planning::SegmentPlan& segment,
                                               const Eigen::Isometry3d& X_end, std::string* why);
   std::optional<WorkOutcome> ReplanRest(planning::SegmentPlan& segment, const Eigen::Isometry3d& X_end);

@@ -16,10 +16,13 @@
 //  4. areas: SurroundingMonitor::SetMonitoringAreas with the layered areas of monitoring_areas.hpp sized
 //     from the swept volume of the whole plan (when that subsystem is present), again after each replan; a
 //     refusal is handled per PickPlaceConfig::areas_refused;
-//  5. execute segment by segment through ArmHardware (ExecuteTrajectory, 1 kHz), gripping after the approach
-//     and releasing after the place (Gripper); when new WS data puts an obstacle on the remaining path of a
-//     segment, the arm stops on its path and the rest of that segment is replanned from where it stopped
-//     (at most max_replans times per command, waiting replan_wait_s between attempts);
+//  5. execute through ArmHardware (ExecuteTrajectory, 1 kHz) as three blended motions (PickPlaceConfig::
+//     blend: to_pregrasp+approach, lift+transfer+place, retreat), gripping after the approach and releasing
+//     after the place (Gripper), the arm settled there; when new WS data puts an obstacle on the remaining
+//     path, the arm stops on its path and the rest of the segment (of a blended one: of the piece it is in)
+//     is replanned from where it stopped (at most max_replans times per command, waiting replan_wait_s
+//     between attempts); a part the gripper no longer holds while carried stops the arm and fails the
+//     command;
 //  6. the outcome: success (no ErrorInfo: what went wrong without failing is in CommandRecord::notes), or
 //     ErrorInfos with subsystem IDs (subsystem_ids.hpp). A hardware stop (e-stop, drive fault) or a latched
 //     control fault makes the outcome fatal: the intake then answers fatalError until Recover() succeeds;
@@ -106,7 +109,7 @@ struct PickPlaceConfig {
   // approach's second half the straight line as planned, checked against what the free-space planner
   // knows), lift+transfer+place (against what the carry planner knows, the part's tilt limit held all
   // along), the retreat; a junction where no overlap is valid stays a stop. false: six rest-to-rest motions.
-  bool blend = false;
+  bool blend = true;
   planning::SegmentBlendOptions blending;
   double planning_time_s = 2.0;  // per candidate (> 0)
   double detection_timeout_s = 10.0;
@@ -217,7 +220,8 @@ struct CommandRecord {
   int replans = 0;
   bool gripped = false, released = false;
   bool control_fault = false;  // the controller latched a fault (tracking, torque saturation) and stopped
-  // Clock seconds per executed step, in order: the six segments ("to_pregrasp", ...) and the holds
+  // Clock seconds per executed step, in order: the segments as executed ("to_pregrasp+approach", ...; the
+  // planned names joined by '+' when blended) and the holds
   // ("hold:compute", "hold:grip", "hold:release", "hold:replan").
   std::vector<std::pair<std::string, double>> steps_s;
 };
