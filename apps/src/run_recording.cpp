@@ -235,7 +235,7 @@ void RunRecording::Impl::WriteStatic(SimCell& c, const std::string& urdf_text) {
                     .tcp_speed_cap;
   if (!std::isfinite(warning_cap)) warning_cap = -1.0;
   for (std::size_t k = 0; k < w.cell().cameras.size(); ++k) {
-    const hw_sim::CameraIntrinsics& in = w.camera(k).intrinsics();
+    const geometry::CameraIntrinsics& in = w.camera(k).intrinsics();
     Put("/camera/" + CameraName(k) + "/calibration", t,
         {{"timestamp", Stamp(t)},
          {"frame_id", CameraName(k)},
@@ -464,7 +464,7 @@ void RunRecording::Impl::Annotate(std::size_t camera, double t, const Eigen::Vec
                                   Json& texts) const {
   const auto capture = last_capture.find(camera);
   if (capture == last_capture.end()) return;
-  const perception::Intrinsics& k = capture->second.intrinsics;
+  const geometry::CameraIntrinsics& k = capture->second.intrinsics;
   const Eigen::Vector3d p_C = capture->second.X_WS.inverse() * p_W;
   if (p_C.z() <= 1e-6) return;  // behind the camera
   const double u = k.fx * p_C.x() / p_C.z() + k.cx, v = k.fy * p_C.y() / p_C.z() + k.cy;
