@@ -285,7 +285,8 @@ planning::PickPlacePlan PickPlanning::PlanCandidate(Candidate& c, hi::WorkpieceT
                                                     const Eigen::Isometry3d& X_W_place,
                                                     const Eigen::AlignedBox3d& area,
                                                     const Eigen::VectorXd& q_start,
-                                                    const planning::CollisionWorld& world) {
+                                                    const planning::CollisionWorld& world,
+                                                    const hi::CancellationToken* cancel) {
   const Eigen::Isometry3d X_base_W = cell_.X_W_base.inverse();
   const auto symmetries = cell_.workpiece_symmetries.find(type);
   const std::vector<Eigen::Isometry3d>* symmetric =
@@ -307,7 +308,10 @@ planning::PickPlacePlan PickPlanning::PlanCandidate(Candidate& c, hi::WorkpieceT
     request.place_distance = cfg_.place_distance;
     for (const double share : {1.0, 0.6, 0.35}) {
       request.approach_distance = share * cfg_.approach_distance;
-      attempt = pick_place_.Plan(request, cfg_.planning_time_s);
+      // The command's cancellation stops the planning within milliseconds (planning::Termination).
+      attempt = pick_place_.Plan(request, planning::Termination::After(cfg_.planning_time_s, [cancel] {
+                                   return cancel != nullptr && cancel->cancelled();
+                                 }));
       if (!TryAnother(attempt.status)) break;
     }
     if (!TryAnother(attempt.status)) break;
@@ -327,7 +331,7 @@ PickChoice PickPlanning::Plan(const std::vector<Candidate>& candidates, hi::Work
       out.reasons.push_back("candidate " + std::to_string(c.index) + ": " + *refused);
       continue;
     }
-    planning::PickPlacePlan attempt = PlanCandidate(c, type, X_W_place, area, q_start, world);
+    planning::PickPlacePlan attempt = PlanCandidate(c, type, X_W_place, area, q_start, world, cancel);
     if (attempt.ok()) {
       out.plan = std::move(attempt);
       out.candidate = c;

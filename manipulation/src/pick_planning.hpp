@@ -109,7 +109,8 @@ class PickPlanning {
   planning::PickPlacePlan PlanCandidate(Candidate& c, hi::WorkpieceTypeId type,
                                         const Eigen::Isometry3d& X_W_place,
                                         const Eigen::AlignedBox3d& work_area, const Eigen::VectorXd& q_start,
-                                        const planning::CollisionWorld& world);
+                                        const planning::CollisionWorld& world,
+                                        const hi::CancellationToken* cancel);
 
   const FunctionCell& cell_;
   const PickPlaceConfig& cfg_;
