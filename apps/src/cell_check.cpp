@@ -153,7 +153,7 @@ void CheckReach(Checker& c, const hw_sim::CellConfig& cell) {
   Eigen::VectorXd seed = Eigen::VectorXd::Zero(model->dof());
   if (static_cast<int>(cell.robot.initial_q.size()) == model->dof())
     for (int j = 0; j < model->dof(); ++j) seed[j] = cell.robot.initial_q[j];
-  const Eigen::Isometry3d X_base_W = cell.robot.X_world_base.inverse();
+  const Eigen::Isometry3d X_base_W = cell.robot.X_W_base.inverse();
   for (const Container& k : Containers(cell)) {
     const Eigen::AlignedBox3d in = Interior(*k.spec);
     int missed = 0;

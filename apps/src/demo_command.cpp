@@ -35,6 +35,8 @@
 #include "hcm/report/chart.hpp"
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 
@@ -133,8 +135,8 @@ report::Canvas DrawTopView(const hw_sim::World& world, const TopViewExtras& extr
   robot::UpdateLinkPoses(model, data);
   std::vector<Eigen::Vector3d> joints;
   for (size_t i = 0; i < model.links().size(); ++i)
-    joints.push_back(world.X_world_base() * data.X_base_link[i].translation());
-  joints.push_back(world.X_world_base() * data.X_base_tcp.translation());
+    joints.push_back(world.X_W_base() * data.X_base_link[i].translation());
+  joints.push_back(world.X_W_base() * data.X_base_tcp.translation());
   for (size_t i = 1; i < joints.size(); ++i)
     c.Line(px(joints[i - 1].x()), py(joints[i - 1].y()), px(joints[i].x()), py(joints[i].y()), {40, 40, 40},
            5);

@@ -14,6 +14,8 @@
 #include "hcm/report/mcap_writer.hpp"
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 
@@ -220,7 +222,7 @@ void RunRecording::Impl::WriteStatic(SimCell& c, const std::string& urdf_text) {
        {"joint_names", joint_names},
        {"base_frame", model.root_link()},
        {"tcp_link", model.tip_link()},
-       {"X_world_base", Pose(w.X_world_base())}});
+       {"X_world_base", Pose(w.X_W_base())}});
   Json cubes = Json::array(), cylinders = Json::array();
   for (const hw_sim::Solid& s : w.scene().solids()) {
     const Json color = s.role == "table"  ? Color(0.75, 0.75, 0.72, 1.0)
@@ -266,7 +268,7 @@ void RunRecording::Impl::WriteRobotState(double t, const Eigen::VectorXd& q) {
                           {"translation", Vec(X.translation())},
                           {"rotation", Quat(Eigen::Quaterniond(X.linear()))}});
   };
-  const Eigen::Isometry3d& X_W_base = world->X_world_base();
+  const Eigen::Isometry3d& X_W_base = world->X_W_base();
   for (size_t i = 0; i < model.links().size(); ++i)
     tf("world", model.links()[i].name, X_W_base * data->X_base_link[i]);
   const Eigen::Isometry3d X_W_tcp = X_W_base * data->X_base_tcp;
@@ -326,17 +328,17 @@ void RunRecording::Impl::WriteTrajectory(const control::JointTrajectory& traject
   Json points = Json::array();
   const Eigen::Vector3d first = [&] {
     robot::ForwardKinematics(model, d, trajectory.positions.col(0));
-    return world->X_world_base() * d.X_base_tcp.translation();
+    return world->X_W_base() * d.X_base_tcp.translation();
   }();
   Eigen::Vector3d last = first;
   const int step = std::max(1, trajectory.size() / 200);
   for (int i = 0; i < trajectory.size(); i += step) {
     robot::ForwardKinematics(model, d, trajectory.positions.col(i));
-    last = world->X_world_base() * d.X_base_tcp.translation();
+    last = world->X_W_base() * d.X_base_tcp.translation();
     points.push_back(Vec(last));
   }
   robot::ForwardKinematics(model, d, trajectory.positions.col(trajectory.size() - 1));
-  points.push_back(Vec(world->X_world_base() * d.X_base_tcp.translation()));
+  points.push_back(Vec(world->X_W_base() * d.X_base_tcp.translation()));
   if ((first - last).norm() < 1e-4 && points.size() <= 3) return;  // a hold: no path to show
   const double t = world->now();
   Json entity = Entity(t, "plan");

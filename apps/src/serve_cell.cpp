@@ -50,6 +50,8 @@
 #include "hcm/transport/remote_subsystems.hpp"
 #include "serve_command.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 

@@ -30,6 +30,8 @@
 #include "hcm/transport/function_server.hpp"
 #include "hcm/transport/subsystem_server.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 
 bool ReadTokenFile(const std::string& file, std::string* token, const std::string& who, std::ostream& err) {

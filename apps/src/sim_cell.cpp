@@ -20,6 +20,8 @@
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 
 namespace {
@@ -64,7 +66,7 @@ geometry::Aabb MountFootprint(const hw_sim::World& world) {
   for (size_t i = 0; i < model.links().size(); ++i) {
     if (model.links()[i].body != -1) continue;
     for (const robot::Sphere& s : model.links()[i].spheres) {
-      const Eigen::Vector3d c = world.X_world_base() * (data.X_base_link[i] * s.centre_in_link);
+      const Eigen::Vector3d c = world.X_W_base() * (data.X_base_link[i] * s.centre_in_link);
       box.Extend(c - Eigen::Vector3d::Constant(s.radius + 0.01));
       box.Extend(c + Eigen::Vector3d::Constant(s.radius + 0.01));
     }
@@ -222,7 +224,7 @@ perception::EndEffectorGeometry JawEndEffector(const robot::RobotModel& model,
 }
 
 planning::CollisionWorld KnownStaticWorld(const hw_sim::World& world) {
-  const Eigen::Isometry3d X_base_W = world.X_world_base().inverse();
+  const Eigen::Isometry3d X_base_W = world.X_W_base().inverse();
   const geometry::Aabb mount = MountFootprint(world);
   planning::CollisionWorld out;
   for (const hw_sim::Solid& s : world.scene().solids()) {
@@ -264,7 +266,7 @@ TruthCollisionCheck::TruthCollisionCheck(hw_sim::World& world)
 
 bool TruthCollisionCheck::Collides(const Eigen::VectorXd& q) {
   robot::ForwardKinematics(world_.nominal_model(), data_, q);
-  const Eigen::Vector3d tcp_W = world_.X_world_base() * data_.X_base_tcp.translation();
+  const Eigen::Vector3d tcp_W = world_.X_W_base() * data_.X_base_tcp.translation();
   std::set<int> excluded;
   for (const hw_sim::Part& p : world_.scene().parts()) {
     const geometry::Aabb box = world_.scene().PartWorldAabb(p);
@@ -289,7 +291,7 @@ std::string TruthCollisionCheck::Describe(const Eigen::VectorXd& q) const {
 
 void TruthCollisionCheck::Rebuild(const std::set<int>& excluded) {
   planning::CollisionWorld w = KnownStaticWorld(world_);
-  const Eigen::Isometry3d X_base_W = world_.X_world_base().inverse();
+  const Eigen::Isometry3d X_base_W = world_.X_W_base().inverse();
   for (const hw_sim::Solid& s : world_.intruders().obstacles) {
     w.Add(SolidPrimitive(s, X_base_W));
   }
@@ -438,7 +440,7 @@ struct SimCell::Impl {
     auto cell_registry = std::make_shared<perception::WorkpieceRegistry>();
     for (std::uint64_t id : loaded.Ids()) {
       perception::WorkpieceModel m = *loaded.Find(id);
-      const bool vacuum = cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+      const bool vacuum = cell.robot.end_effector == hcm::interface::GripperKind::kVacuum;
       m.end_effector = vacuum ? ToolEndEffector(world->nominal_model(), m.end_effector)
                               : JawEndEffector(world->nominal_model(), m.end_effector);
       // Grasps the registry generated were for its tool; this cell's tool decides which fit.
@@ -458,7 +460,7 @@ struct SimCell::Impl {
       detector_config.max_tilt_deg = 40.0;
       // Only the grasps of this cell's tool; an arm that turns its tool about the vertical only (a SCARA)
       // gets grasps within the function's tolerance of vertical, which it turns onto the vertical.
-      detector_config.vacuum_grasps = cell.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+      detector_config.vacuum_grasps = cell.robot.end_effector == hcm::interface::GripperKind::kVacuum;
       detector_config.jaw_grasps = !detector_config.vacuum_grasps;
       if (planning::FixedToolAxis(world->nominal_model()))
         detector_config.max_tilt_deg = options.function.fixed_axis_tolerance * 180.0 / M_PI;
@@ -478,7 +480,7 @@ struct SimCell::Impl {
     }
     manipulation::FunctionCell fc;
     fc.model = &world->nominal_model();
-    fc.X_W_base = world->X_world_base();
+    fc.X_W_base = world->X_W_base();
     fc.static_world_base = KnownStaticWorld(*world);
     fc.controller = control::ControllerConfigForRobot(world->nominal_model());
     fc.frames = frames;

@@ -481,11 +481,11 @@ void EvaluationRun::ScoreGrasps(int scene_id, const BopImage& im, const ImageInp
     if (!est[e].grasp) continue;
     ++t_.grasp_offered;
     const auto& gc = *est[e].grasp;
-    const GraspKind kind =
-        gc.kind == perception::GraspChoice::Kind::kVacuum ? GraspKind::kVacuum : GraspKind::kJaw;
+    const interface::GripperKind kind = gc.kind;
     const auto* model = registry_->Find(static_cast<std::uint64_t>(est[e].obj_id));
     const Eigen::Isometry3d X_WG = cap.X_WS * est[e].X_CM * gc.X_MG;
-    const double jaw_width = kind == GraspKind::kJaw ? model->jaw_grasps[gc.index].width : 0.0;
+    const double jaw_width =
+        kind == interface::GripperKind::kParallelJaw ? model->jaw_grasps[gc.index].width : 0.0;
     const bool clear = !GraspBlocked(truth, model->end_effector, kind, jaw_width, X_WG);
     t_.grasp_clear += clear ? 1 : 0;
     std::optional<Transfer> best;
@@ -502,7 +502,7 @@ void EvaluationRun::ScoreGrasps(int scene_id, const BopImage& im, const ImageInp
                    "scene %d est %zu obj %d graspability %.3f pose %s grasp %s%d clear %d transfer "
                    "%.1f mm tilt %.0f deg\n",
                    scene_id, e, est[e].obj_id, est[e].graspability, est_match[e] >= 0 ? "TP" : "FP",
-                   kind == GraspKind::kVacuum ? "vac" : "jaw", gc.index, clear,
+                   kind == interface::GripperKind::kVacuum ? "vac" : "jaw", gc.index, clear,
                    best ? 1e3 * best->position : -1.0, GraspTiltDeg(X_WG, Eigen::Vector3d::UnitZ()));
   }
   bool any_feasible = false;

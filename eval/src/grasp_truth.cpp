@@ -13,12 +13,12 @@ std::vector<ModelGrasp> GraspSet(const perception::WorkpieceModel& model, const 
   for (std::size_t s = 0; s < syms.size(); ++s) {
     for (std::size_t i = 0; i < model.vacuum_grasps.size(); ++i) {
       const auto& g = model.vacuum_grasps[i];
-      out.push_back({GraspKind::kVacuum, static_cast<int>(i), static_cast<int>(s),
+      out.push_back({interface::GripperKind::kVacuum, static_cast<int>(i), static_cast<int>(s),
                      syms[s] * perception::TcpFrameWithZ(g.point, -g.normal, Eigen::Vector3d::UnitX()), 0.0});
     }
     for (std::size_t i = 0; i < model.jaw_grasps.size(); ++i) {
       const auto& g = model.jaw_grasps[i];
-      out.push_back({GraspKind::kJaw, static_cast<int>(i), static_cast<int>(s),
+      out.push_back({interface::GripperKind::kParallelJaw, static_cast<int>(i), static_cast<int>(s),
                      syms[s] * perception::TcpFrameWithZ(g.center, g.approach, g.closing_axis), g.width});
     }
   }
@@ -56,11 +56,13 @@ double GraspTiltDeg(const Eigen::Isometry3d& X_WG, const Eigen::Vector3d& world_
   return std::acos(c) * 180.0 / M_PI;
 }
 
-bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry& ee, GraspKind kind,
-                  double width, const Eigen::Isometry3d& X_WG, const GraspCheckOptions& o) {
+bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry& ee,
+                  interface::GripperKind kind, double width, const Eigen::Isometry3d& X_WG,
+                  const GraspCheckOptions& o) {
   if (GraspTiltDeg(X_WG, o.world_up) > o.max_tilt_deg) return true;
   const Eigen::Isometry3d X_GW = X_WG.inverse();
-  const double reach = (kind == GraspKind::kVacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
+  const double reach =
+      (kind == interface::GripperKind::kVacuum ? ee.cup_length : ee.finger_length) + ee.body_length;
   const double radius = std::max({ee.body_radius, ee.cup_radius, width / 2 + ee.finger_width}) + o.margin;
   const double bound2 = reach * reach + radius * radius;
   const Eigen::Vector3d origin = X_WG.translation();
@@ -69,7 +71,7 @@ bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry&
     const Eigen::Vector3d p = X_GW * pw;
     const double z = -p.z();  // distance along the outward axis
     const double r = std::hypot(p.x(), p.y());
-    if (kind == GraspKind::kVacuum) {
+    if (kind == interface::GripperKind::kVacuum) {
       if (z >= o.gap && z <= ee.cup_length && r <= ee.cup_radius + o.margin) return true;
       if (z > ee.cup_length && z <= ee.cup_length + ee.body_length && r <= ee.body_radius + o.margin)
         return true;
@@ -89,7 +91,7 @@ bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry&
   return false;
 }
 
-std::optional<Transfer> TransferError(const std::vector<ModelGrasp>& set, GraspKind kind,
+std::optional<Transfer> TransferError(const std::vector<ModelGrasp>& set, interface::GripperKind kind,
                                       const Eigen::Isometry3d& X_MG_exec, double max_angle_deg) {
   std::optional<Transfer> best;
   const double cos_max = std::cos(max_angle_deg * M_PI / 180.0);
@@ -98,7 +100,8 @@ std::optional<Transfer> TransferError(const std::vector<ModelGrasp>& set, GraspK
     if (g.kind != kind) continue;
     const double cz = X_MG_exec.linear().col(2).dot(g.X_MG.linear().col(2));
     if (cz < cos_max) continue;
-    if (kind == GraspKind::kJaw && std::abs(X_MG_exec.linear().col(0).dot(g.X_MG.linear().col(0))) < cos_max)
+    if (kind == interface::GripperKind::kParallelJaw &&
+        std::abs(X_MG_exec.linear().col(0).dot(g.X_MG.linear().col(0))) < cos_max)
       continue;
     const double pos = (X_MG_exec.translation() - g.X_MG.translation()).norm();
     if (!best || pos < best->position)

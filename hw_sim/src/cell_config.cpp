@@ -229,12 +229,12 @@ void ParseRobot(const YAML::Node& node, const std::string& path, RobotSpec& r) {
       r.mesh_cover_excess_links[link] = Positive(links, link.c_str(), at, 0.0);
     }
   }
-  if (node["base"]) r.X_world_base = Pose(node["base"], path + ".base");
+  if (node["base"]) r.X_W_base = Pose(node["base"], path + ".base");
   const std::string ee = String(node, "end_effector", path, false, "vacuum");
   if (ee == "vacuum") {
-    r.end_effector = EndEffectorKind::kVacuum;
+    r.end_effector = interface::GripperKind::kVacuum;
   } else if (ee == "parallel_jaw") {
-    r.end_effector = EndEffectorKind::kParallelJaw;
+    r.end_effector = interface::GripperKind::kParallelJaw;
   } else {
     Fail(path + ".end_effector", "expected vacuum or parallel_jaw, got '" + ee + "'");
   }

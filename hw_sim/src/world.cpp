@@ -115,6 +115,113 @@ ArmPlantConfig PlantConfig(const CellConfig& cell, int dof) {
   return c;
 }
 
+// The table, the bins and the trays of the cell.
+void AddFixtures(const CellConfig& cell, Scene& scene) {
+  if (cell.table) {
+    const Eigen::Isometry3d X = cell.table->pose * Eigen::Translation3d(0, 0, -0.5 * cell.table->size.z());
+    scene.AddSolid(Solid::Box("table", X, cell.table->size, "table"));
+  }
+  const auto add_container = [&](const ContainerSpec& spec, const char* role) {
+    Container c;
+    c.name = spec.name;
+    c.role = role;
+    c.X_WC = spec.pose;
+    c.outer_size = spec.size;
+    c.wall = spec.wall;
+    c.floor = spec.floor;
+    c.pockets_x = spec.pockets_x;
+    c.pockets_y = spec.pockets_y;
+    c.divider = spec.divider;
+    scene.AddContainer(c);
+  };
+  for (const ContainerSpec& b : cell.bins) add_container(b, "bin");
+  for (const ContainerSpec& t : cell.trays) add_container(t, "tray");
+}
+
+// Obstacle i of the cell as a solid; a mesh that cannot be read is a CellConfigError naming the entry.
+Solid ObstacleSolid(const ObstacleSpec& o, std::size_t i, const std::string& datasets_dir) {
+  if (o.shape != SolidShape::kMesh) {
+    return o.shape == SolidShape::kBox ? Solid::Box(o.name, o.pose, o.size)
+                                       : Solid::Cylinder(o.name, o.pose, o.radius, o.length);
+  }
+  try {
+    geometry::TriangleMesh mesh = geometry::ReadMesh(Resolve(datasets_dir, o.mesh));
+    mesh.Scale(o.mesh_scale);
+    return Solid::Mesh(o.name, o.pose, std::make_shared<const geometry::TriangleMesh>(std::move(mesh)));
+  } catch (const std::exception& e) {
+    throw CellConfigError("cell.obstacles[" + std::to_string(i) + "].mesh: " + e.what());
+  }
+}
+
+// The cell's workpiece types from the registry, checked against it (an unknown ID, a different name).
+void AddPartTypes(const CellConfig& cell, const std::string& datasets_dir, Scene& scene) {
+  if (cell.workpiece_types.empty()) return;
+  const std::string registry_path = Resolve(datasets_dir, cell.workpiece_registry);
+  perception::WorkpieceRegistry registry;
+  try {
+    registry = perception::LoadWorkpieceRegistryFile(registry_path);
+  } catch (const perception::RegistryError& e) {
+    throw CellConfigError(e.problems());
+  }
+  for (const WorkpieceTypeRef& t : cell.workpiece_types) {
+    const perception::WorkpieceModel* m = registry.Find(t.id);
+    if (!m)
+      throw CellConfigError("cell.workpieces: no workpiece type " + std::to_string(t.id) + " in " +
+                            registry_path + " (it has " + registry.Describe() + ")");
+    if (!t.name.empty() && t.name != m->name)
+      throw CellConfigError("cell.workpieces.types: type " + std::to_string(t.id) + " is '" + m->name +
+                            "' in " + registry_path + ", not '" + t.name + "'");
+    PartType type = PartType::FromMesh(t.id, m->name, m->mesh, m->mass);
+    type.revolution_radius = RevolutionRadius(*m);
+    scene.AddPartType(std::move(type));
+  }
+}
+
+// The parts dropped into the containers, settled by physics or by the scene's own placement.
+void FillContainers(const CellConfig& cell, Scene& scene) {
+  for (std::size_t i = 0; i < cell.fills.size(); ++i) {
+    const FillSpec& f = cell.fills[i];
+    try {
+      if (cell.settle_with_physics) {
+        if (!PhysicsSettlingAvailable())
+          throw CellConfigError("cell.workpieces.placement: physics settling needs hw_sim built with Bullet");
+        FillContainerSettled(scene, f.container, f.type, f.count, cell.seed * 7919 + i);
+      } else {
+        scene.FillContainer(f.container, f.type, f.count, cell.seed * 7919 + i);
+      }
+    } catch (const std::invalid_argument& e) {
+      throw CellConfigError("cell.workpieces.fill[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
+}
+
+// A sensor's frame (metres, quaternion), a child of the world.
+interface::FrameDefinition SensorFrame(interface::FrameId id, const std::string& name,
+                                       const Eigen::Isometry3d& X_world_sensor) {
+  interface::FrameDefinition f;
+  f.id = id;
+  f.name = name;
+  f.kind = interface::FrameKind::kSensor;
+  f.parent = 0;
+  f.X_parent_frame = X_world_sensor;
+  return f;
+}
+
+DepthCameraConfig CameraConfig(const CameraSpec& c, const CellConfig& cell, std::size_t i) {
+  DepthCameraConfig config;
+  config.name = c.name;
+  config.intrinsics.width = c.width;
+  config.intrinsics.height = c.height;
+  config.intrinsics.fx = c.fx;
+  config.intrinsics.fy = c.fy;
+  config.intrinsics.cx = c.cx;
+  config.intrinsics.cy = c.cy;
+  config.X_WC = c.X_world_camera;
+  config.noise.profile = ParseProfile(c.noise_profile.empty() ? cell.noise_profile : c.noise_profile);
+  config.seed = cell.seed + 10 + i;
+  return config;
+}
+
 }  // namespace
 
 World::World(const CellConfig& cell, WorldOptions options)
@@ -124,7 +231,7 @@ World::World(const CellConfig& cell, WorldOptions options)
       dt_ns_(SimClock::ToNs(1.0 / cell.rate_hz)),
       nominal_(LoadNominalRobot(
           cell.robot, options_.datasets_dir.empty() ? DefaultDatasetsDir() : options_.datasets_dir)),
-      X_world_base_(cell.robot.X_world_base),
+      X_W_base_(cell.robot.X_W_base),
       frames_(interface::FrameRegistry::Default()) {
   if (options_.datasets_dir.empty()) options_.datasets_dir = DefaultDatasetsDir();
   if (!(options_.real_time_factor > 0.0))
@@ -149,111 +256,30 @@ World::World(const CellConfig& cell, WorldOptions options)
         arm_meshes_.push_back({static_cast<int>(l), c.X_link_shape, mesh});
 
   // Scene.
-  if (cell.table) {
-    const Eigen::Isometry3d X = cell.table->pose * Eigen::Translation3d(0, 0, -0.5 * cell.table->size.z());
-    scene_.AddSolid(Solid::Box("table", X, cell.table->size, "table"));
-  }
-  const auto add_container = [&](const ContainerSpec& spec, const char* role) {
-    Container c;
-    c.name = spec.name;
-    c.role = role;
-    c.X_WC = spec.pose;
-    c.outer_size = spec.size;
-    c.wall = spec.wall;
-    c.floor = spec.floor;
-    c.pockets_x = spec.pockets_x;
-    c.pockets_y = spec.pockets_y;
-    c.divider = spec.divider;
-    scene_.AddContainer(c);
-  };
-  for (const ContainerSpec& b : cell.bins) add_container(b, "bin");
-  for (const ContainerSpec& t : cell.trays) add_container(t, "tray");
+  AddFixtures(cell, scene_);
   for (std::size_t i = 0; i < cell.obstacles.size(); ++i) {
     const ObstacleSpec& o = cell.obstacles[i];
-    Solid s;
-    if (o.shape == SolidShape::kMesh) {
-      const std::string at = "cell.obstacles[" + std::to_string(i) + "].mesh";
-      try {
-        geometry::TriangleMesh mesh = geometry::ReadMesh(Resolve(options_.datasets_dir, o.mesh));
-        mesh.Scale(o.mesh_scale);
-        s = Solid::Mesh(o.name, o.pose, std::make_shared<const geometry::TriangleMesh>(std::move(mesh)));
-      } catch (const std::exception& e) {
-        throw CellConfigError(at + ": " + e.what());
-      }
-    } else {
-      s = o.shape == SolidShape::kBox ? Solid::Box(o.name, o.pose, o.size)
-                                      : Solid::Cylinder(o.name, o.pose, o.radius, o.length);
-    }
+    Solid solid = ObstacleSolid(o, i, options_.datasets_dir);
     if (o.known) {
-      scene_.AddSolid(std::move(s));
+      scene_.AddSolid(std::move(solid));
     } else {
-      timed_.push_back({std::move(s), o.appear_s, o.vanish_s});
+      timed_.push_back({std::move(solid), o.appear_s, o.vanish_s});
     }
   }
   timed_active_.assign(timed_.size(), 0);
-  if (!cell.workpiece_types.empty()) {
-    const std::string registry_path = Resolve(options_.datasets_dir, cell.workpiece_registry);
-    perception::WorkpieceRegistry registry;
-    try {
-      registry = perception::LoadWorkpieceRegistryFile(registry_path);
-    } catch (const perception::RegistryError& e) {
-      throw CellConfigError(e.problems());
-    }
-    for (std::size_t i = 0; i < cell.workpiece_types.size(); ++i) {
-      const WorkpieceTypeRef& t = cell.workpiece_types[i];
-      const perception::WorkpieceModel* m = registry.Find(t.id);
-      if (!m)
-        throw CellConfigError("cell.workpieces: no workpiece type " + std::to_string(t.id) + " in " +
-                              registry_path + " (it has " + registry.Describe() + ")");
-      if (!t.name.empty() && t.name != m->name)
-        throw CellConfigError("cell.workpieces.types: type " + std::to_string(t.id) + " is '" + m->name +
-                              "' in " + registry_path + ", not '" + t.name + "'");
-      PartType type = PartType::FromMesh(t.id, m->name, m->mesh, m->mass);
-      type.revolution_radius = RevolutionRadius(*m);
-      scene_.AddPartType(std::move(type));
-    }
-  }
-  for (std::size_t i = 0; i < cell.fills.size(); ++i) {
-    const FillSpec& f = cell.fills[i];
-    try {
-      if (cell.settle_with_physics) {
-        if (!PhysicsSettlingAvailable())
-          throw CellConfigError("cell.workpieces.placement: physics settling needs hw_sim built with Bullet");
-        FillContainerSettled(scene_, f.container, f.type, f.count, cell.seed * 7919 + i);
-      } else {
-        scene_.FillContainer(f.container, f.type, f.count, cell.seed * 7919 + i);
-      }
-    } catch (const std::invalid_argument& e) {
-      throw CellConfigError("cell.workpieces.fill[" + std::to_string(i) + "]: " + e.what());
-    }
-  }
+  AddPartTypes(cell, options_.datasets_dir, scene_);
+  FillContainers(cell, scene_);
   // Gripper.
-  if (cell.robot.end_effector == EndEffectorKind::kVacuum) {
-    gripper_ = std::make_unique<VacuumGripper>(&scene_, arm_.get(), X_world_base_);
+  if (cell.robot.end_effector == interface::GripperKind::kVacuum) {
+    gripper_ = std::make_unique<VacuumGripper>(&scene_, arm_.get(), X_W_base_);
   } else {
-    gripper_ = std::make_unique<ParallelJawGripper>(&scene_, arm_.get(), X_world_base_);
+    gripper_ = std::make_unique<ParallelJawGripper>(&scene_, arm_.get(), X_W_base_);
   }
   for (const HumanConfig& h : cell.people) people_.emplace_back(h);
 
-  // Frames: cameras and the WS sensor (metres, quaternion).
-  for (const CameraSpec& c : cell.cameras) {
-    interface::FrameDefinition f;
-    f.id = c.frame_id;
-    f.name = c.name;
-    f.kind = interface::FrameKind::kSensor;
-    f.parent = 0;
-    f.X_parent_frame = c.X_world_camera;
-    frames_.Add(f);
-  }
-  {
-    interface::FrameDefinition f;
-    f.id = cell.ws.frame_id;
-    f.name = "ws_sensor";
-    f.kind = interface::FrameKind::kSensor;
-    f.parent = 0;
-    f.X_parent_frame = cell.ws.X_world_sensor;
-    frames_.Add(f);
-  }
+  // Frames: cameras and the WS sensor.
+  for (const CameraSpec& c : cell.cameras) frames_.Add(SensorFrame(c.frame_id, c.name, c.X_world_camera));
+  frames_.Add(SensorFrame(cell.ws.frame_id, "ws_sensor", cell.ws.X_world_sensor));
   surrounding_ = std::make_unique<SurroundingSensor>(cell.surrounding, frames_);
   const auto set = surrounding_->SetMonitoringAreas(cell.initial_areas, {});
   if (!set.ok() || *set.value != interface::SetResult::kSucceeded)
@@ -261,20 +287,8 @@ World::World(const CellConfig& cell, WorldOptions options)
   ws_ = std::make_unique<WsSensor>(cell.ws);
 
   for (std::size_t i = 0; i < cell.cameras.size(); ++i) {
-    const CameraSpec& c = cell.cameras[i];
-    DepthCameraConfig config;
-    config.name = c.name;
-    config.intrinsics.width = c.width;
-    config.intrinsics.height = c.height;
-    config.intrinsics.fx = c.fx;
-    config.intrinsics.fy = c.fy;
-    config.intrinsics.cx = c.cx;
-    config.intrinsics.cy = c.cy;
-    config.X_WC = c.X_world_camera;
-    config.noise.profile = ParseProfile(c.noise_profile.empty() ? cell.noise_profile : c.noise_profile);
-    config.seed = cell.seed + 10 + i;
     try {
-      cameras_.push_back(std::make_unique<DepthCamera>(config));
+      cameras_.push_back(std::make_unique<DepthCamera>(CameraConfig(cell.cameras[i], cell, i)));
     } catch (const std::invalid_argument& e) {
       throw CellConfigError("cell.cameras[" + std::to_string(i) + "]: " + e.what());
     }
@@ -393,7 +407,7 @@ const std::vector<SceneObject>& World::RenderObjects() {
     robot::UpdateLinkPoses(model, *arm_render_data_);
     for (const ShapeMesh& m : arm_meshes_)
       render_objects_.push_back(
-          {m.mesh, X_world_base_ * arm_render_data_->X_base_link[m.link] * m.X_link_shape, 0});
+          {m.mesh, X_W_base_ * arm_render_data_->X_base_link[m.link] * m.X_link_shape, 0});
   }
   std::size_t k = 0;
   for (const HumanAgent& person : people_) {

@@ -4,15 +4,17 @@
 
 #include "hcm/robot/collision.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 CarriedPart CarriedPartFor(const robot::RobotModel& model, const Eigen::AlignedBox3d& box, double mass,
-                           const Eigen::Isometry3d& X_M_G) {
+                           const Eigen::Isometry3d& X_MG) {
   CarriedPart part;
   if (box.isEmpty()) return part;
   if (mass > 0) {
     // A uniform box of the part's bounding box, its centre where the grasp puts it.
-    const Eigen::Isometry3d X_tcp_M = X_M_G.inverse();
+    const Eigen::Isometry3d X_tcp_M = X_MG.inverse();
     const Eigen::Vector3d e = box.sizes();
     const Eigen::Vector3d diagonal =
         mass / 12.0 *
@@ -25,7 +27,7 @@ CarriedPart CarriedPartFor(const robot::RobotModel& model, const Eigen::AlignedB
   robot::CollisionShape shape;
   shape.type = robot::ShapeType::kBox;
   shape.box_size = box.sizes();
-  shape.X_link_shape = model.X_tip_tcp() * X_M_G.inverse() * Eigen::Translation3d(box.center());
+  shape.X_link_shape = model.X_tip_tcp() * X_MG.inverse() * Eigen::Translation3d(box.center());
   part.model = std::make_shared<const robot::RobotModel>(
       model.WithLinkSpheres(model.tip_link_index(), robot::SpheresCovering(shape)));
   return part;

@@ -38,10 +38,10 @@ struct CarriedPart {
   robot::Payload payload;
 };
 
-// The part of `box` (its model frame M, m) and `mass` (kg; ≤ 0: none) held with the TCP at X_M_G.
+// The part of `box` (its model frame M, m) and `mass` (kg; ≤ 0: none) held with the TCP at X_MG.
 // An empty box gives no carry model (and no payload: the inertia needs the box).
 CarriedPart CarriedPartFor(const robot::RobotModel& model, const Eigen::AlignedBox3d& box, double mass,
-                           const Eigen::Isometry3d& X_M_G);
+                           const Eigen::Isometry3d& X_MG);
 
 // A sphere checker for the bare arm and one for the arm with the carried part (made when the part changes),
 // so that whatever the tool holds is checked with the arm, as the carry planner plans it.

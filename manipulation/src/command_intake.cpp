@@ -6,6 +6,8 @@
 
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 namespace {

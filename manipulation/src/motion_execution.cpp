@@ -8,6 +8,8 @@
 
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 namespace {
 std::string FormatSeconds(double s) {

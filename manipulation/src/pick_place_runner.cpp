@@ -10,6 +10,8 @@
 #include "pick_planning.hpp"
 #include "segment_executor.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 namespace {

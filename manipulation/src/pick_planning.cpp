@@ -8,6 +8,8 @@
 #include "hcm/interface/subsystem_ids.hpp"
 #include "hcm/planning/segment_blend.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 namespace {
@@ -28,10 +30,10 @@ std::vector<Candidate> SynthesiseGrasps(const std::vector<FunctionCell::Grasp>& 
   std::vector<std::pair<double, Candidate>> scored;
   for (const FunctionCell::Grasp& g : known) {
     if (g.kind != kind) continue;
-    const double tilt = TiltDeg(detection.X_W_M * g.X_M_G);
+    const double tilt = TiltDeg(detection.X_W_M * g.X_MG);
     if (tilt > max_tilt_deg) continue;
     Candidate c = detection;
-    c.X_M_G = g.X_M_G;
+    c.X_MG = g.X_MG;
     c.synthesised = true;
     scored.emplace_back(tilt, c);
   }
@@ -89,9 +91,9 @@ CandidateList CandidatesFrom(const hi::WorkpieceRecognitionResultList& found, hi
       c.index = static_cast<int>(i);
       const hi::FrameId sensor = cell.frames.Resolve(r.pose.frame_id, hi::FrameKind::kSensor);
       c.X_W_M = cell.frames.WorldFromFrame(sensor) * cell.frames.ToIsometry(r.pose);
-      if (r.grasp_pose) c.X_M_G = cell.frames.ToIsometry(*r.grasp_pose);
+      if (r.grasp_pose) c.X_MG = cell.frames.ToIsometry(*r.grasp_pose);
       c.graspability = r.graspability.value_or(0.0);
-      if (!c.X_W_M.matrix().allFinite() || !c.X_M_G.matrix().allFinite()) {
+      if (!c.X_W_M.matrix().allFinite() || !c.X_MG.matrix().allFinite()) {
         out.rejected.push_back(Result(i) + " has a non-finite pose");
       } else if (r.grasp_pose) {
         out.candidates.push_back(c);
@@ -236,7 +238,7 @@ void PickPlanning::SetWorld(const planning::CollisionWorld& world) {
   if (carry_planner_) carry_planner_->SetWorld(world);
 }
 
-void PickPlanning::PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_M_G) {
+void PickPlanning::PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_MG) {
   pick_place_.SetCarryPlanner(nullptr);
   carry_planner_.reset();
   world_.SetCarried({});
@@ -244,7 +246,7 @@ void PickPlanning::PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3
   if (box == cell_.workpiece_boxes.end() || box->second.isEmpty()) return;
   const auto mass = cell_.workpiece_masses.find(type);
   world_.SetCarried(CarriedPartFor(*cell_.model, box->second,
-                                   mass == cell_.workpiece_masses.end() ? 0.0 : mass->second, X_M_G));
+                                   mass == cell_.workpiece_masses.end() ? 0.0 : mass->second, X_MG));
   carry_planner_ =
       std::make_unique<planning::MotionPlanner>(*world_.carried().model, disabled_, limits_, cfg_.planner);
   pick_place_.SetCarryPlanner(carry_planner_.get());
@@ -255,7 +257,7 @@ std::optional<std::string> PickPlanning::FitToArm(Candidate& c) const {
   const Eigen::Isometry3d X_base_W = cell_.X_W_base.inverse();
   double tilt = 0.0;
   const std::optional<Eigen::Isometry3d> aligned = planning::AlignToolAxis(
-      X_base_W * c.X_W_M * c.X_M_G, *fixed_tool_axis_, cfg_.fixed_axis_tolerance, &tilt);
+      X_base_W * c.X_W_M * c.X_MG, *fixed_tool_axis_, cfg_.fixed_axis_tolerance, &tilt);
   if (!aligned) {
     std::ostringstream os;
     os.precision(0);
@@ -265,7 +267,7 @@ std::optional<std::string> PickPlanning::FitToArm(Candidate& c) const {
        << cfg_.fixed_axis_tolerance * 180.0 / M_PI << " deg)";
     return os.str();
   }
-  c.X_M_G = c.X_W_M.inverse() * cell_.X_W_base * *aligned;
+  c.X_MG = c.X_W_M.inverse() * cell_.X_W_base * *aligned;
   return std::nullopt;
 }
 
@@ -292,17 +294,17 @@ planning::PickPlacePlan PickPlanning::PlanCandidate(Candidate& c, hi::WorkpieceT
   const std::vector<Eigen::Isometry3d>* symmetric =
       symmetries == cell_.workpiece_symmetries.end() ? nullptr : &symmetries->second;
   const int turns = gripper_kind_ == hi::GripperKind::kVacuum ? 4 : 1;
-  const Eigen::Isometry3d X_M_G_detected = c.X_M_G;
+  const Eigen::Isometry3d X_MG_detected = c.X_MG;
   planning::PickPlacePlan attempt;
   for (int turn = 0; turn < turns; ++turn) {
-    c.X_M_G = X_M_G_detected * Eigen::AngleAxisd(turn * M_PI / 2, Eigen::Vector3d::UnitZ());
-    PrepareCarry(type, c.X_M_G);
+    c.X_MG = X_MG_detected * Eigen::AngleAxisd(turn * M_PI / 2, Eigen::Vector3d::UnitZ());
+    PrepareCarry(type, c.X_MG);
     SetWorld(world);
     planning::PickPlaceRequest request;
     request.q_start = q_start;
-    const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_M_G;
+    const Eigen::Isometry3d X_W_grasp = c.X_W_M * c.X_MG;
     request.X_base_grasp = X_base_W * X_W_grasp;
-    request.X_base_release = X_base_W * ReleasePart(cfg_, symmetric, X_W_place, c) * c.X_M_G;
+    request.X_base_release = X_base_W * ReleasePart(cfg_, symmetric, X_W_place, c) * c.X_MG;
     request.lift_height =
         std::max(cfg_.lift_height, area.max().z() + cfg_.lift_above_area - X_W_grasp.translation().z());
     request.place_distance = cfg_.place_distance;
@@ -337,10 +339,10 @@ PickChoice PickPlanning::Plan(const std::vector<Candidate>& candidates, hi::Work
       out.candidate = c;
       return out;
     }
-    const Eigen::Vector3d p = (c.X_W_M * c.X_M_G).translation();
+    const Eigen::Vector3d p = (c.X_W_M * c.X_MG).translation();
     out.reasons.push_back("candidate " + std::to_string(c.index) + " at " + Mm(p.x()) + ", " + Mm(p.y()) +
                           ", " + Mm(p.z()) + ", tilt " +
-                          std::to_string(static_cast<int>(std::lround(TiltDeg(c.X_W_M * c.X_M_G)))) +
+                          std::to_string(static_cast<int>(std::lround(TiltDeg(c.X_W_M * c.X_MG)))) +
                           (c.synthesised ? " deg (the function's own grasp): " : " deg: ") +
                           planning::ToString(attempt.status) + " (" + attempt.message + ")");
     if (cancel && cancel->cancelled()) {

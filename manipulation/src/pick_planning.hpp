@@ -15,13 +15,15 @@
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/pick_place.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 // A candidate from the work detection, in the world frame.
 struct Candidate {
   int index = 0;                                            // of the detection in the result list
   Eigen::Isometry3d X_W_M = Eigen::Isometry3d::Identity();  // the workpiece
-  Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();  // the TCP at the grasp, in the workpiece frame
+  Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();   // the TCP at the grasp, in the workpiece frame
   double graspability = 0.0;
   bool synthesised = false;  // the grasp is the function's own (the detection gave none)
 };
@@ -85,9 +87,9 @@ class PickPlanning {
 
   // The world of the free-space and the carry planner (base frame).
   void SetWorld(const planning::CollisionWorld& world);
-  // For a part of `type` held with the TCP at X_M_G: the world's carried part and the carry planner on its
+  // For a part of `type` held with the TCP at X_MG: the world's carried part and the carry planner on its
   // model (none without a box: carries plan as free motions). Its world is set by the next SetWorld.
-  void PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_M_G);
+  void PrepareCarry(hi::WorkpieceTypeId type, const Eigen::Isometry3d& X_MG);
   // The candidate's grasp as this arm can take it: for an arm with a fixed tool axis, turned onto that axis
   // (yaw kept) when within fixed_axis_tolerance; otherwise why not, in words.
   std::optional<std::string> FitToArm(Candidate& candidate) const;

@@ -8,6 +8,8 @@
 #include "hcm/planning/dynamic_limits.hpp"
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 namespace {

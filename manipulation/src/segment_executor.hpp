@@ -19,6 +19,8 @@
 #include "hcm/planning/pick_place.hpp"
 #include "pick_planning.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 
 using WallClock = std::chrono::steady_clock;

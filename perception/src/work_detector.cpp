@@ -1056,7 +1056,7 @@ void ChooseGrasp(const GraspScene& gs, const TypeModel& tm, Detection* det, std:
     for (std::size_t gi = 0; cfg.vacuum_grasps && gi < model.vacuum_grasps.size(); ++gi) {
       const VacuumGrasp& vg = model.vacuum_grasps[gi];
       GraspChoice g;
-      g.kind = GraspChoice::Kind::kVacuum;
+      g.kind = interface::GripperKind::kVacuum;
       g.index = static_cast<int>(gi);
       g.X_MG = S * TcpFrameWithZ(vg.point, -vg.normal, Eigen::Vector3d::UnitX());
       consider(g, true, 0);
@@ -1064,7 +1064,7 @@ void ChooseGrasp(const GraspScene& gs, const TypeModel& tm, Detection* det, std:
     for (std::size_t gi = 0; cfg.jaw_grasps && gi < model.jaw_grasps.size(); ++gi) {
       const ParallelJawGrasp& jg = model.jaw_grasps[gi];
       GraspChoice g;
-      g.kind = GraspChoice::Kind::kParallelJaw;
+      g.kind = interface::GripperKind::kParallelJaw;
       g.index = static_cast<int>(gi);
       g.X_MG = S * TcpFrameWithZ(jg.center, jg.approach, jg.closing_axis);
       consider(g, false, jg.width);

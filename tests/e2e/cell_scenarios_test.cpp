@@ -11,6 +11,8 @@
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 
@@ -175,7 +177,7 @@ TEST_P(EveryCell, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCom
   EXPECT_EQ(no_seal.errors[0].subsystem_id, hi::subsystem::kEndEffector);
   EXPECT_EQ(no_seal.errors[0].message.rfind("grip: no part held", 0), 0u) << no_seal.errors[0].message;
   // The message names the cell's own tool.
-  const bool vacuum = config.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+  const bool vacuum = config.robot.end_effector == hcm::interface::GripperKind::kVacuum;
   EXPECT_NE(no_seal.errors[0].message.find(vacuum ? "the vacuum cup did not seal"
                                                   : "the parallel jaw closed on nothing"),
             std::string::npos)
@@ -212,7 +214,7 @@ TEST_P(EveryCell, GripperFaultsFailTheirCommandNamingTheEndEffectorAndTheNextCom
 TEST_P(EveryCell, SpeedPropertyCapsTheOverrideAndAnImpossibleGraspIsRefused) {
   hw_sim::CellConfig config = LoadCell(GetParam());
   const hi::WorkpieceTypeId type = FirstType(config);
-  const bool vacuum = config.robot.end_effector == hw_sim::EndEffectorKind::kVacuum;
+  const bool vacuum = config.robot.end_effector == hcm::interface::GripperKind::kVacuum;
   config.people.clear();
   std::erase_if(config.obstacles, [](const hw_sim::ObstacleSpec& o) { return !o.known; });
   SimCell cell(config, Deterministic());

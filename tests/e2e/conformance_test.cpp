@@ -11,6 +11,8 @@
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 

@@ -7,6 +7,8 @@
 
 #include "hcm/apps/sim_cell.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps::e2e {
 
 // Compute time is not charged: simulated time does not depend on this machine's speed.

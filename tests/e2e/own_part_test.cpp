@@ -8,6 +8,8 @@
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 

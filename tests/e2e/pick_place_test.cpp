@@ -8,6 +8,8 @@
 #include "hcm/apps/sim_cell.hpp"
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::apps {
 namespace {
 
@@ -76,7 +78,7 @@ TEST(EndToEnd, PartsNoneGraspableFailWithTheReasonPerCandidate) {
 // The robot stands 1.3 m from the bin: every candidate is out of reach; the function says so, no motion.
 TEST(EndToEnd, UnreachablePartsFailNamingTheFunctionWithoutMotion) {
   hw_sim::CellConfig config = hw_sim::LoadDefaultCell();
-  config.robot.X_world_base.translation() = Eigen::Vector3d(-0.8, 0.0, 0.0);
+  config.robot.X_W_base.translation() = Eigen::Vector3d(-0.8, 0.0, 0.0);
   config.table.reset();
   config.people.clear();
   SimCell cell(config, Deterministic());

@@ -15,7 +15,7 @@ TEST(CellConfig, DefaultCellMatchesTheIssue) {
   const CellConfig cell = LoadDefaultCell();
   EXPECT_EQ(cell.name, "default");
   EXPECT_EQ(cell.robot.urdf, "robots/ur5e_vacuum.urdf");
-  EXPECT_EQ(cell.robot.end_effector, EndEffectorKind::kVacuum);
+  EXPECT_EQ(cell.robot.end_effector, hcm::interface::GripperKind::kVacuum);
   ASSERT_EQ(cell.bins.size(), 1u);
   ASSERT_EQ(cell.trays.size(), 1u);
   EXPECT_EQ(cell.workpiece_types.size(), 2u);

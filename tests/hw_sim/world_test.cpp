@@ -375,7 +375,7 @@ TEST(WorldCameras, ArmIsRenderedAtItsTrueConfiguration) {
   Eigen::Isometry3d X_W_tcp = Eigen::Isometry3d::Identity();
   X_W_tcp.translation() = Eigen::Vector3d(0.5, 0.05, 0.36);
   X_W_tcp.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // tool down
-  const robot::IkResult ik = robot::UrAnalyticIk(model).Solve(world.X_world_base().inverse() * X_W_tcp);
+  const robot::IkResult ik = robot::UrAnalyticIk(model).Solve(world.X_W_base().inverse() * X_W_tcp);
   ASSERT_TRUE(ik.ok()) << ik.message;
   const Eigen::VectorXd q = *robot::ChooseSolution(
       model, ik.solutions, Eigen::Map<const Eigen::VectorXd>(cell.robot.initial_q.data(), model.dof()));
@@ -393,9 +393,8 @@ TEST(WorldCameras, ArmIsRenderedAtItsTrueConfiguration) {
         for (std::size_t l = 0; l < model.links().size(); ++l)
           for (const robot::CollisionShape& c : model.links()[l].collision)
             nearest = std::min(
-                nearest,
-                DistanceToShapeSurface(
-                    c, (world.X_world_base() * data.X_base_link[l] * c.X_link_shape).inverse() * p_W));
+                nearest, DistanceToShapeSurface(
+                             c, (world.X_W_base() * data.X_base_link[l] * c.X_link_shape).inverse() * p_W));
         off_surface += nearest > 2e-3;
         EXPECT_EQ(over.truth.instance.at(u, v), 0);
       });

@@ -9,6 +9,8 @@
 #include "hcm/robot/collision.hpp"
 #include "hcm/robot/kinematics.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 namespace {
 
@@ -117,10 +119,10 @@ TEST(CarriedPartFor, UniformBoxPayloadAtTheGraspAndSpheresAtTheTool) {
   const robot::RobotModel model =
       robot::RobotModel::FromUrdfFile(std::string(HCM_SOURCE_DIR) + "/datasets/robots/ur5e_vacuum.urdf");
   const Eigen::AlignedBox3d box(Eigen::Vector3d(-0.02, -0.03, 0.0), Eigen::Vector3d(0.02, 0.03, 0.04));
-  Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();  // TCP at the part's origin, z into it
-  X_M_G.translation() = Eigen::Vector3d(0.0, 0.0, 0.04);    // on its top face
-  X_M_G.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const CarriedPart part = CarriedPartFor(model, box, 0.5, X_M_G);
+  Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();  // TCP at the part's origin, z into it
+  X_MG.translation() = Eigen::Vector3d(0.0, 0.0, 0.04);    // on its top face
+  X_MG.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const CarriedPart part = CarriedPartFor(model, box, 0.5, X_MG);
   EXPECT_DOUBLE_EQ(part.payload.mass, 0.5);
   // The box's centre is 2 cm below the top face: 2 cm along the TCP's z (into the part).
   EXPECT_LT((part.payload.com_in_tcp - Eigen::Vector3d(0, 0, 0.02)).norm(), 1e-12);
@@ -130,10 +132,10 @@ TEST(CarriedPartFor, UniformBoxPayloadAtTheGraspAndSpheresAtTheTool) {
   EXPECT_GT(part.model->links()[model.tip_link_index()].spheres.size(),
             model.links()[model.tip_link_index()].spheres.size());
 
-  const CarriedPart massless = CarriedPartFor(model, box, 0.0, X_M_G);
+  const CarriedPart massless = CarriedPartFor(model, box, 0.0, X_MG);
   EXPECT_EQ(massless.payload.mass, 0.0);
   EXPECT_TRUE(massless.model);
-  EXPECT_FALSE(CarriedPartFor(model, Eigen::AlignedBox3d{}, 0.5, X_M_G).model);
+  EXPECT_FALSE(CarriedPartFor(model, Eigen::AlignedBox3d{}, 0.5, X_MG).model);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 namespace {
 

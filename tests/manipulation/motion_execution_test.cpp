@@ -5,6 +5,8 @@
 #include "hcm/hw_sim/arm_plant.hpp"
 #include "hcm/hw_sim/sim_clock.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 namespace {
 

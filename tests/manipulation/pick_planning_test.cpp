@@ -7,6 +7,8 @@
 
 #include "hcm/interface/subsystem_ids.hpp"
 
+namespace hi = hcm::interface;
+
 namespace hcm::manipulation {
 namespace {
 
@@ -29,7 +31,7 @@ hi::WorkpieceRecognitionResult Detection(hi::WorkpieceTypeId type, double graspa
 
 FunctionCell::Grasp OwnGrasp(double tilt_deg, hi::GripperKind kind = hi::GripperKind::kVacuum) {
   FunctionCell::Grasp g;
-  g.X_M_G.linear() =
+  g.X_MG.linear() =
       Eigen::AngleAxisd(M_PI - tilt_deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
   g.kind = kind;
   return g;
@@ -45,7 +47,7 @@ TEST(CandidatesFrom, DetectionGraspsBestFirstOtherTypesAndGraspLessResultsReject
   EXPECT_EQ(list.candidates[0].index, 2);  // graspability 0.7 before 0.2
   EXPECT_EQ(list.candidates[1].index, 0);
   EXPECT_FALSE(list.candidates[0].synthesised);
-  EXPECT_NEAR(TiltDeg(list.candidates[0].X_W_M * list.candidates[0].X_M_G), 10.0, 1e-9);
+  EXPECT_NEAR(TiltDeg(list.candidates[0].X_W_M * list.candidates[0].X_MG), 10.0, 1e-9);
   ASSERT_EQ(list.rejected.size(), 2u);
   EXPECT_EQ(list.rejected[0], "result 1 is of type 4");
   // The list has grasp poses: the detection judged result 3 ungraspable.
@@ -63,8 +65,8 @@ TEST(CandidatesFrom, OwnGraspsForTheCellsToolWithinTheTiltLimitLeastTiltedFirst)
   const CandidateList list = CandidatesFrom(found, 3, cell, hi::GripperKind::kVacuum, config);
   ASSERT_EQ(list.candidates.size(), 2u);
   EXPECT_TRUE(list.candidates[0].synthesised);
-  EXPECT_NEAR(TiltDeg(list.candidates[0].X_W_M * list.candidates[0].X_M_G), 5.0, 1e-9);
-  EXPECT_NEAR(TiltDeg(list.candidates[1].X_W_M * list.candidates[1].X_M_G), 20.0, 1e-9);
+  EXPECT_NEAR(TiltDeg(list.candidates[0].X_W_M * list.candidates[0].X_MG), 5.0, 1e-9);
+  EXPECT_NEAR(TiltDeg(list.candidates[1].X_W_M * list.candidates[1].X_MG), 20.0, 1e-9);
 
   config.max_grasp_tilt_deg = 3.0;
   const CandidateList none = CandidatesFrom(found, 3, cell, hi::GripperKind::kVacuum, config);

@@ -33,8 +33,8 @@ namespace hcm::apps {
 // A work result as the interface's JSON with the runner's record of its command (workpiece type, time per
 // area category, replans, candidates, notes, wall times of the stages, clock time per step, destination):
 // results.json's and /work_results' element.
-std::string WorkResultRecordJson(const hi::WorkResult& result, const manipulation::CommandRecord& record,
-                                 hi::WorkpieceTypeId type);
+std::string WorkResultRecordJson(const interface::WorkResult& result,
+                                 const manipulation::CommandRecord& record, interface::WorkpieceTypeId type);
 
 class RunRecording {
  public:
@@ -52,9 +52,9 @@ class RunRecording {
   void Start(SimCell& cell, const std::string& urdf_text);
   // One observed control sample (ClearBin's on_tick, on the thread that steps the world).
   void OnTick(const manipulation::TickSample& sample);
-  void OnCommand(const hi::WorkCommand& command);
-  void OnResult(const hi::WorkResult& result, const manipulation::CommandRecord& record,
-                hi::WorkpieceTypeId type);
+  void OnCommand(const interface::WorkCommand& command);
+  void OnResult(const interface::WorkResult& result, const manipulation::CommandRecord& record,
+                interface::WorkpieceTypeId type);
   // A log line at the current simulated time; level as foxglove.Log (2 info, 3 warning, 4 error).
   void Log(int level, const std::string& text);
   // Finishes the file (throws std::runtime_error when it cannot be written); the observers installed record

@@ -36,20 +36,18 @@
 
 namespace hcm::apps {
 
-namespace hi = hcm::interface;
-
 // The upper application's inbox: every work result, in arrival order.
-class ResultInbox final : public hi::UpperApplication {
+class ResultInbox final : public interface::UpperApplication {
  public:
-  void SendWorkResult(const hi::WorkResult& result) override;
-  std::vector<hi::WorkResult> results() const;
+  void SendWorkResult(const interface::WorkResult& result) override;
+  std::vector<interface::WorkResult> results() const;
   // Blocks until at least n results arrived or timeout_s (wall) passed; returns whether they did.
   bool WaitFor(size_t n, double timeout_s) const;
 
  private:
   mutable std::mutex mutex_;
   mutable std::condition_variable cv_;
-  std::vector<hi::WorkResult> results_;
+  std::vector<interface::WorkResult> results_;
 };
 
 // Observers of what crosses the function's ports, for recordings. Each is called on the thread that makes the
@@ -58,12 +56,14 @@ struct SimCellTaps {
   // Every depth image of the cell's own cameras (index into CellConfig::cameras) as the detection gets it.
   std::function<void(std::size_t camera, const perception::DepthCapture&)> capture;
   // Every work detection answer of the function's work detection port.
-  std::function<void(hi::WorkpieceTypeId, const hi::CallResult<hi::WorkpieceRecognitionResultList>&)>
+  std::function<void(interface::WorkpieceTypeId,
+                     const interface::CallResult<interface::WorkpieceRecognitionResultList>&)>
       work_detection;
   // Every discharge detection answer.
-  std::function<void(const hi::CallResult<hi::DischargePositionResult>&)> discharge_detection;
+  std::function<void(const interface::CallResult<interface::DischargePositionResult>&)> discharge_detection;
   // Every monitoring-area setting the function sends, with the surrounding subsystem's answer.
-  std::function<void(const hi::AreaSettingList&, const hi::CallResult<hi::SetResult>&)> monitoring_areas;
+  std::function<void(const interface::AreaSettingList&, const interface::CallResult<interface::SetResult>&)>
+      monitoring_areas;
 };
 
 struct SimCellOptions {
@@ -88,11 +88,11 @@ struct SimCellOptions {
   hw_sim::WorldOptions world;
   // Neighbours from elsewhere (e.g. remote subsystems over gRPC, `hcm serve`): when set, the function uses
   // this port instead of the cell's own (and the cell's own detection is not built). Must outlive the cell.
-  hi::WorkDetection* work_detection = nullptr;
-  hi::DischargeDetection* discharge_detection = nullptr;
-  hi::SurroundingMonitor* surrounding = nullptr;
-  hi::WsRecognition* ws = nullptr;
-  hi::UpperApplication* upper = nullptr;  // the work results go here instead of inbox()
+  interface::WorkDetection* work_detection = nullptr;
+  interface::DischargeDetection* discharge_detection = nullptr;
+  interface::SurroundingMonitor* surrounding = nullptr;
+  interface::WsRecognition* ws = nullptr;
+  interface::UpperApplication* upper = nullptr;  // the work results go here instead of inbox()
   // When the world is stepped on another thread than the detections' callers: the cameras lock this
   // around each capture (the stepping thread must hold it around each step).
   std::mutex* capture_mutex = nullptr;
@@ -109,15 +109,15 @@ class SimCell {
   manipulation::CommandIntake& function();
   manipulation::PickPlaceRunner& runner();
   ResultInbox& inbox();
-  const hi::FrameRegistry& frames() const;
+  const interface::FrameRegistry& frames() const;
   // The cell's own detections on its cameras (nullptr when replaced through the options or absent).
-  hi::WorkDetection* own_work_detection();
-  hi::DischargeDetection* own_discharge_detection();
+  interface::WorkDetection* own_work_detection();
+  interface::DischargeDetection* own_discharge_detection();
 
   // A work command for `type`: the first bin's interior as the work area; the first tray's interior as the
   // discharge candidate area (with_candidate_area) and/or the tray's centre as the discharge pose.
-  hi::WorkCommand Command(hi::CommandId id, hi::WorkpieceTypeId type, bool with_candidate_area = true,
-                          bool with_discharge_pose = true) const;
+  interface::WorkCommand Command(interface::CommandId id, interface::WorkpieceTypeId type,
+                                 bool with_candidate_area = true, bool with_discharge_pose = true) const;
 
  private:
   struct Impl;
@@ -174,7 +174,7 @@ class TruthCollisionCheck {
 
 // Contiguous colliding samples of the executed motion: when, during which command, the deepest contact.
 struct CollisionEvent {
-  hi::CommandId command = 0;              // the command being run (0: between commands)
+  interface::CommandId command = 0;       // the command being run (0: between commands)
   double t_begin_s = 0.0, t_end_s = 0.0;  // simulated time of the first and last colliding sample
   long samples = 0;
   double depth_mm = 0.0;  // deepest penetration seen
@@ -188,7 +188,7 @@ class MotionReferee {
  public:
   explicit MotionReferee(hw_sim::World& world);
   // One sample; `command` = the command being run.
-  void Observe(const manipulation::TickSample& sample, hi::CommandId command);
+  void Observe(const manipulation::TickSample& sample, interface::CommandId command);
   // Called when a collision event ends (its last sample was the previous one). May be empty.
   std::function<void(const CollisionEvent&)> on_collision_event;
 
@@ -210,7 +210,7 @@ struct ClearBinOptions {
   int max_commands = 0;          // 0: 3 × the parts in the cell
   int observe_every_ticks = 10;  // the referee's (and on_tick's) sampling of the 1 kHz loop
   // Called with each work command just before it is sent (e.g. for a recording). May be empty.
-  std::function<void(const hi::WorkCommand&)> on_command;
+  std::function<void(const interface::WorkCommand&)> on_command;
 };
 
 // What ClearBin did, measured.
@@ -219,9 +219,9 @@ struct ClearBinOutcome {
   int succeeded = 0;  // of them, successful
   int parts_total = 0;
   int parts_placed = 0;  // parts lying (not held) inside the first tray's footprint at the end
-  std::vector<hi::WorkResult> results;
+  std::vector<interface::WorkResult> results;
   std::vector<manipulation::CommandRecord> records;  // the runner's, one per result
-  std::vector<hi::WorkpieceTypeId> types;            // the workpiece type of each command
+  std::vector<interface::WorkpieceTypeId> types;     // the workpiece type of each command
   double cycle_time_s_p50 = 0.0;                     // of the successful commands, simulated s
   double warning_overspeed_s = 0.0;                  // summed over the commands (manipulation::CommandRecord)
   long collision_samples = 0, danger_motion_samples = 0;
@@ -238,10 +238,11 @@ struct ClearBinOutcome {
 // after the other until detection finds no more of it, round after round until a round places nothing or
 // max_commands were sent. Installs the runner's tick observer (the referee, then on_tick every
 // observe_every_ticks); on_result is called after each work result. Either callback may be empty.
-ClearBinOutcome ClearBin(SimCell& cell, const ClearBinOptions& options,
-                         const std::function<void(const hi::WorkResult&, const manipulation::CommandRecord&,
-                                                  hi::WorkpieceTypeId)>& on_result = {},
-                         const std::function<void(const manipulation::TickSample&)>& on_tick = {},
-                         const std::function<void(const CollisionEvent&)>& on_collision_event = {});
+ClearBinOutcome ClearBin(
+    SimCell& cell, const ClearBinOptions& options,
+    const std::function<void(const interface::WorkResult&, const manipulation::CommandRecord&,
+                             interface::WorkpieceTypeId)>& on_result = {},
+    const std::function<void(const manipulation::TickSample&)>& on_tick = {},
+    const std::function<void(const CollisionEvent&)>& on_collision_event = {});
 
 }  // namespace hcm::apps

@@ -20,14 +20,13 @@
 #include <vector>
 
 #include "hcm/eval/metrics.hpp"
+#include "hcm/interface/ports.hpp"
 #include "hcm/perception/workpiece_registry.hpp"
 
 namespace hcm::eval {
 
-enum class GraspKind { kVacuum = 0, kJaw = 1 };
-
 struct ModelGrasp {
-  GraspKind kind = GraspKind::kVacuum;
+  interface::GripperKind kind = interface::GripperKind::kVacuum;
   int index = 0;                                           // into the model's vacuum_grasps / jaw_grasps
   int symmetry = 0;                                        // into MetricModel::Enumerate(kGraspSymmetrySteps)
   Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();  // TCP in the model frame
@@ -56,8 +55,9 @@ struct GraspCheckOptions {
 // Angle (deg) between the tool's outward axis −z of X_WG and world up.
 double GraspTiltDeg(const Eigen::Isometry3d& X_WG, const Eigen::Vector3d& world_up);
 // True when the tool volume at X_WG contains a true surface point, or the tilt exceeds the limit.
-bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry& ee, GraspKind kind,
-                  double width, const Eigen::Isometry3d& X_WG, const GraspCheckOptions& options = {});
+bool GraspBlocked(const TrueScene& scene, const perception::EndEffectorGeometry& ee,
+                  interface::GripperKind kind, double width, const Eigen::Isometry3d& X_WG,
+                  const GraspCheckOptions& options = {});
 
 // Transfer error of an executed grasp against a ground-truth grasp set: the executed TCP expressed in the
 // true part frame (X_MG_exec = X_WM_true⁻¹ · X_WG) compared with every grasp of the same kind; the smallest
@@ -68,7 +68,7 @@ struct Transfer {
   double angle_deg = 0.0;
   int grasp = -1;  // index into the set
 };
-std::optional<Transfer> TransferError(const std::vector<ModelGrasp>& set, GraspKind kind,
+std::optional<Transfer> TransferError(const std::vector<ModelGrasp>& set, interface::GripperKind kind,
                                       const Eigen::Isometry3d& X_MG_exec, double max_angle_deg = 10.0);
 
 }  // namespace hcm::eval

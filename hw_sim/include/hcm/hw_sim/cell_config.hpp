@@ -36,12 +36,10 @@ class CellConfigError : public std::runtime_error {
   std::vector<std::string> problems_;
 };
 
-enum class EndEffectorKind { kVacuum, kParallelJaw };
-
 struct RobotSpec {
   std::string urdf;  // relative to the datasets directory (or absolute)
-  Eigen::Isometry3d X_world_base = Eigen::Isometry3d::Identity();
-  EndEffectorKind end_effector = EndEffectorKind::kVacuum;
+  Eigen::Isometry3d X_W_base = Eigen::Isometry3d::Identity();
+  interface::GripperKind end_effector = interface::GripperKind::kVacuum;
   std::vector<double> initial_q;      // empty: the plant's default
   double mass_scale = 1.0;            // the true plant's masses/inertias relative to the URDF (> 0)
   double unknown_payload_mass = 0.0;  // kg at the TCP, unknown to the controller (≥ 0)

@@ -95,7 +95,7 @@ class World {
   // What the safety sensors see now (present people's capsules, active unknown obstacles).
   const Intruders& intruders() const { return intruders_; }
   const robot::RobotModel& nominal_model() const { return nominal_; }
-  const Eigen::Isometry3d& X_world_base() const { return X_world_base_; }
+  const Eigen::Isometry3d& X_W_base() const { return X_W_base_; }
   // FrameIds of the cell: 0 world (metres, quaternion), each camera's frame_id, the WS sensor's frame_id.
   const interface::FrameRegistry& frames() const { return frames_; }
   const CellConfig& cell() const { return cell_; }
@@ -125,7 +125,7 @@ class World {
   std::int64_t dt_ns_;
   SimClock clock_;
   robot::RobotModel nominal_;
-  Eigen::Isometry3d X_world_base_;
+  Eigen::Isometry3d X_W_base_;
   Scene scene_;
   std::unique_ptr<ArmPlant> arm_;
   std::unique_ptr<SimGripper> gripper_;

@@ -36,20 +36,18 @@
 
 namespace hcm::manipulation {
 
-namespace hi = hcm::interface;
-
 // The work command's properties the function understands (spec: "usable names must be defined beforehand").
 struct CommandProperties {
   std::string arm;     // "arm": which arm to use; one of IntakeConfig::arms (default: the first)
   double speed = 1.0;  // "speed": maximum speed override in (0, 1]
-  hi::GripperKind grasp = hi::GripperKind::kVacuum;  // "grasp": "vacuum" or "jaw"
+  interface::GripperKind grasp = interface::GripperKind::kVacuum;  // "grasp": "vacuum" or "jaw"
   bool grasp_given = false;  // whether the command named the grasp (else the cell's end-effector decides)
 };
 
 struct IntakeConfig {
   std::vector<std::string> arms = {"main"};  // valid values of the "arm" property; the first is the default
   // The workpiece types the work detection subsystem knows; empty = not checked at intake.
-  std::set<hi::WorkpieceTypeId> known_workpiece_types;
+  std::set<interface::WorkpieceTypeId> known_workpiece_types;
   bool strict_area_order = false;  // reject areas given end → start (default: warn and accept)
   // While no command runs, WorkRunner::HardwareFault() is polled this often (wall s; 0 = only when a
   // command arrives): a fault while idle makes the function fatal at once, not at the next command.
@@ -60,7 +58,7 @@ struct IntakeConfig {
 
 // A command that passed validation, with its properties parsed.
 struct AcceptedCommand {
-  hi::WorkCommand command;
+  interface::WorkCommand command;
   CommandProperties properties;
   double received_at_s = 0.0;  // on the intake's clock
 };
@@ -68,7 +66,7 @@ struct AcceptedCommand {
 // What running one command produced. `errors` must say why when success is false.
 struct WorkOutcome {
   bool success = false;
-  std::vector<hi::ErrorInfo> errors;
+  std::vector<interface::ErrorInfo> errors;
   bool fatal = false;  // a hardware fault: the function refuses commands until Recover()
 };
 
@@ -77,7 +75,7 @@ struct WorkOutcome {
 class WorkRunner {
  public:
   virtual ~WorkRunner() = default;
-  virtual WorkOutcome Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) = 0;
+  virtual WorkOutcome Run(const AcceptedCommand& command, const interface::CancellationToken& cancel) = 0;
   // Called by Recover(): clear a hardware fault. Returns false with a reason if the cause is still there.
   virtual bool Recover(std::string* why) {
     (void)why;
@@ -91,20 +89,20 @@ class WorkRunner {
 
 // Parses and checks the "arm", "speed" and "grasp" properties; every problem goes into `report` with the
 // JSON pointer of the property ("/properties/1/value: ..."). Unknown names are errors.
-CommandProperties ParseProperties(const std::vector<hi::Property>& properties, const IntakeConfig& config,
-                                  hi::ValidationReport& report);
+CommandProperties ParseProperties(const std::vector<interface::Property>& properties,
+                                  const IntakeConfig& config, interface::ValidationReport& report);
 
-class CommandIntake final : public hi::ManipulationFunctionPort {
+class CommandIntake final : public interface::ManipulationFunctionPort {
  public:
   // `frames` defines the FrameIds commands may use. All references must outlive the intake.
   // Throws std::invalid_argument when the config is invalid (the message says why).
-  CommandIntake(IntakeConfig config, const hi::FrameRegistry& frames, WorkRunner& runner,
-                hi::UpperApplication& upper, const hi::Clock& clock);
+  CommandIntake(IntakeConfig config, const interface::FrameRegistry& frames, WorkRunner& runner,
+                interface::UpperApplication& upper, const interface::Clock& clock);
   ~CommandIntake() override;
   CommandIntake(const CommandIntake&) = delete;
   CommandIntake& operator=(const CommandIntake&) = delete;
 
-  hi::CommandReception SendWorkCommand(const hi::WorkCommand& command) override;
+  interface::CommandReception SendWorkCommand(const interface::WorkCommand& command) override;
 
   // Hardware supervision calls this on an e-stop or drive fault outside a command (during one, the
   // runner reports it through WorkOutcome::fatal).
@@ -112,7 +110,7 @@ class CommandIntake final : public hi::ManipulationFunctionPort {
   // Leaves the fatal state if the runner can recover. Returns false (with `why`) otherwise.
   bool Recover(std::string* why = nullptr);
   // The port's form of Recover (e.g. for a recover call over the network).
-  hi::RecoveryOutcome RequestRecovery() override;
+  interface::RecoveryOutcome RequestRecovery() override;
 
   // Blocks until no command runs and every result has been delivered (for demos and tests).
   void WaitIdle();
@@ -128,25 +126,25 @@ class CommandIntake final : public hi::ManipulationFunctionPort {
   void SupervisionLoop();
   // Enters the fatal state when the runner reports a hardware fault and no command runs.
   void CheckHardware();
-  void Publish(hi::WorkResult result);
+  void Publish(interface::WorkResult result);
 
   const IntakeConfig config_;
-  const hi::FrameRegistry& frames_;
+  const interface::FrameRegistry& frames_;
   WorkRunner& runner_;
-  hi::UpperApplication& upper_;
-  const hi::Clock& clock_;
+  interface::UpperApplication& upper_;
+  const interface::Clock& clock_;
 
   mutable std::mutex mutex_;
   std::condition_variable work_cv_;
   std::condition_variable idle_cv_;
   std::optional<AcceptedCommand> pending_;  // accepted, not yet picked up by the worker
   bool running_ = false;                    // pending_ or a command on the worker
-  hi::CommandId running_id_ = 0;            // the command on the worker, while running_
+  interface::CommandId running_id_ = 0;     // the command on the worker, while running_
   std::optional<std::string> fatal_reason_;
-  hi::CancellationToken cancel_;
+  interface::CancellationToken cancel_;
   bool stopping_ = false;
 
-  std::deque<hi::WorkResult> outbox_;
+  std::deque<interface::WorkResult> outbox_;
   std::condition_variable outbox_cv_;
   bool delivering_ = false;
   size_t delivered_ = 0;

@@ -23,8 +23,6 @@
 
 namespace hcm::manipulation {
 
-namespace hi = hcm::interface;
-
 // The riskiest intruded category of the latest surrounding message (safe when nothing is intruded), with
 // the time it arrived. Liveness is judged on the function's clock at arrival: the sender's stamp is on the
 // sender's clock, which may be minutes off (another process, started at another time), so it only orders
@@ -40,9 +38,10 @@ class SurroundingLatch {
  public:
   explicit SurroundingLatch(double restart_gap_s = 0.5) : restart_gap_s_(restart_gap_s) {}
   // Returns whether the message was accepted.
-  bool OnResult(const hi::SurroundingRecognitionResult& result, double sender_stamp_s, double arrival_s);
+  bool OnResult(const interface::SurroundingRecognitionResult& result, double sender_stamp_s,
+                double arrival_s);
   // The latest accepted message's category and arrival time (function's clock). False before the first.
-  bool Latest(hi::AreaCategory* category, double* arrival_s) const;
+  bool Latest(interface::AreaCategory* category, double* arrival_s) const;
   std::uint64_t messages() const { return sequence_.load(std::memory_order_acquire); }
   std::uint64_t rejected() const { return rejected_.load(std::memory_order_acquire); }
 
@@ -74,7 +73,7 @@ const char* ToString(ExecutionStatus status);
 
 struct TickSample {
   double t = 0.0;  // s, on the caller's clock
-  hi::AreaCategory category = hi::AreaCategory::kDanger;
+  interface::AreaCategory category = interface::AreaCategory::kDanger;
   double k = 0.0;                      // override
   double tcp_speed = 0.0;              // measured TCP linear speed, m/s (nominal model)
   const Eigen::VectorXd* q = nullptr;  // measured joint positions this tick
@@ -95,13 +94,13 @@ struct ExecutionOptions {
   // (where the gripper acts, or the arm must be still).
   bool settle = true;
   double handover_tol = 2e-2;  // rad
-  const hi::CancellationToken* cancel = nullptr;
+  const interface::CancellationToken* cancel = nullptr;
   // The category the loop reports every tick when there is no surrounding subsystem (surrounding == null):
   // the integrator's choice for a cell without area monitoring (the spec makes that subsystem optional).
-  hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
+  interface::AreaCategory category_without_monitor = interface::AreaCategory::kSafe;
   // The least risky category the loop reports (every tick, with or without a surrounding subsystem): e.g.
   // caution while the surrounding subsystem has not taken the function's monitoring areas.
-  hi::AreaCategory category_floor = hi::AreaCategory::kSafe;
+  interface::AreaCategory category_floor = interface::AreaCategory::kSafe;
   // Stop on the path and report kCancelled as soon as this returns true (checked every tick; e.g. an
   // obstacle reported on the remaining path). May be empty.
   std::function<bool()> stop_request;
@@ -120,7 +119,7 @@ struct ExecutionOutcome {
   double max_tcp_speed = 0.0;  // m/s
   // Seconds in the warning category with a measured TCP speed above its cap (beyond the transition).
   double warning_overspeed_s = 0.0;
-  hi::HardwareStatus hardware = hi::HardwareStatus::kOk;
+  interface::HardwareStatus hardware = interface::HardwareStatus::kOk;
   // kSafetyHoldTimeout: what held the arm at the end of the wait.
   enum class HoldCause { kNone, kIntrusion, kSilence, kNoMonitor } hold_cause = HoldCause::kNone;
   bool ok() const { return status == ExecutionStatus::kCompleted; }
@@ -129,9 +128,9 @@ struct ExecutionOutcome {
 // Runs `trajectory` to completion. `state` must be sized to arm.dof() (reused; no allocation per tick apart
 // from what `observer` does). `surrounding` may be null (no surrounding subsystem): the loop then reports
 // options.category_without_monitor every tick. `data` (of the controller's model) is used for the TCP speed.
-ExecutionOutcome ExecuteTrajectory(hi::ArmHardware& arm, control::ArmController& controller,
-                                   const SurroundingLatch* surrounding, const hi::Clock& clock,
-                                   control::JointTrajectory trajectory, hi::JointState& state,
+ExecutionOutcome ExecuteTrajectory(interface::ArmHardware& arm, control::ArmController& controller,
+                                   const SurroundingLatch* surrounding, const interface::Clock& clock,
+                                   control::JointTrajectory trajectory, interface::JointState& state,
                                    robot::RobotData& data, const ExecutionOptions& options,
                                    const TickObserver& observer = {});
 

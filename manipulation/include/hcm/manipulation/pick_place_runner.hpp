@@ -68,13 +68,13 @@ namespace hcm::manipulation {
 
 // The function's neighbours. work_detection, arm, gripper and clock are required; the rest may be null.
 struct PickPlacePorts {
-  hi::WorkDetection* work_detection = nullptr;
-  hi::DischargeDetection* discharge_detection = nullptr;
-  hi::SurroundingMonitor* surrounding = nullptr;
-  hi::WsRecognition* ws = nullptr;
-  hi::ArmHardware* arm = nullptr;
-  hi::Gripper* gripper = nullptr;
-  const hi::Clock* clock = nullptr;
+  interface::WorkDetection* work_detection = nullptr;
+  interface::DischargeDetection* discharge_detection = nullptr;
+  interface::SurroundingMonitor* surrounding = nullptr;
+  interface::WsRecognition* ws = nullptr;
+  interface::ArmHardware* arm = nullptr;
+  interface::Gripper* gripper = nullptr;
+  const interface::Clock* clock = nullptr;
   std::string IsValid() const;  // empty when usable, else which one is missing
 };
 
@@ -135,7 +135,7 @@ struct PickPlaceConfig {
   // the sensor to later points clear cells sooner).
   double ws_memory_s = 0.5;
   bool charge_compute_time = true;
-  hi::AreaCategory category_without_monitor = hi::AreaCategory::kSafe;
+  interface::AreaCategory category_without_monitor = interface::AreaCategory::kSafe;
   // setMonitoringAreas is optional in the spec (§2.4.3): what the function does when the surrounding
   // subsystem does not take its areas (answers `failed`, times out, does not implement the operation).
   enum class AreasRefusedPolicy {
@@ -144,7 +144,7 @@ struct PickPlaceConfig {
                       // reports still apply on top); noted in the command's record, not in its result
   };
   AreasRefusedPolicy areas_refused = AreasRefusedPolicy::kProceedAtFloor;
-  hi::AreaCategory areas_refused_floor = hi::AreaCategory::kCaution;
+  interface::AreaCategory areas_refused_floor = interface::AreaCategory::kCaution;
   SeparationParameters separation;
   planning::PickPlaceOptions pick_place;
   // The planner as the cell uses it: the full jerk limits in the timing (PlannerConfig's default of 0.45
@@ -176,30 +176,30 @@ struct FunctionCell {
   // Each workpiece type's bounding box in its model frame M (m): while the function carries a part it plans
   // the carry (the transfer and its replans, the pre-place check) with that box's spheres at the TCP, placed
   // by the grasp. A type without a box is carried as if the tool held nothing.
-  std::map<hi::WorkpieceTypeId, Eigen::AlignedBox3d> workpiece_boxes;
+  std::map<interface::WorkpieceTypeId, Eigen::AlignedBox3d> workpiece_boxes;
   // Each type's mass (kg): while carrying a part the function times its motions for the robot with that
   // payload (a uniform box of workpiece_boxes' size at its place in the grasp) and tells the controller.
   // A type without a mass is carried as if it weighed nothing.
-  std::map<hi::WorkpieceTypeId, double> workpiece_masses;
+  std::map<interface::WorkpieceTypeId, double> workpiece_masses;
   // Each workpiece type's grasps as the function knows them (e.g. from the workpiece registry, symmetric
-  // copies included): the TCP in the part's model frame M (X_M_G, z into the part) and the end-effector
+  // copies included): the TCP in the part's model frame M (X_MG, z into the part) and the end-effector
   // they are for. Used when the work detection gives no grasp pose (spec §2.4.1: graspPose is optional,
   // present only when end-effector data is registered in the detection subsystem).
   struct Grasp {
-    Eigen::Isometry3d X_M_G = Eigen::Isometry3d::Identity();
-    hi::GripperKind kind = hi::GripperKind::kVacuum;
+    Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();
+    interface::GripperKind kind = interface::GripperKind::kVacuum;
   };
-  std::map<hi::WorkpieceTypeId, std::vector<Grasp>> workpiece_grasps;
+  std::map<interface::WorkpieceTypeId, std::vector<Grasp>> workpiece_grasps;
   // Each type's symmetries (transforms of its model frame that map the part onto itself, identity first):
   // a destination orientation and its symmetric copies are the same placement.
-  std::map<hi::WorkpieceTypeId, std::vector<Eigen::Isometry3d>> workpiece_symmetries;
-  hi::FrameRegistry frames = hi::FrameRegistry::Default();
+  std::map<interface::WorkpieceTypeId, std::vector<Eigen::Isometry3d>> workpiece_symmetries;
+  interface::FrameRegistry frames = interface::FrameRegistry::Default();
   control::ControllerConfig controller;
 };
 
 // One command's account (for reports): phases, the plan, motion statistics.
 struct CommandRecord {
-  hi::CommandId command_id = 0;
+  interface::CommandId command_id = 0;
   bool success = false;
   std::string failure;  // first error message, empty on success
   // What went wrong without failing the command (a success carries no ErrorInfo): e.g. a discharge
@@ -232,7 +232,7 @@ class PickPlaceRunner final : public WorkRunner {
   PickPlaceRunner(FunctionCell cell, PickPlacePorts ports, PickPlaceConfig config = {});
   ~PickPlaceRunner() override;
 
-  WorkOutcome Run(const AcceptedCommand& command, const hi::CancellationToken& cancel) override;
+  WorkOutcome Run(const AcceptedCommand& command, const interface::CancellationToken& cancel) override;
   bool Recover(std::string* why) override;
   // The arm's or the end-effector's fault now, in words (thread-safe: the ports' status calls are).
   std::optional<std::string> HardwareFault() override;

@@ -174,8 +174,7 @@ struct WorkDetectorConfig {
 };
 
 struct GraspChoice {
-  enum class Kind { kVacuum, kParallelJaw };
-  Kind kind = Kind::kVacuum;
+  interface::GripperKind kind = interface::GripperKind::kVacuum;
   int index = 0;                                           // into the model's vacuum_grasps / jaw_grasps
   Eigen::Isometry3d X_MG = Eigen::Isometry3d::Identity();  // TCP in the workpiece frame (z into the part)
   double tilt_rad = 0.0;
