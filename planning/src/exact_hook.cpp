@@ -7,11 +7,13 @@
 namespace hcm::planning {
 
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination) {
+                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination,
+                       double sphere_validated_margin) {
   const auto t0 = std::chrono::steady_clock::now();
   ExactValidationOptions options =
       ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits));
   options.termination = termination;
+  options.sphere_validated_margin = sphere_validated_margin;
   const ExactValidationReport report = exact.Validate(trajectory, options);
   out->timings.push_back(
       {"exact_validate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()});

@@ -13,8 +13,12 @@ namespace hcm::planning {
 // `limits` are the ones the trajectory was validated against at 1 kHz (ValidateTrajectory's default
 // options): they give the validator its speed bound (SpeedBoundAfterValidation, validation.hpp).
 // `termination` stops it early (ExactStatus::kStopped, a rejection).
+// `sphere_validated_margin`: the world margin of the SphereChecker (same model and world as `exact`) with
+// which this very trajectory passed ValidateTrajectory at 1 kHz; it lets the validator skip the shapes that
+// check already certified (ExactValidationOptions::sphere_validated_margin). -1: no such validation.
 bool ExactValidateInto(const ExactValidator& exact, const Trajectory& trajectory, double margin,
-                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination = {});
+                       const KinematicLimits& limits, PlanOutcome* out, const Termination& termination = {},
+                       double sphere_validated_margin = -1.0);
 
 // The same exact check for a trajectory planned against another world than the planner's (PickPlacePlanner's
 // straight lines, checked by the line checker): a validator for `model` on `world` (built per call: a few

@@ -58,6 +58,8 @@ bool ExactValidationOptions::IsValid(std::string* why) const {
     m = "world_margin must be >= 0 and finite";
   else if (!(report_distance > world_margin) || !std::isfinite(report_distance))
     m = "report_distance must be finite and > world_margin";
+  else if (std::isnan(sphere_validated_margin))
+    m = "sphere_validated_margin must not be NaN (use -1 for no sphere validation)";
   else if (speed_bound.size() > 0 && !(speed_bound.allFinite() && speed_bound.minCoeff() >= 0.0))
     m = "speed_bound must be finite and >= 0 for every joint (or empty)";
   if (m.empty()) return true;
@@ -92,12 +94,18 @@ const char* ToString(ExactStatus status) {
 }
 
 struct ExactValidator::Impl {
+  // m: rounding between a URDF's <collision> sphere and the same sphere in the link's sphere list; far
+  // below the 20 µm SphereChecker::kFloatSlack its validation adds to every radius.
+  static constexpr double kCoverTolerance = 1e-9;
   struct RobotShape {
     int link = -1;
     int body = -1;              // the moving body it rides on (-1: fixed to the base)
     double bound_radius = 0.0;  // m, every point of the shape is within this of X_link_shape's origin
     Eigen::Isometry3d X_link_shape = Eigen::Isometry3d::Identity();
     bool mesh = false;  // a triangle mesh (BVH): pairs with it get a boolean collide first
+    // Inside one of its link's collision spheres (robot::LinkFrame::spheres, what the SphereChecker
+    // checks): the shape's bounding sphere lies in it, to within kCoverTolerance.
+    bool in_link_sphere = false;
     std::unique_ptr<Object> object;
   };
   struct WorldObject {
@@ -114,7 +122,8 @@ struct ExactValidator::Impl {
   std::vector<Eigen::VectorXd> shape_reach;           // per shape, per joint (0 for joints not above it)
   mutable fcl::DynamicAABBTreeCollisionManagerd robot_manager;
   std::vector<WorldObject> world;
-  std::vector<int> primitive_object;  // per primitive of the last world: index into `world`
+  std::vector<int> primitive_object;     // per primitive of the last world: index into `world`
+  bool world_unseen_by_spheres = false;  // the last world has a mesh without a proxy primitive
   mutable fcl::DynamicAABBTreeCollisionManagerd world_manager;
   // BVHs per mesh object (the shared_ptr keeps the mesh alive so its address is not reused).
   std::map<const geometry::TriangleMesh*,
@@ -178,6 +187,11 @@ struct ExactValidator::Impl {
         }
       }
     }
+    for (RobotShape& shape : robot)
+      for (const robot::Sphere& s : links[shape.link].spheres)
+        shape.in_link_sphere |=
+            (s.centre_in_link - shape.X_link_shape.translation()).norm() + shape.bound_radius <=
+            s.radius + kCoverTolerance;
     if (robot.empty())
       throw std::invalid_argument("ExactValidator: robot model '" + m.name() +
                                   "' has no collision geometry (no <collision> primitives and no spheres)");
@@ -232,6 +246,8 @@ struct ExactValidator::Impl {
     world_manager.clear();
     world.clear();
     primitive_object.assign(w.size(), -1);
+    world_unseen_by_spheres = false;
+    for (const MeshObstacle& mo : w.meshes()) world_unseen_by_spheres |= mo.proxy < 0;
     std::map<const geometry::TriangleMesh*, int> used;
     std::vector<int> mesh_object(w.meshes().size(), -1);
     for (size_t i = 0; i < w.meshes().size(); ++i) {
@@ -522,6 +538,9 @@ struct ExactValidator::Impl::Sweep {
   // The sample at which each shape's bound (and the self bound) could first run out.
   std::vector<int> check_at;
   int self_check_at = 0;
+  // Per shape: its world clearance is certified by the sphere validation the caller ran (see the header),
+  // so it is never queried.
+  std::vector<unsigned char> sphere_certified;
 
   Sweep(const Impl& impl, const Trajectory& t, const ExactValidationOptions& o)
       : im(impl),
@@ -542,14 +561,33 @@ struct ExactValidator::Impl::Sweep {
         reach_rate(shapes, 0.0),
         axis_rate(shapes, 0.0),
         sum_rate(shapes, 0.0),
-        check_at(shapes, 0) {
+        check_at(shapes, 0),
+        sphere_certified(shapes, 0) {
     out.min_world_clearance = options.report_distance;
+    CertifyBySpheres();
     if (speed_given)
       for (size_t i = 0; i < shapes; ++i)
         for (int j = 0; j <= im.robot[i].body; ++j) {
           reach_rate[i] += im.shape_reach[i][j] * options.speed_bound[j];
           if (im.model.joints()[j].IsRotational()) sum_rate[i] += options.speed_bound[j];
         }
+  }
+
+  // The shapes the caller's sphere validation certifies: those inside one of their link's spheres, when every
+  // obstacle is one the sphere model saw (itself or a containing proxy) and that validation kept the margin.
+  void CertifyBySpheres() {
+    if (!(options.sphere_validated_margin >= options.world_margin) || im.world_unseen_by_spheres) return;
+    for (size_t i = 0; i < shapes; ++i) {
+      if (!im.robot[i].in_link_sphere) continue;
+      sphere_certified[i] = 1;
+      check_at[i] = steps + 1;
+      ++out.sphere_certified_shapes;
+    }
+    if (out.sphere_certified_shapes > 0)
+      out.min_world_clearance = std::min(out.min_world_clearance, options.sphere_validated_margin);
+  }
+  bool AllSphereCertified() const {
+    return !options.self_collision && out.sphere_certified_shapes == static_cast<int>(shapes);
   }
 
   const ExactValidationReport& Fail(ExactStatus status, double t, const ExactStateReport& r) {
@@ -621,6 +659,7 @@ struct ExactValidator::Impl::Sweep {
   void ScheduleShapes(int k, bool bound) {
     due.clear();
     for (size_t i = 0; i < shapes; ++i) {
+      if (sphere_certified[i]) continue;
       // Scheduled later: certified. Shapes due within a sample or two are checked now with the others,
       // which keeps their schedules together (fewer samples to evaluate).
       if (bound && check_at[i] > k + (jump ? kGroupSamples : 0)) continue;
@@ -712,6 +751,10 @@ struct ExactValidator::Impl::Sweep {
   }
 
   ExactValidationReport Run() {
+    if (AllSphereCertified()) {  // nothing left to query: every sample is covered
+      out.samples = steps + 1;
+      return out;
+    }
     int k = 0;
     while (k <= steps) {
       const double t = std::min(T, k / options.rate_hz);

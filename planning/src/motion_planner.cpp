@@ -1014,8 +1014,10 @@ PlanOutcome MotionPlanner::PlanSeeded(const Eigen::VectorXd& start_given, const 
       }
       timed.trajectory = poly;
     }
-    if (im.exact && !ExactValidateInto(*im.exact, *timed.trajectory, out.clearance_margin, im.limits, &out,
-                                       termination.CancellationOnly())) {
+    // timed.trajectory passed ValidateInto (validation_checker at 1 kHz, on the same world) just before.
+    if (im.exact &&
+        !ExactValidateInto(*im.exact, *timed.trajectory, out.clearance_margin, im.limits, &out,
+                           termination.CancellationOnly(), im.validation_checker.options().world_margin)) {
       if (termination.Cancelled()) return Finish(&q, PlanStatus::kCancelled, CancelledFailure(q).message);
       return Finish(&q, PlanStatus::kExactValidationFailed, out.message);
     }

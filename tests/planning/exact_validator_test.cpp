@@ -6,17 +6,23 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "hcm/geometry/primitives.hpp"
+#include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/motion_planner.hpp"
 #include "hcm/planning/validation.hpp"
 #include "hcm/robot/data.hpp"
 #include "hcm/robot/kinematics.hpp"
+#include "panda_limits.hpp"
 #include "random_pose.hpp"
 
 namespace hcm::planning {
 namespace {
+
+using test::kMbm;
+using test::PandaLimits;
 
 using test::RandomPose;
 
@@ -357,6 +363,111 @@ TEST_F(ExactValidatorTest, SelfContactsAreFoundAndCoveredBySpheres) {
   }
   EXPECT_GT(contacts, 0);
   EXPECT_NE(validator_.CheckState(q0_, 0.0).status, ExactStatus::kSelfContact);
+}
+
+// Sphere certification (ExactValidationOptions::sphere_validated_margin) against the full exact run on the
+// same trajectories: the planner's Panda plans on the first problem of every MotionBenchMaker family (a
+// spherized robot: every <collision> sphere is one of its link's spheres, so none is queried), and the first
+// of those plans with a mesh obstacle the sphere model does not see (MeshProxy::kNone) placed 1-4 mm from the
+// arm, below the 5 mm margin only in exact geometry: both runs reject it at the same sample.
+
+struct PlannedMbm {
+  MbmProblem problem;
+  std::shared_ptr<const Trajectory> trajectory;
+  double margin = 0.0;
+};
+
+// Runs both validations and checks that the verdicts agree; returns the certified run.
+ExactValidationReport ExpectSameVerdict(const ExactValidator& validator, const Trajectory& trajectory,
+                                        double margin, const KinematicLimits& limits,
+                                        const std::string& what) {
+  const ExactValidationOptions full =
+      ExactValidationOptions::AfterSphereValidation(margin, SpeedBoundAfterValidation(limits));
+  ExactValidationOptions certified = full;
+  certified.sphere_validated_margin = margin;
+  const ExactValidationReport a = validator.Validate(trajectory, full);
+  const ExactValidationReport b = validator.Validate(trajectory, certified);
+  EXPECT_EQ(a.status, b.status) << what << ": " << a.message << " | " << b.message;
+  EXPECT_EQ(a.first_violation_s, b.first_violation_s) << what;
+  EXPECT_EQ(a.sphere_certified_shapes, 0) << what;
+  if (a.valid()) {
+    EXPECT_EQ(a.samples, b.samples) << what;
+    EXPECT_GE(a.min_world_clearance, margin - 1e-12) << what;
+    EXPECT_GE(b.min_world_clearance, margin - 1e-12) << what;
+  }
+  return b;
+}
+
+TEST(ExactValidatorSphereCertification, SameVerdictsOnMbmPlansAndOnAMeshOnlyExactGeometrySees) {
+  const MbmRobot robot = LoadMbmRobot(kMbm, "panda");
+  const KinematicLimits limits = PandaLimits(robot.model);
+  MotionPlanner planner(robot.model, robot.disabled_pairs, limits);
+  ExactValidator validator(robot.model, robot.disabled_pairs);
+  std::vector<PlannedMbm> plans;
+  for (const std::string& family : ListMbmFamilies(kMbm, "panda")) {
+    const MbmProblemFiles files = ListMbmFamily(family).front();
+    PlannedMbm p{LoadMbmProblem(files.request_path, files.scene_path, robot.model), nullptr, 0.0};
+    planner.SetWorld(p.problem.world);
+    const PlanOutcome out = planner.Plan(p.problem.start, p.problem.goal, PlanMethod::kHcm, 2.0);
+    if (!out.ok()) continue;  // an invalid problem (start or goal in collision)
+    p.trajectory = out.trajectory;
+    p.margin = out.clearance_margin;
+    validator.SetWorld(p.problem.world);
+    const ExactValidationReport b = ExpectSameVerdict(validator, *p.trajectory, p.margin, limits, files.id);
+    EXPECT_TRUE(b.valid()) << files.id << ": " << b.message;
+    EXPECT_EQ(b.sphere_certified_shapes, validator.num_robot_shapes()) << files.id;
+    EXPECT_EQ(b.shape_queries, 0) << files.id;
+    plans.push_back(std::move(p));
+  }
+  ASSERT_GE(plans.size(), 4u);  // the four shipped families
+
+  // A 2 cm mesh cube the sphere model never sees, beside the hand at mid-motion, pushed out until the exact
+  // minimum distance over the trajectory is 1-4 mm (bisection on its offset).
+  const PlannedMbm& p = plans.front();
+  robot::RobotData data(robot.model);
+  Eigen::VectorXd q_mid(7);
+  p.trajectory->Evaluate(0.5 * p.trajectory->duration(), &q_mid, nullptr, nullptr, nullptr);
+  robot::ForwardKinematics(robot.model, data, q_mid);
+  const Eigen::Vector3d tcp = data.X_base_tcp.translation();
+  const Eigen::Vector3d out_dir = Eigen::Vector3d(tcp.x(), tcp.y(), 0.0).normalized();
+  auto cube = std::make_shared<geometry::TriangleMesh>(geometry::MakeBox(Eigen::Vector3d::Constant(0.02)));
+  auto world_at = [&](double offset) {
+    CollisionWorld w = p.problem.world;
+    w.AddMesh({"unseen cube", Eigen::Isometry3d(Eigen::Translation3d(tcp + offset * out_dir)), cube},
+              MeshProxy::kNone);
+    return w;
+  };
+  ExactValidationOptions measure;
+  measure.world_margin = 0.0;
+  measure.self_collision = false;
+  double lo = 0.0, hi = 0.4, clearance = 0.0;
+  CollisionWorld near;
+  for (int i = 0; i < 40 && !(clearance > 0.001 && clearance < 0.004); ++i) {
+    const double mid = 0.5 * (lo + hi);
+    near = world_at(mid);
+    validator.SetWorld(near);
+    const ExactValidationReport r = validator.Validate(*p.trajectory, measure);
+    clearance = r.valid() ? r.min_world_clearance : 0.0;
+    (clearance < 0.0025 ? lo : hi) = mid;
+  }
+  ASSERT_GT(clearance, 0.001);
+  ASSERT_LT(clearance, 0.004);
+  SphereChecker checker(robot.model, robot.disabled_pairs, CheckerOptions{p.margin, 0.0, true});
+  checker.SetWorld(near);
+  ASSERT_TRUE(ValidateTrajectory(*p.trajectory, checker, limits, robot.model.PositionMin(),
+                                 robot.model.PositionMax())
+                  .valid);  // the spheres do not see the cube
+  const ExactValidationReport b =
+      ExpectSameVerdict(validator, *p.trajectory, p.margin, limits, "unseen cube");
+  EXPECT_EQ(b.status, ExactStatus::kWorldBelowMargin) << b.message;
+  EXPECT_EQ(b.sphere_certified_shapes, 0);  // a mesh without a proxy: nothing is certified
+  EXPECT_NE(b.message.find("'unseen cube'"), std::string::npos) << b.message;
+
+  ExactValidationOptions nan = measure;
+  nan.sphere_validated_margin = std::numeric_limits<double>::quiet_NaN();
+  std::string why;
+  EXPECT_FALSE(nan.IsValid(&why));
+  EXPECT_NE(why.find("sphere_validated_margin must not be NaN"), std::string::npos) << why;
 }
 
 }  // namespace

@@ -15,18 +15,13 @@
 #include "hcm/planning/mbm_problem.hpp"
 #include "hcm/planning/time_optimal.hpp"
 #include "hcm/planning/validation.hpp"
+#include "panda_limits.hpp"
 
 namespace hcm::planning {
 namespace {
 
-const std::string kMbm = std::string(HCM_SOURCE_DIR) + "/datasets/benchmarks/mbm";
-
-KinematicLimits PandaLimits(const robot::RobotModel& model) {
-  Eigen::VectorXd acc(7), jerk(7);
-  acc << 15, 7.5, 10, 12.5, 15, 20, 20;
-  jerk << 7500, 3750, 5000, 6250, 7500, 10000, 10000;
-  return LimitsFromModel(model, acc, jerk);
-}
+using test::kMbm;
+using test::PandaLimits;
 
 class MotionPlannerTest : public testing::Test {
  public:

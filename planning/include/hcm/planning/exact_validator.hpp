@@ -44,8 +44,22 @@
 // by one (speed_bound_violated in the report) and the verdict is still the dense one.
 // `min_world_clearance` is the minimum over the computed samples (certified ones are >= the margin by
 // construction, and near the minimum the samples are computed since the bound runs out).
-// Frames: everything in the robot model's base frame W (the CollisionWorld's frame). Units: m, rad, s.
-// FCL and its headers stay inside the implementation (pimpl). Not thread-safe: one validator per thread.
+// Sphere certification: with options.sphere_validated_margin >= world_margin the caller states that the
+// SphereChecker of this robot model on this CollisionWorld kept every robot sphere at least that far from
+// every primitive of the world at every sample of this rate (ValidateTrajectory with the same rate_hz
+// passed). Then a robot shape whose bounding sphere lies inside one of its link's collision spheres
+// (robot::LinkFrame::spheres, the ones that check measured; to within 1 nm, far below its 20 µm float
+// slack) is not queried: in the spherized URDFs every <collision> sphere is one of them, and a link without
+// <collision> elements is its spheres. Every exact obstacle is either a primitive that check measured or a
+// mesh inside its bounding-box proxy (MeshProxy::kBoundingBox), so the shape's exact distance to it is >= the
+// containing sphere's distance to that primitive >= the margin. This holds only when the world
+// has no mesh without a proxy (MeshProxy::kNone; the sphere model never saw it): then nothing is certified.
+// Other shapes (boxes, cylinders, capsules, meshes covered by several spheres) are queried as above. The
+// verdict, first violation and every sample covered are what the uncertified run gives on such a trajectory
+// (tested). A certified shape counts as sphere_validated_margin in min_world_clearance (a lower bound on its
+// exact distance; the exact minimum is not computed for it). Frames: everything in the robot model's base
+// frame W (the CollisionWorld's frame). Units: m, rad, s. FCL and its headers stay inside the implementation
+// (pimpl). Not thread-safe: one validator per thread.
 #pragma once
 
 #include <Eigen/Core>
@@ -68,6 +82,10 @@ struct ExactValidationOptions {
   double report_distance =
       0.05;  // m, clearances are computed up to this (> world_margin); beyond: "at least"
   bool certify_by_motion_bound = true;  // false: compute every sample's distances (slower; same verdict)
+  // m; the robot–world margin that the sphere model's validation kept at every sample of this rate on this
+  // trajectory (see "Sphere certification" above). Below world_margin (default -1): no such validation,
+  // every shape is queried. Not NaN.
+  double sphere_validated_margin = -1.0;
   // Optional |q̇| bound per joint for skipping samples (see above); empty: every sample is evaluated. Must
   // have one value >= 0 per joint (Validate throws otherwise).
   Eigen::VectorXd speed_bound;
@@ -99,15 +117,17 @@ const char* ToString(ExactStatus status);
 struct ExactValidationReport {
   ExactStatus status = ExactStatus::kValid;
   bool valid() const { return status == ExactStatus::kValid; }
-  std::string message;        // empty when valid; else what failed first, when, which link and obstacle
-  int samples = 0;            // samples covered (computed or certified)
-  int computed_samples = 0;   // samples whose robot–world distances were computed with FCL
-  int shape_queries = 0;      // robot shape vs world FCL queries made (over the computed samples)
-  int evaluated_samples = 0;  // samples at which the trajectory was evaluated (all without speed_bound)
+  std::string message;              // empty when valid; else what failed first, when, which link and obstacle
+  int samples = 0;                  // samples covered (computed or certified)
+  int computed_samples = 0;         // samples whose robot–world distances were computed with FCL
+  int shape_queries = 0;            // robot shape vs world FCL queries made (over the computed samples)
+  int evaluated_samples = 0;        // samples at which the trajectory was evaluated (all without speed_bound)
+  int sphere_certified_shapes = 0;  // robot shapes certified by the sphere validation (never queried)
   bool speed_bound_violated = false;  // the trajectory moved faster than options.speed_bound somewhere
   double first_violation_s = -1;      // time of the first failing sample, -1 if none
   // m, minimum exact robot–world distance over the computed samples, capped at report_distance (0 when a
-  // contact was found; +report_distance for an empty world).
+  // contact was found; +report_distance for an empty world); sphere-certified shapes count as
+  // options.sphere_validated_margin.
   double min_world_clearance = 0.0;
   double min_clearance_time_s = 0.0;  // when it occurred
   std::string nearest_link;           // robot link and obstacle name of that minimum
