@@ -84,8 +84,9 @@ struct PlanOutcome {
   double clearance_margin = 0.0;      // m, robot–world clearance the validation enforced for this query
   std::vector<Eigen::VectorXd> path;  // the geometric seed/path (waypoints)
   std::shared_ptr<const Trajectory> trajectory;  // set on success
-  // m, the exact (FCL) minimum robot–world distance over the trajectory, capped at 5 cm
-  // (PlannerConfig::exact_validation; NaN when it did not run)
+  // m, the exact (FCL) minimum robot–world distance over the trajectory, capped at 5 cm; robot shapes the
+  // sphere validation certified count as clearance_margin, a lower bound (ExactValidationOptions::
+  // sphere_validated_margin) (PlannerConfig::exact_validation; NaN when it did not run)
   double exact_min_clearance = 0.0;
   bool ok() const { return status == PlanStatus::kSuccess; }
 };
