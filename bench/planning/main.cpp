@@ -224,159 +224,191 @@ bool ApplyKnobs(const std::vector<std::string>& knobs, hcm::planning::PlannerCon
   return true;
 }
 
-int RunBenchmark(const std::string& suite, const std::string& robot_name, const std::string& problems_dir,
-                 const std::string& json_path, int limit, double time_limit, const std::string& mode,
-                 const std::vector<std::string>& knobs) {
-  if (suite == "bin") {
-#ifdef HCM_BENCH_BIN_SUITE
-    nlohmann::json result;
-    const int rc = hcm::bench::RunBinSuite(
-        limit > 0 ? limit : 200, time_limit,
-        [&](hcm::planning::PlannerConfig* c, std::string* why) {
-          ApplyMode(mode, c);
-          return ApplyKnobs(knobs, c, why);
-        },
-        &result);
-    if (result.contains("summary")) result["summary"]["mode"] = mode;
-    if (rc == 0 && !json_path.empty()) {
-      std::ofstream out(json_path);
-      out << result.dump(1) << "\n";
-      if (!out) {
-        std::cerr << "hcm-bench-planning: cannot write " << json_path << "\n";
-        return 1;
-      }
-    }
-    return rc;
-#else
-    throw std::runtime_error("--suite bin needs the apps module (configure with it)");
-#endif
+// Writes `j` to `path` (none: nothing); false with the reason on stderr when it cannot.
+bool WriteJsonFile(const std::string& path, const nlohmann::json& j) {
+  if (path.empty()) return true;
+  std::ofstream out(path);
+  out << j.dump(1) << "\n";
+  if (!out) {
+    std::cerr << "hcm-bench-planning: cannot write " << path << "\n";
+    return false;
   }
+  return true;
+}
 
+int RunBinBenchmark(const std::string& json_path, int limit, double time_limit, const std::string& mode,
+                    const std::vector<std::string>& knobs) {
+#ifdef HCM_BENCH_BIN_SUITE
+  nlohmann::json result;
+  const int rc = hcm::bench::RunBinSuite(
+      limit > 0 ? limit : 200, time_limit,
+      [&](hcm::planning::PlannerConfig* c, std::string* why) {
+        ApplyMode(mode, c);
+        return ApplyKnobs(knobs, c, why);
+      },
+      &result);
+  if (result.contains("summary")) result["summary"]["mode"] = mode;
+  if (rc == 0 && !WriteJsonFile(json_path, result)) return 1;
+  return rc;
+#else
+  (void)json_path, (void)limit, (void)time_limit, (void)mode, (void)knobs;
+  throw std::runtime_error("--suite bin needs the apps module (configure with it)");
+#endif
+}
+
+// The MotionBenchMaker root and the family folders to run: `problems_dir` is either one family (it holds
+// request files) or the root of all families of the robot.
+std::pair<std::string, std::vector<std::string>> FindFamilies(const std::string& problems_dir,
+                                                              const std::string& robot_name) {
   namespace fs = std::filesystem;
-  std::string mbm_root = problems_dir;
-  std::vector<std::string> families;
   try {
     bool single_family = false;
     for (const auto& e : fs::directory_iterator(problems_dir))
       if (e.path().filename().string().rfind("request", 0) == 0) single_family = true;
-    if (single_family) {
-      families = {problems_dir};
-      mbm_root = fs::path(problems_dir).parent_path().parent_path().string();
-    } else {
-      families = hcm::planning::ListMbmFamilies(mbm_root, robot_name);
-    }
+    if (single_family) return {fs::path(problems_dir).parent_path().parent_path().string(), {problems_dir}};
+    return {problems_dir, hcm::planning::ListMbmFamilies(problems_dir, robot_name)};
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("cannot read problems: ") + e.what());
   }
+}
 
-  const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
-  const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
-  hcm::planning::PlannerConfig config;
-  ApplyMode(mode, &config);
-  std::string knob_error;
-  if (!ApplyKnobs(knobs, &config, &knob_error)) throw std::runtime_error(knob_error);
-  hcm::planning::MotionPlanner planner(robot.model, robot.disabled_pairs, limits, config);
+// The MotionBenchMaker suite: every problem planned by hcm and by the OMPL baseline, the validity census,
+// the checker's throughput and the summaries.
+class MbmBenchmark {
+ public:
+  MbmBenchmark(const hcm::planning::MbmRobot& robot, const hcm::planning::KinematicLimits& limits,
+               const hcm::planning::PlannerConfig& config, double time_limit)
+      : robot_(robot),
+        limits_(limits),
+        planner_(robot.model, robot.disabled_pairs, limits, config),
+        time_limit_(time_limit) {}
 
-  nlohmann::json problems = nlohmann::json::array();
-  std::vector<Row> hcm_rows, base_rows;
-  int total = 0, valid = 0;
-  double check_seconds = 0.0, single_check_seconds = 0.0;
-  std::uint64_t check_count = 0;
-  std::mt19937 rng(42);
-  const Eigen::VectorXd qmin = robot.model.PositionMin(), qmax = robot.model.PositionMax();
-  nlohmann::json family_stats = nlohmann::json::object();
-  for (const std::string& family_dir : families) {
-    const size_t family_begin = hcm_rows.size();
-    auto files = hcm::planning::ListMbmFamily(family_dir);
-    if (limit > 0 && static_cast<int>(files.size()) > limit) files.resize(limit);
-    for (const auto& f : files) {
-      const auto p = hcm::planning::LoadMbmProblem(f.request_path, f.scene_path, robot.model);
-      ++total;
-      planner.SetWorld(p.world);
-      const auto& checker = planner.validation_checker();
-      // The validity census: no penetration under our sphere model (no margin).
-      const bool start_ok = checker.Clearance(p.start) >= 0.0, goal_ok = checker.Clearance(p.goal) >= 0.0;
-      nlohmann::json pj = {{"id", p.id}, {"valid", start_ok && goal_ok}};
-      if (!start_ok)
-        pj["invalid_reason"] = "start in collision";
-      else if (!goal_ok)
-        pj["invalid_reason"] = "goal in collision";
-      // Checker throughput: uniformly random states in the joint limits against this scene.
-      {
-        const int samples = 2000;
-        std::vector<Eigen::VectorXd> qs(samples, Eigen::VectorXd(robot.model.dof()));
-        for (auto& q : qs)
-          for (int j = 0; j < q.size(); ++j)
-            q[j] = std::uniform_real_distribution<double>(qmin[j], qmax[j])(rng);
-        // One call per state (IsValid), and the states in SIMD lanes (IsValidBatch, as the edge checks run).
-        int sink = 0;
-        const double c0 = ThreadCpuSeconds();
-        for (const auto& q : qs) sink += checker.IsValid(q);
-        single_check_seconds += ThreadCpuSeconds() - c0;
-        Eigen::MatrixXd batch(robot.model.dof(), samples);
-        for (int k = 0; k < samples; ++k) batch.col(k) = qs[k];
-        std::unique_ptr<bool[]> batch_valid(new bool[samples]);
-        const double c1 = ThreadCpuSeconds();
-        checker.IsValidBatch(batch, batch_valid.get());
-        check_seconds += ThreadCpuSeconds() - c1;
-        check_count += samples;
-        int agree = 0;
-        for (int k = 0; k < samples; ++k) agree += batch_valid[k] == checker.IsValid(qs[k]);
-        pj["random_states_valid"] = sink;
-        pj["batch_agrees"] = agree;
-      }
-      // Endpoint clearances (exact, no margin): a query cannot keep more clearance than its ends have.
-      for (const auto& [key, q] : {std::pair<const char*, const Eigen::VectorXd*>{"start", &p.start},
-                                   std::pair<const char*, const Eigen::VectorXd*>{"goal", &p.goal}}) {
-        hcm::planning::Contact worst;
-        const double c = checker.Clearance(*q, &worst);
-        pj[std::string(key) + "_clearance_mm"] = c * 1000.0;
-        pj[std::string(key) + "_clearance_pair"] = worst.self ? "self" : "world";
-        pj[std::string(key) + "_world_clearance_mm"] = checker.WorldClearance(*q) * 1000.0;
-      }
-      Row h, b;
-      if (start_ok && goal_ok) {
-        ++valid;
-        const double lb = hcm::planning::JerkLimitedLowerBound(p.start, p.goal, limits);
-        pj["lower_bound_s"] = lb;
-        h = Run(planner, p, PlanMethod::kHcm, time_limit, lb);
-        b = Run(planner, p, PlanMethod::kOmplRrtConnect, time_limit, lb);
-        pj["hcm"] = RowJson(h);
-        pj["baseline"] = RowJson(b);
-      }
-      hcm_rows.push_back(h);
-      base_rows.push_back(b);
-      problems.push_back(pj);
-    }
-    {
-      const std::vector<Row> fh(hcm_rows.begin() + family_begin, hcm_rows.end()),
-          fb(base_rows.begin() + family_begin, base_rows.end());
-      const Stats a = Summarise(fh), b = Summarise(fb);
-      family_stats[fs::path(family_dir).filename().string()] = {{"success_rate", a.success_rate},
-                                                                {"p50_ms", a.p50},
-                                                                {"p95_ms", a.p95},
-                                                                {"cpu_p50_ms", a.cpu_p50},
-                                                                {"cpu_p95_ms", a.cpu_p95},
-                                                                {"duration_s_p50", a.dur_p50},
-                                                                {"duration_ratio_p50", a.ratio_p50},
-                                                                {"baseline",
-                                                                 {{"success_rate", b.success_rate},
-                                                                  {"p50_ms", b.p50},
-                                                                  {"p95_ms", b.p95},
-                                                                  {"cpu_p50_ms", b.cpu_p50},
-                                                                  {"duration_s_p50", b.dur_p50}}}};
-      std::fprintf(
-          stderr,
-          "%s: hcm %.1f %% p50 %.1f p95 %.1f ms (CPU %.1f / %.1f), dur %.3f s | baseline %.1f %% p50 "
-          "%.1f p95 %.1f ms, dur %.3f s\n",
-          fs::path(family_dir).filename().c_str(), 100 * a.success_rate, a.p50, a.p95, a.cpu_p50, a.cpu_p95,
-          a.dur_p50, 100 * b.success_rate, b.p50, b.p95, b.dur_p50);
-    }
+  void RunFamily(const std::string& family_dir, int limit);
+  nlohmann::json Summary(const std::string& suite, const std::string& mode, const std::string& robot_name,
+                         const std::vector<std::string>& knobs) const;
+  void Print() const;
+  const nlohmann::json& problems() const { return problems_; }
+
+ private:
+  nlohmann::json RunProblem(const hcm::planning::MbmProblem& p);
+  void MeasureChecker(nlohmann::json& pj);
+
+  const hcm::planning::MbmRobot& robot_;
+  const hcm::planning::KinematicLimits& limits_;
+  hcm::planning::MotionPlanner planner_;
+  const double time_limit_;
+  nlohmann::json problems_ = nlohmann::json::array();
+  nlohmann::json family_stats_ = nlohmann::json::object();
+  std::vector<Row> hcm_rows_, base_rows_;
+  int total_ = 0, valid_ = 0;
+  double check_seconds_ = 0.0, single_check_seconds_ = 0.0;
+  std::uint64_t check_count_ = 0;
+  std::mt19937 rng_{42};
+};
+
+// Checker throughput: uniformly random states in the joint limits against the problem's scene.
+void MbmBenchmark::MeasureChecker(nlohmann::json& pj) {
+  const auto& checker = planner_.validation_checker();
+  const Eigen::VectorXd qmin = robot_.model.PositionMin(), qmax = robot_.model.PositionMax();
+  const int samples = 2000;
+  std::vector<Eigen::VectorXd> qs(samples, Eigen::VectorXd(robot_.model.dof()));
+  for (auto& q : qs)
+    for (int j = 0; j < q.size(); ++j) q[j] = std::uniform_real_distribution<double>(qmin[j], qmax[j])(rng_);
+  // One call per state (IsValid), and the states in SIMD lanes (IsValidBatch, as the edge checks run).
+  int sink = 0;
+  const double c0 = ThreadCpuSeconds();
+  for (const auto& q : qs) sink += checker.IsValid(q);
+  single_check_seconds_ += ThreadCpuSeconds() - c0;
+  Eigen::MatrixXd batch(robot_.model.dof(), samples);
+  for (int k = 0; k < samples; ++k) batch.col(k) = qs[k];
+  std::unique_ptr<bool[]> batch_valid(new bool[samples]);
+  const double c1 = ThreadCpuSeconds();
+  checker.IsValidBatch(batch, batch_valid.get());
+  check_seconds_ += ThreadCpuSeconds() - c1;
+  check_count_ += samples;
+  int agree = 0;
+  for (int k = 0; k < samples; ++k) agree += batch_valid[k] == checker.IsValid(qs[k]);
+  pj["random_states_valid"] = sink;
+  pj["batch_agrees"] = agree;
+}
+
+nlohmann::json MbmBenchmark::RunProblem(const hcm::planning::MbmProblem& p) {
+  ++total_;
+  planner_.SetWorld(p.world);
+  const auto& checker = planner_.validation_checker();
+  // The validity census: no penetration under our sphere model (no margin).
+  const bool start_ok = checker.Clearance(p.start) >= 0.0, goal_ok = checker.Clearance(p.goal) >= 0.0;
+  nlohmann::json pj = {{"id", p.id}, {"valid", start_ok && goal_ok}};
+  if (!start_ok)
+    pj["invalid_reason"] = "start in collision";
+  else if (!goal_ok)
+    pj["invalid_reason"] = "goal in collision";
+  MeasureChecker(pj);
+  // Endpoint clearances (exact, no margin): a query cannot keep more clearance than its ends have.
+  for (const auto& [key, q] : {std::pair<const char*, const Eigen::VectorXd*>{"start", &p.start},
+                               std::pair<const char*, const Eigen::VectorXd*>{"goal", &p.goal}}) {
+    hcm::planning::Contact worst;
+    const double c = checker.Clearance(*q, &worst);
+    pj[std::string(key) + "_clearance_mm"] = c * 1000.0;
+    pj[std::string(key) + "_clearance_pair"] = worst.self ? "self" : "world";
+    pj[std::string(key) + "_world_clearance_mm"] = checker.WorldClearance(*q) * 1000.0;
   }
-  const Stats hs = Summarise(hcm_rows), bs = Summarise(base_rows);
-  const double checks_per_s = check_count / std::max(check_seconds, 1e-12);
-  const double single_checks_per_s = check_count / std::max(single_check_seconds, 1e-12);
-  nlohmann::json summary = {
+  Row h, b;
+  if (start_ok && goal_ok) {
+    ++valid_;
+    const double lb = hcm::planning::JerkLimitedLowerBound(p.start, p.goal, limits_);
+    pj["lower_bound_s"] = lb;
+    h = Run(planner_, p, PlanMethod::kHcm, time_limit_, lb);
+    b = Run(planner_, p, PlanMethod::kOmplRrtConnect, time_limit_, lb);
+    pj["hcm"] = RowJson(h);
+    pj["baseline"] = RowJson(b);
+  }
+  hcm_rows_.push_back(h);
+  base_rows_.push_back(b);
+  return pj;
+}
+
+void MbmBenchmark::RunFamily(const std::string& family_dir, int limit) {
+  namespace fs = std::filesystem;
+  const size_t family_begin = hcm_rows_.size();
+  auto files = hcm::planning::ListMbmFamily(family_dir);
+  if (limit > 0 && static_cast<int>(files.size()) > limit) files.resize(limit);
+  for (const auto& f : files)
+    problems_.push_back(
+        RunProblem(hcm::planning::LoadMbmProblem(f.request_path, f.scene_path, robot_.model)));
+  const std::vector<Row> fh(hcm_rows_.begin() + family_begin, hcm_rows_.end()),
+      fb(base_rows_.begin() + family_begin, base_rows_.end());
+  const Stats a = Summarise(fh), b = Summarise(fb);
+  family_stats_[fs::path(family_dir).filename().string()] = {{"success_rate", a.success_rate},
+                                                             {"p50_ms", a.p50},
+                                                             {"p95_ms", a.p95},
+                                                             {"cpu_p50_ms", a.cpu_p50},
+                                                             {"cpu_p95_ms", a.cpu_p95},
+                                                             {"duration_s_p50", a.dur_p50},
+                                                             {"duration_ratio_p50", a.ratio_p50},
+                                                             {"baseline",
+                                                              {{"success_rate", b.success_rate},
+                                                               {"p50_ms", b.p50},
+                                                               {"p95_ms", b.p95},
+                                                               {"cpu_p50_ms", b.cpu_p50},
+                                                               {"duration_s_p50", b.dur_p50}}}};
+  std::fprintf(stderr,
+               "%s: hcm %.1f %% p50 %.1f p95 %.1f ms (CPU %.1f / %.1f), dur %.3f s | baseline %.1f %% p50 "
+               "%.1f p95 %.1f ms, dur %.3f s\n",
+               fs::path(family_dir).filename().c_str(), 100 * a.success_rate, a.p50, a.p95, a.cpu_p50,
+               a.cpu_p95, a.dur_p50, 100 * b.success_rate, b.p50, b.p95, b.dur_p50);
+}
+
+nlohmann::json MbmBenchmark::Summary(const std::string& suite, const std::string& mode,
+                                     const std::string& robot_name,
+                                     const std::vector<std::string>& knobs) const {
+  const Stats hs = Summarise(hcm_rows_), bs = Summarise(base_rows_);
+  const double checks_per_s = check_count_ / std::max(check_seconds_, 1e-12);
+  const double single_checks_per_s = check_count_ / std::max(single_check_seconds_, 1e-12);
+  const int total = total_, valid = valid_;
+  const double time_limit = time_limit_;
+  const nlohmann::json& family_stats = family_stats_;
+  const nlohmann::json summary = {
       {"suite", suite},
       {"mode", mode},
       {"robot", robot_name},
@@ -431,6 +463,14 @@ int RunBenchmark(const std::string& suite, const std::string& robot_name, const 
         {"max_jerk_p98", bs.jerk_p98},
         {"min_clearance_mm", bs.min_clear},
         {"min_clearance_mm_full_margin", bs.min_clear_full_margin}}}};
+  return summary;
+}
+
+void MbmBenchmark::Print() const {
+  const Stats hs = Summarise(hcm_rows_), bs = Summarise(base_rows_);
+  const double checks_per_s = check_count_ / std::max(check_seconds_, 1e-12);
+  const double single_checks_per_s = check_count_ / std::max(single_check_seconds_, 1e-12);
+  const int total = total_, valid = valid_;
   std::printf(
       "| planner | problems | valid | success | wall p50 ms | wall p95 ms | wall p98 ms | CPU p50 / p95 ms | "
       "duration p50 s | duration ÷ bound p50 | max jerk p98 rad/s³ | min clearance mm (all / full margin) | "
@@ -457,15 +497,24 @@ int RunBenchmark(const std::string& suite, const std::string& robot_name, const 
       "\nchecker: %.2f M states/s (random states in SIMD lanes; one call per state: %.2f M/s); hcm fallbacks "
       "to polyline: %d of %d successes\n",
       checks_per_s / 1e6, single_checks_per_s / 1e6, hs.fallbacks, hs.successes);
-  if (!json_path.empty()) {
-    std::ofstream out(json_path);
-    out << nlohmann::json{{"summary", summary}, {"problems", problems}}.dump(1) << "\n";
-    if (!out) {
-      std::cerr << "hcm-bench-planning: cannot write " << json_path << "\n";
-      return 1;
-    }
-  }
-  return 0;
+}
+
+int RunBenchmark(const std::string& suite, const std::string& robot_name, const std::string& problems_dir,
+                 const std::string& json_path, int limit, double time_limit, const std::string& mode,
+                 const std::vector<std::string>& knobs) {
+  if (suite == "bin") return RunBinBenchmark(json_path, limit, time_limit, mode, knobs);
+  const auto [mbm_root, families] = FindFamilies(problems_dir, robot_name);
+  const hcm::planning::MbmRobot robot = hcm::planning::LoadMbmRobot(mbm_root, robot_name);
+  const auto limits = hcm::bench::MbmRobotLimits(robot.model, robot_name);
+  hcm::planning::PlannerConfig config;
+  ApplyMode(mode, &config);
+  std::string knob_error;
+  if (!ApplyKnobs(knobs, &config, &knob_error)) throw std::runtime_error(knob_error);
+  MbmBenchmark bench(robot, limits, config, time_limit);
+  for (const std::string& family_dir : families) bench.RunFamily(family_dir, limit);
+  const nlohmann::json summary = bench.Summary(suite, mode, robot_name, knobs);
+  bench.Print();
+  return WriteJsonFile(json_path, {{"summary", summary}, {"problems", bench.problems()}}) ? 0 : 1;
 }
 
 }  // namespace

@@ -4,25 +4,33 @@ namespace hcm::interface {
 
 std::string_view ToString(FrameKind kind) {
   switch (kind) {
-    case FrameKind::kWorld: return "world";
-    case FrameKind::kSensor: return "sensor";
-    case FrameKind::kWorkpiece: return "workpiece";
+    case FrameKind::kWorld:
+      return "world";
+    case FrameKind::kSensor:
+      return "sensor";
+    case FrameKind::kWorkpiece:
+      return "workpiece";
   }
   return "?";
 }
 
 std::string_view ToString(AreaCategory category) {
   switch (category) {
-    case AreaCategory::kSafe: return "safe";
-    case AreaCategory::kCaution: return "caution";
-    case AreaCategory::kWarning: return "warning";
-    case AreaCategory::kDanger: return "danger";
+    case AreaCategory::kSafe:
+      return "safe";
+    case AreaCategory::kCaution:
+      return "caution";
+    case AreaCategory::kWarning:
+      return "warning";
+    case AreaCategory::kDanger:
+      return "danger";
   }
   return "?";
 }
 
 std::optional<AreaCategory> AreaCategoryFromString(std::string_view text) {
-  for (auto c : {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
+  for (auto c :
+       {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
     if (text == ToString(c)) return c;
   }
   return std::nullopt;
@@ -30,15 +38,19 @@ std::optional<AreaCategory> AreaCategoryFromString(std::string_view text) {
 
 std::string_view ToString(WorkCommandResponse response) {
   switch (response) {
-    case WorkCommandResponse::kReceived: return "received";
-    case WorkCommandResponse::kBusy: return "busy";
-    case WorkCommandResponse::kFatalError: return "fatalError";
+    case WorkCommandResponse::kReceived:
+      return "received";
+    case WorkCommandResponse::kBusy:
+      return "busy";
+    case WorkCommandResponse::kFatalError:
+      return "fatalError";
   }
   return "?";
 }
 
 std::optional<WorkCommandResponse> WorkCommandResponseFromString(std::string_view text) {
-  for (auto r : {WorkCommandResponse::kReceived, WorkCommandResponse::kBusy, WorkCommandResponse::kFatalError}) {
+  for (auto r :
+       {WorkCommandResponse::kReceived, WorkCommandResponse::kBusy, WorkCommandResponse::kFatalError}) {
     if (text == ToString(r)) return r;
   }
   return std::nullopt;

@@ -37,8 +37,8 @@ const FrameDefinition* CheckFrame(std::optional<FrameId> id, FrameKind kind, con
     std::ostringstream ids;
     const auto all = frames.Ids();
     for (size_t i = 0; i < all.size(); ++i) ids << (i ? ", " : "") << all[i];
-    out.Add(Join(path, "frameId"), "unknown FrameId " + std::to_string(resolved) + " (registered: " +
-                                       ids.str() + ")");
+    out.Add(Join(path, "frameId"),
+            "unknown FrameId " + std::to_string(resolved) + " (registered: " + ids.str() + ")");
     return nullptr;
   }
   // A value must be expressed in a frame of its kind; the registry's agreed default of a kind always counts
@@ -70,8 +70,8 @@ bool CheckValues(const std::vector<double>& values, int expected, std::string_vi
   }
   for (size_t i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values[i])) {
-      out.Add(Join(path, std::to_string(i)), std::isnan(values[i]) ? "NaN is not a coordinate"
-                                                                    : "infinite value is not a coordinate");
+      out.Add(Join(path, std::to_string(i)),
+              std::isnan(values[i]) ? "NaN is not a coordinate" : "infinite value is not a coordinate");
       ok = false;
     }
   }
@@ -103,8 +103,8 @@ void CheckPose(const BasicPose<K>& p, const std::string& path, const ValidationC
     const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
     if (std::abs(norm - 1.0) > kUnitQuaternionTolerance) {
       std::ostringstream why;
-      why << "not a unit quaternion [x, y, z, w]: norm " << norm << " (allowed 1 ± " << kUnitQuaternionTolerance
-          << ")";
+      why << "not a unit quaternion [x, y, z, w]: norm " << norm << " (allowed 1 ± "
+          << kUnitQuaternionTolerance << ")";
       out.Add(opath, why.str());
     }
   }
@@ -120,7 +120,8 @@ void CheckArea(const Area3D& area, const std::string& path, const ValidationCont
   const FrameId end_frame = frames.Resolve(area.end.frame_id, FrameKind::kWorld);
   if (start_frame != end_frame) {
     out.Add(path, "start (FrameId " + std::to_string(start_frame) + ") and end (FrameId " +
-                      std::to_string(end_frame) + ") must use one FrameId: the box is axis-aligned in that frame");
+                      std::to_string(end_frame) +
+                      ") must use one FrameId: the box is axis-aligned in that frame");
     return;
   }
   const Eigen::Vector3d s = frames.ToVector(area.start);
@@ -131,10 +132,11 @@ void CheckArea(const Area3D& area, const std::string& path, const ValidationCont
       out.Add(path, std::string("degenerate area: start and end are equal on the ") + kAxes[axis] +
                         " axis, so the box has no volume");
     } else if (e[axis] < s[axis]) {
-      out.Add(path,
-              std::string("inverted area: end is below start on the ") + kAxes[axis] +
-                  " axis" + (context.strict_area_order ? "" : " (accepted as the same box; the spec allows any diagonal)"),
-              context.strict_area_order ? Severity::kError : Severity::kWarning);
+      out.Add(
+          path,
+          std::string("inverted area: end is below start on the ") + kAxes[axis] + " axis" +
+              (context.strict_area_order ? "" : " (accepted as the same box; the spec allows any diagonal)"),
+          context.strict_area_order ? Severity::kError : Severity::kWarning);
     }
   }
 }
@@ -177,8 +179,8 @@ void CheckObstacle(const HumanObstacleInfo& item, const std::string& path, const
 }  // namespace
 
 std::string Problem::ToString() const {
-  return (severity == Severity::kWarning ? "warning: " : "") + (path.empty() ? std::string("/") : path) + ": " +
-         reason;
+  return (severity == Severity::kWarning ? "warning: " : "") + (path.empty() ? std::string("/") : path) +
+         ": " + reason;
 }
 
 bool ValidationReport::ok() const { return error_count() == 0; }
@@ -207,7 +209,7 @@ void ValidationReport::Append(const ValidationReport& other) {
   problems.insert(problems.end(), other.problems.begin(), other.problems.end());
 }
 
-#define HCM_VALIDATE_WITH(Type, body)                                            \
+#define HCM_VALIDATE_WITH(Type, body)                                              \
   ValidationReport Validate(const Type& value, const ValidationContext& context) { \
     ValidationReport out;                                                          \
     [[maybe_unused]] const std::string path;                                       \

@@ -33,16 +33,27 @@ double SeparationParameters::IntrusionDistance() const {
 }
 
 bool StoppingBehaviour::IsValid(std::string* why) const {
-  const double values[] = {full_speed_tcp,      warning_speed_tcp,          stop_time_full,
-                           stop_distance_full,  stop_time_warning,          stop_distance_warning,
-                           transition_full_to_caution, transition_caution_to_warning};
-  const char* names[] = {"full_speed_tcp",      "warning_speed_tcp",          "stop_time_full",
-                         "stop_distance_full",  "stop_time_warning",          "stop_distance_warning",
-                         "transition_full_to_caution", "transition_caution_to_warning"};
+  const double values[] = {full_speed_tcp,
+                           warning_speed_tcp,
+                           stop_time_full,
+                           stop_distance_full,
+                           stop_time_warning,
+                           stop_distance_warning,
+                           transition_full_to_caution,
+                           transition_caution_to_warning};
+  const char* names[] = {"full_speed_tcp",
+                         "warning_speed_tcp",
+                         "stop_time_full",
+                         "stop_distance_full",
+                         "stop_time_warning",
+                         "stop_distance_warning",
+                         "transition_full_to_caution",
+                         "transition_caution_to_warning"};
   for (int i = 0; i < 8; ++i) {
     if (!NonNegative(values[i])) return Fail(why, std::string(names[i]) + " must be a finite number >= 0");
   }
-  if (warning_speed_tcp > full_speed_tcp) return Fail(why, "warning_speed_tcp must not exceed full_speed_tcp");
+  if (warning_speed_tcp > full_speed_tcp)
+    return Fail(why, "warning_speed_tcp must not exceed full_speed_tcp");
   return true;
 }
 
@@ -79,7 +90,8 @@ interface::AreaSettingList MonitoringAreas(const SweptBox& swept, const Separati
   if (!s.IsValid(&why)) throw std::invalid_argument("monitoring areas: invalid StoppingBehaviour: " + why);
   const interface::FrameDefinition& frame = frames.Get(frame_id);
   if (frame.kind != interface::FrameKind::kWorld) {
-    throw std::invalid_argument("monitoring areas: FrameId " + std::to_string(frame_id) + " is not a world frame");
+    throw std::invalid_argument("monitoring areas: FrameId " + std::to_string(frame_id) +
+                                " is not a world frame");
   }
   // Boxes are computed in the root world frame; the target world frame must be axis-aligned with it
   // (a pure translation) for an axis-aligned box to stay one.
@@ -90,9 +102,10 @@ interface::AreaSettingList MonitoringAreas(const SweptBox& swept, const Separati
   }
   const AreaMargins m = ComputeMargins(p, s);
   interface::AreaSettingList list;
-  const std::pair<interface::AreaCategory, double> layers[] = {{interface::AreaCategory::kDanger, m.danger},
-                                                               {interface::AreaCategory::kWarning, m.warning},
-                                                               {interface::AreaCategory::kCaution, m.caution}};
+  const std::pair<interface::AreaCategory, double> layers[] = {
+      {interface::AreaCategory::kDanger, m.danger},
+      {interface::AreaCategory::kWarning, m.warning},
+      {interface::AreaCategory::kCaution, m.caution}};
   for (const auto& [category, margin] : layers) {
     Eigen::Vector3d lo = swept.min.array() - margin;
     Eigen::Vector3d hi = swept.max.array() + margin;

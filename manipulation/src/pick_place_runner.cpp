@@ -406,6 +406,9 @@ std::optional<std::string> PickPlaceRunner::HardwareFault() {
 void PickPlaceRunner::SetTickObserver(TickObserver observer) {
   impl_->executor.SetTickObserver(std::move(observer));
 }
+void PickPlaceRunner::SetTrajectoryObserver(std::function<void(const control::JointTrajectory&)> observer) {
+  impl_->executor.SetTrajectoryObserver(std::move(observer));
+}
 
 std::vector<CommandRecord> PickPlaceRunner::records() const {
   std::lock_guard<std::mutex> lock(impl_->records_mutex);

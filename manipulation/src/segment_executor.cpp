@@ -116,6 +116,7 @@ ExecutionOptions SegmentExecutor::BaseOptions() const {
 }
 
 ExecutionOutcome SegmentExecutor::Run(control::JointTrajectory trajectory, const ExecutionOptions& options) {
+  if (trajectory_observer_) trajectory_observer_(trajectory);
   ExecutionOutcome out = ExecuteTrajectory(*ports_.arm, controller_, latch_, *ports_.clock,
                                            std::move(trajectory), state_, data_, options, observer_);
   has_reference_ = true;

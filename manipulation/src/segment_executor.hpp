@@ -42,6 +42,10 @@ class SegmentExecutor {
   Eigen::VectorXd CurrentQ();
   control::ArmController& controller() { return controller_; }
   void SetTickObserver(TickObserver observer) { observer_ = std::move(observer); }
+  // Called with every joint trajectory before the arm follows it (for recordings).
+  void SetTrajectoryObserver(std::function<void(const control::JointTrajectory&)> observer) {
+    trajectory_observer_ = std::move(observer);
+  }
   // After a hardware stop: hold where the arm is now (the controller's reference), fault cleared.
   void HoldHere();
 
@@ -101,6 +105,7 @@ class SegmentExecutor {
   // the areas of the motion (PickPlaceConfig::areas_refused).
   hi::AreaCategory areas_floor_ = hi::AreaCategory::kSafe;
   TickObserver observer_;
+  std::function<void(const control::JointTrajectory&)> trajectory_observer_;
   CommandRecord* record_ = nullptr;
   const hi::CancellationToken* cancel_ = nullptr;
   std::vector<const planning::Trajectory*> rest_of_plan_;

@@ -39,10 +39,11 @@ TEST(Json, EncodesTheSpecExampleWithLowerCamelCaseNames) {
   c.work_area = {{0, {0.3, -0.2, 0.0}}, {0, {0.7, 0.2, 0.3}}};
   c.discharge_pose = WorldPose{0, {0.1, 0.5, 0.1}, {0, 0, 0, 1}};
   c.properties = {{"grasp", "vacuum"}};
-  EXPECT_EQ(ToJson(c),
-            R"({"commandId":7,"dischargePose":{"frameId":0,"orientation":[0.0,0.0,0.0,1.0],"position":[0.1,0.5,0.1]},)"
-            R"("properties":[{"name":"grasp","value":"vacuum"}],"workArea":{"end":{"frameId":0,"position":[0.7,0.2,0.3]},)"
-            R"("start":{"frameId":0,"position":[0.3,-0.2,0.0]}},"workpieceTypeId":2})");
+  EXPECT_EQ(
+      ToJson(c),
+      R"({"commandId":7,"dischargePose":{"frameId":0,"orientation":[0.0,0.0,0.0,1.0],"position":[0.1,0.5,0.1]},)"
+      R"("properties":[{"name":"grasp","value":"vacuum"}],"workArea":{"end":{"frameId":0,"position":[0.7,0.2,0.3]},)"
+      R"("start":{"frameId":0,"position":[0.3,-0.2,0.0]}},"workpieceTypeId":2})");
   const auto decoded = FromJson<WorkCommand>(ReadFile(kData / "good/work_command.json"));
   ASSERT_TRUE(decoded.ok()) << decoded.report.ToString();
   EXPECT_EQ(*decoded.value, c);
@@ -70,9 +71,8 @@ TEST(Json, RoundTripsEveryType) {
   ExpectRoundTrip(ErrorInfo{5, "surrounding recognition silent for 0.2 s"});
   ExpectRoundTrip(WorkResult{7, true, 3.25, {}});
   ExpectRoundTrip(WorkResult{8, false, 0.5, {{2, "no graspable workpiece"}, {1, "unicode: 把持不可"}}});
-  WorkpieceRecognitionResult r{2, SensorPose{10, {0, 0, 1}, {0, 0, 0, 1}}, WorkpiecePose{100, {0, 0, 0.01},
-                                                                                          {1, 0, 0, 0}},
-                               0.75};
+  WorkpieceRecognitionResult r{2, SensorPose{10, {0, 0, 1}, {0, 0, 0, 1}},
+                               WorkpiecePose{100, {0, 0, 0.01}, {1, 0, 0, 0}}, 0.75};
   ExpectRoundTrip(r);
   ExpectRoundTrip(WorkpieceRecognitionResultList{{r, {3, SensorPose{10, {0, 0, 1}, {0, 0, 0, 1}}, {}, {}}}});
   ExpectRoundTrip(WorkpieceRecognitionResultList{});
@@ -84,11 +84,14 @@ TEST(Json, RoundTripsEveryType) {
   ExpectRoundTrip(PresenceInfo{Box(), true});
   ExpectRoundTrip(WsRecognitionResult{{PointInfo{{10, {0.1, 0.2, 1.5}}}, PresenceInfo{Box(), false}}});
   ExpectRoundTrip(IntrusionInfo{AreaCategory::kCaution, true});
-  ExpectRoundTrip(SurroundingRecognitionResult{{{AreaCategory::kCaution, true}, {AreaCategory::kDanger, false}}});
-  for (auto c : {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
+  ExpectRoundTrip(
+      SurroundingRecognitionResult{{{AreaCategory::kCaution, true}, {AreaCategory::kDanger, false}}});
+  for (auto c :
+       {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
     ExpectRoundTrip(c);
   }
-  for (auto w : {WorkCommandResponse::kReceived, WorkCommandResponse::kBusy, WorkCommandResponse::kFatalError}) {
+  for (auto w :
+       {WorkCommandResponse::kReceived, WorkCommandResponse::kBusy, WorkCommandResponse::kFatalError}) {
     ExpectRoundTrip(w);
   }
   ExpectRoundTrip(SetResult::kSucceeded);
@@ -153,7 +156,8 @@ TEST(Json, InfersTheMessageType) {
   }
   std::string why;
   EXPECT_FALSE(InferMessageType(R"({"colour": 1})", &why).has_value());
-  EXPECT_EQ(why, "cannot tell the message type from its fields; give --type (one of " + MessageTypeNames() + ")");
+  EXPECT_EQ(why,
+            "cannot tell the message type from its fields; give --type (one of " + MessageTypeNames() + ")");
 }
 
 TEST(Json, EveryGoodSampleIsValid) {
@@ -204,9 +208,16 @@ TEST(Json, EveryBadSampleIsRejectedWithItsSpecificMessage) {
 }
 
 TEST(Json, GarbageNeverThrows) {
-  const char* inputs[] = {"", "null", "{", "[[[[[[[[", "\"\\u0000\"", "{\"commandId\":18446744073709551616}",
-                          "{\"workpieces\":[null]}", "{\"intrusions\":[{\"category\":7,\"intruded\":null}]}",
-                          "\xff\xfe", "1e999999"};
+  const char* inputs[] = {"",
+                          "null",
+                          "{",
+                          "[[[[[[[[",
+                          "\"\\u0000\"",
+                          "{\"commandId\":18446744073709551616}",
+                          "{\"workpieces\":[null]}",
+                          "{\"intrusions\":[{\"category\":7,\"intruded\":null}]}",
+                          "\xff\xfe",
+                          "1e999999"};
   for (const char* input : inputs) {
     for (int t = 0; t <= static_cast<int>(MessageType::kArea3D); ++t) {
       EXPECT_NO_THROW((void)ValidateJson(input, static_cast<MessageType>(t))) << input;

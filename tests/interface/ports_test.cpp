@@ -20,7 +20,8 @@ class FakeMonitor final : public SurroundingMonitor {
   Subscription Subscribe(SurroundingCallback callback) override {
     const int id = next_id_++;
     callbacks_.emplace_back(id, std::move(callback));
-    return Subscription([this, id] { std::erase_if(callbacks_, [id](const auto& c) { return c.first == id; }); });
+    return Subscription(
+        [this, id] { std::erase_if(callbacks_, [id](const auto& c) { return c.first == id; }); });
   }
   void Publish(const SurroundingRecognitionResult& r, double t) {
     for (auto& [_, cb] : callbacks_) cb(r, t);

@@ -8,7 +8,8 @@ namespace hcm::interface {
 namespace {
 
 TEST(Types, AreaCategoryNamesRoundTrip) {
-  for (auto c : {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
+  for (auto c :
+       {AreaCategory::kSafe, AreaCategory::kCaution, AreaCategory::kWarning, AreaCategory::kDanger}) {
     EXPECT_EQ(AreaCategoryFromString(ToString(c)), c);
   }
   EXPECT_EQ(ToString(AreaCategory::kWarning), "warning");

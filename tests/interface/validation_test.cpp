@@ -59,9 +59,10 @@ TEST(Validation, NonUnitQuaternionIsRejectedButSmallRoundOffIsNot) {
   c.discharge_pose->orientation = {0, 0, 0.7071, 0.7071};  // norm 0.99999, typed with 4 digits
   EXPECT_TRUE(Validate(c).ok());
   c.discharge_pose->orientation = {0, 0, 0, 2};
-  EXPECT_EQ(Lines(Validate(c)),
-            (std::vector<std::string>{
-                "/dischargePose/orientation: not a unit quaternion [x, y, z, w]: norm 2 (allowed 1 ± 0.0001)"}));
+  EXPECT_EQ(
+      Lines(Validate(c)),
+      (std::vector<std::string>{
+          "/dischargePose/orientation: not a unit quaternion [x, y, z, w]: norm 2 (allowed 1 ± 0.0001)"}));
 }
 
 TEST(Validation, DegenerateAreaIsAnErrorPerAxis) {
@@ -77,12 +78,13 @@ TEST(Validation, InvertedAreaIsAWarningOrAnErrorWhenStrict) {
   Area3D area{P(0.7, 0.2, 0.0), P(0.3, -0.2, 0.3)};
   const ValidationReport lenient = Validate(area);
   EXPECT_TRUE(lenient.ok());
-  EXPECT_EQ(Lines(lenient), (std::vector<std::string>{
-                                "warning: /: inverted area: end is below start on the x axis (accepted as the "
-                                "same box; the spec allows any diagonal)",
-                                "warning: /: inverted area: end is below start on the y axis (accepted as the "
-                                "same box; the spec allows any diagonal)",
-                            }));
+  EXPECT_EQ(Lines(lenient),
+            (std::vector<std::string>{
+                "warning: /: inverted area: end is below start on the x axis (accepted as the "
+                "same box; the spec allows any diagonal)",
+                "warning: /: inverted area: end is below start on the y axis (accepted as the "
+                "same box; the spec allows any diagonal)",
+            }));
   ValidationContext strict;
   strict.strict_area_order = true;
   const ValidationReport report = Validate(area, strict);
@@ -100,9 +102,10 @@ TEST(Validation, AreaComparesInMetresAcrossRepresentations) {
   Area3D area{{1, {300, -200, 0}}, {1, {700, 200, 300}}};
   EXPECT_TRUE(Validate(area, context).ok());
   Area3D mixed{{0, {0.3, -0.2, 0.0}}, {1, {700, 200, 300}}};
-  EXPECT_EQ(Lines(Validate(mixed, context)),
-            (std::vector<std::string>{"/: start (FrameId 0) and end (FrameId 1) must use one FrameId: the box is "
-                                      "axis-aligned in that frame"}));
+  EXPECT_EQ(
+      Lines(Validate(mixed, context)),
+      (std::vector<std::string>{"/: start (FrameId 0) and end (FrameId 1) must use one FrameId: the box is "
+                                "axis-aligned in that frame"}));
 }
 
 TEST(Validation, UnknownFrameIdListsTheRegisteredOnes) {
@@ -119,9 +122,10 @@ TEST(Validation, WorldDataMustBeInAWorldFrame) {
   context.frames = &frames;
   WorkCommand c = ValidCommand();
   c.discharge_pose->frame_id = 10;
-  EXPECT_EQ(Lines(Validate(c, context)),
-            (std::vector<std::string>{"/dischargePose/frameId: FrameId 10 ('bin_camera') is a sensor frame, but "
-                                      "a world frame is required here"}));
+  EXPECT_EQ(
+      Lines(Validate(c, context)),
+      (std::vector<std::string>{"/dischargePose/frameId: FrameId 10 ('bin_camera') is a sensor frame, but "
+                                "a world frame is required here"}));
   // A sensor pose in the sensor frame is fine.
   SensorPose pose{10, {0, 0, 1}, {0, 0, 0, 1}};
   EXPECT_TRUE(Validate(pose, context).ok());
@@ -133,9 +137,10 @@ TEST(Validation, OmittedFrameIdWithoutAgreedDefaultIsMissing) {
   ValidationContext context;
   context.frames = &frames;
   SensorPose pose{std::nullopt, {0, 0, 1}, {0, 0, 0, 1}};
-  EXPECT_EQ(Lines(Validate(pose, context)),
-            (std::vector<std::string>{"/frameId: missing: there is no agreed default sensor frame, so the FrameId "
-                                      "must be given"}));
+  EXPECT_EQ(
+      Lines(Validate(pose, context)),
+      (std::vector<std::string>{"/frameId: missing: there is no agreed default sensor frame, so the FrameId "
+                                "must be given"}));
 }
 
 TEST(Validation, UnknownWorkpieceTypeWhenARegistryIsGiven) {
@@ -164,8 +169,9 @@ TEST(Validation, WorkResultRules) {
   WorkResult silent_failure{7, false, 1.0, {}};
   const ValidationReport report = Validate(silent_failure);
   EXPECT_TRUE(report.ok());
-  EXPECT_EQ(Lines(report),
-            (std::vector<std::string>{"warning: /errors: a failed work result should say why (no ErrorInfo)"}));
+  EXPECT_EQ(
+      Lines(report),
+      (std::vector<std::string>{"warning: /errors: a failed work result should say why (no ErrorInfo)"}));
 }
 
 TEST(Validation, SurroundingResultMustShowLiveness) {
@@ -174,36 +180,40 @@ TEST(Validation, SurroundingResultMustShowLiveness) {
                                       "surrounding subsystem shows it is alive"}));
   SurroundingRecognitionResult contradictory{
       {{AreaCategory::kDanger, true}, {AreaCategory::kSafe, false}, {AreaCategory::kDanger, false}}};
-  EXPECT_EQ(Lines(Validate(contradictory)),
-            (std::vector<std::string>{"/intrusions/2: contradicts /intrusions/0: category 'danger' is reported "
-                                      "both intruded and clear"}));
+  EXPECT_EQ(
+      Lines(Validate(contradictory)),
+      (std::vector<std::string>{"/intrusions/2: contradicts /intrusions/0: category 'danger' is reported "
+                                "both intruded and clear"}));
   EXPECT_TRUE(Validate(SurroundingRecognitionResult{{{AreaCategory::kCaution, false}}}).ok());
 }
 
 TEST(Validation, RecognitionResultsCheckEveryPose) {
   WorkpieceRecognitionResultList list;
-  list.workpieces.push_back({2, SensorPose{0, {0, 0, 1}, {0, 0, 0, 1}}, WorkpiecePose{0, {0, 0}, {0, 0, 0, 1}},
-                             std::nan("")});
-  EXPECT_EQ(Lines(Validate(list)), (std::vector<std::string>{
-                                       "/workpieces/0/graspPose/position: expected 3 values for cartesian_m, got 2",
-                                       "/workpieces/0/graspability: graspability must be a finite number",
-                                   }));
+  list.workpieces.push_back(
+      {2, SensorPose{0, {0, 0, 1}, {0, 0, 0, 1}}, WorkpiecePose{0, {0, 0}, {0, 0, 0, 1}}, std::nan("")});
+  EXPECT_EQ(Lines(Validate(list)),
+            (std::vector<std::string>{
+                "/workpieces/0/graspPose/position: expected 3 values for cartesian_m, got 2",
+                "/workpieces/0/graspability: graspability must be a finite number",
+            }));
 }
 
 TEST(Validation, WsItemsAndAreaSettingsAreChecked) {
   WsRecognitionResult ws;
   ws.items.push_back(PointInfo{{std::nullopt, {0, std::nan(""), 1}}});
   ws.items.push_back(PresenceInfo{{P(0, 0, 0), P(1, 0, 1)}, true});
-  EXPECT_EQ(Lines(Validate(ws)),
-            (std::vector<std::string>{
-                "/items/0/position/position/1: NaN is not a coordinate",
-                "/items/1/area: degenerate area: start and end are equal on the y axis, so the box has no volume",
-            }));
-  AreaSettingList settings{{{{P(0, 0, 0), P(1, 1, 1)}, AreaCategory::kDanger}, {{P(0, 0, 0), P(0, 1, 1)},
-                                                                                 AreaCategory::kSafe}}};
+  EXPECT_EQ(
+      Lines(Validate(ws)),
+      (std::vector<std::string>{
+          "/items/0/position/position/1: NaN is not a coordinate",
+          "/items/1/area: degenerate area: start and end are equal on the y axis, so the box has no volume",
+      }));
+  AreaSettingList settings{
+      {{{P(0, 0, 0), P(1, 1, 1)}, AreaCategory::kDanger}, {{P(0, 0, 0), P(0, 1, 1)}, AreaCategory::kSafe}}};
   EXPECT_EQ(Lines(Validate(settings)),
-            (std::vector<std::string>{"/settings/1/area: degenerate area: start and end are equal on the x axis, so "
-                                      "the box has no volume"}));
+            (std::vector<std::string>{
+                "/settings/1/area: degenerate area: start and end are equal on the x axis, so "
+                "the box has no volume"}));
 }
 
 TEST(Validation, ReportPrintsErrorsBeforeWarnings) {

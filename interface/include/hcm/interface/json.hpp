@@ -2,12 +2,12 @@
 //
 // Field names are the translation's attribute names in lowerCamelCase ("commandId", "workArea",
 // "dischargeCandidateArea", "graspPose", ...). Enums are strings ("safe", "fatalError", "succeeded").
-// HumanObstacleInfo carries a discriminator: {"type": "point", "position": …} or {"type": "presence", "area": …,
-// "present": …}. Optional attributes are omitted when absent; an omitted "frameId" means the agreed default.
+// HumanObstacleInfo carries a discriminator: {"type": "point", "position": …} or {"type": "presence",
+// "area": …, "present": …}. Optional attributes are omitted when absent; no "frameId": the agreed default.
 //
-// Decoding is strict: unknown fields, missing mandatory fields, wrong JSON types, negative or non-integral IDs
-// and integers beyond 2^64 − 1 are errors, each naming the JSON pointer of the field. Decoding checks shape
-// only; Validate() (validation.hpp) checks meaning. DecodeAndValidate() does both.
+// Decoding is strict: unknown fields, missing mandatory fields, wrong JSON types, negative or non-integral
+// IDs and integers beyond 2^64 − 1 are errors, each naming the JSON pointer of the field. Decoding checks
+// shape only; Validate() (validation.hpp) checks meaning. DecodeAndValidate() does both.
 #pragma once
 
 #include <optional>

@@ -17,9 +17,9 @@ inline constexpr SubsystemId kWorkDetection = 2;         // work detection subsy
 inline constexpr SubsystemId kDischargeDetection = 3;    // discharge position detection subsystem
 inline constexpr SubsystemId kWsRecognition = 4;         // WS environment recognition subsystem
 inline constexpr SubsystemId kSurroundingRecognition = 5;  // surrounding environment recognition subsystem
-inline constexpr SubsystemId kArm = 6;                   // manipulator hardware (drives, e-stop, joint faults)
-inline constexpr SubsystemId kEndEffector = 7;           // gripper / vacuum hardware
-inline constexpr SubsystemId kUpperApplication = 8;      // the command itself was unusable
+inline constexpr SubsystemId kArm = 6;               // manipulator hardware (drives, e-stop, joint faults)
+inline constexpr SubsystemId kEndEffector = 7;       // gripper / vacuum hardware
+inline constexpr SubsystemId kUpperApplication = 8;  // the command itself was unusable
 }  // namespace subsystem
 
 // "manipulation-function", "work-detection", ...; nullopt for an ID hcm does not define.

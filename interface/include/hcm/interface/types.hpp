@@ -65,9 +65,9 @@ using WorldPose = BasicPose<FrameKind::kWorld>;
 using SensorPose = BasicPose<FrameKind::kSensor>;
 using WorkpiecePose = BasicPose<FrameKind::kWorkpiece>;
 
-// Area3D (3Dエリア): a region given by two points on a diagonal; with Cartesian points, an axis-aligned box of
-// the frame. Any two diagonal points are valid (the spec does not order them); validation rejects a degenerate
-// box (start == end on an axis) and reports an "inverted" one (start > end on an axis) as a warning.
+// Area3D (3Dエリア): a region given by two points on a diagonal; with Cartesian points, an axis-aligned
+// box of the frame. Any two diagonal points are valid (the spec does not order them); validation rejects
+// a degenerate box (start == end on an axis) and warns of an "inverted" one (start > end on an axis).
 struct Area3D {
   WorldPosition start;
   WorldPosition end;
@@ -88,9 +88,9 @@ struct Property {
 struct WorkCommand {
   CommandId command_id = 0;
   WorkpieceTypeId workpiece_type_id = 0;
-  Area3D work_area;                              // where the workpieces are (e.g. the bin)
+  Area3D work_area;                                // where the workpieces are (e.g. the bin)
   std::optional<Area3D> discharge_candidate_area;  // where to put it, for the discharge detection subsystem
-  std::optional<WorldPose> discharge_pose;       // destination, when there is no discharge detection
+  std::optional<WorldPose> discharge_pose;         // destination, when there is no discharge detection
   std::vector<Property> properties;
 
   friend bool operator==(const WorkCommand&, const WorkCommand&) = default;
@@ -134,7 +134,7 @@ struct WorkpieceRecognitionResultList {
 // DischargePositionResult (排出位置検出結果), from the discharge position detection subsystem.
 struct DischargePositionResult {
   SensorPose discharge_pose;         // in the discharge-detection sensor's frame
-  std::optional<double> confidence;  // likelihood of the pose, when the subsystem can judge it ([0, 1] in hcm)
+  std::optional<double> confidence;  // likelihood of the pose when the subsystem can judge it ([0, 1])
 
   friend bool operator==(const DischargePositionResult&, const DischargePositionResult&) = default;
 };
